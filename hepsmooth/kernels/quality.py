@@ -1,0 +1,274 @@
+"""Batched quality kernels over ``(N, n+1, 3)`` pyramid-family arrays.
+
+All loops are ``prange`` over elements; each element is independent, so the
+results are identical for any thread count.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+from .geometry import (
+    JIT,
+    cross,
+    dot,
+    norm,
+    point,
+    scale,
+    sub,
+    tet_energy,
+    tet_mean_ratio,
+    tet_volume6,
+)
+from .pyramid import base_center, base_centroid, bdame_tet
+
+PJIT = dict(JIT, parallel=True)
+
+
+@njit(**PJIT)
+def energy(X, mode, centers, out):
+    """Paper Theorem 2.1: ``f(H) = (1/n) Σ_i max_v |h(v, T_i)| / R(T_i)``, into ``out (N,)``."""
+    n = X.shape[1] - 1
+    for e in prange(X.shape[0]):
+        c = base_center(X, e, n, mode, centers)
+        s = 0.0
+        for i in range(n):
+            p0, p1, p2, p3 = bdame_tet(X, e, n, i, c)
+            s += tet_energy(p0, p1, p2, p3)
+        out[e] = s / n
+
+
+@njit(**PJIT)
+def mean_ratio(X, mode, centers, out):
+    """``q(H) = (1/n) Σ_i q(T_i)`` (paper §4.3, standard mean ratio), into ``out (N,)``."""
+    n = X.shape[1] - 1
+    for e in prange(X.shape[0]):
+        c = base_center(X, e, n, mode, centers)
+        s = 0.0
+        for i in range(n):
+            p0, p1, p2, p3 = bdame_tet(X, e, n, i, c)
+            s += tet_mean_ratio(p0, p1, p2, p3)
+        out[e] = s / n
+
+
+@njit(**PJIT)
+def min_tet_volume6(X, mode, centers, out):
+    """Smallest ``6 × volume`` over the BDAMe tets of each element, into ``out (N,)``."""
+    n = X.shape[1] - 1
+    for e in prange(X.shape[0]):
+        c = base_center(X, e, n, mode, centers)
+        v = math.inf
+        for i in range(n):
+            p0, p1, p2, p3 = bdame_tet(X, e, n, i, c)
+            v = min(v, tet_volume6(p0, p1, p2, p3))
+        out[e] = v
+
+
+@njit(**PJIT)
+def volume(X, out):
+    """Signed volume ``Σ_i det[b_{i+1}-b_i, c-b_i, a-b_i] / 6`` (SPEC §1), into ``out (N,)``."""
+    n = X.shape[1] - 1
+    for e in prange(X.shape[0]):
+        c = base_centroid(X, e, n)
+        s = 0.0
+        for i in range(n):
+            p0, p1, p2, p3 = bdame_tet(X, e, n, i, c)
+            s += tet_volume6(p0, p1, p2, p3)
+        out[e] = s / 6.0
+
+
+@njit(**PJIT)
+def tet_mean_ratios(T, out):
+    """Mean ratio of each tet of a ``(M, 4, 3)`` array, into ``out (M,)``."""
+    for t in prange(T.shape[0]):
+        out[t] = tet_mean_ratio(point(T, t, 0), point(T, t, 1), point(T, t, 2), point(T, t, 3))
+
+
+@njit(**PJIT)
+def decompose(X, mode, centers, out):
+    """BDAMe tets ``(b_i, b_{i+1}, c, a)`` into ``out (N, n, 4, 3)``."""
+    n = X.shape[1] - 1
+    for e in prange(X.shape[0]):
+        c = base_center(X, e, n, mode, centers)
+        for i in range(n):
+            tet = bdame_tet(X, e, n, i, c)
+            for v in range(4):
+                for d in range(3):
+                    out[e, i, v, d] = tet[v][d]
+
+
+@njit(**PJIT)
+def diagonal_centers(X, out):
+    """Least-squares point nearest to the long diagonals ``b_i b_{i+n/2}`` (even n).
+
+    Solves ``(Σ P_i) x = Σ P_i b_i`` with ``P_i = I - d_i d_i^T`` (``d_i`` unit
+    direction of diagonal ``i``). Falls back to the base centroid when the
+    system is singular (all diagonals parallel or of zero length).
+    """
+    n = X.shape[1] - 1
+    half = n // 2
+    for e in prange(X.shape[0]):
+        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+        r0 = r1 = r2 = 0.0
+        for i in range(half):
+            p = point(X, e, i)
+            d = sub(point(X, e, i + half), p)
+            dd = dot(d, d)
+            if dd == 0.0:
+                continue
+            inv = 1.0 / dd
+            # P = I - d d^T / |d|^2
+            p00 = 1.0 - d[0] * d[0] * inv
+            p01 = -d[0] * d[1] * inv
+            p02 = -d[0] * d[2] * inv
+            p11 = 1.0 - d[1] * d[1] * inv
+            p12 = -d[1] * d[2] * inv
+            p22 = 1.0 - d[2] * d[2] * inv
+            m00 += p00
+            m01 += p01
+            m02 += p02
+            m11 += p11
+            m12 += p12
+            m22 += p22
+            r0 += p00 * p[0] + p01 * p[1] + p02 * p[2]
+            r1 += p01 * p[0] + p11 * p[1] + p12 * p[2]
+            r2 += p02 * p[0] + p12 * p[1] + p22 * p[2]
+        # Cramer's rule on the symmetric 3x3 system.
+        c0 = (m11 * m22 - m12 * m12, m02 * m12 - m01 * m22, m01 * m12 - m02 * m11)
+        det = m00 * c0[0] + m01 * c0[1] + m02 * c0[2]
+        trace = m00 + m11 + m22
+        if not abs(det) > 1e-12 * trace * trace * trace:
+            g = base_centroid(X, e, n)
+            out[e, 0] = g[0]
+            out[e, 1] = g[1]
+            out[e, 2] = g[2]
+            continue
+        c1 = (c0[1], m00 * m22 - m02 * m02, m02 * m01 - m00 * m12)
+        c2 = (c0[2], c1[2], m00 * m11 - m01 * m01)
+        r = (r0, r1, r2)
+        out[e, 0] = dot(c0, r) / det
+        out[e, 1] = dot(c1, r) / det
+        out[e, 2] = dot(c2, r) / det
+
+
+# --- regularity (SPEC §2.4) -------------------------------------------------
+
+N_REGULARITY = 6
+
+
+@njit(**JIT)
+def _smallest_eigvec(m00, m01, m02, m11, m12, m22):
+    """Unit eigenvector of the smallest eigenvalue of a symmetric PSD 3x3 matrix.
+
+    Closed-form eigenvalue (trigonometric method), then the largest cross
+    product of two rows of ``M - λ I`` as the eigenvector.
+    """
+    q = (m00 + m11 + m22) / 3.0
+    p1 = m01 * m01 + m02 * m02 + m12 * m12
+    a00 = m00 - q
+    a11 = m11 - q
+    a22 = m22 - q
+    p2 = a00 * a00 + a11 * a11 + a22 * a22 + 2.0 * p1
+    p = math.sqrt(p2 / 6.0)
+    if p == 0.0:  # M = q I: every direction is an eigenvector
+        return (0.0, 0.0, 1.0)
+    # B = (M - q I) / p; r = det(B) / 2
+    b00 = a00 / p
+    b11 = a11 / p
+    b22 = a22 / p
+    b01 = m01 / p
+    b02 = m02 / p
+    b12 = m12 / p
+    detb = (
+        b00 * (b11 * b22 - b12 * b12)
+        - b01 * (b01 * b22 - b12 * b02)
+        + b02 * (b01 * b12 - b11 * b02)
+    )
+    r = min(max(detb / 2.0, -1.0), 1.0)
+    phi = math.acos(r) / 3.0
+    lam = q + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
+    r0 = (m00 - lam, m01, m02)
+    r1 = (m01, m11 - lam, m12)
+    r2 = (m02, m12, m22 - lam)
+    best = cross(r0, r1)
+    bn = dot(best, best)
+    v = cross(r0, r2)
+    vn = dot(v, v)
+    if vn > bn:
+        best, bn = v, vn
+    v = cross(r1, r2)
+    vn = dot(v, v)
+    if vn > bn:
+        best, bn = v, vn
+    if bn == 0.0:  # rank <= 1: the plane is not unique; any normal of row 0 works
+        return (0.0, 0.0, 1.0)
+    s = 1.0 / math.sqrt(bn)
+    return (best[0] * s, best[1] * s, best[2] * s)
+
+
+@njit(**JIT)
+def _edge_lengths(X, e, n, i):
+    """Base edge ``b_i b_{i+1}``, short diagonal ``b_i b_{i+2}`` and lateral edge ``b_i a``."""
+    b = point(X, e, i)
+    return (
+        norm(sub(point(X, e, (i + 1) % n), b)),
+        norm(sub(point(X, e, (i + 2) % n), b)),
+        norm(sub(point(X, e, n), b)),
+    )
+
+
+@njit(**JIT)
+def _cv(s2, mean, m):
+    """Coefficient of variation (population std / mean) from the squared deviations ``s2``."""
+    return math.sqrt(s2 / m) / mean if mean > 0.0 else math.inf
+
+
+@njit(**PJIT)
+def regularity(X, target_ratio, out):
+    """SPEC §2.4 measures per element into ``out (N, 6)``.
+
+    Columns: base-edge CV, short-diagonal CV, lateral-edge CV,
+    ``|mean short diagonal / mean base edge / target_ratio - 1|``, base planarity,
+    apex offset (last two relative to the mean base edge). Two passes (mean,
+    then squared deviations) keep small CVs accurate to rounding.
+    """
+    n = X.shape[1] - 1
+    for e in prange(X.shape[0]):
+        se = sd = sl = 0.0
+        for i in range(n):
+            le, ld, ll = _edge_lengths(X, e, n, i)
+            se += le
+            sd += ld
+            sl += ll
+        me, md, ml = se / n, sd / n, sl / n
+        ve = vd = vl = 0.0
+        for i in range(n):
+            le, ld, ll = _edge_lengths(X, e, n, i)
+            ve += (le - me) ** 2
+            vd += (ld - md) ** 2
+            vl += (ll - ml) ** 2
+        out[e, 0] = _cv(ve, me, n)
+        out[e, 1] = _cv(vd, md, n)
+        out[e, 2] = _cv(vl, ml, n)
+        out[e, 3] = abs(md / me / target_ratio - 1.0) if me > 0.0 else math.inf
+        # Best-fit plane of the base: centroid and smallest principal axis.
+        c = base_centroid(X, e, n)
+        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+        for i in range(n):
+            d = sub(point(X, e, i), c)
+            m00 += d[0] * d[0]
+            m01 += d[0] * d[1]
+            m02 += d[0] * d[2]
+            m11 += d[1] * d[1]
+            m12 += d[1] * d[2]
+            m22 += d[2] * d[2]
+        nrm = _smallest_eigvec(m00, m01, m02, m11, m12, m22)
+        dist = 0.0
+        for i in range(n):
+            dist = max(dist, abs(dot(sub(point(X, e, i), c), nrm)))
+        ac = sub(point(X, e, n), c)
+        off = norm(sub(ac, scale(nrm, dot(ac, nrm))))
+        out[e, 4] = dist / me if me > 0.0 else math.inf
+        out[e, 5] = off / me if me > 0.0 else math.inf
