@@ -91,7 +91,7 @@ def mean_ratio(H: Any, center: Any = "centroid"):
 
 def valid(H: Any, center: Any = "centroid"):
     """True where every BDAMe tet of the element has positive volume (bool per element)."""
-    X, single, out = _per_element("min_tet_volume6", H, center)
+    _, single, out = _per_element("min_tet_volume6", H, center)
     ok = out > 0.0
     return bool(ok[0]) if single else ok
 
@@ -110,7 +110,7 @@ def volume(H: Any):
 
 
 def decompose(H: Any, center: Any = "centroid") -> np.ndarray:
-    """BDAMe tetrahedra ``(b_i, b_{i+1}, c, a)``: shape ``(N, n, 4, 3)`` (``(n, 4, 3)`` for one)."""
+    """BDAMe tetrahedra ``(b_i, b_{i+1}, c, a)``: shape ``(N, n, 4, 3)``, ``(n, 4, 3)`` for one."""
     X, single = v.as_elements(H)
     mode, centers = _centers(X, center, single)
     from .kernels import quality as kq
