@@ -15,12 +15,15 @@ from .quality import (
     valid,
     volume,
 )
+from .smoothing import History, SmoothInfo, smooth
 from .transforms import face_centroids, normals, transform
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "History",
     "Regularity",
+    "SmoothInfo",
     "__version__",
     "decompose",
     "energy",
@@ -29,6 +32,7 @@ __all__ = [
     "mean_ratio",
     "normals",
     "regularity",
+    "smooth",
     "tet_mean_ratio",
     "transform",
     "valid",

@@ -99,6 +99,23 @@ def as_nonnegative(value: Any, name: str) -> float:
     return v
 
 
+def as_count(value: Any, name: str) -> int:
+    """A non-negative integer (e.g. an iteration limit)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer >= 0, got {_describe(value)}")
+    if value < 0:
+        raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+    return int(value)
+
+
+def as_fraction(value: Any, name: str) -> float:
+    """A number in ``(0, 1]`` (e.g. the relaxation factor ρ)."""
+    v = as_nonnegative(value, name)
+    if not 0.0 < v <= 1.0:
+        raise ValueError(f"{name} must be in (0, 1], got {value!r}")
+    return v
+
+
 def as_out(out: Any, shape: tuple[int, ...], dtype: np.dtype, name: str = "out") -> np.ndarray:
     """A preallocated output array: writeable, C-contiguous, exact shape and dtype."""
     if out is None:

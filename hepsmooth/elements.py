@@ -13,6 +13,7 @@ cyclic order, apex ``a`` last (index ``n``). Positive orientation: walked
 from __future__ import annotations
 
 from functools import cache
+from typing import NamedTuple
 
 import numpy as np
 
@@ -89,16 +90,70 @@ def normal_table(n: int, orientation: str = "consistent") -> np.ndarray:
 
 
 @cache
+def pyramid_edges(n: int) -> np.ndarray:
+    """The ``2n`` edges: base ``(b_i, b_{i+1})`` then lateral ``(b_i, a)``, shape ``(2n, 2)``."""
+    i = np.arange(n)
+    edges = np.concatenate(
+        [np.stack([i, (i + 1) % n], axis=1), np.stack([i, np.full(n, n)], axis=1)]
+    )
+    edges.setflags(write=False)
+    return edges
+
+
+@cache
 def bdame_tets(n: int) -> np.ndarray:
     """BDAMe tetrahedra ``T_i = (b_i, b_{i+1}, c, a)``, shape ``(n, 4)`` (SPEC §2.1).
 
     Index ``n + 1`` stands for the virtual base centre ``c``; ``n`` is the apex.
     For a positively oriented convex element every tet has positive volume.
+    A tetrahedron (n = 3) is its own decomposition, ``[(0, 1, 2, 3)]``: its
+    energy is then 1/3 and its mean ratio 1 when regular, and the
+    decomposition GETMe is exactly the classic tetrahedral GETMe.
     """
-    i = np.arange(n)
-    tets = np.stack([i, (i + 1) % n, np.full(n, n + 1), np.full(n, n)], axis=1)
+    if n == 3:
+        tets = np.array([[0, 1, 2, 3]], dtype=np.int64)
+    else:
+        i = np.arange(n)
+        tets = np.stack([i, (i + 1) % n, np.full(n, n + 1), np.full(n, n)], axis=1)
     tets.setflags(write=False)
     return tets
+
+
+class Decomposition(NamedTuple):
+    """A cell split into tetrahedra over its real and virtual nodes.
+
+    Virtual node ``v`` (index ``k + v`` for a cell of ``k`` nodes) is the vertex
+    centroid of the real nodes ``virtual[v, :virtual_sizes[v]]``. ``tets`` index
+    real and virtual nodes; ``images[j]`` counts the tets real node ``j`` is in.
+    """
+
+    virtual: np.ndarray
+    virtual_sizes: np.ndarray
+    tets: np.ndarray
+    images: np.ndarray
+
+
+def make_decomposition(k: int, virtual: list[list[int]], tets: np.ndarray) -> Decomposition:
+    """Pack a decomposition of a ``k``-node cell into padded integer tables."""
+    rows = max(len(virtual), 1)
+    width = max((len(f) for f in virtual), default=1)
+    vt = np.full((rows, width), -1, dtype=np.int64)
+    vs = np.zeros(rows, dtype=np.int64)
+    for i, f in enumerate(virtual):
+        vt[i, : len(f)] = f
+        vs[i] = len(f)
+    tets = np.ascontiguousarray(tets, dtype=np.int64)
+    images = np.bincount(tets[tets < k], minlength=k).astype(np.int64)
+    for a in (vt, vs, tets, images):
+        a.setflags(write=False)
+    return Decomposition(vt, vs, tets, images)
+
+
+@cache
+def pyramid_decomposition(n: int) -> Decomposition:
+    """BDAMe decomposition of the n-gonal pyramid; virtual node ``c`` = base centroid."""
+    virtual = [] if n == 3 else [list(range(n))]
+    return make_decomposition(n + 1, virtual, bdame_tets(n))
 
 
 def regular_pyramid(n: int = 6, circumradius: float = 1.0, height: float = 1.0) -> np.ndarray:

@@ -11,7 +11,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from . import _validate as v
-from .elements import diagonal_ratio
+from .elements import diagonal_ratio, pyramid_decomposition
 
 CENTERS = ("centroid", "diagonals")
 
@@ -22,7 +22,7 @@ def _scalar_or_array(out: np.ndarray, single: bool):
 
 def _centers(X: np.ndarray, center: Any, single: bool) -> tuple[int, np.ndarray]:
     """Kernel arguments ``(mode, centers)`` for the BDAMe centre option (SPEC §2.1)."""
-    from .kernels import pyramid as kp
+    from .kernels import decomposition as kp
     from .kernels import quality as kq
 
     if isinstance(center, str):
@@ -49,14 +49,20 @@ def _centers(X: np.ndarray, center: Any, single: bool) -> tuple[int, np.ndarray]
     return kp.CENTER_GIVEN, np.ascontiguousarray(c.reshape(-1, 3), dtype=X.dtype)
 
 
-def _per_element(kernel_name: str, H: Any, center: Any):
-    X, single = v.as_elements(H)
-    mode, centers = _centers(X, center, single)
+def _reduce(X: np.ndarray, mode: int, centers: np.ndarray, measure: str) -> np.ndarray:
+    """Per-element reduction of a tet measure over the BDAMe tets (kernel call)."""
     from .kernels import quality as kq
 
+    d = pyramid_decomposition(X.shape[1] - 1)
     out = np.empty(X.shape[0], dtype=X.dtype)
-    getattr(kq, kernel_name)(X, mode, centers, out)
-    return X, single, out
+    kq.tet_reduce(X, d.virtual, d.virtual_sizes, d.tets, mode, centers, getattr(kq, measure), out)
+    return out
+
+
+def _per_element(measure: str, H: Any, center: Any):
+    X, single = v.as_elements(H)
+    mode, centers = _centers(X, center, single)
+    return X, single, _reduce(X, mode, centers, measure)
 
 
 def energy(H: Any, center: Any = "centroid"):
@@ -72,7 +78,7 @@ def energy(H: Any, center: Any = "centroid"):
     (least-squares intersection of the long base diagonals, even n) or an array
     ``(N, 3)`` (``(3,)`` for one element).
     """
-    _, single, out = _per_element("energy", H, center)
+    _, single, out = _per_element("ENERGY", H, center)
     return _scalar_or_array(out, single)
 
 
@@ -85,13 +91,13 @@ def mean_ratio(H: Any, center: Any = "centroid"):
     separately. Regular hexagonal pyramid (circumradius 1, height 1): 0.8585.
     ``center`` as in :func:`energy`.
     """
-    _, single, out = _per_element("mean_ratio", H, center)
+    _, single, out = _per_element("MEAN_RATIO", H, center)
     return _scalar_or_array(out, single)
 
 
 def valid(H: Any, center: Any = "centroid"):
     """True where every BDAMe tet of the element has positive volume (bool per element)."""
-    _, single, out = _per_element("min_tet_volume6", H, center)
+    _, single, out = _per_element("MIN_VOLUME6", H, center)
     ok = out > 0.0
     return bool(ok[0]) if single else ok
 
@@ -102,22 +108,21 @@ def volume(H: Any):
     Units: length³. Positive for a positively oriented element (SPEC §1).
     """
     X, single = v.as_elements(H)
-    from .kernels import quality as kq
-
-    out = np.empty(X.shape[0], dtype=X.dtype)
-    kq.volume(X, out)
-    return _scalar_or_array(out, single)
+    return _scalar_or_array(_reduce(X, 0, np.zeros((0, 3), X.dtype), "VOLUME"), single)
 
 
 def decompose(H: Any, center: Any = "centroid") -> np.ndarray:
-    """BDAMe tetrahedra ``(b_i, b_{i+1}, c, a)``: shape ``(N, n, 4, 3)``, ``(n, 4, 3)`` for one."""
+    """BDAMe tetrahedra ``(b_i, b_{i+1}, c, a)``: shape ``(N, n, 4, 3)``, ``(n, 4, 3)`` for one.
+
+    A tetrahedron (n = 3) is its own decomposition: shape ``(N, 1, 4, 3)``.
+    """
     X, single = v.as_elements(H)
     mode, centers = _centers(X, center, single)
     from .kernels import quality as kq
 
-    n = X.shape[1] - 1
-    out = np.empty((X.shape[0], n, 4, 3), dtype=X.dtype)
-    kq.decompose(X, mode, centers, out)
+    d = pyramid_decomposition(X.shape[1] - 1)
+    out = np.empty((X.shape[0], d.tets.shape[0], 4, 3), dtype=X.dtype)
+    kq.decompose(X, d.virtual, d.virtual_sizes, d.tets, mode, centers, out)
     return out[0] if single else out
 
 
@@ -159,7 +164,7 @@ class Regularity(NamedTuple):
     apex_offset: np.ndarray
     """Distance of the apex's projection from the base centroid / mean base edge."""
 
-    def max(self) -> np.ndarray:
+    def largest(self) -> np.ndarray:
         """The largest of the six measures per element."""
         return np.max(np.stack(self), axis=0)
 

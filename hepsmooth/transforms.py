@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from . import _validate as v
-from .elements import ORIENTATIONS, face_table, normal_table
+from .elements import ORIENTATIONS, face_table, normal_table, pyramid_decomposition
 
 #: Paper equation number of each method, and its node rule (SPEC §1.3):
 #: ``(base_from_centroid, base_add_normal, apex_from_centroid, apex_add_normal)``.
@@ -99,7 +99,8 @@ def transform(
         ``scaling="sqrt"``, so that the transformation is scale invariant.
     orientation : ``"consistent"`` or ``"paper"`` (SPEC §1.1; ignored by ``"bdame"``).
     scaling : ``"sqrt"`` (``ν = n/sqrt|n|``, printed formula, scale invariant)
-        or ``"unit"`` (``ν = n/|n|``, what the paper used in Examples 8, 11, 12).
+        or ``"unit"`` (``ν = n/|n|``, what the paper used in Examples 8, 11, 12;
+        ignored by ``"bdame"``, which always uses ``"sqrt"``).
     out : array, optional
         Preallocated result of the same shape and dtype; may be ``H`` itself.
 
@@ -114,17 +115,24 @@ def transform(
     find such elements.
     """
     method = v.as_choice(method, "method", METHODS)
-    if method == "bdame":
-        from .smoothing import bdame_transform
-
-        return bdame_transform(H, sigma=sigma, out=out)
     X, single = v.as_elements(H)
     sigma = v.as_nonnegative(sigma, "sigma")
     orientation = v.as_choice(orientation, "orientation", ORIENTATIONS)
     scaling = v.as_choice(scaling, "scaling", SCALINGS)
     res = _output(out, X, single)
-    apply_paper(X, method, sigma, orientation, scaling, res)
+    if method == "bdame":
+        apply_bdame(X, sigma, res)
+    else:
+        apply_paper(X, method, sigma, orientation, scaling, res)
     return _result(res, single)
+
+
+def apply_bdame(X: np.ndarray, sigma: float, out: np.ndarray) -> None:
+    """Kernel call of the decomposition GETMe (SPEC §1.4) for a validated batch."""
+    from .kernels import transforms as kt
+
+    d = pyramid_decomposition(X.shape[1] - 1)
+    kt.getme_transform(X, d.virtual, d.virtual_sizes, d.tets, d.images, X.dtype.type(sigma), out)
 
 
 def apply_paper(

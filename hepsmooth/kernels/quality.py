@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
+from .decomposition import base_centroid, chunk_range, n_chunks, tet, vertex, virtual_nodes
 from .geometry import (
     JIT,
     cross,
@@ -22,61 +24,71 @@ from .geometry import (
     tet_mean_ratio,
     tet_volume6,
 )
-from .pyramid import base_center, base_centroid, bdame_tet
 
 PJIT = dict(JIT, parallel=True)
 
-
-@njit(**PJIT)
-def energy(X, mode, centers, out):
-    """Paper Theorem 2.1: ``f(H) = (1/n) Σ_i max_v |h(v, T_i)| / R(T_i)``, into ``out (N,)``."""
-    n = X.shape[1] - 1
-    for e in prange(X.shape[0]):
-        c = base_center(X, e, n, mode, centers)
-        s = 0.0
-        for i in range(n):
-            p0, p1, p2, p3 = bdame_tet(X, e, n, i, c)
-            s += tet_energy(p0, p1, p2, p3)
-        out[e] = s / n
+# Per-tet measures reduced by ``tet_reduce``.
+ENERGY = 0
+MEAN_RATIO = 1
+MIN_VOLUME6 = 2
+VOLUME = 3
 
 
-@njit(**PJIT)
-def mean_ratio(X, mode, centers, out):
-    """``q(H) = (1/n) Σ_i q(T_i)`` (paper §4.3, standard mean ratio), into ``out (N,)``."""
-    n = X.shape[1] - 1
-    for e in prange(X.shape[0]):
-        c = base_center(X, e, n, mode, centers)
-        s = 0.0
-        for i in range(n):
-            p0, p1, p2, p3 = bdame_tet(X, e, n, i, c)
-            s += tet_mean_ratio(p0, p1, p2, p3)
-        out[e] = s / n
+@njit(**JIT)
+def _tet_measure(p0, p1, p2, p3, measure):
+    if measure == ENERGY:
+        return tet_energy(p0, p1, p2, p3)
+    if measure == MEAN_RATIO:
+        return tet_mean_ratio(p0, p1, p2, p3)
+    return tet_volume6(p0, p1, p2, p3)
 
 
 @njit(**PJIT)
-def min_tet_volume6(X, mode, centers, out):
-    """Smallest ``6 × volume`` over the BDAMe tets of each element, into ``out (N,)``."""
-    n = X.shape[1] - 1
-    for e in prange(X.shape[0]):
-        c = base_center(X, e, n, mode, centers)
-        v = math.inf
-        for i in range(n):
-            p0, p1, p2, p3 = bdame_tet(X, e, n, i, c)
-            v = min(v, tet_volume6(p0, p1, p2, p3))
-        out[e] = v
+def tet_reduce(X, virt, vsize, tets, mode, centers, measure, out):
+    """Reduce a per-tet measure over each element's decomposition tets, into ``out (N,)``.
+
+    ``measure``: ``ENERGY`` or ``MEAN_RATIO`` (mean over the tets: paper
+    Theorem 2.1 and §4.3), ``MIN_VOLUME6`` (smallest 6 × tet volume),
+    ``VOLUME`` (sum of tet volumes).
+    """
+    n_tets = tets.shape[0]
+    for chunk in prange(n_chunks(X.shape[0])):
+        start, stop = chunk_range(chunk, X.shape[0])
+        vbuf = np.empty((vsize.shape[0], 3), dtype=X.dtype)
+        for e in range(start, stop):
+            virtual_nodes(X, e, virt, vsize, mode, centers, vbuf)
+            if measure == MIN_VOLUME6:
+                acc = math.inf
+            else:
+                acc = 0.0
+            for t in range(n_tets):
+                p0, p1, p2, p3 = tet(X, e, tets, t, vbuf)
+                m = _tet_measure(p0, p1, p2, p3, measure)
+                if measure == MIN_VOLUME6:
+                    acc = min(acc, m)
+                else:
+                    acc += m
+            if measure == ENERGY or measure == MEAN_RATIO:
+                acc /= n_tets
+            elif measure == VOLUME:
+                acc /= 6.0
+            out[e] = acc
 
 
 @njit(**PJIT)
-def volume(X, out):
-    """Signed volume ``Σ_i det[b_{i+1}-b_i, c-b_i, a-b_i] / 6`` (SPEC §1), into ``out (N,)``."""
-    n = X.shape[1] - 1
-    for e in prange(X.shape[0]):
-        c = base_centroid(X, e, n)
-        s = 0.0
-        for i in range(n):
-            p0, p1, p2, p3 = bdame_tet(X, e, n, i, c)
-            s += tet_volume6(p0, p1, p2, p3)
-        out[e] = s / 6.0
+def decompose(X, virt, vsize, tets, mode, centers, out):
+    """Decomposition tets into ``out (N, T, 4, 3)``."""
+    for chunk in prange(n_chunks(X.shape[0])):
+        start, stop = chunk_range(chunk, X.shape[0])
+        vbuf = np.empty((vsize.shape[0], 3), dtype=X.dtype)
+        for e in range(start, stop):
+            virtual_nodes(X, e, virt, vsize, mode, centers, vbuf)
+            for t in range(tets.shape[0]):
+                for j in range(4):
+                    p = vertex(X, e, tets[t, j], vbuf)
+                    out[e, t, j, 0] = p[0]
+                    out[e, t, j, 1] = p[1]
+                    out[e, t, j, 2] = p[2]
 
 
 @njit(**PJIT)
@@ -84,19 +96,6 @@ def tet_mean_ratios(T, out):
     """Mean ratio of each tet of a ``(M, 4, 3)`` array, into ``out (M,)``."""
     for t in prange(T.shape[0]):
         out[t] = tet_mean_ratio(point(T, t, 0), point(T, t, 1), point(T, t, 2), point(T, t, 3))
-
-
-@njit(**PJIT)
-def decompose(X, mode, centers, out):
-    """BDAMe tets ``(b_i, b_{i+1}, c, a)`` into ``out (N, n, 4, 3)``."""
-    n = X.shape[1] - 1
-    for e in prange(X.shape[0]):
-        c = base_center(X, e, n, mode, centers)
-        for i in range(n):
-            tet = bdame_tet(X, e, n, i, c)
-            for v in range(4):
-                for d in range(3):
-                    out[e, i, v, d] = tet[v][d]
 
 
 @njit(**PJIT)
@@ -225,6 +224,52 @@ def _cv(s2, mean, m):
     return math.sqrt(s2 / m) / mean if mean > 0.0 else math.inf
 
 
+@njit(**JIT)
+def element_regularity(X, e, target_ratio):
+    """SPEC §2.4 measures of element ``e`` as a 6-tuple (see ``regularity``)."""
+    n = X.shape[1] - 1
+    se = sd = sl = 0.0
+    for i in range(n):
+        le, ld, ll = _edge_lengths(X, e, n, i)
+        se += le
+        sd += ld
+        sl += ll
+    me, md, ml = se / n, sd / n, sl / n
+    ve = vd = vl = 0.0
+    for i in range(n):
+        le, ld, ll = _edge_lengths(X, e, n, i)
+        ve += (le - me) ** 2
+        vd += (ld - md) ** 2
+        vl += (ll - ml) ** 2
+    if not me > 0.0:
+        return (math.inf, math.inf, math.inf, math.inf, math.inf, math.inf)
+    # Best-fit plane of the base: centroid and smallest principal axis.
+    c = base_centroid(X, e, n)
+    m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+    for i in range(n):
+        d = sub(point(X, e, i), c)
+        m00 += d[0] * d[0]
+        m01 += d[0] * d[1]
+        m02 += d[0] * d[2]
+        m11 += d[1] * d[1]
+        m12 += d[1] * d[2]
+        m22 += d[2] * d[2]
+    nrm = _smallest_eigvec(m00, m01, m02, m11, m12, m22)
+    dist = 0.0
+    for i in range(n):
+        dist = max(dist, abs(dot(sub(point(X, e, i), c), nrm)))
+    ac = sub(point(X, e, n), c)
+    off = norm(sub(ac, scale(nrm, dot(ac, nrm))))
+    return (
+        _cv(ve, me, n),
+        _cv(vd, md, n),
+        _cv(vl, ml, n),
+        abs(md / me / target_ratio - 1.0),
+        dist / me,
+        off / me,
+    )
+
+
 @njit(**PJIT)
 def regularity(X, target_ratio, out):
     """SPEC §2.4 measures per element into ``out (N, 6)``.
@@ -234,41 +279,19 @@ def regularity(X, target_ratio, out):
     apex offset (last two relative to the mean base edge). Two passes (mean,
     then squared deviations) keep small CVs accurate to rounding.
     """
-    n = X.shape[1] - 1
     for e in prange(X.shape[0]):
-        se = sd = sl = 0.0
-        for i in range(n):
-            le, ld, ll = _edge_lengths(X, e, n, i)
-            se += le
-            sd += ld
-            sl += ll
-        me, md, ml = se / n, sd / n, sl / n
-        ve = vd = vl = 0.0
-        for i in range(n):
-            le, ld, ll = _edge_lengths(X, e, n, i)
-            ve += (le - me) ** 2
-            vd += (ld - md) ** 2
-            vl += (ll - ml) ** 2
-        out[e, 0] = _cv(ve, me, n)
-        out[e, 1] = _cv(vd, md, n)
-        out[e, 2] = _cv(vl, ml, n)
-        out[e, 3] = abs(md / me / target_ratio - 1.0) if me > 0.0 else math.inf
-        # Best-fit plane of the base: centroid and smallest principal axis.
-        c = base_centroid(X, e, n)
-        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
-        for i in range(n):
-            d = sub(point(X, e, i), c)
-            m00 += d[0] * d[0]
-            m01 += d[0] * d[1]
-            m02 += d[0] * d[2]
-            m11 += d[1] * d[1]
-            m12 += d[1] * d[2]
-            m22 += d[2] * d[2]
-        nrm = _smallest_eigvec(m00, m01, m02, m11, m12, m22)
-        dist = 0.0
-        for i in range(n):
-            dist = max(dist, abs(dot(sub(point(X, e, i), c), nrm)))
-        ac = sub(point(X, e, n), c)
-        off = norm(sub(ac, scale(nrm, dot(ac, nrm))))
-        out[e, 4] = dist / me if me > 0.0 else math.inf
-        out[e, 5] = off / me if me > 0.0 else math.inf
+        r = element_regularity(X, e, target_ratio)
+        for j in range(6):
+            out[e, j] = r[j]
+
+
+@njit(**JIT)
+def pyramid_volume6(X, e):
+    """Six times the signed volume of pyramid-family element ``e`` (SPEC §1 formula)."""
+    n = X.shape[1] - 1
+    c = base_centroid(X, e, n)
+    a = point(X, e, n)
+    s = 0.0
+    for i in range(n):
+        s += tet_volume6(point(X, e, i), point(X, e, (i + 1) % n), c, a)
+    return s

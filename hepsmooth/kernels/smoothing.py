@@ -1,0 +1,104 @@
+"""One fused iteration of the element smoothing loop (``hepsmooth.smooth``, SPEC §3).
+
+For each still-active element: transform, normalize (restore vertex centroid
+and mean edge length), relax, then evaluate the termination test — all while
+the element is in cache, in a single pass.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .decomposition import chunk_range, n_chunks
+from .geometry import JIT, norm, sub
+from .quality import element_regularity, pyramid_volume6
+from .transforms import getme_element, paper_element
+
+PJIT = dict(JIT, parallel=True)
+
+BDAME = 0
+PAPER = 1
+
+
+@njit(**JIT)
+def _centroid_and_mean_edge(P, e, edges):
+    """Vertex centroid and mean edge length of element ``e`` of ``P (N, k, 3)``."""
+    k = P.shape[1]
+    cx = cy = cz = 0.0
+    for j in range(k):
+        cx += P[e, j, 0]
+        cy += P[e, j, 1]
+        cz += P[e, j, 2]
+    length = 0.0
+    for i in range(edges.shape[0]):
+        p = (P[e, edges[i, 0], 0], P[e, edges[i, 0], 1], P[e, edges[i, 0], 2])
+        q = (P[e, edges[i, 1], 0], P[e, edges[i, 1], 1], P[e, edges[i, 1], 2])
+        length += norm(sub(p, q))
+    return (cx / k, cy / k, cz / k), length / edges.shape[0]
+
+
+@njit(**JIT)
+def normalize_element(X, e, edges, new):
+    """Move ``new (k, 3)`` to ``X[e]``'s vertex centroid and scale it to ``X[e]``'s mean edge."""
+    c_old, l_old = _centroid_and_mean_edge(X, e, edges)
+    c_new, l_new = _centroid_and_mean_edge(new.reshape((1, *new.shape)), 0, edges)
+    s = l_old / l_new if l_new > 0.0 else 1.0
+    for j in range(new.shape[0]):
+        for d in range(3):
+            new[j, d] = c_old[d] + s * (new[j, d] - c_new[d])
+
+
+@njit(**PJIT)
+def smooth_step(
+    X,
+    active,
+    kind,
+    ntab,
+    faces,
+    sizes,
+    flags,
+    virt,
+    vsize,
+    tets,
+    images,
+    sigma,
+    unit,
+    normalize,
+    edges,
+    relaxation,
+    target_ratio,
+    tol,
+    regmax,
+    done,
+):
+    """One iteration on the elements ``X[active]``, in place.
+
+    Writes the largest regularity measure of each updated element to
+    ``regmax[i]`` and ``done[i] = regmax[i] < tol and volume > 0`` (the
+    termination test of ``smooth``), for ``i`` indexing ``active``.
+    """
+    k = X.shape[1]
+    for chunk in prange(n_chunks(active.shape[0])):
+        start, stop = chunk_range(chunk, active.shape[0])
+        new = np.empty((k, 3), dtype=X.dtype)
+        vbuf = np.empty((vsize.shape[0], 3), dtype=X.dtype)
+        for i in range(start, stop):
+            e = active[i]
+            if kind == BDAME:
+                getme_element(X, e, virt, vsize, tets, images, sigma, vbuf, new)
+            else:
+                paper_element(X, e, ntab, faces, sizes, flags, sigma, unit, new)
+            if normalize:
+                normalize_element(X, e, edges, new)
+            for j in range(k):
+                for d in range(3):
+                    X[e, j, d] = (1.0 - relaxation) * X[e, j, d] + relaxation * new[j, d]
+            r = element_regularity(X, e, target_ratio)
+            m = max(max(max(r[0], r[1]), max(r[2], r[3])), max(r[4], r[5]))
+            if math.isnan(m):
+                m = math.inf
+            regmax[i] = m
+            done[i] = m < tol and pyramid_volume6(X, e) > 0.0

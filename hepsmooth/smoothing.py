@@ -1,0 +1,229 @@
+"""``hepsmooth.smooth``: iterate an element transformation until every element is regular.
+
+SPEC §3. Each element is iterated independently; an element stops (is frozen,
+bit for bit) as soon as all its regularity measures (SPEC §2.4) are below
+``tol`` and it is positively oriented.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import _validate as v
+from .elements import (
+    ORIENTATIONS,
+    diagonal_ratio,
+    face_table,
+    normal_table,
+    pyramid_decomposition,
+    pyramid_edges,
+)
+from .quality import _reduce, _regularity_array
+from .transforms import METHODS, PAPER_METHODS, SCALINGS
+
+#: Defaults chosen from the regularization study (docs/regularization.md).
+DEFAULT_SIGMA = {"bdame": 0.5}
+PAPER_SIGMA = 0.1
+DEFAULT_TOL = 1e-6
+DEFAULT_MAX_ITER = 1000
+
+
+@dataclass
+class History:
+    """Batch statistics per iteration; index 0 is the input, index i after step i.
+
+    ``energy_change`` is the paper's "changing cost function" (§6),
+    ``|f(H_k) - f(H_{k+1})|``, averaged over the batch (0 at index 0).
+    """
+
+    mean_ratio_mean: list[float] = field(default_factory=list)
+    mean_ratio_min: list[float] = field(default_factory=list)
+    energy_mean: list[float] = field(default_factory=list)
+    energy_change: list[float] = field(default_factory=list)
+    regularity_max: list[float] = field(default_factory=list)
+    active: list[int] = field(default_factory=list)
+
+    def as_arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(val) for k, val in self.__dict__.items()}
+
+
+@dataclass
+class SmoothInfo:
+    """What ``smooth(..., return_info=True)`` reports, one entry per element.
+
+    ``converged``: regular (all measures < ``tol``) and positively oriented at
+    the end; an inverted or tangled element is never counted as converged.
+    ``valid_input`` / ``valid``: every BDAMe tet positive before / after.
+    """
+
+    iterations: np.ndarray
+    converged: np.ndarray
+    regularity_max: np.ndarray
+    valid_input: np.ndarray
+    valid: np.ndarray
+    history: History
+    method: str
+    sigma: float
+    tol: float
+    max_iter: int
+
+    def summary(self) -> str:
+        n = self.iterations.size
+        it = self.iterations[self.converged]
+        med = int(np.median(it)) if it.size else 0
+        return (
+            f"{int(self.converged.sum())}/{n} elements regular (tol {self.tol:g}) "
+            f"with {self.method!r}, sigma {self.sigma:g}; median {med} iterations; "
+            f"{int((~self.valid_input).sum())} invalid on input, {int((~self.valid).sum())} "
+            "invalid on output"
+        )
+
+
+def _record(history: History, q: np.ndarray, f: np.ndarray, df: float, reg, active: int):
+    history.mean_ratio_mean.append(float(q.mean()) if q.size else float("nan"))
+    history.mean_ratio_min.append(float(q.min()) if q.size else float("nan"))
+    history.energy_mean.append(float(f.mean()) if f.size else float("nan"))
+    history.energy_change.append(df)
+    history.regularity_max.append(float(reg.max()) if reg.size else 0.0)
+    history.active.append(active)
+
+
+def _stats(X: np.ndarray, center_mode: int, centers: np.ndarray):
+    return _reduce(X, center_mode, centers, "MEAN_RATIO"), _reduce(
+        X, center_mode, centers, "ENERGY"
+    )
+
+
+def smooth(
+    H: Any,
+    method: str = "bdame",
+    sigma: float | None = None,
+    max_iter: int = DEFAULT_MAX_ITER,
+    tol: float = DEFAULT_TOL,
+    normalize: bool = True,
+    relaxation: float = 1.0,
+    orientation: str = "consistent",
+    scaling: str = "sqrt",
+    return_info: bool = False,
+    out: np.ndarray | None = None,
+):
+    """Regularize every element by iterating a transformation (SPEC §3).
+
+    Parameters
+    ----------
+    H : array ``(N, n+1, 3)`` or ``(n+1, 3)``, float32 or float64
+        n-gonal pyramids (n = 6: heptahedra). Not modified (unless ``out is H``).
+    method : ``"bdame"`` (default; decomposition GETMe, the one that
+        regularizes, SPEC §1.4) or one of the paper's five (see ``transform``).
+    sigma : float, optional
+        Scaling factor σ. Default 0.5 for ``"bdame"`` (fastest reliable value in
+        the regularization study), the paper's 0.1 otherwise.
+    max_iter : int
+        Most steps any element takes.
+    tol : float
+        An element is done once all six regularity measures (relative,
+        dimensionless) are below ``tol`` and it is positively oriented; it is
+        then left untouched. Default 1e-6.
+    normalize : bool
+        After each step restore the element's previous vertex centroid and mean
+        edge length (GETMe practice). ``False`` reproduces raw paper iterations
+        (elements then shrink or grow).
+    relaxation : float in (0, 1]
+        ``H <- (1 - ρ) H + ρ T(H)``.
+    orientation, scaling : passed to the paper's transformations (ignored by ``"bdame"``).
+    return_info : bool
+        Also return a :class:`SmoothInfo` (iteration counts, convergence, and a
+        per-iteration :class:`History`; computing the history costs about as
+        much as the smoothing itself).
+    out : array, optional
+        Where to write the result (same shape and dtype); may be ``H``.
+
+    Returns
+    -------
+    array like ``H`` (and a :class:`SmoothInfo` if ``return_info``).
+    """
+    method = v.as_choice(method, "method", METHODS)
+    X, single = v.as_elements(H)
+    sigma = v.as_nonnegative(
+        DEFAULT_SIGMA.get(method, PAPER_SIGMA) if sigma is None else sigma, "sigma"
+    )
+    tol = v.as_nonnegative(tol, "tol")
+    max_iter = v.as_count(max_iter, "max_iter")
+    relaxation = v.as_fraction(relaxation, "relaxation")
+    orientation = v.as_choice(orientation, "orientation", ORIENTATIONS)
+    scaling = v.as_choice(scaling, "scaling", SCALINGS)
+    user_shape = X.shape[1:] if single else X.shape
+    res = v.as_out(out, user_shape, X.dtype).reshape(X.shape)
+    if res is not X and not np.shares_memory(res, X):
+        np.copyto(res, X)
+    elif res is not X:
+        res[...] = X.copy()
+    info = _iterate(
+        res, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, return_info
+    )
+    result = res[0] if single else res
+    return (result, info) if return_info else result
+
+
+def _kernel_tables(n: int, method: str, orientation: str) -> tuple:
+    """The table arguments of ``kernels.smoothing.smooth_step`` for ``method``."""
+    d = pyramid_decomposition(n)
+    faces, sizes = face_table(n)
+    paper = method != "bdame"
+    flags = np.array(PAPER_METHODS[method][1] if paper else (False,) * 4, dtype=np.bool_)
+    ntab = normal_table(n, orientation if paper else "consistent")
+    return ntab, faces, sizes, flags, d.virtual, d.virtual_sizes, d.tets, d.images
+
+
+def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, want):
+    """The smoothing loop, in place on the validated ``(N, n+1, 3)`` batch ``X``."""
+    from .kernels import smoothing as ks
+
+    n_el, n = X.shape[0], X.shape[1] - 1
+    tables = _kernel_tables(n, method, orientation)
+    no_centers = np.zeros((0, 3), dtype=X.dtype)
+    regmax = _regularity_array(X).max(axis=1)
+    valid_input = _reduce(X, 0, no_centers, "MIN_VOLUME6") > 0.0
+    positive = _reduce(X, 0, no_centers, "VOLUME") > 0.0
+    active = np.flatnonzero(~((regmax < tol) & positive))
+    iterations = np.zeros(n_el, dtype=np.int64)
+    history = History()
+    if want:
+        q, f = _stats(X, 0, no_centers)
+        _record(history, q, f, 0.0, regmax, active.size)
+    step_reg = np.empty(n_el)
+    step_done = np.empty(n_el, dtype=np.bool_)
+    kind = ks.BDAME if method == "bdame" else ks.PAPER
+    for it in range(1, max_iter + 1):
+        if active.size == 0:
+            break
+        m = active.size
+        ks.smooth_step(
+            X, active, kind, *tables, X.dtype.type(sigma), scaling == "unit", normalize,
+            pyramid_edges(n), relaxation, diagonal_ratio(n), tol, step_reg[:m], step_done[:m],
+        )  # fmt: skip
+        iterations[active] = it
+        regmax[active] = step_reg[:m]
+        if want:
+            q_new, f_new = _stats(X[active], 0, no_centers)
+            df = float(np.abs(f_new - f[active]).sum() / n_el)
+            q[active], f[active] = q_new, f_new
+        active = active[~step_done[:m]]
+        if want:
+            _record(history, q, f, df, regmax, active.size)
+    positive = _reduce(X, 0, no_centers, "VOLUME") > 0.0
+    return SmoothInfo(
+        iterations=iterations,
+        converged=(regmax < tol) & positive,
+        regularity_max=regmax,
+        valid_input=valid_input,
+        valid=_reduce(X, 0, no_centers, "MIN_VOLUME6") > 0.0,
+        history=history,
+        method=method,
+        sigma=sigma,
+        tol=tol,
+        max_iter=max_iter,
+    )
