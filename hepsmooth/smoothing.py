@@ -164,7 +164,7 @@ def smooth(
     info = _iterate(
         res, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, return_info
     )
-    result = res[0] if single else res
+    result = out if out is not None else (res[0] if single else res)
     return (result, info) if return_info else result
 
 

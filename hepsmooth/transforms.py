@@ -124,7 +124,7 @@ def transform(
         apply_bdame(X, sigma, res)
     else:
         apply_paper(X, method, sigma, orientation, scaling, res)
-    return _result(res, single)
+    return out if out is not None else _result(res, single)
 
 
 def apply_bdame(X: np.ndarray, sigma: float, out: np.ndarray) -> None:
