@@ -122,9 +122,10 @@ def bdame_tets(n: int) -> np.ndarray:
 class Decomposition(NamedTuple):
     """A cell split into tetrahedra over its real and virtual nodes.
 
-    Virtual node ``v`` (index ``k + v`` for a cell of ``k`` nodes) is the vertex
-    centroid of the real nodes ``virtual[v, :virtual_sizes[v]]``. ``tets`` index
-    real and virtual nodes; ``images[j]`` counts the tets real node ``j`` is in.
+    The virtual node (index ``k`` for a cell of ``k`` nodes) is the vertex
+    centroid of the real nodes ``virtual[0, :virtual_sizes[0]]`` (none when
+    ``virtual_sizes[0] == 0``). ``tets`` index real and virtual nodes;
+    ``images[j]`` counts the tets real node ``j`` is in.
     """
 
     virtual: np.ndarray
@@ -134,7 +135,12 @@ class Decomposition(NamedTuple):
 
 
 def make_decomposition(k: int, virtual: list[list[int]], tets: np.ndarray) -> Decomposition:
-    """Pack a decomposition of a ``k``-node cell into padded integer tables."""
+    """Pack a decomposition of a ``k``-node cell into padded integer tables.
+
+    The kernels support at most one virtual node (see ``kernels.decomposition``).
+    """
+    if len(virtual) > 1:
+        raise ValueError("the decomposition kernels support at most one virtual node")
     rows = max(len(virtual), 1)
     width = max((len(f) for f in virtual), default=1)
     vt = np.full((rows, width), -1, dtype=np.int64)

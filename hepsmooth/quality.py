@@ -55,7 +55,7 @@ def _reduce(X: np.ndarray, mode: int, centers: np.ndarray, measure: str) -> np.n
 
     d = pyramid_decomposition(X.shape[1] - 1)
     out = np.empty(X.shape[0], dtype=X.dtype)
-    kq.tet_reduce(X, d.virtual, d.virtual_sizes, d.tets, mode, centers, getattr(kq, measure), out)
+    kq.REDUCERS[measure](X, d.virtual, d.virtual_sizes, d.tets, mode, centers, out)
     return out
 
 

@@ -16,13 +16,10 @@ from . import _validate as v
 from .elements import (
     ORIENTATIONS,
     diagonal_ratio,
-    face_table,
-    normal_table,
-    pyramid_decomposition,
     pyramid_edges,
 )
 from .quality import _reduce, _regularity_array
-from .transforms import METHODS, PAPER_METHODS, SCALINGS
+from .transforms import METHODS, SCALINGS, kernel_tables
 
 #: Defaults chosen from the regularization study (docs/regularization.md).
 DEFAULT_SIGMA = {"bdame": 0.5}
@@ -168,22 +165,12 @@ def smooth(
     return (result, info) if return_info else result
 
 
-def _kernel_tables(n: int, method: str, orientation: str) -> tuple:
-    """The table arguments of ``kernels.smoothing.smooth_step`` for ``method``."""
-    d = pyramid_decomposition(n)
-    faces, sizes = face_table(n)
-    paper = method != "bdame"
-    flags = np.array(PAPER_METHODS[method][1] if paper else (False,) * 4, dtype=np.bool_)
-    ntab = normal_table(n, orientation if paper else "consistent")
-    return ntab, faces, sizes, flags, d.virtual, d.virtual_sizes, d.tets, d.images
-
-
 def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, want):
     """The smoothing loop, in place on the validated ``(N, n+1, 3)`` batch ``X``."""
     from .kernels import smoothing as ks
 
     n_el, n = X.shape[0], X.shape[1] - 1
-    tables = _kernel_tables(n, method, orientation)
+    tables = kernel_tables(method, n, orientation)
     no_centers = np.zeros((0, 3), dtype=X.dtype)
     regmax = _regularity_array(X).max(axis=1)
     valid_input = _reduce(X, 0, no_centers, "MIN_VOLUME6") > 0.0
@@ -196,13 +183,13 @@ def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation
         _record(history, q, f, 0.0, regmax, active.size)
     step_reg = np.empty(n_el)
     step_done = np.empty(n_el, dtype=np.bool_)
-    kind = ks.BDAME if method == "bdame" else ks.PAPER
+    step = ks.STEPS[method]
     for it in range(1, max_iter + 1):
         if active.size == 0:
             break
         m = active.size
-        ks.smooth_step(
-            X, active, kind, *tables, X.dtype.type(sigma), scaling == "unit", normalize,
+        step(
+            X, active, tables, X.dtype.type(sigma), scaling == "unit", normalize,
             pyramid_edges(n), relaxation, diagonal_ratio(n), tol, step_reg[:m], step_done[:m],
         )  # fmt: skip
         iterations[active] = it

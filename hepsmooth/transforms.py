@@ -14,14 +14,15 @@ import numpy as np
 from . import _validate as v
 from .elements import ORIENTATIONS, face_table, normal_table, pyramid_decomposition
 
-#: Paper equation number of each method, and its node rule (SPEC §1.3):
-#: ``(base_from_centroid, base_add_normal, apex_from_centroid, apex_add_normal)``.
-PAPER_METHODS: dict[str, tuple[int, tuple[bool, bool, bool, bool]]] = {
-    "getme": (1, (False, True, False, True)),
-    "apex": (2, (False, False, False, True)),
-    "centroid": (3, (True, True, True, True)),
-    "apex-centroid": (4, (True, False, True, True)),
-    "apex-centroid-fixed-base": (5, (False, False, True, True)),
+#: The paper's five transformations and their equation numbers (SPEC §1.3). Their
+#: node rules (start at the node or its face centroid; add σ ν or not) are in
+#: ``kernels.transforms.RULES``.
+PAPER_METHODS: dict[str, int] = {
+    "getme": 1,
+    "apex": 2,
+    "centroid": 3,
+    "apex-centroid": 4,
+    "apex-centroid-fixed-base": 5,
 }
 METHODS = ("bdame", *PAPER_METHODS)
 SCALINGS = ("sqrt", "unit")
@@ -120,37 +121,26 @@ def transform(
     orientation = v.as_choice(orientation, "orientation", ORIENTATIONS)
     scaling = v.as_choice(scaling, "scaling", SCALINGS)
     res = _output(out, X, single)
-    if method == "bdame":
-        apply_bdame(X, sigma, res)
-    else:
-        apply_paper(X, method, sigma, orientation, scaling, res)
+    apply_transform(X, method, sigma, orientation, scaling, res)
     return out if out is not None else _result(res, single)
 
 
-def apply_bdame(X: np.ndarray, sigma: float, out: np.ndarray) -> None:
-    """Kernel call of the decomposition GETMe (SPEC §1.4) for a validated batch."""
-    from .kernels import transforms as kt
+def kernel_tables(method: str, n: int, orientation: str = "consistent") -> tuple:
+    """The table arguments of ``method``'s element rule (``kernels.transforms.RULES``)."""
+    if method == "bdame":  # orientation does not apply
+        d = pyramid_decomposition(n)
+        return (d.virtual, d.virtual_sizes, d.tets, d.images)
+    faces, sizes = face_table(n)
+    return (normal_table(n, orientation), faces, sizes)
 
-    d = pyramid_decomposition(X.shape[1] - 1)
-    kt.getme_transform(X, d.virtual, d.virtual_sizes, d.tets, d.images, X.dtype.type(sigma), out)
 
-
-def apply_paper(
+def apply_transform(
     X: np.ndarray, method: str, sigma: float, orientation: str, scaling: str, out: np.ndarray
 ) -> None:
-    """Kernel call for a validated ``(N, n+1, 3)`` batch (used by the smoothing driver)."""
-    from .kernels import transforms as kt
+    """Kernel call for a validated ``(N, n+1, 3)`` batch; ``out`` may be ``X``."""
+    from .kernels.transforms import TRANSFORMS
 
-    n = X.shape[1] - 1
-    faces, sizes = face_table(n)
-    flags = np.array(PAPER_METHODS[method][1], dtype=np.bool_)
-    kt.paper_transform(
-        X,
-        normal_table(n, orientation),
-        faces,
-        sizes,
-        flags,
-        X.dtype.type(sigma),
-        scaling == "unit",
-        out,
-    )
+    if np.shares_memory(X, out):
+        X = X.copy()  # kernels read X while writing out
+    tables = kernel_tables(method, X.shape[1] - 1, orientation)
+    TRANSFORMS[method](X, tables, X.dtype.type(sigma), scaling == "unit", out)

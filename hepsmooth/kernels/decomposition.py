@@ -2,8 +2,9 @@
 
 A decomposition (``hepsmooth.elements.Decomposition``) lists virtual nodes as
 centroids of real-node subsets and tets over real + virtual nodes. The same
-helpers serve the n-gonal pyramid family (BDAMe) and, later, every cell type of
-a mixed mesh.
+helpers serve every n-gonal pyramid (BDAMe: one virtual node, the base
+centre). A decomposition has at most one virtual node, computed once per
+element (``centre``) and kept in registers.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .geometry import JIT
+from .geometry import INLINE, JIT
 
 #: Work is split into chunks of this many elements; each chunk (not each
 #: element) allocates its scratch buffers.
@@ -34,42 +35,55 @@ def chunk_range(chunk, n_elements):
     return start, min(start + CHUNK, n_elements)
 
 
-@njit(**JIT)
-def virtual_nodes(X, e, virt, vsize, mode, centers, vbuf):
-    """Fill ``vbuf (V, 3)`` with the virtual nodes of element ``e``."""
-    for v in range(vsize.shape[0]):
-        m = vsize[v]
-        if m == 0:
-            continue
-        if v == 0 and mode == CENTER_GIVEN:
-            for d in range(3):
-                vbuf[0, d] = centers[e, d]
-            continue
-        for d in range(3):
-            s = X[e, virt[v, 0], d]
-            for j in range(1, m):
-                s += X[e, virt[v, j], d]
-            vbuf[v, d] = s / m
+@njit(**INLINE)
+def subset_centroid(X, e, virt, vsize, v):
+    """Vertex centroid of the real nodes ``virt[v, :vsize[v]]`` of element ``e``."""
+    m = vsize[v]
+    sx = X[e, virt[v, 0], 0]
+    sy = X[e, virt[v, 0], 1]
+    sz = X[e, virt[v, 0], 2]
+    for j in range(1, m):
+        sx += X[e, virt[v, j], 0]
+        sy += X[e, virt[v, j], 1]
+        sz += X[e, virt[v, j], 2]
+    return (sx / m, sy / m, sz / m)
 
 
-@njit(**JIT)
-def vertex(X, e, j, vbuf):
-    """Node ``j`` of element ``e``: real if ``j < k``, else virtual node ``j - k``."""
-    k = X.shape[1]
-    if j < k:
+@njit(**INLINE)
+def centre(X, e, virt, vsize, mode, centers):
+    """The virtual node of element ``e`` (the BDAMe base centre), as a tuple.
+
+    ``centers[e]`` when ``mode == CENTER_GIVEN``; otherwise the centroid of its
+    node subset. A cell without virtual nodes gets the first node (unused).
+    """
+    if mode == CENTER_GIVEN:
+        return (centers[e, 0], centers[e, 1], centers[e, 2])
+    if vsize[0] == 0:
+        return (X[e, 0, 0], X[e, 0, 1], X[e, 0, 2])
+    return subset_centroid(X, e, virt, vsize, 0)
+
+
+@njit(**INLINE)
+def vertex(X, e, j, c):
+    """Node ``j`` of element ``e``: real if ``j < k``, else the virtual centre ``c``.
+
+    Only one virtual node, kept in registers: a third branch computing other
+    virtual nodes on the fly made the decomposition GETMe 3x slower, and a
+    scratch array for them made the quality kernels 3x slower (both measured).
+    """
+    if j < X.shape[1]:
         return (X[e, j, 0], X[e, j, 1], X[e, j, 2])
-    v = j - k
-    return (vbuf[v, 0], vbuf[v, 1], vbuf[v, 2])
+    return c
 
 
-@njit(**JIT)
-def tet(X, e, tets, t, vbuf):
-    """Tet ``t`` of element ``e`` as four points."""
+@njit(**INLINE)
+def tet(X, e, tets, t, c):
+    """Tet ``t`` of element ``e`` as four points (``c``: the virtual centre, see ``centre``)."""
     return (
-        vertex(X, e, tets[t, 0], vbuf),
-        vertex(X, e, tets[t, 1], vbuf),
-        vertex(X, e, tets[t, 2], vbuf),
-        vertex(X, e, tets[t, 3], vbuf),
+        vertex(X, e, tets[t, 0], c),
+        vertex(X, e, tets[t, 1], c),
+        vertex(X, e, tets[t, 2], c),
+        vertex(X, e, tets[t, 3], c),
     )
 
 

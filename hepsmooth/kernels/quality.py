@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
-from .decomposition import base_centroid, chunk_range, n_chunks, tet, vertex, virtual_nodes
+from .decomposition import base_centroid, centre, tet, vertex
 from .geometry import (
     JIT,
     cross,
@@ -43,52 +42,57 @@ def _tet_measure(p0, p1, p2, p3, measure):
     return tet_volume6(p0, p1, p2, p3)
 
 
-@njit(**PJIT)
-def tet_reduce(X, virt, vsize, tets, mode, centers, measure, out):
-    """Reduce a per-tet measure over each element's decomposition tets, into ``out (N,)``.
+def make_reducer(measure):
+    """A kernel reducing one per-tet measure over each element's decomposition tets.
 
+    ``kernel(X, virt, vsize, tets, mode, centers, out)`` writes ``out (N,)``.
     ``measure``: ``ENERGY`` or ``MEAN_RATIO`` (mean over the tets: paper
-    Theorem 2.1 and §4.3), ``MIN_VOLUME6`` (smallest 6 × tet volume),
-    ``VOLUME`` (sum of tet volumes).
+    Theorem 2.1 and §4.3), ``MIN_VOLUME6`` (smallest 6 × tet volume), ``VOLUME``
+    (sum of tet volumes). The measure is a compile-time constant: a runtime
+    switch made these kernels 3-5x slower.
     """
-    n_tets = tets.shape[0]
-    for chunk in prange(n_chunks(X.shape[0])):
-        start, stop = chunk_range(chunk, X.shape[0])
-        vbuf = np.empty((vsize.shape[0], 3), dtype=X.dtype)
-        for e in range(start, stop):
-            virtual_nodes(X, e, virt, vsize, mode, centers, vbuf)
-            if measure == MIN_VOLUME6:
-                acc = math.inf
-            else:
-                acc = 0.0
+
+    @njit(**PJIT)
+    def kernel(X, virt, vsize, tets, mode, centers, out):
+        n_tets = tets.shape[0]
+        for e in prange(X.shape[0]):
+            c = centre(X, e, virt, vsize, mode, centers)
+            acc = math.inf if measure == MIN_VOLUME6 else 0.0
             for t in range(n_tets):
-                p0, p1, p2, p3 = tet(X, e, tets, t, vbuf)
+                p0, p1, p2, p3 = tet(X, e, tets, t, c)
                 m = _tet_measure(p0, p1, p2, p3, measure)
-                if measure == MIN_VOLUME6:
-                    acc = min(acc, m)
-                else:
-                    acc += m
+                acc = min(acc, m) if measure == MIN_VOLUME6 else acc + m
             if measure == ENERGY or measure == MEAN_RATIO:
                 acc /= n_tets
             elif measure == VOLUME:
                 acc /= 6.0
             out[e] = acc
 
+    return kernel
+
+
+REDUCERS = {
+    name: make_reducer(code)
+    for name, code in (
+        ("ENERGY", ENERGY),
+        ("MEAN_RATIO", MEAN_RATIO),
+        ("MIN_VOLUME6", MIN_VOLUME6),
+        ("VOLUME", VOLUME),
+    )
+}
+
 
 @njit(**PJIT)
 def decompose(X, virt, vsize, tets, mode, centers, out):
     """Decomposition tets into ``out (N, T, 4, 3)``."""
-    for chunk in prange(n_chunks(X.shape[0])):
-        start, stop = chunk_range(chunk, X.shape[0])
-        vbuf = np.empty((vsize.shape[0], 3), dtype=X.dtype)
-        for e in range(start, stop):
-            virtual_nodes(X, e, virt, vsize, mode, centers, vbuf)
-            for t in range(tets.shape[0]):
-                for j in range(4):
-                    p = vertex(X, e, tets[t, j], vbuf)
-                    out[e, t, j, 0] = p[0]
-                    out[e, t, j, 1] = p[1]
-                    out[e, t, j, 2] = p[2]
+    for e in prange(X.shape[0]):
+        c = centre(X, e, virt, vsize, mode, centers)
+        for t in range(tets.shape[0]):
+            for j in range(4):
+                p = vertex(X, e, tets[t, j], c)
+                out[e, t, j, 0] = p[0]
+                out[e, t, j, 1] = p[1]
+                out[e, t, j, 2] = p[2]
 
 
 @njit(**PJIT)

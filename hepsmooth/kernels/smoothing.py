@@ -15,12 +15,9 @@ from numba import njit, prange
 from .decomposition import chunk_range, n_chunks
 from .geometry import JIT, norm, sub
 from .quality import element_regularity, pyramid_volume6
-from .transforms import getme_element, paper_element
+from .transforms import RULES
 
 PJIT = dict(JIT, parallel=True)
-
-BDAME = 0
-PAPER = 1
 
 
 @njit(**JIT)
@@ -42,63 +39,51 @@ def _centroid_and_mean_edge(P, e, edges):
 
 @njit(**JIT)
 def normalize_element(X, e, edges, new):
-    """Move ``new (k, 3)`` to ``X[e]``'s vertex centroid and scale it to ``X[e]``'s mean edge."""
+    """Move ``new (1, k, 3)`` to the vertex centroid of ``X[e]`` and scale it to its mean edge."""
     c_old, l_old = _centroid_and_mean_edge(X, e, edges)
-    c_new, l_new = _centroid_and_mean_edge(new.reshape((1, *new.shape)), 0, edges)
+    c_new, l_new = _centroid_and_mean_edge(new, 0, edges)
     s = l_old / l_new if l_new > 0.0 else 1.0
-    for j in range(new.shape[0]):
+    for j in range(new.shape[1]):
         for d in range(3):
-            new[j, d] = c_old[d] + s * (new[j, d] - c_new[d])
+            new[0, j, d] = c_old[d] + s * (new[0, j, d] - c_new[d])
 
 
-@njit(**PJIT)
-def smooth_step(
-    X,
-    active,
-    kind,
-    ntab,
-    faces,
-    sizes,
-    flags,
-    virt,
-    vsize,
-    tets,
-    images,
-    sigma,
-    unit,
-    normalize,
-    edges,
-    relaxation,
-    target_ratio,
-    tol,
-    regmax,
-    done,
-):
-    """One iteration on the elements ``X[active]``, in place.
+def make_smooth_step(rule):
+    """The fused smoothing iteration for one element ``rule`` (see ``transforms.RULES``).
 
-    Writes the largest regularity measure of each updated element to
-    ``regmax[i]`` and ``done[i] = regmax[i] < tol and volume > 0`` (the
-    termination test of ``smooth``), for ``i`` indexing ``active``.
+    ``step(X, active, tables, sigma, unit, normalize, edges, relaxation,
+    target_ratio, tol, regmax, done)`` updates the elements ``X[active]`` in place
+    and writes, for ``i`` indexing ``active``, the largest regularity measure of
+    the updated element to ``regmax[i]`` and ``done[i] = regmax[i] < tol and
+    volume > 0`` (the termination test of ``smooth``).
     """
-    k = X.shape[1]
-    for chunk in prange(n_chunks(active.shape[0])):
-        start, stop = chunk_range(chunk, active.shape[0])
-        new = np.empty((k, 3), dtype=X.dtype)
-        vbuf = np.empty((vsize.shape[0], 3), dtype=X.dtype)
-        for i in range(start, stop):
-            e = active[i]
-            if kind == BDAME:
-                getme_element(X, e, virt, vsize, tets, images, sigma, vbuf, new)
-            else:
-                paper_element(X, e, ntab, faces, sizes, flags, sigma, unit, new)
-            if normalize:
-                normalize_element(X, e, edges, new)
-            for j in range(k):
-                for d in range(3):
-                    X[e, j, d] = (1.0 - relaxation) * X[e, j, d] + relaxation * new[j, d]
-            r = element_regularity(X, e, target_ratio)
-            m = max(max(max(r[0], r[1]), max(r[2], r[3])), max(r[4], r[5]))
-            if math.isnan(m):
-                m = math.inf
-            regmax[i] = m
-            done[i] = m < tol and pyramid_volume6(X, e) > 0.0
+
+    @njit(**PJIT)
+    def step(
+        X, active, tables, sigma, unit, normalize, edges, relaxation,
+        target_ratio, tol, regmax, done,
+    ):  # fmt: skip
+        k = X.shape[1]
+        for chunk in prange(n_chunks(active.shape[0])):
+            start, stop = chunk_range(chunk, active.shape[0])
+            new = np.empty((1, k, 3), dtype=X.dtype)  # per chunk, not per element
+            for i in range(start, stop):
+                e = active[i]
+                rule(X, e, tables, sigma, unit, new, 0)
+                if normalize:
+                    normalize_element(X, e, edges, new)
+                for j in range(k):
+                    for d in range(3):
+                        X[e, j, d] = (1.0 - relaxation) * X[e, j, d] + relaxation * new[0, j, d]
+                r = element_regularity(X, e, target_ratio)
+                m = max(max(max(r[0], r[1]), max(r[2], r[3])), max(r[4], r[5]))
+                if math.isnan(m):
+                    m = math.inf
+                regmax[i] = m
+                done[i] = m < tol and pyramid_volume6(X, e) > 0.0
+
+    return step
+
+
+#: Smoothing iterations by method name (compiled on first use, then cached).
+STEPS = {name: make_smooth_step(rule) for name, rule in RULES.items()}

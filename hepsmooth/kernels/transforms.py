@@ -13,10 +13,9 @@ and by the smoothing loop (``kernels.smoothing``):
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit, prange
 
-from .decomposition import CENTER_CENTROID, chunk_range, n_chunks, tet, virtual_nodes
+from .decomposition import CENTER_CENTROID, centre, tet
 from .geometry import JIT, cross, point, scaled_normal, sub
 
 PJIT = dict(JIT, parallel=True)
@@ -67,93 +66,102 @@ def face_centroids(X, faces, sizes, out):
             out[e, k, 2] = ck[2]
 
 
-@njit(**JIT)
-def paper_element(X, e, ntab, faces, sizes, flags, sigma, unit, new):
-    """The paper's transformation of element ``e`` into ``new (n+1, 3)``.
+def make_paper_rule(base_from_centroid, base_add_normal, apex_from_centroid, apex_add_normal):
+    """The element rule of one of the paper's methods, its flags compiled in as constants.
 
-    ``flags = (base_from_centroid, base_add_normal, apex_from_centroid, apex_add_normal)``.
     New node ``k``: ``origin_k + σ ν_k`` where ``origin_k`` is ``x_k`` or the
-    centroid ``c_k`` of face k, ``ν_k = n_k / sqrt|n_k|`` (or ``/|n_k|`` if ``unit``).
+    centroid ``c_k`` of face k, and ``σ ν_k`` (``ν_k = n_k / sqrt|n_k|``, or
+    ``/|n_k|`` if ``unit``) is added or not; base nodes and apex have their own
+    flags (SPEC §1.3). Constant flags let LLVM drop the unused branches: with
+    runtime flags the kernel ran 2x slower.
     """
-    m = X.shape[1]
-    for k in range(m):
-        f = 0 if k < m - 1 else 2
-        if flags[f]:
-            o = face_centroid(X, e, faces, sizes, k)
-        else:
-            o = point(X, e, k)
-        if flags[f + 1]:
-            nu = scaled_normal(face_normal(X, e, ntab, k), unit)
-            o = (o[0] + sigma * nu[0], o[1] + sigma * nu[1], o[2] + sigma * nu[2])
-        new[k, 0] = o[0]
-        new[k, 1] = o[1]
-        new[k, 2] = o[2]
+
+    @njit(**JIT)
+    def rule(X, e, tables, sigma, unit, out, eo):
+        ntab, faces, sizes = tables
+        m = X.shape[1]
+        for k in range(m):
+            if k < m - 1:
+                from_centroid, add_normal = base_from_centroid, base_add_normal
+            else:
+                from_centroid, add_normal = apex_from_centroid, apex_add_normal
+            if from_centroid:
+                o = face_centroid(X, e, faces, sizes, k)
+            else:
+                o = point(X, e, k)
+            if add_normal:
+                nu = scaled_normal(face_normal(X, e, ntab, k), unit)
+                o = (o[0] + sigma * nu[0], o[1] + sigma * nu[1], o[2] + sigma * nu[2])
+            out[eo, k, 0] = o[0]
+            out[eo, k, 1] = o[1]
+            out[eo, k, 2] = o[2]
+
+    return rule
 
 
 @njit(**JIT)
-def _add(buf, j, v):
-    buf[j, 0] += v[0]
-    buf[j, 1] += v[1]
-    buf[j, 2] += v[2]
+def _add(out, eo, j, v):
+    out[eo, j, 0] += v[0]
+    out[eo, j, 1] += v[1]
+    out[eo, j, 2] += v[2]
 
 
 @njit(**JIT)
-def getme_element(X, e, virt, vsize, tets, images, sigma, vbuf, new):
-    """Decomposition GETMe of element ``e`` into ``new (k, 3)`` (SPEC §1.4).
+def getme_rule(X, e, tables, sigma, unit, out, eo):
+    """Decomposition GETMe of element ``e`` into ``out[eo] (k, 3)`` (SPEC §1.4).
 
     Tet ``(p0, p1, p2, p3)`` moves each vertex by ``σ ν`` of the inward normal of
-    its opposite face (classic tetrahedral GETMe, ``ν = n / sqrt|n|``); a real
-    node's new position is the mean of its images, virtual nodes are dropped.
+    its opposite face (classic tetrahedral GETMe, ``ν = n / sqrt|n|``; ``unit``
+    is ignored); a real node's new position is the mean of its images, virtual
+    nodes are dropped.
     """
+    virt, vsize, tets, images = tables
     k = X.shape[1]
-    virtual_nodes(X, e, virt, vsize, CENTER_CENTROID, vbuf, vbuf)  # centers unused
+    c = centre(X, e, virt, vsize, CENTER_CENTROID, X[e])  # centers unused
     for j in range(k):
-        new[j, 0] = 0.0
-        new[j, 1] = 0.0
-        new[j, 2] = 0.0
+        out[eo, j, 0] = 0.0
+        out[eo, j, 1] = 0.0
+        out[eo, j, 2] = 0.0
     for t in range(tets.shape[0]):
-        p0, p1, p2, p3 = tet(X, e, tets, t, vbuf)
+        p0, p1, p2, p3 = tet(X, e, tets, t, c)
         # Inward normals of the faces opposite p0..p3 of a positively oriented tet.
         if tets[t, 0] < k:
-            _add(new, tets[t, 0], scaled_normal(cross(sub(p3, p1), sub(p2, p1)), False))
+            _add(out, eo, tets[t, 0], scaled_normal(cross(sub(p3, p1), sub(p2, p1)), False))
         if tets[t, 1] < k:
-            _add(new, tets[t, 1], scaled_normal(cross(sub(p2, p0), sub(p3, p0)), False))
+            _add(out, eo, tets[t, 1], scaled_normal(cross(sub(p2, p0), sub(p3, p0)), False))
         if tets[t, 2] < k:
-            _add(new, tets[t, 2], scaled_normal(cross(sub(p3, p0), sub(p1, p0)), False))
+            _add(out, eo, tets[t, 2], scaled_normal(cross(sub(p3, p0), sub(p1, p0)), False))
         if tets[t, 3] < k:
-            _add(new, tets[t, 3], scaled_normal(cross(sub(p1, p0), sub(p2, p0)), False))
+            _add(out, eo, tets[t, 3], scaled_normal(cross(sub(p1, p0), sub(p2, p0)), False))
     for j in range(k):
         s = sigma / images[j]
         for d in range(3):
-            new[j, d] = X[e, j, d] + s * new[j, d]
+            out[eo, j, d] = X[e, j, d] + s * out[eo, j, d]
 
 
-@njit(**JIT)
-def _store(new, out, e):
-    for j in range(new.shape[0]):
-        out[e, j, 0] = new[j, 0]
-        out[e, j, 1] = new[j, 1]
-        out[e, j, 2] = new[j, 2]
+def make_transform_kernel(rule):
+    """A batch kernel applying ``rule`` to every element: ``kernel(X, tables, sigma, unit, out)``.
+
+    ``out`` must not overlap ``X`` (the API copies the input for in-place calls).
+    """
+
+    @njit(**PJIT)
+    def kernel(X, tables, sigma, unit, out):
+        for e in prange(X.shape[0]):
+            rule(X, e, tables, sigma, unit, out, e)
+
+    return kernel
 
 
-@njit(**PJIT)
-def paper_transform(X, ntab, faces, sizes, flags, sigma, unit, out):
-    """The paper's transformation of every element into ``out (N, n+1, 3)`` (may alias ``X``)."""
-    for chunk in prange(n_chunks(X.shape[0])):
-        start, stop = chunk_range(chunk, X.shape[0])
-        new = np.empty((X.shape[1], 3), dtype=out.dtype)  # per chunk; lets out alias X
-        for e in range(start, stop):
-            paper_element(X, e, ntab, faces, sizes, flags, sigma, unit, new)
-            _store(new, out, e)
+#: Element rules by method name (SPEC §1.3 flags for the paper's (1)-(5)).
+RULES = {
+    "getme": make_paper_rule(False, True, False, True),
+    "apex": make_paper_rule(False, False, False, True),
+    "centroid": make_paper_rule(True, True, True, True),
+    "apex-centroid": make_paper_rule(True, False, True, True),
+    "apex-centroid-fixed-base": make_paper_rule(False, False, True, True),
+    "bdame": getme_rule,
+}
 
-
-@njit(**PJIT)
-def getme_transform(X, virt, vsize, tets, images, sigma, out):
-    """Decomposition GETMe of every element into ``out (N, k, 3)`` (may alias ``X``)."""
-    for chunk in prange(n_chunks(X.shape[0])):
-        start, stop = chunk_range(chunk, X.shape[0])
-        new = np.empty((X.shape[1], 3), dtype=out.dtype)
-        vbuf = np.empty((vsize.shape[0], 3), dtype=X.dtype)
-        for e in range(start, stop):
-            getme_element(X, e, virt, vsize, tets, images, sigma, vbuf, new)
-            _store(new, out, e)
+#: Batch transform kernels by method name (compiled on first use, then cached).
+TRANSFORMS = {name: make_transform_kernel(rule) for name, rule in RULES.items()}
