@@ -116,7 +116,7 @@ def transform(
     find such elements.
     """
     method = v.as_choice(method, "method", METHODS)
-    X, single = v.as_elements(H)
+    X, single = v.as_elements(H, finite=False)  # the kernel checks finiteness
     sigma = v.as_nonnegative(sigma, "sigma")
     orientation = v.as_choice(orientation, "orientation", ORIENTATIONS)
     scaling = v.as_choice(scaling, "scaling", SCALINGS)
@@ -137,10 +137,16 @@ def kernel_tables(method: str, n: int, orientation: str = "consistent") -> tuple
 def apply_transform(
     X: np.ndarray, method: str, sigma: float, orientation: str, scaling: str, out: np.ndarray
 ) -> None:
-    """Kernel call for a validated ``(N, n+1, 3)`` batch; ``out`` may be ``X``."""
+    """Kernel call for a validated ``(N, n+1, 3)`` batch; ``out`` may be ``X``.
+
+    Raises ``ValueError`` if ``X`` has non-finite coordinates; ``out`` then holds
+    its previous contents again if it was ``X``, and is undefined otherwise.
+    """
     from .kernels.transforms import TRANSFORMS
 
-    if np.shares_memory(X, out):
-        X = X.copy()  # kernels read X while writing out
+    source = X.copy() if np.shares_memory(X, out) else X  # kernels read X while writing out
     tables = kernel_tables(method, X.shape[1] - 1, orientation)
-    TRANSFORMS[method](X, tables, X.dtype.type(sigma), scaling == "unit", out)
+    if TRANSFORMS[method](source, tables, X.dtype.type(sigma), scaling == "unit", out):
+        if source is not X:
+            np.copyto(out, source)
+        v.check_finite(source, "H")

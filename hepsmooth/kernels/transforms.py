@@ -13,6 +13,8 @@ and by the smoothing loop (``kernels.smoothing``):
 
 from __future__ import annotations
 
+import math
+
 from numba import njit, prange
 
 from .decomposition import CENTER_CENTROID, centre, tet
@@ -143,12 +145,21 @@ def make_transform_kernel(rule):
     """A batch kernel applying ``rule`` to every element: ``kernel(X, tables, sigma, unit, out)``.
 
     ``out`` must not overlap ``X`` (the API copies the input for in-place calls).
+    Returns the number of non-finite input coordinates: checking them here, while
+    they are in cache, is free, where a separate ``np.isfinite`` pass cost a
+    third of the kernel time.
     """
 
     @njit(**PJIT)
     def kernel(X, tables, sigma, unit, out):
+        bad = 0
         for e in prange(X.shape[0]):
             rule(X, e, tables, sigma, unit, out, e)
+            for j in range(X.shape[1]):
+                for d in range(3):
+                    if not math.isfinite(X[e, j, d]):
+                        bad += 1
+        return bad
 
     return kernel
 
