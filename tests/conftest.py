@@ -15,7 +15,7 @@ def perturbed(n_elements: int, noise: float = 0.2, n: int = 6, seed: int = 0) ->
 
 
 def random_convex(n_elements: int, n: int = 6, seed: int = 0) -> np.ndarray:
-    """Random convex elements: a strictly convex planar base (counter-clockwise) with an apex above.
+    """Random convex elements: a strictly convex planar base (counter-clockwise), apex above.
 
     Bases are drawn as sorted random angles with random radii and kept only
     when every turn is to the left, so the pyramid over them is convex.

@@ -19,7 +19,7 @@ def noisy():
 
 
 def test_default_smooth_regularizes_noisy_heptahedra(noisy):
-    H, S, info = noisy
+    _, S, info = noisy
     ok = hs.is_regular(S, tol=info.tol)
     assert ok.mean() >= 0.99
     np.testing.assert_array_equal(ok, info.converged)
@@ -67,7 +67,7 @@ def test_smooth_is_scale_invariant():
 @pytest.mark.parametrize("n", [3, 4, 5, 7])
 def test_smooth_regularizes_pyramids_up_to_seven_base_nodes(n):
     H = perturbed(200, n=n, noise=0.1, seed=n)
-    S, info = hs.smooth(H, return_info=True, max_iter=3000)
+    _, info = hs.smooth(H, return_info=True, max_iter=3000)
     assert info.converged.mean() >= 0.99
 
 
