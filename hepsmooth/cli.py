@@ -2,7 +2,9 @@
 
 Argument parsing only imports the standard library; numpy/numba (and VTK) are
 imported inside the sub-command that needs them, so ``hepsmooth --help`` is
-instant. User errors print one line to stderr and exit with status 2.
+instant. User errors (bad arguments, missing/corrupt/unsupported files,
+invalid meshes) print one line to stderr and exit with status 2; outputs are
+written atomically, so a failed command never leaves a partial file.
 """
 
 from __future__ import annotations
@@ -13,50 +15,190 @@ from collections.abc import Sequence
 
 EXIT_USER_ERROR = 2
 
-METHODS = ("bdame", "getme", "apex", "centroid", "apex-centroid", "apex-centroid-fixed-base")
-
-
-def _cmd_examples(args: argparse.Namespace) -> int:
-    """Transform the paper's example heptahedra and print energy/quality before and after."""
-    import json
-
-    import numpy as np
-
-    import hepsmooth as hs
-
-    try:
-        with open(args.file, encoding="utf-8") as fh:
-            data = json.load(fh)
-        examples = {k: np.asarray(v, dtype=np.float64) for k, v in data["heptahedra"].items()}
-    except FileNotFoundError:
-        raise UserError(f"{args.file}: no such file") from None
-    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
-        raise UserError(f"{args.file}: not a paper examples file ({exc})") from None
-    names = list(examples)
-    H = np.stack([examples[k] for k in names])
-    T = hs.transform(H, args.method, sigma=args.sigma, orientation=args.orientation)
-    S, info = hs.smooth(H, return_info=True)
-    cols = [
-        ("energy", hs.energy(H)),
-        ("q", hs.mean_ratio(H)),
-        (f"energy {args.method}", hs.energy(T)),
-        (f"q {args.method}", hs.mean_ratio(T)),
-        ("energy smooth", hs.energy(S)),
-        ("q smooth", hs.mean_ratio(S)),
-    ]
-    print(f"{'element':<8}" + "".join(f"{c:>22}" for c, _ in cols) + f"{'iterations':>12}")
-    for i, name in enumerate(names):
-        vals = "".join(f"{col[i]:>22.4f}" for _, col in cols)
-        print(f"{name:<8}{vals}{info.iterations[i]:>12d}")
-    print(
-        f"one step of {args.method!r} (sigma {args.sigma}, {args.orientation} orientation); "
-        f"'smooth' = hepsmooth.smooth(H): {info.summary()}"
-    )
-    return 0
+ELEMENT_METHODS = (
+    "bdame",
+    "getme",
+    "apex",
+    "centroid",
+    "apex-centroid",
+    "apex-centroid-fixed-base",
+)
+MESH_METHODS = ("getme", "getme-simultaneous", "getme-sequential", "laplace")
 
 
 class UserError(Exception):
     """An error in the user's input: printed as one line, exit status 2."""
+
+
+def _read_mesh(path: str):
+    from .io import read
+    from .mesh import Mesh
+
+    obj = read(path)
+    if not isinstance(obj, Mesh):
+        raise UserError(f"{path}: holds an element batch, not a mesh (use 'hepsmooth transform')")
+    return obj
+
+
+def _check_distinct(src: str, dst: str) -> None:
+    import os
+
+    if os.path.exists(dst) and os.path.samefile(src, dst):
+        raise UserError(f"output {dst} is the input file; choose another output path")
+
+
+# --- sub-commands -----------------------------------------------------------------
+
+
+def _cmd_examples(args: argparse.Namespace) -> int:
+    """Transform the paper's example heptahedra and print energy/quality before and after."""
+    from . import report
+
+    print(report.paper_examples_table(args.file, args.method, args.sigma, args.orientation))
+    return 0
+
+
+def _cmd_smooth(args: argparse.Namespace) -> int:
+    """Smooth a volume mesh with GETMe (or the smart Laplacian) and print a quality table."""
+    from . import report
+    from .io import write
+    from .meshsmooth import smooth_mesh
+
+    _check_distinct(args.input, args.output)
+    mesh = _read_mesh(args.input)
+    progress = None if args.quiet else report.Progress(args.method)
+    smoothed, rep = smooth_mesh(
+        mesh,
+        method=args.method,
+        sigma=args.sigma,
+        relaxation=args.relaxation,
+        max_iter=args.max_iter,
+        tol=args.tol,
+        fix_boundary=args.fix_boundary,
+        progress=progress,
+    )
+    if progress is not None:
+        progress.close()
+    write(args.output, smoothed)
+    print(rep.table())
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _cmd_quality(args: argparse.Namespace) -> int:
+    """Per cell type: count, invalid cells, normalized quality and energy, histogram."""
+    from . import report
+
+    print(report.quality_report(_read_mesh(args.file), bins=args.bins))
+    return 0
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    """Points, cell blocks and data arrays of a mesh (or the shape of a batch)."""
+    from . import report
+    from .io import read
+
+    print(report.info(read(args.file), args.file))
+    return 0
+
+
+def _cmd_transform(args: argparse.Namespace) -> int:
+    """Apply an element transformation to a batch ``(N, n+1, 3)`` in .npy/.npz."""
+    import numpy as np
+
+    import hepsmooth as hs
+
+    from .io import read, write
+
+    _check_distinct(args.input, args.output)
+    H = read(args.input)
+    if not isinstance(H, np.ndarray):
+        raise UserError(
+            f"{args.input}: holds a mesh, not an element batch (use 'hepsmooth smooth')"
+        )
+    before = (hs.mean_ratio(H), hs.energy(H))
+    T = H
+    for _ in range(args.iterations):
+        T = hs.transform(T, args.method, sigma=args.sigma, orientation=args.orientation)
+    write(args.output, T)
+    after = (hs.mean_ratio(T), hs.energy(T))
+    print(f"{len(H)} elements, {args.iterations} step(s) of {args.method!r}, sigma {args.sigma}")
+    for name, b, a in (("mean ratio", before[0], after[0]), ("energy", before[1], after[1])):
+        print(f"  {name:<11} mean {b.mean():.4f} -> {a.mean():.4f}", end="")
+        print(f"   min {b.min():.4f} -> {a.min():.4f}")
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _cmd_surface(args: argparse.Namespace) -> int:
+    """Export the triangulated boundary surface of a mesh with trimesh."""
+    from .surface import conformity, export_surface
+
+    mesh = _read_mesh(args.file)
+    export_surface(mesh, args.output)
+    c = conformity(mesh)
+    print(
+        f"wrote {args.output}: watertight {c.watertight}, enclosed volume {c.surface_volume:.6g} "
+        f"vs cell volumes {c.cell_volume:.6g} (relative difference {c.relative_difference:.1e})"
+    )
+    return 0
+
+
+def _cmd_generate(args: argparse.Namespace) -> int:
+    """Generate a sample mesh: hexagonal prisms split into heptahedra and pyramids."""
+    from .generate import honeycomb
+    from .io import write
+
+    mesh = honeycomb(args.nx, args.ny, args.nz, distort=args.distort, seed=args.seed)
+    write(args.output, mesh)
+    print(f"wrote {args.output}: {mesh!r}")
+    return 0
+
+
+# --- parser ---------------------------------------------------------------------------
+
+
+def _add_smooth(sub) -> None:
+    p = sub.add_parser("smooth", help=_cmd_smooth.__doc__, description=_cmd_smooth.__doc__)
+    p.add_argument("input", help="input mesh (.vtu, .vtk, or any format meshio reads)")
+    p.add_argument("output", help="output mesh; written atomically, never the input")
+    p.add_argument("--method", choices=MESH_METHODS, default="getme", help="default: getme")
+    p.add_argument("--sigma", type=float, default=None, help="GETMe scaling factor σ")
+    p.add_argument("--relaxation", type=float, default=None, help="relaxation ρ in (0, 1]")
+    p.add_argument("--max-iter", type=int, default=None, help="iteration limit")
+    p.add_argument("--tol", type=float, default=1e-4, help="stop when mean quality improves less")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--fix-boundary", dest="fix_boundary", action="store_true", default=True,
+                   help="keep boundary nodes fixed (default)")  # fmt: skip
+    g.add_argument("--free-boundary", dest="fix_boundary", action="store_false",
+                   help="let boundary nodes move too")  # fmt: skip
+    p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
+    p.set_defaults(func=_cmd_smooth)
+
+
+def _add_transform(sub) -> None:
+    p = sub.add_parser(
+        "transform", help=_cmd_transform.__doc__, description=_cmd_transform.__doc__
+    )
+    p.add_argument("input", help="input batch (.npy / .npz)")
+    p.add_argument("output", help="output batch (.npy / .npz)")
+    p.add_argument("--method", choices=ELEMENT_METHODS, default="bdame", help="default: bdame")
+    p.add_argument("--sigma", type=float, default=0.1, help="scaling factor σ (default 0.1)")
+    p.add_argument("--iterations", type=int, default=1, help="number of steps (default 1)")
+    p.add_argument("--orientation", choices=("consistent", "paper"), default="consistent")
+    p.set_defaults(func=_cmd_transform)
+
+
+def _add_generate(sub) -> None:
+    p = sub.add_parser("generate", help=_cmd_generate.__doc__, description=_cmd_generate.__doc__)
+    p.add_argument("kind", choices=("honeycomb",), help="what to generate")
+    p.add_argument("output", help="output mesh (.vtu / .vtk)")
+    p.add_argument("--nx", type=int, default=6, help="prisms along x (default 6)")
+    p.add_argument("--ny", type=int, default=6, help="prisms along y (default 6)")
+    p.add_argument("--nz", type=int, default=4, help="layers (default 4)")
+    p.add_argument("--distort", type=float, default=0.0, help="interior node noise / edge")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.set_defaults(func=_cmd_generate)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -66,17 +208,25 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="store_true", help="print the version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    p = sub.add_parser(
-        "examples",
-        help="transform the paper's example heptahedra and print energy and quality",
-        description=_cmd_examples.__doc__,
-    )
+    _add_smooth(sub)
+    p = sub.add_parser("quality", help=_cmd_quality.__doc__, description=_cmd_quality.__doc__)
+    p.add_argument("file", help="mesh file")
+    p.add_argument("--bins", type=int, default=10, help="histogram bins (default 10)")
+    p.set_defaults(func=_cmd_quality)
+    p = sub.add_parser("info", help=_cmd_info.__doc__, description=_cmd_info.__doc__)
+    p.add_argument("file", help="mesh or batch file")
+    p.set_defaults(func=_cmd_info)
+    _add_transform(sub)
+    p = sub.add_parser("surface", help=_cmd_surface.__doc__, description=_cmd_surface.__doc__)
+    p.add_argument("file", help="volume mesh")
+    p.add_argument("output", help="surface file (.stl, .ply, .obj, .glb, .off)")
+    p.set_defaults(func=_cmd_surface)
+    _add_generate(sub)
+    p = sub.add_parser("examples", help=_cmd_examples.__doc__, description=_cmd_examples.__doc__)
     p.add_argument("file", nargs="?", default="data/paper_examples.json", help="examples JSON")
-    p.add_argument("--method", choices=METHODS, default="getme", help="transformation")
+    p.add_argument("--method", choices=ELEMENT_METHODS, default="getme", help="transformation")
     p.add_argument("--sigma", type=float, default=0.1, help="scaling factor σ (default 0.1)")
-    p.add_argument(
-        "--orientation", choices=("consistent", "paper"), default="paper", help="normal formulas"
-    )
+    p.add_argument("--orientation", choices=("consistent", "paper"), default="paper")
     p.set_defaults(func=_cmd_examples)
     return parser
 
@@ -95,8 +245,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return args.func(args)
     except (UserError, ValueError, TypeError, OSError) as exc:
-        print(f"hepsmooth {args.command}: error: {exc}", file=sys.stderr)
+        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"hepsmooth {args.command}: error: {message}", file=sys.stderr)
         return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        print(f"hepsmooth {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

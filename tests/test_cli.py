@@ -1,0 +1,135 @@
+"""The hepsmooth command end to end, through subprocess (exit codes, messages, files)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE = ROOT / "data" / "honeycomb_distorted.vtu"
+
+
+def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "hepsmooth.cli", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def assert_user_error(proc: subprocess.CompletedProcess, *words: str) -> None:
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr  # one line, no traceback
+    assert "Traceback" not in proc.stderr
+    for w in words:
+        assert w in lines[0]
+
+
+def test_help_does_not_import_numba():
+    code = (
+        "import sys; from hepsmooth.cli import main; main(['--version']); "
+        "print('numba' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["0.1.0", "False"]
+    proc = run("--help")
+    assert proc.returncode == 0 and "smooth" in proc.stdout
+
+
+def test_examples_command():
+    proc = run("examples", "data/paper_examples.json")
+    assert proc.returncode == 0, proc.stderr
+    assert "E11" in proc.stdout and "elements regular" in proc.stdout
+
+
+def test_info(tmp_path):
+    proc = run("info", str(SAMPLE))
+    assert proc.returncode == 0, proc.stderr
+    assert "heptahedron" in proc.stdout and "pyramid" in proc.stdout
+
+
+def test_transform_batches(tmp_path):
+    from hepsmooth.elements import regular_pyramid
+
+    H = regular_pyramid() + 0.1 * np.random.default_rng(0).standard_normal((20, 7, 3))
+    src, dst = tmp_path / "in.npy", tmp_path / "out.npy"
+    np.save(src, H)
+    proc = run("transform", str(src), str(dst), "--method", "bdame", "--sigma", "0.5",
+               "--iterations", "3")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    import hepsmooth as hs
+
+    expected = H
+    for _ in range(3):
+        expected = hs.transform(expected, "bdame", sigma=0.5)
+    np.testing.assert_array_equal(np.load(dst), expected)
+    np.testing.assert_array_equal(np.load(src), H)  # input untouched
+
+
+def test_generate_and_surface(tmp_path):
+    mesh, surf = tmp_path / "h.vtu", tmp_path / "h.stl"
+    proc = run("generate", "honeycomb", str(mesh), "--nx", "2", "--ny", "2", "--nz", "2",
+               "--distort", "0.2", "--seed", "3")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    proc = run("surface", str(mesh), str(surf))
+    assert proc.returncode == 0, proc.stderr
+    assert "watertight True" in proc.stdout
+    import trimesh
+
+    assert trimesh.load(str(surf)).is_watertight
+
+
+@pytest.mark.parametrize("command", ["info", "quality", "smooth", "surface"])
+def test_missing_file(tmp_path, command):
+    extra = [str(tmp_path / "out.vtu")] if command in ("smooth", "surface") else []
+    if command == "surface":
+        extra = [str(tmp_path / "out.stl")]
+    proc = run(command, str(tmp_path / "missing.vtu"), *extra)
+    assert_user_error(proc, "missing.vtu")
+    assert not list(tmp_path.glob("out*"))
+
+
+def test_corrupt_file(tmp_path):
+    bad = tmp_path / "bad.vtu"
+    bad.write_text("<VTKFile>this is not a mesh")
+    proc = run("smooth", str(bad), str(tmp_path / "out.vtu"))
+    assert_user_error(proc, "bad.vtu")
+    assert not (tmp_path / "out.vtu").exists()
+
+
+def test_unsupported_extension(tmp_path):
+    proc = run("smooth", str(SAMPLE), str(tmp_path / "out.xyz"))
+    assert_user_error(proc)
+    assert not list(tmp_path.iterdir())
+
+
+def test_surface_bad_extension(tmp_path):
+    proc = run("surface", str(SAMPLE), str(tmp_path / "s.docx"))
+    assert_user_error(proc, ".stl")
+    assert not list(tmp_path.iterdir())
+
+
+def test_transform_rejects_a_mesh(tmp_path):
+    proc = run("transform", str(SAMPLE), str(tmp_path / "o.npy"))
+    assert_user_error(proc, "mesh")
+
+
+def test_no_command_prints_help():
+    proc = run()
+    assert proc.returncode == 2 and "usage" in proc.stdout
+
+
+def test_output_equal_to_input_is_refused(tmp_path):
+    copy = tmp_path / "m.vtu"
+    copy.write_bytes(SAMPLE.read_bytes())
+    before = copy.read_bytes()
+    proc = run("smooth", str(copy), str(copy))
+    assert_user_error(proc, "input")
+    assert copy.read_bytes() == before
