@@ -38,6 +38,29 @@ def random_convex(n_elements: int, n: int = 6, seed: int = 0) -> np.ndarray:
     return out
 
 
+def mixed_elements(n: int, N: int, seed: int, dtype=np.float64) -> np.ndarray:
+    """``N`` elements: 3/4 a perturbed regular pyramid (noise 0.2), 1/4 fully random.
+
+    Moved off the origin and scaled so that translation/scale handling is exercised.
+    """
+    rng = np.random.default_rng(seed)
+    m = N - N // 4
+    pert = regular_pyramid(n) + 0.2 * rng.standard_normal((m, n + 1, 3))
+    wild = rng.uniform(-1.0, 1.0, (N - m, n + 1, 3))
+    X = np.concatenate([pert, wild]) * 2.5 + np.array([3.0, -1.0, 2.0])
+    return X.astype(dtype)
+
+
+def close(got, expected, rtol: float, atol: float | None = None) -> None:
+    """``assert_allclose``; ``atol`` (default ``rtol``) is relative to the expected values' size."""
+    expected = np.asarray(expected, dtype=np.float64)
+    scale = max(float(np.abs(expected).max()), 1.0) if expected.size else 1.0
+    atol = rtol if atol is None else atol
+    np.testing.assert_allclose(
+        np.asarray(got, dtype=np.float64), expected, rtol=rtol, atol=atol * scale
+    )
+
+
 @pytest.fixture
 def hexpyr() -> np.ndarray:
     return regular_pyramid(6)

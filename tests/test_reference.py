@@ -7,6 +7,7 @@ with it on random batches of n-gonal pyramids.
 
 import numpy as np
 import pytest
+from conftest import close, mixed_elements
 
 import hepsmooth as hs
 from hepsmooth import _reference as ref
@@ -16,28 +17,6 @@ NS = (3, 4, 5, 6, 8)
 SIZES = (0, 1, 37)
 F64 = {"rtol": 1e-12, "atol": 1e-12}
 F32 = {"rtol": 1e-4, "atol": 1e-4}
-
-
-def elements(n, N, seed, dtype=np.float64):
-    """``N`` elements: 3/4 a perturbed regular pyramid (noise 0.2), 1/4 fully random.
-
-    Moved off the origin and scaled so that translation/scale handling is exercised.
-    """
-    rng = np.random.default_rng(seed)
-    m = N - N // 4
-    pert = regular_pyramid(n) + 0.2 * rng.standard_normal((m, n + 1, 3))
-    wild = rng.uniform(-1.0, 1.0, (N - m, n + 1, 3))
-    X = np.concatenate([pert, wild]) * 2.5 + np.array([3.0, -1.0, 2.0])
-    return X.astype(dtype)
-
-
-def close(got, expected, tol):
-    """``assert_allclose`` with ``atol`` relative to the size of the expected values."""
-    expected = np.asarray(expected, dtype=np.float64)
-    scale = max(float(np.abs(expected).max()), 1.0) if expected.size else 1.0
-    np.testing.assert_allclose(
-        np.asarray(got, dtype=np.float64), expected, rtol=tol["rtol"], atol=tol["atol"] * scale
-    )
 
 
 def regularity_array(X):
@@ -101,7 +80,7 @@ def test_reference_bdame_regularizes():
 
 
 def test_reference_normalize_and_relaxation():
-    X = elements(6, 5, 1)
+    X = mixed_elements(6, 5, 1)
     Y = 3.0 * X[:, ::-1] + 1.0
     Z = ref.normalize(Y, X)
     np.testing.assert_allclose(Z.mean(axis=1), X.mean(axis=1), atol=1e-12)
@@ -116,16 +95,16 @@ def test_reference_normalize_and_relaxation():
 @pytest.mark.parametrize("n", NS)
 @pytest.mark.parametrize("N", SIZES)
 def test_normals_and_centroids(n, N):
-    X = elements(n, N, 10 * n + N)
+    X = mixed_elements(n, N, 10 * n + N)
     orientations = ("consistent", "paper") if n == 6 else ("consistent",)
     for o in orientations:
-        close(hs.normals(X, orientation=o), ref.normals(X, o), F64)
-    close(hs.face_centroids(X), ref.face_centroids(X), F64)
+        close(hs.normals(X, orientation=o), ref.normals(X, o), **F64)
+    close(hs.face_centroids(X), ref.face_centroids(X), **F64)
 
 
 def test_paper_orientation_rejected_for_other_n():
     for n in (3, 4, 5, 8):
-        X = elements(n, 2, n)
+        X = mixed_elements(n, 2, n)
         with pytest.raises(ValueError):
             ref.normals(X, "paper")
         with pytest.raises(ValueError):
@@ -136,29 +115,29 @@ def test_paper_orientation_rejected_for_other_n():
 @pytest.mark.parametrize("method", ref.PAPER_METHODS)
 @pytest.mark.parametrize("scaling", ["sqrt", "unit"])
 def test_transform(n, method, scaling):
-    X = elements(n, 37, n)
+    X = mixed_elements(n, 37, n)
     orientations = ("consistent", "paper") if n == 6 else ("consistent",)
     for o in orientations:
         for sigma in (0.0, 0.1, 0.7):
             got = hs.transform(X, method, sigma=sigma, orientation=o, scaling=scaling)
-            close(got, ref.transform(X, method, sigma, o, scaling), F64)
+            close(got, ref.transform(X, method, sigma, o, scaling), **F64)
     for N in (0, 1):
         got = hs.transform(X[:N], method, 0.3, scaling=scaling)
         assert got.shape == (N, n + 1, 3)
-        close(got, ref.transform(X[:N], method, 0.3, scaling=scaling), F64)
+        close(got, ref.transform(X[:N], method, 0.3, scaling=scaling), **F64)
     single = hs.transform(X[5], method, 0.3, scaling=scaling)
     assert single.shape == (n + 1, 3)
-    close(single, ref.transform(X[5:6], method, 0.3, scaling=scaling)[0], F64)
+    close(single, ref.transform(X[5:6], method, 0.3, scaling=scaling)[0], **F64)
 
 
 @pytest.mark.parametrize("n", NS)
 def test_transform_float32(n):
-    X = elements(n, 37, 100 + n, np.float32)
+    X = mixed_elements(n, 37, 100 + n, np.float32)
     for method in ref.PAPER_METHODS:
         for scaling in ("sqrt", "unit"):
             got = hs.transform(X, method, sigma=0.2, scaling=scaling)
             assert got.dtype == np.float32
-            close(got, ref.transform(X, method, 0.2, scaling=scaling), F32)
+            close(got, ref.transform(X, method, 0.2, scaling=scaling), **F32)
 
 
 def test_transform_degenerate_face():
@@ -169,89 +148,89 @@ def test_transform_degenerate_face():
     for method in ref.PAPER_METHODS:
         got = hs.transform(X, method, sigma=0.3)
         assert np.isfinite(got).all()
-        close(got, ref.transform(X, method, 0.3), F64)
+        close(got, ref.transform(X, method, 0.3), **F64)
 
 
 @pytest.mark.parametrize("n", NS)
 @pytest.mark.parametrize("N", SIZES)
 def test_quality(n, N):
-    X = elements(n, N, 1000 + 10 * n + N)
+    X = mixed_elements(n, N, 1000 + 10 * n + N)
     expected_tets = ref.decompose(X)
     got_tets = hs.decompose(X)
     assert got_tets.shape == expected_tets.shape
-    close(got_tets, expected_tets, F64)
-    close(hs.energy(X), ref.energy(X), F64)
-    close(hs.mean_ratio(X), ref.mean_ratio(X), F64)
-    close(hs.volume(X), ref.volume(X), F64)
+    close(got_tets, expected_tets, **F64)
+    close(hs.energy(X), ref.energy(X), **F64)
+    close(hs.mean_ratio(X), ref.mean_ratio(X), **F64)
+    close(hs.volume(X), ref.volume(X), **F64)
     np.testing.assert_array_equal(hs.valid(X), ref.valid(X))
     T = expected_tets.reshape(-1, 4, 3)
-    close(hs.tet_mean_ratio(T), ref.tet_mean_ratio(T), F64)
+    close(hs.tet_mean_ratio(T), ref.tet_mean_ratio(T), **F64)
     # Planarity and apex offset go through the best-fit plane normal, an eigenvector,
     # whose error is ~ eps / (gap between the two smallest singular values): allow
     # 1e-10 there (it is far from tight for these well-separated random bases).
     got, expected = regularity_array(X), ref.regularity(X)
     assert got.shape == (N, 6)
-    close(got[:, :4], expected[:, :4], F64)
-    close(got[:, 4:], expected[:, 4:], {"rtol": 1e-10, "atol": 1e-10})
+    close(got[:, :4], expected[:, :4], **F64)
+    close(got[:, 4:], expected[:, 4:], 1e-10)
 
 
 @pytest.mark.parametrize("n", NS)
 def test_quality_single(n):
-    X = elements(n, 3, 2000 + n)
+    X = mixed_elements(n, 3, 2000 + n)
     x = X[1]
     assert isinstance(hs.energy(x), float)
-    close(hs.energy(x), ref.energy(X)[1], F64)
-    close(hs.mean_ratio(x), ref.mean_ratio(X)[1], F64)
-    close(hs.volume(x), ref.volume(X)[1], F64)
+    close(hs.energy(x), ref.energy(X)[1], **F64)
+    close(hs.mean_ratio(x), ref.mean_ratio(X)[1], **F64)
+    close(hs.volume(x), ref.volume(X)[1], **F64)
     assert hs.valid(x) == ref.valid(X)[1]
-    close(hs.decompose(x), ref.decompose(X)[1], F64)
+    close(hs.decompose(x), ref.decompose(X)[1], **F64)
     tets = ref.decompose(X)[1]
-    close(hs.tet_mean_ratio(tets[0]), ref.tet_mean_ratio(tets)[0], F64)
+    close(hs.tet_mean_ratio(tets[0]), ref.tet_mean_ratio(tets)[0], **F64)
     got = np.array([float(c) for c in hs.regularity(x)])
-    close(got[:4], ref.regularity(X)[1, :4], F64)
-    close(got[4:], ref.regularity(X)[1, 4:], {"rtol": 1e-10, "atol": 1e-10})  # eigenvector
+    close(got[:4], ref.regularity(X)[1, :4], **F64)
+    close(got[4:], ref.regularity(X)[1, 4:], 1e-10)  # eigenvector
 
 
 @pytest.mark.parametrize("n", NS)
 def test_quality_float32(n):
-    X = elements(n, 37, 3000 + n, np.float32)
+    X = mixed_elements(n, 37, 3000 + n, np.float32)
     for name in ("energy", "mean_ratio", "volume"):
         got = getattr(hs, name)(X)
         assert got.dtype == np.float32
-        close(got, getattr(ref, name)(X), F32)
-    close(hs.decompose(X), ref.decompose(X), F32)
+        close(got, getattr(ref, name)(X), **F32)
+    close(hs.decompose(X), ref.decompose(X), **F32)
     T = ref.decompose(X).reshape(-1, 4, 3).astype(np.float32)
-    close(hs.tet_mean_ratio(T), ref.tet_mean_ratio(T), F32)
-    close(regularity_array(X), ref.regularity(X), F32)
+    close(hs.tet_mean_ratio(T), ref.tet_mean_ratio(T), **F32)
+    close(regularity_array(X), ref.regularity(X), **F32)
 
 
 @pytest.mark.parametrize("n", [4, 6, 8])
 @pytest.mark.parametrize("N", SIZES)
 def test_centers(n, N):
-    X = elements(n, N, 4000 + n + N)
+    X = mixed_elements(n, N, 4000 + n + N)
     c = ref.diagonal_centers(X)
-    close(hs.energy(X, center="diagonals"), ref.energy(X, c), F64)
-    close(hs.mean_ratio(X, center="diagonals"), ref.mean_ratio(X, c), F64)
-    close(hs.decompose(X, center="diagonals"), ref.decompose(X, c), F64)
+    close(hs.energy(X, center="diagonals"), ref.energy(X, c), **F64)
+    close(hs.mean_ratio(X, center="diagonals"), ref.mean_ratio(X, c), **F64)
+    close(hs.decompose(X, center="diagonals"), ref.decompose(X, c), **F64)
     np.testing.assert_array_equal(hs.valid(X, center="diagonals"), ref.valid(X, c))
     rng = np.random.default_rng(n + N)
     given = X[:, :n].mean(axis=1) + 0.1 * rng.standard_normal((N, 3))
-    close(hs.energy(X, center=given), ref.energy(X, given), F64)
-    close(hs.mean_ratio(X, center=given), ref.mean_ratio(X, given), F64)
-    close(hs.decompose(X, center=given), ref.decompose(X, given), F64)
+    close(hs.energy(X, center=given), ref.energy(X, given), **F64)
+    close(hs.mean_ratio(X, center=given), ref.mean_ratio(X, given), **F64)
+    close(hs.decompose(X, center=given), ref.decompose(X, given), **F64)
     np.testing.assert_array_equal(hs.valid(X, center=given), ref.valid(X, given))
     if N:
-        close(hs.energy(X[0], center=given[0]), ref.energy(X[:1], given[:1])[0], F64)
-        close(hs.mean_ratio(X[0], center="diagonals"), ref.mean_ratio(X[:1], c[:1])[0], F64)
+        close(hs.energy(X[0], center=given[0]), ref.energy(X[:1], given[:1])[0], **F64)
+        close(hs.mean_ratio(X[0], center="diagonals"), ref.mean_ratio(X[:1], c[:1])[0], **F64)
 
 
 def test_degenerate_elements():
     """Flat elements: every tet has det 0 → energy 1, mean ratio 0, invalid (SPEC §2.2/2.3)."""
     for n in NS:
-        X = elements(n, 4, 5000 + n)
+        X = mixed_elements(n, 4, 5000 + n)
         X[..., 2] = 0.0
         np.testing.assert_array_equal(ref.energy(X), 1.0)
-        close(hs.energy(X), ref.energy(X), F64)
-        close(hs.mean_ratio(X), ref.mean_ratio(X), F64)
+        close(hs.energy(X), ref.energy(X), **F64)
+        close(hs.mean_ratio(X), ref.mean_ratio(X), **F64)
         np.testing.assert_array_equal(hs.valid(X), False)
-        close(hs.volume(X), 0.0, F64)
+        close(hs.volume(X), 0.0, **F64)

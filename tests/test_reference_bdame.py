@@ -5,6 +5,7 @@ SPEC §1.4; reference: ``hepsmooth._reference.bdame_transform``.
 
 import numpy as np
 import pytest
+from conftest import close, mixed_elements
 
 import hepsmooth as hs
 from hepsmooth import _reference as ref
@@ -13,26 +14,10 @@ from hepsmooth.elements import regular_pyramid
 NS = (3, 4, 5, 6, 8)
 
 
-def elements(n, N, seed, dtype=np.float64):
-    """3/4 perturbed regular pyramids (noise 0.2), 1/4 fully random, shifted and scaled."""
-    rng = np.random.default_rng(seed)
-    m = N - N // 4
-    pert = regular_pyramid(n) + 0.2 * rng.standard_normal((m, n + 1, 3))
-    wild = rng.uniform(-1.0, 1.0, (N - m, n + 1, 3))
-    X = np.concatenate([pert, wild]) * 2.5 + np.array([3.0, -1.0, 2.0])
-    return X.astype(dtype)
-
-
-def close(got, expected, rtol):
-    expected = np.asarray(expected, dtype=np.float64)
-    scale = max(float(np.abs(expected).max()), 1.0) if expected.size else 1.0
-    np.testing.assert_allclose(np.asarray(got, np.float64), expected, rtol=rtol, atol=rtol * scale)
-
-
 @pytest.mark.parametrize("n", NS)
 @pytest.mark.parametrize("N", [0, 1, 37])
 def test_bdame(n, N):
-    X = elements(n, N, 10 * n + N)
+    X = mixed_elements(n, N, 10 * n + N)
     for sigma in (0.0, 0.1, 0.5, 0.78):
         got = hs.transform(X, "bdame", sigma=sigma)
         assert got.shape == X.shape
@@ -41,7 +26,7 @@ def test_bdame(n, N):
 
 @pytest.mark.parametrize("n", NS)
 def test_bdame_single_and_float32(n):
-    X = elements(n, 5, 100 + n)
+    X = mixed_elements(n, 5, 100 + n)
     single = hs.transform(X[2], "bdame", sigma=0.5)
     assert single.shape == (n + 1, 3)
     close(single, ref.bdame_transform(X[2:3], 0.5)[0], 1e-12)
@@ -53,7 +38,7 @@ def test_bdame_single_and_float32(n):
 
 def test_bdame_sigma_zero_is_identity_on_base_average():
     """σ = 0: base nodes and apex are their own images' mean, i.e. unchanged."""
-    X = elements(6, 9, 3)
+    X = mixed_elements(6, 9, 3)
     close(hs.transform(X, "bdame", sigma=0.0), X, 1e-14)
 
 
