@@ -52,7 +52,7 @@ def mixed_elements(n: int, N: int, seed: int, dtype=np.float64) -> np.ndarray:
 
 
 def close(got, expected, rtol: float, atol: float | None = None) -> None:
-    """``assert_allclose``; ``atol`` (default ``rtol``) is relative to the expected values' size."""
+    """``assert_allclose``; ``atol`` (default ``rtol``) is relative to the expected size."""
     expected = np.asarray(expected, dtype=np.float64)
     scale = max(float(np.abs(expected).max()), 1.0) if expected.size else 1.0
     atol = rtol if atol is None else atol
