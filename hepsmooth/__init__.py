@@ -4,6 +4,10 @@ Importing hepsmooth is cheap: numba kernels are imported and compiled (or
 loaded from cache) on first use.
 """
 
+from .generate import honeycomb
+from .io import read, write
+from .mesh import CellBlock, Mesh
+from .meshsmooth import MeshReport, cell_quality, smooth_mesh
 from .quality import (
     Regularity,
     decompose,
@@ -21,20 +25,28 @@ from .transforms import face_centroids, normals, transform
 __version__ = "0.1.0"
 
 __all__ = [
+    "CellBlock",
     "History",
+    "Mesh",
+    "MeshReport",
     "Regularity",
     "SmoothInfo",
     "__version__",
+    "cell_quality",
     "decompose",
     "energy",
     "face_centroids",
+    "honeycomb",
     "is_regular",
     "mean_ratio",
     "normals",
+    "read",
     "regularity",
     "smooth",
+    "smooth_mesh",
     "tet_mean_ratio",
     "transform",
     "valid",
     "volume",
+    "write",
 ]

@@ -15,11 +15,17 @@ The heptahedron has no VTK cell type of its own; it is stored as a
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cache, cached_property
 
 import numpy as np
 
-from .elements import face_table, lateral_faces
+from .elements import (
+    Decomposition,
+    face_table,
+    lateral_faces,
+    make_decomposition,
+    pyramid_decomposition,
+)
 
 #: VTK's cell type id for general polyhedra (face-stream cells).
 VTK_POLYHEDRON = 42
@@ -184,3 +190,125 @@ def vtk_id_of(name: str) -> int:
 def is_volume(name: str) -> bool:
     """True for 3D cells whose faces hepsmooth knows (the table, and polyhedra)."""
     return name in CELL_TYPES or is_polyhedron(name)
+
+
+# --- decompositions for mesh smoothing and mesh quality (SPEC §1.4, §4) -------------------
+
+#: Cell types the mesh smoother and ``cell_quality`` handle, in kernel table order.
+SMOOTH_TYPES: tuple[str, ...] = ("tetra", "pyramid", "wedge", "hexahedron", "heptahedron")
+
+
+@cache
+def cell_edges(name: str) -> np.ndarray:
+    """The distinct edges of a cell type, ``(E, 2)`` int64 local node pairs ``(i < j)``.
+
+    Taken from the face cycles: tetra 6, pyramid 8, wedge 9, hexahedron 12,
+    heptahedron 12 edges. Used for the mean edge length of GETMe's scaling step
+    and for the smart Laplacian's neighbours.
+    """
+    pairs = set()
+    for f in CELL_TYPES[name].faces:
+        for a, b in zip(f, f[1:] + f[:1], strict=True):
+            pairs.add((min(a, b), max(a, b)))
+    edges = np.array(sorted(pairs), dtype=np.int64)
+    edges.setflags(write=False)
+    return edges
+
+
+def _centroid_decomposition(cell: CellType) -> Decomposition:
+    """Face-centroid + cell-centroid tets of a cell with polygonal faces (SPEC §1.4).
+
+    Virtual nodes: the centroid ``f`` of every face with more than three nodes (in
+    face order), then the cell's vertex centroid ``g`` (last). A face with centroid
+    ``f`` gives one tet per edge, ``(p_{i+1}, p_i, f, g)``; a triangle gives the
+    single tet ``(its nodes reversed, g)``. Faces are outward, so walking them
+    backwards is counter-clockwise seen from inside and every tet of a positively
+    oriented convex cell is positive. Hexahedron: 6 × 4 = 24 tets; wedge:
+    3 × 4 + 2 = 14.
+    """
+    k = cell.num_nodes
+    polygons = [f for f in cell.faces if len(f) > 3]
+    virtual = [list(f) for f in polygons] + [list(range(k))]
+    g = k + len(polygons)
+    tets = []
+    for f in cell.faces:
+        if len(f) == 3:
+            tets.append((f[0], f[2], f[1], g))
+            continue
+        fc = k + polygons.index(f)
+        for a, b in zip(f, f[1:] + f[:1], strict=True):
+            tets.append((b, a, fc, g))
+    return make_decomposition(k, virtual, np.array(tets), max_virtual=len(virtual))
+
+
+@cache
+def cell_decomposition(name: str) -> Decomposition:
+    """The regularizing decomposition of a cell type into tets (SPEC §1.4, §4).
+
+    ``tetra``: itself (classic GETMe). ``pyramid``, ``heptahedron``: BDAMe
+    (:func:`hepsmooth.elements.pyramid_decomposition`, virtual node = base
+    centroid). ``wedge``, ``hexahedron``: face centroids + cell centroid
+    (:func:`_centroid_decomposition`). Node ``k + v`` of the tets is virtual node
+    ``v``; every decomposition's virtual nodes are centroids of real nodes only.
+    """
+    cell = CELL_TYPES[name]
+    if cell.pyramid_base is not None:
+        return pyramid_decomposition(cell.pyramid_base)
+    return _centroid_decomposition(cell)
+
+
+#: Height / triangle edge of the best-shaped wedge (right prism over an equilateral
+#: triangle) under its decomposition: the maximiser of the mean ratio (see ``Q_MAX``).
+WEDGE_BEST_HEIGHT = 0.8148399311985062
+
+#: The mean ratio of the best-shaped cell of each type under its decomposition
+#: (:func:`cell_decomposition`; SPEC §4): normalized quality is ``q / Q_MAX[type]``.
+#: Computed once, numerically: BFGS over all node coordinates (scipy, gradient
+#: tolerance 1e-12) from the regular shape and five random perturbations of it
+#: found no better cell than the symmetric ones below, whose one free parameter
+#: was then refined with ``scipy.optimize.minimize_scalar`` (``tests/test_meshsmooth.py``
+#: recomputes all of it).
+#:
+#: * tetra: the regular tetrahedron, 1.
+#: * pyramid: the square pyramid with all eight edges equal (height = base
+#:   circumradius).
+#: * wedge: the right prism over an equilateral triangle with height
+#:   ``WEDGE_BEST_HEIGHT`` × edge (the two end tets (triangle, centroid) are flat,
+#:   hence the low value).
+#: * hexahedron: the cube, 0.8 exactly.
+#: * heptahedron: the regular hexagonal pyramid with height ≈ 0.9129 × base
+#:   circumradius (SPEC §2.3's 0.8618 at 0.913; the optimum is √(5/6) to 1e-9).
+Q_MAX: dict[str, float] = {
+    "tetra": 1.0,
+    "pyramid": 0.839947366596582,
+    "wedge": 0.6884567008362525,
+    "hexahedron": 0.8,
+    "heptahedron": 0.8617738760127535,
+}
+
+
+def best_cell(name: str, edge: float = 1.0) -> np.ndarray:
+    """The best-shaped cell of a type (quality ``Q_MAX[name]``), ``(k, 3)``, positive.
+
+    Sizes: tetra, pyramid, wedge and hexahedron have edge ``edge`` (the wedge's
+    triangle edge); the heptahedron has base circumradius ``edge``.
+    """
+    from .elements import regular_pyramid, regular_tetrahedron
+
+    if name == "tetra":
+        return regular_tetrahedron() * edge
+    if name == "pyramid":
+        r = edge / np.sqrt(2.0)
+        return regular_pyramid(4, circumradius=r, height=r)
+    if name == "heptahedron":
+        return regular_pyramid(6, circumradius=edge, height=np.sqrt(5.0 / 6.0) * edge)
+    if name == "wedge":
+        t = 2.0 * np.pi * np.arange(3) / 3.0
+        tri = np.column_stack([np.cos(t), np.sin(t), np.zeros(3)]) * (edge / np.sqrt(3.0))
+        top = tri + np.array([0.0, 0.0, WEDGE_BEST_HEIGHT * edge])
+        return np.vstack([tri, top])
+    if name == "hexahedron":
+        # VTK order: bottom 0-3 counter-clockwise seen from the top 4-7.
+        bits = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=np.float64)
+        return np.vstack([np.column_stack([bits, np.full(4, z)]) for z in (0.0, 1.0)]) * edge
+    raise ValueError(f"no decomposition for cell type {name!r}; known: {SMOOTH_TYPES}")

@@ -40,10 +40,19 @@ def _read_mesh(path: str):
     return obj
 
 
-def _check_distinct(src: str, dst: str) -> None:
+def _check_output(src: str | None, dst: str) -> None:
+    """Fail before any work: unwritable output path, or output = input."""
     import os
 
-    if os.path.exists(dst) and os.path.samefile(src, dst):
+    from .io import check_output
+
+    check_output(dst)
+    if (
+        src is not None
+        and os.path.exists(dst)
+        and os.path.exists(src)
+        and os.path.samefile(src, dst)
+    ):
         raise UserError(f"output {dst} is the input file; choose another output path")
 
 
@@ -64,7 +73,7 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     from .io import write
     from .meshsmooth import smooth_mesh
 
-    _check_distinct(args.input, args.output)
+    _check_output(args.input, args.output)
     mesh = _read_mesh(args.input)
     progress = None if args.quiet else report.Progress(args.method)
     smoothed, rep = smooth_mesh(
@@ -110,7 +119,7 @@ def _cmd_transform(args: argparse.Namespace) -> int:
 
     from .io import read, write
 
-    _check_distinct(args.input, args.output)
+    _check_output(args.input, args.output)
     H = read(args.input)
     if not isinstance(H, np.ndarray):
         raise UserError(
@@ -149,6 +158,7 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     from .generate import honeycomb
     from .io import write
 
+    _check_output(None, args.output)
     mesh = honeycomb(args.nx, args.ny, args.nz, distort=args.distort, seed=args.seed)
     write(args.output, mesh)
     print(f"wrote {args.output}: {mesh!r}")

@@ -122,10 +122,12 @@ def bdame_tets(n: int) -> np.ndarray:
 class Decomposition(NamedTuple):
     """A cell split into tetrahedra over its real and virtual nodes.
 
-    The virtual node (index ``k`` for a cell of ``k`` nodes) is the vertex
-    centroid of the real nodes ``virtual[0, :virtual_sizes[0]]`` (none when
+    Virtual node ``v`` (index ``k + v`` for a cell of ``k`` nodes) is the vertex
+    centroid of the real nodes ``virtual[v, :virtual_sizes[v]]`` (none when
     ``virtual_sizes[0] == 0``). ``tets`` index real and virtual nodes;
-    ``images[j]`` counts the tets real node ``j`` is in.
+    ``images[j]`` counts the tets real node ``j`` is in (``images.shape[0] == k``).
+    The element kernels (``kernels.decomposition``) handle one virtual node;
+    the mesh kernels (``kernels.mesh``) any number (``cells.cell_decomposition``).
     """
 
     virtual: np.ndarray
@@ -134,13 +136,16 @@ class Decomposition(NamedTuple):
     images: np.ndarray
 
 
-def make_decomposition(k: int, virtual: list[list[int]], tets: np.ndarray) -> Decomposition:
+def make_decomposition(
+    k: int, virtual: list[list[int]], tets: np.ndarray, max_virtual: int = 1
+) -> Decomposition:
     """Pack a decomposition of a ``k``-node cell into padded integer tables.
 
-    The kernels support at most one virtual node (see ``kernels.decomposition``).
+    The element kernels support at most one virtual node (``kernels.decomposition``);
+    the mesh kernels' extended elements more (pass ``max_virtual``).
     """
-    if len(virtual) > 1:
-        raise ValueError("the decomposition kernels support at most one virtual node")
+    if len(virtual) > max_virtual:
+        raise ValueError(f"these decomposition kernels support at most {max_virtual} virtual node")
     rows = max(len(virtual), 1)
     width = max((len(f) for f in virtual), default=1)
     vt = np.full((rows, width), -1, dtype=np.int64)

@@ -110,3 +110,36 @@ class Progress:
         if self._shown and self._tty:
             self.stream.write("\n")
             self.stream.flush()
+
+
+def quality_report(mesh: Any, bins: int = 10) -> str:
+    """Per cell type: count, invalid, normalized quality and energy; histograms; conformity."""
+    from .meshsmooth import cell_quality
+    from .surface import conformity
+
+    per_type = cell_quality(mesh)
+    head = (
+        f"{'cell type':<12} {'count':>8} {'invalid':>8} {'q min':>7} {'q mean':>7} {'q max':>7}"
+        f" {'e min':>7} {'e mean':>7} {'e max':>7}"
+    )
+    lines = [head, "-" * len(head)]
+    for name, cq in per_type.items():
+        s = cq.stats()
+        lines.append(
+            f"{name:<12} {s.count:>8d} {s.invalid:>8d} {s.min:>7.4f} {s.mean:>7.4f} {s.max:>7.4f}"
+            f" {s.energy_min:>7.4f} {s.energy_mean:>7.4f} {s.energy_max:>7.4f}"
+        )
+    lines.append("q: mean ratio / best of its type (1 = ideal); e: BDAMe / decomposition energy")
+    for name, cq in per_type.items():
+        lines += ["", f"normalized quality histogram, {name}:", histogram(cq.quality, bins)]
+    other = [b.type for b in mesh.blocks if b.type not in per_type]
+    if other:
+        lines += ["", f"not measured (passed through): {', '.join(sorted(set(other)))}"]
+    c = conformity(mesh)
+    lines += [
+        "",
+        f"boundary surface watertight: {c.watertight}; enclosed volume {c.surface_volume:.6g}, "
+        f"sum of cell volumes {c.cell_volume:.6g} (relative difference "
+        f"{c.relative_difference:.1e}: {'conforming' if c.ok() else 'GAPS OR OVERLAPS'})",
+    ]
+    return "\n".join(lines)

@@ -184,14 +184,13 @@ def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation
     step_reg = np.empty(n_el)
     step_done = np.empty(n_el, dtype=np.bool_)
     step = ks.STEPS[method]
+    sigma_t, unit = X.dtype.type(sigma), scaling == "unit"
+    finish = (normalize, pyramid_edges(n), relaxation, diagonal_ratio(n), tol)
     for it in range(1, max_iter + 1):
         if active.size == 0:
             break
         m = active.size
-        step(
-            X, active, tables, X.dtype.type(sigma), scaling == "unit", normalize,
-            pyramid_edges(n), relaxation, diagonal_ratio(n), tol, step_reg[:m], step_done[:m],
-        )  # fmt: skip
+        step(X, active, tables, sigma_t, unit, finish, step_reg[:m], step_done[:m])
         iterations[active] = it
         regmax[active] = step_reg[:m]
         if want:

@@ -16,7 +16,7 @@ from .elements import ORIENTATIONS, face_table, normal_table, pyramid_decomposit
 
 #: The paper's five transformations and their equation numbers (SPEC §1.3). Their
 #: node rules (start at the node or its face centroid; add σ ν or not) are in
-#: ``kernels.transforms.RULES``.
+#: ``kernels.transforms.PAPER_FLAGS``.
 PAPER_METHODS: dict[str, int] = {
     "getme": 1,
     "apex": 2,
@@ -126,7 +126,7 @@ def transform(
 
 
 def kernel_tables(method: str, n: int, orientation: str = "consistent") -> tuple:
-    """The table arguments of ``method``'s element rule (``kernels.transforms.RULES``)."""
+    """The table arguments of ``method``'s kernel (``kernels.transforms.TRANSFORMS``)."""
     if method == "bdame":  # orientation does not apply
         d = pyramid_decomposition(n)
         return (d.virtual, d.virtual_sizes, d.tets, d.images)

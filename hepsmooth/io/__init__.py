@@ -32,6 +32,7 @@ __all__ = [
     "BATCH_EXTENSIONS",
     "VTK_EXTENSIONS",
     "MeshFileError",
+    "check_output",
     "read",
     "supported_extensions",
     "write",
@@ -103,6 +104,20 @@ def _as_batch(path: Path, obj: Any) -> np.ndarray:
             )
         return obj.elements(types[0])
     return np.asarray(obj)
+
+
+def check_output(path: str | os.PathLike[str]) -> None:
+    """Raise the error :func:`write` would raise for ``path`` itself (extension, directory).
+
+    Lets a long job fail before it starts rather than after.
+    """
+    p = Path(path)
+    _extension(p, write=True)
+    if p.is_dir():
+        raise MeshFileError(f"cannot write {p}: it is a directory")
+    directory = p.parent if str(p.parent) else Path(".")
+    if not directory.is_dir():
+        raise FileNotFoundError(f"cannot write {p}: directory {directory} does not exist")
 
 
 def write(path: str | os.PathLike[str], obj: Mesh | np.ndarray) -> None:

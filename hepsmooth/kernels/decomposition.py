@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .geometry import INLINE, JIT
+from .geometry import JIT
 
 #: Work is split into chunks of this many elements; each chunk (not each
 #: element) allocates its scratch buffers.
@@ -35,7 +35,7 @@ def chunk_range(chunk, n_elements):
     return start, min(start + CHUNK, n_elements)
 
 
-@njit(**INLINE)
+@njit(**JIT)
 def subset_centroid(X, e, virt, vsize, v):
     """Vertex centroid of the real nodes ``virt[v, :vsize[v]]`` of element ``e``."""
     m = vsize[v]
@@ -49,7 +49,7 @@ def subset_centroid(X, e, virt, vsize, v):
     return (sx / m, sy / m, sz / m)
 
 
-@njit(**INLINE)
+@njit(**JIT)
 def centre(X, e, virt, vsize, mode, centers):
     """The virtual node of element ``e`` (the BDAMe base centre), as a tuple.
 
@@ -63,7 +63,7 @@ def centre(X, e, virt, vsize, mode, centers):
     return subset_centroid(X, e, virt, vsize, 0)
 
 
-@njit(**INLINE)
+@njit(**JIT)
 def vertex(X, e, j, c):
     """Node ``j`` of element ``e``: real if ``j < k``, else the virtual centre ``c``.
 
@@ -76,7 +76,7 @@ def vertex(X, e, j, c):
     return c
 
 
-@njit(**INLINE)
+@njit(**JIT)
 def tet(X, e, tets, t, c):
     """Tet ``t`` of element ``e`` as four points (``c``: the virtual centre, see ``centre``)."""
     return (

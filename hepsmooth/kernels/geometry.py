@@ -11,9 +11,20 @@ import numpy as np
 from numba import njit
 
 JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
-#: For helpers whose tuple results must stay in registers: numba-level inlining
-#: (LLVM alone did not inline them, which cost up to 5x in the quality kernels).
-INLINE = dict(JIT)
+PJIT = dict(JIT, parallel=True)
+
+
+def named(fn, name: str):
+    """Give a factory-made kernel a unique name before jitting it.
+
+    Numba's cache keys kernels by name: factory closures that share a name can
+    load each other's compiled code, and closures that capture a jitted
+    function are recompiled in every process. So factories capture only
+    numbers and call module-level functions, and each kernel gets its own name.
+    """
+    fn.__name__ = name
+    fn.__qualname__ = name
+    return fn
 
 
 @njit(**JIT)

@@ -13,8 +13,10 @@ from numba import njit, prange
 from .decomposition import base_centroid, centre, tet, vertex
 from .geometry import (
     JIT,
+    PJIT,
     cross,
     dot,
+    named,
     norm,
     point,
     scale,
@@ -23,8 +25,6 @@ from .geometry import (
     tet_mean_ratio,
     tet_volume6,
 )
-
-PJIT = dict(JIT, parallel=True)
 
 # Per-tet measures reduced by ``tet_reduce``.
 ENERGY = 0
@@ -52,7 +52,6 @@ def make_reducer(measure):
     switch made these kernels 3-5x slower.
     """
 
-    @njit(**PJIT)
     def kernel(X, virt, vsize, tets, mode, centers, out):
         n_tets = tets.shape[0]
         for e in prange(X.shape[0]):
@@ -68,7 +67,7 @@ def make_reducer(measure):
                 acc /= 6.0
             out[e] = acc
 
-    return kernel
+    return njit(**PJIT)(named(kernel, f"reduce_{measure}"))
 
 
 REDUCERS = {

@@ -13,11 +13,9 @@ import numpy as np
 from numba import njit, prange
 
 from .decomposition import chunk_range, n_chunks
-from .geometry import JIT, norm, sub
+from .geometry import JIT, PJIT, named, norm, sub
 from .quality import element_regularity, pyramid_volume6
-from .transforms import RULES
-
-PJIT = dict(JIT, parallel=True)
+from .transforms import PAPER_FLAGS, getme_rule, paper_rule
 
 
 @njit(**JIT)
@@ -48,42 +46,55 @@ def normalize_element(X, e, edges, new):
             new[0, j, d] = c_old[d] + s * (new[0, j, d] - c_new[d])
 
 
-def make_smooth_step(rule):
-    """The fused smoothing iteration for one element ``rule`` (see ``transforms.RULES``).
+@njit(**JIT)
+def finish_step(X, e, new, finish, regmax, done, i):
+    """Normalize and relax the transformed element ``new``, store it in ``X[e]``, and test it.
 
-    ``step(X, active, tables, sigma, unit, normalize, edges, relaxation,
-    target_ratio, tol, regmax, done)`` updates the elements ``X[active]`` in place
-    and writes, for ``i`` indexing ``active``, the largest regularity measure of
-    the updated element to ``regmax[i]`` and ``done[i] = regmax[i] < tol and
-    volume > 0`` (the termination test of ``smooth``).
+    ``finish = (normalize, edges, relaxation, target_ratio, tol)``.
+    ``regmax[i]``: its largest regularity measure; ``done[i] = regmax[i] < tol``
+    and positive volume (the termination test of ``smooth``).
     """
+    normalize, edges, relaxation, target_ratio, tol = finish
+    if normalize:
+        normalize_element(X, e, edges, new)
+    for j in range(X.shape[1]):
+        for d in range(3):
+            X[e, j, d] = (1.0 - relaxation) * X[e, j, d] + relaxation * new[0, j, d]
+    r = element_regularity(X, e, target_ratio)
+    m = max(max(max(r[0], r[1]), max(r[2], r[3])), max(r[4], r[5]))
+    if math.isnan(m):
+        m = math.inf
+    regmax[i] = m
+    done[i] = m < tol and pyramid_volume6(X, e) > 0.0
 
-    @njit(**PJIT)
-    def step(
-        X, active, tables, sigma, unit, normalize, edges, relaxation,
-        target_ratio, tol, regmax, done,
-    ):  # fmt: skip
-        k = X.shape[1]
+
+def _paper_step(method):
+    """The smoothing iteration of one of the paper's methods, its flags compiled in."""
+    BC, BN, AC, AN = PAPER_FLAGS[method]
+
+    def step(X, active, tables, sigma, unit, finish, regmax, done):
         for chunk in prange(n_chunks(active.shape[0])):
             start, stop = chunk_range(chunk, active.shape[0])
-            new = np.empty((1, k, 3), dtype=X.dtype)  # per chunk, not per element
+            new = np.empty((1, X.shape[1], 3), dtype=X.dtype)  # per chunk, not per element
             for i in range(start, stop):
-                e = active[i]
-                rule(X, e, tables, sigma, unit, new, 0)
-                if normalize:
-                    normalize_element(X, e, edges, new)
-                for j in range(k):
-                    for d in range(3):
-                        X[e, j, d] = (1.0 - relaxation) * X[e, j, d] + relaxation * new[0, j, d]
-                r = element_regularity(X, e, target_ratio)
-                m = max(max(max(r[0], r[1]), max(r[2], r[3])), max(r[4], r[5]))
-                if math.isnan(m):
-                    m = math.inf
-                regmax[i] = m
-                done[i] = m < tol and pyramid_volume6(X, e) > 0.0
+                paper_rule(X, active[i], tables, sigma, unit, new, 0, BC, BN, AC, AN)
+                finish_step(X, active[i], new, finish, regmax, done, i)
 
-    return step
+    return njit(**PJIT)(named(step, "step_" + method.replace("-", "_")))
 
 
-#: Smoothing iterations by method name (compiled on first use, then cached).
-STEPS = {name: make_smooth_step(rule) for name, rule in RULES.items()}
+@njit(**PJIT)
+def step_bdame(X, active, tables, sigma, unit, finish, regmax, done):
+    """The smoothing iteration of the decomposition GETMe (``getme_rule``)."""
+    for chunk in prange(n_chunks(active.shape[0])):
+        start, stop = chunk_range(chunk, active.shape[0])
+        new = np.empty((1, X.shape[1], 3), dtype=X.dtype)
+        for i in range(start, stop):
+            getme_rule(X, active[i], tables, sigma, unit, new, 0)
+            finish_step(X, active[i], new, finish, regmax, done, i)
+
+
+#: One fused iteration on the elements ``X[active]``, in place, by method name:
+#: ``step(X, active, tables, sigma, unit, finish, regmax, done)`` (see
+#: ``finish_step``). Compiled on first use, then cached.
+STEPS = {**{m: _paper_step(m) for m in PAPER_FLAGS}, "bdame": step_bdame}

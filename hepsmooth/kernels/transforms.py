@@ -18,9 +18,7 @@ import math
 from numba import njit, prange
 
 from .decomposition import CENTER_CENTROID, centre, tet
-from .geometry import JIT, cross, point, scaled_normal, sub
-
-PJIT = dict(JIT, parallel=True)
+from .geometry import JIT, PJIT, cross, named, point, scaled_normal, sub
 
 
 @njit(**JIT)
@@ -68,37 +66,45 @@ def face_centroids(X, faces, sizes, out):
             out[e, k, 2] = ck[2]
 
 
-def make_paper_rule(base_from_centroid, base_add_normal, apex_from_centroid, apex_add_normal):
-    """The element rule of one of the paper's methods, its flags compiled in as constants.
+#: The paper's (1)-(5) as node rules (SPEC §1.3): ``(base_from_centroid,
+#: base_add_normal, apex_from_centroid, apex_add_normal)``.
+PAPER_FLAGS = {
+    "getme": (False, True, False, True),
+    "apex": (False, False, False, True),
+    "centroid": (True, True, True, True),
+    "apex-centroid": (True, False, True, True),
+    "apex-centroid-fixed-base": (False, False, True, True),
+}
 
-    New node ``k``: ``origin_k + σ ν_k`` where ``origin_k`` is ``x_k`` or the
-    centroid ``c_k`` of face k, and ``σ ν_k`` (``ν_k = n_k / sqrt|n_k|``, or
-    ``/|n_k|`` if ``unit``) is added or not; base nodes and apex have their own
-    flags (SPEC §1.3). Constant flags let LLVM drop the unused branches: with
-    runtime flags the kernel ran 2x slower.
+
+@njit(**JIT)
+def paper_rule(X, e, tables, sigma, unit, out, eo, base_c, base_n, apex_c, apex_n):
+    """One of the paper's transformations of element ``e`` into ``out[eo] (n+1, 3)``.
+
+    New node ``k``: ``origin_k + σ ν_k`` where ``origin_k`` is ``x_k`` or (flag
+    ``*_c``) the centroid ``c_k`` of face k, and ``σ ν_k`` (``ν_k = n_k / sqrt|n_k|``,
+    or ``/|n_k|`` if ``unit``) is added if flag ``*_n``; base nodes and apex have
+    their own flags (``PAPER_FLAGS``). The kernels pass the flags as compile-time
+    constants so that LLVM drops the unused branches: with run-time flags the
+    kernel ran 2x slower (measured).
     """
-
-    @njit(**JIT)
-    def rule(X, e, tables, sigma, unit, out, eo):
-        ntab, faces, sizes = tables
-        m = X.shape[1]
-        for k in range(m):
-            if k < m - 1:
-                from_centroid, add_normal = base_from_centroid, base_add_normal
-            else:
-                from_centroid, add_normal = apex_from_centroid, apex_add_normal
-            if from_centroid:
-                o = face_centroid(X, e, faces, sizes, k)
-            else:
-                o = point(X, e, k)
-            if add_normal:
-                nu = scaled_normal(face_normal(X, e, ntab, k), unit)
-                o = (o[0] + sigma * nu[0], o[1] + sigma * nu[1], o[2] + sigma * nu[2])
-            out[eo, k, 0] = o[0]
-            out[eo, k, 1] = o[1]
-            out[eo, k, 2] = o[2]
-
-    return rule
+    ntab, faces, sizes = tables
+    m = X.shape[1]
+    for k in range(m):
+        if k < m - 1:
+            from_centroid, add_normal = base_c, base_n
+        else:
+            from_centroid, add_normal = apex_c, apex_n
+        if from_centroid:
+            o = face_centroid(X, e, faces, sizes, k)
+        else:
+            o = point(X, e, k)
+        if add_normal:
+            nu = scaled_normal(face_normal(X, e, ntab, k), unit)
+            o = (o[0] + sigma * nu[0], o[1] + sigma * nu[1], o[2] + sigma * nu[2])
+        out[eo, k, 0] = o[0]
+        out[eo, k, 1] = o[1]
+        out[eo, k, 2] = o[2]
 
 
 @njit(**JIT)
@@ -115,10 +121,12 @@ def getme_rule(X, e, tables, sigma, unit, out, eo):
     Tet ``(p0, p1, p2, p3)`` moves each vertex by ``σ ν`` of the inward normal of
     its opposite face (classic tetrahedral GETMe, ``ν = n / sqrt|n|``; ``unit``
     is ignored); a real node's new position is the mean of its images, virtual
-    nodes are dropped.
+    nodes are dropped. The number of real nodes ``k`` is ``images.shape[0]``, so
+    ``X`` may also be an *extended* element ``(1, k + v, 3)`` whose virtual nodes
+    are stored after the real ones (``kernels.mesh``; pass ``vsize[0] == 0``).
     """
     virt, vsize, tets, images = tables
-    k = X.shape[1]
+    k = images.shape[0]
     c = centre(X, e, virt, vsize, CENTER_CENTROID, X[e])  # centers unused
     for j in range(k):
         out[eo, j, 0] = 0.0
@@ -141,38 +149,46 @@ def getme_rule(X, e, tables, sigma, unit, out, eo):
             out[eo, j, d] = X[e, j, d] + s * out[eo, j, d]
 
 
-def make_transform_kernel(rule):
-    """A batch kernel applying ``rule`` to every element: ``kernel(X, tables, sigma, unit, out)``.
+@njit(**JIT)
+def count_nonfinite(X, e):
+    """Number of NaN/inf coordinates of element ``e``.
 
-    ``out`` must not overlap ``X`` (the API copies the input for in-place calls).
-    Returns the number of non-finite input coordinates: checking them here, while
-    they are in cache, is free, where a separate ``np.isfinite`` pass cost a
-    third of the kernel time.
+    The transform kernels count them while the element is in cache, which is
+    free, where a separate ``np.isfinite`` pass cost a third of the kernel time.
     """
+    bad = 0
+    for j in range(X.shape[1]):
+        for d in range(3):
+            if not math.isfinite(X[e, j, d]):
+                bad += 1
+    return bad
 
-    @njit(**PJIT)
+
+def _paper_transform(method):
+    """The batch kernel of one of the paper's methods, its flags compiled in."""
+    BC, BN, AC, AN = PAPER_FLAGS[method]
+
     def kernel(X, tables, sigma, unit, out):
         bad = 0
         for e in prange(X.shape[0]):
-            rule(X, e, tables, sigma, unit, out, e)
-            for j in range(X.shape[1]):
-                for d in range(3):
-                    if not math.isfinite(X[e, j, d]):
-                        bad += 1
+            paper_rule(X, e, tables, sigma, unit, out, e, BC, BN, AC, AN)
+            bad += count_nonfinite(X, e)
         return bad
 
-    return kernel
+    return njit(**PJIT)(named(kernel, "transform_" + method.replace("-", "_")))
 
 
-#: Element rules by method name (SPEC §1.3 flags for the paper's (1)-(5)).
-RULES = {
-    "getme": make_paper_rule(False, True, False, True),
-    "apex": make_paper_rule(False, False, False, True),
-    "centroid": make_paper_rule(True, True, True, True),
-    "apex-centroid": make_paper_rule(True, False, True, True),
-    "apex-centroid-fixed-base": make_paper_rule(False, False, True, True),
-    "bdame": getme_rule,
-}
+@njit(**PJIT)
+def transform_bdame(X, tables, sigma, unit, out):
+    """Decomposition GETMe of every element (``getme_rule``)."""
+    bad = 0
+    for e in prange(X.shape[0]):
+        getme_rule(X, e, tables, sigma, unit, out, e)
+        bad += count_nonfinite(X, e)
+    return bad
 
-#: Batch transform kernels by method name (compiled on first use, then cached).
-TRANSFORMS = {name: make_transform_kernel(rule) for name, rule in RULES.items()}
+
+#: Batch kernels by method: ``kernel(X, tables, sigma, unit, out) -> number of
+#: non-finite input coordinates``. ``out`` must not overlap ``X`` (the API copies
+#: the input for in-place calls). Compiled on first use, then cached.
+TRANSFORMS = {**{m: _paper_transform(m) for m in PAPER_FLAGS}, "bdame": transform_bdame}
