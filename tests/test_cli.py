@@ -133,3 +133,56 @@ def test_output_equal_to_input_is_refused(tmp_path):
     proc = run("smooth", str(copy), str(copy))
     assert_user_error(proc, "input")
     assert copy.read_bytes() == before
+
+
+def test_smooth_end_to_end(tmp_path):
+    out = tmp_path / "smoothed.vtu"
+    before = SAMPLE.read_bytes()
+    proc = run("smooth", str(SAMPLE), str(out), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""  # --quiet: no progress
+    assert "before" in proc.stdout and "after" in proc.stdout and "heptahedron" in proc.stdout
+    assert SAMPLE.read_bytes() == before
+    import hepsmooth as hs
+
+    a, b = hs.read(SAMPLE), hs.read(out)
+    assert b.num_cells == a.num_cells
+    qa, qb = hs.cell_quality(a), hs.cell_quality(b)
+    for t in qa:
+        assert qb[t].valid.all()
+        assert qb[t].quality.min() > qa[t].quality.min()
+
+
+def test_smooth_laplace_with_free_boundary(tmp_path):
+    out = tmp_path / "s.vtk"
+    proc = run("smooth", str(SAMPLE), str(out), "--method", "laplace", "--free-boundary",
+               "--max-iter", "3", "--quiet")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert out.exists()
+
+
+def test_smooth_bad_option_value(tmp_path):
+    proc = run("smooth", str(SAMPLE), str(tmp_path / "o.vtu"), "--relaxation", "2")
+    assert_user_error(proc, "relaxation")
+    assert not list(tmp_path.iterdir())
+
+
+def test_quality_report():
+    proc = run("quality", str(SAMPLE))
+    assert proc.returncode == 0, proc.stderr
+    assert "heptahedron" in proc.stdout and "histogram" in proc.stdout
+    assert "watertight: True" in proc.stdout and "conforming" in proc.stdout
+
+
+def test_tangled_mesh_is_rejected(tmp_path):
+    import hepsmooth as hs
+
+    mesh = hs.read(SAMPLE)
+    points = mesh.points.copy()
+    interior = np.setdiff1d(np.arange(mesh.num_points), mesh.boundary_nodes())
+    points[interior[0]] += 5.0  # one node far through its neighbours: cells invert
+    bad = tmp_path / "tangled.vtu"
+    hs.write(bad, mesh.with_points(points))
+    proc = run("smooth", str(bad), str(tmp_path / "out.vtu"))
+    assert_user_error(proc, "invalid")
+    assert not (tmp_path / "out.vtu").exists()
