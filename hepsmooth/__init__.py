@@ -7,7 +7,7 @@ loaded from cache) on first use.
 from .generate import honeycomb
 from .io import read, write
 from .mesh import CellBlock, Mesh
-from .meshsmooth import MeshReport, cell_quality, smooth_mesh
+from .meshsmooth import CellQuality, MeshHistory, MeshReport, TypeStats, cell_quality, smooth_mesh
 from .quality import (
     Regularity,
     decompose,
@@ -26,11 +26,14 @@ __version__ = "0.1.0"
 
 __all__ = [
     "CellBlock",
+    "CellQuality",
     "History",
     "Mesh",
+    "MeshHistory",
     "MeshReport",
     "Regularity",
     "SmoothInfo",
+    "TypeStats",
     "__version__",
     "cell_quality",
     "decompose",
