@@ -7,6 +7,7 @@ bit for bit) as soon as all its regularity measures (SPEC §2.4) are below
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,8 +22,10 @@ from .elements import (
 from .quality import _reduce, _regularity_array
 from .transforms import METHODS, SCALINGS, kernel_tables
 
-#: Defaults chosen from the regularization study (docs/regularization.md).
-DEFAULT_SIGMA = {"bdame": 0.5}
+#: Defaults chosen from the regularization study (docs/regularization.md): σ = 2 is the
+#: fastest σ that regularized 100 % of both test sets (median 68-74 iterations, 2.2x
+#: fewer than σ = 0.5) and untangled within 0.1 points as many invalid inputs as σ = 0.5.
+DEFAULT_SIGMA = {"bdame": 2.0}
 PAPER_SIGMA = 0.1
 DEFAULT_TOL = 1e-6
 DEFAULT_MAX_ITER = 1000
@@ -116,8 +119,10 @@ def smooth(
     method : ``"bdame"`` (default; decomposition GETMe, the one that
         regularizes, SPEC §1.4) or one of the paper's five (see ``transform``).
     sigma : float, optional
-        Scaling factor σ. Default 0.5 for ``"bdame"`` (fastest reliable value in
-        the regularization study), the paper's 0.1 otherwise.
+        Scaling factor σ (dimensionless: ``ν = n / sqrt|n|``). Default 2 for
+        ``"bdame"`` (the fastest value that regularized 100 % of the elements in
+        the regularization study, ``docs/regularization.md``), the paper's 0.1
+        otherwise.
     max_iter : int
         Most steps any element takes.
     tol : float
@@ -165,6 +170,19 @@ def smooth(
     return (result, info) if return_info else result
 
 
+def _warn_nonfinite(X: np.ndarray, normalize: bool) -> None:
+    """Warn when elements overflowed (possible without normalization: bdame grows them)."""
+    bad = ~np.isfinite(X).all(axis=(1, 2))
+    if bad.any():
+        hint = "; use normalize=True or float64" if not normalize else ""
+        warnings.warn(
+            f"smooth: {int(bad.sum())} of {len(X)} elements overflowed to inf/NaN "
+            f"(first at element {int(np.argmax(bad))}){hint}",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+
+
 def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, want):
     """The smoothing loop, in place on the validated ``(N, n+1, 3)`` batch ``X``."""
     from .kernels import smoothing as ks
@@ -201,6 +219,7 @@ def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation
         if want:
             _record(history, q, f, df, regmax, active.size)
     positive = _reduce(X, 0, no_centers, "VOLUME") > 0.0
+    _warn_nonfinite(X, normalize)
     return SmoothInfo(
         iterations=iterations,
         converged=(regmax < tol) & positive,

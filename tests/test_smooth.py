@@ -192,3 +192,11 @@ def test_relaxation_and_no_normalization():
 def test_bad_smooth_options(kwargs, words):
     with pytest.raises((ValueError, TypeError), match=words):
         hs.smooth(perturbed(2), **kwargs)
+
+
+def test_overflow_without_normalization_warns():
+    """Without normalization bdame grows elements; float32 overflows within a few hundred steps."""
+    H = perturbed(20, seed=18).astype(np.float32)
+    with pytest.warns(RuntimeWarning, match="overflowed"):
+        S, info = hs.smooth(H, normalize=False, max_iter=400, return_info=True)
+    assert not info.converged[~np.isfinite(S).all(axis=(1, 2))].any()
