@@ -23,10 +23,10 @@ from __future__ import annotations
 
 import argparse
 import math
-import warnings
 import platform
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
