@@ -26,7 +26,7 @@ from .geometry import (
     tet_volume6,
 )
 
-# Per-tet measures reduced by ``tet_reduce``.
+# Per-tet measures reduced by the ``REDUCERS`` kernels.
 ENERGY = 0
 MEAN_RATIO = 1
 MIN_VOLUME6 = 2
