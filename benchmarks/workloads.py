@@ -1,0 +1,153 @@
+"""Shared benchmark workloads: test elements, kernel warm-up, NumPy baselines.
+
+Used by the pytest-benchmark suite (``benchmarks/conftest.py`` and the
+``test_bench_*.py`` modules) and by the stand-alone scripts
+(``benchmarks/element_ratios.py``), so that every measurement of the project
+runs the same inputs and the same baselines.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterator
+
+import numba
+import numpy as np
+
+import hepsmooth as hs
+from hepsmooth import _reference as ref
+from hepsmooth.elements import regular_pyramid
+from hepsmooth.smoothing import DEFAULT_MAX_ITER, DEFAULT_SIGMA, DEFAULT_TOL
+from hepsmooth.transforms import PAPER_METHODS
+
+#: Element transformation methods, in the order the benchmarks report them.
+METHODS = (*PAPER_METHODS, "bdame")
+#: Node noise (standard deviation, in units of the circumradius) of the test elements.
+NOISE = 0.2
+SEED = 0
+#: Smoothing parameters: the library defaults of ``hs.smooth``.
+SMOOTH_SIGMA = DEFAULT_SIGMA["bdame"]
+SMOOTH_TOL = DEFAULT_TOL
+SMOOTH_MAX_ITER = DEFAULT_MAX_ITER
+_CHUNK = 1 << 20
+
+
+def distorted_heptahedra(
+    n_elements: int, dtype=np.float64, noise: float = NOISE, seed: int = SEED
+) -> np.ndarray:
+    """``(N, 7, 3)`` regular hexagonal pyramids (circumradius 1, height 1) plus node noise.
+
+    Generated in chunks directly into the result, so that 10^7 float32 elements
+    need no float64 temporary of the full size. The first ``m`` elements do not
+    depend on ``n_elements`` or ``dtype`` (up to rounding to float32).
+    """
+    rng = np.random.default_rng(seed)
+    X = np.empty((n_elements, 7, 3), dtype=dtype)
+    base = regular_pyramid(6)
+    for start in range(0, n_elements, _CHUNK):
+        stop = min(start + _CHUNK, n_elements)
+        X[start:stop] = base + noise * rng.standard_normal((stop - start, 7, 3))
+    return X
+
+
+def preallocated_like(X: np.ndarray) -> np.ndarray:
+    """An output array like ``X`` whose pages are already mapped (first touch done)."""
+    out = np.empty_like(X)
+    np.copyto(out, X)
+    return out
+
+
+@contextlib.contextmanager
+def numba_threads(k: int) -> Iterator[None]:
+    """Run the block with ``numba.set_num_threads(k)``; restore the previous count."""
+    previous = numba.get_num_threads()
+    numba.set_num_threads(k)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(previous)
+
+
+def available_threads(wanted=(1, 2)) -> list[int]:
+    """The thread counts of ``wanted`` that numba can use on this machine."""
+    return [k for k in wanted if k <= numba.config.NUMBA_NUM_THREADS]
+
+
+def warm_up(dtype=np.float64) -> str:
+    """Compile (or load from numba's cache) every benchmarked kernel for ``dtype``.
+
+    Returns ``numba.threading_layer()``, which is only known after a parallel call.
+    """
+    X = distorted_heptahedra(16, dtype)
+    out = np.empty_like(X)
+    for method in METHODS:
+        hs.transform(X, method)
+        hs.transform(X, method, out=out)
+    hs.energy(X)
+    hs.mean_ratio(X)
+    hs.regularity(X)
+    hs.smooth(X, max_iter=3)
+    return numba.threading_layer()
+
+
+def reference_transform(method: str) -> Callable[[np.ndarray], np.ndarray]:
+    """The NumPy reference of ``hs.transform(X, method)`` (default σ = 0.1)."""
+    if method == "bdame":
+        return lambda X: ref.bdame_transform(X, 0.1)
+    return lambda X: ref.transform(X, method)
+
+
+#: NumPy references of the quality measures, by public function name.
+REFERENCE_QUALITY: dict[str, Callable[[np.ndarray], np.ndarray]] = {
+    "energy": ref.energy,
+    "mean_ratio": ref.mean_ratio,
+    "regularity": ref.regularity,
+}
+
+
+def _done(X: np.ndarray, tol: float) -> np.ndarray:
+    """``smooth``'s termination test: all regularity measures < tol, positive volume."""
+    return (ref.regularity(X).max(axis=1) < tol) & (ref.volume(X) > 0.0)
+
+
+def numpy_smooth(
+    H: np.ndarray,
+    sigma: float = SMOOTH_SIGMA,
+    tol: float = SMOOTH_TOL,
+    max_iter: int = SMOOTH_MAX_ITER,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Straightforward NumPy version of ``hs.smooth(H, "bdame", sigma, max_iter, tol)``.
+
+    The same loop as the library's: each iteration applies the reference
+    ``smooth_step`` (bdame transform, normalize) to the still-active elements
+    only, then freezes those that pass the termination test.
+    Returns ``(result in float64, iterations per element)``.
+    """
+    X = np.array(H, dtype=np.float64)
+    iterations = np.zeros(X.shape[0], dtype=np.int64)
+    active = np.flatnonzero(~_done(X, tol))
+    for it in range(1, max_iter + 1):
+        if active.size == 0:
+            break
+        Y = ref.smooth_step(X[active], "bdame", sigma)
+        X[active] = Y
+        iterations[active] = it
+        active = active[~_done(Y, tol)]
+    return X, iterations
+
+
+def power_of_ten(n: int) -> str:
+    """``"10^6"`` for 1000000, else the plain number."""
+    e = len(str(n)) - 1
+    return f"10^{e}" if n == 10**e else str(n)
+
+
+def tag(benchmark, name: str, X: np.ndarray, threads: int | None = None):
+    """Put ``benchmark`` in group ``"<name> N=<N> <dtype>"`` and record its input.
+
+    Kernels and their baselines on the same input share a group; the thread
+    count (``None`` for single-threaded NumPy baselines) goes to ``extra_info``.
+    """
+    benchmark.group = f"{name} N={power_of_ten(X.shape[0])} {X.dtype.name}"
+    benchmark.extra_info.update(n=X.shape[0], dtype=X.dtype.name, threads=threads, bytes=X.nbytes)
+    return benchmark
