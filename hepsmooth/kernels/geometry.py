@@ -10,6 +10,9 @@ import math
 import numpy as np
 from numba import njit
 
+#: No fastmath: the restricted set {nsz, arcp, contract, afn} was measured not to
+#: speed these kernels up (within noise), and exact IEEE arithmetic keeps results
+#: reproducible across machines.
 JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 PJIT = dict(JIT, parallel=True)
 

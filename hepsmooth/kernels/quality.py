@@ -211,12 +211,20 @@ def _smallest_eigvec(m00, m01, m02, m11, m12, m22):
 
 
 @njit(**JIT)
+def _next(i, n):
+    """``(i + 1) mod n`` for ``0 <= i < n``; a compare is much cheaper than ``%`` here."""
+    j = i + 1
+    return j if j < n else j - n
+
+
+@njit(**JIT)
 def _edge_lengths(X, e, n, i):
     """Base edge ``b_i b_{i+1}``, short diagonal ``b_i b_{i+2}`` and lateral edge ``b_i a``."""
     b = point(X, e, i)
+    i1 = _next(i, n)
     return (
-        norm(sub(point(X, e, (i + 1) % n), b)),
-        norm(sub(point(X, e, (i + 2) % n), b)),
+        norm(sub(point(X, e, i1), b)),
+        norm(sub(point(X, e, _next(i1, n)), b)),
         norm(sub(point(X, e, n), b)),
     )
 
@@ -296,5 +304,5 @@ def pyramid_volume6(X, e):
     a = point(X, e, n)
     s = 0.0
     for i in range(n):
-        s += tet_volume6(point(X, e, i), point(X, e, (i + 1) % n), c, a)
+        s += tet_volume6(point(X, e, i), point(X, e, _next(i, n)), c, a)
     return s
