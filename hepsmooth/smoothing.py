@@ -203,7 +203,9 @@ def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation
     step_done = np.empty(n_el, dtype=np.bool_)
     step = ks.STEPS[method]
     sigma_t, unit = X.dtype.type(sigma), scaling == "unit"
-    finish = (normalize, pyramid_edges(n), relaxation, diagonal_ratio(n), tol)
+    # With info, every iteration's regmax is exact (for the history); otherwise the
+    # kernel skips the costly plane measures of elements that already fail the test.
+    finish = (normalize, pyramid_edges(n), relaxation, diagonal_ratio(n), tol, want)
     for it in range(1, max_iter + 1):
         if active.size == 0:
             break
@@ -218,8 +220,10 @@ def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation
         active = active[~step_done[:m]]
         if want:
             _record(history, q, f, df, regmax, active.size)
-    positive = _reduce(X, 0, no_centers, "VOLUME") > 0.0
     _warn_nonfinite(X, normalize)
+    if not want:
+        return None
+    positive = _reduce(X, 0, no_centers, "VOLUME") > 0.0
     return SmoothInfo(
         iterations=iterations,
         converged=(regmax < tol) & positive,

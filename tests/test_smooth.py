@@ -200,3 +200,11 @@ def test_overflow_without_normalization_warns():
     with pytest.warns(RuntimeWarning, match="overflowed"):
         S, info = hs.smooth(H, normalize=False, max_iter=400, return_info=True)
     assert not info.converged[~np.isfinite(S).all(axis=(1, 2))].any()
+
+
+def test_result_does_not_depend_on_return_info():
+    """Without info the kernel skips plane measures of elements that fail anyway."""
+    H = perturbed(500, seed=19)
+    S1 = hs.smooth(H)
+    S2, _ = hs.smooth(H, return_info=True)
+    np.testing.assert_array_equal(S1, S2)

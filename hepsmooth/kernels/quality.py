@@ -236,8 +236,12 @@ def _cv(s2, mean, m):
 
 
 @njit(**JIT)
-def element_regularity(X, e, target_ratio):
-    """SPEC §2.4 measures of element ``e`` as a 6-tuple (see ``regularity``)."""
+def edge_measures(X, e, target_ratio):
+    """The first four SPEC §2.4 measures of element ``e`` (edge and diagonal CVs, ratio).
+
+    Returns ``(base-edge CV, short-diagonal CV, lateral-edge CV, ratio deviation,
+    mean base edge)``; all ``inf`` for a collapsed base.
+    """
     n = X.shape[1] - 1
     se = sd = sl = 0.0
     for i in range(n):
@@ -253,7 +257,16 @@ def element_regularity(X, e, target_ratio):
         vd += (ld - md) ** 2
         vl += (ll - ml) ** 2
     if not me > 0.0:
-        return (math.inf, math.inf, math.inf, math.inf, math.inf, math.inf)
+        return (math.inf, math.inf, math.inf, math.inf, me)
+    return (_cv(ve, me, n), _cv(vd, md, n), _cv(vl, ml, n), abs(md / me / target_ratio - 1.0), me)
+
+
+@njit(**JIT)
+def plane_measures(X, e, mean_edge):
+    """Base planarity and apex offset of element ``e`` (SPEC §2.4), relative to ``mean_edge``."""
+    if not mean_edge > 0.0:
+        return (math.inf, math.inf)
+    n = X.shape[1] - 1
     # Best-fit plane of the base: centroid and smallest principal axis.
     c = base_centroid(X, e, n)
     m00 = m01 = m02 = m11 = m12 = m22 = 0.0
@@ -271,14 +284,15 @@ def element_regularity(X, e, target_ratio):
         dist = max(dist, abs(dot(sub(point(X, e, i), c), nrm)))
     ac = sub(point(X, e, n), c)
     off = norm(sub(ac, scale(nrm, dot(ac, nrm))))
-    return (
-        _cv(ve, me, n),
-        _cv(vd, md, n),
-        _cv(vl, ml, n),
-        abs(md / me / target_ratio - 1.0),
-        dist / me,
-        off / me,
-    )
+    return (dist / mean_edge, off / mean_edge)
+
+
+@njit(**JIT)
+def element_regularity(X, e, target_ratio):
+    """SPEC §2.4 measures of element ``e`` as a 6-tuple (see ``regularity``)."""
+    r0, r1, r2, r3, me = edge_measures(X, e, target_ratio)
+    r4, r5 = plane_measures(X, e, me)
+    return (r0, r1, r2, r3, r4, r5)
 
 
 @njit(**PJIT)

@@ -14,7 +14,7 @@ from numba import njit, prange
 
 from .decomposition import chunk_range, n_chunks
 from .geometry import JIT, PJIT, named, norm, sub
-from .quality import element_regularity, pyramid_volume6
+from .quality import edge_measures, plane_measures, pyramid_volume6
 from .transforms import PAPER_FLAGS, getme_rule, paper_rule
 
 
@@ -50,18 +50,23 @@ def normalize_element(X, e, edges, new):
 def finish_step(X, e, new, finish, regmax, done, i):
     """Normalize and relax the transformed element ``new``, store it in ``X[e]``, and test it.
 
-    ``finish = (normalize, edges, relaxation, target_ratio, tol)``.
+    ``finish = (normalize, edges, relaxation, target_ratio, tol, exact)``.
     ``regmax[i]``: its largest regularity measure; ``done[i] = regmax[i] < tol``
-    and positive volume (the termination test of ``smooth``).
+    and positive volume (the termination test of ``smooth``). Unless ``exact``,
+    the plane measures are skipped while the edge measures already fail the test
+    (``regmax`` is then a lower bound): they cost as much as all the others.
     """
-    normalize, edges, relaxation, target_ratio, tol = finish
+    normalize, edges, relaxation, target_ratio, tol, exact = finish
     if normalize:
         normalize_element(X, e, edges, new)
     for j in range(X.shape[1]):
         for d in range(3):
             X[e, j, d] = (1.0 - relaxation) * X[e, j, d] + relaxation * new[0, j, d]
-    r = element_regularity(X, e, target_ratio)
-    m = max(max(max(r[0], r[1]), max(r[2], r[3])), max(r[4], r[5]))
+    r0, r1, r2, r3, mean_edge = edge_measures(X, e, target_ratio)
+    m = max(max(r0, r1), max(r2, r3))
+    if exact or m < tol:
+        r4, r5 = plane_measures(X, e, mean_edge)
+        m = max(m, max(r4, r5))
     if math.isnan(m):
         m = math.inf
     regmax[i] = m
