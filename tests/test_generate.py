@@ -136,10 +136,6 @@ def test_command_line(tmp_path, capsys):
     assert not (tmp_path / "h.msh").exists()
 
 
-def test_large_honeycomb_is_fast():
-    import time
-
-    t0 = time.perf_counter()
-    m = honeycomb(30, 30, 20)  # 126 000 cells
-    assert time.perf_counter() - t0 < 5.0
+def test_large_honeycomb():
+    m = honeycomb(30, 30, 20)  # 126 000 cells; its speed is for benchmarks/, not a test
     assert m.num_cells == 126_000

@@ -302,10 +302,9 @@ def test_distorted_honeycomb_recovers_ideal_mean(method, honeycomb_pair):
 # --- determinism -------------------------------------------------------------------------
 
 
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs 2 numba threads")
 @pytest.mark.parametrize("method", ["getme", "laplace"])
 def test_bit_identical_across_thread_counts(method, sample):
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("needs 2 numba threads")
     old = numba.get_num_threads()
     try:
         results = []
