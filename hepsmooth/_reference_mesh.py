@@ -43,10 +43,6 @@ def energy(X: np.ndarray, name: str) -> np.ndarray:
     return ref.tet_energy(T.reshape(-1, 4, 3)).reshape(T.shape[:2]).mean(axis=1)
 
 
-def all_quality(P: np.ndarray, cells: dict[str, np.ndarray]) -> dict[str, tuple]:
-    return {t: quality(P[c], t) for t, c in cells.items()}
-
-
 def getme_transform(X: np.ndarray, name: str, sigma: float, relaxation: float) -> np.ndarray:
     """SPEC §4 step 1 for cells ``X (M, k, 3)``: decomposition GETMe, scaling, relaxation.
 

@@ -24,11 +24,6 @@ MAX_BASE = 64
 ORIENTATIONS = ("consistent", "paper")
 
 
-def base_size(nodes_per_element: int) -> int:
-    """Number of base nodes ``n`` of a pyramid with ``nodes_per_element`` nodes."""
-    return nodes_per_element - 1
-
-
 @cache
 def lateral_faces(n: int) -> np.ndarray:
     """Lateral faces ``k = 0..n-1`` as node triples ``(b_{k+1}, b_{k+2}, a)``, shape ``(n, 3)``.
