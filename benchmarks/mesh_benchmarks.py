@@ -77,9 +77,10 @@ def io_times(mesh: hs.Mesh, repeat: int) -> dict[str, float]:
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "mesh.vtu"
         hs.write(path, mesh)
-        grid_reader = vtk.vtkXMLUnstructuredGridReader()
 
         def vtk_roundtrip():
+            # A new reader each time: a reused one skips Update() when nothing changed.
+            grid_reader = vtk.vtkXMLUnstructuredGridReader()
             grid_reader.SetFileName(str(path))
             grid_reader.Update()
             w = vtk.vtkXMLUnstructuredGridWriter()
@@ -134,7 +135,7 @@ def main(argv=None) -> int:
     for size in args.sizes:
         mesh = honeycomb_of(size)
         it, ref = getme_iteration_times(mesh, args.repeat, mesh.num_cells <= args.reference_limit)
-        io = io_times(mesh, max(1, args.repeat // 2))
+        io = io_times(mesh, args.repeat)
         lines.append(
             f"| {mesh.num_cells} | {it:.4f} | {ref:.3f} | {ref / it:.1f} | {io['hepsmooth']:.3f} "
             f"| {io['vtk']:.3f} | {io['pyvista']:.3f} | {io['hepsmooth'] / io['vtk']:.2f} |"
