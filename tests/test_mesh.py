@@ -255,3 +255,20 @@ def test_meshio_block_split_keeps_data_and_sets():
     assert [a.tolist() for a in m.cell_data["q"]] == [[1.0], [2.0], [3.0]]
     assert [a.tolist() for a in m.cell_sets["last2"]] == [[], [0], [0]]
     assert m.blocks[1].faces.to_lists()[0][0].tolist() == [7, 8, 12]
+
+
+def test_written_layout_fast_path_agrees_with_the_general_search():
+    """Cells in the layout hepsmooth writes take a fast path; it must give the same cells."""
+    rng = np.random.default_rng(5)
+    n = 40
+    X = regular_pyramid(6, 1.0, 0.9) + 0.15 * rng.standard_normal((n, 7, 3))
+    points = X.reshape(-1, 3)
+    nodes = np.arange(7 * n).reshape(n, 7)
+    written = PolyFaces.from_lists(heptahedron_faces(nodes))  # hepsmooth's layout
+    ok_fast, fast = canonical_heptahedra(points, written)
+    # the same cells with the triangles listed in another order go the general way
+    lists = [[f[0], *f[:0:-1]] for f in heptahedron_faces(nodes)]
+    ok_slow, slow = canonical_heptahedra(points, PolyFaces.from_lists(lists))
+    assert ok_fast.all() and ok_slow.all()
+    np.testing.assert_array_equal(fast, slow)
+    np.testing.assert_array_equal(fast, nodes)  # positive input comes back as it was
