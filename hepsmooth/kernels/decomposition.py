@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .geometry import JIT
+from .geometry import JIT, norm, point, sub
 
 #: Work is split into chunks of this many elements; each chunk (not each
 #: element) allocates its scratch buffers.
@@ -37,7 +37,8 @@ def chunk_range(chunk, n_elements):
 
 @njit(**JIT)
 def subset_centroid(X, e, virt, vsize, v):
-    """Vertex centroid of the real nodes ``virt[v, :vsize[v]]`` of element ``e``."""
+    """Vertex centroid of the nodes ``virt[v, :vsize[v]]`` of element ``e`` (a padded table row:
+    a virtual node's subset, or a face of ``elements.face_table``)."""
     m = vsize[v]
     sx = X[e, virt[v, 0], 0]
     sy = X[e, virt[v, 0], 1]
@@ -88,17 +89,23 @@ def tet(X, e, tets, t, c):
 
 
 @njit(**JIT)
-def base_centroid(X, e, n):
-    """Vertex centroid of the nodes ``0 .. n-1`` of element ``e`` (a pyramid's base)."""
-    sx = X[e, 0, 0] * 0.0
-    sy = sx
-    sz = sx
-    for i in range(n):
-        sx += X[e, i, 0]
-        sy += X[e, i, 1]
-        sz += X[e, i, 2]
-    inv = 1.0 / n
-    return (sx * inv, sy * inv, sz * inv)
+def node_centroid(X, e, k):
+    """Vertex centroid of the nodes ``0 .. k-1`` of element ``e`` (a pyramid's base for k = n)."""
+    sx = sy = sz = 0.0
+    for j in range(k):
+        sx += X[e, j, 0]
+        sy += X[e, j, 1]
+        sz += X[e, j, 2]
+    return (sx / k, sy / k, sz / k)
+
+
+@njit(**JIT)
+def mean_edge(X, e, edges):
+    """Mean length of the edges ``edges (E, 2)`` (local node pairs) of element ``e``."""
+    total = 0.0
+    for i in range(edges.shape[0]):
+        total += norm(sub(point(X, e, edges[i, 0]), point(X, e, edges[i, 1])))
+    return total / edges.shape[0]
 
 
 def empty_centers(dtype) -> np.ndarray:

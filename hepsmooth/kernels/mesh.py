@@ -36,8 +36,8 @@ import numpy as np
 from numba import njit, prange
 
 from ..cells import Q_MAX, SMOOTH_TYPES, cell_decomposition, cell_edges
-from .decomposition import chunk_range, n_chunks
-from .geometry import JIT, PJIT, named, norm, point, sub, tet_energy, tet_mean_ratio
+from .decomposition import chunk_range, mean_edge, n_chunks, node_centroid
+from .geometry import JIT, PJIT, named, point, tet_energy, tet_mean_ratio
 from .transforms import getme_rule
 
 #: numba-level inlining for the type dispatch, so that the calling pass's frozen
@@ -76,36 +76,16 @@ def load_real(P, cptr, cnodes, c, ext):
 
 
 @njit(**JIT)
-def _centroid(A, k):
-    """Vertex centroid of ``A[0, :k]``."""
-    cx = cy = cz = 0.0
-    for j in range(k):
-        cx += A[0, j, 0]
-        cy += A[0, j, 1]
-        cz += A[0, j, 2]
-    return (cx / k, cy / k, cz / k)
-
-
-@njit(**JIT)
-def _mean_edge(A, edges):
-    """Mean length of the edges ``edges (E, 2)`` (local node pairs) of ``A[0]``."""
-    total = 0.0
-    for i in range(edges.shape[0]):
-        total += norm(sub(point(A, 0, edges[i, 0]), point(A, 0, edges[i, 1])))
-    return total / edges.shape[0]
-
-
-@njit(**JIT)
 def scale_and_relax(ext, out, k, edges, relaxation):
     """Scale ``out[0, :k]`` about its vertex centroid to ``ext``'s mean edge length, then relax.
 
     SPEC §4 step 1: ``x'' = (1 - ρ) x + ρ x'`` with ``x`` the old nodes ``ext[0, :k]``.
     A collapsed transform (mean edge 0) is not scaled.
     """
-    l_old = _mean_edge(ext, edges)
-    l_new = _mean_edge(out, edges)
+    l_old = mean_edge(ext, 0, edges)
+    l_new = mean_edge(out, 0, edges)
     s = l_old / l_new if l_new > 0.0 else 1.0
-    c = _centroid(out, k)
+    c = node_centroid(out, 0, k)
     for j in range(k):
         for d in range(3):
             y = c[d] + s * (out[0, j, d] - c[d])

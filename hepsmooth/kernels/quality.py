@@ -10,7 +10,7 @@ import math
 
 from numba import njit, prange
 
-from .decomposition import base_centroid, centre, tet, vertex
+from .decomposition import centre, node_centroid, tet, vertex
 from .geometry import (
     JIT,
     PJIT,
@@ -142,7 +142,7 @@ def diagonal_centers(X, out):
         det = m00 * c0[0] + m01 * c0[1] + m02 * c0[2]
         trace = m00 + m11 + m22
         if not abs(det) > 1e-12 * trace * trace * trace:
-            g = base_centroid(X, e, n)
+            g = node_centroid(X, e, n)
             out[e, 0] = g[0]
             out[e, 1] = g[1]
             out[e, 2] = g[2]
@@ -268,7 +268,7 @@ def plane_measures(X, e, mean_edge):
         return (math.inf, math.inf)
     n = X.shape[1] - 1
     # Best-fit plane of the base: centroid and smallest principal axis.
-    c = base_centroid(X, e, n)
+    c = node_centroid(X, e, n)
     m00 = m01 = m02 = m11 = m12 = m22 = 0.0
     for i in range(n):
         d = sub(point(X, e, i), c)
@@ -314,7 +314,7 @@ def regularity(X, target_ratio, out):
 def pyramid_volume6(X, e):
     """Six times the signed volume of pyramid-family element ``e`` (SPEC §1 formula)."""
     n = X.shape[1] - 1
-    c = base_centroid(X, e, n)
+    c = node_centroid(X, e, n)
     a = point(X, e, n)
     s = 0.0
     for i in range(n):

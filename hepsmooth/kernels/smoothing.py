@@ -12,34 +12,18 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .decomposition import chunk_range, n_chunks
-from .geometry import JIT, PJIT, named, norm, sub
+from .decomposition import chunk_range, mean_edge, n_chunks, node_centroid
+from .geometry import JIT, PJIT, named
 from .quality import edge_measures, plane_measures, pyramid_volume6
 from .transforms import PAPER_FLAGS, getme_rule, paper_rule
 
 
 @njit(**JIT)
-def _centroid_and_mean_edge(P, e, edges):
-    """Vertex centroid and mean edge length of element ``e`` of ``P (N, k, 3)``."""
-    k = P.shape[1]
-    cx = cy = cz = 0.0
-    for j in range(k):
-        cx += P[e, j, 0]
-        cy += P[e, j, 1]
-        cz += P[e, j, 2]
-    length = 0.0
-    for i in range(edges.shape[0]):
-        p = (P[e, edges[i, 0], 0], P[e, edges[i, 0], 1], P[e, edges[i, 0], 2])
-        q = (P[e, edges[i, 1], 0], P[e, edges[i, 1], 1], P[e, edges[i, 1], 2])
-        length += norm(sub(p, q))
-    return (cx / k, cy / k, cz / k), length / edges.shape[0]
-
-
-@njit(**JIT)
 def normalize_element(X, e, edges, new):
     """Move ``new (1, k, 3)`` to the vertex centroid of ``X[e]`` and scale it to its mean edge."""
-    c_old, l_old = _centroid_and_mean_edge(X, e, edges)
-    c_new, l_new = _centroid_and_mean_edge(new, 0, edges)
+    k = X.shape[1]
+    c_old, l_old = node_centroid(X, e, k), mean_edge(X, e, edges)
+    c_new, l_new = node_centroid(new, 0, k), mean_edge(new, 0, edges)
     s = l_old / l_new if l_new > 0.0 else 1.0
     for j in range(new.shape[1]):
         for d in range(3):

@@ -17,7 +17,7 @@ import math
 
 from numba import njit, prange
 
-from .decomposition import CENTER_CENTROID, centre, tet
+from .decomposition import CENTER_CENTROID, centre, subset_centroid, tet
 from .geometry import JIT, PJIT, cross, named, point, scaled_normal, sub
 
 
@@ -26,22 +26,6 @@ def face_normal(X, e, ntab, k):
     """``n_k = (x_q - x_p) × (x_r - x_p)`` with ``(p, q, r) = ntab[k]``."""
     p = point(X, e, ntab[k, 0])
     return cross(sub(point(X, e, ntab[k, 1]), p), sub(point(X, e, ntab[k, 2]), p))
-
-
-@njit(**JIT)
-def face_centroid(X, e, faces, sizes, k):
-    """Vertex centroid of face ``k`` of the padded face table."""
-    m = sizes[k]
-    sx = X[e, 0, 0] * 0.0
-    sy = sx
-    sz = sx
-    for j in range(m):
-        v = faces[k, j]
-        sx += X[e, v, 0]
-        sy += X[e, v, 1]
-        sz += X[e, v, 2]
-    inv = 1.0 / m
-    return (sx * inv, sy * inv, sz * inv)
 
 
 @njit(**PJIT)
@@ -60,7 +44,7 @@ def face_centroids(X, faces, sizes, out):
     """Centroid ``c_k`` of the face assigned to each node, into ``out (N, n+1, 3)``."""
     for e in prange(X.shape[0]):
         for k in range(X.shape[1]):
-            ck = face_centroid(X, e, faces, sizes, k)
+            ck = subset_centroid(X, e, faces, sizes, k)
             out[e, k, 0] = ck[0]
             out[e, k, 1] = ck[1]
             out[e, k, 2] = ck[2]
@@ -96,7 +80,7 @@ def paper_rule(X, e, tables, sigma, unit, out, eo, base_c, base_n, apex_c, apex_
         else:
             from_centroid, add_normal = apex_c, apex_n
         if from_centroid:
-            o = face_centroid(X, e, faces, sizes, k)
+            o = subset_centroid(X, e, faces, sizes, k)
         else:
             o = point(X, e, k)
         if add_normal:
