@@ -29,7 +29,7 @@ from pathlib import Path
 import numba
 import numpy as np
 import workloads
-from workloads import METHODS, REFERENCE_QUALITY, numba_threads, power_of_ten
+from workloads import METHODS, REFERENCE_QUALITY, cpu_model, numba_threads, power_of_ten
 
 import hepsmooth as hs
 from hepsmooth import _validate
@@ -335,17 +335,6 @@ def wait_until_idle(timeout: float, threshold: float = 0.25) -> float:
 
 
 # -- report -------------------------------------------------------------------------------
-
-
-def cpu_model() -> str:
-    """``model name`` of the first CPU in /proc/cpuinfo (platform string elsewhere)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def _load() -> str:

@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import argparse
 import math
-import platform
 import tempfile
 import time
 from pathlib import Path
 
 import numba
 import numpy as np
+from workloads import cpu_model
 
 import hepsmooth as hs
 from hepsmooth import _reference_mesh as rm
@@ -101,16 +101,8 @@ def io_times(mesh: hs.Mesh, repeat: int) -> dict[str, float]:
 
 
 def machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
     return (
-        f"{cpu}; {numba.config.NUMBA_NUM_THREADS} cores; numba {numba.__version__}, "
+        f"{cpu_model()}; {numba.config.NUMBA_NUM_THREADS} cores; numba {numba.__version__}, "
         f"numpy {np.__version__}; numba threads {numba.get_num_threads()}"
     )
 

@@ -9,7 +9,9 @@ runs the same inputs and the same baselines.
 from __future__ import annotations
 
 import contextlib
+import platform
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import numba
 import numpy as np
@@ -151,3 +153,14 @@ def tag(benchmark, name: str, X: np.ndarray, threads: int | None = None):
     benchmark.group = f"{name} N={power_of_ten(X.shape[0])} {X.dtype.name}"
     benchmark.extra_info.update(n=X.shape[0], dtype=X.dtype.name, threads=threads, bytes=X.nbytes)
     return benchmark
+
+
+def cpu_model() -> str:
+    """``model name`` of the first CPU in /proc/cpuinfo (platform string elsewhere)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
