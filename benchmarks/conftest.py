@@ -10,6 +10,8 @@ Parametrization, shared by every ``test_bench_*.py`` module:
 * ``case``: an element batch (session scoped, one alive at a time), over the
   sizes N (``--bench-sizes``, ``--bench-large``) and dtypes float32/float64;
 * ``smooth_case``: the smoothing workload (``SMOOTH_SIZES``), over the dtypes;
+* ``mesh_case`` (``test_bench_mesh.py``): a distorted honeycomb of about N cells
+  and its VTU file, over the same sizes N (meshes are float64);
 * ``threads``: numba thread count 1 and 2 (those this machine has).
 
 Benchmarks of one kernel on one input share a pytest-benchmark group with their
@@ -115,6 +117,10 @@ def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
         if name in metafunc.fixturenames:
             params, ids = _case_params(ns)
             metafunc.parametrize(name, params, ids=ids, indirect=True, scope="session")
+    if "mesh_case" in metafunc.fixturenames:
+        ns = sizes(config)
+        ids = [f"{workloads.power_of_ten(n)}cells" for n in ns]
+        metafunc.parametrize("mesh_case", ns, ids=ids, indirect=True, scope="session")
     if "threads" in metafunc.fixturenames:
         ks = workloads.available_threads()
         metafunc.parametrize("threads", ks, ids=[f"t{k}" for k in ks], indirect=True)

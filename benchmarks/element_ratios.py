@@ -74,16 +74,17 @@ MIN_TIME = 3.0
 
 
 def best_of(
-    funcs: dict[str, tuple[Callable[[], object], int]], min_time: float = MIN_TIME
+    funcs: dict[str, tuple[Callable[[], object], int]], min_time: float | None = None
 ) -> dict[str, float]:
     """Best wall time of each ``name: (function, repetitions)``, repetitions interleaved.
 
     Round ``r`` calls every function that still has repetitions left, in order,
     so that slow drifts of the machine's load hit kernel and baseline alike.
     The functions with the most repetitions then go on (interleaved) until they
-    have run ``min_time`` seconds in all: best-of-k on a busy machine needs
+    have run ``min_time`` (default ``MIN_TIME``) s in all: best-of-k on a busy machine needs
     enough tries to catch moments when no other process holds a core.
     """
+    min_time = MIN_TIME if min_time is None else min_time  # read late: compare.py --quick
     best = dict.fromkeys(funcs, float("inf"))
     k_max = max(k for _, k in funcs.values())
     spent = 0.0  # run time of the functions with k_max repetitions

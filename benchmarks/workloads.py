@@ -2,13 +2,14 @@
 
 Used by the pytest-benchmark suite (``benchmarks/conftest.py`` and the
 ``test_bench_*.py`` modules) and by the stand-alone scripts
-(``benchmarks/element_ratios.py``), so that every measurement of the project
-runs the same inputs and the same baselines.
+(``element_ratios.py``, ``compare.py`` and its sections), so that every
+measurement of the project runs the same inputs and the same baselines.
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 import platform
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -136,6 +137,48 @@ def numpy_smooth(
         iterations[active] = it
         active = active[~_done(Y, tol)]
     return X, iterations
+
+
+#: Distortion (fraction of the edge) of the benchmark honeycombs: like the shipped sample.
+MESH_DISTORT = 0.3
+
+
+def honeycomb_of(cells: int, distort: float = MESH_DISTORT) -> hs.Mesh:
+    """A distorted honeycomb (4 layers, 7 cells per prism) with about ``cells`` cells."""
+    side = max(1, round(math.sqrt(cells / (7 * 4))))
+    return hs.honeycomb(side, side, 4, distort=distort, seed=1)
+
+
+def free_nodes(mesh: hs.Mesh) -> np.ndarray:
+    """``(P,)`` bool: the nodes ``smooth_mesh`` moves by default (all but the boundary)."""
+    free = np.ones(mesh.num_points, dtype=bool)
+    free[mesh.boundary_nodes()] = False
+    return free
+
+
+def vtk_read(path: Path):
+    """VTK's own XML reader: a ``vtkUnstructuredGrid`` of the file.
+
+    A new reader each call: a reused one skips ``Update()`` when nothing changed.
+    """
+    import vtk
+
+    reader = vtk.vtkXMLUnstructuredGridReader()
+    reader.SetFileName(str(path))
+    reader.Update()
+    return reader.GetOutput()
+
+
+def vtk_write(grid, path: Path) -> None:
+    """VTK's own XML writer, zlib level 1 (hepsmooth's level; VTK's default 5 is ~3x slower)."""
+    import vtk
+
+    writer = vtk.vtkXMLUnstructuredGridWriter()
+    writer.SetFileName(str(path))
+    writer.SetInputData(grid)
+    writer.SetCompressorTypeToZLib()
+    writer.SetCompressionLevel(1)
+    writer.Write()
 
 
 def power_of_ten(n: int) -> str:

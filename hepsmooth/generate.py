@@ -119,11 +119,11 @@ def _structure(nx: int, ny: int, nz: int, edge: float, height: float) -> Mesh:
     return Mesh(points, [CellBlock("heptahedron", hep), CellBlock("pyramid", pyr)])
 
 
-def _random_ball(rng: np.random.Generator, n: int, radius: float) -> np.ndarray:
-    """``n`` points uniform in a ball of ``radius``, ``(n, 3)``."""
+def _random_ball(rng: np.random.Generator, n: int, radius: np.ndarray) -> np.ndarray:
+    """``n`` points uniform in balls of radii ``radius`` (``(n,)``), ``(n, 3)``."""
     d = rng.standard_normal((n, 3))
     d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
-    return d * (radius * rng.random((n, 1)) ** (1.0 / 3.0))
+    return d * (radius[:, None] * rng.random((n, 1)) ** (1.0 / 3.0))
 
 
 def _invalid_nodes(mesh: Mesh, points: np.ndarray) -> np.ndarray:
@@ -138,28 +138,35 @@ def _invalid_nodes(mesh: Mesh, points: np.ndarray) -> np.ndarray:
 
 
 def distort_interior(
-    mesh: Mesh, distort: float, seed: int = 0, edge: float = 1.0, redraws: int = 10
+    mesh: Mesh,
+    distort: float,
+    seed: int = 0,
+    edge: float | np.ndarray = 1.0,
+    redraws: int = 10,
 ) -> Mesh:
     """Move every interior node randomly by up to ``distort × edge``, keeping all cells valid.
 
-    Moves are uniform in a ball. Nodes of cells made invalid are re-drawn up to
-    ``redraws`` times, then their moves are halved, and finally dropped — the
-    undistorted mesh is valid, so this ends with every cell valid. Boundary nodes
+    ``edge``: one length, or one per node ``(P,)`` (e.g. its shortest edge, for
+    meshes of varying size). Moves are uniform in a ball. Nodes of cells made
+    invalid are re-drawn up to ``redraws`` times, then their moves are halved, and
+    finally dropped — the undistorted mesh is valid, so this ends with every cell
+    valid. Boundary nodes
     (:meth:`Mesh.boundary_nodes`) never move.
     """
     rng = np.random.default_rng(seed)
     moving = np.ones(mesh.num_points, dtype=bool)
     moving[mesh.boundary_nodes()] = False
     disp = np.zeros_like(mesh.points)
+    radius = distort * np.broadcast_to(np.asarray(edge, dtype=np.float64), moving.shape)
     ids = np.flatnonzero(moving)
-    disp[ids] = _random_ball(rng, len(ids), distort * edge)
+    disp[ids] = _random_ball(rng, len(ids), radius[ids])
     for attempt in range(redraws + 20):
         bad = _invalid_nodes(mesh, mesh.points + disp)
         bad = bad[moving[bad]]
         if len(bad) == 0:
             break
         if attempt < redraws:
-            disp[bad] = _random_ball(rng, len(bad), distort * edge)
+            disp[bad] = _random_ball(rng, len(bad), radius[bad])
         else:
             disp[bad] *= 0.5
     while True:  # last resort: put the nodes of invalid cells back (terminates, see above)

@@ -1,0 +1,268 @@
+"""Side-by-side benchmark report: hepsmooth vs NumPy, VTK, meshio, gmsh, Mmg, a global optimum.
+
+Regenerates ``docs/benchmarks.md`` and its figures (``docs/figures/bench_*.png``)
+from scratch, every ratio measured in the same run::
+
+    pip install -e '.[bench]'          # gmsh, mmgpy, scipy, matplotlib, pyvista
+    python benchmarks/compare.py       # ~15 min on 2 cores
+    python benchmarks/compare.py --quick --output /tmp/b.md   # small sizes, ~1 min
+
+Sections: element kernels vs NumPy and ``np.copyto``; ``mean_ratio`` vs VTK's
+tet shape; one GETMe mesh iteration vs NumPy; VTU I/O vs VTK/pyvista/meshio;
+mesh smoothing vs gmsh's optimizers, Mmg and the smart Laplacian; the quality
+ceiling of a global L-BFGS optimization; scaling in N and threads; start-up.
+The report ends with the issue's goals, each met or not.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import compare_elements
+import compare_meshes
+import element_ratios
+import numba
+import numpy as np
+import peers
+import workloads
+from sections import Goal, Section, best_of, fmt, table
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass
+class Config:
+    """Sizes and repetitions of one run (defaults: the full report)."""
+
+    output: Path = ROOT / "docs" / "benchmarks.md"
+    figures: Path = ROOT / "docs" / "figures"
+    threads: int = 2
+    n: int = 10**6  # element kernels
+    reference_n: int = 10**5  # NumPy references run on the first ones, scaled per element
+    k: int = 10
+    k_ref: int = 3
+    smooth_n: int = 10**5
+    smooth_numpy_n: int = 10**4
+    k_smooth: int = 3
+    vtk_n: int = 10**5
+    mesh_sizes: tuple[int, ...] = (10**4, 10**5, 10**6)
+    io_sizes: tuple[int, ...] = (10**5, 10**6)
+    k_mesh: int = 3
+    box_h: float = 0.04  # the gmsh box of the smoother comparison
+    optimum_h: float = 0.15  # the small box of the quality ceiling
+    distort: float = 0.5
+    seed: int = 1
+    honeycombs: int = 2
+    scaling_sizes: tuple[int, ...] = (10**3, 10**4, 10**5, 10**6)
+    scaling_time: float = 0.5
+    startup_repeat: int = 5
+    quick: bool = False
+    cold_start: bool = True  # also time first calls with an empty numba cache (~1 min)
+    sections: tuple[str, ...] = field(default_factory=lambda: tuple(SECTIONS))
+
+    def figure_link(self, path: Path) -> str:
+        """``path`` relative to the report's folder (for markdown links)."""
+        return os.path.relpath(path, self.output.parent)
+
+
+#: ``--quick``: every section on small inputs (for checking the script, not for numbers).
+QUICK = dict(
+    n=2000,
+    reference_n=2000,
+    k=2,
+    k_ref=1,
+    smooth_n=500,
+    smooth_numpy_n=200,
+    k_smooth=1,
+    vtk_n=500,
+    mesh_sizes=(2000,),
+    io_sizes=(2000,),
+    k_mesh=1,
+    box_h=0.25,
+    optimum_h=0.34,
+    honeycombs=1,
+    scaling_sizes=(1000, 4000),
+    scaling_time=0.05,
+    startup_repeat=1,
+    cold_start=False,
+)
+
+
+QUICK_CAVEAT = (
+    "- **quick run** (`--quick`): inputs far too small for the goals to mean anything; "
+    "it checks that the script works"
+)
+
+
+# -- start-up -------------------------------------------------------------------------------
+
+
+FIRST_CALL = (
+    "import numpy as np, hepsmooth as hs; from hepsmooth.elements import regular_pyramid; "
+    "hs.smooth(regular_pyramid(6) + np.random.default_rng(0).normal(0, 0.2, (1000, 7, 3)))"
+)
+
+
+def _run_seconds(cmd: list[str], env: dict[str, str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, env=env, check=True, capture_output=True)
+    return time.perf_counter() - t0
+
+
+def startup_section(cfg: Config) -> Section:
+    """``hepsmooth --help``, and the sample job / a first ``smooth`` with a cold and warm cache."""
+    exe = str(Path(sys.executable).with_name("hepsmooth"))
+    sample = ROOT / "data" / "honeycomb_distorted.vtu"
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba-cache")}
+        help_t = best_of(cfg.startup_repeat, lambda: _run_seconds([exe, "--help"], env))[0]
+        rows.append(["`hepsmooth --help`", fmt(help_t, 2), "no numba compilation"])
+        job = [exe, "smooth", str(sample), str(Path(tmp) / "out.vtu")]
+        first = [sys.executable, "-c", FIRST_CALL]
+        if not cfg.cold_start:  # --quick: the default cache, filled by this run's warm-up
+            env.pop("NUMBA_CACHE_DIR")
+        for label, cmd in (
+            ("`hepsmooth smooth` on the sample", job),
+            ("python: import + first `hs.smooth` of 1000 elements", first),
+        ):
+            if cfg.cold_start:
+                cold = _run_seconds(cmd, env)
+                rows.append([f"{label}, cold numba cache", fmt(cold, 2), "compiles its kernels"])
+            warm = best_of(cfg.startup_repeat, lambda c=cmd: _run_seconds(c, env))[0]
+            rows.append([f"{label}, warm numba cache", fmt(warm, 2), "loads them from the cache"])
+    sec = Section("Start-up")
+    sec.lines += [
+        "Fresh processes; the cold runs use an empty `NUMBA_CACHE_DIR`, the warm ones the "
+        f"cache the cold run left (best of {cfg.startup_repeat})."
+        + ("" if cfg.cold_start else " This run skipped the cold runs (`--quick`)."),
+        "",
+        *table(["command", "wall time [s]", "note"], rows, "lrl"),
+    ]
+    sec.goals.append(Goal("`hepsmooth --help` wall time [s]", help_t, "<=", 0.5))
+    return sec
+
+
+# -- report ---------------------------------------------------------------------------------
+
+
+def machine_lines(cfg: Config) -> list[str]:
+    """CPU, cores, versions, threading layer of this run."""
+    versions = [f"NumPy {np.__version__}", f"numba {numba.__version__}"]
+    versions += [f"{name} {v}" for name, v in peers.versions().items()]
+    return [
+        f"- CPU: {workloads.cpu_model()}; {os.cpu_count()} logical cores "
+        f"({len(os.sched_getaffinity(0))} usable); numba threads {cfg.threads}, threading "
+        f"layer `{numba.threading_layer()}`",
+        f"- {element_ratios.library_version()}; Python {sys.version.split()[0]}; "
+        + ", ".join(versions),
+    ]
+
+
+def goals_table(goals: list[Goal]) -> list[str]:
+    rows = [[g.name, g.op + " " + f"{g.bound:g}", fmt(g.measured, 3), g.verdict] for g in goals]
+    return table(["goal", "bound", "measured", "verdict"], rows, "lrrl")
+
+
+def report(cfg: Config, sections: list[Section], seconds: float, load: float) -> str:
+    goals = [g for s in sections for g in s.goals]
+    parts = [
+        "# Benchmarks: hepsmooth side by side",
+        "",
+        "Generated by `python benchmarks/compare.py` "
+        f"({' '.join(sys.argv[1:]) or 'default sizes'}) in {seconds / 60:.1f} min. Every "
+        "ratio below was measured in this one run, its terms interleaved (the machines are "
+        "noisy: compare ratios, not absolute times, between machines).",
+        "",
+        *machine_lines(cfg),
+        *([QUICK_CAVEAT] if cfg.quick else []),
+        f"- other processes kept {load:.2f} cores busy on average during the run",
+        "",
+        "## Goals",
+        "",
+        *goals_table(goals),
+        "",
+    ]
+    for s in sections:
+        parts += s.markdown()
+    return "\n".join(parts)
+
+
+def box_input(cfg: Config) -> tuple[float, np.ndarray, np.ndarray] | None:
+    """The distorted gmsh box ``(h, points, tets)``, or None without gmsh."""
+    if not peers.have("gmsh"):
+        return None
+    points, tets = peers.box_tet_mesh(cfg.box_h)
+    return cfg.box_h, peers.distort(points, tets, cfg.distort, seed=cfg.seed), tets
+
+
+def run_sections(cfg: Config) -> list[Section]:
+    box = box_input(cfg) if {"io", "smoothers"} & set(cfg.sections) else None
+    box_mesh = None if box is None else compare_meshes.tet_mesh(box[1], box[2])
+    makers = {
+        "kernels": lambda: compare_elements.kernels_section(cfg),
+        "vtk": lambda: compare_elements.vtk_section(cfg),
+        "iteration": lambda: compare_meshes.iteration_section(cfg),
+        "io": lambda: compare_meshes.io_section(cfg, box_mesh),
+        "smoothers": lambda: compare_meshes.smoothers_section(cfg, box),
+        "optimum": lambda: compare_meshes.optimum_section(cfg),
+        "scaling": lambda: compare_elements.scaling_section(cfg),
+        "startup": lambda: startup_section(cfg),
+    }
+    out = []
+    for name in cfg.sections:
+        t0 = time.perf_counter()
+        with workloads.numba_threads(cfg.threads):
+            out.append(makers[name]())
+        print(f"[compare] {name}: {time.perf_counter() - t0:.1f} s", file=sys.stderr, flush=True)
+    return out
+
+
+SECTIONS = ("kernels", "vtk", "iteration", "io", "smoothers", "optimum", "scaling", "startup")
+
+
+def parse_args(argv=None) -> Config:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="small inputs (checks the script)")
+    p.add_argument("--output", type=Path, help="report path (default docs/benchmarks.md)")
+    p.add_argument("--figures", type=Path, help="figure folder (default docs/figures)")
+    p.add_argument("--sections", nargs="+", choices=SECTIONS, help="run only these")
+    p.add_argument("--threads", type=int, default=2, help="numba threads (default 2)")
+    args = p.parse_args(argv)
+    cfg = Config(threads=min(args.threads, numba.config.NUMBA_NUM_THREADS))
+    if args.quick:
+        cfg = replace(cfg, **QUICK)
+        element_ratios.MIN_TIME = 0.05
+    if args.output:
+        cfg = replace(cfg, output=args.output, figures=args.figures or args.output.parent)
+    if args.figures:
+        cfg = replace(cfg, figures=args.figures)
+    if args.sections:
+        cfg = replace(cfg, sections=tuple(args.sections))
+    return cfg
+
+
+def main(argv=None) -> int:
+    cfg = parse_args(argv)
+    meter = element_ratios.LoadMeter()
+    t0 = time.perf_counter()
+    workloads.warm_up(np.float64)
+    sections = run_sections(cfg)
+    text = report(cfg, sections, time.perf_counter() - t0, meter.others())
+    cfg.output.parent.mkdir(parents=True, exist_ok=True)
+    tmp = cfg.output.with_suffix(".md.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(cfg.output)  # never a half-written report
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

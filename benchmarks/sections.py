@@ -1,0 +1,89 @@
+"""Building blocks of the comparison report (``benchmarks/compare.py``).
+
+A measurement function returns a :class:`Section`: markdown lines, the issue
+goals it measured (:class:`Goal`) and the figures it drew. ``compare.py`` puts
+the sections together into ``docs/benchmarks.md``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Goal:
+    """One goal of the issue: ``measured <op> bound`` (``op``: ``"<="`` or ``">="``)."""
+
+    name: str
+    measured: float | None
+    op: str
+    bound: float
+    detail: str = ""
+
+    @property
+    def met(self) -> bool | None:
+        """True/False, or None when not measured (e.g. a peer is not installed)."""
+        if self.measured is None or math.isnan(self.measured):
+            return None
+        return self.measured <= self.bound if self.op == "<=" else self.measured >= self.bound
+
+    @property
+    def verdict(self) -> str:
+        return {None: "not measured", True: "met", False: "**not met**"}[self.met]
+
+
+@dataclass
+class Section:
+    """A titled part of the report."""
+
+    title: str
+    lines: list[str] = field(default_factory=list)
+    goals: list[Goal] = field(default_factory=list)
+    figures: list[str] = field(default_factory=list)
+
+    def markdown(self) -> list[str]:
+        return [f"## {self.title}", "", *self.lines, ""]
+
+
+def table(header: Sequence[str], rows: Sequence[Sequence[object]], align: str = "") -> list[str]:
+    """A markdown table; ``align``: one character per column, ``l`` or ``r`` (default ``l``)."""
+    align = align.ljust(len(header), "l")
+    rule = ["---:" if a == "r" else "---" for a in align]
+    return [
+        "| " + " | ".join(header) + " |",
+        "| " + " | ".join(rule) + " |",
+        *("| " + " | ".join(str(c) for c in row) + " |" for row in rows),
+    ]
+
+
+def fmt(x: float | None, digits: int = 2) -> str:
+    """``x`` with ``digits`` decimals, ``—`` for None/NaN."""
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "—"
+    return f"{x:.{digits}f}"
+
+
+def ratio_text(x: float | None) -> str:
+    """A ratio as ``12.3`` (>= 1) or ``1/4.2`` (< 1), ``—`` when missing."""
+    if x is None or math.isnan(x) or x <= 0:
+        return "—"
+    return f"{x:.1f}" if x >= 1 else f"1/{1 / x:.1f}"
+
+
+def timed(fn: Callable[[], object]) -> tuple[object, float]:
+    """``(fn(), wall seconds)``."""
+    t0 = time.perf_counter()
+    result = fn()
+    return result, time.perf_counter() - t0
+
+
+def best_of(repeat: int, *fns: Callable[[], object]) -> list[float]:
+    """Best wall time of each function over ``repeat`` interleaved rounds (at least one)."""
+    best = [math.inf] * len(fns)
+    for _ in range(max(1, repeat)):
+        for i, fn in enumerate(fns):
+            best[i] = min(best[i], timed(fn)[1])
+    return best

@@ -1,0 +1,21 @@
+"""``compare.py --quick`` end to end, so that the report script never rots.
+
+Runs in every benchmark run, ``--bench-smoke`` (CI) included: about a minute on
+two cores. The numbers of a quick run mean nothing; the check is that every
+section runs and the report has every goal.
+"""
+
+from __future__ import annotations
+
+import compare
+
+
+def test_compare_quick_writes_the_whole_report(tmp_path):
+    output = tmp_path / "benchmarks.md"
+    assert compare.main(["--quick", "--output", str(output)]) == 0
+    text = output.read_text(encoding="utf-8")
+    headings = [line[3:] for line in text.splitlines() if line.startswith("## ")]
+    assert len(headings) == 1 + len(compare.SECTIONS), headings  # "Goals" + one per section
+    assert "not measured" not in text  # every peer is installed by the test extra
+    figures = sorted(p.name for p in tmp_path.glob("bench_*.png"))
+    assert figures == ["bench_box_smoothers.png", "bench_kernels.png", "bench_scaling.png"]
