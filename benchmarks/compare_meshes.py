@@ -135,7 +135,7 @@ def io_section(cfg, box: hs.Mesh | None) -> Section:
         meshes.append((f"tet box (gmsh), {box.num_cells} cells", box))
     rows, ratios, notes = [], [], []
     for label, mesh in meshes:
-        t = io_times(mesh, cfg.k_mesh)
+        t = io_times(mesh, max(cfg.k_mesh, cfg.k_io))
         ratios.append(t["hepsmooth"] / t["VTK"])
         row = [label]
         for tool in ("hepsmooth", "VTK", "pyvista", "meshio"):
@@ -325,16 +325,32 @@ def warm_up_mesh_kernels() -> None:
 
 
 def optimum_section(cfg) -> Section:
-    """SciPy L-BFGS maximum of the mean mean-ratio vs GETMe on a small distorted tet box."""
+    """SciPy L-BFGS maximum of the mean mean-ratio vs GETMe on distorted tet boxes."""
     sec = Section("Quality ceiling: global optimization vs GETMe")
     if not (peers.have("gmsh") and peers.have("scipy")):
-        sec.lines.append("Not measured: needs gmsh and scipy (`pip install -e '.[bench]'`).")
+        sec.lines.append("Not measured: needs gmsh and scipy (`pip install -e '.[test]'`).")
         sec.goals.append(Goal("GETMe mean / optimum mean", None, ">=", 0.98))
         return sec
-    points, tets = peers.box_tet_mesh(cfg.optimum_h)
+    sec.lines += [
+        "Distorted unit cubes (gmsh, interior nodes moved by up to "
+        f"{cfg.distort} × their shortest edge, valid). The ceiling: SciPy's L-BFGS-B "
+        "maximizing the mean over tets of the mean ratio over all interior node coordinates "
+        "at once (analytic gradient, boundary fixed, to a projected gradient of 1e-9) — the "
+        "objective GETMe simultaneous raises without computing a gradient.",
+        "",
+    ]
+    warm_up_mesh_kernels()
+    for h in cfg.optimum_h:
+        lines, goals = _optimum_case(cfg, h)
+        sec.lines += lines
+        sec.goals += goals
+    return sec
+
+
+def _optimum_case(cfg, h: float) -> tuple[list[str], list[Goal]]:
+    points, tets = peers.box_tet_mesh(h)
     points = peers.distort(points, tets, cfg.distort, seed=cfg.seed)
     mesh = tet_mesh(points, tets)
-    warm_up_mesh_kernels()
     opt_points, info = peers.global_optimum(points, tets, free_nodes(mesh))
     opt = quality_of(
         "SciPy L-BFGS-B: max mean q",
@@ -344,26 +360,32 @@ def optimum_section(cfg) -> Section:
     )
     results = [quality_of("input", mesh, math.nan), opt, *hepsmooth_results(mesh)]
     sim = next(r for r in results if r.tool == "hepsmooth getme-simultaneous")
-    sec.lines += [
-        f"A small distorted unit cube (gmsh, h = {cfg.optimum_h}, {len(tets)} tets, interior "
-        f"nodes moved by up to {cfg.distort} × their shortest edge, valid). The ceiling: "
-        "SciPy's L-BFGS-B maximizing the mean over tets of the mean ratio over all interior "
-        "node coordinates (analytic gradient, boundary fixed, converged to "
-        f"`{info['message']}`) — the objective GETMe simultaneous raises without computing "
-        "a gradient.",
+    lines = [
+        f"### h = {h}, {len(tets)} tets",
         "",
         *_results_lines(results, "SciPy L-BFGS-B: max mean q"),
         "",
         f"- GETMe simultaneous reaches {sim.mean / opt.mean:.2%} of the optimum's mean quality "
         f"in {sim.seconds / opt.seconds:.1%} of its time.",
         f"- L-BFGS-B itself first reaches GETMe simultaneous's mean ({sim.mean:.4f}) after "
-        f"{_time_to_reach(info['history'], sim.mean)}.",
+        f"{_time_to_reach(info['history'], sim.mean)}; L-BFGS stopped with `{info['message']}`.",
+        "",
     ]
-    sec.goals += [
-        Goal("GETMe simultaneous mean q / optimum mean q", sim.mean / opt.mean, ">=", 0.98),
-        Goal("GETMe simultaneous time / optimum time", sim.seconds / opt.seconds, "<=", 0.1),
+    goals = [
+        Goal(
+            f"GETMe simultaneous mean q / optimum mean q ({len(tets)} tets)",
+            sim.mean / opt.mean,
+            ">=",
+            0.98,
+        ),
+        Goal(
+            f"GETMe simultaneous time / optimum time ({len(tets)} tets)",
+            sim.seconds / opt.seconds,
+            "<=",
+            0.1,
+        ),
     ]
-    return sec
+    return lines, goals
 
 
 def _time_to_reach(history: list[tuple[float, float]], mean: float) -> str:

@@ -117,25 +117,40 @@ def polyhedron_blocks(
     return out
 
 
-def _unique_rows_count(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Distinct rows of an int64 ``(F, s)`` array: ``(rows (D, s), inverse (F,), counts (D,))``."""
+def _sorted_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(order, differs)``: an order that groups equal rows of an int64 ``(F, s)`` array,
+    and ``differs (F-1,)``: whether sorted row ``i+1`` differs from row ``i``."""
+    m = int(a.max()) + 1 if a.size else 1
+    if m ** a.shape[1] < 2**62:
+        # One int64 key per row (base-m digits): one argsort instead of lexsort's s
+        # passes, ~3x faster on the faces of a large tet mesh.
+        key = a[:, 0].copy()
+        for j in range(1, a.shape[1]):
+            key = key * m + a[:, j]
+        order = np.argsort(key, kind="stable")
+        srt = key[order]
+        return order, srt[1:] != srt[:-1]
     # lexsort over the columns is ~10x faster than np.unique(axis=0) (which compares
     # rows as opaque byte strings) for the millions of faces of a large mesh.
     order = np.lexsort(a.T[::-1])
     srt = a[order]
+    return order, (srt[1:] != srt[:-1]).any(axis=1)
+
+
+def _unique_rows_count(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distinct rows of an int64 ``(F, s)`` array: ``(rows (D, s), inverse (F,), counts (D,))``."""
+    order, differs = _sorted_rows(a)
     new = np.ones(len(a), dtype=bool)
-    new[1:] = (srt[1:] != srt[:-1]).any(axis=1)
+    new[1:] = differs
     group = np.cumsum(new) - 1
     inverse = np.empty(len(a), dtype=np.int64)
     inverse[order] = group
-    return srt[new], inverse, np.bincount(group, minlength=int(new.sum()))
+    return a[order[new]], inverse, np.bincount(group, minlength=int(new.sum()))
 
 
 def _singleton_rows(a: np.ndarray) -> np.ndarray:
     """Indices of the rows of an int64 ``(F, s)`` array that occur exactly once."""
-    order = np.lexsort(a.T[::-1])
-    srt = a[order]
-    differs = (srt[1:] != srt[:-1]).any(axis=1)  # row i+1 starts a new group
+    order, differs = _sorted_rows(a)
     alone = np.ones(len(a), dtype=bool)
     alone[1:] &= differs
     alone[:-1] &= differs

@@ -15,7 +15,7 @@ from _meshcases import (
 import hepsmooth as hs
 from hepsmooth.cells import CELL_TYPES, VTK_POLYHEDRON, name_of_vtk_id, vtk_id_of
 from hepsmooth.elements import regular_pyramid
-from hepsmooth.mesh import CellBlock, Mesh, polyhedron_blocks
+from hepsmooth.mesh import CellBlock, Mesh, _singleton_rows, _unique_rows_count, polyhedron_blocks
 from hepsmooth.polyhedra import PolyFaces, canonical_heptahedra
 
 # -- cell tables ------------------------------------------------------------------------
@@ -272,3 +272,20 @@ def test_written_layout_fast_path_agrees_with_the_general_search():
     assert ok_fast.all() and ok_slow.all()
     np.testing.assert_array_equal(fast, slow)
     np.testing.assert_array_equal(fast, nodes)  # positive input comes back as it was
+
+
+@pytest.mark.parametrize("high", [50, 2**40])  # one int64 key per row / lexsort fallback
+def test_row_grouping_matches_numpy_unique(high):
+    rng = np.random.default_rng(3)
+    a = rng.integers(0, high, (4000, 3))
+    a = np.concatenate([a, a[:1500]])  # some rows twice
+    a = np.concatenate([a, a[:100]])  # some three times
+    rows, inverse, counts = _unique_rows_count(a)
+    ref_rows, ref_inverse, ref_counts = np.unique(
+        a, axis=0, return_inverse=True, return_counts=True
+    )
+    np.testing.assert_array_equal(rows, ref_rows)
+    np.testing.assert_array_equal(inverse, ref_inverse.ravel())
+    np.testing.assert_array_equal(counts, ref_counts)
+    alone = np.sort(_singleton_rows(a))
+    np.testing.assert_array_equal(alone, np.flatnonzero(ref_counts[ref_inverse.ravel()] == 1))

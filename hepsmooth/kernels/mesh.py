@@ -85,11 +85,14 @@ def scale_and_relax(ext, out, k, edges, relaxation):
     l_old = mean_edge(ext, 0, edges)
     l_new = mean_edge(out, 0, edges)
     s = l_old / l_new if l_new > 0.0 else 1.0
-    c = node_centroid(out, 0, k)
+    cx, cy, cz = node_centroid(out, 0, k)
+    # Scalar coordinates, not a loop over d indexing the centroid tuple: that
+    # runtime tuple index made this function half the cost of a tet's GETMe pass.
+    a, b = 1.0 - relaxation, relaxation
     for j in range(k):
-        for d in range(3):
-            y = c[d] + s * (out[0, j, d] - c[d])
-            out[0, j, d] = (1.0 - relaxation) * ext[0, j, d] + relaxation * y
+        out[0, j, 0] = a * ext[0, j, 0] + b * (cx + s * (out[0, j, 0] - cx))
+        out[0, j, 1] = a * ext[0, j, 1] + b * (cy + s * (out[0, j, 1] - cy))
+        out[0, j, 2] = a * ext[0, j, 2] + b * (cz + s * (out[0, j, 2] - cz))
 
 
 @njit(**JIT)
