@@ -11,6 +11,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
 DPI = 110
 
@@ -39,6 +40,10 @@ def kernel_ratios(directory: Path, rows) -> Path:
     b.set_xscale("log")
     b.set_xlabel("NumPy reference time / kernel time (higher is better)")
     b.legend(loc="lower right", fontsize=8)
+    for ax in (a, b):  # plain numbers at 1-2-5 steps, no crowded minor labels
+        ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(NullFormatter())
     a.invert_yaxis()
     return _save(fig, directory, "bench_kernels.png")
 

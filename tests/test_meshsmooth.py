@@ -411,3 +411,23 @@ def test_progress_and_iteration_limit(sample):
     assert [c[0] for c in calls[2:]] == [1000, 2000, 2500]  # sequential steps
     for _, mean, minimum in calls:
         assert 0 < minimum <= mean <= 1
+
+
+def test_tet_register_passes_equal_the_general_passes_bit_for_bit():
+    from hepsmooth.kernels import mesh as km
+
+    m = distort(layered_block(4, ("tetra", "tetra")), 0.25, seed=3)
+    A = mesh_arrays(m)
+    (c0, c1), n_slots = A.type_ranges[0], len(A.cnodes)
+    fast, general = km.KERNELS[0], km.make_cell_kernels("tetra", registers=False)
+    assert fast.getme is not general.getme
+    results = []
+    for k in (fast, general):
+        q, ok = np.zeros(c1), np.zeros(c1, dtype=bool)
+        Y, w = np.zeros((n_slots, 3)), np.zeros(c1)
+        k.evaluate(m.points, c0, c1, A.cptr, A.cnodes, q, ok)
+        k.getme(m.points, c0, c1, A.cptr, A.cnodes, q, 0.7, 0.6, 0.5, Y, w)
+        results.append((q, ok, Y, w))
+    assert results[0][1].all() and c1 > 100
+    for a, b in zip(*results, strict=True):
+        np.testing.assert_array_equal(a, b)

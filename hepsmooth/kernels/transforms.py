@@ -18,7 +18,7 @@ import math
 from numba import njit, prange
 
 from .decomposition import CENTER_CENTROID, centre, subset_centroid, tet
-from .geometry import JIT, PJIT, cross, named, point, scaled_normal, sub
+from .geometry import JIT, PJIT, add, cross, named, point, scale, scaled_normal, sub
 
 
 @njit(**JIT)
@@ -92,6 +92,27 @@ def paper_rule(X, e, tables, sigma, unit, out, eo, base_c, base_n, apex_c, apex_
 
 
 @njit(**JIT)
+def face_nu(a, b, c):
+    """``ν = n / sqrt|n|`` of the face ``(a, b, c)``, ``n = (b - a) × (c - a)`` (SPEC §1.2).
+
+    For the face opposite a vertex of a positively oriented tet, listed as in
+    :func:`tet_step`, ``n`` points inward: towards that vertex.
+    """
+    return scaled_normal(cross(sub(b, a), sub(c, a)), False)
+
+
+@njit(**JIT)
+def tet_step(p0, p1, p2, p3, sigma):
+    """Classic tetrahedral GETMe (SPEC §1.4): each vertex moves by ``σ ν`` of its opposite face."""
+    return (
+        add(p0, scale(face_nu(p1, p3, p2), sigma)),
+        add(p1, scale(face_nu(p0, p2, p3), sigma)),
+        add(p2, scale(face_nu(p0, p3, p1), sigma)),
+        add(p3, scale(face_nu(p0, p1, p2), sigma)),
+    )
+
+
+@njit(**JIT)
 def _add(out, eo, j, v):
     out[eo, j, 0] += v[0]
     out[eo, j, 1] += v[1]
@@ -118,15 +139,15 @@ def getme_rule(X, e, tables, sigma, unit, out, eo):
         out[eo, j, 2] = 0.0
     for t in range(tets.shape[0]):
         p0, p1, p2, p3 = tet(X, e, tets, t, c)
-        # Inward normals of the faces opposite p0..p3 of a positively oriented tet.
+        # Faces opposite p0..p3 of a positively oriented tet, as tet_step uses them.
         if tets[t, 0] < k:
-            _add(out, eo, tets[t, 0], scaled_normal(cross(sub(p3, p1), sub(p2, p1)), False))
+            _add(out, eo, tets[t, 0], face_nu(p1, p3, p2))
         if tets[t, 1] < k:
-            _add(out, eo, tets[t, 1], scaled_normal(cross(sub(p2, p0), sub(p3, p0)), False))
+            _add(out, eo, tets[t, 1], face_nu(p0, p2, p3))
         if tets[t, 2] < k:
-            _add(out, eo, tets[t, 2], scaled_normal(cross(sub(p3, p0), sub(p1, p0)), False))
+            _add(out, eo, tets[t, 2], face_nu(p0, p3, p1))
         if tets[t, 3] < k:
-            _add(out, eo, tets[t, 3], scaled_normal(cross(sub(p1, p0), sub(p2, p0)), False))
+            _add(out, eo, tets[t, 3], face_nu(p0, p1, p2))
     for j in range(k):
         s = sigma / images[j]
         for d in range(3):
