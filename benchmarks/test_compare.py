@@ -15,7 +15,8 @@ def test_compare_quick_writes_the_whole_report(tmp_path):
     assert compare.main(["--quick", "--output", str(output)]) == 0
     text = output.read_text(encoding="utf-8")
     headings = [line[3:] for line in text.splitlines() if line.startswith("## ")]
-    assert len(headings) == 1 + len(compare.SECTIONS), headings  # "Goals" + one per section
+    # "Goals", one per section, "What limits the missed goals"
+    assert len(headings) == 2 + len(compare.SECTIONS), headings
     assert "not measured" not in text  # every peer is installed by the test extra
     figures = sorted(p.name for p in tmp_path.glob("bench_*.png"))
     assert figures == ["bench_box_smoothers.png", "bench_kernels.png", "bench_scaling.png"]
