@@ -194,13 +194,16 @@ LIMITS = """## What limits the missed goals (profiled)
   and 20× on two threads needs ≤ 10 ns per tet per thread — a SIMD cube root across
   tets (no vector `cbrt` without SVML). The values agree with VTK to 1e-15.
 - **GETMe time vs the global optimum on the small box**: SciPy's L-BFGS-B with an
-  analytic, vectorized gradient converges in ≈ 20 iterations there (a few ms); GETMe's
-  pass costs are per cell (tets in registers since this release: 2.9× faster GETMe pass,
-  3.5× faster quality pass), and it needs 14 iterations. On the 72 000-tet box the
-  optimum needs ≈ 100 iterations and GETMe meets the goal. L-BFGS stopped at GETMe's
-  mean quality would take a similar time to GETMe: GETMe's edge is needing no gradient,
-  working cell by cell (any cell type), and — combined with the sequential phase — the
-  minimum quality, which the mean-maximizing optimum leaves low.
+  analytic, vectorized gradient converges in ≈ 20 iterations on 1 600 tets (≈ 25 ms);
+  GETMe simultaneous needs 14 iterations of ≈ 0.25 ms, where per-iteration overheads
+  (kernel launches, the Python loop) weigh on a mesh this small. Tets now run in
+  registers in the GETMe and quality passes (2.9× and 3.5× faster than the general cell
+  pass, bit-identical), which took this ratio from 1/2.2 to ≈ 1/7. On the 72 000-tet box
+  the optimum needs ≈ 100 iterations and GETMe meets the goal (≈ 1/17). Measured as
+  well: L-BFGS *stopped when it first reaches GETMe's mean* takes 3–4 iterations, about
+  GETMe's own time (0.75–2× in the runs of 2026-12-13) — GETMe's edge is needing no
+  gradient, working cell by cell for any cell type, and (combined with its sequential
+  phase) the minimum quality, which the mean-maximizing optimum leaves low.
 """
 
 
