@@ -55,7 +55,7 @@ class Config:
     mesh_sizes: tuple[int, ...] = (10**4, 10**5, 10**6)
     io_sizes: tuple[int, ...] = (10**5, 10**6)
     k_mesh: int = 3
-    k_io: int = 5
+    k_io: int = 10  # VTU timings are the noisiest: more chances to catch a quiet moment
     box_h: float = 0.04  # the gmsh box of the smoother comparison
     optimum_h: tuple[float, ...] = (0.15, 0.04)  # the boxes of the quality ceiling
     distort: float = 0.5

@@ -173,8 +173,11 @@ def _hexagon_candidates(faces: PolyFaces) -> tuple[np.ndarray, np.ndarray, np.nd
     s = sizes[fids]
     ok = ((s == HEX_BASE).sum(axis=1) == 1) & ((s == 3).sum(axis=1) == HEX_BASE)
     cand, fids, s = cand[ok], fids[ok], s[ok]
-    # Stable sort on "is hexagon": the six triangles first, the hexagon last.
-    order = np.argsort(s == HEX_BASE, axis=1, kind="stable")
+    # The six triangles first (in their order), the hexagon last: a stable sort on
+    # "is hexagon", by arithmetic (a per-row argsort was 30 % of this function).
+    hex_pos = np.argmax(s == HEX_BASE, axis=1)[:, None]
+    tri = np.arange(HEX_BASE)[None, :]
+    order = np.concatenate([tri + (tri >= hex_pos), hex_pos], axis=1)
     fids = np.take_along_axis(fids, order, axis=1)
     starts = faces.face_offsets[fids]
     hexagon = faces.nodes[starts[:, HEX_BASE, None] + np.arange(HEX_BASE)]
