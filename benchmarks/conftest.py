@@ -9,7 +9,8 @@ Parametrization, shared by every ``test_bench_*.py`` module:
 
 * ``case``: an element batch (session scoped, one alive at a time), over the
   sizes N (``--bench-sizes``, ``--bench-large``) and dtypes float32/float64;
-* ``smooth_case``: the smoothing workload (``SMOOTH_SIZES``), over the dtypes;
+* ``smooth_case``: the smoothing workload, the sizes N up to ``SMOOTH_MAX`` (all
+  of them with ``--bench-large``), over the dtypes;
 * ``mesh_case`` (``test_bench_mesh.py``): a distorted honeycomb of about N cells
   and its VTU file, over the same sizes N (meshes are float64);
 * ``threads``: numba thread count 1 and 2 (those this machine has).
@@ -30,8 +31,11 @@ import workloads
 DEFAULT_SIZES = (10**3, 10**4, 10**5, 10**6)
 LARGE_SIZES = (10**7,)
 SMOKE_SIZES = (64,)
-#: The smoothing benchmark runs on fixed sizes (iterations make it ~100x a transform).
-SMOOTH_SIZES = (10**4,)
+#: Largest N of the smoothing benchmark by default (~70 iterations: ~100x a transform;
+#: 10^6 elements take ~20 s a call).
+SMOOTH_MAX = 10**5
+#: Largest N of the NumPy smoothing loop (~0.5 ms per element).
+NUMPY_SMOOTH_MAX = 10**4
 DTYPES = (np.float32, np.float64)
 #: NumPy references are slow (µs per element) and need ~5 kB per element of temporaries.
 DEFAULT_REFERENCE_MAX = 10**5
@@ -95,7 +99,10 @@ def sizes(config: pytest.Config) -> tuple[int, ...]:
 
 def smooth_sizes(config: pytest.Config) -> tuple[int, ...]:
     """Element counts of the ``smooth_case`` fixture for this run."""
-    return SMOKE_SIZES if config.getoption("--bench-smoke") else SMOOTH_SIZES
+    ns = sizes(config)
+    if config.getoption("--bench-smoke") or config.getoption("--bench-large"):
+        return ns
+    return tuple(n for n in ns if n <= SMOOTH_MAX) or (min(ns),)
 
 
 def reference_max(config: pytest.Config) -> int:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import workloads
+from conftest import NUMPY_SMOOTH_MAX
 from workloads import METHODS, REFERENCE_QUALITY, tag
 
 import hepsmooth as hs
@@ -53,7 +54,7 @@ def test_quality(benchmark, case, threads, name):
 
 
 def test_smooth(benchmark, smooth_case, threads):
-    """``smooth`` to the default tolerance (bdame, σ = 0.5, tol 1e-6)."""
+    """``smooth`` with the library defaults (bdame, σ = 2, tol 1e-6)."""
     tag(benchmark, "smooth", smooth_case.X, threads)
     benchmark(hs.smooth, smooth_case.X)
 
@@ -92,6 +93,8 @@ def test_smooth_copyto_baseline(benchmark, smooth_case):
 
 def test_smooth_numpy_loop(benchmark, smooth_case):
     """The same smoothing loop in plain NumPy (``workloads.numpy_smooth``)."""
+    if smooth_case.n > NUMPY_SMOOTH_MAX:
+        pytest.skip(f"N > {NUMPY_SMOOTH_MAX} (the NumPy loop takes ~0.5 ms per element)")
     tag(benchmark, "smooth", smooth_case.X)
     benchmark.pedantic(
         workloads.numpy_smooth, args=(smooth_case.X,), rounds=NUMPY_SMOOTH_ROUNDS, iterations=1
