@@ -8,9 +8,12 @@ section runs and the report has every goal.
 from __future__ import annotations
 
 import compare
+import element_ratios
 
 
-def test_compare_quick_writes_the_whole_report(tmp_path):
+def test_compare_quick_writes_the_whole_report(tmp_path, monkeypatch):
+    # --quick shortens element_ratios.MIN_TIME for the process: undo it afterwards
+    monkeypatch.setattr(element_ratios, "MIN_TIME", element_ratios.MIN_TIME)
     output = tmp_path / "benchmarks.md"
     assert compare.main(["--quick", "--output", str(output)]) == 0
     text = output.read_text(encoding="utf-8")
