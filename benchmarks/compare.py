@@ -32,7 +32,7 @@ import numba
 import numpy as np
 import peers
 import workloads
-from sections import Goal, Section, best_of, fmt, table
+from sections import Goal, Section, fmt, table
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -117,6 +117,10 @@ def _run_seconds(cmd: list[str], env: dict[str, str]) -> float:
     return time.perf_counter() - t0
 
 
+def _best_run(cmd: list[str], env: dict[str, str], repeat: int) -> float:
+    return min(_run_seconds(cmd, env) for _ in range(max(1, repeat)))
+
+
 def startup_section(cfg: Config) -> Section:
     """``hepsmooth --help``, and the sample job / a first ``smooth`` with a cold and warm cache."""
     exe = str(Path(sys.executable).with_name("hepsmooth"))
@@ -124,7 +128,7 @@ def startup_section(cfg: Config) -> Section:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba-cache")}
-        help_t = best_of(cfg.startup_repeat, lambda: _run_seconds([exe, "--help"], env))[0]
+        help_t = _best_run([exe, "--help"], env, cfg.startup_repeat)
         rows.append(["`hepsmooth --help`", fmt(help_t, 2), "no numba compilation"])
         job = [exe, "smooth", str(sample), str(Path(tmp) / "out.vtu")]
         first = [sys.executable, "-c", FIRST_CALL]
@@ -137,7 +141,7 @@ def startup_section(cfg: Config) -> Section:
             if cfg.cold_start:
                 cold = _run_seconds(cmd, env)
                 rows.append([f"{label}, cold numba cache", fmt(cold, 2), "compiles its kernels"])
-            warm = best_of(cfg.startup_repeat, lambda c=cmd: _run_seconds(c, env))[0]
+            warm = _best_run(cmd, env, cfg.startup_repeat)
             rows.append([f"{label}, warm numba cache", fmt(warm, 2), "loads them from the cache"])
     sec = Section("Start-up")
     sec.lines += [
@@ -236,8 +240,8 @@ def box_input(cfg: Config) -> tuple[float, np.ndarray, np.ndarray] | None:
     """The distorted gmsh box ``(h, points, tets)``, or None without gmsh."""
     if not peers.have("gmsh"):
         return None
-    points, tets = peers.box_tet_mesh(cfg.box_h)
-    return cfg.box_h, peers.distort(points, tets, cfg.distort, seed=cfg.seed), tets
+    points, tets = compare_meshes.distorted_box(cfg.box_h, cfg.distort, cfg.seed)
+    return cfg.box_h, points, tets
 
 
 def run_sections(cfg: Config) -> list[Section]:

@@ -8,6 +8,7 @@ Each ``*_section(cfg)`` measures in one run and returns a :class:`sections.Secti
 from __future__ import annotations
 
 import contextlib
+import functools
 import io
 import math
 import tempfile
@@ -19,7 +20,8 @@ import numpy as np
 import peers
 import plots
 import workloads
-from sections import Goal, Section, best_of, fmt, ratio_text, table, timed
+from element_ratios import best_of
+from sections import Goal, Section, fmt, ratio_text, table, timed
 from workloads import free_nodes, vtk_read, vtk_write
 
 import hepsmooth as hs
@@ -52,9 +54,10 @@ def getme_iteration_times(mesh: hs.Mesh, repeat: int, with_reference: bool) -> t
     def reference():
         rm.getme_iteration(mesh.points, cells, free, SIGMA)
 
-    if not with_reference:
-        return best_of(repeat, kernel)[0], math.nan
-    return tuple(best_of(max(1, repeat // 2), kernel, reference))
+    k = max(1, repeat // 2) if with_reference else repeat
+    funcs = {"kernel": (kernel, k), **({"numpy": (reference, k)} if with_reference else {})}
+    t = best_of(funcs, 0.0)
+    return t["kernel"], t.get("numpy", math.nan)
 
 
 def iteration_section(cfg) -> Section:
@@ -122,7 +125,7 @@ def io_times(mesh: hs.Mesh, repeat: int) -> dict[str, float | str]:
             result["meshio"] = meshio_fn
         else:
             fns["meshio"] = meshio_fn
-        result.update(zip(fns, best_of(repeat, *fns.values()), strict=True))
+        result.update(best_of({name: (fn, repeat) for name, fn in fns.items()}, 0.0))
     return result
 
 
@@ -312,8 +315,19 @@ def honeycomb_inputs(cfg) -> list[tuple[str, hs.Mesh]]:
     ][: cfg.honeycombs]
 
 
+@functools.cache
+def distorted_box(h: float, amount: float, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """gmsh's unit cube of tet size ``h``, interior distorted (``peers.distort``): made
+    once per run, shared by the I/O, smoother and ceiling sections."""
+    points, tets = peers.box_tet_mesh(h)
+    points = peers.distort(points, tets, amount, seed=seed)
+    points.flags.writeable = tets.flags.writeable = False  # shared: nobody may change them
+    return points, tets
+
+
+@functools.cache
 def warm_up_mesh_kernels() -> None:
-    """Compile (or load) the mesh kernels of every method on a tiny mesh: not timed."""
+    """Compile (or load) the mesh kernels of every method on a tiny mesh: not timed (once)."""
     small = hs.honeycomb(2, 2, 2, distort=0.2, seed=0)
     tets = tet_mesh(*peers.box_tet_mesh(0.5)) if peers.have("gmsh") else None
     for mesh in (small, tets):
@@ -348,8 +362,7 @@ def optimum_section(cfg) -> Section:
 
 
 def _optimum_case(cfg, h: float) -> tuple[list[str], list[Goal]]:
-    points, tets = peers.box_tet_mesh(h)
-    points = peers.distort(points, tets, cfg.distort, seed=cfg.seed)
+    points, tets = distorted_box(h, cfg.distort, cfg.seed)
     mesh = tet_mesh(points, tets)
     opt_points, info = peers.global_optimum(points, tets, free_nodes(mesh))
     opt = quality_of(

@@ -28,6 +28,8 @@ from typing import Any
 import numpy as np
 
 import hepsmooth as hs
+from hepsmooth._reference import W_INV
+from hepsmooth.cells import cell_edges
 
 #: gmsh's tet optimizers in the comparison ("": its default).
 GMSH_METHODS = ("", "Relocate3D", "Netgen")
@@ -45,17 +47,6 @@ NOTES = [
 ]
 #: gmsh's element type id of the 4-node tetrahedron.
 GMSH_TET = 4
-#: The 6 edges of a tet as local node pairs.
-TET_EDGES = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
-#: Edge matrix ``[v1 - v0, v2 - v0, v3 - v0]`` (columns) of the regular tet with unit edges.
-REGULAR_TET_EDGES = np.array(
-    [
-        [1.0, 0.5, 0.5],
-        [0.0, np.sqrt(3.0) / 2.0, np.sqrt(3.0) / 6.0],
-        [0.0, 0.0, np.sqrt(2.0 / 3.0)],
-    ]
-)
-_W_INV = np.linalg.inv(REGULAR_TET_EDGES)
 #: Distance (cube units) within which a node counts as lying on a cube face.
 FACE_TOL = 1e-12
 
@@ -88,8 +79,7 @@ def signed_volumes(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
 
     ``points (P, 3)``, ``tets (M, 4)`` 0-based; positive in VTK's convention.
     """
-    p = points[tets]
-    return np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0])
+    return 6.0 * hs.volume(points[tets])
 
 
 def orient(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
@@ -124,7 +114,7 @@ def on_cube_faces(points: np.ndarray, tol: float = FACE_TOL) -> np.ndarray:
 
 def shortest_incident_edge(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     """Length of the shortest tet edge at each node, ``(P,)`` (inf for unused nodes)."""
-    e = tets[:, TET_EDGES].reshape(-1, 2)
+    e = tets[:, cell_edges("tetra")].reshape(-1, 2)
     length = np.linalg.norm(points[e[:, 0]] - points[e[:, 1]], axis=1)
     out = np.full(len(points), np.inf)
     np.minimum.at(out, e[:, 0], length)
@@ -426,7 +416,7 @@ def signed_mean_ratio(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     :func:`hepsmooth.tet_mean_ratio` for positive tets and is negative (not 0) for
     inverted ones, so that an objective built on it is defined everywhere.
     """
-    return _signed_q(_edge_matrices(points, tets) @ _W_INV)[0]
+    return _signed_q(_edge_matrices(points, tets) @ W_INV)[0]
 
 
 def mean_quality_and_gradient(points: np.ndarray, tets: np.ndarray) -> tuple[float, np.ndarray]:
@@ -442,11 +432,11 @@ def mean_quality_and_gradient(points: np.ndarray, tets: np.ndarray) -> tuple[flo
     gradient : (P, 3) float64
         Its derivative w.r.t. each node coordinate (1 / length).
     """
-    S = _edge_matrices(points, tets) @ _W_INV
+    S = _edge_matrices(points, tets) @ W_INV
     q, det, fro2, cof = _signed_q(S)
     scale = np.maximum(np.abs(det), np.finfo(float).tiny) ** (-1.0 / 3.0)
     dS = 2.0 * (scale[:, None, None] * cof - q[:, None, None] * S) / fro2[:, None, None]
-    dD = dS @ _W_INV.T  # (M, 3, 3): column k is the derivative w.r.t. node k + 1
+    dD = dS @ W_INV.T  # (M, 3, 3): column k is the derivative w.r.t. node k + 1
     per_node = np.concatenate([-dD.sum(axis=2, keepdims=True), dD], axis=2).transpose(0, 2, 1)
     grad = np.stack(
         [np.bincount(tets.ravel(), per_node[:, :, c].ravel(), len(points)) for c in range(3)],

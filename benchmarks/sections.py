@@ -78,12 +78,3 @@ def timed(fn: Callable[[], object]) -> tuple[object, float]:
     t0 = time.perf_counter()
     result = fn()
     return result, time.perf_counter() - t0
-
-
-def best_of(repeat: int, *fns: Callable[[], object]) -> list[float]:
-    """Best wall time of each function over ``repeat`` interleaved rounds (at least one)."""
-    best = [math.inf] * len(fns)
-    for _ in range(max(1, repeat)):
-        for i, fn in enumerate(fns):
-            best[i] = min(best[i], timed(fn)[1])
-    return best

@@ -15,9 +15,10 @@ Layout (built by ``hepsmooth._meshdata``), all int64 unless noted:
 A cell's decomposition (``cells.cell_decomposition``) may have several virtual
 nodes (face centroids, cell centroid): the kernels copy the cell into a per-chunk
 scratch *extended element* ``ext (1, EXT, 3)``, real nodes first, virtual nodes
-after them, and index its tets there. Quality is the normalized mean ratio
-``q / q_max(type)``; a cell is valid when every decomposition tet has a positive
-mean ratio (``tet_mean_ratio`` is 0 for ``det <= 0``).
+after them, and index its tets there (tets, which have no virtual node, keep their
+four nodes in registers instead: ``getme_tets``, ``evaluate_tets``). Quality is the
+normalized mean ratio ``q / q_max(type)``; a cell is valid when every decomposition
+tet has a positive mean ratio (``tet_mean_ratio`` is 0 for ``det <= 0``).
 
 Every cell type gets its own compiled passes (``make_cell_kernels``) with its
 tables frozen in as constants: against one kernel reading stacked tables at run
@@ -114,13 +115,19 @@ assert [tuple(e) for e in cell_edges("tetra").tolist()] == list(TET_EDGES)
 
 
 @njit(**JIT)
+def node_point(P, n):
+    """Node ``n`` of the point array ``P (P, 3)``, as a tuple."""
+    return (P[n, 0], P[n, 1], P[n, 2])
+
+
+@njit(**JIT)
 def load_tet(P, cnodes, s0):
     """The four nodes of the tet whose slots start at ``s0``, as tuples."""
     return (
-        (P[cnodes[s0], 0], P[cnodes[s0], 1], P[cnodes[s0], 2]),
-        (P[cnodes[s0 + 1], 0], P[cnodes[s0 + 1], 1], P[cnodes[s0 + 1], 2]),
-        (P[cnodes[s0 + 2], 0], P[cnodes[s0 + 2], 1], P[cnodes[s0 + 2], 2]),
-        (P[cnodes[s0 + 3], 0], P[cnodes[s0 + 3], 1], P[cnodes[s0 + 3], 2]),
+        node_point(P, cnodes[s0]),
+        node_point(P, cnodes[s0 + 1]),
+        node_point(P, cnodes[s0 + 2]),
+        node_point(P, cnodes[s0 + 3]),
     )
 
 
