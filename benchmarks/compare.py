@@ -203,7 +203,7 @@ LIMITS = """## What limits the missed goals (profiled)
   (kernel launches, the Python loop) weigh on a mesh this small. Tets now run in
   registers in the GETMe and quality passes (2.9× and 3.5× faster than the general cell
   pass, bit-identical), which took this ratio from 1/2.2 to 1/5–1/7. On the 72 000-tet
-  box the optimum needs ≈ 100 iterations and GETMe meets the goal (1/17–1/20). Measured as
+  box the optimum needs ≈ 100 iterations and GETMe meets the goal (1/16–1/20). Measured as
   well: L-BFGS *stopped when it first reaches GETMe's mean* takes 3–4 iterations, about
   GETMe's own time (0.75–2× in the runs of 2026-12-13) — GETMe's edge is needing no
   gradient, working cell by cell for any cell type, and (combined with its sequential
