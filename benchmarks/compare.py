@@ -181,16 +181,16 @@ def goals_table(goals: list[Goal]) -> list[str]:
 #: this run (the tables above are).
 LIMITS = """## What limits the missed goals (profiled)
 
-- **Transforms vs `np.copyto`**: compute-bound scalar code, not memory. `getme` needs two
+- **Transforms vs `np.copyto`**: compute-bound scalar code, not memory. `face-normal` needs two
   square roots and a division per node (`ν = n / sqrt|n|`), 7 per element, ≈ 75 ns per
   element per thread against ≈ 11 ns for the copy; `apex`, one normal per element, meets
   the goal (≈ 1.5×), which shows the floor is arithmetic. `centroid`/`apex-centroid` add
   a face-centroid gather per node through run-time tables (n = 3 … 64 share one kernel);
   replacing their divisions by reciprocal multiplications gained nothing (measured).
-  `bdame` computes 24 scaled normals per heptahedron. Going further needs SIMD across
+  `decomposition` computes 24 scaled normals per heptahedron. Going further needs SIMD across
   elements, which LLVM does not generate for this array-of-structures loop.
 - **NumPy / transform**: the NumPy references' own time varies by ±20 % between runs, so
-  ratios near 25 (`getme`, `apex-centroid-fixed-base`) fall either side of the goal.
+  ratios near 25 (`face-normal`, `apex-centroid-fixed-base`) fall either side of the goal.
 - **`mean_ratio` / `energy` vs NumPy and VTK**: one cube root per tet. Replacing `np.cbrt`
   by the identity (a wrong result, to measure its cost) made `mean_ratio` 2.3× faster
   (16.5 → 7.1 ms on 10⁵ heptahedra, 2 threads), so even a free cube root leaves VTK /

@@ -15,12 +15,12 @@ from sections import Goal, Section, fmt, table
 from workloads import METHODS, REFERENCE_QUALITY, numba_threads, power_of_ten
 
 import hepsmooth as hs
-from hepsmooth._vtk_reference import vtk_shape, vtk_tet_grid
+from hepsmooth.testing.vtk_oracle import vtk_shape, vtk_tet_grid
 
 #: Kernels of the scaling plot: name -> f(X, out).
 SCALING_KERNELS = {
-    "transform getme": lambda X, out: hs.transform(X, "getme", out=out),
-    "transform bdame": lambda X, out: hs.transform(X, "bdame", out=out),
+    "transform face-normal": lambda X, out: hs.transform(X, "face-normal", out=out),
+    "transform decomposition": lambda X, out: hs.transform(X, "decomposition", sigma=0.1, out=out),
     "energy": lambda X, out: hs.energy(X),
     "mean_ratio": lambda X, out: hs.mean_ratio(X),
 }
@@ -186,7 +186,7 @@ def scaling_section(cfg) -> Section:
             rows.append([name, power_of_ten(n), *(fmt(x * 1e3, 3) for x in ts), fmt(speedup)])
     sec.lines += [
         "Element kernels on N distorted heptahedra (float64); mesh iteration on a distorted "
-        "honeycomb of about N cells (SPEC §4 steps 1-3 + quality, boundary fixed). "
+        "honeycomb of about N cells (docs/spec.md §4 steps 1-3 + quality, boundary fixed). "
         "Best of repetitions; times in ms.",
         "",
         *table(

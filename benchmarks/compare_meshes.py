@@ -25,9 +25,9 @@ from sections import Goal, Section, fmt, ratio_text, table, timed
 from workloads import free_nodes, vtk_read, vtk_write
 
 import hepsmooth as hs
-from hepsmooth import _reference_mesh as rm
-from hepsmooth._meshdata import mesh_arrays
-from hepsmooth._meshloops import MeshState
+from hepsmooth.mesh.arrays import mesh_arrays
+from hepsmooth.mesh.loops import MeshState
+from hepsmooth.testing import reference_mesh as rm
 
 #: GETMe step of the mesh iteration benchmark (``smooth_mesh``'s default).
 SIGMA = 0.5
@@ -70,7 +70,7 @@ def iteration_section(cfg) -> Section:
         rows.append([mesh.num_cells, fmt(t * 1e3), fmt(t_ref * 1e3, 0), fmt(t_ref / t, 1)])
     sec = Section("GETMe mesh iteration vs a NumPy reference")
     sec.lines += [
-        "One GETMe simultaneous iteration (SPEC §4 steps 1-3: transform every cell by its "
+        "One GETMe simultaneous iteration (docs/spec.md §4 steps 1-3: transform every cell by its "
         f"decomposition GETMe, σ = {SIGMA}, average at the nodes, reset nodes of invalid cells; "
         "with the quality evaluation it needs) on distorted honeycombs (heptahedra + pyramids), "
         f"boundary fixed, {cfg.threads} numba threads. Reference: the same iteration in plain "
@@ -210,7 +210,7 @@ def hepsmooth_results(mesh: hs.Mesh) -> list[MeshResult]:
     """``smooth_mesh`` with each of :data:`HS_METHODS` (kernels already compiled)."""
     results = []
     for method in HS_METHODS:
-        (out, report), t = timed(lambda m=method: hs.smooth_mesh(mesh, m))
+        (out, report), t = timed(lambda m=method: hs.smooth_mesh(mesh, m, return_info=True))
         note = f"{report.iterations} it." + (
             f" + {report.sequential_steps} seq. steps" if report.sequential_steps else ""
         )

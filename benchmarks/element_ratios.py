@@ -32,9 +32,9 @@ import workloads
 from workloads import METHODS, REFERENCE_QUALITY, cpu_model, numba_threads, power_of_ten
 
 import hepsmooth as hs
-from hepsmooth import _validate
-from hepsmooth import quality as _quality
-from hepsmooth import transforms as _transforms
+from hepsmooth.elements import quality as _quality
+from hepsmooth.elements import transform as _transforms
+from hepsmooth.elements import validation as _validate
 
 #: Issue targets on 10^6 float64 heptahedra with 2 threads: (row, ratio column, bound).
 TARGET_CONFIG = {"n": 10**6, "dtype": "float64", "threads": 2}
@@ -43,7 +43,7 @@ TARGETS = (
     ("transform getme (alloc)", "numpy / kernel", ">=", 25.0),
     ("energy", "numpy / kernel", ">=", 30.0),
     ("mean_ratio", "numpy / kernel", ">=", 30.0),
-    ("transform bdame (out)", "kernel / baseline", "<=", 4.0),
+    ("transform decomposition (out)", "kernel / baseline", "<=", 4.0),
     ("smooth", "numpy / kernel", ">=", 20.0),
 )
 
@@ -141,9 +141,9 @@ def measure_transform(s: Setup, method: str) -> list[Row]:
     reference = workloads.reference_transform(method)
     t = best_of(
         {
-            "out": (lambda: hs.transform(s.X, method, out=s.out), s.k),
+            "out": (lambda: hs.transform(s.X, method, sigma=0.1, out=s.out), s.k),
             "copyto": (lambda: np.copyto(s.out, s.X), s.k),
-            "alloc": (lambda: hs.transform(s.X, method), s.k),
+            "alloc": (lambda: hs.transform(s.X, method, sigma=0.1), s.k),
             "copy": (lambda: np.copy(s.X), s.k),
             "numpy": (lambda: reference(s.X_ref), s.k_ref),
         }
@@ -229,8 +229,10 @@ def profile_dtypes_threads(n: int, k: int, threads: int) -> list[str]:
     lines = ["| kernel | dtype | threads | kernel [ms] | CPU [ms] | np.copyto [ms] | ratio |"]
     lines.append("|---|---|---:|---:|---:|---:|---:|")
     kernels = {
-        "transform getme (out)": lambda X, o: hs.transform(X, "getme", out=o),
-        "transform bdame (out)": lambda X, o: hs.transform(X, "bdame", out=o),
+        "transform face-normal (out)": lambda X, o: hs.transform(X, "face-normal", out=o),
+        "transform decomposition (out)": lambda X, o: hs.transform(
+            X, "decomposition", sigma=0.1, out=o
+        ),
         "energy": lambda X, o: hs.energy(X),
         "mean_ratio": lambda X, o: hs.mean_ratio(X),
     }
@@ -249,28 +251,14 @@ def profile_dtypes_threads(n: int, k: int, threads: int) -> list[str]:
     return lines
 
 
-def raw_transform() -> Callable | None:
-    """``f(X, method, out)``: the kernel call below ``hs.transform`` (validated input).
-
-    Internal API, which changes between versions: ``None`` where not found.
-    """
-    if hasattr(_transforms, "apply_transform"):
-        return lambda X, m, out: _transforms.apply_transform(X, m, 0.1, "consistent", "sqrt", out)
-    if hasattr(_transforms, "apply_paper"):
-        return lambda X, m, out: (
-            _transforms.apply_bdame(X, 0.1, out)
-            if m == "bdame"
-            else _transforms.apply_paper(X, m, 0.1, "consistent", "sqrt", out)
-        )
-    return None
+def raw_transform() -> Callable:
+    """``f(X, method, out)``: the kernel call below ``hs.transform`` (validated input)."""
+    return lambda X, m, out: _transforms.apply_transform(X, m, 0.1, "consistent", "sqrt", out)
 
 
-def raw_reduce() -> Callable | None:
-    """``f(X, measure)``: the kernel call below ``hs.energy`` / ``hs.mean_ratio``, if found."""
-    reduce = getattr(_quality, "_reduce", None)
-    if reduce is None:
-        return None
-    return lambda X, measure: reduce(X, 0, np.zeros((0, 3), X.dtype), measure)
+def raw_reduce() -> Callable:
+    """``f(X, measure)``: the kernel call below ``hs.energy`` / ``hs.mean_ratio``."""
+    return lambda X, measure: _quality.reduce_measure(X, 0, np.zeros((0, 3), X.dtype), measure)
 
 
 def profile_overheads(s: Setup) -> list[str]:
@@ -278,15 +266,13 @@ def profile_overheads(s: Setup) -> list[str]:
     X, out, k = s.X, s.out, s.k
     funcs = {}
     raw, reduce = raw_transform(), raw_reduce()
-    for m in ("getme", "bdame"):
-        funcs[f"hs.transform {m} (out)"] = (lambda m=m: hs.transform(X, m, out=out), k)
-        if raw is not None:
-            funcs[f"hs.transform {m} (out), kernel call only"] = (lambda m=m: raw(X, m, out), k)
+    for m in ("face-normal", "decomposition"):
+        funcs[f"hs.transform {m} (out)"] = (lambda m=m: hs.transform(X, m, sigma=0.1, out=out), k)
+        funcs[f"hs.transform {m} (out), kernel call only"] = (lambda m=m: raw(X, m, out), k)
     for name, measure in (("energy", "ENERGY"), ("mean_ratio", "MEAN_RATIO")):
         funcs[f"hs.{name}"] = (lambda name=name: getattr(hs, name)(X), k)
-        if reduce is not None:
-            funcs[f"hs.{name}, kernel call only"] = (lambda m=measure: reduce(X, m), k)
-    funcs["validation: _validate.as_elements(X)"] = (lambda: _validate.as_elements(X), k)
+        funcs[f"hs.{name}, kernel call only"] = (lambda m=measure: reduce(X, m), k)
+    funcs["validation: validation.as_elements(X)"] = (lambda: _validate.as_elements(X), k)
     funcs["validation: of which np.isfinite(X).all()"] = (lambda: np.isfinite(X).all(), k)
     funcs["np.empty_like(X) + first touch"] = (lambda: np.empty_like(X).fill(0.0), k)
     funcs["np.copyto"] = (lambda: np.copyto(out, X), k)

@@ -28,8 +28,8 @@ from typing import Any
 import numpy as np
 
 import hepsmooth as hs
-from hepsmooth._reference import W_INV
-from hepsmooth.cells import cell_edges
+from hepsmooth.elements.cells import CELL_TYPES
+from hepsmooth.testing.reference import W_INV
 
 #: gmsh's tet optimizers in the comparison ("": its default).
 GMSH_METHODS = ("", "Relocate3D", "Netgen")
@@ -114,7 +114,7 @@ def on_cube_faces(points: np.ndarray, tol: float = FACE_TOL) -> np.ndarray:
 
 def shortest_incident_edge(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     """Length of the shortest tet edge at each node, ``(P,)`` (inf for unused nodes)."""
-    e = tets[:, cell_edges("tetra")].reshape(-1, 2)
+    e = tets[:, CELL_TYPES["tetra"].edges].reshape(-1, 2)
     length = np.linalg.norm(points[e[:, 0]] - points[e[:, 1]], axis=1)
     out = np.full(len(points), np.inf)
     np.minimum.at(out, e[:, 0], length)
@@ -377,7 +377,7 @@ def distort(points: np.ndarray, tets: np.ndarray, amount: float, seed: int) -> n
     (P, 3) float64
         New coordinates; boundary nodes bit-identical to ``points``.
     """
-    from hepsmooth.generate import distort_interior
+    from hepsmooth.mesh.generate import distort_interior
 
     points = np.asarray(points, dtype=np.float64)
     mesh = hs.Mesh(points, [hs.CellBlock("tetra", np.asarray(tets, dtype=np.int64))])

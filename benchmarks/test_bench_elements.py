@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import workloads
 from conftest import NUMPY_SMOOTH_MAX
-from workloads import METHODS, REFERENCE_QUALITY, tag
+from workloads import BENCH_SIGMA, METHODS, REFERENCE_QUALITY, tag
 
 import hepsmooth as hs
 
@@ -36,14 +36,14 @@ NUMPY_SMOOTH_ROUNDS = 3
 def test_transform_out(benchmark, case, threads, method):
     """``transform`` into a preallocated ``out``."""
     tag(benchmark, f"transform-out[{method}]", case.X, threads)
-    benchmark(hs.transform, case.X, method, out=case.out)
+    benchmark(hs.transform, case.X, method, sigma=BENCH_SIGMA, out=case.out)
 
 
 @pytest.mark.parametrize("method", METHODS)
 def test_transform(benchmark, case, threads, method):
     """``transform`` allocating its result."""
     tag(benchmark, f"transform[{method}]", case.X, threads)
-    benchmark(hs.transform, case.X, method)
+    benchmark(hs.transform, case.X, method, sigma=BENCH_SIGMA)
 
 
 @pytest.mark.parametrize("name", QUALITY)
@@ -54,7 +54,7 @@ def test_quality(benchmark, case, threads, name):
 
 
 def test_smooth(benchmark, smooth_case, threads):
-    """``smooth`` with the library defaults (bdame, σ = 2, tol 1e-6)."""
+    """``smooth`` with the library defaults (decomposition GETMe, σ = 2, tol 1e-6)."""
     tag(benchmark, "smooth", smooth_case.X, threads)
     benchmark(hs.smooth, smooth_case.X)
 

@@ -16,7 +16,7 @@ import pytest
 import workloads
 
 import hepsmooth as hs
-from hepsmooth import _reference_mesh as rm
+from hepsmooth.testing import reference_mesh as rm
 
 #: Largest N (cells) for the NumPy reference GETMe iteration (~0.1 ms per cell).
 MESH_REFERENCE_MAX = 10**5
@@ -46,7 +46,7 @@ def test_smooth_mesh_iteration(benchmark, mesh_case, threads, method):
 
 
 def test_getme_iteration_numpy_reference(benchmark, mesh_case):
-    """The NumPy reference of one GETMe simultaneous iteration (SPEC §4 steps 1-3)."""
+    """The NumPy reference of one GETMe simultaneous iteration (docs/spec.md §4 steps 1-3)."""
     mesh, _ = mesh_case
     if mesh.num_cells > MESH_REFERENCE_MAX:
         pytest.skip(f"cells > {MESH_REFERENCE_MAX}")

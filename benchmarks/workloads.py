@@ -18,39 +18,30 @@ import numba
 import numpy as np
 
 import hepsmooth as hs
-from hepsmooth import _reference as ref
-from hepsmooth.elements import regular_pyramid
-from hepsmooth.smoothing import DEFAULT_MAX_ITER, DEFAULT_SIGMA, DEFAULT_TOL
-from hepsmooth.transforms import PAPER_METHODS
+from hepsmooth.elements.smooth import DEFAULT_MAX_ITER, DEFAULT_TOL
+from hepsmooth.methods import DECOMPOSITION_SIGMA, TRANSFORMATIONS
+from hepsmooth.testing import reference as ref
+from hepsmooth.testing.samples import noisy_pyramids
 
 #: Element transformation methods, in the order the benchmarks report them.
-METHODS = (*PAPER_METHODS, "bdame")
+#: The transformations, in the method table's order.
+METHODS = TRANSFORMATIONS
+#: σ of every benchmarked transformation (the paper's value; time does not depend on it).
+BENCH_SIGMA = 0.1
 #: Node noise (standard deviation, in units of the circumradius) of the test elements.
 NOISE = 0.2
 SEED = 0
 #: Smoothing parameters: the library defaults of ``hs.smooth``.
-SMOOTH_SIGMA = DEFAULT_SIGMA["bdame"]
+SMOOTH_SIGMA = DECOMPOSITION_SIGMA
 SMOOTH_TOL = DEFAULT_TOL
 SMOOTH_MAX_ITER = DEFAULT_MAX_ITER
-_CHUNK = 1 << 20
 
 
 def distorted_heptahedra(
     n_elements: int, dtype=np.float64, noise: float = NOISE, seed: int = SEED
 ) -> np.ndarray:
-    """``(N, 7, 3)`` regular hexagonal pyramids (circumradius 1, height 1) plus node noise.
-
-    Generated in chunks directly into the result, so that 10^7 float32 elements
-    need no float64 temporary of the full size. The first ``m`` elements do not
-    depend on ``n_elements`` or ``dtype`` (up to rounding to float32).
-    """
-    rng = np.random.default_rng(seed)
-    X = np.empty((n_elements, 7, 3), dtype=dtype)
-    base = regular_pyramid(6)
-    for start in range(0, n_elements, _CHUNK):
-        stop = min(start + _CHUNK, n_elements)
-        X[start:stop] = base + noise * rng.standard_normal((stop - start, 7, 3))
-    return X
+    """``(N, 7, 3)`` regular hexagonal pyramids plus node noise (``samples.noisy_pyramids``)."""
+    return noisy_pyramids(n_elements, noise=noise, seed=seed, dtype=dtype)
 
 
 def preallocated_like(X: np.ndarray) -> np.ndarray:
@@ -84,8 +75,8 @@ def warm_up(dtype=np.float64) -> str:
     X = distorted_heptahedra(16, dtype)
     out = np.empty_like(X)
     for method in METHODS:
-        hs.transform(X, method)
-        hs.transform(X, method, out=out)
+        hs.transform(X, method, sigma=BENCH_SIGMA)
+        hs.transform(X, method, sigma=BENCH_SIGMA, out=out)
     hs.energy(X)
     hs.mean_ratio(X)
     hs.regularity(X)
@@ -94,10 +85,8 @@ def warm_up(dtype=np.float64) -> str:
 
 
 def reference_transform(method: str) -> Callable[[np.ndarray], np.ndarray]:
-    """The NumPy reference of ``hs.transform(X, method)`` (default σ = 0.1)."""
-    if method == "bdame":
-        return lambda X: ref.bdame_transform(X, 0.1)
-    return lambda X: ref.transform(X, method)
+    """The NumPy reference of ``hs.transform(X, method, sigma=BENCH_SIGMA)``."""
+    return lambda X: ref.transform(X, method, BENCH_SIGMA)
 
 
 #: NumPy references of the quality measures, by public function name.
@@ -119,10 +108,10 @@ def numpy_smooth(
     tol: float = SMOOTH_TOL,
     max_iter: int = SMOOTH_MAX_ITER,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Straightforward NumPy version of ``hs.smooth(H, "bdame", sigma, max_iter, tol)``.
+    """Straightforward NumPy version of ``hs.smooth(H, "decomposition", sigma, max_iter, tol)``.
 
     The same loop as the library's: each iteration applies the reference
-    ``smooth_step`` (bdame transform, normalize) to the still-active elements
+    ``smooth_step`` (decomposition GETMe, normalize) to the still-active elements
     only, then freezes those that pass the termination test.
     Returns ``(result in float64, iterations per element)``.
     """
@@ -132,7 +121,7 @@ def numpy_smooth(
     for it in range(1, max_iter + 1):
         if active.size == 0:
             break
-        Y = ref.smooth_step(X[active], "bdame", sigma)
+        Y = ref.smooth_step(X[active], "decomposition", sigma)
         X[active] = Y
         iterations[active] = it
         active = active[~_done(Y, tol)]

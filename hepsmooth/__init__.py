@@ -1,26 +1,43 @@
 """hepsmooth: bulk regularization and smoothing of finite elements with GETMe.
 
-Importing hepsmooth is cheap: numba kernels are imported and compiled (or
-loaded from cache) on first use.
+Layers, imports pointing down: :mod:`hepsmooth.cli` → :mod:`hepsmooth.io` →
+:mod:`hepsmooth.mesh` → :mod:`hepsmooth.elements` → :mod:`hepsmooth.kernels`, with
+:mod:`hepsmooth.methods` (the method table) beside them and
+:mod:`hepsmooth.testing` (NumPy references, the VTK oracle, sample generators) on
+top. Importing hepsmooth is cheap: it imports neither numba nor VTK; kernels are
+imported and compiled (or loaded from cache) on first use.
 """
 
-from .generate import honeycomb
-from .io import read, write
-from .mesh import CellBlock, Mesh
-from .meshsmooth import CellQuality, MeshHistory, MeshReport, TypeStats, cell_quality, smooth_mesh
-from .quality import (
+from . import methods
+from .elements import (
+    History,
     Regularity,
+    SmoothInfo,
     decompose,
     energy,
+    face_centroids,
     is_regular,
     mean_ratio,
+    normals,
     regularity,
+    smooth,
     tet_mean_ratio,
+    transform,
     valid,
     volume,
 )
-from .smoothing import History, SmoothInfo, smooth
-from .transforms import face_centroids, normals, transform
+from .io import MeshFileError, from_meshio, read, to_meshio, write
+from .mesh import (
+    CellBlock,
+    CellQuality,
+    Mesh,
+    MeshHistory,
+    MeshInfo,
+    TypeStats,
+    cell_quality,
+    honeycomb,
+    smooth_mesh,
+)
 
 __version__ = "0.1.0"
 
@@ -29,8 +46,9 @@ __all__ = [
     "CellQuality",
     "History",
     "Mesh",
+    "MeshFileError",
     "MeshHistory",
-    "MeshReport",
+    "MeshInfo",
     "Regularity",
     "SmoothInfo",
     "TypeStats",
@@ -39,15 +57,18 @@ __all__ = [
     "decompose",
     "energy",
     "face_centroids",
+    "from_meshio",
     "honeycomb",
     "is_regular",
     "mean_ratio",
+    "methods",
     "normals",
     "read",
     "regularity",
     "smooth",
     "smooth_mesh",
     "tet_mean_ratio",
+    "to_meshio",
     "transform",
     "valid",
     "volume",

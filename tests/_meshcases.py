@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from hepsmooth.cells import CELL_TYPES
 from hepsmooth.elements import regular_pyramid
+from hepsmooth.elements.cells import CELL_TYPES
 from hepsmooth.mesh import CellBlock, Mesh
 
 VTK_CLASSES = {

@@ -14,7 +14,7 @@ import itertools
 
 import numpy as np
 
-from hepsmooth.cells import CELL_TYPES
+from hepsmooth.elements.cells import CELL_TYPES
 from hepsmooth.mesh import CellBlock, Mesh
 
 # Local cube corners in VTK hexahedron order, as (x, y, z) bits.
@@ -112,7 +112,7 @@ def distort(mesh: Mesh, amount: float, seed: int = 0, fixed: np.ndarray | None =
     Moves of nodes in invalid cells are halved until every cell is valid (it was
     valid undisturbed, so this ends).
     """
-    from hepsmooth.meshsmooth import cell_quality
+    from hepsmooth.mesh import cell_quality
 
     rng = np.random.default_rng(seed)
     move = np.ones(mesh.num_points, dtype=bool)

@@ -15,7 +15,7 @@ SAMPLE = ROOT / "data" / "honeycomb_distorted.vtu"
 
 def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "hepsmooth.cli", *args],
+        [sys.executable, "-m", "hepsmooth", *args],
         cwd=cwd,
         capture_output=True,
         text=True,
@@ -43,10 +43,13 @@ def test_help_does_not_import_numba():
     assert proc.returncode == 0 and "smooth" in proc.stdout
 
 
-def test_examples_command():
-    proc = run("examples", "data/paper_examples.json")
+def test_examples_command_from_any_directory(tmp_path):
+    proc = run("examples", cwd=tmp_path)  # the examples ship as package data
     assert proc.returncode == 0, proc.stderr
     assert "E11" in proc.stdout and "elements regular" in proc.stdout
+    assert list(tmp_path.iterdir()) == []
+    explicit = run("examples", str(ROOT / "hepsmooth" / "data" / "paper_examples.json"))
+    assert explicit.stdout == proc.stdout
 
 
 def test_info(tmp_path):
@@ -61,14 +64,14 @@ def test_transform_batches(tmp_path):
     H = regular_pyramid() + 0.1 * np.random.default_rng(0).standard_normal((20, 7, 3))
     src, dst = tmp_path / "in.npy", tmp_path / "out.npy"
     np.save(src, H)
-    proc = run("transform", str(src), str(dst), "--method", "bdame", "--sigma", "0.5",
+    proc = run("transform", str(src), str(dst), "--method", "decomposition", "--sigma", "0.5",
                "--iterations", "3")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     import hepsmooth as hs
 
     expected = H
     for _ in range(3):
-        expected = hs.transform(expected, "bdame", sigma=0.5)
+        expected = hs.transform(expected, "decomposition", sigma=0.5)
     np.testing.assert_array_equal(np.load(dst), expected)
     np.testing.assert_array_equal(np.load(src), H)  # input untouched
 

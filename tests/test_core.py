@@ -1,4 +1,4 @@
-"""Properties of the element kernels that SPEC §1-§2 and the core issue pin down."""
+"""Properties of the element kernels that docs/spec.md §1-§2 and the core issue pin down."""
 
 from __future__ import annotations
 
@@ -10,8 +10,9 @@ from hypothesis import strategies as st
 
 import hepsmooth as hs
 from hepsmooth.elements import regular_pyramid, regular_tetrahedron
+from hepsmooth.methods import PAPER_METHODS
 
-PAPER = ("getme", "apex", "centroid", "apex-centroid", "apex-centroid-fixed-base")
+PAPER = PAPER_METHODS
 
 
 # --- known values ------------------------------------------------------------
@@ -57,7 +58,7 @@ def test_rectangle_with_equal_edges_is_not_regular():
 
 def _inward(H, N):
     """``n_k · (centroid - x_q)`` for node k's face (q = a node on that face)."""
-    from hepsmooth.elements import normal_table
+    from hepsmooth.elements.pyramids import normal_table
 
     tab = normal_table(6, "consistent")
     centroid = H.mean(axis=-2, keepdims=True)
@@ -92,7 +93,7 @@ coords = st.floats(-10, 10, allow_nan=False, allow_infinity=False)
 @given(
     noise=st.lists(coords, min_size=21, max_size=21),
     s=st.floats(0.01, 100.0),
-    method=st.sampled_from((*PAPER, "bdame")),
+    method=st.sampled_from((*PAPER, "decomposition")),
     orientation=st.sampled_from(("consistent", "paper")),
 )
 def test_scale_invariance_with_sqrt_scaling(noise, s, method, orientation):
@@ -110,7 +111,7 @@ def test_unit_scaling_is_not_scale_invariant(method):
     assert np.abs(lhs - rhs).max() > 1e-3
 
 
-@pytest.mark.parametrize("method", ["getme", "apex", "bdame"])
+@pytest.mark.parametrize("method", ["face-normal", "apex", "decomposition"])
 def test_sigma_zero_is_identity(method):
     H = perturbed(10)
     np.testing.assert_array_equal(hs.transform(H, method, sigma=0.0), H)
@@ -131,7 +132,7 @@ def test_centroid_not_preserved(method):
 
 
 def test_fixed_base_transform_is_idempotent_for_fixed_base():
-    """SPEC §1.4: (5) on a planar regular base makes all lateral edges equal in one step."""
+    """docs/spec.md §1.4: (5) on a planar regular base makes all lateral edges equal in one step."""
     H = regular_pyramid(6)
     H[6] = (0.3, -0.2, 1.4)
     T = hs.transform(H, "apex-centroid-fixed-base")
@@ -141,7 +142,7 @@ def test_fixed_base_transform_is_idempotent_for_fixed_base():
 
 
 def test_apex_transform_without_normalization_has_no_fixed_point(hexpyr):
-    """SPEC §1.4: the apex moves by σ|ν_6| per step, away from the base (consistent)."""
+    """docs/spec.md §1.4: the apex moves by σ|ν_6| per step, away from the base (consistent)."""
     H = hexpyr.copy()
     step = []
     for _ in range(5):
@@ -158,14 +159,14 @@ def test_apex_transform_without_normalization_has_no_fixed_point(hexpyr):
 def test_input_never_modified_and_out_may_alias():
     H = perturbed(50)
     before = H.copy()
-    T = hs.transform(H, "bdame", sigma=0.5)
+    T = hs.transform(H, "decomposition", sigma=0.5)
     np.testing.assert_array_equal(H, before)
-    res = hs.transform(H, "bdame", sigma=0.5, out=H)
+    res = hs.transform(H, "decomposition", sigma=0.5, out=H)
     assert res is H
     np.testing.assert_array_equal(H, T)
 
 
-@pytest.mark.parametrize("method", [*PAPER, "bdame"])
+@pytest.mark.parametrize("method", [*PAPER, "decomposition"])
 def test_float32_in_float32_out(method):
     H = perturbed(100)
     T32 = hs.transform(H.astype(np.float32), method)
@@ -236,7 +237,7 @@ def test_degenerate_elements_give_defined_values(hexpyr):
         assert hs.energy(H) == 1.0
         assert hs.mean_ratio(H) == 0.0
         assert not hs.valid(H)
-        for method in (*PAPER, "bdame"):
+        for method in (*PAPER, "decomposition"):
             assert np.all(np.isfinite(hs.transform(H, method)))
         assert all(np.isfinite(x) or x == np.inf for x in hs.regularity(H))
 
@@ -244,5 +245,5 @@ def test_degenerate_elements_give_defined_values(hexpyr):
 def test_collapsed_face_node_does_not_move(hexpyr):
     H = hexpyr.copy()
     H[2] = H[1]  # face 0 = (b1, b2, a) has zero area
-    T = hs.transform(H, "getme")
+    T = hs.transform(H, "face-normal")
     np.testing.assert_array_equal(T[0], H[0])

@@ -7,7 +7,7 @@ import pytest
 
 import hepsmooth as hs
 from hepsmooth import io
-from hepsmooth.generate import DEFAULT_HEIGHT, honeycomb, main
+from hepsmooth.mesh.generate import DEFAULT_HEIGHT, honeycomb
 
 DATA = Path(__file__).resolve().parent.parent / "data"
 HEX_AREA = 3 * np.sqrt(3) / 2  # unit-edge regular hexagon
@@ -67,7 +67,7 @@ def test_counts_validity_and_conformity(shape):
 def test_heptahedra_have_the_best_height():
     m = honeycomb(2, 2, 2)
     q = hs.mean_ratio(m.elements("heptahedron"))
-    np.testing.assert_allclose(q, 0.8618, atol=1e-4)  # SPEC §2.3: max over heights
+    np.testing.assert_allclose(q, 0.8618, atol=1e-4)  # docs/spec.md §2.3: max over heights
     assert hs.mean_ratio(m.elements("pyramid")).min() > 0.73
 
 
@@ -128,10 +128,15 @@ def test_shipped_samples_match_the_generator():
 
 
 def test_command_line(tmp_path, capsys):
+    from hepsmooth.cli import main
+
     out = tmp_path / "h.vtu"
-    assert main(["2", "2", "1", "--distort", "0.2", "-o", str(out)]) == 0
-    assert io.read(out).num_cells == 28
-    assert main(["2", "2", "1", "-o", str(tmp_path / "h.msh")]) == 1
+    args = ["generate", "honeycomb", str(out), "--nx", "2", "--ny", "2", "--nz", "1"]
+    assert main([*args, "--distort", "0.2", "--edge", "2", "--height", "1.5"]) == 0
+    got = io.read(out)
+    assert got.num_cells == 28
+    np.testing.assert_array_equal(got.points, honeycomb(2, 2, 1, 0.2, 0, 2.0, 1.5).points)
+    assert main(["generate", "honeycomb", str(tmp_path / "h.msh"), "--nx", "2"]) == 2
     assert "cannot store heptahedron" in capsys.readouterr().err
     assert not (tmp_path / "h.msh").exists()
 

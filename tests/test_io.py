@@ -17,12 +17,12 @@ from _meshcases import heptahedron_faces, pentagonal_bipyramid, unit_cells, vtk_
 
 import hepsmooth as hs
 from hepsmooth import io
-from hepsmooth.cells import CELL_TYPES
 from hepsmooth.elements import regular_pyramid
-from hepsmooth.generate import honeycomb
+from hepsmooth.elements.cells import CELL_TYPES
 from hepsmooth.io import MeshFileError
 from hepsmooth.mesh import CellBlock, Mesh
-from hepsmooth.polyhedra import PolyFaces
+from hepsmooth.mesh.generate import honeycomb
+from hepsmooth.mesh.polyfaces import PolyFaces
 
 
 def with_data(m):
@@ -285,7 +285,7 @@ def test_read_meshio_written_polyhedra(tmp_path):
     """meshio writes polyhedra as VTU 0.1 with sorted connectivity: order from the faces."""
     m = honeycomb(2, 2, 1)
     hep = Mesh(m.points, [m.blocks[0]], cell_data={"q": [np.arange(4.0)]})
-    meshio.write(tmp_path / "mio.vtu", hep.to_meshio())
+    meshio.write(tmp_path / "mio.vtu", hs.to_meshio(hep))
     assert 'version="0.1"' in (tmp_path / "mio.vtu").read_text()[:300]
     back = io.read(tmp_path / "mio.vtu")
     assert_same_mesh(back, hep)
@@ -332,14 +332,14 @@ def test_to_meshio_for_non_polyhedral_meshes(tmp_path):
         point_data=m.point_data,
     )
     plain.cell_data = {"quality": [np.arange(len(b), dtype=float) for b in plain.blocks]}
-    meshio.write(tmp_path / "plain.vtu", plain.to_meshio())  # meshio's own VTU writer
+    meshio.write(tmp_path / "plain.vtu", hs.to_meshio(plain))  # meshio's own VTU writer
     back = io.read(tmp_path / "plain.vtu")
     assert back.cell_types == plain.cell_types
     for t in plain.cell_types:
         np.testing.assert_array_equal(back.cells(t), plain.cells(t))
     np.testing.assert_array_equal(back.point_data["temperature"], m.point_data["temperature"])
     assert [a.tolist() for a in back.cell_data["quality"]] == [[0.0]] * len(plain.blocks)
-    again = Mesh.from_meshio(meshio.read(tmp_path / "plain.vtu"))
+    again = hs.from_meshio(meshio.read(tmp_path / "plain.vtu"))
     assert again.cell_types == plain.cell_types
 
 
@@ -355,7 +355,7 @@ def test_wedges_keep_vtk_node_order(tmp_path):
     assert back.cells("wedge").tolist() == [list(range(6))]
     io.write(tmp_path / "w.vtu", back)
     assert vtk_volumes(vtk_read(tmp_path / "w.vtu"))[0] == pytest.approx(0.5)
-    meshio.write(tmp_path / "meshio.vtu", m.to_meshio())
+    meshio.write(tmp_path / "meshio.vtu", hs.to_meshio(m))
     assert vtk_volumes(vtk_read(tmp_path / "meshio.vtu"))[0] == pytest.approx(-0.5)
 
 
@@ -493,9 +493,26 @@ def test_written_file_permissions_follow_umask(tmp_path):
 
 
 def test_import_hepsmooth_does_not_import_vtk():
+    modules = "hepsmooth, hepsmooth.io, hepsmooth.mesh.generate, hepsmooth.testing.samples"
     code = (
-        "import sys, hepsmooth, hepsmooth.io, hepsmooth.mesh, hepsmooth.generate, hepsmooth.cells;"
-        "bad = [m for m in sys.modules if m.startswith(('vtk', 'vtkmodules', 'meshio'))];"
+        f"import sys, {modules};"
+        "bad = [m for m in sys.modules if m.startswith(('vtk', 'vtkmodules', 'meshio', 'numba'))];"
+        "assert not bad, bad"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_reading_and_writing_compile_no_kernel(tmp_path):
+    """Reading and writing VTU, legacy VTK and meshio formats never imports a numba kernel."""
+    sample = Path(__file__).resolve().parents[1] / "data" / "honeycomb_distorted.vtu"
+    code = (
+        "import sys, hepsmooth as hs;"
+        f"m = hs.read({str(sample)!r});"
+        f"[hs.write({str(tmp_path)!r} + '/out' + e, m) for e in ('.vtu', '.vtk')];"
+        f"hs.read({str(tmp_path)!r} + '/out.vtk');"
+        f"t = hs.Mesh(m.points, [b for b in m.blocks if b.type == 'pyramid']);"
+        f"hs.write({str(tmp_path)!r} + '/out.msh', t); hs.read({str(tmp_path)!r} + '/out.msh');"
+        "bad = [k for k in sys.modules if k.startswith(('numba', 'hepsmooth.kernels'))];"
         "assert not bad, bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True)

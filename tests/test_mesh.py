@@ -13,10 +13,13 @@ from _meshcases import (
 )
 
 import hepsmooth as hs
-from hepsmooth.cells import CELL_TYPES, VTK_POLYHEDRON, name_of_vtk_id, vtk_id_of
 from hepsmooth.elements import regular_pyramid
-from hepsmooth.mesh import CellBlock, Mesh, _singleton_rows, _unique_rows_count, polyhedron_blocks
-from hepsmooth.polyhedra import PolyFaces, canonical_heptahedra
+from hepsmooth.elements.cells import CELL_TYPES, VTK_POLYHEDRON
+from hepsmooth.io.polyhedra import polyhedron_blocks
+from hepsmooth.io.vtk_types import name_of_vtk_id, vtk_id_of
+from hepsmooth.mesh import CellBlock, Mesh
+from hepsmooth.mesh.polyfaces import PolyFaces, canonical_heptahedra
+from hepsmooth.mesh.topology import singleton_rows, unique_rows_count
 
 # -- cell tables ------------------------------------------------------------------------
 
@@ -222,16 +225,16 @@ def test_meshio_conversion_recovers_canonical_heptahedra():
         cell_data={"q": [np.arange(n, dtype=float), np.array([9.0])]},
         cell_sets={"odd": [np.arange(1, n, 2), np.array([], dtype=int)]},
     )
-    m = Mesh.from_meshio(mm)
+    m = hs.from_meshio(mm)
     assert m.cell_types == ["heptahedron", "triangle"]
     np.testing.assert_array_equal(np.sort(m.cells("heptahedron"), axis=1), nodes)
     assert (hs.volume(m.elements()) > 0).all()
     assert m.cell_data["q"][0].tolist() == list(range(n))
-    back = m.to_meshio()
+    back = hs.to_meshio(m)
     assert back.cells[0].type == "polyhedron7"
     first = back.cells[0].data[0]
     assert len(first) == 7 and len(first[0]) == 6  # hexagon + six triangles, hexagon first
-    again = Mesh.from_meshio(back)
+    again = hs.from_meshio(back)
     assert np.array_equal(again.cells("heptahedron"), m.cells("heptahedron"))
     assert (again.cell_volumes()[:n] > 0).all()
 
@@ -250,7 +253,7 @@ def test_meshio_block_split_keeps_data_and_sets():
         cell_data={"q": [np.array([1.0, 2.0, 3.0])]},
         cell_sets={"last2": [np.array([1, 2])]},
     )
-    m = Mesh.from_meshio(mm)
+    m = hs.from_meshio(mm)
     assert [b.type for b in m.blocks] == ["heptahedron", "polyhedron7", "heptahedron"]
     assert [a.tolist() for a in m.cell_data["q"]] == [[1.0], [2.0], [3.0]]
     assert [a.tolist() for a in m.cell_sets["last2"]] == [[], [0], [0]]
@@ -280,12 +283,12 @@ def test_row_grouping_matches_numpy_unique(high):
     a = rng.integers(0, high, (4000, 3))
     a = np.concatenate([a, a[:1500]])  # some rows twice
     a = np.concatenate([a, a[:100]])  # some three times
-    rows, inverse, counts = _unique_rows_count(a)
+    rows, inverse, counts = unique_rows_count(a)
     ref_rows, ref_inverse, ref_counts = np.unique(
         a, axis=0, return_inverse=True, return_counts=True
     )
     np.testing.assert_array_equal(rows, ref_rows)
     np.testing.assert_array_equal(inverse, ref_inverse.ravel())
     np.testing.assert_array_equal(counts, ref_counts)
-    alone = np.sort(_singleton_rows(a))
+    alone = np.sort(singleton_rows(a))
     np.testing.assert_array_equal(alone, np.flatnonzero(ref_counts[ref_inverse.ravel()] == 1))

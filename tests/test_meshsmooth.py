@@ -1,4 +1,4 @@
-"""Mesh smoothing (SPEC §4): cell decompositions, q_max, kernels vs NumPy, smooth_mesh."""
+"""Mesh smoothing (docs/spec.md §4): cell decompositions, q_max, kernels vs NumPy, smooth_mesh."""
 
 from __future__ import annotations
 
@@ -12,22 +12,14 @@ from _mixedmesh import distort, layered_block
 from scipy.optimize import minimize, minimize_scalar
 
 import hepsmooth as hs
-from hepsmooth import _reference_mesh as rm
-from hepsmooth._meshdata import mesh_arrays
-from hepsmooth._meshloops import MeshState
-from hepsmooth.cells import (
-    Q_MAX,
-    SMOOTH_TYPES,
-    WEDGE_BEST_HEIGHT,
-    best_cell,
-    cell_decomposition,
-    cell_edges,
-)
 from hepsmooth.elements import regular_pyramid
-from hepsmooth.generate import honeycomb
+from hepsmooth.elements.cells import CELL_TYPES, TYPE_NAMES, WEDGE_BEST_HEIGHT
 from hepsmooth.io import read
-from hepsmooth.mesh import CellBlock, Mesh
-from hepsmooth.meshsmooth import MeshReport, cell_quality, smooth_mesh
+from hepsmooth.mesh import CellBlock, Mesh, MeshInfo, cell_quality, smooth_mesh
+from hepsmooth.mesh.arrays import mesh_arrays
+from hepsmooth.mesh.generate import honeycomb
+from hepsmooth.mesh.loops import MeshState
+from hepsmooth.testing import reference_mesh as rm
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 MIXED_LAYERS = ("hexahedron", "transition", "tetra", "wedge")
@@ -68,37 +60,37 @@ def single_cell_mesh(name: str, X: np.ndarray) -> Mesh:
     ],
 )
 def test_decomposition_tables(name, tets, virtual, images, edges):
-    d = cell_decomposition(name)
+    d = CELL_TYPES[name].decomposition
     assert d.tets.shape == (tets, 4)
     assert int((d.virtual_sizes > 0).sum()) == virtual
     if images is not None:
         assert (d.images == images).all()
-    assert len(cell_edges(name)) == edges
+    assert len(CELL_TYPES[name].edges) == edges
     # every tet of the best-shaped (positive, convex) cell is positive
-    T = rm.extended(best_cell(name)[None], name)[0][d.tets]
+    T = rm.extended(CELL_TYPES[name].best(1.0)[None], name)[0][d.tets]
     det = np.linalg.det(T[:, 1:] - T[:, :1])
     assert (det > 0).all()
 
 
 def test_pyramid_family_uses_bdame():
-    from hepsmooth.elements import pyramid_decomposition
+    from hepsmooth.elements.pyramids import pyramid_decomposition
 
-    assert cell_decomposition("pyramid") is pyramid_decomposition(4)
-    assert cell_decomposition("heptahedron") is pyramid_decomposition(6)
+    assert CELL_TYPES["pyramid"].decomposition is pyramid_decomposition(4)
+    assert CELL_TYPES["heptahedron"].decomposition is pyramid_decomposition(6)
 
 
 def _q(name: str, X: np.ndarray) -> float:
-    return float(rm.quality(X[None], name)[0][0]) * Q_MAX[name]
+    return float(rm.quality(X[None], name)[0][0]) * CELL_TYPES[name].q_max
 
 
 def test_q_max_recomputed():
-    """Q_MAX: the best mean ratio of each type under its decomposition (SPEC §4)."""
-    assert _q("tetra", best_cell("tetra")) == pytest.approx(1.0, abs=1e-14)
-    assert _q("hexahedron", best_cell("hexahedron")) == pytest.approx(0.8, abs=1e-14)
+    """Q_MAX: the best mean ratio of each type under its decomposition (docs/spec.md §4)."""
+    assert _q("tetra", CELL_TYPES["tetra"].best(1.0)) == pytest.approx(1.0, abs=1e-14)
+    assert _q("hexahedron", CELL_TYPES["hexahedron"].best(1.0)) == pytest.approx(0.8, abs=1e-14)
     families = {
         "pyramid": lambda h: regular_pyramid(4, circumradius=1.0, height=h),
         "heptahedron": lambda h: regular_pyramid(6, circumradius=1.0, height=h),
-        "wedge": lambda h: best_cell("wedge") * [1.0, 1.0, h / WEDGE_BEST_HEIGHT],
+        "wedge": lambda h: CELL_TYPES["wedge"].best(1.0) * [1.0, 1.0, h / WEDGE_BEST_HEIGHT],
     }
     for name, shape in families.items():
         r = minimize_scalar(
@@ -107,7 +99,7 @@ def test_q_max_recomputed():
             method="bounded",
             options={"xatol": 1e-10},
         )
-        assert -r.fun == pytest.approx(Q_MAX[name], abs=1e-12), name
+        assert -r.fun == pytest.approx(CELL_TYPES[name].q_max, abs=1e-12), name
     assert minimize_scalar(
         lambda h: -_q("pyramid", families["pyramid"](h)), bounds=(0.4, 1.6), method="bounded"
     ).x == pytest.approx(1.0, abs=1e-4)  # all eight edges equal
@@ -116,15 +108,17 @@ def test_q_max_recomputed():
 @pytest.mark.parametrize("name", ["pyramid", "wedge", "hexahedron", "heptahedron"])
 def test_no_shape_beats_q_max(name):
     """Free optimisation over all node coordinates, from a perturbed best cell."""
-    X0 = best_cell(name) + 0.05 * np.random.default_rng(1).standard_normal(best_cell(name).shape)
+    X0 = CELL_TYPES[name].best(1.0) + 0.05 * np.random.default_rng(1).standard_normal(
+        CELL_TYPES[name].best(1.0).shape
+    )
     r = minimize(lambda x: -_q(name, x.reshape(-1, 3)), X0.ravel(), method="BFGS")
-    assert -r.fun <= Q_MAX[name] + 1e-9
-    assert -r.fun == pytest.approx(Q_MAX[name], abs=1e-6)
+    assert -r.fun <= CELL_TYPES[name].q_max + 1e-9
+    assert -r.fun == pytest.approx(CELL_TYPES[name].q_max, abs=1e-6)
 
 
-@pytest.mark.parametrize("name", SMOOTH_TYPES)
+@pytest.mark.parametrize("name", TYPE_NAMES)
 def test_best_cells_have_normalized_quality_one(name):
-    cq = cell_quality(single_cell_mesh(name, best_cell(name, edge=2.5)))[name]
+    cq = cell_quality(single_cell_mesh(name, CELL_TYPES[name].best(2.5)))[name]
     assert cq.valid.all()
     assert cq.quality[0] == pytest.approx(1.0, abs=1e-12)
 
@@ -137,7 +131,9 @@ def test_cell_quality_matches_element_api(sample):
     assert set(cq) == {"pyramid", "heptahedron"}
     for name, c in cq.items():
         X = sample.elements(name)
-        np.testing.assert_allclose(c.quality * Q_MAX[name], hs.mean_ratio(X), rtol=0, atol=1e-14)
+        np.testing.assert_allclose(
+            c.quality * CELL_TYPES[name].q_max, hs.mean_ratio(X), rtol=0, atol=1e-14
+        )
         np.testing.assert_allclose(c.energy, hs.energy(X), rtol=0, atol=1e-14)
         assert (c.valid == hs.valid(X)).all()
         s = c.stats()
@@ -157,7 +153,7 @@ def test_cell_quality_matches_reference(mixed):
 
 
 def test_inverted_cell_is_invalid():
-    X = best_cell("hexahedron")
+    X = CELL_TYPES["hexahedron"].best(1.0)
     X[6] = [0.2, 0.2, 0.2]  # pull a corner through the cell
     cq = cell_quality(single_cell_mesh("hexahedron", X))["hexahedron"]
     assert not cq.valid[0]
@@ -167,7 +163,7 @@ def test_inverted_cell_is_invalid():
 
 
 def thin_layer_block() -> Mesh:
-    """A block whose first GETMe iteration inverts cells (exercises the reset, SPEC §4.3)."""
+    """A block whose first GETMe iteration inverts cells (exercises the reset, docs/spec.md §4 step 3)."""
     m = layered_block(3, ("wedge", "tetra", "tetra"))
     P = m.points.copy()
     z = P[:, 2]
@@ -209,7 +205,7 @@ def test_laplace_pass_matches_reference(case, sample, mixed):
 
 @pytest.fixture(scope="module")
 def sample_runs(sample):
-    return {m: smooth_mesh(sample, m) for m in hs_methods()}
+    return {m: smooth_mesh(sample, m, return_info=True) for m in hs_methods()}
 
 
 def hs_methods():
@@ -220,7 +216,7 @@ def hs_methods():
 def test_sample_improves_and_keeps_boundary(method, sample, sample_runs):
     before = sample.points.copy()
     out, report = sample_runs[method]
-    assert isinstance(report, MeshReport) and report.method == method
+    assert isinstance(report, MeshInfo) and report.method == method
     b, a = report.before["all"], report.after["all"]
     assert a.invalid == 0
     assert a.min > b.min and a.mean > b.mean
@@ -258,23 +254,26 @@ def test_sample_report(sample_runs):
 def test_user_fixed_nodes_are_bit_identical(sample):
     free = np.flatnonzero(interior_free(sample))
     chosen = free[::3]
-    out, report = smooth_mesh(sample, "getme", fixed=chosen, max_steps=3000)
+    out, report = smooth_mesh(sample, "getme", fixed=chosen, max_steps=3000, return_info=True)
     assert np.array_equal(out.points[chosen], sample.points[chosen])
     assert report.after["all"].invalid == 0
     assert report.fixed_nodes == len(sample.boundary_nodes()) + len(chosen)
     mask = np.zeros(sample.num_points, dtype=bool)
     mask[chosen] = True
-    out2, _ = smooth_mesh(sample, "getme", fixed=mask, max_steps=3000)
+    out2 = smooth_mesh(sample, "getme", fixed=mask, max_steps=3000)
     assert np.array_equal(out.points, out2.points)
 
 
 def test_fix_boundary_false_with_explicit_boundary_is_the_default(sample):
-    a, _ = smooth_mesh(sample, "getme-simultaneous")
-    b, _ = smooth_mesh(
-        sample, "getme-simultaneous", fix_boundary=False, fixed=sample.boundary_nodes()
+    a = smooth_mesh(sample, "getme-simultaneous")
+    b = smooth_mesh(
+        sample,
+        "getme-simultaneous",
+        fix_boundary=False,
+        fixed=sample.boundary_nodes(),
     )
     assert np.array_equal(a.points, b.points)
-    c, _ = smooth_mesh(sample, "getme-simultaneous", fix_boundary=False, max_iter=1)
+    c = smooth_mesh(sample, "getme-simultaneous", fix_boundary=False, max_iter=1)
     assert not np.array_equal(
         c.points[sample.boundary_nodes()], sample.points[sample.boundary_nodes()]
     )
@@ -291,8 +290,8 @@ def honeycomb_pair():
 @pytest.mark.parametrize("method", ["getme-simultaneous", "laplace"])
 def test_distorted_honeycomb_recovers_ideal_mean(method, honeycomb_pair):
     ideal, distorted = honeycomb_pair
-    ideal_mean = smooth_mesh(ideal, method, max_iter=0)[1].before["all"].mean
-    _, report = smooth_mesh(distorted, method)
+    ideal_mean = smooth_mesh(ideal, method, max_iter=0, return_info=True)[1].before["all"].mean
+    _, report = smooth_mesh(distorted, method, return_info=True)
     assert report.before["all"].mean < 0.8 and report.before["all"].min < 0.2
     assert report.after["all"].mean == pytest.approx(ideal_mean, rel=0.01)
     assert report.after["all"].min > 0.8
@@ -311,7 +310,7 @@ def test_bit_identical_across_thread_counts(method, sample):
         for n in (1, 2):
             numba.set_num_threads(n)
             limit = {"max_steps": 5000} if method == "getme" else {}
-            out, report = smooth_mesh(sample, method, **limit)
+            out, report = smooth_mesh(sample, method, **limit, return_info=True)
             results.append((out.points, report.history.mean))
     finally:
         numba.set_num_threads(old)
@@ -324,7 +323,7 @@ def test_bit_identical_across_thread_counts(method, sample):
 
 @pytest.mark.parametrize("method", hs_methods())
 def test_mixed_mesh_smooths_and_stays_valid(method, mixed):
-    out, report = smooth_mesh(mixed, method)
+    out, report = smooth_mesh(mixed, method, return_info=True)
     assert set(report.after) == {"tetra", "pyramid", "wedge", "hexahedron", "all"}
     assert report.after["all"].invalid == 0
     assert report.after["all"].mean > report.before["all"].mean
@@ -338,7 +337,7 @@ def test_unsupported_cells_keep_their_nodes(mixed):
     interior = np.flatnonzero(interior_free(mixed))[:10]
     extra = CellBlock("tetra10", interior.reshape(1, 10))
     mesh = Mesh(mixed.points, [*mixed.blocks, extra])
-    out, report = smooth_mesh(mesh, "getme-simultaneous")
+    out, report = smooth_mesh(mesh, "getme-simultaneous", return_info=True)
     assert np.array_equal(out.points[interior], mixed.points[interior])
     assert report.fixed_nodes == len(mixed.boundary_nodes()) + 10
     assert out.blocks[-1] is extra
@@ -403,7 +402,12 @@ def test_not_a_mesh_and_no_cells():
 def test_progress_and_iteration_limit(sample):
     calls = []
     _, report = smooth_mesh(
-        sample, "getme", max_iter=2, max_steps=2500, progress=lambda *a: calls.append(a)
+        sample,
+        "getme",
+        max_iter=2,
+        max_steps=2500,
+        progress=lambda *a: calls.append(a),
+        return_info=True,
     )
     assert report.iterations == 2 and report.sequential_steps == 2500
     assert not report.converged  # stopped by max_steps
@@ -414,12 +418,12 @@ def test_progress_and_iteration_limit(sample):
 
 
 def test_tet_register_passes_equal_the_general_passes_bit_for_bit():
-    from hepsmooth.kernels import mesh as km
+    from hepsmooth.mesh import passes
 
     m = distort(layered_block(4, ("tetra", "tetra")), 0.25, seed=3)
     A = mesh_arrays(m)
     (c0, c1), n_slots = A.type_ranges[0], len(A.cnodes)
-    fast, general = km.KERNELS[0], km.make_cell_kernels("tetra", registers=False)
+    fast, general = passes.cell_kernels(0), passes.cell_kernels(0, registers=False)
     assert fast.getme is not general.getme
     results = []
     for k in (fast, general):

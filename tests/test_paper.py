@@ -1,4 +1,4 @@
-"""The seed paper's examples (SPEC §5) and the reproduction document (hepsmooth.paper)."""
+"""The seed paper's examples (docs/spec.md §5) and the reproduction document (hepsmooth.paper)."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ METHODS = ("getme", "apex", "centroid", "apex-centroid", "apex-centroid-fixed-ba
 
 
 def T(H, method, scaling="sqrt", orientation="paper", sigma=0.1):
-    """The paper's examples use paper orientation and σ = 0.1 (SPEC §5)."""
+    """The paper's examples use paper orientation and σ = 0.1 (docs/spec.md §5)."""
     return hs.transform(H, method, sigma=sigma, orientation=orientation, scaling=scaling)
 
 
@@ -41,7 +41,7 @@ def _row(results, sid, label):
     return r
 
 
-# --------------------------------------------------------------------------- SPEC §5 values
+# --------------------------------------------------------------------------- docs/spec.md §5 values
 
 
 def test_ex1_getme_half_e1_matches_printed_table_except_node3_sign():

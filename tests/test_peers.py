@@ -110,9 +110,7 @@ def test_global_optimum_is_at_least_getme(box, distorted):
     points, tets = box
     free = ~peers.boundary_mask(points, tets)
     optimum, info = peers.global_optimum(distorted, tets, free)
-    getme, _ = hs.smooth_mesh(
-        hs.Mesh(distorted, [hs.CellBlock("tetra", tets)]), "getme-simultaneous"
-    )
+    getme = hs.smooth_mesh(hs.Mesh(distorted, [hs.CellBlock("tetra", tets)]), "getme-simultaneous")
     _, getme_mean = _stats(getme.points, tets)
     q_min, q_mean = _stats(optimum, tets)
     assert info["mean"] == q_mean and info["min"] == q_min > 0

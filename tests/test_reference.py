@@ -1,7 +1,7 @@
 """The numba-backed public API against the plain-NumPy reference (hepsmooth._reference).
 
-The reference is written from SPEC.md alone, independently of the kernels; the first
-tests pin the reference itself to the SPEC's known values, the rest compare the API
+The reference is written from docs/spec.md alone, independently of the kernels; the first
+tests pin the reference itself to the specification's known values, the rest compare the API
 with it on random batches of n-gonal pyramids.
 """
 
@@ -10,8 +10,9 @@ import pytest
 from conftest import close, mixed_elements
 
 import hepsmooth as hs
-from hepsmooth import _reference as ref
 from hepsmooth.elements import regular_pyramid, regular_tetrahedron
+from hepsmooth.methods import PAPER_METHODS
+from hepsmooth.testing import reference as ref
 
 NS = (3, 4, 5, 6, 8)
 SIZES = (0, 1, 37)
@@ -23,7 +24,7 @@ def regularity_array(X):
     return np.stack([np.asarray(c, dtype=np.float64) for c in hs.regularity(X)], axis=-1)
 
 
-# --- the reference against SPEC's known values ---------------------------------------
+# --- the reference against the specification's known values ---------------------------------------
 
 
 def test_reference_known_values():
@@ -44,7 +45,7 @@ def test_reference_known_values():
 
 
 def test_reference_normals_inward():
-    """Consistent normals point into a regular (convex, positive) element (SPEC §1.1)."""
+    """Consistent normals point into a regular (convex, positive) element (docs/spec.md §1.1)."""
     for n in NS:
         P = regular_pyramid(n)[None]
         N = ref.normals(P)
@@ -59,18 +60,18 @@ def test_reference_normals_inward():
 
 def test_reference_tet_getme_normals_inward():
     T = regular_tetrahedron()[None]
-    moved = ref._tet_getme(T, 0.1)
+    moved = ref.tet_getme(T, 0.1)
     c = T.mean(axis=1, keepdims=True)
     # every vertex moves away from its opposite face, i.e. away from the centroid
     assert (np.linalg.norm(moved - c, axis=-1) > np.linalg.norm(T - c, axis=-1)).all()
 
 
-def test_reference_bdame_regularizes():
-    """SPEC §1.4: bdame + normalization, σ = 0.5, noise 0.2 → CV < 1e-4 in 200 steps."""
+def test_reference_decomposition_regularizes():
+    """docs/spec.md §1.4: decomposition GETMe, normalized, σ = 0.5, noise 0.2: CV < 1e-4 in 200 steps."""
     rng = np.random.default_rng(7)
     X = regular_pyramid(6) + 0.2 * rng.standard_normal((16, 7, 3))
     for _ in range(200):
-        X = ref.smooth_step(X, "bdame", 0.5)
+        X = ref.smooth_step(X, "decomposition", 0.5)
     assert ref.regularity(X).max() < 1e-4
     assert (ref.volume(X) > 0).all()
     b = X[:, :6]
@@ -85,7 +86,7 @@ def test_reference_normalize_and_relaxation():
     Z = ref.normalize(Y, X)
     np.testing.assert_allclose(Z.mean(axis=1), X.mean(axis=1), atol=1e-12)
     np.testing.assert_allclose(ref._centroid_and_size(Z)[1], ref._centroid_and_size(X)[1])
-    np.testing.assert_array_equal(ref.smooth_step(X, "getme", 0.3, relaxation=0.0), X)
+    np.testing.assert_array_equal(ref.smooth_step(X, "face-normal", 0.3, relaxation=0.0), X)
     np.testing.assert_allclose(ref.smooth_step(X, "apex", 0.0, normalize=False), X)
 
 
@@ -112,7 +113,7 @@ def test_paper_orientation_rejected_for_other_n():
 
 
 @pytest.mark.parametrize("n", NS)
-@pytest.mark.parametrize("method", ref.PAPER_METHODS)
+@pytest.mark.parametrize("method", PAPER_METHODS)
 @pytest.mark.parametrize("scaling", ["sqrt", "unit"])
 def test_transform(n, method, scaling):
     X = mixed_elements(n, 37, n)
@@ -133,7 +134,7 @@ def test_transform(n, method, scaling):
 @pytest.mark.parametrize("n", NS)
 def test_transform_float32(n):
     X = mixed_elements(n, 37, 100 + n, np.float32)
-    for method in ref.PAPER_METHODS:
+    for method in PAPER_METHODS:
         for scaling in ("sqrt", "unit"):
             got = hs.transform(X, method, sigma=0.2, scaling=scaling)
             assert got.dtype == np.float32
@@ -141,11 +142,11 @@ def test_transform_float32(n):
 
 
 def test_transform_degenerate_face():
-    """A zero normal gives ν = 0: the node stays at its origin (SPEC §1.2)."""
+    """A zero normal gives ν = 0: the node stays at its origin (docs/spec.md §1.2)."""
     X = regular_pyramid(6)[None].copy()
     X[0, 2] = X[0, 1]  # face 0 = (b1, b2, a) collapses
     assert np.all(ref.normals(X)[0, 0] == 0)
-    for method in ref.PAPER_METHODS:
+    for method in PAPER_METHODS:
         got = hs.transform(X, method, sigma=0.3)
         assert np.isfinite(got).all()
         close(got, ref.transform(X, method, 0.3), **F64)
@@ -225,7 +226,7 @@ def test_centers(n, N):
 
 
 def test_degenerate_elements():
-    """Flat elements: every tet has det 0 → energy 1, mean ratio 0, invalid (SPEC §2.2/2.3)."""
+    """Flat elements: every tet has det 0 → energy 1, mean ratio 0, invalid (docs/spec.md §2.2/2.3)."""
     for n in NS:
         X = mixed_elements(n, 4, 5000 + n)
         X[..., 2] = 0.0

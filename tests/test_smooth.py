@@ -1,4 +1,4 @@
-"""hepsmooth.smooth: the facts of SPEC §1.4 and §3 and the smoothing issue."""
+"""hepsmooth.smooth: the facts of docs/spec.md §1.4 and §3 and the smoothing issue."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ def test_default_smooth_regularizes_noisy_heptahedra(noisy):
 
 
 def test_limit_shape_of_bdame(noisy):
-    """SPEC §1.4: apex height / base circumradius ≈ 1.049, lateral / base edge ≈ 1.449."""
+    """docs/spec.md §1.4: apex height / base circumradius ≈ 1.049, lateral / base edge ≈ 1.449."""
     _, S, info = noisy
     S = S[info.converged]
     c = S[:, :6].mean(axis=1)
@@ -85,9 +85,11 @@ def test_bdame_folds_bases_of_eight_or_more_nodes_into_a_star(n):
 
 
 def test_paper_getme_does_not_regularize_paper_orientation():
-    """SPEC §1.4: (1) with paper normals converges to a non-regular limit, base-edge CV ≈ 0.25."""
+    """docs/spec.md §1.4: (1) with paper normals converges to a non-regular limit, base-edge CV ≈ 0.25."""
     H = perturbed(50, seed=9)
-    S, info = hs.smooth(H, method="getme", orientation="paper", max_iter=3000, return_info=True)
+    S, info = hs.smooth(
+        H, method="face-normal", orientation="paper", max_iter=3000, return_info=True
+    )
     assert not info.converged.any()
     assert info.history.energy_change[-1] < 1e-12  # it did converge, to something else
     r = hs.regularity(S)
@@ -96,9 +98,9 @@ def test_paper_getme_does_not_regularize_paper_orientation():
 
 
 def test_paper_getme_consistent_orientation_goes_to_the_star():
-    """SPEC §1.4: consistent normals give the 'star': equal edges, short diagonal = edge."""
+    """docs/spec.md §1.4: consistent normals give the 'star': equal edges, short diagonal = edge."""
     H = perturbed(50, seed=10)
-    S, info = hs.smooth(H, method="getme", max_iter=3000, return_info=True)
+    S, info = hs.smooth(H, method="face-normal", max_iter=3000, return_info=True)
     assert not info.converged.any()
     r = hs.regularity(S)
     assert r.base_edge_cv.max() < 1e-6 and r.short_diagonal_cv.max() < 1e-6

@@ -1,4 +1,4 @@
-"""Independent oracle: VTK/Verdict's tetrahedron "shape" metric is the mean ratio (SPEC §2.3)."""
+"""Independent oracle: VTK/Verdict's tetrahedron "shape" metric is the mean ratio (docs/spec.md §2.3)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 from conftest import perturbed
 
 import hepsmooth as hs
-from hepsmooth._vtk_reference import vtk_tet_shape
+from hepsmooth.testing.vtk_oracle import vtk_tet_shape
 
 
 def test_mean_ratio_equals_vtk_shape_on_bdame_tets():

@@ -78,7 +78,7 @@ def triple(p, q, r):
 
 @njit(**JIT)
 def scaled_normal(nrm, unit):
-    """``ν = n / sqrt|n|`` (``unit=False``, SPEC §1.2) or ``n / |n|`` (``unit=True``).
+    """``ν = n / sqrt|n|`` (``unit=False``, docs/spec.md §1.2) or ``n / |n|`` (``unit=True``).
 
     A zero normal (degenerate face) gives ``ν = 0``: the node does not move.
     """
@@ -98,7 +98,7 @@ def tet_volume6(p0, p1, p2, p3):
     return triple(sub(p1, p0), sub(p2, p0), sub(p3, p0))
 
 
-# Mean ratio (SPEC §2.3): q = 3 det(S)^(2/3) / ||S||_F^2 with S = A W^{-1}.
+# Mean ratio (docs/spec.md §2.3): q = 3 det(S)^(2/3) / ||S||_F^2 with S = A W^{-1}.
 # W^{-1} of the regular reference tet, upper triangular:
 _S3 = math.sqrt(3.0)
 _S6 = math.sqrt(6.0)
@@ -138,7 +138,7 @@ def _face_distance(c, q0, q1, q2):
 
 @njit(**JIT)
 def tet_energy(p0, p1, p2, p3):
-    """``max_v |h(v, T)| / R(T)`` of one tet (paper Theorem 2.1, SPEC §2.2).
+    """``max_v |h(v, T)| / R(T)`` of one tet (paper Theorem 2.1, docs/spec.md §2.2).
 
     ``h(v, T)``: distance from the circumcentre to the plane of the facet
     opposite ``v``; ``R``: circumradius. Regular tet: 1/3. A degenerate tet

@@ -155,7 +155,7 @@ def diagonal_centers(X, out):
         out[e, 2] = dot(c2, r) / det
 
 
-# --- regularity (SPEC §2.4) -------------------------------------------------
+# --- regularity (docs/spec.md §2.4) -------------------------------------------------
 
 N_REGULARITY = 6
 
@@ -237,7 +237,7 @@ def _cv(s2, mean, m):
 
 @njit(**JIT)
 def edge_measures(X, e, target_ratio):
-    """The first four SPEC §2.4 measures of element ``e`` (edge and diagonal CVs, ratio).
+    """The first four docs/spec.md §2.4 measures of element ``e`` (edge and diagonal CVs, ratio).
 
     Returns ``(base-edge CV, short-diagonal CV, lateral-edge CV, ratio deviation,
     mean base edge)``; all ``inf`` for a collapsed base.
@@ -263,7 +263,7 @@ def edge_measures(X, e, target_ratio):
 
 @njit(**JIT)
 def plane_measures(X, e, mean_edge):
-    """Base planarity and apex offset of element ``e`` (SPEC §2.4), relative to ``mean_edge``."""
+    """Base planarity and apex offset of element ``e`` (docs/spec.md §2.4), relative to ``mean_edge``."""
     if not mean_edge > 0.0:
         return (math.inf, math.inf)
     n = X.shape[1] - 1
@@ -289,7 +289,7 @@ def plane_measures(X, e, mean_edge):
 
 @njit(**JIT)
 def element_regularity(X, e, target_ratio):
-    """SPEC §2.4 measures of element ``e`` as a 6-tuple (see ``regularity``)."""
+    """docs/spec.md §2.4 measures of element ``e`` as a 6-tuple (see ``regularity``)."""
     r0, r1, r2, r3, me = edge_measures(X, e, target_ratio)
     r4, r5 = plane_measures(X, e, me)
     return (r0, r1, r2, r3, r4, r5)
@@ -297,7 +297,7 @@ def element_regularity(X, e, target_ratio):
 
 @njit(**PJIT)
 def regularity(X, target_ratio, out):
-    """SPEC §2.4 measures per element into ``out (N, 6)``.
+    """docs/spec.md §2.4 measures per element into ``out (N, 6)``.
 
     Columns: base-edge CV, short-diagonal CV, lateral-edge CV,
     ``|mean short diagonal / mean base edge / target_ratio - 1|``, base planarity,
@@ -312,7 +312,7 @@ def regularity(X, target_ratio, out):
 
 @njit(**JIT)
 def pyramid_volume6(X, e):
-    """Six times the signed volume of pyramid-family element ``e`` (SPEC §1 formula)."""
+    """Six times the signed volume of pyramid-family element ``e`` (docs/spec.md §1 formula)."""
     n = X.shape[1] - 1
     c = node_centroid(X, e, n)
     a = point(X, e, n)

@@ -1,4 +1,4 @@
-"""One fused iteration of the element smoothing loop (``hepsmooth.smooth``, SPEC §3).
+"""One fused iteration of the element smoothing loop (``hepsmooth.smooth``, docs/spec.md §3).
 
 For each still-active element: transform, normalize (restore vertex centroid
 and mean edge length), relax, then evaluate the termination test — all while
@@ -15,7 +15,7 @@ from numba import njit, prange
 from .decomposition import chunk_range, mean_edge, n_chunks, node_centroid
 from .geometry import JIT, PJIT, named
 from .quality import edge_measures, plane_measures, pyramid_volume6
-from .transforms import PAPER_FLAGS, getme_rule, paper_rule
+from .transforms import getme_rule, paper_rule
 
 
 @njit(**JIT)
@@ -57,9 +57,13 @@ def finish_step(X, e, new, finish, regmax, done, i):
     done[i] = m < tol and pyramid_volume6(X, e) > 0.0
 
 
-def _paper_step(method):
-    """The smoothing iteration of one of the paper's methods, its flags compiled in."""
-    BC, BN, AC, AN = PAPER_FLAGS[method]
+def make_paper_step(node_rule, name):
+    """The smoothing iteration of one of the paper's transformations, its node rule compiled in.
+
+    ``step(X, active, tables, sigma, unit, finish, regmax, done)``: one fused iteration
+    on the elements ``X[active]``, in place (see ``finish_step``).
+    """
+    BC, BN, AC, AN = node_rule
 
     def step(X, active, tables, sigma, unit, finish, regmax, done):
         for chunk in prange(n_chunks(active.shape[0])):
@@ -69,21 +73,15 @@ def _paper_step(method):
                 paper_rule(X, active[i], tables, sigma, unit, new, 0, BC, BN, AC, AN)
                 finish_step(X, active[i], new, finish, regmax, done, i)
 
-    return njit(**PJIT)(named(step, "step_" + method.replace("-", "_")))
+    return njit(**PJIT)(named(step, "step_" + name.replace("-", "_")))
 
 
 @njit(**PJIT)
-def step_bdame(X, active, tables, sigma, unit, finish, regmax, done):
-    """The smoothing iteration of the decomposition GETMe (``getme_rule``)."""
+def step_decomposition(X, active, tables, sigma, unit, finish, regmax, done):
+    """The smoothing iteration of decomposition GETMe (``getme_rule``)."""
     for chunk in prange(n_chunks(active.shape[0])):
         start, stop = chunk_range(chunk, active.shape[0])
         new = np.empty((1, X.shape[1], 3), dtype=X.dtype)
         for i in range(start, stop):
             getme_rule(X, active[i], tables, sigma, unit, new, 0)
             finish_step(X, active[i], new, finish, regmax, done, i)
-
-
-#: One fused iteration on the elements ``X[active]``, in place, by method name:
-#: ``step(X, active, tables, sigma, unit, finish, regmax, done)`` (see
-#: ``finish_step``). Compiled on first use, then cached.
-STEPS = {**{m: _paper_step(m) for m in PAPER_FLAGS}, "bdame": step_bdame}

@@ -5,8 +5,8 @@ and by the smoothing loop (``kernels.smoothing``):
 
 * ``paper_element``: the paper's (1)-(5). Each method is a choice, for base
   nodes and apex separately, of where the new node starts (the node itself or
-  the centroid of its assigned face) and whether ``σ ν_k`` is added (SPEC §1.3).
-* ``getme_element``: decomposition GETMe (SPEC §1.4): every tet of the cell's
+  the centroid of its assigned face) and whether ``σ ν_k`` is added (docs/spec.md §1.3).
+* ``getme_element``: decomposition GETMe (docs/spec.md §1.4): every tet of the cell's
   decomposition takes a classic tetrahedral GETMe step, each real node moves
   to the mean of its images.
 """
@@ -50,17 +50,6 @@ def face_centroids(X, faces, sizes, out):
             out[e, k, 2] = ck[2]
 
 
-#: The paper's (1)-(5) as node rules (SPEC §1.3): ``(base_from_centroid,
-#: base_add_normal, apex_from_centroid, apex_add_normal)``.
-PAPER_FLAGS = {
-    "getme": (False, True, False, True),
-    "apex": (False, False, False, True),
-    "centroid": (True, True, True, True),
-    "apex-centroid": (True, False, True, True),
-    "apex-centroid-fixed-base": (False, False, True, True),
-}
-
-
 @njit(**JIT)
 def paper_rule(X, e, tables, sigma, unit, out, eo, base_c, base_n, apex_c, apex_n):
     """One of the paper's transformations of element ``e`` into ``out[eo] (n+1, 3)``.
@@ -68,8 +57,8 @@ def paper_rule(X, e, tables, sigma, unit, out, eo, base_c, base_n, apex_c, apex_
     New node ``k``: ``origin_k + σ ν_k`` where ``origin_k`` is ``x_k`` or (flag
     ``*_c``) the centroid ``c_k`` of face k, and ``σ ν_k`` (``ν_k = n_k / sqrt|n_k|``,
     or ``/|n_k|`` if ``unit``) is added if flag ``*_n``; base nodes and apex have
-    their own flags (``PAPER_FLAGS``). The kernels pass the flags as compile-time
-    constants so that LLVM drops the unused branches: with run-time flags the
+    their own flags (``hepsmooth.methods.Method.node_rule``). The kernels pass the
+    flags as compile-time constants so that LLVM drops the unused branches: with run-time flags the
     kernel ran 2x slower (measured).
     """
     ntab, faces, sizes = tables
@@ -93,7 +82,7 @@ def paper_rule(X, e, tables, sigma, unit, out, eo, base_c, base_n, apex_c, apex_
 
 @njit(**JIT)
 def face_nu(a, b, c):
-    """``ν = n / sqrt|n|`` of the face ``(a, b, c)``, ``n = (b - a) × (c - a)`` (SPEC §1.2).
+    """``ν = n / sqrt|n|`` of the face ``(a, b, c)``, ``n = (b - a) × (c - a)`` (docs/spec.md §1.2).
 
     For the face opposite a vertex of a positively oriented tet, listed as in
     :func:`tet_step`, ``n`` points inward: towards that vertex.
@@ -103,7 +92,7 @@ def face_nu(a, b, c):
 
 @njit(**JIT)
 def tet_step(p0, p1, p2, p3, sigma):
-    """Classic tetrahedral GETMe (SPEC §1.4): each vertex moves by ``σ ν`` of its opposite face."""
+    """Classic tetrahedral GETMe (docs/spec.md §1.4): each vertex moves by ``σ ν`` of its opposite face."""
     return (
         add(p0, scale(face_nu(p1, p3, p2), sigma)),
         add(p1, scale(face_nu(p0, p2, p3), sigma)),
@@ -121,7 +110,7 @@ def _add(out, eo, j, v):
 
 @njit(**JIT)
 def getme_rule(X, e, tables, sigma, unit, out, eo):
-    """Decomposition GETMe of element ``e`` into ``out[eo] (k, 3)`` (SPEC §1.4).
+    """Decomposition GETMe of element ``e`` into ``out[eo] (k, 3)`` (docs/spec.md §1.4).
 
     Tet ``(p0, p1, p2, p3)`` moves each vertex by ``σ ν`` of the inward normal of
     its opposite face (classic tetrahedral GETMe, ``ν = n / sqrt|n|``; ``unit``
@@ -169,9 +158,15 @@ def count_nonfinite(X, e):
     return bad
 
 
-def _paper_transform(method):
-    """The batch kernel of one of the paper's methods, its flags compiled in."""
-    BC, BN, AC, AN = PAPER_FLAGS[method]
+def make_paper_transform(node_rule, name):
+    """The batch kernel of one of the paper's transformations, its node rule compiled in.
+
+    ``node_rule = (base_c, base_n, apex_c, apex_n)`` (see ``paper_rule``); ``name``
+    names the kernel in numba's cache. ``kernel(X, tables, sigma, unit, out) -> number
+    of non-finite input coordinates``; ``out`` must not overlap ``X`` (the API copies
+    the input for in-place calls).
+    """
+    BC, BN, AC, AN = node_rule
 
     def kernel(X, tables, sigma, unit, out):
         bad = 0
@@ -180,20 +175,14 @@ def _paper_transform(method):
             bad += count_nonfinite(X, e)
         return bad
 
-    return njit(**PJIT)(named(kernel, "transform_" + method.replace("-", "_")))
+    return njit(**PJIT)(named(kernel, "transform_" + name.replace("-", "_")))
 
 
 @njit(**PJIT)
-def transform_bdame(X, tables, sigma, unit, out):
-    """Decomposition GETMe of every element (``getme_rule``)."""
+def transform_decomposition(X, tables, sigma, unit, out):
+    """Decomposition GETMe of every element (``getme_rule``); arguments as the paper kernels'."""
     bad = 0
     for e in prange(X.shape[0]):
         getme_rule(X, e, tables, sigma, unit, out, e)
         bad += count_nonfinite(X, e)
     return bad
-
-
-#: Batch kernels by method: ``kernel(X, tables, sigma, unit, out) -> number of
-#: non-finite input coordinates``. ``out`` must not overlap ``X`` (the API copies
-#: the input for in-place calls). Compiled on first use, then cached.
-TRANSFORMS = {**{m: _paper_transform(m) for m in PAPER_FLAGS}, "bdame": transform_bdame}

@@ -1,0 +1,319 @@
+"""The ``hepsmooth`` command line: a thin shell over the public API.
+
+Argument parsing only imports the standard library; numpy/numba (and VTK) are
+imported inside the sub-command that needs them, so ``hepsmooth --help`` is
+instant. User errors (bad arguments, missing/corrupt/unsupported files,
+invalid meshes) print one line to stderr and exit with status 2; outputs are
+written atomically, so a failed command never leaves a partial file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from ..methods import (
+    DEFAULT_MESH_METHOD,
+    DEFAULT_TRANSFORMATION,
+    MESH_METHODS,
+    PAPER_METHODS,
+    TRANSFORMATIONS,
+)
+
+EXIT_USER_ERROR = 2
+
+
+class UserError(Exception):
+    """An error in the user's input: printed as one line, exit status 2."""
+
+
+def _read_mesh(path: str):
+    from ..io import read
+    from ..mesh.model import Mesh
+
+    obj = read(path)
+    if not isinstance(obj, Mesh):
+        raise UserError(f"{path}: holds an element batch, not a mesh (use 'hepsmooth transform')")
+    return obj
+
+
+def _check_output(src: str | None, dst: str) -> None:
+    """Fail before any work: unwritable output path, or output = input."""
+    import os
+
+    from ..io import check_output
+
+    check_output(dst)
+    if (
+        src is not None
+        and os.path.exists(dst)
+        and os.path.exists(src)
+        and os.path.samefile(src, dst)
+    ):
+        raise UserError(f"output {dst} is the input file; choose another output path")
+
+
+# --- sub-commands -----------------------------------------------------------------
+
+
+def _cmd_examples(args: argparse.Namespace) -> int:
+    """Transform the paper's example heptahedra and print energy/quality before and after."""
+    from . import text as report
+
+    print(report.paper_examples_table(args.file, args.method, args.sigma, args.orientation))
+    return 0
+
+
+def _cmd_smooth(args: argparse.Namespace) -> int:
+    """Smooth a volume mesh with GETMe (or the smart Laplacian) and print a quality table."""
+    from ..io import write
+    from ..mesh.smooth import smooth_mesh
+    from . import text as report
+
+    _check_output(args.input, args.output)
+    mesh = _read_mesh(args.input)
+    progress = None if args.quiet else report.ProgressLine(args.method)
+    smoothed, rep = smooth_mesh(
+        mesh,
+        method=args.method,
+        sigma=args.sigma,
+        relaxation=args.relaxation,
+        max_iter=args.max_iter,
+        tol=args.tol,
+        fix_boundary=args.fix_boundary,
+        progress=progress,
+        return_info=True,
+    )
+    if progress is not None:
+        progress.close()
+    write(args.output, smoothed)
+    print(rep.table())
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _cmd_quality(args: argparse.Namespace) -> int:
+    """Per cell type: count, invalid cells, normalized quality and energy, histogram."""
+    from . import text as report
+
+    print(report.quality_report(_read_mesh(args.file), bins=args.bins))
+    return 0
+
+
+def _cmd_info(args: argparse.Namespace) -> int:
+    """Points, cell blocks and data arrays of a mesh (or the shape of a batch)."""
+    from ..io import read
+    from . import text as report
+
+    print(report.info(read(args.file), args.file))
+    return 0
+
+
+def _cmd_transform(args: argparse.Namespace) -> int:
+    """Apply an element transformation to a batch ``(N, n+1, 3)`` in .npy/.npz."""
+    import numpy as np
+
+    import hepsmooth as hs
+
+    from ..io import read, write
+
+    _check_output(args.input, args.output)
+    H = read(args.input)
+    if not isinstance(H, np.ndarray):
+        raise UserError(
+            f"{args.input}: holds a mesh, not an element batch (use 'hepsmooth smooth')"
+        )
+    if args.iterations < 0:
+        raise UserError(f"--iterations must be >= 0, got {args.iterations}")
+    sigma = hs.methods.default_sigma(args.method) if args.sigma is None else args.sigma
+    before = (hs.mean_ratio(H), hs.energy(H))
+    T = H
+    for _ in range(args.iterations):
+        T = hs.transform(T, args.method, sigma=sigma, orientation=args.orientation)
+    write(args.output, T)
+    after = (hs.mean_ratio(T), hs.energy(T))
+    print(f"{len(H)} elements, {args.iterations} step(s) of {args.method!r}, sigma {sigma:g}")
+    for name, b, a in (("mean ratio", before[0], after[0]), ("energy", before[1], after[1])):
+        print(f"  {name:<11} mean {b.mean():.4f} -> {a.mean():.4f}", end="")
+        print(f"   min {b.min():.4f} -> {a.min():.4f}")
+    print(f"wrote {args.output}")
+    return 0
+
+
+def _cmd_surface(args: argparse.Namespace) -> int:
+    """Export the triangulated boundary surface of a mesh with trimesh."""
+    from ..io.surface import write_surface
+    from ..mesh.surface import conformity
+
+    mesh = _read_mesh(args.file)
+    write_surface(args.output, mesh)
+    c = conformity(mesh)
+    print(
+        f"wrote {args.output}: watertight {c.watertight}, enclosed volume {c.surface_volume:.6g} "
+        f"vs cell volumes {c.cell_volume:.6g} (relative difference {c.relative_difference:.1e})"
+    )
+    return 0
+
+
+def _cmd_generate(args: argparse.Namespace) -> int:
+    """Generate a sample mesh: hexagonal prisms split into heptahedra and pyramids."""
+    from ..io import write
+    from ..mesh.generate import honeycomb
+
+    _check_output(None, args.output)
+    mesh = honeycomb(args.nx, args.ny, args.nz, args.distort, args.seed, args.edge, args.height)
+    write(args.output, mesh)
+    print(f"wrote {args.output}: {mesh!r}")
+    return 0
+
+
+def _cmd_methods(args: argparse.Namespace) -> int:
+    """List the transformations and mesh smoothers: what each does, its equation, default σ."""
+    from ..methods import METHODS
+
+    width = max(len(m) for m in METHODS)
+    for m in METHODS.values():
+        sigma = "-" if m.sigma is None else f"{m.sigma:g}"
+        print(f"{m.name:<{width}}  {m.kind:<14} σ {sigma:<4} {m.defined_in:<17} {m.title}")
+    return 0
+
+
+# --- parser ---------------------------------------------------------------------------
+
+
+def _add_smooth(sub) -> None:
+    p = sub.add_parser("smooth", help=_cmd_smooth.__doc__, description=_cmd_smooth.__doc__)
+    p.add_argument("input", help="input mesh (.vtu, .vtk, or any format meshio reads)")
+    p.add_argument("output", help="output mesh; written atomically, never the input")
+    p.add_argument(
+        "--method",
+        choices=MESH_METHODS,
+        default=DEFAULT_MESH_METHOD,
+        help=f"mesh smoother (default: {DEFAULT_MESH_METHOD}; see 'hepsmooth methods')",
+    )
+    p.add_argument("--sigma", type=float, default=None, help="GETMe scaling factor σ")
+    p.add_argument("--relaxation", type=float, default=None, help="relaxation ρ in (0, 1]")
+    p.add_argument("--max-iter", type=int, default=None, help="iteration limit")
+    p.add_argument("--tol", type=float, default=1e-4, help="stop when mean quality improves less")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument(
+        "--fix-boundary",
+        dest="fix_boundary",
+        action="store_true",
+        default=True,
+        help="keep boundary nodes fixed (default)",
+    )
+    g.add_argument(
+        "--free-boundary",
+        dest="fix_boundary",
+        action="store_false",
+        help="let boundary nodes move too",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
+    p.set_defaults(func=_cmd_smooth)
+
+
+def _add_transform(sub) -> None:
+    p = sub.add_parser(
+        "transform", help=_cmd_transform.__doc__, description=_cmd_transform.__doc__
+    )
+    p.add_argument("input", help="input batch (.npy / .npz)")
+    p.add_argument("output", help="output batch (.npy / .npz)")
+    p.add_argument(
+        "--method",
+        choices=TRANSFORMATIONS,
+        default=DEFAULT_TRANSFORMATION,
+        help=f"transformation (default: {DEFAULT_TRANSFORMATION})",
+    )
+    p.add_argument(
+        "--sigma",
+        type=float,
+        default=None,
+        help="scaling factor σ (default: the method's, see 'hepsmooth methods')",
+    )
+    p.add_argument("--iterations", type=int, default=1, help="number of steps (default 1)")
+    p.add_argument("--orientation", choices=("consistent", "paper"), default="consistent")
+    p.set_defaults(func=_cmd_transform)
+
+
+def _add_generate(sub) -> None:
+    p = sub.add_parser("generate", help=_cmd_generate.__doc__, description=_cmd_generate.__doc__)
+    p.add_argument("kind", choices=("honeycomb",), help="what to generate")
+    p.add_argument("output", help="output mesh (.vtu / .vtk)")
+    p.add_argument("--nx", type=int, default=6, help="prisms along x (default 6)")
+    p.add_argument("--ny", type=int, default=6, help="prisms along y (default 6)")
+    p.add_argument("--nz", type=int, default=4, help="layers (default 4)")
+    p.add_argument("--distort", type=float, default=0.0, help="interior node noise / edge")
+    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument("--edge", type=float, default=1.0, help="hexagon edge length (default 1)")
+    p.add_argument("--height", type=float, default=None, help="prism height (0.913 × edge)")
+    p.set_defaults(func=_cmd_generate)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hepsmooth",
+        description="Regularize and smooth finite elements with GETMe (heptahedra and more).",
+    )
+    parser.add_argument("--version", action="store_true", help="print the version and exit")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _add_smooth(sub)
+    p = sub.add_parser("quality", help=_cmd_quality.__doc__, description=_cmd_quality.__doc__)
+    p.add_argument("file", help="mesh file")
+    p.add_argument("--bins", type=int, default=10, help="histogram bins (default 10)")
+    p.set_defaults(func=_cmd_quality)
+    p = sub.add_parser("info", help=_cmd_info.__doc__, description=_cmd_info.__doc__)
+    p.add_argument("file", help="mesh or batch file")
+    p.set_defaults(func=_cmd_info)
+    _add_transform(sub)
+    p = sub.add_parser("surface", help=_cmd_surface.__doc__, description=_cmd_surface.__doc__)
+    p.add_argument("file", help="volume mesh")
+    p.add_argument("output", help="surface file (.stl, .ply, .obj, .glb, .off)")
+    p.set_defaults(func=_cmd_surface)
+    _add_generate(sub)
+    p = sub.add_parser("methods", help=_cmd_methods.__doc__, description=_cmd_methods.__doc__)
+    p.set_defaults(func=_cmd_methods)
+    p = sub.add_parser("examples", help=_cmd_examples.__doc__, description=_cmd_examples.__doc__)
+    p.add_argument(
+        "file",
+        nargs="?",
+        default=None,
+        help="examples JSON (default: the paper's examples shipped with hepsmooth)",
+    )
+    p.add_argument(
+        "--method",
+        choices=TRANSFORMATIONS,
+        default=PAPER_METHODS[0],
+        help=f"transformation (default: {PAPER_METHODS[0]}, the paper's (1))",
+    )
+    p.add_argument("--sigma", type=float, default=0.1, help="scaling factor σ (default 0.1)")
+    p.add_argument("--orientation", choices=("consistent", "paper"), default="paper")
+    p.set_defaults(func=_cmd_examples)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.version:
+        from .. import __version__
+
+        print(__version__)
+        return 0
+    if args.command is None:
+        parser.print_help()
+        return EXIT_USER_ERROR
+    try:
+        return args.func(args)
+    except (UserError, ValueError, TypeError, OSError) as exc:
+        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"hepsmooth {args.command}: error: {message}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        print(f"hepsmooth {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,161 @@
+"""Text output of the command line: tables, histograms, progress (no computation of its own)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+
+def histogram(values: np.ndarray, bins: int = 10, width: int = 40, lo=0.0, hi=1.0) -> str:
+    """A text histogram of ``values`` over ``[lo, hi]``, one line per bin."""
+    counts, edges = np.histogram(np.clip(values, lo, hi), bins=bins, range=(lo, hi))
+    peak = max(int(counts.max()), 1) if counts.size else 1
+    lines = []
+    for c, a, b in zip(counts, edges[:-1], edges[1:], strict=True):
+        bar = "#" * round(width * c / peak)
+        lines.append(f"  [{a:4.2f}, {b:4.2f}{']' if b == hi else ')'} {c:>9d} {bar}")
+    return "\n".join(lines)
+
+
+def paper_examples_table(path: str | None, method: str, sigma: float, orientation: str) -> str:
+    """Energy and mean ratio of the paper's example heptahedra: input, one step, ``smooth``.
+
+    ``path``: an examples JSON file; ``None``: the one shipped with hepsmooth.
+    """
+    import hepsmooth as hs
+
+    names, H = paper_heptahedra(path)
+    T = hs.transform(H, method, sigma=sigma, orientation=orientation)
+    S, info = hs.smooth(H, return_info=True)
+    cols = [
+        ("energy", hs.energy(H)),
+        ("q", hs.mean_ratio(H)),
+        ("energy 1 step", hs.energy(T)),
+        ("q 1 step", hs.mean_ratio(T)),
+        ("energy smooth", hs.energy(S)),
+        ("q smooth", hs.mean_ratio(S)),
+    ]
+    out = [f"{'element':<8}" + "".join(f"{c:>15}" for c, _ in cols) + f"{'iterations':>12}"]
+    for i, name in enumerate(names):
+        vals = "".join(f"{col[i]:>15.4f}" for _, col in cols)
+        out.append(f"{name:<8}{vals}{info.iterations[i]:>12d}")
+    out.append(
+        f"1 step = one step of {method!r} (sigma {sigma}, {orientation} orientation); "
+        f"smooth = hepsmooth.smooth(H): {info.summary()}"
+    )
+    return "\n".join(out)
+
+
+def paper_heptahedra(path: str | None = None) -> tuple[list[str], np.ndarray]:
+    """The paper's example heptahedra ``(names, H (N, 7, 3))``: from ``path``, or the package
+    data when ``path`` is None."""
+    import json
+    from importlib import resources
+
+    label = path or "hepsmooth/data/paper_examples.json"
+    try:
+        if path is None:
+            text = resources.files("hepsmooth.data").joinpath("paper_examples.json").read_text()
+        else:
+            with open(path, encoding="utf-8") as fh:
+                text = fh.read()
+        data = json.loads(text)["heptahedra"]
+        names = list(data)
+        H = np.stack([np.asarray(data[k], dtype=np.float64) for k in names])
+    except FileNotFoundError:
+        raise FileNotFoundError(f"{label}: no such file") from None
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{label}: not a paper examples file ({exc})") from None
+    return names, H
+
+
+def info(obj: Any, path: str) -> str:
+    """Points, cell blocks and data arrays of a mesh, or the shape of an element batch."""
+    if isinstance(obj, np.ndarray):
+        return f"{path}: element batch, shape {obj.shape}, dtype {obj.dtype}"
+    lo, hi = obj.points.min(axis=0), obj.points.max(axis=0)
+    lines = [
+        f"{path}: {obj.num_points} points, {obj.num_cells} cells",
+        f"  bounding box {np.array2string(lo, precision=4)} .. {np.array2string(hi, precision=4)}",
+        "  cell blocks:",
+    ]
+    lines += [f"    {b.type:<14} {len(b):>10d}" for b in obj.blocks]
+    for kind, data in (("point_data", obj.point_data), ("field_data", obj.field_data)):
+        for name, arr in data.items():
+            a = np.asarray(arr)
+            lines.append(f"  {kind} {name!r}: shape {a.shape}, dtype {a.dtype}")
+    for name, arrs in obj.cell_data.items():
+        shapes = ", ".join(str(np.asarray(a).shape) for a in arrs)
+        lines.append(f"  cell_data {name!r}: per block {shapes}")
+    return "\n".join(lines)
+
+
+class ProgressLine:
+    """Progress callback for long smoothing runs: a line on stderr at most every 0.5 s.
+
+    Called as ``progress(iteration, mean_quality, min_quality)``; on a terminal
+    the line is redrawn in place.
+    """
+
+    def __init__(self, label: str, stream=None, interval: float = 0.5) -> None:
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.interval = interval
+        self._last = 0.0
+        self._start = time.perf_counter()
+        self._shown = False
+        self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
+
+    def __call__(self, iteration: int, mean_quality: float, min_quality: float) -> None:
+        now = time.perf_counter()
+        if now - self._last < self.interval:
+            return
+        self._last = now
+        text = (
+            f"{self.label}: iteration {iteration}, mean quality {mean_quality:.4f}, "
+            f"min {min_quality:.4f}, {now - self._start:.1f} s"
+        )
+        self.stream.write(("\r" + text) if self._tty else (text + "\n"))
+        self.stream.flush()
+        self._shown = True
+
+    def close(self) -> None:
+        if self._shown and self._tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def quality_report(mesh: Any, bins: int = 10) -> str:
+    """Per cell type: count, invalid, normalized quality and energy; histograms; conformity."""
+    from ..mesh.quality import cell_quality
+    from ..mesh.surface import conformity
+
+    per_type = cell_quality(mesh)
+    head = (
+        f"{'cell type':<12} {'count':>8} {'invalid':>8} {'q min':>7} {'q mean':>7} {'q max':>7}"
+        f" {'e min':>7} {'e mean':>7} {'e max':>7}"
+    )
+    lines = [head, "-" * len(head)]
+    for name, cq in per_type.items():
+        s = cq.stats()
+        lines.append(
+            f"{name:<12} {s.count:>8d} {s.invalid:>8d} {s.min:>7.4f} {s.mean:>7.4f} {s.max:>7.4f}"
+            f" {s.energy_min:>7.4f} {s.energy_mean:>7.4f} {s.energy_max:>7.4f}"
+        )
+    lines.append("q: mean ratio / best of its type (1 = ideal); e: BDAMe / decomposition energy")
+    for name, cq in per_type.items():
+        lines += ["", f"normalized quality histogram, {name}:", histogram(cq.quality, bins)]
+    other = [b.type for b in mesh.blocks if b.type not in per_type]
+    if other:
+        lines += ["", f"not measured (passed through): {', '.join(sorted(set(other)))}"]
+    c = conformity(mesh)
+    lines += [
+        "",
+        f"boundary surface watertight: {c.watertight}; enclosed volume {c.surface_volume:.6g}, "
+        f"sum of cell volumes {c.cell_volume:.6g} (relative difference "
+        f"{c.relative_difference:.1e}: {'conforming' if c.ok() else 'GAPS OR OVERLAPS'})",
+    ]
+    return "\n".join(lines)

@@ -1,0 +1,45 @@
+"""Element definitions (the cell tables) and the element-level API.
+
+* :mod:`~hepsmooth.elements.pyramids`: tables of the n-gonal pyramid family (node
+  order, faces, normal assignment, BDAMe decomposition) and the regular shapes.
+* :mod:`~hepsmooth.elements.cells`: the table of mesh cell types, one entry per type.
+* :mod:`~hepsmooth.elements.transform`, :mod:`~hepsmooth.elements.quality`,
+  :mod:`~hepsmooth.elements.smooth`: the validated API on ``(N, n+1, 3)`` batches.
+* :mod:`~hepsmooth.elements.validation`: argument checks shared by every API layer.
+"""
+
+from .pyramids import diagonal_ratio, regular_pyramid, regular_tetrahedron
+from .quality import (
+    decompose,
+    energy,
+    is_regular,
+    mean_ratio,
+    regularity,
+    tet_mean_ratio,
+    valid,
+    volume,
+)
+from .results import History, Regularity, SmoothInfo
+from .smooth import smooth
+from .transform import face_centroids, normals, transform
+
+__all__ = [
+    "History",
+    "Regularity",
+    "SmoothInfo",
+    "decompose",
+    "diagonal_ratio",
+    "energy",
+    "face_centroids",
+    "is_regular",
+    "mean_ratio",
+    "normals",
+    "regular_pyramid",
+    "regular_tetrahedron",
+    "regularity",
+    "smooth",
+    "tet_mean_ratio",
+    "transform",
+    "valid",
+    "volume",
+]

@@ -1,0 +1,175 @@
+"""Public quality measures of n-gonal pyramids: BDAMe energy, mean ratio, regularity.
+
+All functions take ``(N, n+1, 3)`` batches or one ``(n+1, 3)`` element and
+return one value per element (a Python float for a single element).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from . import validation as v
+from .pyramids import diagonal_ratio, pyramid_decomposition
+from .results import Regularity
+
+CENTERS = ("centroid", "diagonals")
+
+
+def _scalar_or_array(out: np.ndarray, single: bool):
+    return out[0].item() if single else out
+
+
+def _centers(X: np.ndarray, center: Any, single: bool) -> tuple[int, np.ndarray]:
+    """Kernel arguments ``(mode, centers)`` for the BDAMe centre option (docs/spec.md §2.1)."""
+    from ..kernels import decomposition as kp
+    from ..kernels import quality as kq
+
+    if isinstance(center, str):
+        v.as_choice(center, "center", CENTERS)
+        if center == "centroid":
+            return kp.CENTER_CENTROID, kp.empty_centers(X.dtype)
+        n = X.shape[1] - 1
+        if n % 2:
+            raise ValueError(
+                f'center="diagonals" needs an even number of base nodes (long diagonals '
+                f'b_i b_(i+n/2)), got n = {n}; use center="centroid" or an array'
+            )
+        c = np.empty((X.shape[0], 3), dtype=X.dtype)
+        kq.diagonal_centers(X, c)
+        return kp.CENTER_GIVEN, c
+    c = v.as_float_array(center, "center")
+    expected = (3,) if single else (X.shape[0], 3)
+    if c.shape != expected:
+        raise ValueError(
+            f'center must be "centroid", "diagonals" or an array of shape {expected}, '
+            f"got shape {c.shape}"
+        )
+    v.check_finite(c.reshape(-1, 3), "center")
+    return kp.CENTER_GIVEN, np.ascontiguousarray(c.reshape(-1, 3), dtype=X.dtype)
+
+
+def reduce_measure(X: np.ndarray, mode: int, centers: np.ndarray, measure: str) -> np.ndarray:
+    """Per-element reduction of a tet measure over the BDAMe tets (kernel call)."""
+    from ..kernels import quality as kq
+
+    d = pyramid_decomposition(X.shape[1] - 1)
+    out = np.empty(X.shape[0], dtype=X.dtype)
+    kq.REDUCERS[measure](X, d.virtual, d.virtual_sizes, d.tets, mode, centers, out)
+    return out
+
+
+def _per_element(measure: str, H: Any, center: Any):
+    X, single = v.as_elements(H)
+    mode, centers = _centers(X, center, single)
+    return X, single, reduce_measure(X, mode, centers, measure)
+
+
+def energy(H: Any, center: Any = "centroid"):
+    """BDAMe energy ``f(H) = (1/n) Σ_i max_v |h(v, T_i)| / R(T_i)`` (paper Theorem 2.1).
+
+    ``T_i = (b_i, b_{i+1}, c, a)`` are the BDAMe tets; ``h`` is the distance from
+    the circumcentre of ``T_i`` to the plane of the facet opposite ``v`` and ``R``
+    its circumradius (docs/spec.md §2.2). Dimensionless; 1/3 for every tet of a regular
+    tetrahedron. A degenerate tet (zero volume, infinite circumradius)
+    contributes its limit value 1, so results lie in ``[0, 1]``.
+
+    ``center``: ``"centroid"`` (base vertex centroid, default), ``"diagonals"``
+    (least-squares intersection of the long base diagonals, even n) or an array
+    ``(N, 3)`` (``(3,)`` for one element).
+    """
+    _, single, out = _per_element("ENERGY", H, center)
+    return _scalar_or_array(out, single)
+
+
+def mean_ratio(H: Any, center: Any = "centroid"):
+    """Element mean ratio ``q(H) = (1/n) Σ_i q(T_i)`` over the BDAMe tets (paper §4.3).
+
+    ``q(T) = 3 det(S)^(2/3) / ||S||_F²`` with ``S = A W^{-1}`` (the standard mean
+    ratio; the paper prints ``||S||_F`` unsquared, docs/spec.md §2.3). Dimensionless in
+    ``[0, 1]``. A tet with ``det <= 0`` contributes 0: check :func:`valid`
+    separately. Regular hexagonal pyramid (circumradius 1, height 1): 0.8585.
+    ``center`` as in :func:`energy`.
+    """
+    _, single, out = _per_element("MEAN_RATIO", H, center)
+    return _scalar_or_array(out, single)
+
+
+def valid(H: Any, center: Any = "centroid"):
+    """True where every BDAMe tet of the element has positive volume (bool per element)."""
+    _, single, out = _per_element("MIN_VOLUME6", H, center)
+    ok = out > 0.0
+    return bool(ok[0]) if single else ok
+
+
+def volume(H: Any):
+    """Signed volume ``Σ_i det[b_{i+1}-b_i, c-b_i, a-b_i] / 6``, ``c`` = base centroid.
+
+    Units: length³. Positive for a positively oriented element (docs/spec.md §1).
+    """
+    X, single = v.as_elements(H)
+    return _scalar_or_array(reduce_measure(X, 0, np.zeros((0, 3), X.dtype), "VOLUME"), single)
+
+
+def decompose(H: Any, center: Any = "centroid") -> np.ndarray:
+    """BDAMe tetrahedra ``(b_i, b_{i+1}, c, a)``: shape ``(N, n, 4, 3)``, ``(n, 4, 3)`` for one.
+
+    A tetrahedron (n = 3) is its own decomposition: shape ``(N, 1, 4, 3)``.
+    """
+    X, single = v.as_elements(H)
+    mode, centers = _centers(X, center, single)
+    from ..kernels import quality as kq
+
+    d = pyramid_decomposition(X.shape[1] - 1)
+    out = np.empty((X.shape[0], d.tets.shape[0], 4, 3), dtype=X.dtype)
+    kq.decompose(X, d.virtual, d.virtual_sizes, d.tets, mode, centers, out)
+    return out[0] if single else out
+
+
+def tet_mean_ratio(T: Any):
+    """Mean ratio of tetrahedra ``T`` of shape ``(M, 4, 3)`` or ``(4, 3)`` (docs/spec.md §2.3).
+
+    1 for the regular tet, 0 when ``det[p1-p0, p2-p0, p3-p0] <= 0`` (inverted or flat).
+    Equals VTK/Verdict's tetrahedron ``shape`` metric for positive tets.
+    """
+    X = v.as_float_array(T, "T")
+    if X.ndim not in (2, 3) or X.shape[-2:] != (4, 3):
+        raise ValueError(f"T must have shape (M, 4, 3) or (4, 3), got shape {X.shape}")
+    single = X.ndim == 2
+    X = np.ascontiguousarray(X.reshape(-1, 4, 3))
+    v.check_finite(X, "T")
+    from ..kernels import quality as kq
+
+    out = np.empty(X.shape[0], dtype=X.dtype)
+    kq.tet_mean_ratios(X, out)
+    return _scalar_or_array(out, single)
+
+
+def regularity_array(X: np.ndarray) -> np.ndarray:
+    from ..kernels import quality as kq
+
+    out = np.empty((X.shape[0], 6), dtype=np.float64)
+    kq.regularity(X, diagonal_ratio(X.shape[1] - 1), out)
+    return out
+
+
+def regularity(H: Any) -> Regularity:
+    """Per-element regularity measures of docs/spec.md §2.4 (paper §5: regular base, equal lateral edges).
+
+    Returns a :class:`Regularity` of ``(N,)`` float64 arrays (floats for one
+    element). Equal edges alone are not enough: the measures also check equal
+    short diagonals, their ratio to the edges, base planarity and the apex position.
+    """
+    X, single = v.as_elements(H)
+    r = regularity_array(X)
+    cols = [r[0, j].item() if single else r[:, j] for j in range(6)]
+    return Regularity(*cols)
+
+
+def is_regular(H: Any, tol: float = 1e-6):
+    """True where all regularity measures are ``< tol`` and the element is positively oriented."""
+    tol = v.as_nonnegative(tol, "tol")
+    X, single = v.as_elements(H)
+    ok = (regularity_array(X).max(axis=1) < tol) & (volume(X) > 0.0)
+    return bool(ok[0]) if single else ok

@@ -1,0 +1,88 @@
+"""What the element API reports: regularity measures, smoothing history and info.
+
+Conventions: a fixed set of like measures is a ``NamedTuple`` (``Regularity``
+iterates as its six arrays); every report of a run is a dataclass (``SmoothInfo``,
+``History``; the mesh layer's ``MeshInfo``, ``MeshHistory``, ``CellQuality``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+
+class Regularity(NamedTuple):
+    """docs/spec.md §2.4 regularity measures, each an ``(N,)`` array (dimensionless, 0 = regular).
+
+    CVs are population standard deviation / mean.
+    """
+
+    base_edge_cv: np.ndarray
+    """CV of the n base edges ``b_i b_{i+1}``."""
+    short_diagonal_cv: np.ndarray
+    """CV of the n short diagonals ``b_i b_{i+2}`` (equal base angles)."""
+    lateral_edge_cv: np.ndarray
+    """CV of the n lateral edges ``b_i a``."""
+    diagonal_ratio: np.ndarray
+    """``|mean short diagonal / mean base edge / (2 cos(π/n)) - 1|`` (√3 for hexagons)."""
+    planarity: np.ndarray
+    """Max distance of base nodes from their best-fit plane / mean base edge."""
+    apex_offset: np.ndarray
+    """Distance of the apex's projection from the base centroid / mean base edge."""
+
+    def largest(self) -> np.ndarray:
+        """The largest of the six measures per element."""
+        return np.max(np.stack(self), axis=0)
+
+
+@dataclass
+class History:
+    """Batch statistics per iteration; index 0 is the input, index i after step i.
+
+    ``energy_change`` is the paper's "changing cost function" (§6),
+    ``|f(H_k) - f(H_{k+1})|``, averaged over the batch (0 at index 0).
+    """
+
+    mean_ratio_mean: list[float] = field(default_factory=list)
+    mean_ratio_min: list[float] = field(default_factory=list)
+    energy_mean: list[float] = field(default_factory=list)
+    energy_change: list[float] = field(default_factory=list)
+    regularity_max: list[float] = field(default_factory=list)
+    active: list[int] = field(default_factory=list)
+
+    def as_arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.asarray(val) for k, val in self.__dict__.items()}
+
+
+@dataclass
+class SmoothInfo:
+    """What ``smooth(..., return_info=True)`` reports, one entry per element.
+
+    ``converged``: regular (all measures < ``tol``) and positively oriented at
+    the end; an inverted or tangled element is never counted as converged.
+    ``valid_input`` / ``valid``: every BDAMe tet positive before / after.
+    """
+
+    iterations: np.ndarray
+    converged: np.ndarray
+    regularity_max: np.ndarray
+    valid_input: np.ndarray
+    valid: np.ndarray
+    history: History
+    method: str
+    sigma: float
+    tol: float
+    max_iter: int
+
+    def summary(self) -> str:
+        n = self.iterations.size
+        it = self.iterations[self.converged]
+        med = int(np.median(it)) if it.size else 0
+        return (
+            f"{int(self.converged.sum())}/{n} elements regular (tol {self.tol:g}) "
+            f"with {self.method!r}, sigma {self.sigma:g}; median {med} iterations; "
+            f"{int((~self.valid_input).sum())} invalid on input, {int((~self.valid).sum())} "
+            "invalid on output"
+        )

@@ -1,0 +1,193 @@
+"""``hepsmooth.smooth``: iterate an element transformation until every element is regular.
+
+docs/spec.md §3. Each element is iterated independently; an element stops (is frozen,
+bit for bit) as soon as all its regularity measures (docs/spec.md §2.4) are below
+``tol`` and it is positively oriented.
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+from typing import Any
+
+import numpy as np
+
+from ..methods import DEFAULT_TRANSFORMATION
+from ..methods import METHODS as TABLE
+from . import validation as v
+from .pyramids import (
+    ORIENTATIONS,
+    diagonal_ratio,
+    pyramid_edges,
+)
+from .quality import reduce_measure, regularity_array
+from .results import History, SmoothInfo
+from .transform import METHODS, SCALINGS, kernel_tables
+
+#: Termination defaults (docs/decisions.md): with σ = 2 the noisy sets of the
+#: regularization study converge in at most ~80 iterations. σ: the method table's.
+DEFAULT_TOL = 1e-6
+DEFAULT_MAX_ITER = 1000
+
+
+def _record(history: History, q: np.ndarray, f: np.ndarray, df: float, reg, active: int):
+    history.mean_ratio_mean.append(float(q.mean()) if q.size else float("nan"))
+    history.mean_ratio_min.append(float(q.min()) if q.size else float("nan"))
+    history.energy_mean.append(float(f.mean()) if f.size else float("nan"))
+    history.energy_change.append(df)
+    history.regularity_max.append(float(reg.max()) if reg.size else 0.0)
+    history.active.append(active)
+
+
+def _stats(X: np.ndarray, center_mode: int, centers: np.ndarray):
+    return reduce_measure(X, center_mode, centers, "MEAN_RATIO"), reduce_measure(
+        X, center_mode, centers, "ENERGY"
+    )
+
+
+def smooth(
+    H: Any,
+    method: str = DEFAULT_TRANSFORMATION,
+    sigma: float | None = None,
+    max_iter: int = DEFAULT_MAX_ITER,
+    tol: float = DEFAULT_TOL,
+    normalize: bool = True,
+    relaxation: float = 1.0,
+    orientation: str = "consistent",
+    scaling: str = "sqrt",
+    return_info: bool = False,
+    out: np.ndarray | None = None,
+):
+    """Regularize every element by iterating a transformation (docs/spec.md §3).
+
+    Parameters
+    ----------
+    H : array ``(N, n+1, 3)`` or ``(n+1, 3)``, float32 or float64
+        n-gonal pyramids (n = 6: heptahedra). Not modified (unless ``out is H``).
+    method : ``"decomposition"`` (default; decomposition GETMe, the one that
+        regularizes, docs/spec.md §1.4) or one of the paper's five (see ``transform``).
+    sigma : float, optional
+        Scaling factor σ (dimensionless: ``ν = n / sqrt|n|``). Default 2 for
+        ``"decomposition"`` (the fastest value that regularized 100 % of the elements in
+        the regularization study, ``docs/regularization.md``), the paper's 0.1
+        otherwise.
+    max_iter : int
+        Most steps any element takes.
+    tol : float
+        An element is done once all six regularity measures (relative,
+        dimensionless) are below ``tol`` and it is positively oriented; it is
+        then left untouched. Default 1e-6.
+    normalize : bool
+        After each step restore the element's previous vertex centroid and mean
+        edge length (GETMe practice). ``False`` reproduces raw paper iterations
+        (elements then shrink or grow).
+    relaxation : float in (0, 1]
+        ``H <- (1 - ρ) H + ρ T(H)``.
+    orientation, scaling : passed to the paper's transformations (ignored by
+        ``"decomposition"``).
+    return_info : bool
+        Also return a :class:`SmoothInfo` (iteration counts, convergence, and a
+        per-iteration :class:`History`; computing the history costs about as
+        much as the smoothing itself).
+    out : array, optional
+        Where to write the result (same shape and dtype); may be ``H``.
+
+    Returns
+    -------
+    array like ``H`` (and a :class:`SmoothInfo` if ``return_info``).
+    """
+    method = v.as_choice(method, "method", METHODS)
+    X, single = v.as_elements(H)
+    sigma = v.as_nonnegative(TABLE[method].sigma if sigma is None else sigma, "sigma")
+    tol = v.as_nonnegative(tol, "tol")
+    max_iter = v.as_count(max_iter, "max_iter")
+    relaxation = v.as_fraction(relaxation, "relaxation")
+    orientation = v.as_choice(orientation, "orientation", ORIENTATIONS)
+    scaling = v.as_choice(scaling, "scaling", SCALINGS)
+    user_shape = X.shape[1:] if single else X.shape
+    res = v.as_out(out, user_shape, X.dtype).reshape(X.shape)
+    if res is not X and not np.shares_memory(res, X):
+        np.copyto(res, X)
+    elif res is not X:
+        res[...] = X.copy()
+    info = _iterate(
+        res, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, return_info
+    )
+    result = out if out is not None else (res[0] if single else res)
+    return (result, info) if return_info else result
+
+
+def _warn_nonfinite(X: np.ndarray, normalize: bool) -> None:
+    """Warn when elements overflowed (possible without normalization, which lets them grow)."""
+    bad = ~np.isfinite(X).all(axis=(1, 2))
+    if bad.any():
+        hint = "; use normalize=True or float64" if not normalize else ""
+        warnings.warn(
+            f"smooth: {int(bad.sum())} of {len(X)} elements overflowed to inf/NaN "
+            f"(first at element {int(np.argmax(bad))}){hint}",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+
+
+def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, want):
+    """The smoothing loop, in place on the validated ``(N, n+1, 3)`` batch ``X``."""
+    n_el, n = X.shape[0], X.shape[1] - 1
+    tables = kernel_tables(method, n, orientation)
+    no_centers = np.zeros((0, 3), dtype=X.dtype)
+    regmax = regularity_array(X).max(axis=1)
+    valid_input = reduce_measure(X, 0, no_centers, "MIN_VOLUME6") > 0.0
+    positive = reduce_measure(X, 0, no_centers, "VOLUME") > 0.0
+    active = np.flatnonzero(~((regmax < tol) & positive))
+    iterations = np.zeros(n_el, dtype=np.int64)
+    history = History()
+    if want:
+        q, f = _stats(X, 0, no_centers)
+        _record(history, q, f, 0.0, regmax, active.size)
+    step_reg = np.empty(n_el)
+    step_done = np.empty(n_el, dtype=np.bool_)
+    step = step_kernel(method)
+    sigma_t, unit = X.dtype.type(sigma), scaling == "unit"
+    # With info, every iteration's regmax is exact (for the history); otherwise the
+    # kernel skips the costly plane measures of elements that already fail the test.
+    finish = (normalize, pyramid_edges(n), relaxation, diagonal_ratio(n), tol, want)
+    for it in range(1, max_iter + 1):
+        if active.size == 0:
+            break
+        m = active.size
+        step(X, active, tables, sigma_t, unit, finish, step_reg[:m], step_done[:m])
+        iterations[active] = it
+        regmax[active] = step_reg[:m]
+        if want:
+            q_new, f_new = _stats(X[active], 0, no_centers)
+            df = float(np.abs(f_new - f[active]).sum() / n_el)
+            q[active], f[active] = q_new, f_new
+        active = active[~step_done[:m]]
+        if want:
+            _record(history, q, f, df, regmax, active.size)
+    _warn_nonfinite(X, normalize)
+    if not want:
+        return None
+    positive = reduce_measure(X, 0, no_centers, "VOLUME") > 0.0
+    return SmoothInfo(
+        iterations=iterations,
+        converged=(regmax < tol) & positive,
+        regularity_max=regmax,
+        valid_input=valid_input,
+        valid=reduce_measure(X, 0, no_centers, "MIN_VOLUME6") > 0.0,
+        history=history,
+        method=method,
+        sigma=sigma,
+        tol=tol,
+        max_iter=max_iter,
+    )
+
+
+@functools.cache
+def step_kernel(method: str):
+    """The fused smoothing iteration of a transformation (``kernels.smoothing``)."""
+    from ..kernels import smoothing as ks
+
+    rule = TABLE[method].node_rule
+    return ks.step_decomposition if rule is None else ks.make_paper_step(rule, method)

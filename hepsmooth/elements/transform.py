@@ -1,0 +1,158 @@
+"""Public element transformations: the paper's (1)-(5) and decomposition GETMe.
+
+The methods and their defaults come from the method table, :mod:`hepsmooth.methods`.
+
+Arrays have shape ``(N, n+1, 3)`` (a batch of n-gonal pyramids: base nodes
+``b_0 .. b_{n-1}`` in cyclic order, apex last) or ``(n+1, 3)`` for one element.
+Coordinates are in any length unit; results are in the same unit.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import numpy as np
+
+from ..methods import DEFAULT_TRANSFORMATION, TRANSFORMATIONS
+from ..methods import METHODS as TABLE
+from . import validation as v
+from .pyramids import ORIENTATIONS, face_table, normal_table, pyramid_decomposition
+
+#: The transformations ``transform`` and ``smooth`` accept (the method table's).
+METHODS = TRANSFORMATIONS
+SCALINGS = ("sqrt", "unit")
+
+
+def _result(out: np.ndarray, single: bool) -> np.ndarray:
+    return out[0] if single else out
+
+
+def _output(out: Any, X: np.ndarray, single: bool) -> np.ndarray:
+    """Validate ``out`` in the caller's shape; return it as an ``(N, n+1, 3)`` view."""
+    user_shape = X.shape[1:] if single else X.shape
+    res = v.as_out(out, user_shape, X.dtype)
+    return res.reshape(X.shape)
+
+
+def normals(H: Any, orientation: str = "consistent") -> np.ndarray:
+    """Face normal ``n_k`` assigned to each node (unscaled; paper §3.1, docs/spec.md §1.1).
+
+    Parameters
+    ----------
+    H : array ``(N, n+1, 3)`` or ``(n+1, 3)``
+    orientation : ``"consistent"`` (all normals point into a positively oriented
+        convex element) or ``"paper"`` (the printed formulas; heptahedra only).
+
+    Returns
+    -------
+    array of the same shape and dtype as ``H``; row ``k`` is ``n_k`` in units of
+    length². A degenerate face gives a zero vector.
+    """
+    X, single = v.as_elements(H)
+    orientation = v.as_choice(orientation, "orientation", ORIENTATIONS)
+    from ..kernels import transforms as kt
+
+    out = np.empty_like(X)
+    kt.normals(X, normal_table(X.shape[1] - 1, orientation), out)
+    return _result(out, single)
+
+
+def face_centroids(H: Any) -> np.ndarray:
+    """Centroid ``c_k`` of the face assigned to node ``k`` (paper (3)), same shape as ``H``.
+
+    ``c_k`` for ``k < n`` is the centroid of lateral face ``(b_{k+1}, b_{k+2}, a)``;
+    ``c_n`` is the base vertex centroid.
+    """
+    X, single = v.as_elements(H)
+    from ..kernels import transforms as kt
+
+    faces, sizes = face_table(X.shape[1] - 1)
+    out = np.empty_like(X)
+    kt.face_centroids(X, faces, sizes, out)
+    return _result(out, single)
+
+
+def transform(
+    H: Any,
+    method: str = DEFAULT_TRANSFORMATION,
+    sigma: float | None = None,
+    orientation: str = "consistent",
+    scaling: str = "sqrt",
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """Apply one step of a geometric element transformation to every element.
+
+    Parameters
+    ----------
+    H : array ``(N, n+1, 3)`` or ``(n+1, 3)``, float32 or float64
+        n-gonal pyramids (n = 6: heptahedra). Never modified unless ``out is H``.
+    method : str
+        ``"decomposition"`` (default; decomposition GETMe, docs/spec.md §1.4: the one that
+        regularizes), or one of the paper's: ``"face-normal"`` (paper eq. 1),
+        ``"apex"`` (2), ``"centroid"`` (3), ``"apex-centroid"`` (4),
+        ``"apex-centroid-fixed-base"`` (5). See :data:`hepsmooth.methods.METHODS`.
+    sigma : float >= 0, optional
+        Scaling factor σ; default: the method's (2 for ``"decomposition"``, the
+        paper's 0.1 for the others). Dimension: length^(1/2) with
+        ``scaling="sqrt"``, so that the transformation is scale invariant.
+    orientation : ``"consistent"`` or ``"paper"`` (docs/spec.md §1.1; ignored by ``"decomposition"``).
+    scaling : ``"sqrt"`` (``ν = n/sqrt|n|``, printed formula, scale invariant)
+        or ``"unit"`` (``ν = n/|n|``, what the paper used in Examples 8, 11, 12;
+        ignored by ``"decomposition"``, which always uses ``"sqrt"``).
+    out : array, optional
+        Preallocated result of the same shape and dtype; may be ``H`` itself.
+
+    Returns
+    -------
+    array of the same shape and dtype as ``H``.
+
+    Notes
+    -----
+    A degenerate face (zero normal) contributes no displacement: its node stays
+    at its origin (itself or the face centroid). Use :func:`hepsmooth.valid` to
+    find such elements.
+    """
+    method = v.as_choice(method, "method", METHODS)
+    X, single = v.as_elements(H, finite=False)  # the kernel checks finiteness
+    sigma = v.as_nonnegative(TABLE[method].sigma if sigma is None else sigma, "sigma")
+    orientation = v.as_choice(orientation, "orientation", ORIENTATIONS)
+    scaling = v.as_choice(scaling, "scaling", SCALINGS)
+    res = _output(out, X, single)
+    apply_transform(X, method, sigma, orientation, scaling, res)
+    return out if out is not None else _result(res, single)
+
+
+def kernel_tables(method: str, n: int, orientation: str = "consistent") -> tuple:
+    """The table arguments of ``method``'s kernel (:func:`transform_kernel`)."""
+    if not TABLE[method].is_paper:  # decomposition GETMe: orientation does not apply
+        d = pyramid_decomposition(n)
+        return (d.virtual, d.virtual_sizes, d.tets, d.images)
+    faces, sizes = face_table(n)
+    return (normal_table(n, orientation), faces, sizes)
+
+
+def apply_transform(
+    X: np.ndarray, method: str, sigma: float, orientation: str, scaling: str, out: np.ndarray
+) -> None:
+    """Kernel call for a validated ``(N, n+1, 3)`` batch; ``out`` may be ``X``.
+
+    Raises ``ValueError`` if ``X`` has non-finite coordinates; ``out`` then holds
+    its previous contents again if it was ``X``, and is undefined otherwise.
+    """
+    source = X.copy() if np.shares_memory(X, out) else X  # kernels read X while writing out
+    tables = kernel_tables(method, X.shape[1] - 1, orientation)
+    if transform_kernel(method)(source, tables, X.dtype.type(sigma), scaling == "unit", out):
+        if source is not X:
+            np.copyto(out, source)
+        v.check_finite(source, "H")
+
+
+@functools.cache
+def transform_kernel(method: str):
+    """The batch kernel of a transformation: ``kernel(X, tables, sigma, unit, out)`` (compiled
+    on first call, then cached on disk)."""
+    from ..kernels import transforms as kt
+
+    rule = TABLE[method].node_rule
+    return kt.transform_decomposition if rule is None else kt.make_paper_transform(rule, method)

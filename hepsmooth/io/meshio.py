@@ -1,0 +1,178 @@
+"""Every other mesh format, through meshio (``meshio.read`` / ``meshio.write``), and
+``meshio.Mesh`` interop (:func:`from_meshio`, :func:`to_meshio`)."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..elements.cells import CELL_TYPES, is_polyhedron, polyhedron_name
+from ..mesh.model import HEPTAHEDRON, CellBlock, Mesh
+from ..mesh.polyfaces import PolyFaces
+from .errors import MeshFileError
+from .polyhedra import polyhedron_blocks
+
+#: meshio's block type of heptahedra: 7-node polyhedra.
+MESHIO_HEPTAHEDRON = polyhedron_name(7)
+
+#: Extensions that VTK's own reader and writer handle (``hepsmooth.io.vtk``), never meshio.
+VTK_EXTENSIONS = (".vtu", ".vtk")
+
+# meshio lists ".msh" for ansys first; gmsh is what ".msh" almost always means.
+_PREFERRED = {".msh": "gmsh"}
+# Formats that meshio spreads over several files cannot be renamed into place atomically.
+_MULTI_FILE = ("tetgen",)
+
+
+def meshio_extensions(write: bool) -> dict[str, str]:
+    """Extension -> meshio format name for the formats meshio reads (or writes)."""
+    import meshio
+
+    out = {}
+    for ext, formats in meshio.extension_to_filetypes.items():
+        if ext in VTK_EXTENSIONS:
+            continue
+        fmt = _PREFERRED.get(ext, formats[0])
+        if write and fmt in _MULTI_FILE:
+            continue
+        out[ext] = fmt
+    return out
+
+
+def read_meshio(path: Path, fmt: str) -> Mesh:
+    """Read ``path`` with meshio as ``fmt``; corrupt files raise :class:`MeshFileError`."""
+    import meshio
+
+    chatter = io.StringIO()
+    try:
+        # meshio prints its ReadErrors and then calls sys.exit(1): keep both in here.
+        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
+            m = meshio.read(path, file_format=fmt)
+    except (OSError, MemoryError):
+        raise
+    except SystemExit as exc:
+        lines = [ln.strip() for ln in chatter.getvalue().splitlines() if ln.strip()]
+        reason = lines[0] if lines else "meshio could not parse it"
+        raise MeshFileError(f"cannot read {path} as {fmt}: {reason}") from exc
+    except Exception as exc:  # meshio's readers raise anything from ReadError to IndexError
+        raise MeshFileError(f"cannot read {path} as {fmt}: {_explain(exc)}") from exc
+    return from_meshio(m)
+
+
+def write_meshio(tmp: Path, target: Path, mesh: Mesh, fmt: str) -> None:
+    """Write ``mesh`` to ``tmp`` with meshio as ``fmt`` (``target`` names it in errors)."""
+    import meshio
+
+    kwargs = {}
+    if fmt == "xdmf":
+        kwargs["data_format"] = "XML"  # inline data: one file, so the rename stays atomic
+    try:
+        meshio.write(tmp, to_meshio(mesh), file_format=fmt, **kwargs)
+    except (OSError, MemoryError):
+        raise
+    except Exception as exc:
+        raise MeshFileError(f"cannot write {target} as {fmt}: {_explain(exc, mesh)}") from exc
+
+
+def _explain(exc: Exception, mesh: Mesh | None = None) -> str:
+    """A one-line reason for a meshio failure."""
+    if isinstance(exc, ModuleNotFoundError):
+        return f"this format needs the optional package {exc.name!r} (pip install {exc.name})"
+    if (
+        isinstance(exc, KeyError)
+        and mesh is not None
+        and exc.args
+        and exc.args[0] in mesh.cell_types
+    ):
+        return f"the format cannot store {exc.args[0]} cells"
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+# -- meshio.Mesh <-> Mesh --------------------------------------------------------------
+
+
+def from_meshio(m: Any) -> Mesh:
+    """From a ``meshio.Mesh``. ``polyhedron7`` cells that are hexagonal pyramids become
+    canonical heptahedra (a block splits where they alternate with other polyhedra,
+    its cell data and sets split with it); 2D points get ``z = 0``.
+
+    Node orders are taken one to one. For wedges meshio follows gmsh, whose
+    positive prism is VTK 9.7's positive wedge in the same order; meshio's own
+    VTU/VTK writers swap nodes 1/2 and 4/5 (and so invert wedges), which is
+    why ``.vtu``/``.vtk`` files never go through meshio here.
+    """
+    pts = np.asarray(m.points, dtype=np.float64)
+    if pts.ndim == 2 and pts.shape[1] == 2:
+        pts = np.column_stack([pts, np.zeros(len(pts))])
+    pieces: list[tuple[int, int, int, CellBlock]] = []  # (meshio block, start, stop, block)
+    for j, cb in enumerate(m.cells):
+        if is_polyhedron(cb.type):
+            pf = PolyFaces.from_lists(cb.data)
+            for start, stop, block in polyhedron_blocks(pts, pf):
+                pieces.append((j, start, stop, block))
+        else:
+            data = np.asarray(cb.data)
+            pieces.append((j, 0, len(data), CellBlock(cb.type, data)))
+    cell_data = {
+        name: [np.asarray(arrays[j])[a:b] for j, a, b, _ in pieces]
+        for name, arrays in m.cell_data.items()
+    }
+    cell_sets = {
+        name: [_local_set(sets[j], a, b) for j, a, b, _ in pieces]
+        for name, sets in m.cell_sets.items()
+    }
+    return Mesh(
+        pts,
+        [p[3] for p in pieces],
+        point_data={k: np.asarray(v) for k, v in m.point_data.items()},
+        cell_data=cell_data,
+        field_data=dict(m.field_data),
+        point_sets={k: np.asarray(v) for k, v in m.point_sets.items()},
+        cell_sets=cell_sets,
+    )
+
+
+def to_meshio(mesh: Mesh) -> Any:
+    """A ``meshio.Mesh``; heptahedra become ``polyhedron7`` cells (hexagon + six
+    triangles, oriented outward), other polyhedra their stored face lists."""
+    import meshio
+
+    cells = []
+    for b in mesh.blocks:
+        if b.type == HEPTAHEDRON:
+            cells.append((MESHIO_HEPTAHEDRON, _heptahedron_face_lists(b.cells)))
+        elif b.faces is not None:
+            cells.append((b.type, b.faces.to_lists()))
+        else:
+            cells.append((b.type, b.cells))
+    return meshio.Mesh(
+        mesh.points,
+        cells,
+        point_data=dict(mesh.point_data),
+        cell_data={k: list(v) for k, v in mesh.cell_data.items()},
+        field_data=dict(mesh.field_data),
+        point_sets=dict(mesh.point_sets),
+        cell_sets={k: list(v) for k, v in mesh.cell_sets.items()},
+    )
+
+
+def _local_set(ids: Any, start: int, stop: int) -> Any:
+    """The part of a block-local cell set that falls in cells ``start .. stop-1``, rebased."""
+    if ids is None:
+        return None
+    ids = np.asarray(ids)
+    return ids[(ids >= start) & (ids < stop)] - start
+
+
+def _heptahedron_face_lists(cells: np.ndarray) -> list[list[np.ndarray]]:
+    """meshio face lists of canonical heptahedra ``(M, 7)``: the hexagon first, outward."""
+    # meshio holds polyhedra as per-cell Python lists, so a loop over cells is unavoidable.
+    stream, sizes = CELL_TYPES[HEPTAHEDRON].face_stream
+    faces = cells[:, stream]  # (M, 24)
+    cuts = np.cumsum(sizes)[:-1]
+    return [np.split(row, cuts) for row in faces]

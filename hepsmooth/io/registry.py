@@ -1,0 +1,141 @@
+"""The format registry: one :class:`Format` entry per file format (like meshio's registry).
+
+:func:`hepsmooth.io.read` and :func:`hepsmooth.io.write` look the path's extension
+up here and call the entry's reader or writer; nothing else in ``hepsmooth.io``
+branches on formats. Built in: VTK's XML and legacy formats (VTK's own reader and
+writer), ``.npy``/``.npz`` element batches, and every other format meshio reads or
+writes, registered on first use (so ``import hepsmooth`` does not import meshio).
+A new format is one :func:`register_format` call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .errors import MeshFileError
+
+#: ``reader(path) -> Mesh | ndarray``; ``writer(tmp, target, obj)`` writes ``obj`` into the
+#: temporary file ``tmp`` that becomes ``target`` (named in errors) when complete.
+Reader = Callable[[Path], Any]
+Writer = Callable[[Path, Path, Any], None]
+
+
+@dataclass(frozen=True)
+class Format:
+    """A file format: its extensions, reader, writer and what it can hold.
+
+    ``batch``: the format holds ``(N, n+1, 3)`` element batches, not meshes.
+    ``polyhedra``: it stores polyhedral cells (heptahedra among them).
+    """
+
+    name: str
+    extensions: tuple[str, ...]
+    reader: Reader | None
+    writer: Writer | None
+    batch: bool = False
+    polyhedra: bool = False
+
+
+_FORMATS: dict[str, Format] = {}
+_BY_EXTENSION: dict[str, Format] = {}
+_meshio_registered = False
+
+
+def register_format(fmt: Format) -> None:
+    """Add ``fmt``; its extensions (lower case, with the dot) then map to it."""
+    _FORMATS[fmt.name] = fmt
+    for ext in fmt.extensions:
+        _BY_EXTENSION[ext.lower()] = fmt
+
+
+def _builtin() -> None:
+    from . import batch, vtk
+
+    def vtk_format(name: str, ext: str, legacy: bool) -> Format:
+        return Format(
+            name,
+            (ext,),
+            lambda path: vtk.read_vtk(path, legacy=legacy),
+            lambda tmp, target, mesh: vtk.write_vtk(tmp, target, mesh, legacy=legacy),
+            polyhedra=True,
+        )
+
+    register_format(vtk_format("vtu", ".vtu", legacy=False))
+    register_format(vtk_format("vtk", ".vtk", legacy=True))
+    register_format(Format("npy", (".npy", ".npz"), batch.read_batch, batch.write_batch, True))
+
+
+def _register_meshio() -> None:
+    """Every format meshio knows, for the extensions not taken already (read on first use)."""
+    global _meshio_registered
+    if _meshio_registered:
+        return
+    _meshio_registered = True
+    from . import meshio as adapter
+
+    readable, writable = adapter.meshio_extensions(False), adapter.meshio_extensions(True)
+    for ext in sorted(set(readable) | set(writable)):
+        if ext in _BY_EXTENSION:
+            continue
+        fmt = readable.get(ext) or writable[ext]
+        register_format(
+            Format(
+                f"meshio:{fmt}",
+                (ext,),
+                (lambda path, f=readable[ext]: adapter.read_meshio(path, f))
+                if ext in readable
+                else None,
+                (
+                    lambda tmp, target, mesh, f=writable[ext]: adapter.write_meshio(
+                        tmp, target, mesh, f
+                    )
+                )
+                if ext in writable
+                else None,
+            )
+        )
+
+
+def formats() -> dict[str, Format]:
+    """Every registered format, by name (meshio's included)."""
+    _register_meshio()
+    return dict(_FORMATS)
+
+
+def supported_extensions(write: bool = False) -> list[str]:
+    """File extensions :func:`~hepsmooth.io.read` (or ``write``) accepts, lower case."""
+    _register_meshio()
+    ok = [ext for ext, f in _BY_EXTENSION.items() if (f.writer if write else f.reader)]
+    return sorted(ok)
+
+
+def _match(name: str, write: bool) -> Format | None:
+    """The format of the longest registered extension ``name`` ends with."""
+    for ext in sorted(_BY_EXTENSION, key=len, reverse=True):
+        fmt = _BY_EXTENSION[ext]
+        if name.endswith(ext) and len(name) > len(ext) and (fmt.writer if write else fmt.reader):
+            return fmt
+    return None
+
+
+def find_format(path: Path, write: bool) -> Format:
+    """The format of ``path`` by extension (``.vol.gz`` before ``.gz``), or ``MeshFileError``."""
+    name = path.name.lower()
+    fmt = _match(name, write)  # the built-in formats need no meshio import
+    if fmt is None:
+        _register_meshio()
+        fmt = _match(name, write)
+    if fmt is None:
+        got = "".join(path.suffixes) or "(none)"
+        action = "write" if write else "read"
+        raise MeshFileError(
+            f"cannot {action} {path}: unsupported file extension {got}; "
+            f"supported: {' '.join(supported_extensions(write))}"
+        )
+    return fmt
+
+
+_builtin()

@@ -1,0 +1,433 @@
+"""``.vtu`` and legacy ``.vtk`` files through VTK's own readers and writers.
+
+meshio cannot handle VTU files that mix polyhedra with other cells, nor VTU 2.x
+(docs/spec.md §4), so these formats go through ``vtkXMLUnstructuredGridReader/Writer``
+and ``vtkUnstructuredGridReader/Writer``. Arrays move with
+``vtkmodules.util.numpy_support``; cells and polyhedron faces move as
+``vtkCellArray`` offsets/connectivity (VTK ≥ 9.4 face arrays), never cell by cell.
+VTK is imported inside the functions: ``import hepsmooth`` stays VTK-free.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..elements.cells import VTK_POLYHEDRON
+from ..mesh.model import CellBlock, Mesh
+from ..mesh.polyfaces import PolyFaces, offsets_from_sizes, ragged_take
+from ..mesh.topology import runs
+from .errors import MeshFileError
+from .polyhedra import polyhedron_blocks
+from .vtk_types import name_of_vtk_id, vtk_id_of
+
+_KEY_SHIFT = np.int64(1) << 32  # key = type * 2^32 + nodes per cell
+
+
+# -- error capture ------------------------------------------------------------------------
+
+
+class _Messages:
+    """VTK errors and warnings raised while a reader or writer ran."""
+
+    def __init__(self, window: Any) -> None:
+        self._window = window
+        self.events: list[str] = []
+
+    def observe(self, obj: Any) -> None:
+        """Record ``obj``'s ErrorEvent/WarningEvent (an observer also stops VTK printing them)."""
+        from vtkmodules.vtkCommonCore import VTK_STRING
+
+        def callback(_obj: Any, event: str, message: Any = None) -> None:
+            self.events.append(f"{event}: {message}")
+
+        callback.CallDataType = VTK_STRING  # hand the message text to the callback
+        obj.AddObserver("ErrorEvent", callback)
+        obj.AddObserver("WarningEvent", callback)
+
+    def _classified(self) -> tuple[list[str], list[str]]:
+        """``(failures, notes)``: every error and the warnings that speak of one; other warnings.
+
+        VTK formats a message as a header ("ERROR: In file.cxx, line N" or
+        "Warning: ...") and the text on the next line; messages end with a blank line.
+        """
+        # The output window first: it has the root cause (e.g. the XML parser's message).
+        texts = [self._window.GetOutput() or "", *self.events]
+        failures, notes = [], []
+        for chunk in "\n\n".join(texts).split("\n\n"):
+            lines = [ln.strip() for ln in chunk.strip().splitlines() if ln.strip()]
+            if not lines:
+                continue
+            header, body = lines[0], _strip_object(lines[1] if len(lines) > 1 else lines[0])
+            if "ERROR" in header or ("Warning" in header and "error" in body.lower()):
+                failures.append(body)
+            elif "Warning" in header:
+                notes.append(body)
+        return failures, notes
+
+    def first_problem(self) -> str | None:
+        """The first failure message, or None if all went well."""
+        failures, _ = self._classified()
+        return failures[0] if failures else None
+
+    def notes(self) -> list[str]:
+        """Warnings that do not report a failure (passed on as Python warnings)."""
+        return self._classified()[1]
+
+
+def _strip_object(line: str) -> str:
+    """``"vtkXMLReader (0x55..): message"`` -> ``"message"``."""
+    if "): " in line:
+        return line.split("): ", 1)[1]
+    return line
+
+
+@contextlib.contextmanager
+def _captured() -> Iterator[_Messages]:
+    """Route VTK's messages into a string for the duration (restoring the global state)."""
+    from vtkmodules.vtkCommonCore import vtkLogger, vtkOutputWindow, vtkStringOutputWindow
+
+    previous = vtkOutputWindow.GetInstance()
+    verbosity = vtkLogger.GetCurrentVerbosityCutoff()
+    window = vtkStringOutputWindow()
+    vtkOutputWindow.SetInstance(window)
+    # VTK also logs every error to stderr through vtkLogger; the message is ours to report.
+    # (The cutoff read back is the loudest sink's, i.e. stderr's unless a log file is open.)
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
+    try:
+        yield _Messages(window)
+    finally:
+        vtkOutputWindow.SetInstance(previous)
+        vtkLogger.SetStderrVerbosity(verbosity)
+
+
+# -- numpy <-> VTK arrays -----------------------------------------------------------------
+
+
+def _to_numpy(array: Any) -> np.ndarray | None:
+    """A VTK abstract array as a NumPy copy (``(n,)`` or ``(n, c)``); None if unsupported."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkCommonCore import vtkDataArray, vtkStringArray
+
+    if isinstance(array, vtkDataArray):
+        try:
+            out = np.array(vtk_to_numpy(array))
+        except (TypeError, ValueError, KeyError):
+            return None
+        return out.reshape(len(out)) if out.ndim == 2 and out.shape[1] == 1 else out
+    if isinstance(array, vtkStringArray):
+        # String arrays are small metadata (field data); VTK offers no bulk accessor.
+        return np.array([array.GetValue(i) for i in range(array.GetNumberOfValues())], dtype=str)
+    return None
+
+
+def _arrays_from(data: Any) -> dict[str, np.ndarray]:
+    """All arrays of a vtkFieldData/vtkDataSetAttributes by name."""
+    out: dict[str, np.ndarray] = {}
+    for i in range(data.GetNumberOfArrays()):
+        array = data.GetAbstractArray(i)
+        name = array.GetName() or f"array{i}"
+        values = _to_numpy(array)
+        if values is None:
+            warnings.warn(
+                f"skipped VTK array {name!r} of unsupported type {array.GetClassName()}",
+                stacklevel=4,
+            )
+            continue
+        out[name] = values
+    return out
+
+
+def _to_vtk(name: str, values: Any, count: int | None, what: str) -> Any:
+    """A NumPy array as a named VTK array (deep copy); ``count``: required length or None."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonCore import vtkStringArray
+
+    a = np.asarray(values)
+    if a.ndim == 0:
+        a = a.reshape(1)
+    if count is not None and len(a) != count:
+        raise ValueError(f"{what} {name!r} has {len(a)} entries, expected {count}")
+    if a.dtype.kind in "US":
+        out = vtkStringArray()
+        out.SetNumberOfValues(len(a.ravel()))
+        for i, s in enumerate(a.ravel().tolist()):
+            out.SetValue(i, str(s))
+    else:
+        if a.dtype == np.bool_:
+            a = a.astype(np.uint8)  # VTK has no numpy-compatible boolean array
+        if a.dtype.kind not in "iuf":
+            raise ValueError(f"{what} {name!r} of dtype {a.dtype} cannot be stored in a VTK file")
+        a = np.ascontiguousarray(a.reshape(len(a), -1) if a.ndim > 2 else a)
+        out = numpy_to_vtk(a, deep=True)
+    out.SetName(name)
+    return out
+
+
+def _id_array(a: np.ndarray) -> Any:
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonCore import VTK_ID_TYPE
+
+    return numpy_to_vtk(np.ascontiguousarray(a, dtype=np.int64), deep=True, array_type=VTK_ID_TYPE)
+
+
+def _cell_array(offsets: np.ndarray, connectivity: np.ndarray) -> Any:
+    from vtkmodules.vtkCommonDataModel import vtkCellArray
+
+    ca = vtkCellArray()
+    ca.SetData(_id_array(offsets), _id_array(connectivity))
+    return ca
+
+
+def _csr(ca: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(offsets, connectivity)`` int64 of a vtkCellArray."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
+    return (
+        vtk_to_numpy(ca.GetOffsetsArray()).astype(np.int64),
+        vtk_to_numpy(ca.GetConnectivityArray()).astype(np.int64),
+    )
+
+
+def _cell_types(grid: Any) -> np.ndarray:
+    """The per-cell VTK type ids, ``(C,)`` uint8."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkCommonCore import vtkUnsignedCharArray, vtkVersion
+
+    # GetCellTypesArray() was renamed GetCellTypes() in VTK 9.6.
+    major, minor = vtkVersion.GetVTKMajorVersion(), vtkVersion.GetVTKMinorVersion()
+    types = grid.GetCellTypes() if (major, minor) >= (9, 6) else grid.GetCellTypesArray()
+    if types is None:
+        return np.zeros(0, dtype=np.uint8)
+    if not isinstance(types, vtkUnsignedCharArray):
+        # Single-type grids may hold an implicit (constant) array: make it a plain one.
+        plain = vtkUnsignedCharArray()
+        plain.DeepCopy(types)
+        types = plain
+    return vtk_to_numpy(types).astype(np.uint8)
+
+
+# -- grid -> Mesh ----------------------------------------------------------------------
+
+
+def _polyfaces(grid: Any, poly: np.ndarray) -> PolyFaces:
+    """Faces of the polyhedral cells ``poly`` (global cell indices) from VTK ≥ 9.4 arrays."""
+    locations, faces = grid.GetPolyhedronFaceLocations(), grid.GetPolyhedronFaces()
+    if locations is None or faces is None:
+        raise MeshFileError("it has polyhedron cells without face lists")
+    loc_off, loc_ids = _csr(locations)
+    face_off, face_nodes = _csr(faces)
+    cell_off, face_ids = ragged_take(loc_off, loc_ids, poly)
+    if len(face_ids) == len(face_off) - 1 and np.array_equal(face_ids, np.arange(len(face_ids))):
+        # VTK's usual layout: every face once, in cell order. Nothing to gather.
+        return PolyFaces(cell_off, face_off, face_nodes)
+    face_off, nodes = ragged_take(face_off, face_nodes, face_ids)
+    return PolyFaces(cell_off, face_off, nodes)
+
+
+def grid_to_mesh(grid: Any) -> Mesh:
+    """A ``vtkUnstructuredGrid`` as a :class:`Mesh` (heptahedra recognised, data kept)."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+
+    vpts = grid.GetPoints()
+    points = (
+        np.array(vtk_to_numpy(vpts.GetData()), dtype=np.float64)
+        if vpts is not None
+        else np.zeros((0, 3))
+    )
+    types = _cell_types(grid)
+    if len(types):
+        offsets, conn = _csr(grid.GetCells())
+    else:
+        offsets, conn = np.zeros(1, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    sizes = np.diff(offsets)
+    # Runs of one type and size; polyhedra form runs of their own, split further below.
+    is_poly = types == VTK_POLYHEDRON
+    keys = types.astype(np.int64) * _KEY_SHIFT + np.where(is_poly, 0, sizes)
+    poly = np.flatnonzero(is_poly)
+    faces = _polyfaces(grid, poly) if len(poly) else None
+    blocks, bounds = [], [0]
+    for start, stop in runs(keys):
+        if types[start] == VTK_POLYHEDRON:
+            a, b = np.searchsorted(poly, [start, stop])
+            node_off, node_ids = ragged_take(offsets, conn, np.arange(start, stop))
+            for _, sub_stop, block in polyhedron_blocks(
+                points, faces.slice(a, b), node_off, node_ids
+            ):
+                blocks.append(block)
+                bounds.append(start + sub_stop)
+            continue
+        m, k = stop - start, int(sizes[start])
+        cells = conn[offsets[start] : offsets[stop]].reshape(m, k)
+        blocks.append(CellBlock(name_of_vtk_id(int(types[start])), cells))
+        bounds.append(stop)
+    cell_data = {
+        name: [values[a:b] for a, b in itertools.pairwise(bounds)]
+        for name, values in _arrays_from(grid.GetCellData()).items()
+    }
+    return Mesh(
+        points,
+        blocks,
+        point_data=_arrays_from(grid.GetPointData()),
+        cell_data=cell_data,
+        field_data=_arrays_from(grid.GetFieldData()),
+    )
+
+
+# -- Mesh -> grid ----------------------------------------------------------------------
+
+
+def _faces_for_vtk(mesh: Mesh) -> tuple[np.ndarray, PolyFaces] | None:
+    """Per-cell face counts ``(C,)`` (0 for non-polyhedra) and the polyhedra's faces."""
+    parts, counts = [], []
+    for b in mesh.blocks:
+        pf = b.polyfaces() if vtk_id_of(b.type) == VTK_POLYHEDRON else None
+        if pf is None:
+            counts.append(np.zeros(len(b), dtype=np.int64))
+        else:
+            parts.append(pf)
+            counts.append(pf.faces_per_cell())
+    if not parts:
+        return None
+    return np.concatenate(counts), PolyFaces.concatenate(parts)
+
+
+def mesh_to_grid(mesh: Mesh) -> Any:
+    """A :class:`Mesh` as a ``vtkUnstructuredGrid`` (heptahedra as VTK polyhedra)."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonCore import VTK_UNSIGNED_CHAR, vtkPoints
+    from vtkmodules.vtkCommonDataModel import vtkUnstructuredGrid
+
+    grid = vtkUnstructuredGrid()
+    points = vtkPoints()
+    points.SetData(numpy_to_vtk(mesh.points, deep=True))
+    grid.SetPoints(points)
+    blocks = mesh.blocks
+    types = np.concatenate(
+        [np.full(len(b), vtk_id_of(b.type), dtype=np.uint8) for b in blocks] or [np.zeros(0)]
+    ).astype(np.uint8)
+    sizes = np.concatenate(
+        [np.full(len(b), b.cells.shape[1], dtype=np.int64) for b in blocks] or [np.zeros(0)]
+    ).astype(np.int64)
+    conn = np.concatenate([b.cells.ravel() for b in blocks] or [np.zeros(0, dtype=np.int64)])
+    cells = _cell_array(offsets_from_sizes(sizes), conn)
+    vtypes = numpy_to_vtk(types, deep=True, array_type=VTK_UNSIGNED_CHAR)
+    polyhedra = _faces_for_vtk(mesh)
+    if polyhedra is None:
+        grid.SetCells(vtypes, cells)
+    else:
+        counts, pf = polyhedra
+        # Faces are stored cell after cell, so cell c's face ids are a consecutive range.
+        locations = _cell_array(offsets_from_sizes(counts), np.arange(pf.num_faces))
+        faces = _cell_array(pf.face_offsets, pf.nodes)
+        grid.SetPolyhedralCells(vtypes, cells, locations, faces)
+    for name, values in mesh.point_data.items():
+        grid.GetPointData().AddArray(_to_vtk(name, values, mesh.num_points, "point_data"))
+    for name, arrays in mesh.cell_data.items():
+        values = np.concatenate([np.asarray(a) for a in arrays]) if arrays else np.zeros(0)
+        grid.GetCellData().AddArray(_to_vtk(name, values, mesh.num_cells, "cell_data"))
+    for name, values in mesh.field_data.items():
+        grid.GetFieldData().AddArray(_to_vtk(name, values, None, "field_data"))
+    return grid
+
+
+# -- files ------------------------------------------------------------------------------
+
+
+def _reader(legacy: bool) -> Any:
+    if legacy:
+        from vtkmodules.vtkIOLegacy import vtkUnstructuredGridReader
+
+        r = vtkUnstructuredGridReader()
+        # The legacy reader keeps only the first array of each kind unless told otherwise.
+        for flag in (
+            "ReadAllScalarsOn",
+            "ReadAllVectorsOn",
+            "ReadAllNormalsOn",
+            "ReadAllTensorsOn",
+            "ReadAllColorScalarsOn",
+            "ReadAllTCoordsOn",
+            "ReadAllFieldsOn",
+        ):
+            getattr(r, flag)()
+        return r
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
+
+    return vtkXMLUnstructuredGridReader()
+
+
+def read_grid(path: Path, legacy: bool) -> Any:
+    """Read a ``vtkUnstructuredGrid``; raises :class:`MeshFileError` if VTK reports a problem."""
+    reader = _reader(legacy)
+    with _captured() as messages:
+        messages.observe(reader)
+        reader.SetFileName(str(path))
+        reader.Update()
+        problem = messages.first_problem()
+    for note in messages.notes():
+        warnings.warn(f"{path}: VTK: {note}", stacklevel=4)
+    if problem is None and reader.GetErrorCode() != 0:
+        from vtkmodules.vtkCommonCore import vtkErrorCode
+
+        problem = vtkErrorCode.GetStringFromErrorCode(reader.GetErrorCode())
+    kind = "legacy VTK" if legacy else "VTU"
+    if problem is not None:
+        raise MeshFileError(f"cannot read {path} as a {kind} file: {problem}")
+    grid = reader.GetOutput()
+    if grid is None:
+        raise MeshFileError(f"cannot read {path} as a {kind} file: no unstructured grid in it")
+    return grid
+
+
+def read_vtk(path: Path, legacy: bool) -> Mesh:
+    """Read a ``.vtu`` (``legacy=False``) or legacy ``.vtk`` file as a :class:`Mesh`."""
+    grid = read_grid(path, legacy)
+    try:
+        return grid_to_mesh(grid)
+    except MeshFileError as exc:
+        raise MeshFileError(f"cannot read {path}: {exc}") from exc
+
+
+def write_grid(tmp: Path, target: Path, grid: Any, legacy: bool) -> None:
+    """Write ``grid`` to ``tmp`` (the temporary file for ``target``, named in errors)."""
+    if legacy:
+        from vtkmodules.vtkIOLegacy import vtkUnstructuredGridWriter
+
+        writer = vtkUnstructuredGridWriter()
+        writer.SetFileTypeToBinary()
+    else:
+        from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridWriter
+
+        writer = vtkXMLUnstructuredGridWriter()
+        # Still standard zlib (every VTK reader takes it), but level 1 writes a 10^6-cell
+        # honeycomb ~3x faster than VTK's default level 5 for a file 1-2 % larger.
+        writer.SetCompressorTypeToZLib()
+        writer.SetCompressionLevel(1)
+    writer.SetFileName(str(tmp))
+    writer.SetInputData(grid)
+    with _captured() as messages:
+        messages.observe(writer)
+        ok = writer.Write()
+        problem = messages.first_problem()
+    if problem is None and (ok != 1 or writer.GetErrorCode() != 0):
+        from vtkmodules.vtkCommonCore import vtkErrorCode
+
+        problem = vtkErrorCode.GetStringFromErrorCode(writer.GetErrorCode()) or "write failed"
+    if problem is not None:
+        raise OSError(f"cannot write {target}: {problem}")
+
+
+def write_vtk(tmp: Path, target: Path, mesh: Mesh, legacy: bool) -> None:
+    """Write ``mesh`` as ``.vtu`` or legacy ``.vtk`` into ``tmp`` (renamed by the caller)."""
+    if mesh.point_sets or mesh.cell_sets:
+        warnings.warn(
+            f"{target}: VTK files cannot store point_sets/cell_sets; they are not written",
+            stacklevel=3,
+        )
+    write_grid(tmp, target, mesh_to_grid(mesh), legacy)

@@ -1,0 +1,331 @@
+"""Per-cell-type passes of mesh smoothing (docs/spec.md §4): quality, energy, GETMe step.
+
+Every cell type gets its own compiled passes (``make_cell_kernels``) with its
+tables frozen in as constants: against one kernel reading stacked tables at run
+time, that made the quality pass 6.5x faster (measured on 86 400 pyramids, one
+thread), because LLVM then unrolls the tet loops and folds the indices.
+
+A cell's decomposition may have several virtual nodes (face centroids, cell
+centroid): the kernels copy the cell into a per-chunk scratch *extended element*
+``ext (1, EXT, 3)``, real nodes first, virtual nodes after them, and index its
+tets there (a plain tet, which has no virtual node, keeps its four nodes in
+registers instead: ``getme_tets``, ``evaluate_tets``). Quality is the normalized
+mean ratio ``q / q_max(type)``; a cell is valid when every decomposition tet has a
+positive mean ratio (``tet_mean_ratio`` is 0 for ``det <= 0``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit, prange
+
+from ..decomposition import chunk_range, mean_edge, n_chunks, node_centroid
+from ..geometry import JIT, PJIT, named, norm, point, sub, tet_energy, tet_mean_ratio
+from ..transforms import getme_rule, tet_step
+
+# --- shared per-cell helpers -------------------------------------------------------------
+
+
+@njit(**JIT)
+def load_real(P, cptr, cnodes, c, ext):
+    """Copy cell ``c``'s nodes into ``ext[0, :k]``; returns ``k``."""
+    start = cptr[c]
+    k = cptr[c + 1] - start
+    for j in range(k):
+        n = cnodes[start + j]
+        ext[0, j, 0] = P[n, 0]
+        ext[0, j, 1] = P[n, 1]
+        ext[0, j, 2] = P[n, 2]
+    return k
+
+
+@njit(**JIT)
+def scale_and_relax(ext, out, k, edges, relaxation):
+    """Scale ``out[0, :k]`` about its vertex centroid to ``ext``'s mean edge length, then relax.
+
+    docs/spec.md §4 step 1: ``x'' = (1 - ρ) x + ρ x'`` with ``x`` the old nodes ``ext[0, :k]``.
+    A collapsed transform (mean edge 0) is not scaled.
+    """
+    l_old = mean_edge(ext, 0, edges)
+    l_new = mean_edge(out, 0, edges)
+    s = l_old / l_new if l_new > 0.0 else 1.0
+    c = node_centroid(out, 0, k)
+    for j in range(k):
+        y = relaxed(point(ext, 0, j), point(out, 0, j), c, s, relaxation)
+        out[0, j, 0] = y[0]
+        out[0, j, 1] = y[1]
+        out[0, j, 2] = y[2]
+
+
+@njit(**JIT)
+def weight(q, eta):
+    """Averaging weight ``(1 - q)^η`` (docs/spec.md §4 step 2): exactly 1 for ``η = 0``, ``1 - q >= 0``."""
+    if eta == 0.0:
+        return 1.0
+    return max(1.0 - q, 0.0) ** eta
+
+
+# --- tetrahedra in registers ---------------------------------------------------------------
+#
+# Tets have no virtual node, so a tet's pass can keep its four nodes in registers
+# instead of the scratch arrays ``ext``/``out`` of the general cell pass: measured
+# 3x faster GETMe and quality passes on a 72 000-tet mesh, bit-identical results
+# (tests/test_meshsmooth.py compares the two paths).
+
+#: Edges of a tet in the order ``tet_mean_edge`` sums them (the sorted pairs).
+TET_EDGES = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+
+
+@njit(**JIT)
+def node_point(P, n):
+    """Node ``n`` of the point array ``P (P, 3)``, as a tuple."""
+    return (P[n, 0], P[n, 1], P[n, 2])
+
+
+@njit(**JIT)
+def load_tet(P, cnodes, s0):
+    """The four nodes of the tet whose slots start at ``s0``, as tuples."""
+    return (
+        node_point(P, cnodes[s0]),
+        node_point(P, cnodes[s0 + 1]),
+        node_point(P, cnodes[s0 + 2]),
+        node_point(P, cnodes[s0 + 3]),
+    )
+
+
+@njit(**JIT)
+def tet_mean_edge(t):
+    """Mean edge length of the tet ``t`` (four points), edges in ``TET_EDGES`` order."""
+    p0, p1, p2, p3 = t
+    total = 0.0 + norm(sub(p0, p1))
+    total += norm(sub(p0, p2))
+    total += norm(sub(p0, p3))
+    total += norm(sub(p1, p2))
+    total += norm(sub(p1, p3))
+    total += norm(sub(p2, p3))
+    return total / 6.0
+
+
+@njit(**JIT)
+def relaxed(x, y, c, s, relaxation):
+    """``(1 - ρ) x + ρ (c + s (y - c))``: one node of ``scale_and_relax``."""
+    a = 1.0 - relaxation
+    return (
+        a * x[0] + relaxation * (c[0] + s * (y[0] - c[0])),
+        a * x[1] + relaxation * (c[1] + s * (y[1] - c[1])),
+        a * x[2] + relaxation * (c[2] + s * (y[2] - c[2])),
+    )
+
+
+@njit(**JIT)
+def tet_transform(t, sigma, relaxation):
+    """docs/spec.md §4 step 1 of the tet ``t`` (four points): GETMe, scaling, relaxation."""
+    q = tet_step(t[0], t[1], t[2], t[3], sigma)
+    l_new = tet_mean_edge(q)
+    s = tet_mean_edge(t) / l_new if l_new > 0.0 else 1.0
+    c = (
+        (0.0 + q[0][0] + q[1][0] + q[2][0] + q[3][0]) / 4,
+        (0.0 + q[0][1] + q[1][1] + q[2][1] + q[3][1]) / 4,
+        (0.0 + q[0][2] + q[1][2] + q[2][2] + q[3][2]) / 4,
+    )
+    return (
+        relaxed(t[0], q[0], c, s, relaxation),
+        relaxed(t[1], q[1], c, s, relaxation),
+        relaxed(t[2], q[2], c, s, relaxation),
+        relaxed(t[3], q[3], c, s, relaxation),
+    )
+
+
+@njit(**JIT)
+def store(Y, s, p):
+    Y[s, 0] = p[0]
+    Y[s, 1] = p[1]
+    Y[s, 2] = p[2]
+
+
+# --- per-type kernels --------------------------------------------------------------------
+#
+# Cache safety: numba keys the on-disk cache of a closure on its pickled closure
+# variables. A captured *dispatcher* pickles with a random uuid, so such a closure
+# never hits the cache (and same-named closures compiled in different processes
+# were seen to resolve to each other's code). The closures below therefore capture
+# only integers, floats and arrays (the cell tables, as one tuple ``TAB``), call
+# module-level helpers by global name, and get a unique ``__qualname__`` per type.
+#
+# ``TAB = (K, NV, VIRT, VSIZE, TETS, QMAX, IMAGES, EDGES, NO_VIRT, NO_VSIZE)``, built by
+# ``hepsmooth.mesh.passes.cell_tables`` from the cell type table: ``K`` real nodes,
+# ``NV`` virtual nodes (node ``K + v`` is the centroid of the real nodes
+# ``VIRT[v, :VSIZE[v]]``), ``TETS (T, 4)`` over real and virtual nodes, ``QMAX``,
+# ``IMAGES (K,)`` tets per real node, ``EDGES (E, 2)``; ``NO_VIRT``/``NO_VSIZE`` are
+# ``getme_rule``'s "no virtual node" tables.
+
+
+@njit(**JIT)
+def add_virtual(ext, TAB):
+    """Append the virtual nodes (centroids of real-node subsets) after the ``K`` real ones."""
+    K, NV, VIRT, VSIZE = TAB[0], TAB[1], TAB[2], TAB[3]
+    for v in range(NV):
+        m = VSIZE[v]
+        a = VIRT[v, 0]
+        sx = ext[0, a, 0]
+        sy = ext[0, a, 1]
+        sz = ext[0, a, 2]
+        for i in range(1, m):
+            a = VIRT[v, i]
+            sx += ext[0, a, 0]
+            sy += ext[0, a, 1]
+            sz += ext[0, a, 2]
+        ext[0, K + v, 0] = sx / m
+        ext[0, K + v, 1] = sy / m
+        ext[0, K + v, 2] = sz / m
+
+
+@njit(**JIT)
+def _tet(ext, TETS, i):
+    return (
+        point(ext, 0, TETS[i, 0]),
+        point(ext, 0, TETS[i, 1]),
+        point(ext, 0, TETS[i, 2]),
+        point(ext, 0, TETS[i, 3]),
+    )
+
+
+@njit(**JIT)
+def quality(ext, TAB):
+    """``(normalized quality, valid)`` of the extended element (real nodes loaded)."""
+    add_virtual(ext, TAB)
+    TETS = TAB[4]
+    acc = 0.0
+    worst = math.inf
+    for i in range(TETS.shape[0]):
+        p0, p1, p2, p3 = _tet(ext, TETS, i)
+        m = tet_mean_ratio(p0, p1, p2, p3)
+        acc += m
+        worst = min(worst, m)
+    return acc / TETS.shape[0] / TAB[5], worst > 0.0
+
+
+@njit(**JIT)
+def energy(ext, TAB):
+    """Mean tet energy (docs/spec.md §2.2) of the extended element (real nodes loaded)."""
+    add_virtual(ext, TAB)
+    TETS = TAB[4]
+    acc = 0.0
+    for i in range(TETS.shape[0]):
+        p0, p1, p2, p3 = _tet(ext, TETS, i)
+        acc += tet_energy(p0, p1, p2, p3)
+    return acc / TETS.shape[0]
+
+
+@njit(**JIT)
+def transform(ext, sigma, relaxation, out, TAB):
+    """docs/spec.md §4 step 1 of the extended element (real nodes loaded) into ``out[0, :K]``.
+
+    Decomposition GETMe (``getme_rule``: its tables get no virtual node of their
+    own, ``vsize[0] = 0``, as ours are already in ``ext``), scaling to the old mean
+    edge length about the new vertex centroid, relaxation.
+    """
+    add_virtual(ext, TAB)
+    rule = (TAB[8], TAB[9], TAB[4], TAB[6])
+    getme_rule(ext, 0, rule, sigma, False, out, 0)
+    scale_and_relax(ext, out, TAB[0], TAB[7], relaxation)
+
+
+class CellKernels(NamedTuple):
+    """Parallel passes over the cells ``c0 .. c1-1`` of one type (``make_cell_kernels``)."""
+
+    evaluate: object
+    evaluate_energy: object
+    getme: object
+
+
+def ext_size(TABS) -> int:
+    """Real + virtual nodes of the largest extended element of the tables ``TABS``."""
+    return max(int(tab[0]) + int(tab[1]) for tab in TABS)
+
+
+def is_plain_tet(TAB) -> bool:
+    """A type that is one tet with no virtual node (the register passes apply)."""
+    edges = tuple(tuple(int(i) for i in e) for e in TAB[7])
+    return TAB[0] == 4 and TAB[1] == 0 and TAB[4].shape[0] == 1 and edges == TET_EDGES
+
+
+def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
+    """The passes of one cell type, its tables ``TAB`` compiled in as constants.
+
+    ``name`` names the kernels in numba's cache. A plain tet type gets the register
+    passes (``getme_tets``, ``evaluate_tets``) unless ``registers=False`` (the general
+    passes, which the tests compare them with).
+    """
+    K = TAB[0]
+    EXT = ext_size((TAB,))
+
+    def evaluate(P, c0, c1, cptr, cnodes, q, valid):
+        """Normalized quality ``q[c]`` and validity ``valid[c]`` of cells ``c0 .. c1-1``."""
+        n = c1 - c0
+        for chunk in prange(n_chunks(n)):
+            start, stop = chunk_range(chunk, n)
+            ext = np.empty((1, EXT, 3), dtype=P.dtype)  # per chunk, not per cell
+            for i in range(start, stop):
+                load_real(P, cptr, cnodes, c0 + i, ext)
+                q[c0 + i], valid[c0 + i] = quality(ext, TAB)
+
+    def evaluate_energy(P, c0, c1, cptr, cnodes, out):
+        """Mean tet energy over the decomposition tets of cells ``c0 .. c1-1``."""
+        n = c1 - c0
+        for chunk in prange(n_chunks(n)):
+            start, stop = chunk_range(chunk, n)
+            ext = np.empty((1, EXT, 3), dtype=P.dtype)
+            for i in range(start, stop):
+                load_real(P, cptr, cnodes, c0 + i, ext)
+                out[c0 + i] = energy(ext, TAB)
+
+    def getme(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w):
+        """docs/spec.md §4 step 1 for cells ``c0 .. c1-1``: new node positions into ``Y[slot]``,
+        averaging weights ``(1 - q)^η`` into ``w[c]``."""
+        n = c1 - c0
+        for chunk in prange(n_chunks(n)):
+            start, stop = chunk_range(chunk, n)
+            ext = np.empty((1, EXT, 3), dtype=P.dtype)
+            out = np.empty((1, K, 3), dtype=P.dtype)
+            for i in range(start, stop):
+                c = c0 + i
+                load_real(P, cptr, cnodes, c, ext)
+                transform(ext, sigma, relaxation, out, TAB)
+                s0 = cptr[c]
+                for j in range(K):
+                    Y[s0 + j, 0] = out[0, j, 0]
+                    Y[s0 + j, 1] = out[0, j, 1]
+                    Y[s0 + j, 2] = out[0, j, 2]
+                w[c] = weight(q[c], eta)
+
+    def evaluate_tets(P, c0, c1, cptr, cnodes, q, valid):
+        """``evaluate`` for tets, nodes in registers."""
+        for c in prange(c0, c1):
+            p0, p1, p2, p3 = load_tet(P, cnodes, cptr[c])
+            m = tet_mean_ratio(p0, p1, p2, p3)
+            q[c] = (0.0 + m) / 1 / TAB[5]  # the general pass's arithmetic, bit for bit
+            valid[c] = m > 0.0
+
+    def getme_tets(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w):
+        """``getme`` for tets, nodes in registers."""
+        for c in prange(c0, c1):
+            s0 = cptr[c]
+            y0, y1, y2, y3 = tet_transform(load_tet(P, cnodes, s0), sigma, relaxation)
+            store(Y, s0, y0)
+            store(Y, s0 + 1, y1)
+            store(Y, s0 + 2, y2)
+            store(Y, s0 + 3, y3)
+            w[c] = weight(q[c], eta)
+
+    if registers and is_plain_tet(TAB):
+        evaluate, getme = evaluate_tets, getme_tets
+    return CellKernels(
+        *(
+            njit(**PJIT)(named(f, f"{f.__name__}_{name}"))
+            for f in (evaluate, evaluate_energy, getme)
+        )
+    )

@@ -1,0 +1,63 @@
+"""Dispatch over cell types at run time, generated from the number of type tables.
+
+A pass that visits cells of any type (the invalid-cell reset, the smart Laplacian,
+GETMe sequential) calls ``quality_any(t, ext, TABS)`` for the run-time type index
+``t``; that call must reach ``quality(ext, TABS[t])`` with ``TABS[t]``'s tables as
+compile-time constants. :func:`by_type` generates the if-chain ``if t == 0: ...
+elif t == 1: ...`` for however many tables ``TABS`` holds, as a numba overload
+inlined into the caller, so a new cell type needs no new code here. Measured on a
+toy pass: ``literal_unroll`` over the tables ran 4-6x slower than the chain, and
+numba-level inlining made sequential steps 1.9x faster (18 -> 9.6 µs) than a call.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+from numba.extending import overload
+
+from ..geometry import JIT
+from .cell import load_real, quality, transform
+
+
+def _chain(helper, n: int, args: str):
+    """``impl(t, <args>, TABS)`` returning ``helper(<args>, TABS[t])`` for ``t < n``."""
+    lines = [f"def impl(t, {args}, TABS):"]
+    for i in range(n - 1):
+        lines.append(f"    if t == {i}:\n        return helper({args}, TABS[{i}])")
+    lines.append(f"    return helper({args}, TABS[{n - 1}])")
+    namespace = {"helper": helper}
+    exec("\n".join(lines), namespace)  # generated from the table count, not user input
+    return namespace["impl"]
+
+
+def by_type(helper, args: str, name: str):
+    """A function ``name(t, <args>, TABS)`` for numba kernels: ``helper(<args>, TABS[t])``.
+
+    ``args``: the helper's arguments before its table, as source (``"ext"``). Callable
+    only from inside numba kernels, where it is inlined.
+    """
+    namespace = {"chain": _chain, "helper": helper, "n_args": args}
+    exec(
+        f"def {name}(t, {args}, TABS):\n"
+        "    raise NotImplementedError('only callable inside numba kernels')\n"
+        f"def typer(t, {args}, TABS):\n"
+        "    return chain(helper, len(TABS), n_args)\n",
+        namespace,
+    )
+    stub = namespace[name]
+    stub.__module__ = __name__
+    overload(stub, inline="always")(namespace["typer"])
+    return stub
+
+
+#: ``quality(ext, TABS[t])``: ``(normalized quality, valid)`` of an extended element.
+quality_any = by_type(quality, "ext", "quality_any")
+#: ``transform(ext, sigma, relaxation, out, TABS[t])`` (docs/spec.md §4 step 1).
+transform_any = by_type(transform, "ext, sigma, relaxation, out", "transform_any")
+
+
+@njit(**dict(JIT, inline="always"))
+def cell_quality(P, cptr, cnodes, ctype, c, ext, TABS):
+    """``(normalized quality, valid)`` of cell ``c`` at node positions ``P``."""
+    load_real(P, cptr, cnodes, c, ext)
+    return quality_any(ctype[c], ext, TABS)

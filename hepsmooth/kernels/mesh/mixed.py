@@ -1,0 +1,175 @@
+"""Passes that visit cells of any type: the invalid-cell reset and the smart Laplacian.
+
+``make_mixed_passes(TABS)`` compiles them with every type's tables (``TABS``, in
+type index order) frozen in; the per-type calls inside go through the generated
+dispatch (``dispatch.quality_any``). Node averaging, which never looks at a cell's
+type, is a plain kernel.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit, prange
+
+from ..decomposition import chunk_range, n_chunks
+from ..geometry import JIT, PJIT, named
+from .cell import ext_size, load_real
+from .dispatch import cell_quality, quality_any
+
+
+@njit(**PJIT)
+def average_nodes(P, Y, w, topo, free, out):
+    """docs/spec.md §4 step 2: ``out[i] = Σ w_E Y_E,i / Σ w_E`` over node ``i``'s cells (free nodes).
+
+    Fixed nodes, nodes without cells and nodes whose weights sum to 0 keep ``P[i]``.
+    """
+    ns_ptr, ns_slot, slot_cell = topo[3], topo[4], topo[5]
+    for i in prange(P.shape[0]):
+        sw = 0.0
+        sx = sy = sz = 0.0
+        if free[i]:
+            for r in range(ns_ptr[i], ns_ptr[i + 1]):
+                s = ns_slot[r]
+                wc = w[slot_cell[s]]
+                sw += wc
+                sx += wc * Y[s, 0]
+                sy += wc * Y[s, 1]
+                sz += wc * Y[s, 2]
+        if sw > 0.0:
+            out[i, 0] = sx / sw
+            out[i, 1] = sy / sw
+            out[i, 2] = sz / sw
+        else:
+            out[i, 0] = P[i, 0]
+            out[i, 1] = P[i, 1]
+            out[i, 2] = P[i, 2]
+
+
+class MixedPasses(NamedTuple):
+    """The passes that visit cells of any type (``make_mixed_passes``)."""
+
+    reset_invalid: object
+    laplace_candidates: object
+
+
+def make_mixed_passes(TABS, name: str) -> MixedPasses:
+    """The reset and Laplacian passes with every type's tables ``TABS`` compiled in.
+
+    Closures over ``TABS``, so that their cache key covers the tables they inline (a
+    module-level function would keep a stale copy of a changed table in its cache);
+    ``name`` names them in numba's cache.
+    """
+    EXT = ext_size(TABS)
+
+    def reset_invalid(P, P_old, topo, free, q, valid):
+        """docs/spec.md §4 step 3: while a cell is invalid, put all its nodes back to ``P_old``.
+
+        Re-evaluates (``q``, ``valid``) the cells touching reset nodes until none is
+        invalid; ends because ``P_old`` is a valid mesh. Serial: resets are rare and
+        touch few cells. ``topo``: the mesh arrays (see the package docstring). Returns
+        the number of nodes reset.
+        """
+        cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell = topo
+        C = ctype.shape[0]
+        ext = np.empty((1, EXT, 3), dtype=P.dtype)
+        bad = np.empty(C, dtype=np.int64)
+        nbad = 0
+        for c in range(C):
+            if not valid[c]:
+                bad[nbad] = c
+                nbad += 1
+        if nbad == 0:
+            return 0
+        was_reset = np.zeros(P.shape[0], dtype=np.bool_)
+        seen = np.full(C, -1, dtype=np.int64)  # round in which a cell was queued
+        queue = np.empty(C, dtype=np.int64)
+        n_reset = 0
+        rnd = 0
+        while nbad > 0:
+            nq = 0
+            for b in range(nbad):
+                c = bad[b]
+                for s in range(cptr[c], cptr[c + 1]):
+                    node = cnodes[s]
+                    if was_reset[node] or not free[node]:
+                        continue
+                    was_reset[node] = True
+                    n_reset += 1
+                    P[node, 0] = P_old[node, 0]
+                    P[node, 1] = P_old[node, 1]
+                    P[node, 2] = P_old[node, 2]
+                    for r in range(ns_ptr[node], ns_ptr[node + 1]):
+                        e = slot_cell[ns_slot[r]]
+                        if seen[e] != rnd:
+                            seen[e] = rnd
+                            queue[nq] = e
+                            nq += 1
+            nbad = 0
+            for j in range(nq):
+                c = queue[j]
+                q[c], valid[c] = cell_quality(P, cptr, cnodes, ctype, c, ext, TABS)
+                if not valid[c]:
+                    bad[nbad] = c
+                    nbad += 1
+            rnd += 1
+        return n_reset
+
+    def laplace_candidates(P, neighbours, topo, free, q, out):
+        """Smart Laplacian candidates (docs/spec.md §4) into ``out (P, 3)``.
+
+        Free node ``i`` moves to the mean of its edge neighbours ``nn_idx[nn_ptr[i]:
+        nn_ptr[i+1]]`` (``neighbours = (nn_ptr, nn_idx)``) if, with only ``i`` moved,
+        every cell touching it stays valid and the sum of their normalized qualities
+        strictly increases; otherwise (and for
+        fixed nodes) ``out[i] = P[i]``. ``q``: current normalized quality per cell.
+        """
+        nn_ptr, nn_idx = neighbours
+        cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell = topo
+        N = P.shape[0]
+        for chunk in prange(n_chunks(N)):
+            start, stop = chunk_range(chunk, N)
+            ext = np.empty((1, EXT, 3), dtype=P.dtype)
+            for i in range(start, stop):
+                out[i, 0] = P[i, 0]
+                out[i, 1] = P[i, 1]
+                out[i, 2] = P[i, 2]
+                m = nn_ptr[i + 1] - nn_ptr[i]
+                if not free[i] or m == 0 or ns_ptr[i + 1] == ns_ptr[i]:
+                    continue
+                cx = cy = cz = 0.0
+                for r in range(nn_ptr[i], nn_ptr[i + 1]):
+                    j = nn_idx[r]
+                    cx += P[j, 0]
+                    cy += P[j, 1]
+                    cz += P[j, 2]
+                cx /= m
+                cy /= m
+                cz /= m
+                old = 0.0
+                new = 0.0
+                ok = True
+                for r in range(ns_ptr[i], ns_ptr[i + 1]):
+                    s = ns_slot[r]
+                    c = slot_cell[s]
+                    load_real(P, cptr, cnodes, c, ext)
+                    local = s - cptr[c]
+                    ext[0, local, 0] = cx
+                    ext[0, local, 1] = cy
+                    ext[0, local, 2] = cz
+                    qc, vc = quality_any(ctype[c], ext, TABS)
+                    if not vc:
+                        ok = False
+                        break
+                    old += q[c]
+                    new += qc
+                if ok and new > old:
+                    out[i, 0] = cx
+                    out[i, 1] = cy
+                    out[i, 2] = cz
+
+    return MixedPasses(
+        njit(**JIT)(named(reset_invalid, f"reset_invalid_{name}")),
+        njit(**PJIT)(named(laplace_candidates, f"laplace_candidates_{name}")),
+    )

@@ -1,0 +1,139 @@
+"""Flat arrays of a mixed mesh for the mesh kernels (``kernels.mesh``), built with NumPy.
+
+The cells of the types in the cell table (``elements.cells.TYPE_NAMES``) take
+part; they are regrouped by type (stable, so the cells of one type keep the mesh's
+order) and their node lists concatenated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from ..elements.cells import CELL_TYPES, TYPE_NAMES
+from .model import Mesh
+
+_EMPTY = np.zeros(0, dtype=np.int64)
+
+
+def _csr(keys: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(ptr (n+1,), order)``: positions of each key value, ascending (a stable sort)."""
+    order = np.argsort(keys, kind="stable").astype(np.int64)
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(keys, minlength=n), out=ptr[1:])
+    return ptr, order
+
+
+@dataclass(eq=False)
+class MeshArrays:
+    """A mesh's supported cells as flat arrays (see ``kernels.mesh`` for the layout).
+
+    ``type_ranges[t] = (c0, c1)``: internal cells of type index ``t``;
+    ``global_ids (C,)``: each internal cell's index among all the mesh's cells.
+    """
+
+    num_points: int
+    cptr: np.ndarray
+    cnodes: np.ndarray
+    ctype: np.ndarray
+    slot_cell: np.ndarray
+    ns_ptr: np.ndarray
+    ns_slot: np.ndarray
+    type_ranges: dict[int, tuple[int, int]]
+    global_ids: np.ndarray
+
+    @property
+    def num_cells(self) -> int:
+        return len(self.ctype)
+
+    @property
+    def topo(self) -> tuple[np.ndarray, ...]:
+        """The kernels' ``topo`` tuple: ``(cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell)``."""
+        return (self.cptr, self.cnodes, self.ctype, self.ns_ptr, self.ns_slot, self.slot_cell)
+
+    @property
+    def ranges_by_name(self) -> dict[str, tuple[int, int]]:
+        """``type_ranges`` keyed by type name."""
+        return {TYPE_NAMES[t]: r for t, r in self.type_ranges.items()}
+
+    @cached_property
+    def edge_pairs(self) -> np.ndarray:
+        """The distinct edges ``(E, 2)`` of all cells, ``i < j``, sorted (built on demand)."""
+        parts = []
+        for t, (c0, c1) in self.type_ranges.items():
+            cells = self.cnodes[self.cptr[c0] : self.cptr[c1]].reshape(c1 - c0, -1)
+            parts.append(cells[:, CELL_TYPES[TYPE_NAMES[t]].edges].reshape(-1, 2))
+        if not parts:
+            return np.zeros((0, 2), dtype=np.int64)
+        # Distinct edges via one int64 key per pair: ~10x faster than np.unique(axis=0).
+        e = np.sort(np.concatenate(parts), axis=1)
+        n = max(self.num_points, 1)
+        keys = np.unique(e[:, 0] * np.int64(n) + e[:, 1])
+        return np.column_stack(np.divmod(keys, n)).astype(np.int64)
+
+    @cached_property
+    def neighbours(self) -> tuple[np.ndarray, np.ndarray]:
+        """Edge neighbours of every node as CSR ``(nn_ptr (P+1,), nn_idx)``, ascending."""
+        e = self.edge_pairs
+        both = np.concatenate([e, e[:, ::-1]])
+        both = both[np.lexsort((both[:, 1], both[:, 0]))]
+        ptr = np.zeros(self.num_points + 1, dtype=np.int64)
+        np.cumsum(np.bincount(both[:, 0], minlength=self.num_points), out=ptr[1:])
+        return ptr, np.ascontiguousarray(both[:, 1])
+
+    @cached_property
+    def max_node_cells(self) -> int:
+        return int(np.diff(self.ns_ptr).max()) if self.num_points else 0
+
+    def cells_touching(self, nodes: np.ndarray) -> np.ndarray:
+        """Mask ``(C,)`` of cells with at least one node in ``nodes (P,) bool``."""
+        if not len(self.cnodes):
+            return np.zeros(0, dtype=bool)
+        return np.logical_or.reduceat(nodes[self.cnodes], self.cptr[:-1])
+
+
+def mesh_arrays(mesh: Mesh) -> MeshArrays:
+    """Flatten the supported cells of ``mesh`` (types in ``TYPE_NAMES``) for the kernels."""
+    offsets = mesh.block_offsets()
+    per_type: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
+    for i, b in enumerate(mesh.blocks):
+        if b.type in CELL_TYPES and len(b):
+            t = TYPE_NAMES.index(b.type)
+            cells, ids = per_type.setdefault(t, ([], []))
+            cells.append(b.cells)
+            ids.append(np.arange(offsets[i], offsets[i + 1], dtype=np.int64))
+    blocks, types, gids, ranges = [], [], [], {}
+    c = 0
+    for t in sorted(per_type):
+        cells = np.concatenate(per_type[t][0])
+        ranges[t] = (c, c + len(cells))
+        c += len(cells)
+        blocks.append(cells.ravel())
+        types.append(np.full(len(cells), t, dtype=np.int64))
+        gids.append(np.concatenate(per_type[t][1]))
+    sizes = [np.full(hi - lo, cell_size(t), dtype=np.int64) for t, (lo, hi) in ranges.items()]
+    sizes = np.concatenate(sizes) if sizes else _EMPTY
+    cptr = np.zeros(c + 1, dtype=np.int64)
+    np.cumsum(sizes, out=cptr[1:])
+    cnodes = np.concatenate(blocks).astype(np.int64) if blocks else _EMPTY
+    ctype = np.concatenate(types) if types else _EMPTY
+    slot_cell = np.repeat(np.arange(c, dtype=np.int64), sizes)
+    ns_ptr, ns_slot = _csr(cnodes, mesh.num_points)
+    return MeshArrays(
+        mesh.num_points,
+        cptr,
+        np.ascontiguousarray(cnodes),
+        ctype,
+        slot_cell,
+        ns_ptr,
+        ns_slot,
+        ranges,
+        np.concatenate(gids) if gids else _EMPTY,
+    )
+
+
+def cell_size(t: int) -> int:
+    """Number of real nodes of type index ``t``."""
+    return CELL_TYPES[TYPE_NAMES[t]].num_nodes

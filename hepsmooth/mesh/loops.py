@@ -1,0 +1,194 @@
+"""The iteration loops of mesh smoothing (docs/spec.md §4), over validated inputs.
+
+``MeshState`` owns the node positions and per-cell quality of one smoothing run
+and the kernel buffers; the loop functions drive it and record a history. The
+public API (``hepsmooth.meshsmooth``) validates arguments and builds the state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from ..elements.cells import MAX_NODES
+from . import passes
+from .arrays import MeshArrays
+from .results import MeshHistory, Progress
+
+#: Steps per GETMe-sequential cycle and cycles without a better minimum before it stops.
+SEQ_CYCLE = 100
+SEQ_PATIENCE = 20
+#: Sequential cycles per kernel call (the progress callback runs between calls).
+SEQ_CYCLES_PER_CALL = 10
+
+
+class MeshState:
+    """Node positions ``P (P, 3)``, quality ``q (C,)``/``valid (C,)`` and kernel buffers."""
+
+    def __init__(self, arrays: MeshArrays, points: np.ndarray, free: np.ndarray) -> None:
+        self.A = arrays
+        self.P = np.array(points, dtype=np.float64, order="C")
+        self.free = np.ascontiguousarray(free, dtype=np.bool_)
+        C = arrays.num_cells
+        self.q = np.empty(C)
+        self.valid = np.empty(C, dtype=np.bool_)
+        self._Y: np.ndarray | None = None
+        self._w: np.ndarray | None = None
+        self._next: np.ndarray | None = None
+        self.evaluate()
+
+    # -- measures -----------------------------------------------------------------------
+
+    def evaluate(self) -> None:
+        """Recompute ``q`` and ``valid`` of every cell at ``P``."""
+        for t, (c0, c1) in self.A.type_ranges.items():
+            passes.cell_kernels(t).evaluate(
+                self.P, c0, c1, self.A.cptr, self.A.cnodes, self.q, self.valid
+            )
+
+    @property
+    def mean(self) -> float:
+        return float(self.q.mean())
+
+    @property
+    def min(self) -> float:
+        return float(self.q.min())
+
+    # -- one simultaneous / Laplacian iteration -------------------------------------------
+
+    def _buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self._Y is None:
+            self._Y = np.empty((len(self.A.cnodes), 3))
+            self._w = np.empty(self.A.num_cells)
+            self._next = np.empty_like(self.P)
+        return self._Y, self._w, self._next  # type: ignore[return-value]
+
+    def _accept(self, new: np.ndarray) -> int:
+        """Make ``new`` the current positions after the invalid-cell reset; returns #resets."""
+        old = self.P
+        self.P = new
+        self._next = old  # the old positions' buffer is reused next iteration
+        self.evaluate()
+        reset = passes.mixed_passes().reset_invalid
+        return reset(self.P, old, self.A.topo, self.free, self.q, self.valid)
+
+    def getme_step(self, sigma: float, relaxation: float, eta: float) -> int:
+        """One GETMe simultaneous iteration (docs/spec.md §4 steps 1-3); returns #nodes reset."""
+        from ..kernels.mesh.mixed import average_nodes
+
+        A = self.A
+        Y, w, new = self._buffers()
+        for t, (c0, c1) in A.type_ranges.items():
+            passes.cell_kernels(t).getme(
+                self.P, c0, c1, A.cptr, A.cnodes, self.q, sigma, relaxation, eta, Y, w
+            )
+        average_nodes(self.P, Y, w, A.topo, self.free, new)
+        return self._accept(new)
+
+    def laplace_step(self) -> int:
+        """One smart-Laplacian pass (docs/spec.md §4) plus the invalid-cell reset; returns #resets."""
+        _, _, new = self._buffers()
+        candidates = passes.mixed_passes().laplace_candidates
+        candidates(self.P, self.A.neighbours, self.A.topo, self.free, self.q, new)
+        return self._accept(new)
+
+    def free_cells(self) -> np.ndarray:
+        """Mask ``(C,)`` of cells with at least one free node."""
+        return self.A.cells_touching(self.free)
+
+
+def run_iterations(
+    state: MeshState,
+    step: Callable[[], int],
+    phase: str,
+    max_iter: int,
+    tol: float,
+    history: MeshHistory,
+    progress: Progress | None,
+) -> tuple[int, bool]:
+    """Iterate ``step`` (docs/spec.md §4 termination): stop when the mean quality improves by
+    ``<= tol`` or after ``max_iter`` iterations; leave the best mesh (by mean quality,
+    the start included) in ``state``. Returns ``(iterations done, stopped by tol)``.
+    """
+    best_P = state.P.copy()
+    best_mean = prev = state.mean
+    it = 0
+    converged = False
+    while it < max_iter:
+        step()
+        it += 1
+        mean, minimum = state.mean, state.min
+        history.add(phase, it, mean, minimum)
+        if progress is not None:
+            progress(it, mean, minimum)
+        if mean > best_mean:
+            best_mean = mean
+            np.copyto(best_P, state.P)
+        if mean - prev <= tol:
+            converged = True
+            break
+        prev = mean
+    if not np.array_equal(best_P, state.P):
+        state.P[...] = best_P
+        state.evaluate()
+    return it, converged
+
+
+def _heaps(state: MeshState) -> tuple[np.ndarray, ...]:
+    """``(penalty, key1, heap1, where1, key2, heap2, where2)`` of GETMe sequential.
+
+    ``key1 = q + penalty`` picks the next cell, ``key2 = q`` keeps the minimum at
+    ``heap2[0]``; cells without a free node get ``inf`` in both.
+    """
+    from ..kernels.mesh.sequential import heap_build
+
+    C = state.A.num_cells
+    key1 = np.where(state.free_cells(), state.q, np.inf)
+    key2 = key1.copy()
+    heap1, where1 = np.empty(C, np.int64), np.empty(C, np.int64)
+    heap2, where2 = np.empty(C, np.int64), np.empty(C, np.int64)
+    heap_build(heap1, where1, key1)
+    heap_build(heap2, where2, key2)
+    return np.zeros(C), key1, heap1, where1, key2, heap2, where2
+
+
+def run_sequential(
+    state: MeshState,
+    sigma: float,
+    relaxation: float,
+    max_steps: int,
+    history: MeshHistory,
+    progress: Progress | None,
+) -> tuple[int, bool]:
+    """GETMe sequential (docs/spec.md §4) on ``state``; leaves the best-minimum mesh there.
+
+    Returns ``(steps done, stopped because the minimum stalled or no cell can move)``.
+    """
+    from ..kernels.mesh import sequential as ks
+
+    A, C = state.A, state.A.num_cells
+    heaps = _heaps(state)
+    touched = np.empty(MAX_NODES * max(A.max_node_cells, 1), dtype=np.int64)
+    scratch = (np.zeros(C, dtype=np.int64), touched, np.empty(len(touched)))
+    # The log holds the moves since the best mesh: at most SEQ_PATIENCE + 1 cycles.
+    cap = (SEQ_PATIENCE + 1) * SEQ_CYCLE * MAX_NODES
+    undo = (np.empty(cap, np.int64), np.empty((cap, 3)))
+    istate = np.array([-1, 0, 0, 0, 0], dtype=np.int64)
+    key2, heap2 = heaps[4], heaps[5]
+    fstate = np.array([float(key2[heap2[0]]) if C else np.inf, float(state.q.sum())])
+    hist = (np.empty(SEQ_CYCLES_PER_CALL, np.int64), *np.empty((2, SEQ_CYCLES_PER_CALL)))
+    limits = (SEQ_CYCLE, SEQ_PATIENCE, max_steps, SEQ_CYCLES_PER_CALL)
+    run = passes.sequential_run()
+    status = ks.RUNNING
+    while status == ks.RUNNING:
+        status, n = run(state.P, state.free, A.topo, state.q, sigma, relaxation, heaps,
+                        scratch, undo, istate, fstate, limits, hist)  # fmt: skip
+        steps, minima, means = hist
+        for i in range(n):
+            history.add("sequential", steps[i], means[i], minima[i])
+        if progress is not None and n:
+            progress(int(istate[ks.STEPS]), float(means[n - 1]), float(minima[n - 1]))
+    ks.sequential_rewind(state.P, *undo, int(istate[ks.UNDO_LENGTH]))
+    state.evaluate()
+    return int(istate[ks.STEPS]), status in (ks.STALLED, ks.NO_FREE_CELL)

@@ -1,0 +1,281 @@
+"""The mesh model: points, cell blocks and the data that rides along (docs/spec.md §4).
+
+A :class:`Mesh` is what every file format is converted to and from. Cells are
+kept as consecutive :class:`CellBlock` runs in file order (like meshio), so the
+global cell order, ``cell_data`` and ``cell_sets`` line up with the file.
+
+Heptahedra are a block type of their own (``"heptahedron"``, nodes
+``b_0 .. b_5, a``, positively oriented). Polyhedra that are not hexagonal
+pyramids pass through as ``"polyhedron<k>"`` blocks that keep their face lists.
+Any other cell type (surface cells, quadratic cells, ...) passes through by
+name with its node ids untouched.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..elements.cells import CELL_TYPES, is_polyhedron, is_volume
+from .polyfaces import PolyFaces
+from .topology import polyhedron_volumes, singleton_rows, unique_rows_count
+
+HEPTAHEDRON = "heptahedron"
+
+#: Pyramid-family block type by nodes per element, for ``(N, k, 3)`` batches.
+PYRAMID_FAMILY_BY_NODES = {4: "tetra", 5: "pyramid", 7: HEPTAHEDRON}
+
+
+@dataclass(eq=False)
+class CellBlock:
+    """A run of cells of one type.
+
+    ``cells``: ``(M, k)`` int64 point ids in VTK/meshio node order (for polyhedra:
+    their ``k`` distinct point ids). ``faces``: the face lists, only (and always)
+    for ``"polyhedron<k>"`` blocks.
+    """
+
+    type: str
+    cells: np.ndarray
+    faces: PolyFaces | None = None
+
+    def __post_init__(self) -> None:
+        cells = np.asarray(self.cells)
+        if cells.ndim != 2:
+            raise ValueError(
+                f"cells of a {self.type!r} block must have shape (M, k), got {cells.shape}"
+            )
+        if cells.size and not np.issubdtype(cells.dtype, np.integer):
+            raise TypeError(f"cells of a {self.type!r} block must be integers, got {cells.dtype}")
+        self.cells = np.ascontiguousarray(cells, dtype=np.int64)
+        known = CELL_TYPES.get(self.type)
+        if known is not None and self.cells.shape[1] != known.num_nodes:
+            raise ValueError(
+                f"a {self.type!r} cell has {known.num_nodes} nodes, "
+                f"got cells of shape {self.cells.shape}"
+            )
+        if is_polyhedron(self.type):
+            if self.faces is None or self.faces.num_cells != len(self.cells):
+                raise ValueError(
+                    f"a {self.type!r} block needs face lists for each of its "
+                    f"{len(self.cells)} cells"
+                )
+        elif self.faces is not None:
+            raise ValueError(f"only polyhedron blocks carry face lists, not {self.type!r}")
+
+    def __len__(self) -> int:
+        return len(self.cells)
+
+    def polyfaces(self) -> PolyFaces | None:
+        """Face lists of a volume block (from the table for fixed types), else ``None``."""
+        if self.faces is not None:
+            return self.faces
+        t = CELL_TYPES.get(self.type)
+        return None if t is None else PolyFaces.from_fixed(self.cells, t.faces)
+
+
+@dataclass(eq=False)
+class Mesh:
+    """A volume mesh.
+
+    ``points``: ``(P, 3)`` float64 coordinates. ``blocks``: cell runs in file order.
+    ``point_data``: name -> ``(P, ...)``; ``cell_data``: name -> one array per block
+    (``(M_b, ...)``); ``field_data``: name -> array; ``point_sets``: name -> point
+    ids; ``cell_sets``: name -> one array of block-local cell ids per block.
+    """
+
+    points: np.ndarray
+    blocks: list[CellBlock]
+    point_data: dict[str, np.ndarray] = field(default_factory=dict)
+    cell_data: dict[str, list[np.ndarray]] = field(default_factory=dict)
+    field_data: dict[str, Any] = field(default_factory=dict)
+    point_sets: dict[str, np.ndarray] = field(default_factory=dict)
+    cell_sets: dict[str, list[Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        pts = np.asarray(self.points, dtype=np.float64)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise ValueError(f"points must have shape (P, 3), got {pts.shape}")
+        self.points = np.ascontiguousarray(pts)
+        self.blocks = list(self.blocks)
+        for b in self.blocks:
+            if b.cells.size and (b.cells.min() < 0 or b.cells.max() >= len(self.points)):
+                raise ValueError(
+                    f"{b.type!r} cells refer to point ids outside 0..{len(self.points) - 1}"
+                )
+        for name, arrays in self.cell_data.items():
+            if len(arrays) != len(self.blocks):
+                raise ValueError(
+                    f"cell_data[{name!r}] has {len(arrays)} arrays for {len(self.blocks)} blocks"
+                )
+
+    # -- sizes and lookups -------------------------------------------------------------
+
+    @property
+    def num_points(self) -> int:
+        return len(self.points)
+
+    @property
+    def num_cells(self) -> int:
+        return sum(len(b) for b in self.blocks)
+
+    @property
+    def cell_types(self) -> list[str]:
+        """Block types present, in first-appearance order."""
+        return list(dict.fromkeys(b.type for b in self.blocks))
+
+    def __repr__(self) -> str:
+        counts: dict[str, int] = {}
+        for b in self.blocks:
+            counts[b.type] = counts.get(b.type, 0) + len(b)
+        cells = ", ".join(f"{k}: {v}" for k, v in counts.items()) or "none"
+        return f"<hepsmooth.Mesh: {self.num_points} points; cells {cells}>"
+
+    def block_offsets(self) -> np.ndarray:
+        """Global index of each block's first cell, and the total: ``(B+1,)`` int64."""
+        return np.concatenate([[0], np.cumsum([len(b) for b in self.blocks])]).astype(np.int64)
+
+    def _blocks_of(self, type: str) -> Iterator[tuple[int, CellBlock]]:
+        for i, b in enumerate(self.blocks):
+            if b.type == type:
+                yield i, b
+
+    def cells(self, type: str) -> np.ndarray:
+        """Point ids of all cells of ``type``, ``(M, k)`` int64, in cell order."""
+        parts = [b.cells for _, b in self._blocks_of(type)]
+        if parts:
+            return np.concatenate(parts) if len(parts) > 1 else parts[0]
+        if type in CELL_TYPES:
+            return np.zeros((0, CELL_TYPES[type].num_nodes), dtype=np.int64)
+        raise ValueError(f"the mesh has no {type!r} cells; it has {self.cell_types}")
+
+    def cell_indices(self, type: str) -> np.ndarray:
+        """Global cell indices of the cells of ``type``, ``(M,)`` int64."""
+        off = self.block_offsets()
+        parts = [np.arange(off[i], off[i + 1]) for i, _ in self._blocks_of(type)]
+        return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, dtype=np.int64)
+
+    def elements(self, type: str = HEPTAHEDRON) -> np.ndarray:
+        """Node coordinates of all cells of ``type``: ``(M, k, 3)`` float64.
+
+        For ``"heptahedron"``, ``"pyramid"`` and ``"tetra"`` this is the
+        ``(N, n+1, 3)`` layout of the element API (base nodes, then the apex).
+        """
+        return self.points[self.cells(type)]
+
+    def with_points(self, points: np.ndarray) -> Mesh:
+        """The same mesh with new ``(P, 3)`` coordinates (topology and data shared)."""
+        pts = np.asarray(points, dtype=np.float64)
+        if pts.shape != self.points.shape:
+            raise ValueError(f"points must have shape {self.points.shape}, got {pts.shape}")
+        return Mesh(
+            pts.copy(),
+            self.blocks,
+            dict(self.point_data),
+            dict(self.cell_data),
+            dict(self.field_data),
+            dict(self.point_sets),
+            dict(self.cell_sets),
+        )
+
+    # -- geometry -------------------------------------------------------------------
+
+    def _volume_blocks(self) -> Iterator[tuple[int, PolyFaces]]:
+        for i, b in enumerate(self.blocks):
+            if is_volume(b.type):
+                pf = b.polyfaces()
+                assert pf is not None
+                yield i, pf
+
+    def cell_volumes(self) -> np.ndarray:
+        """Signed volume of every cell, ``(num_cells,)`` float64 (length³); NaN if not 3D.
+
+        Divergence theorem over the outward faces, each face fanned from its node
+        centroid. For pyramid-family cells this equals :func:`hepsmooth.volume`;
+        VTK triangulates non-planar faces differently, so its volumes of cells
+        with warped faces differ slightly.
+        """
+        out = np.full(self.num_cells, np.nan)
+        off = self.block_offsets()
+        for i, pf in self._volume_blocks():
+            ref = self.points[self.blocks[i].cells].mean(axis=1)  # any point works; near is stable
+            out[off[i] : off[i + 1]] = polyhedron_volumes(self.points, pf, ref)
+        return out
+
+    def faces(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """Faces of all volume cells, grouped by size: ``{s: (nodes (F_s, s), cell (F_s,))}``.
+
+        ``nodes`` are outward cycles of point ids, ``cell`` the global cell index.
+        """
+        groups: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
+        off = self.block_offsets()
+        for i, b in enumerate(self.blocks):
+            t = CELL_TYPES.get(b.type)
+            if t is not None:  # fixed type: gather straight from the face table
+                cell_ids = np.arange(off[i], off[i + 1], dtype=np.int64)
+                for s, local in t.face_groups.items():
+                    nodes = b.cells[:, local].reshape(-1, s)
+                    groups.setdefault(s, []).append((nodes, np.repeat(cell_ids, len(local))))
+            elif b.faces is not None:
+                pf = b.faces
+                sizes = pf.face_sizes()
+                fcell = pf.face_cells() + off[i]
+                for s in np.unique(sizes):
+                    sel = np.flatnonzero(sizes == s)
+                    nodes = pf.nodes[pf.face_offsets[sel, None] + np.arange(s)]
+                    groups.setdefault(int(s), []).append((nodes, fcell[sel]))
+        return {
+            s: (np.concatenate([g[0] for g in gs]), np.concatenate([g[1] for g in gs]))
+            for s, gs in sorted(groups.items())
+        }
+
+    def face_counts(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """Distinct faces and their cell counts: ``{s: (sorted nodes (D_s, s), count (D_s,))}``.
+
+        In a conforming mesh every count is 1 (boundary) or 2 (interior).
+        """
+        out = {}
+        for s, (nodes, _) in self.faces().items():
+            rows, _, counts = unique_rows_count(np.sort(nodes, axis=1))
+            out[s] = (rows, counts)
+        return out
+
+    def boundary_faces(self) -> dict[int, np.ndarray]:
+        """Faces that belong to exactly one volume cell: ``{s: (F_s, s)}`` outward node cycles."""
+        out = {}
+        for s, (nodes, _) in self.faces().items():
+            out[s] = nodes[singleton_rows(np.sort(nodes, axis=1))]
+        return out
+
+    def boundary_nodes(self) -> np.ndarray:
+        """Sorted point ids on faces that belong to exactly one volume cell, ``(B,)`` int64.
+
+        The default fixed set of mesh smoothing (docs/spec.md §4).
+        """
+        parts = [f.ravel() for f in self.boundary_faces().values()]
+        return np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
+
+    # -- conversions ----------------------------------------------------------------
+
+    @classmethod
+    def from_elements(cls, X: np.ndarray) -> Mesh:
+        """A mesh of unconnected cells from an ``(N, k, 3)`` batch (k = 4, 5 or 7).
+
+        Node order as in the element API (base, then apex), which is VTK's for
+        tetra (k = 4) and pyramid (k = 5). Every element gets its own ``k`` points.
+        """
+        X = np.asarray(X, dtype=np.float64)
+        if X.ndim != 3 or X.shape[2] != 3 or X.shape[1] not in PYRAMID_FAMILY_BY_NODES:
+            raise ValueError(
+                f"elements must have shape (N, k, 3) with k in {sorted(PYRAMID_FAMILY_BY_NODES)}"
+                f" (tetra, pyramid, heptahedron), got {X.shape}"
+            )
+        n, k = X.shape[:2]
+        cells = np.arange(n * k, dtype=np.int64).reshape(n, k)
+        return cls(X.reshape(-1, 3), [CellBlock(PYRAMID_FAMILY_BY_NODES[k], cells)])
+
+
+__all__ = ["HEPTAHEDRON", "CellBlock", "Mesh"]

@@ -1,0 +1,46 @@
+"""Per-cell quality of a mesh: normalized mean ratio, validity and energy (docs/spec.md §4, §8)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..elements.cells import TYPE_NAMES
+from . import passes
+from .arrays import mesh_arrays
+from .model import Mesh
+from .results import CellQuality
+
+
+def check_mesh(mesh: Any) -> Mesh:
+    """``mesh`` if it is a :class:`Mesh` with finite coordinates, else a clear error."""
+    if not isinstance(mesh, Mesh):
+        raise TypeError(f"mesh must be a hepsmooth Mesh, got {type(mesh).__name__}")
+    if not np.isfinite(mesh.points).all():
+        bad = np.flatnonzero(~np.isfinite(mesh.points).all(axis=1))
+        raise ValueError(f"mesh has {len(bad)} points with non-finite coordinates: {bad[:5]}")
+    return mesh
+
+
+def cell_quality(mesh: Mesh, energy: bool = True) -> dict[str, CellQuality]:
+    """Normalized quality, validity and (optionally) energy of every volume cell, by type.
+
+    Returns ``{type: CellQuality}`` for the types of the cell table present (other
+    cells are not measured). Arrays follow ``mesh.cells(type)``'s order. See
+    :class:`CellQuality` for the measures; ``energy=False`` skips the energy.
+    """
+    mesh = check_mesh(mesh)
+    A = mesh_arrays(mesh)
+    q = np.empty(A.num_cells)
+    ok = np.empty(A.num_cells, dtype=bool)
+    e = np.empty(A.num_cells) if energy else None
+    for t, (a, b) in A.type_ranges.items():
+        kernels = passes.cell_kernels(t)
+        kernels.evaluate(mesh.points, a, b, A.cptr, A.cnodes, q, ok)
+        if e is not None:
+            kernels.evaluate_energy(mesh.points, a, b, A.cptr, A.cnodes, e)
+    return {
+        TYPE_NAMES[t]: CellQuality(q[a:b], ok[a:b], None if e is None else e[a:b])
+        for t, (a, b) in A.type_ranges.items()
+    }

@@ -1,0 +1,148 @@
+"""What mesh smoothing and mesh quality report: per-type statistics, history, the run's info.
+
+Plain records (dataclasses), no computation beyond summary statistics.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+#: A progress callback: ``progress(iteration, mean_quality, min_quality)``.
+Progress = Callable[[int, float, float], object]
+
+
+@dataclass
+class MeshHistory:
+    """Quality after every iteration (simultaneous, Laplacian) or sequential cycle.
+
+    Entry 0 is the start mesh (phase ``"start"``); ``step`` counts iterations
+    within the phase (sequential: steps, one cycle = 100 steps).
+    """
+
+    phase: list[str] = field(default_factory=list)
+    step: list[int] = field(default_factory=list)
+    mean: list[float] = field(default_factory=list)
+    min: list[float] = field(default_factory=list)
+
+    def add(self, phase: str, step: int, mean: float, minimum: float) -> None:
+        self.phase.append(phase)
+        self.step.append(int(step))
+        self.mean.append(float(mean))
+        self.min.append(float(minimum))
+
+
+@dataclass(frozen=True)
+class TypeStats:
+    """Statistics of the cells of one type (or ``"all"``).
+
+    ``min``/``mean``/``max``: normalized quality; ``energy_*``: mean tet energy
+    (only from :meth:`CellQuality.stats` with energies). NaN where not available
+    or for an empty type.
+    """
+
+    count: int
+    invalid: int
+    min: float
+    mean: float
+    max: float
+    energy_min: float = np.nan
+    energy_mean: float = np.nan
+    energy_max: float = np.nan
+
+    @classmethod
+    def of(cls, q: np.ndarray, valid: np.ndarray, energy: np.ndarray | None = None) -> TypeStats:
+        if len(q) == 0:
+            return cls(0, 0, np.nan, np.nan, np.nan)
+        e = (np.nan,) * 3 if energy is None else (energy.min(), energy.mean(), energy.max())
+        return cls(
+            len(q),
+            int((~valid).sum()),
+            float(q.min()),
+            float(q.mean()),
+            float(q.max()),
+            *(float(x) for x in e),
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class CellQuality:
+    """Per-cell measures of one cell type, in the mesh's order of that type's cells.
+
+    ``quality (M,)``: mean ratio over the decomposition tets / ``Q_MAX[type]``
+    (dimensionless, 1 = best-shaped cell; invalid cells score what their positive
+    tets give, often > 0). ``valid (M,)`` bool: every decomposition tet positive.
+    ``energy (M,)``: mean tet energy over the decomposition tets (docs/spec.md §2.2; for
+    tetra, pyramid and heptahedron the BDAMe energy of :func:`hepsmooth.energy`;
+    1/3 for the regular tet, lower is better); ``None`` unless requested.
+    """
+
+    quality: np.ndarray
+    valid: np.ndarray
+    energy: np.ndarray | None
+
+    def stats(self) -> TypeStats:
+        return TypeStats.of(self.quality, self.valid, self.energy)
+
+
+def stats_by_type(
+    q: np.ndarray, valid: np.ndarray, ranges: dict[str, tuple[int, int]]
+) -> dict[str, TypeStats]:
+    """Statistics of the cells ``ranges[type] = (c0, c1)`` of each type, and of ``"all"``."""
+    out = {name: TypeStats.of(q[a:b], valid[a:b]) for name, (a, b) in ranges.items()}
+    out["all"] = TypeStats.of(q, valid)
+    return out
+
+
+@dataclass
+class MeshInfo:
+    """What :func:`~hepsmooth.smooth_mesh` did (``return_info=True``).
+
+    ``iterations``: simultaneous (or Laplacian) iterations; ``sequential_steps``:
+    GETMe-sequential steps (cells picked). ``converged``: the last phase stopped by
+    its own criterion (mean improvement ``<= tol``; sequential: 20 cycles without
+    a better minimum), not by its iteration limit. ``before``/``after``: per cell
+    type and ``"all"``. ``history``: mean/min normalized quality after each
+    iteration or sequential cycle (its ``min`` for sequential cycles is over cells
+    with a free node, the quantity that phase maximizes). ``seconds``: wall time.
+    ``reset_nodes``: node resets of the invalid-cell reset (docs/spec.md §4 step 3), summed.
+    """
+
+    method: str
+    iterations: int
+    sequential_steps: int
+    converged: bool
+    before: dict[str, TypeStats]
+    after: dict[str, TypeStats]
+    history: MeshHistory
+    seconds: float
+    fixed_nodes: int
+    reset_nodes: int
+    parameters: dict[str, Any] = field(default_factory=dict)
+
+    def table(self) -> str:
+        """Before/after table of normalized quality per cell type (plain text)."""
+        head = f"{'cell type':<12} {'count':>7} | {'invalid':>7} {'min':>6} {'mean':>6} {'max':>6}"
+        head += f" | {'invalid':>7} {'min':>6} {'mean':>6} {'max':>6}"
+        top = f"{'':<12} {'':>7} | {'before':^28} | {'after':^28}"
+        lines = [top, head, "-" * len(head)]
+        for name, b in self.before.items():
+            a = self.after[name]
+            if name == "all":
+                lines.append("-" * len(head))
+            lines.append(f"{name:<12} {b.count:>7} | {_cols(b)} | {_cols(a)}")
+        steps = f"{self.iterations} iterations"
+        if self.sequential_steps:
+            steps += f", {self.sequential_steps} sequential steps"
+        lines.append(
+            f"{self.method}: {steps}, {self.seconds:.2f} s, {self.fixed_nodes} fixed nodes"
+            + ("" if self.converged else " (stopped at the iteration limit)")
+        )
+        return "\n".join(lines)
+
+
+def _cols(s: TypeStats) -> str:
+    return f"{s.invalid:>7} {s.min:6.3f} {s.mean:6.4f} {s.max:6.3f}"

@@ -1,0 +1,295 @@
+"""Mesh smoothing: GETMe simultaneous, sequential and combined, and the smart Laplacian.
+
+docs/spec.md §4. Every volume cell type of a mixed mesh (the types of
+:data:`hepsmooth.elements.cells.CELL_TYPES`) is transformed with its regularizing
+decomposition GETMe (the cell split into tets, each tet takes a classic GETMe
+step, each node moves to the mean of its images) and measured by its *normalized*
+quality: the mean ratio over its decomposition tets divided by that of the
+best-shaped cell of its type (``CellType.q_max``), so 1 means ideal for every type.
+A cell is invalid when one of its decomposition tets has non-positive volume.
+
+The methods and the phases each one runs come from the method table
+(:mod:`hepsmooth.methods`); this module is the one driver over them.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..elements import validation as v
+from ..elements.cells import CELL_TYPES, TYPE_NAMES
+from ..methods import DEFAULT_MESH_METHOD, MESH_METHODS, METHODS
+from .arrays import mesh_arrays
+from .loops import MeshState, run_iterations, run_sequential
+from .model import Mesh
+from .quality import check_mesh
+from .results import MeshHistory, MeshInfo, Progress, stats_by_type
+
+#: Relaxation ρ of the simultaneous and the sequential phase (docs/spec.md §4 defaults).
+DEFAULT_RELAXATION = 1.0
+DEFAULT_SEQUENTIAL_RELAXATION = 0.01
+#: Iteration limits (docs/spec.md §4 reference defaults).
+DEFAULT_MAX_ITER = 10_000
+DEFAULT_MAX_STEPS = 1_000_000
+DEFAULT_TOL = 1e-4
+
+#: The parameters each phase uses; passing one that no phase of the method uses is an error.
+PHASE_PARAMETERS = {
+    "simultaneous": ("sigma", "relaxation", "max_iter", "tol", "eta"),
+    "sequential": ("sigma", "sequential_relaxation", "max_steps"),
+    "laplace": ("max_iter", "tol"),
+}
+
+#: Block types whose cells are 0D-2D: their nodes move with the volume cells.
+_LOW_DIMENSIONAL = ("vertex", "line", "triangle", "quad", "polygon", "pixel")
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """The validated parameters of one run (defaults filled in)."""
+
+    method: str
+    sigma: float
+    relaxation: float
+    sequential_relaxation: float
+    max_iter: int
+    max_steps: int
+    tol: float
+    eta: float
+
+    def used(self) -> dict[str, Any]:
+        """The parameters the method's phases use (for the report), in phase order."""
+        names = dict.fromkeys(
+            p for ph in METHODS[self.method].phases for p in PHASE_PARAMETERS[ph]
+        )
+        return {name: getattr(self, name) for name in names}
+
+
+def _settings(method: Any, given: dict[str, Any]) -> _Settings:
+    """Validate the method and its parameters; refuse those the method would ignore."""
+    method = v.as_choice(method, "method", MESH_METHODS)
+    used = {p for ph in METHODS[method].phases for p in PHASE_PARAMETERS[ph]}
+    # tol and eta have non-None defaults: eta counts as given when it is not 0.
+    unused = [n for n, val in given.items() if n not in used and val is not None and n != "tol"]
+    unused = [n for n in unused if not (n == "eta" and given["eta"] == 0.0)]
+    if unused:
+        raise ValueError(f"method {method!r} does not use {', '.join(unused)}")
+
+    def opt(name: str, default: Any, check) -> Any:
+        return default if given[name] is None else check(given[name], name)
+
+    return _Settings(
+        method=method,
+        sigma=opt("sigma", METHODS[method].sigma, v.as_nonnegative),
+        relaxation=opt("relaxation", DEFAULT_RELAXATION, v.as_fraction),
+        sequential_relaxation=opt(
+            "sequential_relaxation", DEFAULT_SEQUENTIAL_RELAXATION, v.as_fraction
+        ),
+        max_iter=opt("max_iter", DEFAULT_MAX_ITER, v.as_count),
+        max_steps=opt("max_steps", DEFAULT_MAX_STEPS, v.as_count),
+        tol=v.as_nonnegative(given["tol"], "tol"),
+        eta=v.as_nonnegative(given["eta"], "eta"),
+    )
+
+
+def _fixed_mask(mesh: Mesh, fixed: Any, fix_boundary: bool) -> np.ndarray:
+    """Fixed nodes: the boundary (optional), ``fixed``, and the nodes of cells hepsmooth
+    cannot evaluate (passthrough polyhedra, quadratic and unknown volume cells)."""
+    P = mesh.num_points
+    mask = np.zeros(P, dtype=bool)
+    if not isinstance(fix_boundary, (bool, np.bool_)):
+        raise TypeError(f"fix_boundary must be True or False, got {fix_boundary!r}")
+    if fix_boundary:
+        mask[mesh.boundary_nodes()] = True
+    if fixed is not None:
+        f = np.asarray(fixed)
+        if f.dtype == bool:
+            if f.shape != (P,):
+                raise ValueError(f"a boolean fixed mask must have shape ({P},), got {f.shape}")
+            mask |= f
+        else:
+            if f.size and not np.issubdtype(f.dtype, np.integer):
+                raise TypeError(f"fixed must be node indices or a boolean mask, got {f.dtype}")
+            f = f.astype(np.int64).ravel()
+            if f.size and (f.min() < 0 or f.max() >= P):
+                raise ValueError(f"fixed node indices must lie in 0..{P - 1}")
+            mask[f] = True
+    for b in mesh.blocks:
+        if b.type not in CELL_TYPES and not b.type.startswith(_LOW_DIMENSIONAL):
+            mask[b.cells.ravel()] = True
+    return mask
+
+
+def _require_valid(state: MeshState) -> None:
+    bad = np.flatnonzero(~state.valid)
+    if not len(bad):
+        return
+    first = ", ".join(
+        f"{int(state.A.global_ids[c])} ({TYPE_NAMES[state.A.ctype[c]]})" for c in bad[:5]
+    )
+    more = ", ..." if len(bad) > 5 else ""
+    raise ValueError(
+        f"the start mesh has {len(bad)} invalid cell{'s' if len(bad) > 1 else ''} (a "
+        f"decomposition tet with volume <= 0): cells {first}{more}; mesh smoothing needs "
+        "a valid start mesh (untangle or fix those cells first)"
+    )
+
+
+def smooth_mesh(
+    mesh: Mesh,
+    method: str = DEFAULT_MESH_METHOD,
+    *,
+    sigma: float | None = None,
+    relaxation: float | None = None,
+    max_iter: int | None = None,
+    tol: float = DEFAULT_TOL,
+    eta: float = 0.0,
+    fixed: Any = None,
+    fix_boundary: bool = True,
+    progress: Progress | None = None,
+    sequential_relaxation: float | None = None,
+    max_steps: int | None = None,
+    return_info: bool = False,
+) -> Mesh | tuple[Mesh, MeshInfo]:
+    """Smooth the node positions of a valid mixed volume mesh (docs/spec.md §4).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Must be valid (every decomposition tet of every cell positive), else
+        ``ValueError`` naming how many cells are invalid and the first few. Never
+        modified.
+    method : str
+        ``"getme"`` (default): combined GETMe, simultaneous then sequential on its
+        result. ``"getme-simultaneous"``: raises the mean quality. ``"getme-sequential"``:
+        raises the minimum quality (worst cell first). ``"laplace"``: smart
+        Laplacian (a node moves to the mean of its edge neighbours only if every
+        cell around it stays valid and their summed quality increases), the baseline.
+        See :data:`hepsmooth.methods.METHODS`.
+    sigma : float >= 0, default 0.5
+        GETMe step ``σ`` of both phases (dimensionless: normals are scaled
+        ``n / sqrt|n|``). Measured (simultaneous, ρ = 1): on distorted honeycombs and
+        on distorted tet-, wedge- and hex-only blocks every σ from 0.3 to 2 ends within
+        0.1 % of the same mean quality, larger σ in fewer iterations (0.3: 15-23,
+        0.5: 11-16, 0.78: 9-13); on a mixed hex/pyramid/tet/wedge block the final
+        mean drops with σ (0.8312 at 0.3, 0.8302 at 0.5, 0.8284 at 0.78 = GpuMesh's
+        tet value, 0.8235 at 1.5). Sequentially, σ = 0.5 also gave the best combined
+        minimum on the shipped sample. (Element smoothing, ``hepsmooth.smooth``, has
+        its own default σ = 2: no averaging damps its steps.)
+    relaxation : float in (0, 1], default 1
+        ``ρ`` of the simultaneous phase, ``x'' = (1-ρ) x + ρ x'``.
+    max_iter : int, default 10 000
+        Iteration limit of the simultaneous (or Laplacian) phase.
+    tol : float >= 0, default 1e-4
+        The simultaneous/Laplacian phase stops when the mean normalized quality
+        improves by ``<= tol`` in one iteration; the best mesh seen is returned.
+    eta : float >= 0, default 0
+        Simultaneous averaging weights ``w = (1 - q)^η`` (``η = 0``: plain mean).
+    fixed : node indices or boolean mask ``(P,)``, optional
+        Nodes to keep in place, in addition to the boundary if ``fix_boundary``.
+    fix_boundary : bool, default True
+        Fix the nodes of faces that belong to exactly one volume cell.
+    progress : callable ``(iteration, mean_quality, min_quality)``, optional
+        Called after every simultaneous/Laplacian iteration and every 1000
+        sequential steps (``iteration`` = steps of that phase so far).
+    sequential_relaxation : float in (0, 1], default 0.01
+        ``ρ`` of the sequential phase.
+    max_steps : int, default 1 000 000
+        Step limit of the sequential phase (it otherwise stops after 20 cycles of 100
+        steps without a better minimum).
+    return_info : bool, default False
+        Also return a :class:`~hepsmooth.mesh.results.MeshInfo` (before/after
+        statistics per cell type, history, timing), as ``smooth`` returns its
+        ``SmoothInfo``.
+
+    Returns
+    -------
+    Mesh, or (Mesh, MeshInfo) with ``return_info``
+        A new mesh: the input's topology and data with smoothed points (fixed nodes
+        bit-identical).
+
+    Notes
+    -----
+    Nodes of cells hepsmooth cannot evaluate (polyhedra other than heptahedra,
+    quadratic or unknown volume cells) are fixed so that those cells keep their
+    shape; nodes of 0D-2D cells move with the volume. Passing a parameter that no
+    phase of the chosen method uses (``PHASE_PARAMETERS``) raises ``ValueError``.
+    """
+    t0 = time.perf_counter()
+    mesh = check_mesh(mesh)
+    given = dict(sigma=sigma, relaxation=relaxation, max_iter=max_iter, tol=tol, eta=eta,
+                 sequential_relaxation=sequential_relaxation, max_steps=max_steps)  # fmt: skip
+    settings = _settings(method, given)
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be callable or None, got {type(progress).__name__}")
+    fixed_mask = _fixed_mask(mesh, fixed, fix_boundary)
+
+    A = mesh_arrays(mesh)
+    if A.num_cells == 0:
+        raise ValueError(
+            f"the mesh has no cells to smooth (supported: {', '.join(TYPE_NAMES)}); "
+            f"it has {mesh.cell_types}"
+        )
+    state = MeshState(A, mesh.points, ~fixed_mask)
+    _require_valid(state)
+    before = stats_by_type(state.q, state.valid, A.ranges_by_name)
+    history = MeshHistory()
+    history.add("start", 0, state.mean, state.min)
+    iterations, steps, converged, resets = _run_phases(settings, state, history, progress)
+    smoothed = mesh.with_points(state.P)
+    if not return_info:
+        return smoothed
+    info = MeshInfo(
+        method=settings.method,
+        iterations=iterations,
+        sequential_steps=steps,
+        converged=converged,
+        before=before,
+        after=stats_by_type(state.q, state.valid, A.ranges_by_name),
+        history=history,
+        seconds=time.perf_counter() - t0,
+        fixed_nodes=int(fixed_mask.sum()),
+        reset_nodes=resets,
+        parameters=settings.used(),
+    )
+    return smoothed, info
+
+
+def _run_phases(
+    s: _Settings, state: MeshState, history: MeshHistory, progress: Progress | None
+) -> tuple[int, int, bool, int]:
+    """Run the phases of ``s.method``: ``(iterations, sequential steps, converged, resets)``."""
+    resets = 0
+
+    def counted(step):
+        def run() -> int:
+            nonlocal resets
+            n = step()
+            resets += n
+            return n
+
+        return run
+
+    iterations = steps = 0
+    converged = True
+    for phase in METHODS[s.method].phases:
+        if phase == "sequential":
+            steps, converged = run_sequential(
+                state, s.sigma, s.sequential_relaxation, s.max_steps, history, progress
+            )
+            continue
+        if phase == "simultaneous":
+            step = counted(lambda: state.getme_step(s.sigma, s.relaxation, s.eta))
+        else:
+            step = counted(state.laplace_step)
+        iterations, converged = run_iterations(
+            state, step, phase, s.max_iter, s.tol, history, progress
+        )
+    return iterations, steps, converged, resets
+
+
+__all__ = ["PHASE_PARAMETERS", "smooth_mesh"]

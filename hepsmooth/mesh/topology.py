@@ -1,0 +1,77 @@
+"""Topology helpers of the mesh model, vectorised with NumPy: runs, distinct rows, volumes."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from .polyfaces import PolyFaces
+
+
+def runs(keys: np.ndarray) -> list[tuple[int, int]]:
+    """``(start, stop)`` of the maximal runs of equal consecutive ``keys``."""
+    if len(keys) == 0:
+        return []
+    cuts = np.flatnonzero(keys[1:] != keys[:-1]) + 1
+    bounds = np.concatenate([[0], cuts, [len(keys)]])
+    return [(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+
+
+def _sorted_rows(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(order, differs)``: an order that groups equal rows of an int64 ``(F, s)`` array,
+    and ``differs (F-1,)``: whether sorted row ``i+1`` differs from row ``i``."""
+    m = int(a.max()) + 1 if a.size else 1
+    if m ** a.shape[1] < 2**62:
+        # One int64 key per row (base-m digits): one argsort instead of lexsort's s
+        # passes, ~3x faster on the faces of a large tet mesh.
+        key = a[:, 0].copy()
+        for j in range(1, a.shape[1]):
+            key = key * m + a[:, j]
+        order = np.argsort(key, kind="stable")
+        srt = key[order]
+        return order, srt[1:] != srt[:-1]
+    # lexsort over the columns is ~10x faster than np.unique(axis=0) (which compares
+    # rows as opaque byte strings) for the millions of faces of a large mesh.
+    order = np.lexsort(a.T[::-1])
+    srt = a[order]
+    return order, (srt[1:] != srt[:-1]).any(axis=1)
+
+
+def unique_rows_count(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distinct rows of an int64 ``(F, s)`` array: ``(rows (D, s), inverse (F,), counts (D,))``."""
+    order, differs = _sorted_rows(a)
+    new = np.ones(len(a), dtype=bool)
+    new[1:] = differs
+    group = np.cumsum(new) - 1
+    inverse = np.empty(len(a), dtype=np.int64)
+    inverse[order] = group
+    return a[order[new]], inverse, np.bincount(group, minlength=int(new.sum()))
+
+
+def singleton_rows(a: np.ndarray) -> np.ndarray:
+    """Indices of the rows of an int64 ``(F, s)`` array that occur exactly once."""
+    order, differs = _sorted_rows(a)
+    alone = np.ones(len(a), dtype=bool)
+    alone[1:] &= differs
+    alone[:-1] &= differs
+    return order[alone]
+
+
+def polyhedron_volumes(points: np.ndarray, pf: PolyFaces, ref: np.ndarray) -> np.ndarray:
+    """Signed volumes ``(M,)`` of closed polyhedra with outward faces (``ref (M, 3)``: any)."""
+    sizes = pf.face_sizes()
+    fcell = pf.face_cells()
+    x = points[pf.nodes]  # (S, 3)
+    centroid = np.add.reduceat(x, pf.face_offsets[:-1], axis=0) / sizes[:, None] if len(x) else x
+    # Fan every face from its centroid: triangles (c_f, p_j, p_{j+1}), cyclic within the face.
+    nxt = np.arange(len(x)) + 1
+    nxt[pf.face_offsets[1:] - 1] = pf.face_offsets[:-1]
+    face_of_node = np.repeat(np.arange(pf.num_faces), sizes)
+    r = ref[fcell[face_of_node]]
+    a = centroid[face_of_node] - r
+    b = x - r
+    c = x[nxt] - r
+    tet6 = np.einsum("ij,ij->i", a, np.cross(b, c))
+    per_face = np.bincount(face_of_node, weights=tet6, minlength=pf.num_faces)
+    return np.bincount(fcell, weights=per_face, minlength=pf.num_cells) / 6.0

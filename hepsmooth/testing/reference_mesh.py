@@ -1,0 +1,155 @@
+"""Plain-NumPy reference of one mesh-smoothing pass (test oracle, not public API).
+
+docs/spec.md §4, written from the spec and the cell tables (``hepsmooth.elements.cells``) only,
+vectorized per cell type with ``np.add.at`` scatters and a full re-evaluation in
+the invalid-cell reset (where the kernels gather over a node->cell CSR and
+re-evaluate only the touched cells). Float64 throughout; clarity over speed.
+
+``cells`` arguments are ``{type: (M, k) int array}`` of the supported types.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..elements.cells import CELL_TYPES
+from ..mesh.model import Mesh
+from . import reference as ref
+
+
+def mesh_cells(mesh: Mesh) -> dict[str, np.ndarray]:
+    """The supported cells of ``mesh`` by type (``{type: (M, k)}``)."""
+    return {t: mesh.cells(t) for t in CELL_TYPES if t in mesh.cell_types}
+
+
+def extended(X: np.ndarray, name: str) -> np.ndarray:
+    """Cells ``X (M, k, 3)`` with their virtual nodes appended: ``(M, k + v, 3)``."""
+    d = CELL_TYPES[name].decomposition
+    pairs = zip(d.virtual, d.virtual_sizes, strict=True)
+    virt = [X[:, row[:size]].mean(axis=1) for row, size in pairs if size]
+    return np.concatenate([X, np.stack(virt, axis=1)], axis=1) if virt else X
+
+
+def quality(X: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(normalized quality (M,), valid (M,))`` of cells ``X (M, k, 3)`` (docs/spec.md §2.3, §4)."""
+    T = extended(X, name)[:, CELL_TYPES[name].decomposition.tets]  # (M, nt, 4, 3)
+    qt = ref.tet_mean_ratio(T.reshape(-1, 4, 3)).reshape(T.shape[:2])
+    return qt.mean(axis=1) / CELL_TYPES[name].q_max, (qt > 0.0).all(axis=1)
+
+
+def energy(X: np.ndarray, name: str) -> np.ndarray:
+    """Mean tet energy over the decomposition tets, ``(M,)`` (docs/spec.md §2.2)."""
+    T = extended(X, name)[:, CELL_TYPES[name].decomposition.tets]
+    return ref.tet_energy(T.reshape(-1, 4, 3)).reshape(T.shape[:2]).mean(axis=1)
+
+
+def getme_transform(X: np.ndarray, name: str, sigma: float, relaxation: float) -> np.ndarray:
+    """docs/spec.md §4 step 1 for cells ``X (M, k, 3)``: decomposition GETMe, scaling, relaxation.
+
+    Every decomposition tet takes a classic GETMe step; a real node moves to the
+    mean of its images; the result is scaled about its vertex centroid to the
+    old mean edge length, then ``(1 - ρ) X + ρ X'``.
+    """
+    d = CELL_TYPES[name].decomposition
+    M, k = X.shape[:2]
+    moved = ref.tet_getme(extended(X, name)[:, d.tets], sigma)  # (M, nt, 4, 3)
+    total = np.zeros((M, k, 3))
+    for v in range(4):
+        idx = d.tets[:, v]
+        real = idx < k
+        np.add.at(total, (slice(None), idx[real]), moved[:, real, v])
+    new = total / d.images[None, :, None]
+    e = CELL_TYPES[name].edges
+
+    def mean_edge(Y):
+        return np.linalg.norm(Y[:, e[:, 0]] - Y[:, e[:, 1]], axis=-1).mean(axis=1)
+
+    old_len, new_len = mean_edge(X), mean_edge(new)
+    s = np.where(new_len > 0.0, old_len / np.where(new_len > 0.0, new_len, 1.0), 1.0)
+    c = new.mean(axis=1, keepdims=True)
+    scaled = c + s[:, None, None] * (new - c)
+    return (1.0 - relaxation) * X + relaxation * scaled
+
+
+def reset_invalid(
+    P: np.ndarray, P_old: np.ndarray, cells: dict[str, np.ndarray], free: np.ndarray
+) -> int:
+    """docs/spec.md §4 step 3 in place on ``P``: reset the (free) nodes of invalid cells until
+    every cell is valid; returns the number of nodes reset."""
+    reset = np.zeros(len(P), dtype=bool)
+    while True:
+        bad = np.zeros(len(P), dtype=bool)
+        for t, c in cells.items():
+            _, ok = quality(P[c], t)
+            bad[c[~ok].ravel()] = True
+        if not bad.any():
+            return int(reset.sum())
+        new = bad & ~reset & free
+        P[new] = P_old[new]
+        reset |= new
+
+
+def getme_iteration(
+    P: np.ndarray,
+    cells: dict[str, np.ndarray],
+    free: np.ndarray,
+    sigma: float,
+    relaxation: float = 1.0,
+    eta: float = 0.0,
+) -> tuple[np.ndarray, int]:
+    """One GETMe simultaneous iteration (docs/spec.md §4 steps 1-3): ``(new points, #nodes reset)``.
+
+    ``free (P,)`` bool: nodes allowed to move. Weights ``w = (1 - q)^η``, ``q`` the
+    normalized quality at ``P`` (``η = 0``: 1).
+    """
+    P = np.asarray(P, dtype=np.float64)
+    num = np.zeros_like(P)
+    den = np.zeros(len(P))
+    for t, c in cells.items():
+        q, _ = quality(P[c], t)
+        w = np.ones(len(c)) if eta == 0.0 else np.maximum(1.0 - q, 0.0) ** eta
+        Y = getme_transform(P[c], t, sigma, relaxation)
+        np.add.at(num, c.ravel(), (w[:, None, None] * Y).reshape(-1, 3))
+        np.add.at(den, c.ravel(), np.repeat(w, c.shape[1]))
+    move = free & (den > 0.0)
+    new = P.copy()
+    new[move] = num[move] / den[move, None]
+    return new, reset_invalid(new, P, cells, free)
+
+
+def laplace_iteration(
+    P: np.ndarray, cells: dict[str, np.ndarray], free: np.ndarray
+) -> tuple[np.ndarray, int]:
+    """One smart-Laplacian pass (docs/spec.md §4): ``(new points, #nodes reset)``.
+
+    Candidate of free node ``i``: the mean of its edge neighbours; accepted if,
+    with only ``i`` moved, every cell touching ``i`` stays valid and their summed
+    normalized quality strictly increases. Accepted moves are applied together,
+    then the invalid-cell reset.
+    """
+    P = np.asarray(P, dtype=np.float64)
+    n = len(P)
+    edges = np.concatenate([c[:, CELL_TYPES[t].edges].reshape(-1, 2) for t, c in cells.items()])
+    edges = np.unique(np.sort(edges, axis=1), axis=0)
+    both = np.concatenate([edges, edges[:, ::-1]])
+    count = np.bincount(both[:, 0], minlength=n)
+    cand = np.zeros_like(P)
+    np.add.at(cand, both[:, 0], P[both[:, 1]])
+    cand /= np.maximum(count, 1)[:, None]
+    old_sum, new_sum = np.zeros(n), np.zeros(n)
+    all_valid = np.ones(n, dtype=bool)
+    in_cells = np.zeros(n, dtype=bool)
+    for t, c in cells.items():
+        q, _ = quality(P[c], t)
+        in_cells[c.ravel()] = True
+        for j in range(c.shape[1]):
+            X = P[c].copy()
+            X[:, j] = cand[c[:, j]]
+            qj, ok = quality(X, t)
+            np.add.at(old_sum, c[:, j], q)
+            np.add.at(new_sum, c[:, j], qj)
+            np.logical_and.at(all_valid, c[:, j], ok)
+    accept = free & (count > 0) & in_cells & all_valid & (new_sum > old_sum)
+    new = P.copy()
+    new[accept] = cand[accept]
+    return new, reset_invalid(new, P, cells, free)

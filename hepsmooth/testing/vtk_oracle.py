@@ -1,0 +1,44 @@
+"""VTK as an independent oracle: Verdict's tet ``shape`` quality is the mean ratio (docs/spec.md §2.3).
+
+Used by the tests (``tests/test_vtk_oracle.py``) and the benchmarks
+(``benchmarks/compare_elements.py``); imports VTK only when called.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def vtk_tet_grid(T: np.ndarray):
+    """A ``vtkUnstructuredGrid`` of the tets ``T (M, 4, 3)`` (nodes not shared)."""
+    import vtk
+    from vtk.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
+
+    m = len(T)
+    points = vtk.vtkPoints()
+    points.SetData(numpy_to_vtk(T.reshape(-1, 3).astype(np.float64), deep=True))
+    offsets = numpy_to_vtkIdTypeArray(np.arange(0, 4 * m + 1, 4, dtype=np.int64), deep=True)
+    connectivity = numpy_to_vtkIdTypeArray(np.arange(4 * m, dtype=np.int64), deep=True)
+    cells = vtk.vtkCellArray()
+    cells.SetData(offsets, connectivity)
+    grid = vtk.vtkUnstructuredGrid()
+    grid.SetPoints(points)
+    grid.SetCells(vtk.VTK_TETRA, cells)
+    return grid
+
+
+def vtk_shape(grid) -> np.ndarray:
+    """VTK's (Verdict's) tet ``shape`` quality of every cell of ``grid``: the mean ratio."""
+    import vtk
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    q = vtk.vtkMeshQuality()  # a new filter per call: a reused one would not re-execute
+    q.SetInputData(grid)
+    q.SetTetQualityMeasureToShape()
+    q.Update()
+    return vtk_to_numpy(q.GetOutput().GetCellData().GetArray("Quality"))
+
+
+def vtk_tet_shape(T: np.ndarray) -> np.ndarray:
+    """VTK's ``shape`` quality of the tets ``T (M, 4, 3)``."""
+    return vtk_shape(vtk_tet_grid(T))
