@@ -3,7 +3,7 @@
 Regenerates ``docs/benchmarks.md`` and its figures (``docs/figures/bench_*.png``)
 from scratch, every ratio measured in the same run::
 
-    pip install -e '.[bench]'          # gmsh, mmgpy, scipy, matplotlib, pyvista
+    pip install -e '.[test]'           # gmsh, mmgpy, scipy, matplotlib, pyvista
     python benchmarks/compare.py       # ~15 min on 2 cores
     python benchmarks/compare.py --quick --output /tmp/b.md   # small sizes, ~1 min
 

@@ -74,7 +74,7 @@ def iteration_section(cfg) -> Section:
         f"decomposition GETMe, σ = {SIGMA}, average at the nodes, reset nodes of invalid cells; "
         "with the quality evaluation it needs) on distorted honeycombs (heptahedra + pyramids), "
         f"boundary fixed, {cfg.threads} numba threads. Reference: the same iteration in plain "
-        "NumPy (`hepsmooth._reference_mesh.getme_iteration`, vectorized over cells).",
+        "NumPy (`hepsmooth.testing.reference_mesh.getme_iteration`, vectorized over cells).",
         "",
         *table(["cells", "hepsmooth [ms]", "NumPy [ms]", "NumPy / hepsmooth"], rows, "rrrr"),
     ]

@@ -3,7 +3,7 @@
 Run ``python -m pytest benchmarks`` (all benchmarks, default sizes) or
 ``python -m pytest benchmarks --bench-smoke`` (every benchmark once on tiny
 inputs, for CI). A plain ``pytest`` from the repository root does not collect
-this directory (``testpaths = ["tests"]``).
+this directory (``testpaths = ["tests", "tools"]``).
 
 Parametrization, shared by every ``test_bench_*.py`` module:
 

@@ -6,7 +6,7 @@
 
 Each kernel is timed together with its baselines (``np.copyto`` into a
 preallocated array of the same shape, ``np.copy``, the NumPy reference of
-``hepsmooth._reference``), repetitions interleaved (kernel, baseline, kernel,
+``hepsmooth.testing.reference``), repetitions interleaved (kernel, baseline, kernel,
 ...), best of k. Ratios of times taken in the same run are robust to a machine
 that is busy with other work; absolute times are not. Prints a markdown report
 (machine, table, issue targets met / not met) and optionally writes it to a file.

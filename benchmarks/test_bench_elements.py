@@ -3,7 +3,7 @@
 Every kernel runs with 1 and 2 numba threads; its group (one per kernel and
 input) also holds the baselines: ``np.copyto`` of the input into a preallocated
 array (the memory-bandwidth floor), ``np.copy`` for allocating transforms, and
-the NumPy reference implementation (``hepsmooth._reference``, up to
+the NumPy reference implementation (``hepsmooth.testing.reference``, up to
 ``--bench-reference-max`` elements).
 """
 

@@ -4,7 +4,7 @@ Meshes are distorted honeycombs (``workloads.honeycomb_of``) of about N cells,
 the sizes of the element benchmarks (``--bench-sizes``, ``--bench-large``).
 Mesh points are always float64 (``hepsmooth.Mesh`` stores them so), so these
 run over N and the thread count only. Baselines in the same group: the NumPy
-reference of one GETMe iteration (``hepsmooth._reference_mesh``) and VTK's own
+reference of one GETMe iteration (``hepsmooth.testing.reference_mesh``) and VTK's own
 XML reader/writer on the same file.
 """
 

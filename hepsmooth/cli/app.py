@@ -182,16 +182,21 @@ def _cmd_methods(args: argparse.Namespace) -> int:
 # --- parser ---------------------------------------------------------------------------
 
 
+def _method_option(p: argparse.ArgumentParser, choices: tuple[str, ...], default: str) -> None:
+    """``--method``, its choices and default from the method table."""
+    p.add_argument(
+        "--method",
+        choices=choices,
+        default=default,
+        help=f"default: {default}; 'hepsmooth methods' lists what each does",
+    )
+
+
 def _add_smooth(sub) -> None:
     p = sub.add_parser("smooth", help=_cmd_smooth.__doc__, description=_cmd_smooth.__doc__)
     p.add_argument("input", help="input mesh (.vtu, .vtk, or any format meshio reads)")
     p.add_argument("output", help="output mesh; written atomically, never the input")
-    p.add_argument(
-        "--method",
-        choices=MESH_METHODS,
-        default=DEFAULT_MESH_METHOD,
-        help=f"mesh smoother (default: {DEFAULT_MESH_METHOD}; see 'hepsmooth methods')",
-    )
+    _method_option(p, MESH_METHODS, DEFAULT_MESH_METHOD)
     p.add_argument("--sigma", type=float, default=None, help="GETMe scaling factor σ")
     p.add_argument("--relaxation", type=float, default=None, help="relaxation ρ in (0, 1]")
     p.add_argument("--max-iter", type=int, default=None, help="iteration limit")
@@ -220,12 +225,7 @@ def _add_transform(sub) -> None:
     )
     p.add_argument("input", help="input batch (.npy / .npz)")
     p.add_argument("output", help="output batch (.npy / .npz)")
-    p.add_argument(
-        "--method",
-        choices=TRANSFORMATIONS,
-        default=DEFAULT_TRANSFORMATION,
-        help=f"transformation (default: {DEFAULT_TRANSFORMATION})",
-    )
+    _method_option(p, TRANSFORMATIONS, DEFAULT_TRANSFORMATION)
     p.add_argument(
         "--sigma",
         type=float,
@@ -281,12 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="examples JSON (default: the paper's examples shipped with hepsmooth)",
     )
-    p.add_argument(
-        "--method",
-        choices=TRANSFORMATIONS,
-        default=PAPER_METHODS[0],
-        help=f"transformation (default: {PAPER_METHODS[0]}, the paper's (1))",
-    )
+    _method_option(p, TRANSFORMATIONS, PAPER_METHODS[0])  # the paper's (1)
     p.add_argument("--sigma", type=float, default=0.1, help="scaling factor σ (default 0.1)")
     p.add_argument("--orientation", choices=("consistent", "paper"), default="paper")
     p.set_defaults(func=_cmd_examples)

@@ -133,7 +133,7 @@ class CellType:
 
     @property
     def num_virtual(self) -> int:
-        """Virtual nodes of the decomposition (face and cell centroids, BDAMe base centre)."""
+        """Virtual nodes of the decomposition (face and cell centroids, BDAMe base center)."""
         return int((self.decomposition.virtual_sizes > 0).sum())
 
 
@@ -185,7 +185,8 @@ def _pyramid(name: str, n: int, vtk_id: int, q_max: float, best) -> CellType:
 # with ``scipy.optimize.minimize_scalar``; tests/elements/test_cells.py recomputes it.
 
 #: Height / triangle edge of the best-shaped wedge (a right prism over an equilateral
-#: triangle; its two end tets (triangle, centroid) are flat, hence the low q_max).
+#: triangle). Its q_max is low because of the twelve quad-face tets (mean ratios 0.62
+#: and 0.70 there; the two end-cap tets score 0.84; docs/spec.md §8).
 WEDGE_BEST_HEIGHT = 0.8148399311985062
 
 

@@ -99,7 +99,7 @@ def pyramid_edges(n: int) -> np.ndarray:
 def bdame_tets(n: int) -> np.ndarray:
     """BDAMe tetrahedra ``T_i = (b_i, b_{i+1}, c, a)``, shape ``(n, 4)`` (docs/spec.md §2.1).
 
-    Index ``n + 1`` stands for the virtual base centre ``c``; ``n`` is the apex.
+    Index ``n + 1`` stands for the virtual base center ``c``; ``n`` is the apex.
     For a positively oriented convex element every tet has positive volume.
     A tetrahedron (n = 3) is its own decomposition, ``[(0, 1, 2, 3)]``: its
     energy is then 1/3 and its mean ratio 1 when regular, and the

@@ -22,7 +22,7 @@ def _scalar_or_array(out: np.ndarray, single: bool):
 
 
 def _centers(X: np.ndarray, center: Any, single: bool) -> tuple[int, np.ndarray]:
-    """Kernel arguments ``(mode, centers)`` for the BDAMe centre option (docs/spec.md §2.1)."""
+    """Kernel arguments ``(mode, centers)`` for the BDAMe center option (docs/spec.md §2.1)."""
     from ..kernels import decomposition as kp
     from ..kernels import quality as kq
 
@@ -70,7 +70,7 @@ def energy(H: Any, center: Any = "centroid"):
     """BDAMe energy ``f(H) = (1/n) Σ_i max_v |h(v, T_i)| / R(T_i)`` (paper Theorem 2.1).
 
     ``T_i = (b_i, b_{i+1}, c, a)`` are the BDAMe tets; ``h`` is the distance from
-    the circumcentre of ``T_i`` to the plane of the facet opposite ``v`` and ``R``
+    the circumcenter of ``T_i`` to the plane of the facet opposite ``v`` and ``R``
     its circumradius (docs/spec.md §2.2). Dimensionless; 1/3 for every tet of a regular
     tetrahedron. A degenerate tet (zero volume, infinite circumradius)
     contributes its limit value 1, so results lie in ``[0, 1]``.
@@ -155,7 +155,8 @@ def regularity_array(X: np.ndarray) -> np.ndarray:
 
 
 def regularity(H: Any) -> Regularity:
-    """Per-element regularity measures of docs/spec.md §2.4 (paper §5: regular base, equal lateral edges).
+    """Per-element regularity measures of docs/spec.md §2.4 (paper §5: regular base, equal lateral
+    edges).
 
     Returns a :class:`Regularity` of ``(N,)`` float64 arrays (floats for one
     element). Equal edges alone are not enough: the measures also check equal

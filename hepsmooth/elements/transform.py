@@ -94,9 +94,11 @@ def transform(
         ``"apex-centroid-fixed-base"`` (5). See :data:`hepsmooth.methods.METHODS`.
     sigma : float >= 0, optional
         Scaling factor σ; default: the method's (2 for ``"decomposition"``, the
-        paper's 0.1 for the others). Dimension: length^(1/2) with
-        ``scaling="sqrt"``, so that the transformation is scale invariant.
-    orientation : ``"consistent"`` or ``"paper"`` (docs/spec.md §1.1; ignored by ``"decomposition"``).
+        paper's 0.1 for the others). Dimensionless with ``scaling="sqrt"``
+        (``ν = n / sqrt|n|`` is a length, so the transformation is scale invariant);
+        a length with ``scaling="unit"``.
+    orientation : ``"consistent"`` or ``"paper"`` (docs/spec.md §1.1; ignored by
+    ``"decomposition"``).
     scaling : ``"sqrt"`` (``ν = n/sqrt|n|``, printed formula, scale invariant)
         or ``"unit"`` (``ν = n/|n|``, what the paper used in Examples 8, 11, 12;
         ignored by ``"decomposition"``, which always uses ``"sqrt"``).

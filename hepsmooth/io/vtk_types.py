@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from functools import cache
 
-from ..elements.cells import CELL_TYPES, POLYHEDRON_PREFIX, VTK_POLYHEDRON, is_polyhedron
+from ..elements.cells import CELL_TYPES, VTK_POLYHEDRON, is_polyhedron
 
 #: Fixed-node VTK cell type id -> name (the heptahedron is a polyhedron, not listed).
 VTK_TO_NAME: dict[int, str] = {
@@ -73,4 +73,4 @@ def vtk_id_of(name: str) -> int:
     raise ValueError(f"cell type {name!r} has no VTK cell type id")
 
 
-__all__ = ["POLYHEDRON_PREFIX", "VTK_TO_NAME", "name_of_vtk_id", "vtk_id_of"]
+__all__ = ["VTK_TO_NAME", "name_of_vtk_id", "vtk_id_of"]

@@ -3,8 +3,8 @@
 A decomposition (``hepsmooth.elements.Decomposition``) lists virtual nodes as
 centroids of real-node subsets and tets over real + virtual nodes. The same
 helpers serve every n-gonal pyramid (BDAMe: one virtual node, the base
-centre). A decomposition has at most one virtual node, computed once per
-element (``centre``) and kept in registers.
+center). A decomposition has at most one virtual node, computed once per
+element (``center``) and kept in registers.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from .geometry import JIT, norm, point, sub
 CHUNK = 512
 
 #: Virtual node 0 is the vertex centroid of its node subset (``CENTROID``) or
-#: read from a ``centers (N, 3)`` array (``GIVEN``, the BDAMe centre option).
+#: read from a ``centers (N, 3)`` array (``GIVEN``, the BDAMe center option).
 CENTER_CENTROID = 0
 CENTER_GIVEN = 1
 
@@ -51,8 +51,8 @@ def subset_centroid(X, e, virt, vsize, v):
 
 
 @njit(**JIT)
-def centre(X, e, virt, vsize, mode, centers):
-    """The virtual node of element ``e`` (the BDAMe base centre), as a tuple.
+def center(X, e, virt, vsize, mode, centers):
+    """The virtual node of element ``e`` (the BDAMe base center), as a tuple.
 
     ``centers[e]`` when ``mode == CENTER_GIVEN``; otherwise the centroid of its
     node subset. A cell without virtual nodes gets the first node (unused).
@@ -66,7 +66,7 @@ def centre(X, e, virt, vsize, mode, centers):
 
 @njit(**JIT)
 def vertex(X, e, j, c):
-    """Node ``j`` of element ``e``: real if ``j < k``, else the virtual centre ``c``.
+    """Node ``j`` of element ``e``: real if ``j < k``, else the virtual center ``c``.
 
     Only one virtual node, kept in registers: a third branch computing other
     virtual nodes on the fly made the decomposition GETMe 3x slower, and a
@@ -79,7 +79,7 @@ def vertex(X, e, j, c):
 
 @njit(**JIT)
 def tet(X, e, tets, t, c):
-    """Tet ``t`` of element ``e`` as four points (``c``: the virtual centre, see ``centre``)."""
+    """Tet ``t`` of element ``e`` as four points (``c``: the virtual center, see ``center``)."""
     return (
         vertex(X, e, tets[t, 0], c),
         vertex(X, e, tets[t, 1], c),
@@ -109,5 +109,5 @@ def mean_edge(X, e, edges):
 
 
 def empty_centers(dtype) -> np.ndarray:
-    """Placeholder ``centers`` argument when no centre is given."""
+    """Placeholder ``centers`` argument when no center is given."""
     return np.zeros((0, 3), dtype=dtype)

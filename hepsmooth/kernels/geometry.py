@@ -140,9 +140,9 @@ def _face_distance(c, q0, q1, q2):
 def tet_energy(p0, p1, p2, p3):
     """``max_v |h(v, T)| / R(T)`` of one tet (paper Theorem 2.1, docs/spec.md §2.2).
 
-    ``h(v, T)``: distance from the circumcentre to the plane of the facet
+    ``h(v, T)``: distance from the circumcenter to the plane of the facet
     opposite ``v``; ``R``: circumradius. Regular tet: 1/3. A degenerate tet
-    (zero volume: circumcentre at infinity) gets the limit value 1.
+    (zero volume: circumcenter at infinity) gets the limit value 1.
     """
     a = sub(p1, p0)
     b = sub(p2, p0)

@@ -10,7 +10,7 @@ import math
 
 from numba import njit, prange
 
-from .decomposition import centre, node_centroid, tet, vertex
+from .decomposition import center, node_centroid, tet, vertex
 from .geometry import (
     JIT,
     PJIT,
@@ -55,7 +55,7 @@ def make_reducer(measure):
     def kernel(X, virt, vsize, tets, mode, centers, out):
         n_tets = tets.shape[0]
         for e in prange(X.shape[0]):
-            c = centre(X, e, virt, vsize, mode, centers)
+            c = center(X, e, virt, vsize, mode, centers)
             acc = math.inf if measure == MIN_VOLUME6 else 0.0
             for t in range(n_tets):
                 p0, p1, p2, p3 = tet(X, e, tets, t, c)
@@ -85,7 +85,7 @@ REDUCERS = {
 def decompose(X, virt, vsize, tets, mode, centers, out):
     """Decomposition tets into ``out (N, T, 4, 3)``."""
     for e in prange(X.shape[0]):
-        c = centre(X, e, virt, vsize, mode, centers)
+        c = center(X, e, virt, vsize, mode, centers)
         for t in range(tets.shape[0]):
             for j in range(4):
                 p = vertex(X, e, tets[t, j], c)
@@ -156,8 +156,6 @@ def diagonal_centers(X, out):
 
 
 # --- regularity (docs/spec.md §2.4) -------------------------------------------------
-
-N_REGULARITY = 6
 
 
 @njit(**JIT)
@@ -263,7 +261,8 @@ def edge_measures(X, e, target_ratio):
 
 @njit(**JIT)
 def plane_measures(X, e, mean_edge):
-    """Base planarity and apex offset of element ``e`` (docs/spec.md §2.4), relative to ``mean_edge``."""
+    """Base planarity and apex offset of element ``e`` (docs/spec.md §2.4), relative to
+    ``mean_edge``."""
     if not mean_edge > 0.0:
         return (math.inf, math.inf)
     n = X.shape[1] - 1

@@ -17,7 +17,7 @@ import math
 
 from numba import njit, prange
 
-from .decomposition import CENTER_CENTROID, centre, subset_centroid, tet
+from .decomposition import CENTER_CENTROID, center, subset_centroid, tet
 from .geometry import JIT, PJIT, add, cross, named, point, scale, scaled_normal, sub
 
 
@@ -82,7 +82,8 @@ def paper_rule(X, e, tables, sigma, unit, out, eo, base_c, base_n, apex_c, apex_
 
 @njit(**JIT)
 def face_nu(a, b, c):
-    """``ν = n / sqrt|n|`` of the face ``(a, b, c)``, ``n = (b - a) × (c - a)`` (docs/spec.md §1.2).
+    """``ν = n / sqrt|n|`` of the face ``(a, b, c)``, ``n = (b - a) × (c - a)`` (docs/spec.md
+    §1.2).
 
     For the face opposite a vertex of a positively oriented tet, listed as in
     :func:`tet_step`, ``n`` points inward: towards that vertex.
@@ -92,7 +93,8 @@ def face_nu(a, b, c):
 
 @njit(**JIT)
 def tet_step(p0, p1, p2, p3, sigma):
-    """Classic tetrahedral GETMe (docs/spec.md §1.4): each vertex moves by ``σ ν`` of its opposite face."""
+    """Classic tetrahedral GETMe (docs/spec.md §1.4): each vertex moves by ``σ ν`` of its opposite
+    face."""
     return (
         add(p0, scale(face_nu(p1, p3, p2), sigma)),
         add(p1, scale(face_nu(p0, p2, p3), sigma)),
@@ -121,7 +123,7 @@ def getme_rule(X, e, tables, sigma, unit, out, eo):
     """
     virt, vsize, tets, images = tables
     k = images.shape[0]
-    c = centre(X, e, virt, vsize, CENTER_CENTROID, X[e])  # centers unused
+    c = center(X, e, virt, vsize, CENTER_CENTROID, X[e])  # centers unused
     for j in range(k):
         out[eo, j, 0] = 0.0
         out[eo, j, 1] = 0.0

@@ -20,13 +20,13 @@ from .model import CellBlock, Mesh
 DEFAULT_HEIGHT = 0.913
 
 # Corner k of a pointy-top hexagon sits at angle 30° + 60°k. In units of
-# (√3/2 · edge, edge/2) its offset from the centre is an integer pair, so shared
+# (√3/2 · edge, edge/2) its offset from the center is an integer pair, so shared
 # corners of neighbouring hexagons get identical integer keys: no rounding needed.
 _CORNER_DX = np.array([1, 0, -1, -1, 0, 1])
 _CORNER_DY = np.array([1, 2, 1, -1, -2, -1])
 
 # Local node ids of one prism: 0..5 bottom corners, 6..11 top corners (counter-
-# clockwise seen from above), 12 the centre node its cells share as apex.
+# clockwise seen from above), 12 the center node its cells share as apex.
 _BOTTOM = np.arange(6)
 _TOP = np.arange(6, 12)
 _CENTRE = 12
@@ -35,8 +35,8 @@ _CENTRE = 12
 def _templates(height: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Local heptahedron ``(7,)`` and pyramid ``(6, 5)`` node lists for even and odd layers.
 
-    Even layers: heptahedron base = bottom hexagon, apex = top centre. Odd layers:
-    base = top hexagon, apex = bottom centre (the centre shared with the layer below),
+    Even layers: heptahedron base = bottom hexagon, apex = top center. Odd layers:
+    base = top hexagon, apex = bottom center (the center shared with the layer below),
     so neighbouring layers meet hexagon-to-hexagon or fan-to-fan. Orientation is
     fixed on a reference prism: any cell with negative volume has its base reversed.
     """
@@ -66,21 +66,21 @@ def _templates(height: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
 def _tiling(nx: int, ny: int, edge: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``nx × ny`` pointy-top hexagons, odd rows shifted by half a hexagon.
 
-    Returns ``(corners (V, 2), corner ids (nx*ny, 6), centres (nx*ny, 2))``, corners
+    Returns ``(corners (V, 2), corner ids (nx*ny, 6), centers (nx*ny, 2))``, corners
     merged, coordinates in length units.
     """
     i, j = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
     i, j = i.ravel(), j.ravel()
-    cx = 2 * i + (j % 2)  # centre in units of √3/2 · edge
-    cy = 3 * j  # centre in units of edge / 2
+    cx = 2 * i + (j % 2)  # center in units of √3/2 · edge
+    cy = 3 * j  # center in units of edge / 2
     kx = cx[:, None] + _CORNER_DX
     ky = cy[:, None] + _CORNER_DY
     keys = np.stack([kx.ravel(), ky.ravel()], axis=1)
     unique, inverse = np.unique(keys, axis=0, return_inverse=True)
     unit = np.array([np.sqrt(3.0) / 2.0 * edge, edge / 2.0])
     corners = unique * unit
-    centres = np.column_stack([cx, cy]) * unit
-    return corners, inverse.reshape(-1, 6), centres
+    centers = np.column_stack([cx, cy]) * unit
+    return corners, inverse.reshape(-1, 6), centers
 
 
 def _check_size(name: str, value: int) -> int:
@@ -90,15 +90,15 @@ def _check_size(name: str, value: int) -> int:
 
 
 def _structure(nx: int, ny: int, nz: int, edge: float, height: float) -> Mesh:
-    corners, corner_ids, centres = _tiling(nx, ny, edge)
-    nv, nh = len(corners), len(centres)
+    corners, corner_ids, centers = _tiling(nx, ny, edge)
+    nv, nh = len(corners), len(centers)
     levels = np.arange(nz + 1) * height
-    n_centre_levels = (nz + 1) // 2  # centres sit on odd levels 1, 3, 5, ...
+    n_centre_levels = (nz + 1) // 2  # centers sit on odd levels 1, 3, 5, ...
     ring_pts = np.column_stack(
         [np.tile(corners, (nz + 1, 1)), np.repeat(levels, nv)]
     )  # node id = level * V + corner
     centre_z = levels[2 * np.arange(n_centre_levels) + 1]
-    centre_pts = np.column_stack([np.tile(centres, (n_centre_levels, 1)), np.repeat(centre_z, nh)])
+    centre_pts = np.column_stack([np.tile(centers, (n_centre_levels, 1)), np.repeat(centre_z, nh)])
     points = np.vstack([ring_pts, centre_pts])
 
     layer = np.repeat(np.arange(nz), nh)  # prism p = layer * nh + hexagon
@@ -188,8 +188,8 @@ def honeycomb(
     ``height`` (default ``0.913 × edge``: the heptahedron height / circumradius
     with the best mean ratio). Each prism splits into one heptahedron and six
     square pyramids (base = a side quad) sharing one apex on the prism axis:
-    the top centre in even layers (heptahedron base = bottom hexagon), the bottom
-    centre in odd layers (base = top hexagon), so that layers meet face to face.
+    the top center in even layers (heptahedron base = bottom hexagon), the bottom
+    center in odd layers (base = top hexagon), so that layers meet face to face.
     Shared nodes are merged. All cells are positively oriented.
 
     ``distort > 0`` moves interior nodes randomly by up to ``distort × edge``

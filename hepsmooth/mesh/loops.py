@@ -87,7 +87,8 @@ class MeshState:
         return self._accept(new)
 
     def laplace_step(self) -> int:
-        """One smart-Laplacian pass (docs/spec.md §4) plus the invalid-cell reset; returns #resets."""
+        """One smart-Laplacian pass (docs/spec.md §4) plus the invalid-cell reset; returns
+        #resets."""
         _, _, new = self._buffers()
         candidates = passes.mixed_passes().laplace_candidates
         candidates(self.P, self.A.neighbours, self.A.topo, self.free, self.q, new)

@@ -125,15 +125,16 @@ class MeshInfo:
 
     def table(self) -> str:
         """Before/after table of normalized quality per cell type (plain text)."""
-        head = f"{'cell type':<12} {'count':>7} | {'invalid':>7} {'min':>6} {'mean':>6} {'max':>6}"
-        head += f" | {'invalid':>7} {'min':>6} {'mean':>6} {'max':>6}"
-        top = f"{'':<12} {'':>7} | {'before':^28} | {'after':^28}"
+        w = max(12, *(len(name) for name in self.before))
+        cols = f"{'invalid':>7} {'min':>6} {'mean':>6} {'max':>6}"
+        head = f"{'cell type':<{w}} {'count':>7} | {cols} | {cols}"
+        top = f"{'':<{w}} {'':>7} | {'before':^28} | {'after':^28}"
         lines = [top, head, "-" * len(head)]
         for name, b in self.before.items():
             a = self.after[name]
             if name == "all":
                 lines.append("-" * len(head))
-            lines.append(f"{name:<12} {b.count:>7} | {_cols(b)} | {_cols(a)}")
+            lines.append(f"{name:<{w}} {b.count:>7} | {_cols(b)} | {_cols(a)}")
         steps = f"{self.iterations} iterations"
         if self.sequential_steps:
             steps += f", {self.sequential_steps} sequential steps"

@@ -2,7 +2,7 @@
 
 Written independently of the numba kernels in :mod:`hepsmooth.kernels`, from
 docs/spec.md §1–§3 only, with deliberately different formulations where natural
-(``np.roll`` index shifts, circumcentres via ``np.linalg.solve``, the mean ratio
+(``np.roll`` index shifts, circumcenters via ``np.linalg.solve``, the mean ratio
 via the explicit ``W`` matrix, the best-fit plane via ``np.linalg.svd``).
 Everything is vectorized over elements and computed in float64; speed is not a
 goal, clarity is.
@@ -38,7 +38,8 @@ def _parts(X):
 
 
 def normals(X, orientation: str = "consistent") -> np.ndarray:
-    """Unscaled face normal ``n_k`` assigned to node ``k``, shape ``(N, n+1, 3)`` (docs/spec.md §1.1)."""
+    """Unscaled face normal ``n_k`` assigned to node ``k``, shape ``(N, n+1, 3)`` (docs/spec.md
+    §1.1)."""
     b, b1, b2, a = _parts(X)
     n = b.shape[1]
     lateral = np.cross(a - b1, b2 - b1)  # n_k = (a - b_{k+1}) x (b_{k+2} - b_{k+1})
@@ -56,13 +57,15 @@ def normals(X, orientation: str = "consistent") -> np.ndarray:
 
 
 def face_centroids(X) -> np.ndarray:
-    """Centroid ``c_k`` of face ``k``: lateral ``(b_{k+1}, b_{k+2}, a)``, base last (docs/spec.md §1.3)."""
+    """Centroid ``c_k`` of face ``k``: lateral ``(b_{k+1}, b_{k+2}, a)``, base last (docs/spec.md
+    §1.3)."""
     b, b1, b2, a = _parts(X)
     return np.concatenate([(b1 + b2 + a) / 3.0, b.mean(axis=1, keepdims=True)], axis=1)
 
 
 def scaled(nrm: np.ndarray, scaling: str = "sqrt") -> np.ndarray:
-    """``ν = n/sqrt|n|`` ("sqrt") or ``n/|n|`` ("unit"); ``ν = 0`` where ``n = 0`` (docs/spec.md §1.2)."""
+    """``ν = n/sqrt|n|`` ("sqrt") or ``n/|n|`` ("unit"); ``ν = 0`` where ``n = 0`` (docs/spec.md
+    §1.2)."""
     length = np.linalg.norm(nrm, axis=-1, keepdims=True)
     denom = {"sqrt": np.sqrt(length), "unit": length}[scaling]
     safe = np.where(length > 0.0, denom, 1.0)
@@ -121,7 +124,7 @@ def decompose(X, centers=None) -> np.ndarray:
     """BDAMe tets ``(b_i, b_{i+1}, c, a)``, shape ``(N, n, 4, 3)`` (docs/spec.md §2.1).
 
     ``c`` = base vertex centroid when ``centers`` is None, else ``centers`` ``(N, 3)``.
-    A tetrahedron (n = 3) is its own decomposition: ``(N, 1, 4, 3)``, centres ignored
+    A tetrahedron (n = 3) is its own decomposition: ``(N, 1, 4, 3)``, centers ignored
     (``elements.pyramids.bdame_tets``).
     """
     b, b1, _, a = _parts(X)
@@ -141,7 +144,7 @@ def diagonal_centers(X) -> np.ndarray:
     X = _f64(X)
     n = X.shape[1] - 1
     if n % 2:
-        raise ValueError("diagonal centres need an even n")
+        raise ValueError("diagonal centers need an even n")
     p, q = X[:, : n // 2], X[:, n // 2 : n]
     d = q - p
     d = d / np.linalg.norm(d, axis=-1, keepdims=True)
@@ -158,7 +161,8 @@ def _edge_matrix(T) -> np.ndarray:
 
 
 def tet_mean_ratio(T) -> np.ndarray:
-    """``q = 3 det(S)^(2/3) / ||S||_F²``, ``S = A W⁻¹``; 0 when ``det A <= 0`` (docs/spec.md §2.3)."""
+    """``q = 3 det(S)^(2/3) / ||S||_F²``, ``S = A W⁻¹``; 0 when ``det A <= 0`` (docs/spec.md
+    §2.3)."""
     S = _edge_matrix(T) @ W_INV
     det = np.linalg.det(S)
     frob2 = np.einsum("mij,mij->m", S, S)
@@ -228,7 +232,8 @@ def _cv(lengths: np.ndarray) -> np.ndarray:
 
 
 def regularity(X) -> np.ndarray:
-    """docs/spec.md §2.4 measures, shape ``(N, 6)``: CV of base edges, short diagonals, lateral edges,
+    """docs/spec.md §2.4 measures, shape ``(N, 6)``: CV of base edges, short diagonals, lateral
+    edges,
     diagonal-ratio deviation, base planarity, apex offset (lengths / mean base edge)."""
     b, b1, b2, a = _parts(X)
     n = b.shape[1]
@@ -263,10 +268,11 @@ def tet_getme(T, sigma: float) -> np.ndarray:
 
 
 def decomposition_transform(X, sigma: float) -> np.ndarray:
-    """Decomposition GETMe (docs/spec.md §1.4): tet GETMe on each BDAMe tet, nodes = mean of images.
+    """Decomposition GETMe (docs/spec.md §1.4): tet GETMe on each BDAMe tet, nodes = mean of
+    images.
 
     Base node ``b_i`` is vertex 0 of tet ``i`` and vertex 1 of tet ``i-1``; the apex is
-    vertex 3 of all ``n`` tets; the moved centre (vertex 2) is discarded. For n = 3 this
+    vertex 3 of all ``n`` tets; the moved center (vertex 2) is discarded. For n = 3 this
     is the classic tetrahedral GETMe on the element itself.
     """
     moved = tet_getme(decompose(X), sigma)  # (N, n, 4, 3), (N, 1, 4, 3) for n = 3
@@ -285,7 +291,8 @@ def _centroid_and_size(X):
 
 
 def normalize(X_new, X_old) -> np.ndarray:
-    """docs/spec.md §3: move ``X_new`` to ``X_old``'s vertex centroid and mean edge length (2n edges)."""
+    """docs/spec.md §3: move ``X_new`` to ``X_old``'s vertex centroid and mean edge length (2n
+    edges)."""
     c_new, L_new = _centroid_and_size(X_new)
     c_old, L_old = _centroid_and_size(X_old)
     return c_old + (_f64(X_new) - c_new) * (L_old / L_new)

@@ -31,7 +31,8 @@ def extended(X: np.ndarray, name: str) -> np.ndarray:
 
 
 def quality(X: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
-    """``(normalized quality (M,), valid (M,))`` of cells ``X (M, k, 3)`` (docs/spec.md §2.3, §4)."""
+    """``(normalized quality (M,), valid (M,))`` of cells ``X (M, k, 3)`` (docs/spec.md §2.3,
+    §4)."""
     T = extended(X, name)[:, CELL_TYPES[name].decomposition.tets]  # (M, nt, 4, 3)
     qt = ref.tet_mean_ratio(T.reshape(-1, 4, 3)).reshape(T.shape[:2])
     return qt.mean(axis=1) / CELL_TYPES[name].q_max, (qt > 0.0).all(axis=1)
@@ -97,7 +98,8 @@ def getme_iteration(
     relaxation: float = 1.0,
     eta: float = 0.0,
 ) -> tuple[np.ndarray, int]:
-    """One GETMe simultaneous iteration (docs/spec.md §4 steps 1-3): ``(new points, #nodes reset)``.
+    """One GETMe simultaneous iteration (docs/spec.md §4 steps 1-3): ``(new points, #nodes
+    reset)``.
 
     ``free (P,)`` bool: nodes allowed to move. Weights ``w = (1 - q)^η``, ``q`` the
     normalized quality at ``P`` (``η = 0``: 1).

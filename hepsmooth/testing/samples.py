@@ -81,7 +81,7 @@ def mixed_elements(n: int, N: int, seed: int, dtype=np.float64) -> np.ndarray:
 # layers conform: every split cube face is cut along its diagonal from the corner with
 # the smallest ``x + y + z`` to the largest (the Freudenthal rule), which is how Kuhn
 # tets, the wedges (cut through the xy diagonal) and the transition cubes (a pyramid on
-# the bottom quad + tets to the cube centre) all meet their neighbours.
+# the bottom quad + tets to the cube center) all meet their neighbours.
 
 # Local cube corners in VTK hexahedron order, as (x, y, z) bits.
 CORNERS = np.array(
@@ -104,7 +104,7 @@ def _kuhn_tets() -> list[tuple[int, ...]]:
 
 
 def _transition_cells() -> tuple[tuple[int, ...], list[tuple[int, ...]]]:
-    """A cube (centre = local node 8) as a pyramid on its bottom quad + 10 tets."""
+    """A cube (center = local node 8) as a pyramid on its bottom quad + 10 tets."""
     faces = [f for f in CELL_TYPES["hexahedron"].faces if set(f) != {0, 1, 2, 3}]
     tets = []
     for f in faces:
@@ -136,7 +136,7 @@ def layered_block(n: int = 4, layers: tuple[str, ...] = LAYER_KINDS) -> Mesh:
     """``n × n × len(layers)`` unit cubes; layer ``k`` (from z = 0) cut as ``layers[k]``.
 
     Kinds: ``"hexahedron"``, ``"wedge"`` (two per cube), ``"tetra"`` (six Kuhn tets),
-    ``"transition"`` (a pyramid on the bottom quad and ten tets to a new centre node:
+    ``"transition"`` (a pyramid on the bottom quad and ten tets to a new center node:
     put it between a hexahedron layer below and a tetra layer above).
     """
     nz = len(layers)
@@ -157,9 +157,9 @@ def layered_block(n: int = 4, layers: tuple[str, ...] = LAYER_KINDS) -> Mesh:
             for t in _kuhn_tets():
                 cells.setdefault("tetra", []).append(cube[:, t])
         elif kind == "transition":
-            centre = len(points) + np.arange(len(cube))
+            center = len(points) + np.arange(len(cube))
             points = np.vstack([points, points[cube].mean(axis=1)])
-            ext = np.column_stack([cube, centre])
+            ext = np.column_stack([cube, center])
             cells.setdefault("pyramid", []).append(ext[:, pyramid])
             for t in trans_tets:
                 cells.setdefault("tetra", []).append(ext[:, t])

@@ -1,6 +1,7 @@
-"""VTK as an independent oracle: Verdict's tet ``shape`` quality is the mean ratio (docs/spec.md §2.3).
+"""VTK as an independent oracle: Verdict's tet ``shape`` quality is the mean ratio (docs/spec.md
+§2.3).
 
-Used by the tests (``tests/test_vtk_oracle.py``) and the benchmarks
+Used by the tests (``tests/elements/test_vtk_oracle.py``) and the benchmarks
 (``benchmarks/compare_elements.py``); imports VTK only when called.
 """
 

@@ -62,7 +62,8 @@ def scale_and_relax(ext, out, k, edges, relaxation):
 
 @njit(**JIT)
 def weight(q, eta):
-    """Averaging weight ``(1 - q)^η`` (docs/spec.md §4 step 2): exactly 1 for ``η = 0``, ``1 - q >= 0``."""
+    """Averaging weight ``(1 - q)^η`` (docs/spec.md §4 step 2): exactly 1 for ``η = 0``, ``1 - q >=
+    0``."""
     if eta == 0.0:
         return 1.0
     return max(1.0 - q, 0.0) ** eta
@@ -73,7 +74,7 @@ def weight(q, eta):
 # Tets have no virtual node, so a tet's pass can keep its four nodes in registers
 # instead of the scratch arrays ``ext``/``out`` of the general cell pass: measured
 # 3x faster GETMe and quality passes on a 72 000-tet mesh, bit-identical results
-# (tests/test_meshsmooth.py compares the two paths).
+# (tests/mesh/test_passes.py compares the two paths).
 
 #: Edges of a tet in the order ``tet_mean_edge`` sums them (the sorted pairs).
 TET_EDGES = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))

@@ -21,7 +21,8 @@ from .dispatch import cell_quality, quality_any
 
 @njit(**PJIT)
 def average_nodes(P, Y, w, topo, free, out):
-    """docs/spec.md §4 step 2: ``out[i] = Σ w_E Y_E,i / Σ w_E`` over node ``i``'s cells (free nodes).
+    """docs/spec.md §4 step 2: ``out[i] = Σ w_E Y_E,i / Σ w_E`` over node ``i``'s cells (free
+    nodes).
 
     Fixed nodes, nodes without cells and nodes whose weights sum to 0 keep ``P[i]``.
     """

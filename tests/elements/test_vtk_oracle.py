@@ -1,16 +1,16 @@
-"""Independent oracle: VTK/Verdict's tetrahedron "shape" metric is the mean ratio (docs/spec.md §2.3)."""
+"""Independent oracle: VTK/Verdict's tet "shape" metric is the mean ratio (docs/spec.md §2.3)."""
 
 from __future__ import annotations
 
 import numpy as np
-from conftest import perturbed
 
 import hepsmooth as hs
+from hepsmooth.testing.samples import noisy_pyramids
 from hepsmooth.testing.vtk_oracle import vtk_tet_shape
 
 
 def test_mean_ratio_equals_vtk_shape_on_bdame_tets():
-    H = perturbed(2000, seed=21)
+    H = noisy_pyramids(2000, seed=21)
     T = hs.decompose(H).reshape(-1, 4, 3)
     ours = hs.tet_mean_ratio(T)
     positive = ours > 0  # VTK scores inverted tets differently (we give 0)

@@ -5,15 +5,15 @@ from __future__ import annotations
 import numba
 import numpy as np
 import pytest
-from conftest import perturbed, random_convex
 
 import hepsmooth as hs
 from hepsmooth.elements import regular_pyramid
+from hepsmooth.testing.samples import noisy_pyramids, random_convex
 
 
 @pytest.fixture(scope="module")
 def noisy():
-    H = perturbed(2000, noise=0.2, seed=7)
+    H = noisy_pyramids(2000, noise=0.2, seed=7)
     S, info = hs.smooth(H, return_info=True)
     return H, S, info
 
@@ -43,7 +43,7 @@ def test_limit_shape_of_bdame(noisy):
 
 def test_smooth_keeps_the_input(noisy):
     H, _, _ = noisy
-    np.testing.assert_array_equal(H, perturbed(2000, noise=0.2, seed=7))
+    np.testing.assert_array_equal(H, noisy_pyramids(2000, noise=0.2, seed=7))
 
 
 def test_random_valid_elements_all_converge():
@@ -57,7 +57,7 @@ def test_random_valid_elements_all_converge():
 
 
 def test_smooth_is_scale_invariant():
-    H = perturbed(200, seed=8)
+    H = noisy_pyramids(200, seed=8)
     S1, i1 = hs.smooth(H, return_info=True)
     S2, i2 = hs.smooth(1000.0 * H, return_info=True)
     np.testing.assert_allclose(S2, 1000.0 * S1, rtol=1e-8, atol=1e-8 * 1000)
@@ -66,7 +66,7 @@ def test_smooth_is_scale_invariant():
 
 @pytest.mark.parametrize("n", [3, 4, 5, 7])
 def test_smooth_regularizes_pyramids_up_to_seven_base_nodes(n):
-    H = perturbed(200, n=n, noise=0.1, seed=n)
+    H = noisy_pyramids(200, n=n, noise=0.1, seed=n)
     _, info = hs.smooth(H, return_info=True, max_iter=3000)
     assert info.converged.mean() >= 0.99
 
@@ -75,7 +75,7 @@ def test_smooth_regularizes_pyramids_up_to_seven_base_nodes(n):
 def test_bdame_folds_bases_of_eight_or_more_nodes_into_a_star(n):
     """Measured: for n >= 8 the regular base is not the attractor; the base winds
     twice around a regular star polygon {n/2} (n = 8: a doubly covered square)."""
-    H = perturbed(50, n=n, noise=0.05, seed=n)
+    H = noisy_pyramids(50, n=n, noise=0.05, seed=n)
     S, info = hs.smooth(H, return_info=True, max_iter=3000)
     assert not info.converged.any()
     r = hs.regularity(S)
@@ -85,8 +85,11 @@ def test_bdame_folds_bases_of_eight_or_more_nodes_into_a_star(n):
 
 
 def test_paper_getme_does_not_regularize_paper_orientation():
-    """docs/spec.md §1.4: (1) with paper normals converges to a non-regular limit, base-edge CV ≈ 0.25."""
-    H = perturbed(50, seed=9)
+    """docs/spec.md §1.4: (1) with paper normals converges to a non-regular limit.
+
+    Its base-edge CV is ≈ 0.25.
+    """
+    H = noisy_pyramids(50, seed=9)
     S, info = hs.smooth(
         H, method="face-normal", orientation="paper", max_iter=3000, return_info=True
     )
@@ -98,8 +101,11 @@ def test_paper_getme_does_not_regularize_paper_orientation():
 
 
 def test_paper_getme_consistent_orientation_goes_to_the_star():
-    """docs/spec.md §1.4: consistent normals give the 'star': equal edges, short diagonal = edge."""
-    H = perturbed(50, seed=10)
+    """docs/spec.md §1.4: consistent normals give the 'star'.
+
+    Equal edges, and the short diagonal equals the edge.
+    """
+    H = noisy_pyramids(50, seed=10)
     S, info = hs.smooth(H, method="face-normal", max_iter=3000, return_info=True)
     assert not info.converged.any()
     r = hs.regularity(S)
@@ -111,7 +117,7 @@ def test_paper_getme_consistent_orientation_goes_to_the_star():
 
 
 def test_regular_elements_are_frozen_bit_identical():
-    H = perturbed(100, seed=12)
+    H = noisy_pyramids(100, seed=12)
     reg = np.stack([regular_pyramid(6, 2.0, 1.3)] * 5)
     batch = np.concatenate([reg, H])
     S, info = hs.smooth(batch, return_info=True)
@@ -121,7 +127,7 @@ def test_regular_elements_are_frozen_bit_identical():
 
 
 def test_converged_elements_stop_changing():
-    H = perturbed(100, seed=13)
+    H = noisy_pyramids(100, seed=13)
     S, info = hs.smooth(H, return_info=True)
     S2, info2 = hs.smooth(S, return_info=True)
     np.testing.assert_array_equal(S2, S)
@@ -129,7 +135,7 @@ def test_converged_elements_stop_changing():
 
 
 def test_float32_agrees_with_float64():
-    H = perturbed(300, seed=14)
+    H = noisy_pyramids(300, seed=14)
     S64 = hs.smooth(H)
     S32 = hs.smooth(H.astype(np.float32))
     assert S32.dtype == np.float32
@@ -137,7 +143,7 @@ def test_float32_agrees_with_float64():
 
 
 def test_deterministic_across_thread_counts():
-    H = perturbed(3000, seed=15)
+    H = noisy_pyramids(3000, seed=15)
     saved = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
@@ -162,7 +168,7 @@ def test_inverted_input_is_reported_not_silently_converged():
 
 
 def test_history_and_info():
-    H = perturbed(100, seed=16)
+    H = noisy_pyramids(100, seed=16)
     _, info = hs.smooth(H, return_info=True, max_iter=50)
     h = info.history.as_arrays()
     assert len(h["mean_ratio_mean"]) == info.iterations.max() + 1
@@ -172,7 +178,7 @@ def test_history_and_info():
 
 
 def test_relaxation_and_no_normalization():
-    H = perturbed(50, seed=17)
+    H = noisy_pyramids(50, seed=17)
     S_half = hs.smooth(H, relaxation=0.5, max_iter=2000)
     assert hs.is_regular(S_half).mean() >= 0.98
     raw = hs.smooth(H, method="apex", normalize=False, max_iter=5, tol=0.0)
@@ -193,12 +199,12 @@ def test_relaxation_and_no_normalization():
 )
 def test_bad_smooth_options(kwargs, words):
     with pytest.raises((ValueError, TypeError), match=words):
-        hs.smooth(perturbed(2), **kwargs)
+        hs.smooth(noisy_pyramids(2), **kwargs)
 
 
 def test_overflow_without_normalization_warns():
     """Without normalization bdame grows elements; float32 overflows within a few hundred steps."""
-    H = perturbed(20, seed=18).astype(np.float32)
+    H = noisy_pyramids(20, seed=18).astype(np.float32)
     with pytest.warns(RuntimeWarning, match="overflowed"):
         S, info = hs.smooth(H, normalize=False, max_iter=400, return_info=True)
     assert not info.converged[~np.isfinite(S).all(axis=(1, 2))].any()
@@ -206,7 +212,7 @@ def test_overflow_without_normalization_warns():
 
 def test_result_does_not_depend_on_return_info():
     """Without info the kernel skips plane measures of elements that fail anyway."""
-    H = perturbed(500, seed=19)
+    H = noisy_pyramids(500, seed=19)
     S1 = hs.smooth(H)
     S2, _ = hs.smooth(H, return_info=True)
     np.testing.assert_array_equal(S1, S2)

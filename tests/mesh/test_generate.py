@@ -1,7 +1,5 @@
 """The honeycomb generator: counts, validity, conformity, distortion, shipped samples."""
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -9,7 +7,8 @@ import hepsmooth as hs
 from hepsmooth import io
 from hepsmooth.mesh.generate import DEFAULT_HEIGHT, honeycomb
 
-DATA = Path(__file__).resolve().parent.parent / "data"
+from ..helpers import DATA
+
 HEX_AREA = 3 * np.sqrt(3) / 2  # unit-edge regular hexagon
 
 
@@ -125,20 +124,6 @@ def test_shipped_samples_match_the_generator():
         for t in got.cell_types:
             np.testing.assert_array_equal(got.cells(t), want.cells(t))
             assert hs.valid(got.elements(t)).all()
-
-
-def test_command_line(tmp_path, capsys):
-    from hepsmooth.cli import main
-
-    out = tmp_path / "h.vtu"
-    args = ["generate", "honeycomb", str(out), "--nx", "2", "--ny", "2", "--nz", "1"]
-    assert main([*args, "--distort", "0.2", "--edge", "2", "--height", "1.5"]) == 0
-    got = io.read(out)
-    assert got.num_cells == 28
-    np.testing.assert_array_equal(got.points, honeycomb(2, 2, 1, 0.2, 0, 2.0, 1.5).points)
-    assert main(["generate", "honeycomb", str(tmp_path / "h.msh"), "--nx", "2"]) == 2
-    assert "cannot store heptahedron" in capsys.readouterr().err
-    assert not (tmp_path / "h.msh").exists()
 
 
 def test_large_honeycomb():

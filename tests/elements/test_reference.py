@@ -1,4 +1,4 @@
-"""The numba-backed public API against the plain-NumPy reference (hepsmooth._reference).
+"""The numba-backed public API against the plain-NumPy reference (hepsmooth.testing.reference).
 
 The reference is written from docs/spec.md alone, independently of the kernels; the first
 tests pin the reference itself to the specification's known values, the rest compare the API
@@ -7,12 +7,14 @@ with it on random batches of n-gonal pyramids.
 
 import numpy as np
 import pytest
-from conftest import close, mixed_elements
 
 import hepsmooth as hs
 from hepsmooth.elements import regular_pyramid, regular_tetrahedron
 from hepsmooth.methods import PAPER_METHODS
 from hepsmooth.testing import reference as ref
+from hepsmooth.testing.samples import mixed_elements
+
+from ..helpers import close
 
 NS = (3, 4, 5, 6, 8)
 SIZES = (0, 1, 37)
@@ -24,7 +26,7 @@ def regularity_array(X):
     return np.stack([np.asarray(c, dtype=np.float64) for c in hs.regularity(X)], axis=-1)
 
 
-# --- the reference against the specification's known values ---------------------------------------
+# --- the reference against the specification's known values -------------------------------
 
 
 def test_reference_known_values():
@@ -67,7 +69,10 @@ def test_reference_tet_getme_normals_inward():
 
 
 def test_reference_decomposition_regularizes():
-    """docs/spec.md §1.4: decomposition GETMe, normalized, σ = 0.5, noise 0.2: CV < 1e-4 in 200 steps."""
+    """docs/spec.md §1.4: decomposition GETMe, normalized, σ = 0.5, noise 0.2.
+
+    All CVs are below 1e-4 after 200 steps.
+    """
     rng = np.random.default_rng(7)
     X = regular_pyramid(6) + 0.2 * rng.standard_normal((16, 7, 3))
     for _ in range(200):
@@ -226,7 +231,10 @@ def test_centers(n, N):
 
 
 def test_degenerate_elements():
-    """Flat elements: every tet has det 0 → energy 1, mean ratio 0, invalid (docs/spec.md §2.2/2.3)."""
+    """Flat elements: every tet has det 0 → energy 1, mean ratio 0, invalid.
+
+    docs/spec.md §2.2/2.3.
+    """
     for n in NS:
         X = mixed_elements(n, 4, 5000 + n)
         X[..., 2] = 0.0

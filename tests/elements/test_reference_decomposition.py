@@ -1,15 +1,17 @@
 """The decomposition GETMe ``hepsmooth.transform(H, "decomposition")`` against the NumPy reference.
 
-docs/spec.md §1.4; reference: ``hepsmooth._reference.decomposition_transform``.
+docs/spec.md §1.4; reference: ``hepsmooth.testing.reference.decomposition_transform``.
 """
 
 import numpy as np
 import pytest
-from conftest import close, mixed_elements
 
 import hepsmooth as hs
 from hepsmooth.elements import regular_pyramid
 from hepsmooth.testing import reference as ref
+from hepsmooth.testing.samples import mixed_elements
+
+from ..helpers import close
 
 NS = (3, 4, 5, 6, 8)
 

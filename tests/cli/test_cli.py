@@ -9,8 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-SAMPLE = ROOT / "data" / "honeycomb_distorted.vtu"
+from ..helpers import ROOT, SAMPLE
 
 
 def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:

@@ -2,28 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
+import peers
 import pytest
 
 import hepsmooth as hs
 
-PEERS = Path(__file__).resolve().parents[1] / "benchmarks" / "peers.py"
 H = 0.2  # 734 tets, 235 nodes (35 interior)
 AMOUNT = 0.5
 SEED = 0
-
-
-def _load_peers():
-    spec = importlib.util.spec_from_file_location("peers", PEERS)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-peers = _load_peers()
 
 
 def _random_tets(n_points: int = 10, n_tets: int = 16, seed: int = 3) -> tuple:

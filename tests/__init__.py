@@ -1,0 +1,1 @@
+"""hepsmooth's test suite, by layer: elements/, mesh/, io/, cli/ (shared code in helpers.py)."""

@@ -1,0 +1,146 @@
+"""Every entry of the cell type table, checked the same way (a new type is tested for free).
+
+The facts declared in ``hepsmooth.elements.cells.CELL_TYPES`` (faces, best cell,
+q_max) and everything derived from them (edges, corners, decomposition) are checked
+against independent computations: VTK's own cells, Verdict's corner table, and the
+NumPy reference of the mesh quality.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import hepsmooth as hs
+from hepsmooth.elements.cells import CELL_TYPES
+from hepsmooth.testing import reference_mesh as rm
+
+NAMES = list(CELL_TYPES)
+
+#: Corner tetrahedra (corner, then its three edge neighbours) as VTK/Verdict define them
+#: for the scaled Jacobian; the cyclic order of the neighbours is what matters.
+VERDICT_CORNERS = {
+    "hexahedron": [(0, 1, 3, 4), (1, 2, 0, 5), (2, 3, 1, 6), (3, 0, 2, 7),
+                   (4, 7, 5, 0), (5, 4, 6, 1), (6, 5, 7, 2), (7, 6, 4, 3)],
+    "wedge": [(0, 1, 2, 3), (1, 2, 0, 4), (2, 0, 1, 5), (3, 5, 4, 0), (4, 3, 5, 1), (5, 4, 3, 2)],
+    "pyramid": [(0, 1, 3, 4), (1, 2, 0, 4), (2, 3, 1, 4), (3, 0, 2, 4)],
+}  # fmt: skip
+
+
+def _det(X: np.ndarray, c: int, a: int, b: int, d: int) -> float:
+    return float(np.linalg.det(np.array([X[a] - X[c], X[b] - X[c], X[d] - X[c]])))
+
+
+def _rotations(t: tuple[int, ...]) -> set[tuple[int, ...]]:
+    c, rest = t[0], t[1:]
+    return {(c, *rest[i:], *rest[:i]) for i in range(3)}
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_faces_close_the_cell_and_agree_in_orientation(name):
+    directed = [(f[i], f[(i + 1) % len(f)]) for f in CELL_TYPES[name].faces for i in range(len(f))]
+    assert len(set(directed)) == len(directed)  # no directed edge twice
+    assert {(b, a) for a, b in directed} == set(directed)  # every edge walked both ways
+    assert {tuple(sorted(e)) for e in directed} == {tuple(e) for e in CELL_TYPES[name].edges}
+    used = sorted({i for f in CELL_TYPES[name].faces for i in f})
+    assert used == list(range(CELL_TYPES[name].num_nodes))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_faces_point_out_of_the_best_cell(name):
+    t = CELL_TYPES[name]
+    mesh = hs.Mesh(t.best(1.3), [hs.CellBlock(name, np.arange(t.num_nodes)[None])])
+    assert mesh.cell_volumes()[0] > 0.0
+    centroid = t.best(1.3).mean(axis=0)
+    X = t.best(1.3)
+    for f in t.faces:  # each face's fan normal points away from the cell centroid
+        c = X[list(f)].mean(axis=0)
+        n = sum(np.cross(X[f[i]] - c, X[f[(i + 1) % len(f)]] - c) for i in range(len(f)))
+        assert np.dot(n, c - centroid) > 0.0, f
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_vtk_finds_the_best_cell_positive(name, tmp_path):
+    """VTK's own volume of the best cell in our node order (through our writer for polyhedra)."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkFiltersVerdict import vtkCellSizeFilter
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
+
+    t = CELL_TYPES[name]
+    hs.write(
+        tmp_path / "best.vtu",
+        hs.Mesh(t.best(1.0), [hs.CellBlock(name, [list(range(t.num_nodes))])]),
+    )
+    reader = vtkXMLUnstructuredGridReader()
+    reader.SetFileName(str(tmp_path / "best.vtu"))
+    reader.Update()
+    grid = reader.GetOutput()
+    assert grid.GetCellType(0) == t.vtk_id
+    sizes = vtkCellSizeFilter()
+    sizes.SetInputData(grid)
+    sizes.Update()
+    volume = vtk_to_numpy(sizes.GetOutput().GetCellData().GetArray("Volume"))[0]
+    mesh = hs.Mesh(t.best(1.0), [hs.CellBlock(name, np.arange(t.num_nodes)[None])])
+    assert volume == pytest.approx(mesh.cell_volumes()[0], rel=1e-9)
+    back = hs.read(tmp_path / "best.vtu")  # recognised again on reading, same node order
+    assert back.cell_types == [name]
+    np.testing.assert_array_equal(back.points[back.cells(name)[0]], t.best(1.0))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_corners_are_positive_edge_triples(name):
+    t = CELL_TYPES[name]
+    X = t.best(1.0)
+    edges = {tuple(e) for e in t.edges}
+    assert len(t.corners) > 0
+    for c, a, b, d in t.corners:
+        assert all(tuple(sorted((c, n))) in edges for n in (a, b, d))
+        assert _det(X, c, a, b, d) > 0.0
+    if name in VERDICT_CORNERS:
+        ours = {tuple(int(i) for i in row) for row in t.corners}
+        assert len(ours) == len(VERDICT_CORNERS[name])
+        for corner in VERDICT_CORNERS[name]:
+            assert _rotations(corner) & ours, corner
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_decomposition_covers_the_cell_with_positive_tets(name):
+    t = CELL_TYPES[name]
+    d = t.decomposition
+    assert (d.images > 0).all() and len(d.images) == t.num_nodes
+    T = rm.extended(t.best(1.0)[None], name)[0][d.tets]
+    assert all(_det(tet, 0, 1, 2, 3) > 0.0 for tet in T)
+    mesh = hs.Mesh(t.best(1.0), [hs.CellBlock(name, np.arange(t.num_nodes)[None])])
+    tet_volumes = [_det(tet, 0, 1, 2, 3) / 6.0 for tet in T]
+    assert sum(tet_volumes) == pytest.approx(mesh.cell_volumes()[0], rel=1e-12)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_q_max_is_the_quality_of_the_best_cell(name):
+    q, valid = rm.quality(CELL_TYPES[name].best(0.7)[None], name)
+    assert valid[0] and q[0] == pytest.approx(1.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_kernels_agree_with_the_reference(name):
+    t = CELL_TYPES[name]
+    rng = np.random.default_rng(4)
+    X = t.best(1.0) + 0.12 * rng.standard_normal((40, t.num_nodes, 3))
+    cells = np.arange(40 * t.num_nodes).reshape(40, t.num_nodes)
+    got = hs.cell_quality(hs.Mesh(X.reshape(-1, 3), [hs.CellBlock(name, cells)]))[name]
+    q, valid = rm.quality(X, name)
+    np.testing.assert_allclose(got.quality, q, rtol=1e-12, atol=1e-13)
+    np.testing.assert_array_equal(got.valid, valid)
+    np.testing.assert_allclose(got.energy, rm.energy(X, name), rtol=1e-12, atol=1e-13)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_decomposition_getme_regularizes_the_type(name):
+    """300 reference GETMe steps lift a perturbed best cell to >= 0.97 of the best quality."""
+    t = CELL_TYPES[name]
+    X = t.best(1.0) + 0.1 * np.random.default_rng(0).standard_normal((8, t.num_nodes, 3))
+    q0 = rm.quality(X, name)[0]
+    for _ in range(300):
+        X = rm.getme_transform(X, name, 0.5, 1.0)
+    q = rm.quality(X, name)[0]
+    assert (q > q0).all() and q.min() > 0.97

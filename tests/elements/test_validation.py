@@ -1,0 +1,81 @@
+"""Input handling of the element API: dtypes, shapes, aliasing, clear errors for bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import hepsmooth as hs
+from hepsmooth.elements import regular_pyramid
+from hepsmooth.methods import PAPER_METHODS as PAPER
+from hepsmooth.testing.samples import noisy_pyramids
+
+
+def test_input_never_modified_and_out_may_alias():
+    H = noisy_pyramids(50)
+    before = H.copy()
+    T = hs.transform(H, "decomposition", sigma=0.5)
+    np.testing.assert_array_equal(H, before)
+    res = hs.transform(H, "decomposition", sigma=0.5, out=H)
+    assert res is H
+    np.testing.assert_array_equal(H, T)
+
+
+@pytest.mark.parametrize("method", [*PAPER, "decomposition"])
+def test_float32_in_float32_out(method):
+    H = noisy_pyramids(100)
+    T32 = hs.transform(H.astype(np.float32), method)
+    assert T32.dtype == np.float32
+    np.testing.assert_allclose(T32, hs.transform(H, method), rtol=1e-4, atol=1e-5)
+    assert hs.energy(H.astype(np.float32)).dtype == np.float32
+
+
+def test_empty_and_single_batches(hexpyr):
+    empty = np.zeros((0, 7, 3))
+    assert hs.transform(empty).shape == (0, 7, 3)
+    assert hs.energy(empty).shape == (0,)
+    assert isinstance(hs.energy(hexpyr), float)
+    assert hs.transform(hexpyr).shape == (7, 3)
+    assert hs.decompose(hexpyr).shape == (6, 4, 3)
+
+
+@pytest.mark.parametrize(
+    ("bad", "exc", "words"),
+    [
+        (np.zeros((5, 7)), ValueError, "shape"),
+        (np.zeros((5, 7, 2)), ValueError, "shape"),
+        (np.zeros((5, 3, 3)), ValueError, "nodes"),
+        (np.zeros((2, 7, 3), dtype=np.int64), TypeError, "int64"),
+        (np.zeros((2, 7, 3), dtype=object), TypeError, "object"),
+        (np.full((2, 7, 3), np.nan), ValueError, "finite"),
+        ("abc", TypeError, "H must be"),
+    ],
+)
+def test_bad_arrays_give_clear_errors(bad, exc, words):
+    for f in (hs.transform, hs.energy, hs.mean_ratio, hs.regularity, hs.smooth):
+        with pytest.raises(exc, match=words):
+            f(bad)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "words"),
+    [
+        ({"method": "nope"}, "method must be one of"),
+        ({"orientation": "up"}, "orientation must be one of"),
+        ({"scaling": "log"}, "scaling must be one of"),
+        ({"sigma": -1.0}, "sigma must be"),
+        ({"sigma": float("nan")}, "sigma must be"),
+        ({"out": np.zeros((7, 3), dtype=np.float32)}, "out must have"),
+    ],
+)
+def test_bad_options_give_clear_errors(hexpyr, kwargs, words):
+    with pytest.raises((ValueError, TypeError), match=words):
+        hs.transform(hexpyr, **kwargs)
+
+
+def test_bad_center():
+    H = noisy_pyramids(3)
+    with pytest.raises(ValueError, match="center must be"):
+        hs.energy(H, center=np.zeros((2, 3)))
+    with pytest.raises(ValueError, match="even number"):
+        hs.energy(regular_pyramid(5), center="diagonals")

@@ -1,0 +1,1 @@
+"""Tests of hepsmooth.mesh: model, heptahedron recognition, quality, smoothing, generators."""

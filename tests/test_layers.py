@@ -1,0 +1,84 @@
+"""The package's layering, checked on the source: imports point one way, privacy is kept.
+
+Layers, lowest first: ``kernels`` and ``methods`` (import nothing of hepsmooth's
+above them), ``elements``, ``mesh``, ``io``, then ``cli`` and ``testing`` on top.
+A module may import its own layer and the layers below; a leading underscore is
+private to its subpackage.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "hepsmooth"
+RANK = {"kernels": 0, "methods": 0, "elements": 1, "mesh": 2, "io": 3, "cli": 4, "testing": 4}
+
+
+def _modules() -> list[Path]:
+    return sorted(p for p in PACKAGE.rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def _layer(dotted: str) -> str | None:
+    """``hepsmooth.mesh.model`` -> ``mesh``; ``hepsmooth`` itself -> None."""
+    parts = dotted.split(".")
+    if len(parts) < 2 or parts[0] != "hepsmooth" or parts[1] in ("__init__", "__main__"):
+        return None
+    return parts[1]
+
+
+def _imports(path: Path) -> list[tuple[str, list[str], int]]:
+    """``(absolute module, imported names, line)`` of every hepsmooth import in ``path``."""
+    rel = path.relative_to(PACKAGE.parent).with_suffix("")
+    package = list(rel.parts[:-1])
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            module = ".".join([*base, *(node.module.split(".") if node.module else [])])
+            out.append((module, [a.name for a in node.names], node.lineno))
+        elif isinstance(node, ast.Import):
+            out += [(a.name, [], node.lineno) for a in node.names]
+    return [(m, names, line) for m, names, line in out if m.split(".")[0] == "hepsmooth"]
+
+
+def _own(path: Path) -> str:
+    return ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_imports_point_down(path):
+    own = _layer(_own(path))
+    if own is None:  # hepsmooth/__init__.py and __main__.py re-export from every layer
+        return
+    for module, _, line in _imports(path):
+        target = _layer(module)
+        if target is None:  # "import hepsmooth": the public API, for the layers on top
+            assert RANK[own] == 4, f"{path.name}:{line} imports the hepsmooth root"
+            continue
+        if target == "data":
+            continue
+        assert RANK[target] <= RANK[own], f"{own} imports {module} ({path.name}:{line})"
+        if own == "kernels":
+            assert target == "kernels", f"kernels import {module} ({path.name}:{line})"
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_no_private_name_crosses_a_subpackage(path):
+    own = _layer(_own(path))
+    for module, names, line in _imports(path):
+        if _layer(module) == own:
+            continue
+        private_module = [p for p in module.split(".") if p.startswith("_") and p != "__init__"]
+        private_names = [n for n in names if n.startswith("_") and n != "__version__"]
+        assert not private_module and not private_names, f"{path.name}:{line}: {module} {names}"
+
+
+def test_the_checker_sees_relative_imports():
+    """A guard for the two tests above: they must resolve ``from ..x import y``."""
+    found = {m for m, _, _ in _imports(PACKAGE / "mesh" / "smooth.py")}
+    assert "hepsmooth.elements.cells" in found and "hepsmooth.mesh.loops" in found
+    kernels = {m for p in (PACKAGE / "kernels").rglob("*.py") for m, _, _ in _imports(p)}
+    assert kernels and all(m.startswith("hepsmooth.kernels") for m in kernels)
