@@ -1,0 +1,1 @@
+"""Tests of the repository tools (``python -m pytest tools``)."""
