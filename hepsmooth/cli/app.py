@@ -1,4 +1,4 @@
-"""The ``hepsmooth`` command line: a thin shell over the public API.
+"""Argument parsing and the sub-commands of ``hepsmooth``: a thin shell over the public API.
 
 Argument parsing only imports the standard library; numpy/numba (and VTK) are
 imported inside the sub-command that needs them, so ``hepsmooth --help`` is

@@ -256,10 +256,10 @@ def grid_to_mesh(grid: Any) -> Mesh:
     for start, stop in runs(keys):
         if types[start] == VTK_POLYHEDRON:
             a, b = np.searchsorted(poly, [start, stop])
-            node_off, node_ids = ragged_take(offsets, conn, np.arange(start, stop))
-            for _, sub_stop, block in polyhedron_blocks(
-                points, faces.slice(a, b), node_off, node_ids
-            ):
+            run_faces = faces if (a, b) == (0, len(poly)) else faces.slice(a, b)
+            node_ids = conn[offsets[start] : offsets[stop]]  # a run is contiguous: slice it
+            node_off = offsets[start : stop + 1] - offsets[start]
+            for _, sub_stop, block in polyhedron_blocks(points, run_faces, node_off, node_ids):
                 blocks.append(block)
                 bounds.append(start + sub_stop)
             continue

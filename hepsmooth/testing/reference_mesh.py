@@ -1,4 +1,4 @@
-"""Plain-NumPy reference of one mesh-smoothing pass (test oracle, not public API).
+"""Plain-NumPy reference of one mesh-smoothing pass (the tests' oracle for ``hepsmooth.mesh``).
 
 docs/spec.md §4, written from the spec and the cell tables (``hepsmooth.elements.cells``) only,
 vectorized per cell type with ``np.add.at`` scatters and a full re-evaluation in

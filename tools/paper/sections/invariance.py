@@ -15,6 +15,17 @@ from ..rows import (
 )
 
 
+def _invariance_section(example: int, eq: int, E: dict, rows: list, tolerance: str) -> dict:
+    """Ex. 1-3: the node rows of (eq) on 0.5·E1, then the scale-invariance row."""
+    return section(
+        f"Ex{example}",
+        "§4.1",
+        f"Scale invariance of ({eq}): table of (sH)'",
+        options("0.5·E1", eq, extra=tolerance),
+        [*rows, scale_row(E["E1"], eq)],
+    )
+
+
 def ex1(ex: dict, E: dict) -> dict:
     """Ex. 1: (1) on 0.5·E1, node table and scale invariance."""
     H = 0.5 * E["E1"]
@@ -30,14 +41,7 @@ def ex1(ex: dict, E: dict) -> dict:
         )
     }
     rows = node_rows(p, T, tol, errata, scan=lambda o, s: transform(H, 1, o, s))
-    rows.append(scale_row(E["E1"], 1))
-    return section(
-        "Ex1",
-        "§4.1",
-        "Scale invariance of (1): table of (sH)'",
-        options("0.5·E1", 1, extra="tolerance ±0.02 (docs/spec.md §5)"),
-        rows,
-    )
+    return _invariance_section(1, 1, E, rows, "tolerance ±0.02 (docs/spec.md §5)")
 
 
 def ex2(ex: dict, E: dict) -> dict:
@@ -66,14 +70,7 @@ def ex2(ex: dict, E: dict) -> dict:
         ),
     }
     rows = node_rows(p, T, tol, errata, scan=lambda o, s: transform(H, 3, o, s))
-    rows.append(scale_row(E["E1"], 3))
-    return section(
-        "Ex2",
-        "§4.1",
-        "Scale invariance of (3): table of (sH)'",
-        options("0.5·E1", 3, extra="tolerance ±0.01"),
-        rows,
-    )
+    return _invariance_section(2, 3, E, rows, "tolerance ±0.01")
 
 
 def ex3(ex: dict, E: dict) -> dict:
@@ -84,14 +81,7 @@ def ex3(ex: dict, E: dict) -> dict:
     tol = 0.01
     rows = node_rows(p[:6], T[:6], tol)
     rows.append(apex_erratum_row("h7'", H, p[6], tol))
-    rows.append(scale_row(E["E1"], 5))
-    return section(
-        "Ex3",
-        "§4.1",
-        "Scale invariance of (5): table of (sH)'",
-        options("0.5·E1", 5, extra="tolerance ±0.01"),
-        rows,
-    )
+    return _invariance_section(3, 5, E, rows, "tolerance ±0.01")
 
 
 def scale_invariance(E: dict) -> dict:

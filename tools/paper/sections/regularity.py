@@ -111,24 +111,26 @@ def _apex(H: np.ndarray, *steps: int) -> Callable[[str, str], np.ndarray]:
 _P = "paper", "unit"  # Ex. 11's option set
 
 
+def _scanned(label: str, printed, H: np.ndarray, what: str, steps: tuple[int, ...], tol: float):
+    """A row comparing ``printed`` with the apex (``what="apex"``) or the lateral edges
+    (``"edges"``) after ``steps``, computed with Ex. 11's options and scanned over all."""
+    if what == "apex":
+        fn = _apex(H, *steps)
+        return point_row(label, printed, fn(*_P), tol, scan=fn)
+    fn = _edges(H, *steps)
+    return row(label, printed, fn(*_P), tol, scan=fn)
+
+
 def _ex11_rows_2_3(ex: dict, H: np.ndarray) -> list[dict]:
     """Ex. 11: E11 before, two steps of (2), one of (3) (lateral and base edges)."""
     rows = [
         row("lateral edges before", ex["printed_lateral_edges_before"], lateral_edges(H), 0.01),
         row("base edges before", [4] * 6, base_edges(H), 0.01),
-        row(
-            "(2) step 1: lateral edges",
-            ex["transformation_2_step1"],
-            _edges(H, 2)(*_P),
-            0.01,
-            scan=_edges(H, 2),
+        _scanned(
+            "(2) step 1: lateral edges", ex["transformation_2_step1"], H, "edges", (2,), 0.01
         ),
-        row(
-            "(2) step 2: lateral edges",
-            ex["transformation_2_step2"],
-            _edges(H, 2, 2)(*_P),
-            0.01,
-            scan=_edges(H, 2, 2),
+        _scanned(
+            "(2) step 2: lateral edges", ex["transformation_2_step2"], H, "edges", (2, 2), 0.01
         ),
     ]
     p3 = ex["transformation_3_step1"]
@@ -162,51 +164,31 @@ def _ex11_rows_2_3(ex: dict, H: np.ndarray) -> list[dict]:
 def _ex11_rows_4_5(ex: dict, H: np.ndarray) -> list[dict]:
     """Ex. 11: (5) after (3), three steps of (4), (5) after (4) (apex and lateral edges)."""
     rows = [
-        point_row(
-            "(5) after (3): h7''",
-            ex["transformation_5_after_3_apex"],
-            _apex(H, 3, 5)(*_P),
-            0.1,
-            scan=_apex(H, 3, 5),
+        _scanned(
+            "(5) after (3): h7''", ex["transformation_5_after_3_apex"], H, "apex", (3, 5), 0.1
         ),
-        row(
+        _scanned(
             "(5) after (3): lateral edges",
             ex["transformation_5_after_3_lateral_edges"],
-            _edges(H, 3, 5)(*_P),
+            H,
+            "edges",
+            (3, 5),
             0.1,
-            scan=_edges(H, 3, 5),
         ),
     ]
     for k, a in enumerate(ex["transformation_4_apex_steps"]):
-        steps = (4,) * (k + 1)
-        rows.append(
-            point_row(
-                f"(4) step {k + 1}: h7'", a, _apex(H, *steps)(*_P), 0.1, scan=_apex(H, *steps)
-            )
-        )
-    rows += [
-        row(
-            "(4) step 3: lateral edges",
-            ex["transformation_4_step3_lateral_edges"],
-            _edges(H, 4, 4, 4)(*_P),
-            0.1,
-            scan=_edges(H, 4, 4, 4),
-        ),
-        point_row(
-            "(5) after (4): h7''",
-            ex["transformation_5_after_4_apex"],
-            _apex(H, 4, 5)(*_P),
-            0.1,
-            scan=_apex(H, 4, 5),
-        ),
-        row(
+        rows.append(_scanned(f"(4) step {k + 1}: h7'", a, H, "apex", (4,) * (k + 1), 0.1))
+    later = (
+        ("(4) step 3: lateral edges", "transformation_4_step3_lateral_edges", "edges", (4, 4, 4)),
+        ("(5) after (4): h7''", "transformation_5_after_4_apex", "apex", (4, 5)),
+        (
             "(5) after (4): lateral edges",
-            ex["transformation_5_after_4_lateral_edges"],
-            _edges(H, 4, 5)(*_P),
-            0.1,
-            scan=_edges(H, 4, 5),
+            "transformation_5_after_4_lateral_edges",
+            "edges",
+            (4, 5),
         ),
-    ]
+    )
+    rows += [_scanned(label, ex[key], H, what, steps, 0.1) for label, key, what, steps in later]
     return rows
 
 
