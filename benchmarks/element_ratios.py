@@ -33,7 +33,7 @@ from workloads import METHODS, REFERENCE_QUALITY, cpu_model, numba_threads, powe
 
 import hepsmooth as hs
 from hepsmooth.elements import quality as _quality
-from hepsmooth.elements import transform as _transforms
+from hepsmooth.elements import transforms as _transforms
 from hepsmooth.elements import validation as _validate
 
 #: Issue targets on 10^6 float64 heptahedra with 2 threads: (row, ratio column, bound).

@@ -23,3 +23,14 @@ def test_compare_quick_writes_the_whole_report(tmp_path, monkeypatch):
     assert "not measured" not in text  # every peer is installed by the test extra
     figures = sorted(p.name for p in tmp_path.glob("bench_*.png"))
     assert figures == ["bench_box_smoothers.png", "bench_kernels.png", "bench_scaling.png"]
+
+
+def test_element_ratios_profile_runs_on_tiny_inputs(tmp_path, monkeypatch):
+    """``element_ratios.py --profile`` (the kernel profile report) end to end on tiny inputs."""
+    monkeypatch.setattr(element_ratios, "MIN_TIME", 0.0)
+    output = tmp_path / "element_benchmarks.md"
+    tiny = ["--n", "2000", "--k", "1", "--k-ref", "1", "--ref-n", "200", "--smooth-n", "50"]
+    tiny += ["--smooth-numpy-n", "20", "--k-smooth", "1", "--k-smooth-numpy", "1"]
+    element_ratios.main([*tiny, "--profile", "--output", str(output)])
+    text = output.read_text(encoding="utf-8")
+    assert "kernel call only" in text and "transform decomposition" in text

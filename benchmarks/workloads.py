@@ -18,7 +18,7 @@ import numba
 import numpy as np
 
 import hepsmooth as hs
-from hepsmooth.elements.smooth import DEFAULT_MAX_ITER, DEFAULT_TOL
+from hepsmooth.elements.smoothing import DEFAULT_MAX_ITER, DEFAULT_TOL
 from hepsmooth.methods import DECOMPOSITION_SIGMA, TRANSFORMATIONS
 from hepsmooth.testing import reference as ref
 from hepsmooth.testing.samples import noisy_pyramids

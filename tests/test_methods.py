@@ -12,7 +12,7 @@ import pytest
 import hepsmooth as hs
 from hepsmooth import methods
 from hepsmooth.cli import build_parser
-from hepsmooth.mesh.smooth import PHASE_PARAMETERS
+from hepsmooth.mesh.smoothing import PHASE_PARAMETERS
 from hepsmooth.testing import reference as ref
 from hepsmooth.testing.samples import noisy_pyramids
 

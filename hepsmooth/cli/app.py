@@ -68,7 +68,7 @@ def _cmd_examples(args: argparse.Namespace) -> int:
 def _cmd_smooth(args: argparse.Namespace) -> int:
     """Smooth a volume mesh with GETMe (or the smart Laplacian) and print a quality table."""
     from ..io import write
-    from ..mesh.smooth import smooth_mesh
+    from ..mesh.smoothing import smooth_mesh
     from . import text as report
 
     _check_output(args.input, args.output)

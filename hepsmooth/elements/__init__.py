@@ -3,8 +3,8 @@
 * :mod:`~hepsmooth.elements.pyramids`: tables of the n-gonal pyramid family (node
   order, faces, normal assignment, BDAMe decomposition) and the regular shapes.
 * :mod:`~hepsmooth.elements.cells`: the table of mesh cell types, one entry per type.
-* :mod:`~hepsmooth.elements.transform`, :mod:`~hepsmooth.elements.quality`,
-  :mod:`~hepsmooth.elements.smooth`: the validated API on ``(N, n+1, 3)`` batches.
+* :mod:`~hepsmooth.elements.transforms`, :mod:`~hepsmooth.elements.quality`,
+  :mod:`~hepsmooth.elements.smoothing`: the validated API on ``(N, n+1, 3)`` batches.
 * :mod:`~hepsmooth.elements.validation`: argument checks shared by every API layer.
 """
 
@@ -20,8 +20,8 @@ from .quality import (
     volume,
 )
 from .results import History, Regularity, SmoothInfo
-from .smooth import smooth
-from .transform import face_centroids, normals, transform
+from .smoothing import smooth
+from .transforms import face_centroids, normals, transform
 
 __all__ = [
     "History",

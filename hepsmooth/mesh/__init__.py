@@ -3,7 +3,7 @@
 * :mod:`~hepsmooth.mesh.model`: :class:`Mesh` and :class:`CellBlock`;
   :mod:`~hepsmooth.mesh.polyfaces` (polyhedron face lists, heptahedron recognition),
   :mod:`~hepsmooth.mesh.topology` (faces, runs, volumes).
-* :mod:`~hepsmooth.mesh.quality` (``cell_quality``), :mod:`~hepsmooth.mesh.smooth`
+* :mod:`~hepsmooth.mesh.quality` (``cell_quality``), :mod:`~hepsmooth.mesh.smoothing`
   (``smooth_mesh``, the one driver over the mesh methods), with
   :mod:`~hepsmooth.mesh.arrays` (flat arrays for the kernels),
   :mod:`~hepsmooth.mesh.passes` (the compiled passes, built from the cell table),
@@ -17,7 +17,7 @@ from .generate import honeycomb
 from .model import CellBlock, Mesh
 from .quality import cell_quality
 from .results import CellQuality, MeshHistory, MeshInfo, TypeStats
-from .smooth import smooth_mesh
+from .smoothing import smooth_mesh
 
 __all__ = [
     "CellBlock",

@@ -23,7 +23,7 @@ from .pyramids import (
 )
 from .quality import reduce_measure, regularity_array
 from .results import History, SmoothInfo
-from .transform import METHODS, SCALINGS, kernel_tables
+from .transforms import METHODS, SCALINGS, kernel_tables
 
 #: Termination defaults (docs/decisions.md): with σ = 2 the noisy sets of the
 #: regularization study converge in at most ~80 iterations. σ: the method table's.
