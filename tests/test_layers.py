@@ -78,7 +78,7 @@ def test_no_private_name_crosses_a_subpackage(path):
 
 def test_the_checker_sees_relative_imports():
     """A guard for the two tests above: they must resolve ``from ..x import y``."""
-    found = {m for m, _, _ in _imports(PACKAGE / "mesh" / "smooth.py")}
+    found = {m for m, _, _ in _imports(PACKAGE / "mesh" / "smoothing.py")}
     assert "hepsmooth.elements.cells" in found and "hepsmooth.mesh.loops" in found
     kernels = {m for p in (PACKAGE / "kernels").rglob("*.py") for m, _, _ in _imports(p)}
     assert kernels and all(m.startswith("hepsmooth.kernels") for m in kernels)
