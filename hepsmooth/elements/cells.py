@@ -32,6 +32,7 @@ from .pyramids import (
     face_table,
     lateral_faces,
     make_decomposition,
+    pyramid_corners,
     pyramid_decomposition,
     regular_pyramid,
     regular_tetrahedron,
@@ -117,6 +118,21 @@ class CellType:
                 a, b = b, a
             rows.append((c, a, b, d))
         return _readonly(np.array(rows, dtype=np.int64).reshape(-1, 4))
+
+    @cached_property
+    def jacobian_corners(self) -> np.ndarray:
+        """The corners a valid cell must have positive, beyond its decomposition tets.
+
+        ``(C, 4)`` int64 rows ``(c, a, b, d)``: all :attr:`corners` of a hexahedron or
+        wedge (VTK/Verdict's scaled-Jacobian corners), the square pyramid's 4 base
+        corners, none for the tetra (its own tet) and the n-gonal pyramids with n >= 5
+        (:func:`~hepsmooth.elements.pyramids.pyramid_corners`). A cell is valid when
+        every decomposition tet and every one of these corners has positive volume
+        (docs/spec.md §4).
+        """
+        if self.pyramid_base is not None:
+            return pyramid_corners(self.pyramid_base)
+        return self.corners
 
     @cached_property
     def decomposition(self) -> Decomposition:

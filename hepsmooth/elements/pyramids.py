@@ -114,6 +114,25 @@ def bdame_tets(n: int) -> np.ndarray:
     return tets
 
 
+@cache
+def pyramid_corners(n: int) -> np.ndarray:
+    """Corner tetrahedra ``(c, a, b, d)`` whose Jacobian validity checks, ``(C, 4)`` int64.
+
+    A square pyramid (n = 4) has VTK/Verdict's four base corners ``(b_i, b_{i+1},
+    b_{i-1}, a)``. Other members have none beyond their BDAMe tets: the tetrahedron
+    is its own tet, and for n >= 5 a concave base is a legal polyhedron whose BDAMe
+    tets are still positive (docs/spec.md §4).
+    """
+    if n == 4:
+        i = np.arange(4)
+        corners = np.stack([i, (i + 1) % 4, (i - 1) % 4, np.full(4, 4)], axis=1)
+    else:
+        corners = np.zeros((0, 4), dtype=np.int64)
+    corners = corners.astype(np.int64)
+    corners.setflags(write=False)
+    return corners
+
+
 class Decomposition(NamedTuple):
     """A cell split into tetrahedra over its real and virtual nodes.
 

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from . import validation as v
-from .pyramids import diagonal_ratio, pyramid_decomposition
+from .pyramids import diagonal_ratio, pyramid_corners, pyramid_decomposition
 from .results import Regularity
 
 CENTERS = ("centroid", "diagonals")
@@ -97,10 +97,30 @@ def mean_ratio(H: Any, center: Any = "centroid"):
 
 
 def valid(H: Any, center: Any = "centroid"):
-    """True where every BDAMe tet of the element has positive volume (bool per element)."""
-    _, single, out = _per_element("MIN_VOLUME6", H, center)
-    ok = out > 0.0
+    """True where the element is valid (bool per element; docs/spec.md §4).
+
+    Valid: every BDAMe tet has positive volume and, for square pyramids (n = 4), so do
+    the four base corners ``(b_i, b_{i+1}, b_{i-1}, a)`` (VTK/Verdict's corners; the
+    same definition as the mesh's cells of type ``pyramid``).
+    """
+    X, single = v.as_elements(H)
+    mode, centers = _centers(X, center, single)
+    ok = valid_array(X, mode, centers)
     return bool(ok[0]) if single else ok
+
+
+def valid_array(X: np.ndarray, mode: int = 0, centers: np.ndarray | None = None) -> np.ndarray:
+    """:func:`valid` of a validated ``(N, n+1, 3)`` batch, ``(N,)`` bool."""
+    from ..kernels import quality as kq
+
+    centers = np.zeros((0, 3), X.dtype) if centers is None else centers
+    ok = reduce_measure(X, mode, centers, "MIN_VOLUME6") > 0.0
+    corners = pyramid_corners(X.shape[1] - 1)
+    if len(corners):
+        out = np.empty(X.shape[0], dtype=X.dtype)
+        kq.min_corner_volume6(X, corners, out)
+        ok &= out > 0.0
+    return ok
 
 
 def volume(H: Any):

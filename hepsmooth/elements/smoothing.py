@@ -21,7 +21,7 @@ from .pyramids import (
     diagonal_ratio,
     pyramid_edges,
 )
-from .quality import reduce_measure, regularity_array
+from .quality import reduce_measure, regularity_array, valid_array
 from .results import History, SmoothInfo
 from .transforms import METHODS, SCALINGS, kernel_tables
 
@@ -137,7 +137,7 @@ def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation
     tables = kernel_tables(method, n, orientation)
     no_centers = np.zeros((0, 3), dtype=X.dtype)
     regmax = regularity_array(X).max(axis=1)
-    valid_input = reduce_measure(X, 0, no_centers, "MIN_VOLUME6") > 0.0
+    valid_input = valid_array(X)
     positive = reduce_measure(X, 0, no_centers, "VOLUME") > 0.0
     active = np.flatnonzero(~((regmax < tol) & positive))
     iterations = np.zeros(n_el, dtype=np.int64)
@@ -175,7 +175,7 @@ def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation
         converged=(regmax < tol) & positive,
         regularity_max=regmax,
         valid_input=valid_input,
-        valid=reduce_measure(X, 0, no_centers, "MIN_VOLUME6") > 0.0,
+        valid=valid_array(X),
         history=history,
         method=method,
         sigma=sigma,

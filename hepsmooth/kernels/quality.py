@@ -95,6 +95,18 @@ def decompose(X, virt, vsize, tets, mode, centers, out):
 
 
 @njit(**PJIT)
+def min_corner_volume6(X, corners, out):
+    """``out[e]``: the smallest 6 × volume of the corner tets ``corners (C, 4)`` (inf if C = 0)."""
+    for e in prange(X.shape[0]):
+        acc = math.inf
+        for i in range(corners.shape[0]):
+            c, a = point(X, e, corners[i, 0]), point(X, e, corners[i, 1])
+            b, d = point(X, e, corners[i, 2]), point(X, e, corners[i, 3])
+            acc = min(acc, tet_volume6(c, a, b, d))
+        out[e] = acc
+
+
+@njit(**PJIT)
 def tet_mean_ratios(T, out):
     """Mean ratio of each tet of a ``(M, 4, 3)`` array, into ``out (M,)``."""
     for t in prange(T.shape[0]):

@@ -19,6 +19,8 @@ def cell_tables(cell: CellType) -> tuple:
     """The kernel tables ``TAB`` of a cell type (layout: ``kernels.mesh.cell``)."""
     d = cell.decomposition
     nv = cell.num_virtual
+    nc = len(cell.jacobian_corners)
+    corners = cell.jacobian_corners if nc else np.zeros((1, 4), dtype=np.int64)
     virt = np.ascontiguousarray(d.virtual[:nv]) if nv else np.zeros((1, 1), dtype=np.int64)
     vsize = np.ascontiguousarray(d.virtual_sizes[:nv]) if nv else np.ones(1, dtype=np.int64)
     return (
@@ -32,6 +34,8 @@ def cell_tables(cell: CellType) -> tuple:
         np.ascontiguousarray(cell.edges),
         np.full((1, 1), -1, dtype=np.int64),
         np.zeros(1, dtype=np.int64),
+        nc,
+        np.ascontiguousarray(corners),
     )
 
 

@@ -223,8 +223,15 @@ def volume(X) -> np.ndarray:
 
 
 def valid(X, centers=None) -> np.ndarray:
-    """True where every BDAMe tet has ``det > 0`` (docs/spec.md §2.3)."""
-    return (_per_tet(_tet_dets, X, centers) > 0.0).all(axis=1)
+    """True where every BDAMe tet has ``det > 0`` and, for square pyramids, the four base
+    corners ``det[b_{i+1} - b_i, b_{i-1} - b_i, a - b_i] > 0`` too (docs/spec.md §4)."""
+    ok = (_per_tet(_tet_dets, X, centers) > 0.0).all(axis=1)
+    X = _f64(X)
+    if X.shape[1] == 5:
+        b, a = X[:, :4], X[:, 4:]
+        edges = np.stack([np.roll(b, -1, axis=1) - b, np.roll(b, 1, axis=1) - b, a - b], axis=-1)
+        ok &= (np.linalg.det(edges) > 0.0).all(axis=1)
+    return ok
 
 
 def _cv(lengths: np.ndarray) -> np.ndarray:

@@ -35,7 +35,18 @@ def quality(X: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
     §4)."""
     T = extended(X, name)[:, CELL_TYPES[name].decomposition.tets]  # (M, nt, 4, 3)
     qt = ref.tet_mean_ratio(T.reshape(-1, 4, 3)).reshape(T.shape[:2])
-    return qt.mean(axis=1) / CELL_TYPES[name].q_max, (qt > 0.0).all(axis=1)
+    valid = (qt > 0.0).all(axis=1) & (corner_determinants(X, name) > 0.0).all(axis=1)
+    return qt.mean(axis=1) / CELL_TYPES[name].q_max, valid
+
+
+def corner_determinants(X: np.ndarray, name: str) -> np.ndarray:
+    """``det[x_a - x_c, x_b - x_c, x_d - x_c]`` of the type's ``jacobian_corners``, ``(M, C)``."""
+    X = np.asarray(X, dtype=np.float64)
+    C = CELL_TYPES[name].jacobian_corners
+    if len(C) == 0:
+        return np.ones((len(X), 0))
+    edges = X[:, C[:, 1:]] - X[:, C[:, :1]]  # (M, C, 3 edges, 3)
+    return np.linalg.det(np.swapaxes(edges, -1, -2))
 
 
 def energy(X: np.ndarray, name: str) -> np.ndarray:

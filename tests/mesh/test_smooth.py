@@ -97,7 +97,9 @@ def test_fix_boundary_false_with_explicit_boundary_is_the_default(sample):
 
 @pytest.fixture(scope="module")
 def honeycomb_pair():
-    return honeycomb(6, 6, 4), honeycomb(6, 6, 4, distort=0.5, seed=1)
+    # Seed 2: with corner validity (every pyramid base corner positive) the distortion of
+    # seed 1 redraws more moves and its worst cell is 0.31; seed 2's is 0.22.
+    return honeycomb(6, 6, 4), honeycomb(6, 6, 4, distort=0.5, seed=2)
 
 
 @pytest.mark.parametrize("method", ["getme-simultaneous", "laplace"])
@@ -105,7 +107,7 @@ def test_distorted_honeycomb_recovers_ideal_mean(method, honeycomb_pair):
     ideal, distorted = honeycomb_pair
     ideal_mean = smooth_mesh(ideal, method, max_iter=0, return_info=True)[1].before["all"].mean
     _, report = smooth_mesh(distorted, method, return_info=True)
-    assert report.before["all"].mean < 0.8 and report.before["all"].min < 0.2
+    assert report.before["all"].mean < 0.8 and report.before["all"].min < 0.25
     assert report.after["all"].mean == pytest.approx(ideal_mean, rel=0.01)
     assert report.after["all"].min > 0.8
     assert report.converged

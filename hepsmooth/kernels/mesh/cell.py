@@ -23,7 +23,17 @@ import numpy as np
 from numba import njit, prange
 
 from ..decomposition import chunk_range, mean_edge, n_chunks, node_centroid
-from ..geometry import JIT, PJIT, named, norm, point, sub, tet_energy, tet_mean_ratio
+from ..geometry import (
+    JIT,
+    PJIT,
+    named,
+    norm,
+    point,
+    sub,
+    tet_energy,
+    tet_mean_ratio,
+    tet_volume6,
+)
 from ..transforms import getme_rule, tet_step
 
 # --- shared per-cell helpers -------------------------------------------------------------
@@ -156,12 +166,14 @@ def store(Y, s, p):
 # only integers, floats and arrays (the cell tables, as one tuple ``TAB``), call
 # module-level helpers by global name, and get a unique ``__qualname__`` per type.
 #
-# ``TAB = (K, NV, VIRT, VSIZE, TETS, QMAX, IMAGES, EDGES, NO_VIRT, NO_VSIZE)``, built by
+# ``TAB = (K, NV, VIRT, VSIZE, TETS, QMAX, IMAGES, EDGES, NO_VIRT, NO_VSIZE, NC, CORNERS)``,
+# built by
 # ``hepsmooth.mesh.passes.cell_tables`` from the cell type table: ``K`` real nodes,
 # ``NV`` virtual nodes (node ``K + v`` is the centroid of the real nodes
 # ``VIRT[v, :VSIZE[v]]``), ``TETS (T, 4)`` over real and virtual nodes, ``QMAX``,
 # ``IMAGES (K,)`` tets per real node, ``EDGES (E, 2)``; ``NO_VIRT``/``NO_VSIZE`` are
-# ``getme_rule``'s "no virtual node" tables.
+# ``getme_rule``'s "no virtual node" tables; ``CORNERS[:NC]`` the corner tets ``(c, a, b, d)``
+# that must be positive too (the cell type's ``jacobian_corners``).
 
 
 @njit(**JIT)
@@ -195,8 +207,23 @@ def _tet(ext, TETS, i):
 
 
 @njit(**JIT)
+def corners_positive(ext, TAB):
+    """Every corner tet ``det[x_a - x_c, x_b - x_c, x_d - x_c]`` of the table is ``> 0``."""
+    NC, CORNERS = TAB[10], TAB[11]
+    for i in range(NC):
+        c, a, b, d = CORNERS[i, 0], CORNERS[i, 1], CORNERS[i, 2], CORNERS[i, 3]
+        det = tet_volume6(point(ext, 0, c), point(ext, 0, a), point(ext, 0, b), point(ext, 0, d))
+        if not det > 0.0:
+            return False
+    return True
+
+
+@njit(**JIT)
 def quality(ext, TAB):
-    """``(normalized quality, valid)`` of the extended element (real nodes loaded)."""
+    """``(normalized quality, valid)`` of the extended element (real nodes loaded).
+
+    Valid: every decomposition tet and every corner of ``TAB`` positive (docs/spec.md §4).
+    """
     add_virtual(ext, TAB)
     TETS = TAB[4]
     acc = 0.0
@@ -206,7 +233,7 @@ def quality(ext, TAB):
         m = tet_mean_ratio(p0, p1, p2, p3)
         acc += m
         worst = min(worst, m)
-    return acc / TETS.shape[0] / TAB[5], worst > 0.0
+    return acc / TETS.shape[0] / TAB[5], worst > 0.0 and corners_positive(ext, TAB)
 
 
 @njit(**JIT)
@@ -251,7 +278,8 @@ def ext_size(TABS) -> int:
 def is_plain_tet(TAB) -> bool:
     """A type that is one tet with no virtual node (the register passes apply)."""
     edges = tuple(tuple(int(i) for i in e) for e in TAB[7])
-    return TAB[0] == 4 and TAB[1] == 0 and TAB[4].shape[0] == 1 and edges == TET_EDGES
+    one_tet = TAB[0] == 4 and TAB[1] == 0 and TAB[4].shape[0] == 1 and TAB[10] == 0
+    return one_tet and edges == TET_EDGES
 
 
 def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
