@@ -81,6 +81,8 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
         relaxation=args.relaxation,
         max_iter=args.max_iter,
         tol=args.tol,
+        max_steps=args.max_steps,
+        sequential_tol=args.sequential_tol,
         fix_boundary=args.fix_boundary,
         progress=progress,
         return_info=True,
@@ -201,6 +203,15 @@ def _add_smooth(sub) -> None:
     p.add_argument("--relaxation", type=float, default=None, help="relaxation ρ in (0, 1]")
     p.add_argument("--max-iter", type=int, default=None, help="iteration limit")
     p.add_argument("--tol", type=float, default=1e-4, help="stop when mean quality improves less")
+    p.add_argument(
+        "--max-steps", type=int, default=None, help="step limit of GETMe sequential (10⁶)"
+    )
+    p.add_argument(
+        "--sequential-tol",
+        type=float,
+        default=None,
+        help="GETMe sequential stops when its minimum rises less in 2000 steps (1e-3)",
+    )
     g = p.add_mutually_exclusive_group()
     g.add_argument(
         "--fix-boundary",

@@ -159,12 +159,15 @@ def run_sequential(
     sigma: float,
     relaxation: float,
     max_steps: int,
+    tol: float,
     history: MeshHistory,
     progress: Progress | None,
 ) -> tuple[int, bool]:
     """GETMe sequential (docs/spec.md §4) on ``state``; leaves the best-minimum mesh there.
 
-    Returns ``(steps done, stopped because the minimum stalled or no cell can move)``.
+    Stops after ``max_steps`` steps, or when the minimum quality over cells with a free
+    node has not risen by more than ``tol`` in ``SEQ_PATIENCE`` cycles of ``SEQ_CYCLE``
+    steps. Returns ``(steps done, stopped by that rule or because no cell can move)``.
     """
     from ..kernels.mesh import sequential as ks
 
@@ -177,9 +180,10 @@ def run_sequential(
     undo = (np.empty(cap, np.int64), np.empty((cap, 3)))
     istate = np.array([-1, 0, 0, 0, 0], dtype=np.int64)
     key2, heap2 = heaps[4], heaps[5]
-    fstate = np.array([float(key2[heap2[0]]) if C else np.inf, float(state.q.sum())])
+    start_min = float(key2[heap2[0]]) if C else np.inf
+    fstate = np.array([start_min, float(state.q.sum()), start_min])
     hist = (np.empty(SEQ_CYCLES_PER_CALL, np.int64), *np.empty((2, SEQ_CYCLES_PER_CALL)))
-    limits = (SEQ_CYCLE, SEQ_PATIENCE, max_steps, SEQ_CYCLES_PER_CALL)
+    limits = (SEQ_CYCLE, SEQ_PATIENCE, max_steps, SEQ_CYCLES_PER_CALL, float(tol))
     run = passes.sequential_run()
     status = ks.RUNNING
     while status == ks.RUNNING:

@@ -36,11 +36,15 @@ DEFAULT_SEQUENTIAL_RELAXATION = 0.01
 DEFAULT_MAX_ITER = 10_000
 DEFAULT_MAX_STEPS = 1_000_000
 DEFAULT_TOL = 1e-4
+#: The sequential phase stops when its minimum quality has not risen by more than this in
+#: 20 cycles of 100 steps (measured: a distorted 12³ hexahedron block then stops after
+#: ~2 000 steps instead of running 10⁶; the shipped sample keeps its minimum).
+DEFAULT_SEQUENTIAL_TOL = 1e-3
 
 #: The parameters each phase uses; passing one that no phase of the method uses is an error.
 PHASE_PARAMETERS = {
     "simultaneous": ("sigma", "relaxation", "max_iter", "tol", "eta"),
-    "sequential": ("sigma", "sequential_relaxation", "max_steps"),
+    "sequential": ("sigma", "sequential_relaxation", "max_steps", "sequential_tol"),
     "laplace": ("max_iter", "tol"),
 }
 
@@ -60,6 +64,7 @@ class _Settings:
     max_steps: int
     tol: float
     eta: float
+    sequential_tol: float
 
     def used(self) -> dict[str, Any]:
         """The parameters the method's phases use (for the report), in phase order."""
@@ -93,6 +98,7 @@ def _settings(method: Any, given: dict[str, Any]) -> _Settings:
         max_steps=opt("max_steps", DEFAULT_MAX_STEPS, v.as_count),
         tol=v.as_nonnegative(given["tol"], "tol"),
         eta=v.as_nonnegative(given["eta"], "eta"),
+        sequential_tol=opt("sequential_tol", DEFAULT_SEQUENTIAL_TOL, v.as_nonnegative),
     )
 
 
@@ -153,6 +159,7 @@ def smooth_mesh(
     progress: Progress | None = None,
     sequential_relaxation: float | None = None,
     max_steps: int | None = None,
+    sequential_tol: float | None = None,
     return_info: bool = False,
 ) -> Mesh | tuple[Mesh, MeshInfo]:
     """Smooth the node positions of a valid mixed volume mesh (docs/spec.md §4).
@@ -199,8 +206,11 @@ def smooth_mesh(
     sequential_relaxation : float in (0, 1], default 0.01
         ``ρ`` of the sequential phase.
     max_steps : int, default 1 000 000
-        Step limit of the sequential phase (it otherwise stops after 20 cycles of 100
-        steps without a better minimum).
+        Step limit of the sequential phase.
+    sequential_tol : float >= 0, default 1e-3
+        The sequential phase stops when the minimum normalized quality (over cells with
+        a free node) has not risen by more than ``sequential_tol`` in 20 cycles of 100
+        steps; the best mesh seen is returned. 0: stop only when it stops rising at all.
     return_info : bool, default False
         Also return a :class:`~hepsmooth.mesh.results.MeshInfo` (before/after
         statistics per cell type, history, timing), as ``smooth`` returns its
@@ -222,7 +232,8 @@ def smooth_mesh(
     t0 = time.perf_counter()
     mesh = check_mesh(mesh)
     given = dict(sigma=sigma, relaxation=relaxation, max_iter=max_iter, tol=tol, eta=eta,
-                 sequential_relaxation=sequential_relaxation, max_steps=max_steps)  # fmt: skip
+                 sequential_relaxation=sequential_relaxation, max_steps=max_steps,
+                 sequential_tol=sequential_tol)  # fmt: skip
     settings = _settings(method, given)
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be callable or None, got {type(progress).__name__}")
@@ -279,8 +290,9 @@ def _run_phases(
     for phase in METHODS[s.method].phases:
         if phase == "sequential":
             steps, converged = run_sequential(
-                state, s.sigma, s.sequential_relaxation, s.max_steps, history, progress
-            )
+                state, s.sigma, s.sequential_relaxation, s.max_steps, s.sequential_tol,
+                history, progress,
+            )  # fmt: skip
             continue
         if phase == "simultaneous":
             step = counted(lambda: state.getme_step(s.sigma, s.relaxation, s.eta))

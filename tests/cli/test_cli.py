@@ -188,3 +188,14 @@ def test_tangled_mesh_is_rejected(tmp_path):
     proc = run("smooth", str(bad), str(tmp_path / "out.vtu"))
     assert_user_error(proc, "invalid")
     assert not (tmp_path / "out.vtu").exists()
+
+
+def test_smooth_sequential_limits(tmp_path):
+    out = tmp_path / "s.vtu"
+    proc = run("smooth", str(SAMPLE), str(out), "--method", "getme-sequential", "--max-steps",
+               "300", "--sequential-tol", "0.5", "--quiet")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "300 sequential steps" in proc.stdout and out.exists()
+    proc = run("smooth", str(SAMPLE), str(tmp_path / "t.vtu"), "--method", "laplace",
+               "--sequential-tol", "0.5")  # fmt: skip
+    assert_user_error(proc, "does not use sequential_tol")

@@ -230,3 +230,37 @@ def test_progress_and_iteration_limit(sample):
     assert [c[0] for c in calls[2:]] == [1000, 2000, 2500]  # sequential steps
     for _, mean, minimum in calls:
         assert 0 < minimum <= mean <= 1
+
+
+# --- the stop rule of GETMe sequential -------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def hex_block():
+    """A distorted structured 12³ hexahedron block (1 728 cells)."""
+    from hepsmooth.mesh.generate import distort_interior
+    from hepsmooth.testing.samples import layered_block
+
+    return distort_interior(layered_block(12, ("hexahedron",) * 12), 0.35, seed=1)
+
+
+def test_sequential_stops_when_the_minimum_stops_rising(hex_block):
+    """Combined GETMe on a hex block: the sequential phase stops after a few windows of
+    2 000 steps (it ran all 10⁶ steps before the stop rule) and keeps the best minimum."""
+    _, simultaneous = smooth_mesh(hex_block, "getme-simultaneous", return_info=True)
+    _, combined = smooth_mesh(hex_block, "getme", return_info=True)
+    assert combined.converged and combined.sequential_steps <= 10_000
+    assert combined.after["all"].min >= simultaneous.after["all"].min
+    assert combined.after["all"].invalid == 0
+
+
+def test_sequential_tol_sets_the_window_rise(hex_block):
+    loose = smooth_mesh(hex_block, "getme-sequential", sequential_tol=0.1, return_info=True)[1]
+    tight = smooth_mesh(
+        hex_block, "getme-sequential", sequential_tol=1e-3, max_steps=100_000, return_info=True
+    )[1]
+    assert loose.sequential_steps == 2000  # 20 cycles without a rise of 0.1
+    assert tight.sequential_steps > loose.sequential_steps
+    assert tight.after["all"].min >= loose.after["all"].min
+    with pytest.raises(ValueError, match="does not use sequential_tol"):
+        smooth_mesh(hex_block, "getme-simultaneous", sequential_tol=1e-3)

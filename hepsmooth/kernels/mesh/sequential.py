@@ -5,12 +5,12 @@ type's tables frozen in. Its state lives in small arrays so that the caller
 (``hepsmooth.mesh.loops.run_sequential``) can report progress between calls:
 
 * ``istate``: ``[LAST_CELL, STEPS, STALLED_CYCLES, UNDO_LENGTH, STAMP]``
-* ``fstate``: ``[BEST_MIN, Q_SUM]``
+* ``fstate``: ``[BEST_MIN, Q_SUM, REFERENCE_MIN]``
 
 The arrays travel as tuples: ``topo`` (the mesh arrays, see the package docstring),
 ``heaps = (penalty, key1, heap1, where1, key2, heap2, where2)``, ``scratch = (stamp,
 touched, tq)``, ``undo = (undo_node, undo_pos)``, ``history = (hist_step, hist_min,
-hist_mean)`` and ``limits = (cycle, patience, max_steps, max_cycles)``.
+hist_mean)`` and ``limits = (cycle, patience, max_steps, max_cycles, tol)``.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ NO_FREE_CELL = 3
 
 #: Slots of ``istate`` and ``fstate``.
 LAST_CELL, STEPS, STALLED_CYCLES, UNDO_LENGTH, STAMP = 0, 1, 2, 3, 4
-BEST_MIN, Q_SUM = 0, 1
+BEST_MIN, Q_SUM, REFERENCE_MIN = 0, 1, 2
 
 INLINE = dict(JIT, inline="always")
 
@@ -186,10 +186,12 @@ def _revert(P, free, cnodes, start, k, old):
 
 
 @njit(**JIT)
-def _end_of_cycle(heaps, history, recorded, istate, fstate, num_cells, patience):
-    """Record the cycle; ``True`` when the minimum has not improved for ``patience`` cycles.
+def _end_of_cycle(heaps, history, recorded, istate, fstate, num_cells, patience, tol):
+    """Record the cycle; ``True`` when the minimum has not risen by more than ``tol`` above
+    its reference for ``patience`` cycles (the stop rule, docs/spec.md §4).
 
-    An improvement clears the undo log, so a rewind returns to the best mesh.
+    Every new best minimum clears the undo log, so a rewind returns to the best mesh; only
+    a rise of more than ``tol`` moves the reference and restarts the window.
     """
     key2, heap2 = heaps[4], heaps[5]
     hist_step, hist_min, hist_mean = history
@@ -200,8 +202,12 @@ def _end_of_cycle(heaps, history, recorded, istate, fstate, num_cells, patience)
     if current > fstate[BEST_MIN]:
         fstate[BEST_MIN] = current
         istate[UNDO_LENGTH] = 0
-        istate[STALLED_CYCLES] = 0
-        return False
+        if current > fstate[REFERENCE_MIN] + tol:
+            fstate[REFERENCE_MIN] = current
+            istate[STALLED_CYCLES] = 0
+            return False
+    # Cycles since the last new best all count here, so the undo log (cleared at every
+    # new best) never holds more than ``patience`` cycles of moves.
     istate[STALLED_CYCLES] += 1
     return istate[STALLED_CYCLES] >= patience
 
@@ -227,7 +233,7 @@ def make_sequential(TABS, name: str):
         """
         cptr, cnodes, ctype = topo[0], topo[1], topo[2]
         penalty, key1, heap1, where1 = heaps[0], heaps[1], heaps[2], heaps[3]
-        cycle, patience, max_steps, max_cycles = limits
+        cycle, patience, max_steps, max_cycles, tol = limits
         ext = np.empty((1, EXT, 3), dtype=P.dtype)
         new = np.empty((1, KMAX, 3), dtype=P.dtype)
         old = np.empty((KMAX, 3), dtype=P.dtype)
@@ -260,7 +266,7 @@ def make_sequential(TABS, name: str):
             istate[STEPS] += 1
             if istate[STEPS] % cycle == 0 or istate[STEPS] >= max_steps:
                 stalled = _end_of_cycle(heaps, history, recorded, istate, fstate,
-                                        ctype.shape[0], patience)  # fmt: skip
+                                        ctype.shape[0], patience, tol)  # fmt: skip
                 recorded += 1
                 if stalled:
                     return STALLED, recorded
