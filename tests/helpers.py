@@ -6,6 +6,8 @@ and :func:`hepsmooth.mesh.generate.distort_interior`; fixtures are in ``tests/co
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -220,3 +222,53 @@ def vtk_volumes(grid):
     f.SetInputData(grid)
     f.Update()
     return vtk_to_numpy(f.GetOutput().GetCellData().GetArray("Volume"))
+
+
+SCALED_JACOBIAN = {
+    "tetra": "SetTetQualityMeasureToScaledJacobian",
+    "pyramid": "SetPyramidQualityMeasureToScaledJacobian",
+    "wedge": "SetWedgeQualityMeasureToScaledJacobian",
+    "hexahedron": "SetHexQualityMeasureToScaledJacobian",
+}
+
+
+def vtk_scaled_jacobian(mesh: Mesh) -> dict[str, np.ndarray]:
+    """VTK's scaled Jacobian of every cell of the fixed-node types, by type (VTK's own grid)."""
+    import pyvista as pv
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkFiltersVerdict import vtkMeshQuality
+
+    out = {}
+    for name, setter in SCALED_JACOBIAN.items():
+        if name not in mesh.cell_types:
+            continue
+        cells = mesh.cells(name)
+        k = cells.shape[1]
+        conn = np.hstack([np.full((len(cells), 1), k), cells]).ravel()
+        types = np.full(len(cells), CELL_TYPES[name].vtk_id, dtype=np.uint8)
+        grid = pv.UnstructuredGrid(conn, types, mesh.points)
+        quality = vtkMeshQuality()
+        quality.SetInputData(grid)
+        getattr(quality, setter)()
+        quality.Update()
+        out[name] = vtk_to_numpy(quality.GetOutput().GetCellData().GetArray("Quality"))
+    return out
+
+
+def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "hepsmooth", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def assert_user_error(proc: subprocess.CompletedProcess, *words: str) -> None:
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr  # one line, no traceback
+    assert "Traceback" not in proc.stderr
+    for w in words:
+        assert w in lines[0]

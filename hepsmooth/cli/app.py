@@ -83,6 +83,7 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
         tol=args.tol,
         max_steps=args.max_steps,
         sequential_tol=args.sequential_tol,
+        reorient=args.reorient,
         fix_boundary=args.fix_boundary,
         progress=progress,
         return_info=True,
@@ -225,6 +226,11 @@ def _add_smooth(sub) -> None:
         dest="fix_boundary",
         action="store_false",
         help="let boundary nodes move too",
+    )
+    p.add_argument(
+        "--reorient",
+        action="store_true",
+        help="flip the node order of blocks whose every cell is inverted (left-handed)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
     p.set_defaults(func=_cmd_smooth)

@@ -55,6 +55,8 @@ class CellType:
     """One volume cell type: the declared facts; the rest is derived from them.
 
     ``faces``: local node tuples, outward for a positively oriented cell.
+    ``mirror_order``: for types outside the pyramid family, the node permutation that
+    reverses a cell's orientation (see :attr:`mirror`).
     ``q_max``: the mean ratio of the best-shaped cell under :attr:`decomposition`
     (normalized quality is ``q / q_max``). ``best(edge)``: that cell, ``(k, 3)``,
     positively oriented. ``pyramid_base``: ``n`` for members of the n-gonal pyramid
@@ -69,6 +71,22 @@ class CellType:
     q_max: float
     best: Callable[[float], np.ndarray]
     pyramid_base: int | None = None
+    mirror_order: tuple[int, ...] | None = None
+
+    @cached_property
+    def mirror(self) -> np.ndarray:
+        """The node permutation that turns a left-handed cell into a right-handed one.
+
+        ``cells[:, mirror]`` reverses the orientation and keeps the shape. Pyramid family:
+        the base walked the other way from ``b_0``; others: ``mirror_order`` of the entry.
+        """
+        if self.pyramid_base is not None:
+            n = self.pyramid_base
+            order = [0, *range(n - 1, 0, -1), n]
+        else:
+            assert self.mirror_order is not None, f"{self.name}: no mirror_order"
+            order = list(self.mirror_order)
+        return _readonly(np.array(order, dtype=np.int64))
 
     @cached_property
     def face_groups(self) -> dict[int, np.ndarray]:
@@ -245,6 +263,7 @@ CELL_TYPES: dict[str, CellType] = {
             ((0, 2, 1), (3, 4, 5), (0, 1, 4, 3), (1, 2, 5, 4), (2, 0, 3, 5)),
             0.6884567008362525,
             _best_wedge,
+            mirror_order=(0, 2, 1, 3, 5, 4),
         ),
         CellType(
             "hexahedron",
@@ -253,6 +272,7 @@ CELL_TYPES: dict[str, CellType] = {
             ((0, 4, 7, 3), (1, 2, 6, 5), (0, 1, 5, 4), (3, 7, 6, 2), (0, 3, 2, 1), (4, 5, 6, 7)),
             0.8,
             _best_hexahedron,
+            mirror_order=(0, 3, 2, 1, 4, 7, 6, 5),
         ),
         _pyramid("heptahedron", 6, VTK_POLYHEDRON, 0.8617738760127535, _best_heptahedron),
     )

@@ -171,9 +171,18 @@ class Mesh:
         pts = np.asarray(points, dtype=np.float64)
         if pts.shape != self.points.shape:
             raise ValueError(f"points must have shape {self.points.shape}, got {pts.shape}")
+        return self._with(pts.copy(), self.blocks)
+
+    def with_blocks(self, blocks: list[CellBlock]) -> Mesh:
+        """The same mesh with other cell blocks of the same sizes (points and data shared)."""
+        if [len(b) for b in blocks] != [len(b) for b in self.blocks]:
+            raise ValueError("with_blocks needs as many blocks of as many cells as the mesh has")
+        return self._with(self.points, blocks)
+
+    def _with(self, points: np.ndarray, blocks: list[CellBlock]) -> Mesh:
         return Mesh(
-            pts.copy(),
-            self.blocks,
+            points,
+            blocks,
             dict(self.point_data),
             dict(self.cell_data),
             dict(self.field_data),

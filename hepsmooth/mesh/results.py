@@ -109,6 +109,7 @@ class MeshInfo:
     iteration or sequential cycle (its ``min`` for sequential cycles is over cells
     with a free node, the quantity that phase maximizes). ``seconds``: wall time.
     ``reset_nodes``: node resets of the invalid-cell reset (docs/spec.md §4 step 3), summed.
+    ``reoriented_cells``: cells of left-handed blocks flipped by ``reorient=True``.
     """
 
     method: str
@@ -121,6 +122,7 @@ class MeshInfo:
     seconds: float
     fixed_nodes: int
     reset_nodes: int
+    reoriented_cells: int = 0
     parameters: dict[str, Any] = field(default_factory=dict)
 
     def table(self) -> str:
@@ -142,6 +144,8 @@ class MeshInfo:
             f"{self.method}: {steps}, {self.seconds:.2f} s, {self.fixed_nodes} fixed nodes"
             + ("" if self.converged else " (stopped at the iteration limit)")
         )
+        if self.reoriented_cells:
+            lines.append(f"reoriented {self.reoriented_cells} cells of left-handed blocks")
         return "\n".join(lines)
 
 

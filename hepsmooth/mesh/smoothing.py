@@ -25,7 +25,7 @@ from ..elements.cells import CELL_TYPES, TYPE_NAMES
 from ..methods import DEFAULT_MESH_METHOD, MESH_METHODS, METHODS
 from .arrays import mesh_arrays
 from .loops import MeshState, run_iterations, run_sequential
-from .model import Mesh
+from .model import CellBlock, Mesh
 from .quality import check_mesh
 from .results import MeshHistory, MeshInfo, Progress, stats_by_type
 
@@ -140,9 +140,41 @@ def _require_valid(state: MeshState) -> None:
     more = ", ..." if len(bad) > 5 else ""
     raise ValueError(
         f"the start mesh has {len(bad)} invalid cell{'s' if len(bad) > 1 else ''} (a "
-        f"decomposition tet with volume <= 0): cells {first}{more}; mesh smoothing needs "
-        "a valid start mesh (untangle or fix those cells first)"
+        f"decomposition tet or a corner with volume <= 0): cells {first}{more}; mesh "
+        "smoothing needs a valid start mesh (untangle or fix those cells first)"
     )
+
+
+def _left_handed_blocks(mesh: Mesh) -> list[int]:
+    """Indices of the blocks of table types in which every cell has negative volume."""
+    volumes, offsets = mesh.cell_volumes(), mesh.block_offsets()
+    return [
+        i
+        for i, b in enumerate(mesh.blocks)
+        if b.type in CELL_TYPES and len(b) and (volumes[offsets[i] : offsets[i + 1]] < 0).all()
+    ]
+
+
+def _reoriented(mesh: Mesh, reorient: Any) -> tuple[Mesh, int]:
+    """``mesh`` with its left-handed blocks flipped (``CellType.mirror``) if ``reorient``,
+    and the number of cells flipped; without ``reorient`` such blocks are an error."""
+    if not isinstance(reorient, (bool, np.bool_)):
+        raise TypeError(f"reorient must be True or False, got {reorient!r}")
+    left = _left_handed_blocks(mesh)
+    if not left:
+        return mesh, 0
+    if not reorient:
+        b = mesh.blocks[left[0]]
+        raise ValueError(
+            f"{len(left)} cell block{'s are' if len(left) > 1 else ' is'} left-handed (every "
+            f"cell inverted; the first: block {left[0]}, {len(b)} {b.type} cells): pass "
+            "reorient=True (hepsmooth smooth --reorient) to flip their node order"
+        )
+    blocks = list(mesh.blocks)
+    for i in left:
+        b = blocks[i]
+        blocks[i] = CellBlock(b.type, b.cells[:, CELL_TYPES[b.type].mirror])
+    return mesh.with_blocks(blocks), sum(len(mesh.blocks[i]) for i in left)
 
 
 def smooth_mesh(
@@ -160,6 +192,7 @@ def smooth_mesh(
     sequential_relaxation: float | None = None,
     max_steps: int | None = None,
     sequential_tol: float | None = None,
+    reorient: bool = False,
     return_info: bool = False,
 ) -> Mesh | tuple[Mesh, MeshInfo]:
     """Smooth the node positions of a valid mixed volume mesh (docs/spec.md §4).
@@ -211,6 +244,11 @@ def smooth_mesh(
         The sequential phase stops when the minimum normalized quality (over cells with
         a free node) has not risen by more than ``sequential_tol`` in 20 cycles of 100
         steps; the best mesh seen is returned. 0: stop only when it stops rising at all.
+    reorient : bool, default False
+        Flip the node order of left-handed blocks (every cell of the block inverted, as
+        some writers produce) before smoothing; the result keeps the corrected order.
+        Without it such a block is a ``ValueError`` naming this option. Cells inverted
+        among right-handed ones stay an error naming the cells.
     return_info : bool, default False
         Also return a :class:`~hepsmooth.mesh.results.MeshInfo` (before/after
         statistics per cell type, history, timing), as ``smooth`` returns its
@@ -237,6 +275,7 @@ def smooth_mesh(
     settings = _settings(method, given)
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be callable or None, got {type(progress).__name__}")
+    mesh, reoriented = _reoriented(mesh, reorient)
     fixed_mask = _fixed_mask(mesh, fixed, fix_boundary)
 
     A = mesh_arrays(mesh)
@@ -265,6 +304,7 @@ def smooth_mesh(
         seconds=time.perf_counter() - t0,
         fixed_nodes=int(fixed_mask.sum()),
         reset_nodes=resets,
+        reoriented_cells=reoriented,
         parameters=settings.used(),
     )
     return smoothed, info

@@ -144,3 +144,18 @@ def test_decomposition_getme_regularizes_the_type(name):
         X = rm.getme_transform(X, name, 0.5, 1.0)
     q = rm.quality(X, name)[0]
     assert (q > q0).all() and q.min() > 0.97
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_mirror_reverses_the_orientation_and_keeps_the_cell(name):
+    t = CELL_TYPES[name]
+    order = t.mirror
+    assert sorted(order) == list(range(t.num_nodes))
+    np.testing.assert_array_equal(order[order], np.arange(t.num_nodes))  # an involution
+    X = t.best(1.0)
+    flipped = X[order]  # the same shape, nodes listed left-handed
+    cells = np.arange(t.num_nodes)[None]
+    assert hs.Mesh(flipped, [hs.CellBlock(name, cells)]).cell_volumes()[0] < 0.0
+    # as a node relabelling it maps edges to edges: the same cell, walked the other way
+    edges = {tuple(e) for e in t.edges}
+    assert {tuple(sorted((int(order[a]), int(order[b])))) for a, b in edges} == edges

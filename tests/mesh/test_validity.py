@@ -17,36 +17,7 @@ from hepsmooth.mesh.generate import distort_interior
 from hepsmooth.methods import MESH_METHODS
 from hepsmooth.testing import reference_mesh as rm
 from hepsmooth.testing.samples import layered_block
-
-SCALED_JACOBIAN = {
-    "tetra": "SetTetQualityMeasureToScaledJacobian",
-    "pyramid": "SetPyramidQualityMeasureToScaledJacobian",
-    "wedge": "SetWedgeQualityMeasureToScaledJacobian",
-    "hexahedron": "SetHexQualityMeasureToScaledJacobian",
-}
-
-
-def vtk_scaled_jacobian(mesh: hs.Mesh) -> dict[str, np.ndarray]:
-    """VTK's scaled Jacobian of every cell of the fixed-node types, by type (VTK's own grid)."""
-    import pyvista as pv
-    from vtkmodules.util.numpy_support import vtk_to_numpy
-    from vtkmodules.vtkFiltersVerdict import vtkMeshQuality
-
-    out = {}
-    for name, setter in SCALED_JACOBIAN.items():
-        if name not in mesh.cell_types:
-            continue
-        cells = mesh.cells(name)
-        k = cells.shape[1]
-        conn = np.hstack([np.full((len(cells), 1), k), cells]).ravel()
-        types = np.full(len(cells), CELL_TYPES[name].vtk_id, dtype=np.uint8)
-        grid = pv.UnstructuredGrid(conn, types, mesh.points)
-        quality = vtkMeshQuality()
-        quality.SetInputData(grid)
-        getattr(quality, setter)()
-        quality.Update()
-        out[name] = vtk_to_numpy(quality.GetOutput().GetCellData().GetArray("Quality"))
-    return out
+from tests.helpers import vtk_scaled_jacobian
 
 
 def random_cells(name: str, m: int, noise: float, seed: int) -> tuple[np.ndarray, hs.Mesh]:
