@@ -261,11 +261,11 @@ def smoothers_section(cfg, box: tuple[float, np.ndarray, np.ndarray] | None) -> 
     sec.lines += [
         "Final quality of every tool's output computed by the same code "
         "(`hepsmooth.cell_quality`: mean ratio of the decomposition tets / its best value, "
-        "= the mean ratio for tets), invalid = cells with a non-positive decomposition tet or corner, wall time of "
-        "the smoothing call only (no I/O, no mesh generation). Boundary nodes fixed for "
-        "hepsmooth; the peers keep the cube's surface (see notes). hepsmooth's methods: "
-        "`getme` = simultaneous then sequential, `laplace` = smart Laplacian (a node moves "
-        "only if its cells stay valid and improve).",
+        "= the mean ratio for tets), invalid = cells with a non-positive decomposition tet "
+        "or corner, wall time of the smoothing call only (no I/O, no mesh generation). "
+        "Boundary nodes fixed for hepsmooth; the peers keep the cube's surface (see notes). "
+        "hepsmooth's methods: `getme` = simultaneous then sequential, `laplace` = smart "
+        "Laplacian (a node moves only if its cells stay valid and improve).",
         "",
     ]
     warm_up_mesh_kernels()
