@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..elements.cells import VTK_POLYHEDRON
+from ..elements.cells import CELL_TYPES, VTK_POLYHEDRON
 from ..mesh.model import CellBlock, Mesh
 from ..mesh.polyfaces import PolyFaces, offsets_from_sizes, ragged_take
 from ..mesh.topology import runs
@@ -386,12 +386,56 @@ def read_grid(path: Path, legacy: bool) -> Any:
 
 
 def read_vtk(path: Path, legacy: bool) -> Mesh:
-    """Read a ``.vtu`` (``legacy=False``) or legacy ``.vtk`` file as a :class:`Mesh`."""
+    """Read a ``.vtu`` (``legacy=False``) or legacy ``.vtk`` file as a :class:`Mesh`.
+
+    Files of writers that list some cell types in the mirrored node order
+    (:data:`MIRRORING_WRITERS`) are put back in VTK's order (:func:`_unmirror`).
+    """
     grid = read_grid(path, legacy)
     try:
-        return grid_to_mesh(grid)
+        mesh = grid_to_mesh(grid)
     except MeshFileError as exc:
         raise MeshFileError(f"cannot read {path}: {exc}") from exc
+    writer = _writer(path)
+    return mesh if writer is None else _unmirror(mesh, path, writer)
+
+
+#: Writers whose VTK files list cells of these types in the mirrored (left-handed) node
+#: order, by the marker their files carry near the start. Measured (docs/decisions.md):
+#: gmsh 4.15's ``.vtk`` export writes its prisms, and meshio 5.3.5's VTU writer the wedges
+#: of a mesh it did not read from VTK, as ``(0, 2, 1, 3, 5, 4)`` of VTK's order.
+MIRRORING_WRITERS = {b"Created by Gmsh": ("gmsh", ("wedge",)),
+                     b"created by meshio": ("meshio", ("wedge",))}  # fmt: skip
+
+
+def _writer(path: Path) -> tuple[str, tuple[str, ...]] | None:
+    """The mirroring writer that made ``path`` (from its first 2 kB), if any."""
+    with open(path, "rb") as f:
+        head = f.read(2048)
+    return next((w for marker, w in MIRRORING_WRITERS.items() if marker in head), None)
+
+
+def _unmirror(mesh: Mesh, path: Path, writer: tuple[str, tuple[str, ...]]) -> Mesh:
+    """Flip the blocks of the writer's mirrored types in which every cell is inverted.
+
+    Only whole left-handed blocks: meshio writes a mesh it read from a VTU back in VTK's
+    order, so its files can hold either; a block with any positive cell is kept.
+    """
+    name, types = writer
+    volumes, offsets = mesh.cell_volumes(), mesh.block_offsets()
+    blocks, flipped = list(mesh.blocks), 0
+    for i, b in enumerate(blocks):
+        if b.type in types and len(b) and (volumes[offsets[i] : offsets[i + 1]] < 0).all():
+            blocks[i] = CellBlock(b.type, b.cells[:, CELL_TYPES[b.type].mirror])
+            flipped += len(b)
+    if not flipped:
+        return mesh
+    warnings.warn(
+        f"{path}: {flipped} cells written by {name} in its mirrored node order were read "
+        "in VTK's order",
+        stacklevel=4,
+    )
+    return mesh.with_blocks(blocks)
 
 
 def write_grid(tmp: Path, target: Path, grid: Any, legacy: bool) -> None:
