@@ -130,7 +130,7 @@ class ProgressLine:
 
 def quality_report(mesh: Any, bins: int = 10) -> str:
     """Per cell type: count, invalid, normalized quality and energy; histograms; conformity."""
-    from ..mesh.quality import cell_quality
+    from ..mesh.quality import cell_quality, left_handed_blocks
     from ..mesh.surface import conformity
 
     per_type = cell_quality(mesh)
@@ -148,6 +148,10 @@ def quality_report(mesh: Any, bins: int = 10) -> str:
     lines.append("q: mean ratio / best of its type (1 = ideal); e: BDAMe / decomposition energy")
     for name, cq in per_type.items():
         lines += ["", f"normalized quality histogram, {name}:", histogram(cq.quality, bins)]
+    for i in left_handed_blocks(mesh):
+        b = mesh.blocks[i]
+        lines += ["", f"block {i} ({len(b)} {b.type} cells) is left-handed: every cell is "
+                  "inverted; 'hepsmooth smooth --reorient' flips its node order"]  # fmt: skip
     other = [b.type for b in mesh.blocks if b.type not in per_type]
     if other:
         lines += ["", f"not measured (passed through): {', '.join(sorted(set(other)))}"]

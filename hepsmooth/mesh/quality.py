@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from ..elements.cells import TYPE_NAMES
+from ..elements.cells import CELL_TYPES, TYPE_NAMES
 from . import passes
 from .arrays import mesh_arrays
 from .model import Mesh
@@ -44,3 +44,17 @@ def cell_quality(mesh: Mesh, energy: bool = True) -> dict[str, CellQuality]:
         TYPE_NAMES[t]: CellQuality(q[a:b], ok[a:b], None if e is None else e[a:b])
         for t, (a, b) in A.type_ranges.items()
     }
+
+
+def left_handed_blocks(mesh: Mesh) -> list[int]:
+    """Indices of the blocks of table types in which every cell has negative volume.
+
+    Such a block was written in the mirrored node order (``smooth_mesh(reorient=True)``
+    flips it). NumPy only: the volumes of ``Mesh.cell_volumes``.
+    """
+    volumes, offsets = mesh.cell_volumes(), mesh.block_offsets()
+    return [
+        i
+        for i, b in enumerate(mesh.blocks)
+        if b.type in CELL_TYPES and len(b) and (volumes[offsets[i] : offsets[i + 1]] < 0).all()
+    ]

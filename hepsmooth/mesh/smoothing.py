@@ -26,7 +26,7 @@ from ..methods import DEFAULT_MESH_METHOD, MESH_METHODS, METHODS
 from .arrays import mesh_arrays
 from .loops import MeshState, run_iterations, run_sequential
 from .model import CellBlock, Mesh
-from .quality import check_mesh
+from .quality import check_mesh, left_handed_blocks
 from .results import MeshHistory, MeshInfo, Progress, stats_by_type
 
 #: Relaxation ρ of the simultaneous and the sequential phase (docs/spec.md §4 defaults).
@@ -68,16 +68,19 @@ class _Settings:
 
     def used(self) -> dict[str, Any]:
         """The parameters the method's phases use (for the report), in phase order."""
-        names = dict.fromkeys(
-            p for ph in METHODS[self.method].phases for p in PHASE_PARAMETERS[ph]
-        )
-        return {name: getattr(self, name) for name in names}
+        return {name: getattr(self, name) for name in _parameters_of(self.method)}
+
+
+def _parameters_of(method: str) -> tuple[str, ...]:
+    """The parameters the phases of ``method`` use, in phase order, each once."""
+    phases = METHODS[method].phases
+    return tuple(dict.fromkeys(p for phase in phases for p in PHASE_PARAMETERS[phase]))
 
 
 def _settings(method: Any, given: dict[str, Any]) -> _Settings:
     """Validate the method and its parameters; refuse those the method would ignore."""
     method = v.as_choice(method, "method", MESH_METHODS)
-    used = {p for ph in METHODS[method].phases for p in PHASE_PARAMETERS[ph]}
+    used = _parameters_of(method)
     # tol and eta have non-None defaults: eta counts as given when it is not 0.
     unused = [n for n, val in given.items() if n not in used and val is not None and n != "tol"]
     unused = [n for n in unused if not (n == "eta" and given["eta"] == 0.0)]
@@ -145,22 +148,12 @@ def _require_valid(state: MeshState) -> None:
     )
 
 
-def _left_handed_blocks(mesh: Mesh) -> list[int]:
-    """Indices of the blocks of table types in which every cell has negative volume."""
-    volumes, offsets = mesh.cell_volumes(), mesh.block_offsets()
-    return [
-        i
-        for i, b in enumerate(mesh.blocks)
-        if b.type in CELL_TYPES and len(b) and (volumes[offsets[i] : offsets[i + 1]] < 0).all()
-    ]
-
-
 def _reoriented(mesh: Mesh, reorient: Any) -> tuple[Mesh, int]:
     """``mesh`` with its left-handed blocks flipped (``CellType.mirror``) if ``reorient``,
     and the number of cells flipped; without ``reorient`` such blocks are an error."""
     if not isinstance(reorient, (bool, np.bool_)):
         raise TypeError(f"reorient must be True or False, got {reorient!r}")
-    left = _left_handed_blocks(mesh)
+    left = left_handed_blocks(mesh)
     if not left:
         return mesh, 0
     if not reorient:

@@ -64,3 +64,9 @@ def test_cli_names_the_flag_and_writes_the_corrected_order(left_handed, tmp_path
     assert proc.returncode == 0, proc.stderr
     assert "reoriented 100 cells" in proc.stdout
     assert (vtk_scaled_jacobian(hs.read(out))["hexahedron"] > 0).all()
+
+
+def test_quality_report_says_so(left_handed):
+    proc = run("quality", str(left_handed))
+    assert proc.returncode == 0, proc.stderr
+    assert "left-handed" in proc.stdout and "--reorient" in proc.stdout
