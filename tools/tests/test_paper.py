@@ -287,7 +287,7 @@ def test_render_is_deterministic(document):
 
 def test_document_names_only_repository_files_and_new_method_names(document):
     assert "SPEC" not in document
-    assert "../shared" not in document and "seed/" not in document
+    assert "../" not in document and "seed/" not in document  # no path outside the repository
     assert "docs/spec.md §5" in document
     assert "hepsmooth/data/paper_examples.json" in document
     assert "`bdame`" not in document.replace("was called `bdame`", "")

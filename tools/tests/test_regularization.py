@@ -57,7 +57,7 @@ def test_document_written(quick_run):
 
 def test_document_names_only_repository_files_and_new_method_names(quick_run):
     doc = (quick_run / "regularization.md").read_text(encoding="utf-8")
-    assert "SPEC" not in doc and "../shared" not in doc and "benchmarks/" not in doc
+    assert "SPEC" not in doc and "../" not in doc and "benchmarks/" not in doc
     assert "docs/spec.md §2.4" in doc
     renamed = "`face-normal` was called `getme`, `decomposition` was called `bdame`"
     assert renamed in doc
