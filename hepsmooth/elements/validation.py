@@ -26,7 +26,8 @@ def as_float_array(a: Any, name: str) -> np.ndarray:
 
     NumPy arrays must already be float32 or float64 (integer, bool, complex and
     object arrays are rejected rather than silently converted); nested
-    lists/tuples of numbers become float64.
+    lists/tuples of numbers become float64. A big-endian array (as meshio returns for
+    legacy VTK files) is copied into the machine's byte order, same precision.
     """
     if isinstance(a, np.ndarray):
         if a.dtype.type not in FLOAT_TYPES:
@@ -34,7 +35,7 @@ def as_float_array(a: Any, name: str) -> np.ndarray:
                 f"{name} must be a float32 or float64 array, got dtype {a.dtype}; "
                 f"convert it first, e.g. {name}.astype(np.float64)"
             )
-        return a
+        return a if a.dtype.isnative else a.astype(a.dtype.newbyteorder("="))
     try:
         arr = np.asarray(a, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -122,6 +123,8 @@ def as_out(out: Any, shape: tuple[int, ...], dtype: np.dtype, name: str = "out")
         return np.empty(shape, dtype=dtype)
     if not isinstance(out, np.ndarray):
         raise TypeError(f"{name} must be a NumPy array or None, got {_describe(out)}")
+    if not out.dtype.isnative:
+        raise ValueError(f"{name} must be in the machine's byte order, got dtype {out.dtype.str}")
     if out.shape != shape or out.dtype != dtype:
         raise ValueError(
             f"{name} must have shape {shape} and dtype {dtype}, "

@@ -18,6 +18,8 @@ def check_batch(X: np.ndarray, where: str) -> np.ndarray:
     X = np.asarray(X)
     if X.dtype.kind in "iu":
         X = X.astype(np.float64)
+    if X.dtype.kind == "f" and not X.dtype.isnative:  # a big-endian file: same precision
+        X = X.astype(X.dtype.newbyteorder("="))
     if X.dtype not in (np.float32, np.float64):
         raise MeshFileError(f"{where}: elements must be a float array, got dtype {X.dtype}")
     if X.ndim != 3 or X.shape[2] != 3 or not MIN_BASE + 1 <= X.shape[1] <= MAX_BASE + 1:

@@ -79,3 +79,25 @@ def test_bad_center():
         hs.energy(H, center=np.zeros((2, 3)))
     with pytest.raises(ValueError, match="even number"):
         hs.energy(regular_pyramid(5), center="diagonals")
+
+
+@pytest.mark.parametrize("code", [">f8", ">f4"])
+def test_big_endian_arrays_work_like_native_ones(code):
+    """meshio returns big-endian points for legacy VTK files: every element function takes
+    them (a native copy, same precision), the input is left as it was."""
+    native = noisy_pyramids(20, seed=4).astype(code[1:])
+    big = native.astype(code)
+    before = big.copy()
+    for fn in (hs.smooth, hs.transform, hs.energy, hs.mean_ratio, hs.volume, hs.valid):
+        np.testing.assert_array_equal(fn(big), fn(native))
+    np.testing.assert_array_equal(big, before)
+    assert hs.smooth(big).dtype == native.dtype
+    with pytest.raises(ValueError, match="byte order"):
+        hs.transform(native, out=big)
+
+
+def test_big_endian_batch_file(tmp_path):
+    path = tmp_path / "big.npy"
+    np.save(path, noisy_pyramids(5, seed=2).astype(">f8"))
+    X = hs.read(path)
+    assert X.dtype == np.float64 and X.dtype.isnative
