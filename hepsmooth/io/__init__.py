@@ -137,6 +137,39 @@ def write(path: str | os.PathLike[str], obj: Mesh | np.ndarray) -> None:
         fmt.writer(tmp, p, content)
 
 
+def _register_converters() -> None:
+    """Let the mesh API take meshio meshes and pyvista/VTK unstructured grids."""
+    from ..mesh.foreign import Converter, register_converter
+
+    def is_meshio(obj: Any) -> bool:
+        return type(obj).__module__.startswith("meshio") and type(obj).__name__ == "Mesh"
+
+    def is_vtk_grid(obj: Any) -> bool:
+        return callable(getattr(obj, "IsA", None)) and bool(obj.IsA("vtkUnstructuredGrid"))
+
+    def to_grid(mesh: Mesh, original: Any) -> Any:
+        from .vtk import mesh_to_grid
+
+        grid = mesh_to_grid(mesh)
+        if type(original).__module__.startswith("pyvista"):
+            import pyvista
+
+            return pyvista.wrap(grid)
+        return grid
+
+    def from_grid(grid: Any) -> Mesh:
+        from .vtk import grid_to_mesh
+
+        return grid_to_mesh(grid)
+
+    register_converter(
+        Converter("a meshio.Mesh", is_meshio, from_meshio, lambda m, _: to_meshio(m))
+    )
+    register_converter(
+        Converter("a pyvista/VTK unstructured grid", is_vtk_grid, from_grid, to_grid)
+    )
+
+
 def from_meshio(m: Any) -> Mesh:
     """A :class:`~hepsmooth.Mesh` from a ``meshio.Mesh`` (see ``hepsmooth.io.meshio``)."""
     from .meshio import from_meshio as convert
@@ -149,3 +182,6 @@ def to_meshio(mesh: Mesh) -> Any:
     from .meshio import to_meshio as convert
 
     return convert(mesh)
+
+
+_register_converters()

@@ -9,14 +9,15 @@ import numpy as np
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
 from . import passes
 from .arrays import mesh_arrays
+from .foreign import as_mesh
 from .model import Mesh
 from .results import CellQuality
 
 
 def check_mesh(mesh: Any) -> Mesh:
-    """``mesh`` if it is a :class:`Mesh` with finite coordinates, else a clear error."""
-    if not isinstance(mesh, Mesh):
-        raise TypeError(f"mesh must be a hepsmooth Mesh, got {type(mesh).__name__}")
+    """``mesh`` as a :class:`Mesh` (meshio and VTK meshes converted) with finite
+    coordinates, else a clear error."""
+    mesh, _ = as_mesh(mesh)
     if not np.isfinite(mesh.points).all():
         bad = np.flatnonzero(~np.isfinite(mesh.points).all(axis=1))
         raise ValueError(f"mesh has {len(bad)} points with non-finite coordinates: {bad[:5]}")

@@ -24,6 +24,7 @@ from ..elements import validation as v
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
 from ..methods import DEFAULT_MESH_METHOD, MESH_METHODS, METHODS
 from .arrays import mesh_arrays
+from .foreign import as_mesh
 from .loops import MeshState, run_iterations, run_sequential
 from .model import CellBlock, Mesh
 from .quality import check_mesh, left_handed_blocks
@@ -192,10 +193,10 @@ def smooth_mesh(
 
     Parameters
     ----------
-    mesh : Mesh
-        Must be valid (every decomposition tet of every cell positive), else
+    mesh : Mesh, meshio.Mesh or pyvista/VTK unstructured grid
+        Must be valid (every decomposition tet and corner of every cell positive), else
         ``ValueError`` naming how many cells are invalid and the first few. Never
-        modified.
+        modified. The smoothed mesh comes back as the same kind of object.
     method : str
         ``"getme"`` (default): combined GETMe, simultaneous then sequential on its
         result. ``"getme-simultaneous"``: raises the mean quality. ``"getme-sequential"``:
@@ -249,7 +250,7 @@ def smooth_mesh(
 
     Returns
     -------
-    Mesh, or (Mesh, MeshInfo) with ``return_info``
+    mesh, or (mesh, MeshInfo) with ``return_info``; the mesh of the input's kind
         A new mesh: the input's topology and data with smoothed points (fixed nodes
         bit-identical).
 
@@ -261,6 +262,7 @@ def smooth_mesh(
     phase of the chosen method uses (``PHASE_PARAMETERS``) raises ``ValueError``.
     """
     t0 = time.perf_counter()
+    mesh, back = as_mesh(mesh)
     mesh = check_mesh(mesh)
     given = dict(sigma=sigma, relaxation=relaxation, max_iter=max_iter, tol=tol, eta=eta,
                  sequential_relaxation=sequential_relaxation, max_steps=max_steps,
@@ -283,7 +285,7 @@ def smooth_mesh(
     history = MeshHistory()
     history.add("start", 0, state.mean, state.min)
     iterations, steps, converged, resets = _run_phases(settings, state, history, progress)
-    smoothed = mesh.with_points(state.P)
+    smoothed = back(mesh.with_points(state.P))
     if not return_info:
         return smoothed
     info = MeshInfo(
