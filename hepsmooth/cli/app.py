@@ -100,6 +100,8 @@ def _cmd_quality(args: argparse.Namespace) -> int:
     """Per cell type: count, invalid cells, normalized quality and energy, histogram."""
     from . import text as report
 
+    if args.bins < 1:
+        raise UserError(f"--bins must be a whole number >= 1, got {args.bins}")
     print(report.quality_report(_read_mesh(args.file), bins=args.bins))
     return 0
 
@@ -318,6 +320,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USER_ERROR
     try:
         return args.func(args)
+    except BrokenPipeError:
+        # The reader went away (``hepsmooth info x | head``): not an error. Point stdout
+        # at devnull so that Python's exit flush does not fail again.
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except (UserError, ValueError, TypeError, OSError) as exc:
         message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"hepsmooth {args.command}: error: {message}", file=sys.stderr)

@@ -72,13 +72,18 @@ def paper_heptahedra(path: str | None = None) -> tuple[list[str], np.ndarray]:
     return names, H
 
 
+def _count(n: int, noun: str) -> str:
+    """``1 point``, ``2 points``."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def info(obj: Any, path: str) -> str:
     """Points, cell blocks and data arrays of a mesh, or the shape of an element batch."""
     if isinstance(obj, np.ndarray):
         return f"{path}: element batch, shape {obj.shape}, dtype {obj.dtype}"
     lo, hi = obj.points.min(axis=0), obj.points.max(axis=0)
     lines = [
-        f"{path}: {obj.num_points} points, {obj.num_cells} cells",
+        f"{path}: {_count(obj.num_points, 'point')}, {_count(obj.num_cells, 'cell')}",
         f"  bounding box {np.array2string(lo, precision=4)} .. {np.array2string(hi, precision=4)}",
         "  cell blocks:",
     ]

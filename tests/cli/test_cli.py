@@ -179,3 +179,20 @@ def test_smooth_sequential_limits(tmp_path):
     proc = run("smooth", str(SAMPLE), str(tmp_path / "t.vtu"), "--method", "laplace",
                "--sequential-tol", "0.5")  # fmt: skip
     assert_user_error(proc, "does not use sequential_tol")
+
+
+def test_small_cli_errors_and_pipes(tmp_path):
+    assert_user_error(run("quality", str(SAMPLE), "--bins", "0"), "--bins", ">= 1")
+    single = tmp_path / "one.vtu"
+    import hepsmooth as hs
+
+    hs.write(
+        single,
+        hs.Mesh(hs.elements.regular_pyramid(4), [hs.CellBlock("pyramid", [[0, 1, 2, 3, 4]])]),
+    )
+    assert "5 points, 1 cell\n" in run("info", str(single)).stdout
+    pipe = subprocess.run(
+        f"{sys.executable} -m hepsmooth quality {SAMPLE} --bins 3000 | head -n 1",
+        shell=True, capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    assert pipe.stdout.strip() and "Broken pipe" not in pipe.stderr and pipe.stderr == ""
