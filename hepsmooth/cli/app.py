@@ -28,13 +28,18 @@ class UserError(Exception):
     """An error in the user's input: printed as one line, exit status 2."""
 
 
-def _read_mesh(path: str):
+def _read_mesh(path: str, volume: bool = False):
+    """The mesh in ``path``; with ``volume``, an error if it has no volume cells."""
+    from ..elements.cells import is_volume
     from ..io import read
     from ..mesh.model import Mesh
 
     obj = read(path)
     if not isinstance(obj, Mesh):
         raise UserError(f"{path}: holds an element batch, not a mesh (use 'hepsmooth transform')")
+    if volume and not any(is_volume(t) for t in obj.cell_types):
+        has = ", ".join(obj.cell_types) or "no cells"
+        raise UserError(f"{path}: has no volume cells (it has {has}); this needs a volume mesh")
     return obj
 
 
@@ -102,7 +107,7 @@ def _cmd_quality(args: argparse.Namespace) -> int:
 
     if args.bins < 1:
         raise UserError(f"--bins must be a whole number >= 1, got {args.bins}")
-    print(report.quality_report(_read_mesh(args.file), bins=args.bins))
+    print(report.quality_report(_read_mesh(args.file, volume=True), bins=args.bins))
     return 0
 
 
@@ -151,7 +156,7 @@ def _cmd_surface(args: argparse.Namespace) -> int:
     from ..io.surface import write_surface
     from ..mesh.surface import conformity
 
-    mesh = _read_mesh(args.file)
+    mesh = _read_mesh(args.file, volume=True)
     write_surface(args.output, mesh)
     c = conformity(mesh)
     print(
@@ -187,6 +192,14 @@ def _cmd_methods(args: argparse.Namespace) -> int:
 # --- parser ---------------------------------------------------------------------------
 
 
+def _command(sub, name: str, func) -> argparse.ArgumentParser:
+    """A sub-command whose help is ``func``'s docstring (RST backticks dropped)."""
+    text = (func.__doc__ or "").replace("``", "")
+    p = sub.add_parser(name, help=text, description=text)
+    p.set_defaults(func=func)
+    return p
+
+
 def _method_option(p: argparse.ArgumentParser, choices: tuple[str, ...], default: str) -> None:
     """``--method``, its choices and default from the method table."""
     p.add_argument(
@@ -198,14 +211,23 @@ def _method_option(p: argparse.ArgumentParser, choices: tuple[str, ...], default
 
 
 def _add_smooth(sub) -> None:
-    p = sub.add_parser("smooth", help=_cmd_smooth.__doc__, description=_cmd_smooth.__doc__)
+    p = _command(sub, "smooth", _cmd_smooth)
     p.add_argument("input", help="input mesh (.vtu, .vtk, or any format meshio reads)")
     p.add_argument("output", help="output mesh; written atomically, never the input")
     _method_option(p, MESH_METHODS, DEFAULT_MESH_METHOD)
-    p.add_argument("--sigma", type=float, default=None, help="GETMe scaling factor σ")
-    p.add_argument("--relaxation", type=float, default=None, help="relaxation ρ in (0, 1]")
-    p.add_argument("--max-iter", type=int, default=None, help="iteration limit")
-    p.add_argument("--tol", type=float, default=1e-4, help="stop when mean quality improves less")
+    p.add_argument(
+        "--sigma", type=float, default=None, help="GETMe scaling factor σ (default 0.5)"
+    )
+    p.add_argument(
+        "--relaxation", type=float, default=None, help="relaxation ρ in (0, 1] (default 1)"
+    )
+    p.add_argument("--max-iter", type=int, default=None, help="iteration limit (default 10 000)")
+    p.add_argument(
+        "--tol",
+        type=float,
+        default=1e-4,
+        help="stop when the mean quality improves less in one iteration (default 1e-4)",
+    )
     p.add_argument(
         "--max-steps", type=int, default=None, help="step limit of GETMe sequential (10⁶)"
     )
@@ -235,13 +257,10 @@ def _add_smooth(sub) -> None:
         help="flip the node order of blocks whose every cell is inverted (left-handed)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
-    p.set_defaults(func=_cmd_smooth)
 
 
 def _add_transform(sub) -> None:
-    p = sub.add_parser(
-        "transform", help=_cmd_transform.__doc__, description=_cmd_transform.__doc__
-    )
+    p = _command(sub, "transform", _cmd_transform)
     p.add_argument("input", help="input batch (.npy / .npz)")
     p.add_argument("output", help="output batch (.npy / .npz)")
     _method_option(p, TRANSFORMATIONS, DEFAULT_TRANSFORMATION)
@@ -252,22 +271,27 @@ def _add_transform(sub) -> None:
         help="scaling factor σ (default: the method's, see 'hepsmooth methods')",
     )
     p.add_argument("--iterations", type=int, default=1, help="number of steps (default 1)")
-    p.add_argument("--orientation", choices=("consistent", "paper"), default="consistent")
-    p.set_defaults(func=_cmd_transform)
+    p.add_argument(
+        "--orientation",
+        choices=("consistent", "paper"),
+        default="consistent",
+        help="face normal orientation of the paper's methods (default consistent)",
+    )
 
 
 def _add_generate(sub) -> None:
-    p = sub.add_parser("generate", help=_cmd_generate.__doc__, description=_cmd_generate.__doc__)
+    p = _command(sub, "generate", _cmd_generate)
     p.add_argument("kind", choices=("honeycomb",), help="what to generate")
     p.add_argument("output", help="output mesh (.vtu / .vtk)")
     p.add_argument("--nx", type=int, default=6, help="prisms along x (default 6)")
     p.add_argument("--ny", type=int, default=6, help="prisms along y (default 6)")
     p.add_argument("--nz", type=int, default=4, help="layers (default 4)")
-    p.add_argument("--distort", type=float, default=0.0, help="interior node noise / edge")
-    p.add_argument("--seed", type=int, default=0, help="random seed")
+    p.add_argument(
+        "--distort", type=float, default=0.0, help="interior node noise / edge (default 0)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--edge", type=float, default=1.0, help="hexagon edge length (default 1)")
     p.add_argument("--height", type=float, default=None, help="prism height (0.913 × edge)")
-    p.set_defaults(func=_cmd_generate)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -278,22 +302,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="store_true", help="print the version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_smooth(sub)
-    p = sub.add_parser("quality", help=_cmd_quality.__doc__, description=_cmd_quality.__doc__)
+    p = _command(sub, "quality", _cmd_quality)
     p.add_argument("file", help="mesh file")
     p.add_argument("--bins", type=int, default=10, help="histogram bins (default 10)")
-    p.set_defaults(func=_cmd_quality)
-    p = sub.add_parser("info", help=_cmd_info.__doc__, description=_cmd_info.__doc__)
+    p = _command(sub, "info", _cmd_info)
     p.add_argument("file", help="mesh or batch file")
-    p.set_defaults(func=_cmd_info)
     _add_transform(sub)
-    p = sub.add_parser("surface", help=_cmd_surface.__doc__, description=_cmd_surface.__doc__)
+    p = _command(sub, "surface", _cmd_surface)
     p.add_argument("file", help="volume mesh")
     p.add_argument("output", help="surface file (.stl, .ply, .obj, .glb, .off)")
-    p.set_defaults(func=_cmd_surface)
     _add_generate(sub)
-    p = sub.add_parser("methods", help=_cmd_methods.__doc__, description=_cmd_methods.__doc__)
-    p.set_defaults(func=_cmd_methods)
-    p = sub.add_parser("examples", help=_cmd_examples.__doc__, description=_cmd_examples.__doc__)
+    p = _command(sub, "methods", _cmd_methods)
+    p = _command(sub, "examples", _cmd_examples)
     p.add_argument(
         "file",
         nargs="?",
@@ -302,8 +322,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _method_option(p, TRANSFORMATIONS, PAPER_METHODS[0])  # the paper's (1)
     p.add_argument("--sigma", type=float, default=0.1, help="scaling factor σ (default 0.1)")
-    p.add_argument("--orientation", choices=("consistent", "paper"), default="paper")
-    p.set_defaults(func=_cmd_examples)
+    p.add_argument(
+        "--orientation",
+        choices=("consistent", "paper"),
+        default="paper",
+        help="face normal orientation (default paper: the printed formulas)",
+    )
     return parser
 
 

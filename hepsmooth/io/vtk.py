@@ -373,9 +373,7 @@ def read_grid(path: Path, legacy: bool) -> Any:
     for note in messages.notes():
         warnings.warn(f"{path}: VTK: {note}", stacklevel=4)
     if problem is None and reader.GetErrorCode() != 0:
-        from vtkmodules.vtkCommonCore import vtkErrorCode
-
-        problem = vtkErrorCode.GetStringFromErrorCode(reader.GetErrorCode())
+        problem = _error_text(reader.GetErrorCode())
     kind = "legacy VTK" if legacy else "VTU"
     if problem is not None:
         raise MeshFileError(f"cannot read {path} as a {kind} file: {problem}")
@@ -383,6 +381,14 @@ def read_grid(path: Path, legacy: bool) -> Any:
     if grid is None:
         raise MeshFileError(f"cannot read {path} as a {kind} file: no unstructured grid in it")
     return grid
+
+
+def _error_text(code: int) -> str:
+    """VTK's text for an error code (``vtkErrorCode`` is in vtkCommonMisc since VTK 9.x;
+    importing it from vtkCommonCore fails with an ImportError on VTK 9.7)."""
+    from vtkmodules.vtkCommonMisc import vtkErrorCode
+
+    return vtkErrorCode.GetStringFromErrorCode(code)
 
 
 def read_vtk(path: Path, legacy: bool) -> Mesh:
@@ -460,9 +466,7 @@ def write_grid(tmp: Path, target: Path, grid: Any, legacy: bool) -> None:
         ok = writer.Write()
         problem = messages.first_problem()
     if problem is None and (ok != 1 or writer.GetErrorCode() != 0):
-        from vtkmodules.vtkCommonCore import vtkErrorCode
-
-        problem = vtkErrorCode.GetStringFromErrorCode(writer.GetErrorCode()) or "write failed"
+        problem = _error_text(writer.GetErrorCode()) or "write failed"
     if problem is not None:
         raise OSError(f"cannot write {target}: {problem}")
 

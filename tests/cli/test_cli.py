@@ -196,3 +196,27 @@ def test_small_cli_errors_and_pipes(tmp_path):
         shell=True, capture_output=True, text=True, check=True,
     )  # fmt: skip
     assert pipe.stdout.strip() and "Broken pipe" not in pipe.stderr and pipe.stderr == ""
+
+
+def test_surface_only_meshes_are_refused_by_quality_and_surface(tmp_path):
+    import hepsmooth as hs
+
+    tri = tmp_path / "tri.vtu"
+    hs.write(tri, hs.Mesh(np.eye(3), [hs.CellBlock("triangle", [[0, 1, 2]])]))
+    for args in (("quality", str(tri)), ("surface", str(tri), str(tmp_path / "s.stl"))):
+        assert_user_error(run(*args), "no volume cells", "triangle")
+    assert not (tmp_path / "s.stl").exists()
+
+
+def test_every_option_has_help_and_no_markup():
+    import argparse
+
+    from hepsmooth.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for name, command in sub.choices.items():
+        text = command.format_help()
+        assert "``" not in text, name
+        for action in command._actions:
+            assert action.help, f"{name} {action.option_strings or action.dest} has no help"

@@ -256,3 +256,14 @@ def test_truncated_vtk_files(tmp_path, ext):
     cut.write_bytes(data[: len(data) // 2])
     with pytest.raises(MeshFileError, match="cannot read"):
         io.read(cut)
+
+
+def test_vtk_error_codes_have_their_text():
+    """The fallback message when VTK reported an error code but no text (VTK 9.7 moved
+    vtkErrorCode to vtkCommonMisc; the old import raised ImportError)."""
+    from vtkmodules.vtkCommonMisc import vtkErrorCode
+
+    from hepsmooth.io.vtk import _error_text
+
+    code = vtkErrorCode.FileFormatError
+    assert _error_text(code) == vtkErrorCode.GetStringFromErrorCode(code) != ""
