@@ -331,6 +331,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Terminated(BaseException):
+    """SIGTERM, raised like KeyboardInterrupt so that partial outputs are removed."""
+
+
+def _terminate_like_interrupt() -> None:
+    """Turn SIGTERM into an exception: the atomic writers then delete their temporary file
+    (a plain SIGTERM left a hidden partial ``.out.vtu.*.tmp.vtu`` behind)."""
+    import signal
+
+    def handler(signum, frame):
+        raise _Terminated
+
+    signal.signal(signal.SIGTERM, handler)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -342,6 +357,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_USER_ERROR
+    _terminate_like_interrupt()
     try:
         return args.func(args)
     except BrokenPipeError:
@@ -358,6 +374,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"hepsmooth {args.command}: interrupted", file=sys.stderr)
         return 130
+    except _Terminated:
+        print(f"hepsmooth {args.command}: terminated", file=sys.stderr)
+        return 143
 
 
 if __name__ == "__main__":

@@ -220,3 +220,31 @@ def test_every_option_has_help_and_no_markup():
         assert "``" not in text, name
         for action in command._actions:
             assert action.help, f"{name} {action.option_strings or action.dest} has no help"
+
+
+def test_sigterm_leaves_no_partial_output(tmp_path):
+    """SIGTERM in the middle of a long smoothing run: exit 143, no output, no temporary file.
+
+    The input is a distorted 12³ hexahedron block, on which GETMe sequential with
+    ``--sequential-tol 0`` never stops on its own (it ran all 10⁶ steps, 27 s).
+    """
+    import signal
+    import time
+
+    import hepsmooth as hs
+    from hepsmooth.mesh.generate import distort_interior
+    from hepsmooth.testing.samples import layered_block
+
+    block = tmp_path / "block.vtu"
+    hs.write(block, distort_interior(layered_block(12, ("hexahedron",) * 12), 0.35, seed=1))
+    out = tmp_path / "out.vtu"
+    cmd = [sys.executable, "-m", "hepsmooth", "smooth", str(block), str(out), "--method",
+           "getme-sequential", "--max-steps", "100000000", "--sequential-tol", "0",
+           "--quiet"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)  # well into the run, whether the kernels are compiled or cached
+    assert proc.poll() is None
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143 and "terminated" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["block.vtu"]
