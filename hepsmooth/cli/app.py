@@ -17,6 +17,7 @@ from ..methods import (
     DEFAULT_MESH_METHOD,
     DEFAULT_TRANSFORMATION,
     MESH_METHODS,
+    METHODS,
     PAPER_METHODS,
     TRANSFORMATIONS,
 )
@@ -180,8 +181,6 @@ def _cmd_generate(args: argparse.Namespace) -> int:
 
 def _cmd_methods(args: argparse.Namespace) -> int:
     """List the transformations and mesh smoothers: what each does, its equation, default σ."""
-    from ..methods import METHODS
-
     width = max(len(m) for m in METHODS)
     for m in METHODS.values():
         sigma = "-" if m.sigma is None else f"{m.sigma:g}"
@@ -210,13 +209,19 @@ def _method_option(p: argparse.ArgumentParser, choices: tuple[str, ...], default
     )
 
 
+def _io_arguments(p: argparse.ArgumentParser, what: str) -> None:
+    """The ``input`` and ``output`` positionals of a command that turns one file into another."""
+    p.add_argument("input", help=f"input {what}")
+    p.add_argument("output", help=f"output {what}; written atomically, never the input")
+
+
 def _add_smooth(sub) -> None:
     p = _command(sub, "smooth", _cmd_smooth)
-    p.add_argument("input", help="input mesh (.vtu, .vtk, or any format meshio reads)")
-    p.add_argument("output", help="output mesh; written atomically, never the input")
+    _io_arguments(p, "mesh (.vtu, .vtk, or any format meshio reads)")
     _method_option(p, MESH_METHODS, DEFAULT_MESH_METHOD)
+    sigma = METHODS[DEFAULT_MESH_METHOD].sigma
     p.add_argument(
-        "--sigma", type=float, default=None, help="GETMe scaling factor σ (default 0.5)"
+        "--sigma", type=float, default=None, help=f"GETMe scaling factor σ (default {sigma:g})"
     )
     p.add_argument(
         "--relaxation", type=float, default=None, help="relaxation ρ in (0, 1] (default 1)"
@@ -261,8 +266,7 @@ def _add_smooth(sub) -> None:
 
 def _add_transform(sub) -> None:
     p = _command(sub, "transform", _cmd_transform)
-    p.add_argument("input", help="input batch (.npy / .npz)")
-    p.add_argument("output", help="output batch (.npy / .npz)")
+    _io_arguments(p, "batch (.npy / .npz)")
     _method_option(p, TRANSFORMATIONS, DEFAULT_TRANSFORMATION)
     p.add_argument(
         "--sigma",

@@ -153,7 +153,12 @@ def quality_report(mesh: Any, bins: int = 10) -> str:
     lines.append("q: mean ratio / best of its type (1 = ideal); e: BDAMe / decomposition energy")
     for name, cq in per_type.items():
         lines += ["", f"normalized quality histogram, {name}:", histogram(cq.quality, bins)]
-    for i in left_handed_blocks(mesh):
+    suspects = [  # only blocks of a type with invalid cells can be left-handed
+        i
+        for i, b in enumerate(mesh.blocks)
+        if b.type in per_type and not per_type[b.type].valid.all()
+    ]
+    for i in left_handed_blocks(mesh, suspects):
         b = mesh.blocks[i]
         lines += ["", f"block {i} ({len(b)} {b.type} cells) is left-handed: every cell is "
                   "inverted; 'hepsmooth smooth --reorient' flips its node order"]  # fmt: skip

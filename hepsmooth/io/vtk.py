@@ -22,6 +22,7 @@ import numpy as np
 from ..elements.cells import CELL_TYPES, VTK_POLYHEDRON
 from ..mesh.model import CellBlock, Mesh
 from ..mesh.polyfaces import PolyFaces, offsets_from_sizes, ragged_take
+from ..mesh.quality import left_handed_blocks
 from ..mesh.topology import runs
 from .errors import MeshFileError
 from .polyhedra import polyhedron_blocks
@@ -428,12 +429,12 @@ def _unmirror(mesh: Mesh, path: Path, writer: tuple[str, tuple[str, ...]]) -> Me
     order, so its files can hold either; a block with any positive cell is kept.
     """
     name, types = writer
-    volumes, offsets = mesh.cell_volumes(), mesh.block_offsets()
+    candidates = [i for i, b in enumerate(mesh.blocks) if b.type in types]
     blocks, flipped = list(mesh.blocks), 0
-    for i, b in enumerate(blocks):
-        if b.type in types and len(b) and (volumes[offsets[i] : offsets[i + 1]] < 0).all():
-            blocks[i] = CellBlock(b.type, b.cells[:, CELL_TYPES[b.type].mirror])
-            flipped += len(b)
+    for i in left_handed_blocks(mesh, candidates):
+        b = blocks[i]
+        blocks[i] = CellBlock(b.type, b.cells[:, CELL_TYPES[b.type].mirror])
+        flipped += len(b)
     if not flipped:
         return mesh
     warnings.warn(

@@ -192,27 +192,27 @@ class Mesh:
 
     # -- geometry -------------------------------------------------------------------
 
-    def _volume_blocks(self) -> Iterator[tuple[int, PolyFaces]]:
-        for i, b in enumerate(self.blocks):
-            if is_volume(b.type):
-                pf = b.polyfaces()
-                assert pf is not None
-                yield i, pf
-
-    def cell_volumes(self) -> np.ndarray:
-        """Signed volume of every cell, ``(num_cells,)`` float64 (length³); NaN if not 3D.
+    def block_volumes(self, i: int) -> np.ndarray:
+        """Signed volumes of the cells of block ``i``, ``(M_i,)`` float64; NaN if not 3D.
 
         Divergence theorem over the outward faces, each face fanned from its node
         centroid. For pyramid-family cells this equals :func:`hepsmooth.volume`;
         VTK triangulates non-planar faces differently, so its volumes of cells
         with warped faces differ slightly.
         """
-        out = np.full(self.num_cells, np.nan)
-        off = self.block_offsets()
-        for i, pf in self._volume_blocks():
-            ref = self.points[self.blocks[i].cells].mean(axis=1)  # any point works; near is stable
-            out[off[i] : off[i + 1]] = polyhedron_volumes(self.points, pf, ref)
-        return out
+        b = self.blocks[i]
+        if not is_volume(b.type):
+            return np.full(len(b), np.nan)
+        pf = b.polyfaces()
+        assert pf is not None
+        ref = self.points[b.cells].mean(axis=1)  # any point works; a near one is stable
+        return polyhedron_volumes(self.points, pf, ref)
+
+    def cell_volumes(self) -> np.ndarray:
+        """Signed volume of every cell, ``(num_cells,)`` float64 (length³; see
+        :meth:`block_volumes`)."""
+        parts = [self.block_volumes(i) for i in range(len(self.blocks))]
+        return np.concatenate(parts) if parts else np.zeros(0)
 
     def faces(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
         """Faces of all volume cells, grouped by size: ``{s: (nodes (F_s, s), cell (F_s,))}``.

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -47,15 +48,26 @@ def cell_quality(mesh: Mesh, energy: bool = True) -> dict[str, CellQuality]:
     }
 
 
-def left_handed_blocks(mesh: Mesh) -> list[int]:
+def left_handed_blocks(mesh: Mesh, candidates: Iterable[int] | None = None) -> list[int]:
     """Indices of the blocks of table types in which every cell has negative volume.
 
     Such a block was written in the mirrored node order (``smooth_mesh(reorient=True)``
-    flips it). NumPy only: the volumes of ``Mesh.cell_volumes``.
+    flips it). ``candidates``: the blocks to look at (default all); callers that know
+    which blocks hold invalid cells pass those, since only they can be left-handed.
+    NumPy only (``Mesh.block_volumes``).
     """
-    volumes, offsets = mesh.cell_volumes(), mesh.block_offsets()
+    blocks = range(len(mesh.blocks)) if candidates is None else candidates
     return [
         i
-        for i, b in enumerate(mesh.blocks)
-        if b.type in CELL_TYPES and len(b) and (volumes[offsets[i] : offsets[i + 1]] < 0).all()
+        for i in blocks
+        if mesh.blocks[i].type in CELL_TYPES
+        and len(mesh.blocks[i])
+        and (mesh.block_volumes(i) < 0).all()
     ]
+
+
+def blocks_with_invalid_cells(mesh: Mesh, valid: np.ndarray, global_ids: np.ndarray) -> list[int]:
+    """The blocks holding a cell that is not ``valid`` (``valid``/``global_ids`` per internal
+    cell, as ``MeshArrays`` orders them)."""
+    bad = global_ids[~valid]
+    return sorted(set(np.searchsorted(mesh.block_offsets(), bad, side="right") - 1))

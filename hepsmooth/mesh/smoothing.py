@@ -27,7 +27,7 @@ from .arrays import mesh_arrays
 from .foreign import as_mesh
 from .loops import MeshState, run_iterations, run_sequential
 from .model import CellBlock, Mesh
-from .quality import check_mesh, left_handed_blocks
+from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks
 from .results import MeshHistory, MeshInfo, Progress, stats_by_type
 
 #: Relaxation ρ of the simultaneous and the sequential phase (docs/spec.md §4 defaults).
@@ -149,12 +149,10 @@ def _require_valid(state: MeshState) -> None:
     )
 
 
-def _reoriented(mesh: Mesh, reorient: Any) -> tuple[Mesh, int]:
-    """``mesh`` with its left-handed blocks flipped (``CellType.mirror``) if ``reorient``,
-    and the number of cells flipped; without ``reorient`` such blocks are an error."""
-    if not isinstance(reorient, (bool, np.bool_)):
-        raise TypeError(f"reorient must be True or False, got {reorient!r}")
-    left = left_handed_blocks(mesh)
+def _reoriented(mesh: Mesh, reorient: bool, candidates: list[int]) -> tuple[Mesh, int]:
+    """``mesh`` with its left-handed blocks among ``candidates`` flipped (``CellType.mirror``)
+    if ``reorient``, and the number of cells flipped; without it such blocks are an error."""
+    left = left_handed_blocks(mesh, candidates)
     if not left:
         return mesh, 0
     if not reorient:
@@ -270,7 +268,8 @@ def smooth_mesh(
     settings = _settings(method, given)
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be callable or None, got {type(progress).__name__}")
-    mesh, reoriented = _reoriented(mesh, reorient)
+    if not isinstance(reorient, (bool, np.bool_)):
+        raise TypeError(f"reorient must be True or False, got {reorient!r}")
     fixed_mask = _fixed_mask(mesh, fixed, fix_boundary)
 
     A = mesh_arrays(mesh)
@@ -280,6 +279,13 @@ def smooth_mesh(
             f"it has {mesh.cell_types}"
         )
     state = MeshState(A, mesh.points, ~fixed_mask)
+    reoriented = 0
+    if not state.valid.all():  # only blocks with invalid cells can be left-handed
+        suspects = blocks_with_invalid_cells(mesh, state.valid, A.global_ids)
+        mesh, reoriented = _reoriented(mesh, reorient, suspects)
+        if reoriented:  # the flip keeps every cell's node set: boundary and fixed nodes too
+            A = mesh_arrays(mesh)
+            state = MeshState(A, mesh.points, ~fixed_mask)
     _require_valid(state)
     before = stats_by_type(state.q, state.valid, A.ranges_by_name)
     history = MeshHistory()
