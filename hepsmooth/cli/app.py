@@ -209,6 +209,17 @@ def _method_option(p: argparse.ArgumentParser, choices: tuple[str, ...], default
     )
 
 
+def _orientation_option(p: argparse.ArgumentParser, default: str) -> None:
+    """``--orientation`` of the paper's methods (docs/spec.md §1.1)."""
+    p.add_argument(
+        "--orientation",
+        choices=("consistent", "paper"),
+        default=default,
+        help=f"face normals of the paper's methods: consistent, or paper's printed formulas "
+        f"(default {default})",
+    )
+
+
 def _io_arguments(p: argparse.ArgumentParser, what: str) -> None:
     """The ``input`` and ``output`` positionals of a command that turns one file into another."""
     p.add_argument("input", help=f"input {what}")
@@ -275,12 +286,7 @@ def _add_transform(sub) -> None:
         help="scaling factor σ (default: the method's, see 'hepsmooth methods')",
     )
     p.add_argument("--iterations", type=int, default=1, help="number of steps (default 1)")
-    p.add_argument(
-        "--orientation",
-        choices=("consistent", "paper"),
-        default="consistent",
-        help="face normal orientation of the paper's methods (default consistent)",
-    )
+    _orientation_option(p, "consistent")
 
 
 def _add_generate(sub) -> None:
@@ -316,7 +322,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", help="volume mesh")
     p.add_argument("output", help="surface file (.stl, .ply, .obj, .glb, .off)")
     _add_generate(sub)
-    p = _command(sub, "methods", _cmd_methods)
+    _command(sub, "methods", _cmd_methods)
     p = _command(sub, "examples", _cmd_examples)
     p.add_argument(
         "file",
@@ -326,12 +332,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _method_option(p, TRANSFORMATIONS, PAPER_METHODS[0])  # the paper's (1)
     p.add_argument("--sigma", type=float, default=0.1, help="scaling factor σ (default 0.1)")
-    p.add_argument(
-        "--orientation",
-        choices=("consistent", "paper"),
-        default="paper",
-        help="face normal orientation (default paper: the printed formulas)",
-    )
+    _orientation_option(p, "paper")
     return parser
 
 
