@@ -224,22 +224,19 @@ def vtk_volumes(grid):
     return vtk_to_numpy(f.GetOutput().GetCellData().GetArray("Volume"))
 
 
-SCALED_JACOBIAN = {
-    "tetra": "SetTetQualityMeasureToScaledJacobian",
-    "pyramid": "SetPyramidQualityMeasureToScaledJacobian",
-    "wedge": "SetWedgeQualityMeasureToScaledJacobian",
-    "hexahedron": "SetHexQualityMeasureToScaledJacobian",
-}
+#: VTK's setter prefix of each fixed-node type (``Set<prefix>QualityMeasureTo<measure>``).
+VTK_MEASURE_PREFIX = {"tetra": "Tet", "pyramid": "Pyramid", "wedge": "Wedge", "hexahedron": "Hex"}
 
 
-def vtk_scaled_jacobian(mesh: Mesh) -> dict[str, np.ndarray]:
-    """VTK's scaled Jacobian of every cell of the fixed-node types, by type (VTK's own grid)."""
+def vtk_quality(mesh: Mesh, measure: str) -> dict[str, np.ndarray]:
+    """VTK's (Verdict's) ``measure`` (e.g. ``"ScaledJacobian"``, ``"Shape"``) of every cell of
+    the fixed-node types, by type, computed on VTK's own grid of the mesh."""
     import pyvista as pv
     from vtkmodules.util.numpy_support import vtk_to_numpy
     from vtkmodules.vtkFiltersVerdict import vtkMeshQuality
 
     out = {}
-    for name, setter in SCALED_JACOBIAN.items():
+    for name, prefix in VTK_MEASURE_PREFIX.items():
         if name not in mesh.cell_types:
             continue
         cells = mesh.cells(name)
@@ -249,10 +246,15 @@ def vtk_scaled_jacobian(mesh: Mesh) -> dict[str, np.ndarray]:
         grid = pv.UnstructuredGrid(conn, types, mesh.points)
         quality = vtkMeshQuality()
         quality.SetInputData(grid)
-        getattr(quality, setter)()
+        getattr(quality, f"Set{prefix}QualityMeasureTo{measure}")()
         quality.Update()
         out[name] = vtk_to_numpy(quality.GetOutput().GetCellData().GetArray("Quality"))
     return out
+
+
+def vtk_scaled_jacobian(mesh: Mesh) -> dict[str, np.ndarray]:
+    """VTK's scaled Jacobian of every cell of the fixed-node types, by type."""
+    return vtk_quality(mesh, "ScaledJacobian")
 
 
 def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:

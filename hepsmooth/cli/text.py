@@ -150,7 +150,10 @@ def quality_report(mesh: Any, bins: int = 10) -> str:
             f"{name:<12} {s.count:>8d} {s.invalid:>8d} {s.min:>7.4f} {s.mean:>7.4f} {s.max:>7.4f}"
             f" {s.energy_min:>7.4f} {s.energy_mean:>7.4f} {s.energy_max:>7.4f}"
         )
-    lines.append("q: mean ratio / best of its type (1 = ideal); e: BDAMe / decomposition energy")
+    lines.append(
+        "q: 1 = ideal; hexahedron, wedge, pyramid: corner mean ratios (harmonic mean),"
+        " tetra, heptahedron: mean ratio / best of its type; e: BDAMe / decomposition energy"
+    )
     for name, cq in per_type.items():
         lines += ["", f"normalized quality histogram, {name}:", histogram(cq.quality, bins)]
     suspects = [  # only blocks of a type with invalid cells can be left-handed

@@ -61,7 +61,9 @@ class CellType:
     (normalized quality is ``q / q_max``). ``best(edge)``: that cell, ``(k, 3)``,
     positively oriented. ``pyramid_base``: ``n`` for members of the n-gonal pyramid
     family (node order ``b_0 .. b_{n-1}, a``; BDAMe decomposition), ``None`` for
-    the others (face-centroid + cell-centroid decomposition).
+    the others (face-centroid + cell-centroid decomposition). ``regular(edge)``: the
+    cell whose corners the corner quality measures against (:attr:`corner_targets`),
+    all edges ``edge`` long; ``None``: ``best``.
     """
 
     name: str
@@ -72,6 +74,7 @@ class CellType:
     best: Callable[[float], np.ndarray]
     pyramid_base: int | None = None
     mirror_order: tuple[int, ...] | None = None
+    regular: Callable[[float], np.ndarray] | None = None
 
     @cached_property
     def mirror(self) -> np.ndarray:
@@ -151,6 +154,26 @@ class CellType:
         if self.pyramid_base is not None:
             return pyramid_corners(self.pyramid_base)
         return self.corners
+
+    def ideal(self, edge: float) -> np.ndarray:
+        """The cell of normalized quality 1 (docs/spec.md §4.2), ``(k, 3)``: :attr:`regular`
+        for types measured at their corners when given (the wedge: the regular prism),
+        else :attr:`best` (the two differ only for the wedge)."""
+        return (self.regular or self.best)(edge)
+
+    @cached_property
+    def corner_targets(self) -> np.ndarray:
+        """``W_k^{-1}`` for every :attr:`jacobian_corners` row, ``(C, 3, 3)`` float64 (read-only).
+
+        ``W_k``'s columns are the corner's edge vectors ``x_a - x_c, x_b - x_c, x_d - x_c``
+        in the regular cell (:attr:`regular`, else :attr:`best`). The corner quality of a
+        cell measures ``J_k W_k^{-1}`` (docs/spec.md §4.2): 1 for every corner of the
+        regular cell. Cube corners give signed permutation matrices, inverted exactly.
+        """
+        X = self.ideal(1.0)
+        C = self.jacobian_corners
+        W = np.swapaxes(X[C[:, 1:]] - X[C[:, :1]], -1, -2).reshape(-1, 3, 3)
+        return _readonly(np.linalg.inv(W))
 
     @cached_property
     def decomposition(self) -> Decomposition:
@@ -242,6 +265,13 @@ def _best_wedge(edge: float) -> np.ndarray:
     return np.vstack([tri, tri + np.array([0.0, 0.0, WEDGE_BEST_HEIGHT * edge])])
 
 
+def _regular_wedge(edge: float) -> np.ndarray:
+    """The right prism over an equilateral triangle with square sides: all nine edges ``edge``."""
+    X = _best_wedge(edge)
+    X[3:, 2] = edge
+    return X
+
+
 def _best_hexahedron(edge: float) -> np.ndarray:
     """The cube; VTK order: bottom 0-3 counter-clockwise seen from the top 4-7."""
     bits = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=np.float64)
@@ -264,6 +294,7 @@ CELL_TYPES: dict[str, CellType] = {
             0.6884567008362525,
             _best_wedge,
             mirror_order=(0, 2, 1, 3, 5, 4),
+            regular=_regular_wedge,
         ),
         CellType(
             "hexahedron",

@@ -1,8 +1,10 @@
 """Flat arrays of a mixed mesh for the mesh kernels (``kernels.mesh``), built with NumPy.
 
 The cells of the types in the cell table (``elements.cells.TYPE_NAMES``) take
-part; they are regrouped by type (stable, so the cells of one type keep the mesh's
-order) and their node lists concatenated.
+part; they are regrouped by type (in order of their index in the mesh) and their node
+lists concatenated. A collapsed cell (repeated node ids) takes part as the type it
+really is (:mod:`hepsmooth.mesh.collapsed`): a hexahedron ``(0, 1, 2, 2, 4, 5, 6, 6)``
+becomes the wedge ``(0, 1, 2, 4, 5, 6)`` here, while the mesh keeps its node list.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from functools import cached_property
 import numpy as np
 
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
+from .collapsed import split_collapsed
 from .model import Mesh
 
 _EMPTY = np.zeros(0, dtype=np.int64)
@@ -96,23 +99,18 @@ class MeshArrays:
 
 def mesh_arrays(mesh: Mesh) -> MeshArrays:
     """Flatten the supported cells of ``mesh`` (types in ``TYPE_NAMES``) for the kernels."""
-    offsets = mesh.block_offsets()
-    per_type: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
-    for i, b in enumerate(mesh.blocks):
-        if b.type in CELL_TYPES and len(b):
-            t = TYPE_NAMES.index(b.type)
-            cells, ids = per_type.setdefault(t, ([], []))
-            cells.append(b.cells)
-            ids.append(np.arange(offsets[i], offsets[i + 1], dtype=np.int64))
+    per_type = _cells_by_type(mesh)
     blocks, types, gids, ranges = [], [], [], {}
     c = 0
     for t in sorted(per_type):
-        cells = np.concatenate(per_type[t][0])
+        ids = np.concatenate(per_type[t][1])
+        order = np.argsort(ids, kind="stable")  # collapsed cells join in mesh order
+        cells = np.concatenate(per_type[t][0])[order]
         ranges[t] = (c, c + len(cells))
         c += len(cells)
         blocks.append(cells.ravel())
         types.append(np.full(len(cells), t, dtype=np.int64))
-        gids.append(np.concatenate(per_type[t][1]))
+        gids.append(ids[order])
     sizes = [np.full(hi - lo, cell_size(t), dtype=np.int64) for t, (lo, hi) in ranges.items()]
     sizes = np.concatenate(sizes) if sizes else _EMPTY
     cptr = np.zeros(c + 1, dtype=np.int64)
@@ -132,6 +130,29 @@ def mesh_arrays(mesh: Mesh) -> MeshArrays:
         ranges,
         np.concatenate(gids) if gids else _EMPTY,
     )
+
+
+def _cells_by_type(mesh: Mesh) -> dict[int, tuple[list[np.ndarray], list[np.ndarray]]]:
+    """``{type index: (node lists, global ids)}`` of the table-type cells, collapsed cells
+    under the type they really are."""
+    offsets = mesh.block_offsets()
+    per_type: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
+
+    def add(name: str, cells: np.ndarray, ids: np.ndarray) -> None:
+        acc = per_type.setdefault(TYPE_NAMES.index(name), ([], []))
+        acc[0].append(cells)
+        acc[1].append(ids)
+
+    for i, b in enumerate(mesh.blocks):
+        if b.type not in CELL_TYPES or not len(b):
+            continue
+        ids = np.arange(offsets[i], offsets[i + 1], dtype=np.int64)
+        keep, found = split_collapsed(b.type, b.cells)
+        if keep.any():
+            add(b.type, b.cells[keep], ids[keep])
+        for name, (rows, cells) in found.items():
+            add(name, cells, ids[rows])
+    return per_type
 
 
 def cell_size(t: int) -> int:

@@ -127,8 +127,8 @@ def _invalid_nodes(mesh: Mesh, points: np.ndarray) -> np.ndarray:
     from .quality import cell_quality
 
     moved = mesh.with_points(points)
-    bad = [moved.cells(t)[~cq.valid].ravel() for t, cq in cell_quality(moved, False).items()]
-    return np.unique(np.concatenate(bad)) if bad else np.zeros(0, dtype=np.int64)
+    bad = [cq.cells[~cq.valid] for cq in cell_quality(moved, False).values()]
+    return moved.cell_nodes(np.concatenate(bad)) if bad else np.zeros(0, dtype=np.int64)
 
 
 def distort_interior(

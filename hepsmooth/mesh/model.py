@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..elements.cells import CELL_TYPES, is_polyhedron, is_volume
+from .collapsed import split_collapsed
 from .polyfaces import PolyFaces
 from .topology import polyhedron_volumes, singleton_rows, unique_rows_count
 
@@ -158,6 +159,16 @@ class Mesh:
         parts = [np.arange(off[i], off[i + 1]) for i, _ in self._blocks_of(type)]
         return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, dtype=np.int64)
 
+    def cell_nodes(self, ids: np.ndarray) -> np.ndarray:
+        """The distinct point ids of the cells with global indices ``ids``, sorted ``(n,)``."""
+        ids = np.asarray(ids, dtype=np.int64)
+        off = self.block_offsets()
+        block = np.searchsorted(off, ids, side="right") - 1
+        parts = [np.zeros(0, dtype=np.int64)]
+        for i in np.unique(block):
+            parts.append(self.blocks[i].cells[ids[block == i] - off[i]].ravel())
+        return np.unique(np.concatenate(parts))
+
     def elements(self, type: str = HEPTAHEDRON) -> np.ndarray:
         """Node coordinates of all cells of ``type``: ``(M, k, 3)`` float64.
 
@@ -217,17 +228,21 @@ class Mesh:
     def faces(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
         """Faces of all volume cells, grouped by size: ``{s: (nodes (F_s, s), cell (F_s,))}``.
 
-        ``nodes`` are outward cycles of point ids, ``cell`` the global cell index.
+        ``nodes`` are outward cycles of point ids, ``cell`` the global cell index. A collapsed
+        cell (repeated node ids) gives the faces of the cell it really is (docs/spec.md §4.4).
         """
         groups: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
         off = self.block_offsets()
         for i, b in enumerate(self.blocks):
-            t = CELL_TYPES.get(b.type)
-            if t is not None:  # fixed type: gather straight from the face table
+            if b.type in CELL_TYPES:  # fixed type: gather straight from the face table
                 cell_ids = np.arange(off[i], off[i + 1], dtype=np.int64)
-                for s, local in t.face_groups.items():
-                    nodes = b.cells[:, local].reshape(-1, s)
-                    groups.setdefault(s, []).append((nodes, np.repeat(cell_ids, len(local))))
+                keep, found = split_collapsed(b.type, b.cells)
+                parts = [(b.type, b.cells[keep], cell_ids[keep])]
+                parts += [(t, cells, cell_ids[rows]) for t, (rows, cells) in found.items()]
+                for t, cells, ids in parts:  # collapsed cells: the faces of what they are
+                    for s, local in CELL_TYPES[t].face_groups.items():
+                        nodes = cells[:, local].reshape(-1, s)
+                        groups.setdefault(s, []).append((nodes, np.repeat(ids, len(local))))
             elif b.faces is not None:
                 pf = b.faces
                 sizes = pf.face_sizes()

@@ -21,6 +21,7 @@ def cell_tables(cell: CellType) -> tuple:
     nv = cell.num_virtual
     nc = len(cell.jacobian_corners)
     corners = cell.jacobian_corners if nc else np.zeros((1, 4), dtype=np.int64)
+    targets = cell.corner_targets if nc else np.eye(3).reshape(1, 3, 3)
     virt = np.ascontiguousarray(d.virtual[:nv]) if nv else np.zeros((1, 1), dtype=np.int64)
     vsize = np.ascontiguousarray(d.virtual_sizes[:nv]) if nv else np.ones(1, dtype=np.int64)
     return (
@@ -36,6 +37,8 @@ def cell_tables(cell: CellType) -> tuple:
         np.zeros(1, dtype=np.int64),
         nc,
         np.ascontiguousarray(corners),
+        np.ascontiguousarray(targets),
+        np.ascontiguousarray(np.linalg.det(targets)),
     )
 
 

@@ -29,8 +29,10 @@ def cell_quality(mesh: Mesh, energy: bool = True) -> dict[str, CellQuality]:
     """Normalized quality, validity and (optionally) energy of every volume cell, by type.
 
     Returns ``{type: CellQuality}`` for the types of the cell table present (other
-    cells are not measured). Arrays follow ``mesh.cells(type)``'s order. See
-    :class:`CellQuality` for the measures; ``energy=False`` skips the energy.
+    cells are not measured; collapsed cells count as the type they really are). Arrays
+    follow the cells' order in the mesh (``mesh.cells(type)``'s order when no cell is
+    collapsed). See :class:`CellQuality` for the measures; ``energy=False`` skips the
+    energy.
     """
     mesh = check_mesh(mesh)
     A = mesh_arrays(mesh)
@@ -43,7 +45,9 @@ def cell_quality(mesh: Mesh, energy: bool = True) -> dict[str, CellQuality]:
         if e is not None:
             kernels.evaluate_energy(mesh.points, a, b, A.cptr, A.cnodes, e)
     return {
-        TYPE_NAMES[t]: CellQuality(q[a:b], ok[a:b], None if e is None else e[a:b])
+        TYPE_NAMES[t]: CellQuality(
+            q[a:b], ok[a:b], None if e is None else e[a:b], A.global_ids[a:b]
+        )
         for t, (a, b) in A.type_ranges.items()
     }
 

@@ -70,19 +70,25 @@ class TypeStats:
 
 @dataclass(frozen=True, eq=False)
 class CellQuality:
-    """Per-cell measures of one cell type, in the mesh's order of that type's cells.
+    """Per-cell measures of the cells of one type, in the order of their index in the mesh.
 
-    ``quality (M,)``: mean ratio over the decomposition tets / ``Q_MAX[type]``
-    (dimensionless, 1 = best-shaped cell; invalid cells score what their positive
-    tets give, often > 0). ``valid (M,)`` bool: every decomposition tet positive.
-    ``energy (M,)``: mean tet energy over the decomposition tets (docs/spec.md §2.2; for
-    tetra, pyramid and heptahedron the BDAMe energy of :func:`hepsmooth.energy`;
-    1/3 for the regular tet, lower is better); ``None`` unless requested.
+    ``quality (M,)``: normalized quality (docs/spec.md §4.2; dimensionless, 1 = the type's
+    ideal cell): for hexahedra, wedges and square pyramids the corner quality (harmonic
+    mean over the corners of the mean ratio against the regular cell's corner; 0 when a
+    corner is folded), for tetra and heptahedra the mean ratio over the decomposition
+    tets / ``q_max``. ``valid (M,)`` bool: every corner and every decomposition tet
+    positive (§4.1). ``energy (M,)``: mean tet energy over the decomposition tets
+    (§2.2; for tetra, pyramid and heptahedron the BDAMe energy of :func:`hepsmooth.energy`;
+    1/3 for the regular tet, lower is better); ``None`` unless requested. ``cells (M,)``:
+    each cell's index among all the mesh's cells. These are the cells of the blocks of this
+    type, plus the collapsed cells of other blocks that really are of this type (a
+    hexahedron with repeated nodes that forms a wedge counts as a wedge, §4.4).
     """
 
     quality: np.ndarray
     valid: np.ndarray
     energy: np.ndarray | None
+    cells: np.ndarray
 
     def stats(self) -> TypeStats:
         return TypeStats.of(self.quality, self.valid, self.energy)

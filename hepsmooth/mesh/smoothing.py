@@ -4,9 +4,11 @@ docs/spec.md §4. Every volume cell type of a mixed mesh (the types of
 :data:`hepsmooth.elements.cells.CELL_TYPES`) is transformed with its regularizing
 decomposition GETMe (the cell split into tets, each tet takes a classic GETMe
 step, each node moves to the mean of its images) and measured by its *normalized*
-quality: the mean ratio over its decomposition tets divided by that of the
-best-shaped cell of its type (``CellType.q_max``), so 1 means ideal for every type.
-A cell is invalid when one of its decomposition tets has non-positive volume.
+quality (docs/spec.md §4.2), 1 for the ideal cell of every type: hexahedra, wedges and
+square pyramids at their corners (harmonic mean of the corners' mean ratios against the
+regular cell), tetra and heptahedra by their decomposition tets' mean ratio over
+``CellType.q_max``. A cell is invalid when one of its corners or decomposition tets has
+non-positive volume (§4.1).
 
 The methods and the phases each one runs come from the method table
 (:mod:`hepsmooth.methods`); this module is the one driver over them.

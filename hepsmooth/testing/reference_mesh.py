@@ -30,13 +30,49 @@ def extended(X: np.ndarray, name: str) -> np.ndarray:
     return np.concatenate([X, np.stack(virt, axis=1)], axis=1) if virt else X
 
 
-def quality(X: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
-    """``(normalized quality (M,), valid (M,))`` of cells ``X (M, k, 3)`` (docs/spec.md §2.3,
-    §4)."""
+def decomposition_quality(X: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(mean decomposition-tet mean ratio / q_max (M,), every tet positive (M,))`` of cells
+    ``X (M, k, 3)``: the quality of tetra and the n >= 5 pyramids (docs/spec.md §2.3, §4.2),
+    and the measure hepsmooth used for every type before corner quality."""
     T = extended(X, name)[:, CELL_TYPES[name].decomposition.tets]  # (M, nt, 4, 3)
     qt = ref.tet_mean_ratio(T.reshape(-1, 4, 3)).reshape(T.shape[:2])
-    valid = (qt > 0.0).all(axis=1) & (corner_determinants(X, name) > 0.0).all(axis=1)
-    return qt.mean(axis=1) / CELL_TYPES[name].q_max, valid
+    return qt.mean(axis=1) / CELL_TYPES[name].q_max, (qt > 0.0).all(axis=1)
+
+
+def corner_mean_ratios(X: np.ndarray, name: str) -> np.ndarray:
+    """Mean ratio ``3 det(S)^(2/3) / ||S||_F^2`` of ``S = J_k W_k^{-1}`` per corner, ``(M, C)``.
+
+    ``J_k``: the corner's edge matrix (:func:`corner_determinants`), ``W_k`` the same corner
+    of the regular cell (``CellType.corner_targets``, inverted here with ``np.linalg.inv``
+    from the regular cell's coordinates). 0 where ``det J_k <= 0`` (docs/spec.md §4.2).
+    """
+    t = CELL_TYPES[name]
+    C = t.jacobian_corners
+    R = t.ideal(1.0)
+    W = np.swapaxes(R[C[:, 1:]] - R[C[:, :1]], -1, -2)  # (C, 3, 3), columns = edges
+    X = np.asarray(X, dtype=np.float64)
+    J = np.swapaxes(X[:, C[:, 1:]] - X[:, C[:, :1]], -1, -2)
+    S = J @ np.linalg.inv(W)  # (M, C, 3, 3)
+    det = np.linalg.det(S)
+    frob2 = (S * S).sum(axis=(-1, -2))
+    positive = det > 0.0
+    return np.where(positive, 3.0 * np.abs(det) ** (2.0 / 3.0) / np.where(frob2 > 0, frob2, 1), 0)
+
+
+def quality(X: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(normalized quality (M,), valid (M,))`` of cells ``X (M, k, 3)`` (docs/spec.md §4).
+
+    Valid: every decomposition tet and every Jacobian corner positive. Quality: the
+    harmonic mean of :func:`corner_mean_ratios` (0 if one is 0) for types with Jacobian
+    corners, else :func:`decomposition_quality`.
+    """
+    q, valid = decomposition_quality(X, name)
+    valid &= (corner_determinants(X, name) > 0.0).all(axis=1)
+    if len(CELL_TYPES[name].jacobian_corners):
+        m = corner_mean_ratios(X, name)
+        safe = np.where(m > 0.0, m, 1.0)
+        q = np.where((m > 0.0).all(axis=1), m.shape[1] / (1.0 / safe).sum(axis=1), 0.0)
+    return q, valid
 
 
 def corner_determinants(X: np.ndarray, name: str) -> np.ndarray:

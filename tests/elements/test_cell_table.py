@@ -116,8 +116,14 @@ def test_decomposition_covers_the_cell_with_positive_tets(name):
 
 
 @pytest.mark.parametrize("name", NAMES)
-def test_q_max_is_the_quality_of_the_best_cell(name):
-    q, valid = rm.quality(CELL_TYPES[name].best(0.7)[None], name)
+def test_q_max_is_the_decomposition_quality_of_the_best_cell(name):
+    q, valid = rm.decomposition_quality(CELL_TYPES[name].best(0.7)[None], name)
+    assert valid[0] and q[0] == pytest.approx(1.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_ideal_cell_has_quality_one(name):
+    q, valid = rm.quality(CELL_TYPES[name].ideal(0.7)[None], name)
     assert valid[0] and q[0] == pytest.approx(1.0, abs=1e-12)
 
 

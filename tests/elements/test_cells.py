@@ -126,7 +126,7 @@ def test_no_shape_beats_q_max(name):
 
 
 @pytest.mark.parametrize("name", TYPE_NAMES)
-def test_best_cells_have_normalized_quality_one(name):
-    cq = cell_quality(single_cell_mesh(name, CELL_TYPES[name].best(2.5)))[name]
+def test_ideal_cells_have_normalized_quality_one(name):
+    cq = cell_quality(single_cell_mesh(name, CELL_TYPES[name].ideal(2.5)))[name]
     assert cq.valid.all()
     assert cq.quality[0] == pytest.approx(1.0, abs=1e-12)

@@ -13,13 +13,18 @@ from ..helpers import single_cell_mesh
 
 
 def test_cell_quality_matches_element_api(sample):
+    """Heptahedra: the mesh quality is the element API's BDAMe mean ratio; square pyramids
+    are measured at their corners in a mesh, the element API keeps BDAMe (docs/spec.md §4.2)."""
     cq = cell_quality(sample)
     assert set(cq) == {"pyramid", "heptahedron"}
     for name, c in cq.items():
         X = sample.elements(name)
+        q = c.quality if name == "heptahedron" else rm.decomposition_quality(X, name)[0]
         np.testing.assert_allclose(
-            c.quality * CELL_TYPES[name].q_max, hs.mean_ratio(X), rtol=0, atol=1e-14
+            q * CELL_TYPES[name].q_max, hs.mean_ratio(X), rtol=0, atol=1e-14
         )
+        if name == "pyramid":
+            np.testing.assert_allclose(c.quality, rm.quality(X, name)[0], rtol=0, atol=1e-14)
         np.testing.assert_allclose(c.energy, hs.energy(X), rtol=0, atol=1e-14)
         assert (c.valid == hs.valid(X)).all()
         s = c.stats()

@@ -259,7 +259,8 @@ def test_sequential_tol_sets_the_window_rise(hex_block):
     tight = smooth_mesh(
         hex_block, "getme-sequential", sequential_tol=1e-3, max_steps=100_000, return_info=True
     )[1]
-    assert loose.sequential_steps == 2000  # 20 cycles without a rise of 0.1
+    # The window is 2 000 steps (20 cycles of 100): a rise of 0.1 stops it in the first few.
+    assert 2000 <= loose.sequential_steps <= 4000
     assert tight.sequential_steps > loose.sequential_steps
     assert tight.after["all"].min >= loose.after["all"].min
     with pytest.raises(ValueError, match="does not use sequential_tol"):

@@ -26,13 +26,14 @@ from ..decomposition import chunk_range, mean_edge, n_chunks, node_centroid
 from ..geometry import (
     JIT,
     PJIT,
+    dot,
     named,
     norm,
     point,
     sub,
     tet_energy,
     tet_mean_ratio,
-    tet_volume6,
+    triple,
 )
 from ..transforms import getme_rule, tet_step
 
@@ -166,14 +167,16 @@ def store(Y, s, p):
 # only integers, floats and arrays (the cell tables, as one tuple ``TAB``), call
 # module-level helpers by global name, and get a unique ``__qualname__`` per type.
 #
-# ``TAB = (K, NV, VIRT, VSIZE, TETS, QMAX, IMAGES, EDGES, NO_VIRT, NO_VSIZE, NC, CORNERS)``,
-# built by
+# ``TAB = (K, NV, VIRT, VSIZE, TETS, QMAX, IMAGES, EDGES, NO_VIRT, NO_VSIZE, NC, CORNERS,
+# WINV, DETWINV)``, built by
 # ``hepsmooth.mesh.passes.cell_tables`` from the cell type table: ``K`` real nodes,
 # ``NV`` virtual nodes (node ``K + v`` is the centroid of the real nodes
 # ``VIRT[v, :VSIZE[v]]``), ``TETS (T, 4)`` over real and virtual nodes, ``QMAX``,
 # ``IMAGES (K,)`` tets per real node, ``EDGES (E, 2)``; ``NO_VIRT``/``NO_VSIZE`` are
 # ``getme_rule``'s "no virtual node" tables; ``CORNERS[:NC]`` the corner tets ``(c, a, b, d)``
-# that must be positive too (the cell type's ``jacobian_corners``).
+# that must be positive too (the cell type's ``jacobian_corners``), ``WINV (C, 3, 3)`` their
+# ``W^{-1}`` (``corner_targets``) and ``DETWINV (C,)`` its determinants. A type with corners
+# (``NC > 0``) takes its quality from them, the others from their decomposition.
 
 
 @njit(**JIT)
@@ -207,22 +210,48 @@ def _tet(ext, TETS, i):
 
 
 @njit(**JIT)
-def corners_positive(ext, TAB):
-    """Every corner tet ``det[x_a - x_c, x_b - x_c, x_d - x_c]`` of the table is ``> 0``."""
-    NC, CORNERS = TAB[10], TAB[11]
+def _target_column(e0, e1, e2, W, i, j):
+    """Column ``j`` of ``S = [e0 e1 e2] W[i]``."""
+    return (
+        e0[0] * W[i, 0, j] + e1[0] * W[i, 1, j] + e2[0] * W[i, 2, j],
+        e0[1] * W[i, 0, j] + e1[1] * W[i, 1, j] + e2[1] * W[i, 2, j],
+        e0[2] * W[i, 0, j] + e1[2] * W[i, 1, j] + e2[2] * W[i, 2, j],
+    )
+
+
+@njit(**JIT)
+def corner_quality(ext, TAB):
+    """Harmonic mean over the corners of ``3 det(S)^(2/3) / ||S||_F^2``, ``S = J_k W_k^{-1}``.
+
+    docs/spec.md §4.2. ``J_k = [x_a - x_c, x_b - x_c, x_d - x_c]`` of corner row ``k``; 0 as
+    soon as one ``det J_k <= 0``. The harmonic mean (Knupp's shape metric) lies between the
+    worst corner (Verdict's hexahedron shape) and the mean, and falls to 0 with any corner.
+    """
+    NC, CORNERS, WINV, DETWINV = TAB[10], TAB[11], TAB[12], TAB[13]
+    inverse_sum = 0.0
     for i in range(NC):
-        c, a, b, d = CORNERS[i, 0], CORNERS[i, 1], CORNERS[i, 2], CORNERS[i, 3]
-        det = tet_volume6(point(ext, 0, c), point(ext, 0, a), point(ext, 0, b), point(ext, 0, d))
+        pc = point(ext, 0, CORNERS[i, 0])
+        e0 = sub(point(ext, 0, CORNERS[i, 1]), pc)
+        e1 = sub(point(ext, 0, CORNERS[i, 2]), pc)
+        e2 = sub(point(ext, 0, CORNERS[i, 3]), pc)
+        det = triple(e0, e1, e2)
         if not det > 0.0:
-            return False
-    return True
+            return det * 0.0
+        s0 = _target_column(e0, e1, e2, WINV, i, 0)
+        s1 = _target_column(e0, e1, e2, WINV, i, 1)
+        s2 = _target_column(e0, e1, e2, WINV, i, 2)
+        c = np.cbrt(det * DETWINV[i])
+        inverse_sum += (dot(s0, s0) + dot(s1, s1) + dot(s2, s2)) / (3.0 * c * c)
+    return NC / inverse_sum
 
 
 @njit(**JIT)
 def quality(ext, TAB):
     """``(normalized quality, valid)`` of the extended element (real nodes loaded).
 
-    Valid: every decomposition tet and every corner of ``TAB`` positive (docs/spec.md §4).
+    Valid: every decomposition tet and every corner of ``TAB`` positive (docs/spec.md §4.1).
+    Quality (§4.2): the corner quality for types with corners (``NC > 0``: hexahedron,
+    wedge, square pyramid), else the mean decomposition-tet mean ratio over ``QMAX``.
     """
     add_virtual(ext, TAB)
     TETS = TAB[4]
@@ -233,7 +262,10 @@ def quality(ext, TAB):
         m = tet_mean_ratio(p0, p1, p2, p3)
         acc += m
         worst = min(worst, m)
-    return acc / TETS.shape[0] / TAB[5], worst > 0.0 and corners_positive(ext, TAB)
+    if TAB[10] > 0:
+        q = corner_quality(ext, TAB)
+        return q, worst > 0.0 and q > 0.0
+    return acc / TETS.shape[0] / TAB[5], worst > 0.0
 
 
 @njit(**JIT)
