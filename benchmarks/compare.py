@@ -9,7 +9,8 @@ from scratch, every ratio measured in the same run::
 
 Sections: element kernels vs NumPy and ``np.copyto``; ``mean_ratio`` vs VTK's
 tet shape; one GETMe mesh iteration vs NumPy; VTU I/O vs VTK/pyvista/meshio;
-mesh smoothing vs gmsh's optimizers, Mmg and the smart Laplacian; the quality
+mesh smoothing vs gmsh's optimizers, Mmg and the smart Laplacian; the same on
+external gmsh meshes of every cell type (``external_meshes.py``); the quality
 ceiling of a global L-BFGS optimization; scaling in N and threads; start-up.
 The report ends with the issue's goals, each met or not.
 """
@@ -28,6 +29,7 @@ from pathlib import Path
 import compare_elements
 import compare_meshes
 import element_ratios
+import external_meshes
 import numba
 import numpy as np
 import peers
@@ -253,6 +255,7 @@ def run_sections(cfg: Config) -> list[Section]:
         "iteration": lambda: compare_meshes.iteration_section(cfg),
         "io": lambda: compare_meshes.io_section(cfg, box_mesh),
         "smoothers": lambda: compare_meshes.smoothers_section(cfg, box),
+        "external": lambda: external_meshes.external_section(cfg),
         "optimum": lambda: compare_meshes.optimum_section(cfg),
         "scaling": lambda: compare_elements.scaling_section(cfg),
         "startup": lambda: startup_section(cfg),
@@ -266,7 +269,17 @@ def run_sections(cfg: Config) -> list[Section]:
     return out
 
 
-SECTIONS = ("kernels", "vtk", "iteration", "io", "smoothers", "optimum", "scaling", "startup")
+SECTIONS = (
+    "kernels",
+    "vtk",
+    "iteration",
+    "io",
+    "smoothers",
+    "external",
+    "optimum",
+    "scaling",
+    "startup",
+)
 
 
 def parse_args(argv=None) -> Config:

@@ -12,6 +12,10 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # numpy is imported where it is used: --help stays fast
+    import numpy as np
 
 from ..methods import (
     DEFAULT_MESH_METHOD,
@@ -90,7 +94,12 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
         max_steps=args.max_steps,
         sequential_tol=args.sequential_tol,
         reorient=args.reorient,
-        fix_boundary=args.fix_boundary,
+        fixed=_fixed_nodes(args, mesh),
+        boundary=args.boundary,
+        regions=False if args.regions == "none" else args.regions,
+        interfaces="slide" if args.free_interfaces else "hold",
+        tagged=args.tagged,
+        feature_angle=args.feature_angle,
         progress=progress,
         return_info=True,
     )
@@ -100,6 +109,52 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     print(rep.table())
     print(f"wrote {args.output}")
     return 0
+
+
+def _fixed_nodes(args: argparse.Namespace, mesh) -> np.ndarray | None:
+    """The nodes ``--fixed FILE`` and ``--fixed-mask NAME`` name, as a mask (None: none)."""
+    import numpy as np
+
+    from ..mesh.foreign import as_mesh
+
+    if args.fixed is None and args.fixed_mask is None:
+        return None
+    m, _ = as_mesh(mesh)
+    mask = np.zeros(m.num_points, dtype=bool)
+    if args.fixed is not None:
+        ids = _read_node_ids(args.fixed)
+        if ids.size and (ids.min() < 0 or ids.max() >= m.num_points):
+            raise UserError(
+                f"--fixed {args.fixed}: node ids must lie in 0..{m.num_points - 1}, "
+                f"found {ids.min()}..{ids.max()}"
+            )
+        mask[ids] = True
+    if args.fixed_mask is not None:
+        if args.fixed_mask not in m.point_data:
+            known = ", ".join(sorted(m.point_data)) or "none"
+            raise UserError(
+                f"--fixed-mask {args.fixed_mask}: no such point-data array (the mesh has {known})"
+            )
+        values = np.asarray(m.point_data[args.fixed_mask])
+        mask |= values.reshape(m.num_points, -1).any(axis=1) if values.size else False
+    return mask
+
+
+def _read_node_ids(path: str) -> np.ndarray:
+    """Node ids from a ``.npy`` file or a text file (one id per line, ``#`` comments)."""
+    import numpy as np
+
+    try:
+        if path.endswith(".npy"):
+            ids = np.load(path, allow_pickle=False)
+        else:
+            ids = np.loadtxt(path, dtype=np.float64, comments="#", ndmin=1)
+    except (OSError, ValueError) as e:
+        raise UserError(f"--fixed {path}: cannot read node ids ({e})") from None
+    ids = np.asarray(ids).ravel()
+    if ids.size and (not np.issubdtype(ids.dtype, np.number) or (ids != np.round(ids)).any()):
+        raise UserError(f"--fixed {path}: expected whole-number node ids, one per line or .npy")
+    return ids.astype(np.int64)
 
 
 def _cmd_quality(args: argparse.Namespace) -> int:
@@ -253,26 +308,53 @@ def _add_smooth(sub) -> None:
         default=None,
         help="GETMe sequential stops when its minimum rises less in 2000 steps (1e-3)",
     )
-    g = p.add_mutually_exclusive_group()
-    g.add_argument(
-        "--fix-boundary",
-        dest="fix_boundary",
-        action="store_true",
-        default=True,
-        help="keep boundary nodes fixed (default)",
-    )
-    g.add_argument(
-        "--free-boundary",
-        dest="fix_boundary",
-        action="store_false",
-        help="let boundary nodes move too",
-    )
+    _node_options(p)
     p.add_argument(
         "--reorient",
         action="store_true",
         help="flip the node order of blocks whose every cell is inverted (left-handed)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
+
+
+def _node_options(p) -> None:
+    """``smooth``'s options for the nodes to hold or slide (docs/spec.md §4.3)."""
+    p.add_argument(
+        "--boundary",
+        choices=("fixed", "slide", "free"),
+        default="fixed",
+        help="boundary nodes: held, sliding on the boundary surface, or free (default fixed)",
+    )
+    p.add_argument(
+        "--feature-angle",
+        type=float,
+        default=30.0,
+        help="degrees between face normals that make a feature edge when sliding (default 30)",
+    )
+    p.add_argument(
+        "--regions",
+        default=None,
+        metavar="NAME",
+        help="cell-data array of region ids; 'none' for one region (default: detect"
+        " gmsh:physical, CellEntityIds, medit:ref, material, MaterialIds, gmsh:geometrical)",
+    )
+    p.add_argument(
+        "--free-interfaces",
+        action="store_true",
+        help="let nodes between regions slide within their interface (default: held)",
+    )
+    p.add_argument(
+        "--tagged",
+        choices=("hold", "slide", "free"),
+        default="hold",
+        help="nodes of the file's surface, line and vertex cells (default hold)",
+    )
+    p.add_argument(
+        "--fixed", metavar="FILE", help="node ids to hold: one per line, or a .npy file"
+    )
+    p.add_argument(
+        "--fixed-mask", metavar="NAME", help="point-data array: non-zero nodes are held"
+    )
 
 
 def _add_transform(sub) -> None:

@@ -8,6 +8,7 @@ public API (``hepsmooth.meshsmooth``) validates arguments and builds the state.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -26,10 +27,13 @@ SEQ_CYCLES_PER_CALL = 10
 class MeshState:
     """Node positions ``P (P, 3)``, quality ``q (C,)``/``valid (C,)`` and kernel buffers."""
 
-    def __init__(self, arrays: MeshArrays, points: np.ndarray, free: np.ndarray) -> None:
+    def __init__(
+        self, arrays: MeshArrays, points: np.ndarray, free: np.ndarray, slider: Any = None
+    ) -> None:
         self.A = arrays
         self.P = np.array(points, dtype=np.float64, order="C")
         self.free = np.ascontiguousarray(free, dtype=np.bool_)
+        self.slider = slider  # sliding nodes: free, projected back after every step
         C = arrays.num_cells
         self.q = np.empty(C)
         self.valid = np.empty(C, dtype=np.bool_)
@@ -67,6 +71,8 @@ class MeshState:
     def _accept(self, new: np.ndarray) -> int:
         """Make ``new`` the current positions after the invalid-cell reset; returns #resets."""
         old = self.P
+        if self.slider is not None:  # before the reset: it undoes moves that invert a cell
+            self.slider.project(new)
         self.P = new
         self._next = old  # the old positions' buffer is reused next iteration
         self.evaluate()
@@ -93,10 +99,6 @@ class MeshState:
         candidates = passes.mixed_passes().laplace_candidates
         candidates(self.P, self.A.neighbours, self.A.topo, self.free, self.q, new)
         return self._accept(new)
-
-    def free_cells(self) -> np.ndarray:
-        """Mask ``(C,)`` of cells with at least one free node."""
-        return self.A.cells_touching(self.free)
 
 
 def run_iterations(
@@ -136,7 +138,7 @@ def run_iterations(
     return it, converged
 
 
-def _heaps(state: MeshState) -> tuple[np.ndarray, ...]:
+def _heaps(state: MeshState, free: np.ndarray) -> tuple[np.ndarray, ...]:
     """``(penalty, key1, heap1, where1, key2, heap2, where2)`` of GETMe sequential.
 
     ``key1 = q + penalty`` picks the next cell, ``key2 = q`` keeps the minimum at
@@ -145,7 +147,7 @@ def _heaps(state: MeshState) -> tuple[np.ndarray, ...]:
     from ..kernels.mesh.sequential import heap_build
 
     C = state.A.num_cells
-    key1 = np.where(state.free_cells(), state.q, np.inf)
+    key1 = np.where(state.A.cells_touching(free), state.q, np.inf)
     key2 = key1.copy()
     heap1, where1 = np.empty(C, np.int64), np.empty(C, np.int64)
     heap2, where2 = np.empty(C, np.int64), np.empty(C, np.int64)
@@ -172,7 +174,11 @@ def run_sequential(
     from ..kernels.mesh import sequential as ks
 
     A, C = state.A, state.A.num_cells
-    heaps = _heaps(state)
+    free = state.free
+    if state.slider is not None:  # sliding needs the surface index: held in this phase
+        free = free.copy()
+        free[state.slider.nodes] = False
+    heaps = _heaps(state, free)
     touched = np.empty(MAX_NODES * max(A.max_node_cells, 1), dtype=np.int64)
     scratch = (np.zeros(C, dtype=np.int64), touched, np.empty(len(touched)))
     # The log holds the moves since the best mesh: at most SEQ_PATIENCE + 1 cycles.
@@ -187,7 +193,7 @@ def run_sequential(
     run = passes.sequential_run()
     status = ks.RUNNING
     while status == ks.RUNNING:
-        status, n = run(state.P, state.free, A.topo, state.q, sigma, relaxation, heaps,
+        status, n = run(state.P, free, A.topo, state.q, sigma, relaxation, heaps,
                         scratch, undo, istate, fstate, limits, hist)  # fmt: skip
         steps, minima, means = hist
         for i in range(n):

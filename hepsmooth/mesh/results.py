@@ -116,6 +116,12 @@ class MeshInfo:
     with a free node, the quantity that phase maximizes). ``seconds``: wall time.
     ``reset_nodes``: node resets of the invalid-cell reset (docs/spec.md §4 step 3), summed.
     ``reoriented_cells``: cells of left-handed blocks flipped by ``reorient=True``.
+    ``held``: held nodes by reason (``user``, ``unsupported``, ``boundary``, ``interface``,
+    ``tagged``, ``corner``; a node counts for its first reason), ``region_array``: the
+    cell-data array taken as regions (None: one region). ``slid_nodes``/``max_slide``:
+    sliding nodes and the largest distance one moved (length units). Unless the boundary
+    is fixed: ``boundary_displacement``, the largest distance a boundary node moved, and
+    ``volume_change``, (volume after) / (volume before) - 1.
     """
 
     method: str
@@ -130,6 +136,12 @@ class MeshInfo:
     reset_nodes: int
     reoriented_cells: int = 0
     parameters: dict[str, Any] = field(default_factory=dict)
+    held: dict[str, int] = field(default_factory=dict)
+    region_array: str | None = None
+    slid_nodes: int = 0
+    max_slide: float = 0.0
+    boundary_displacement: float | None = None
+    volume_change: float | None = None
 
     def table(self) -> str:
         """Before/after table of normalized quality per cell type (plain text)."""
@@ -152,7 +164,22 @@ class MeshInfo:
         )
         if self.reoriented_cells:
             lines.append(f"reoriented {self.reoriented_cells} cells of left-handed blocks")
+        lines += self._node_lines()
         return "\n".join(lines)
+
+    def _node_lines(self) -> list[str]:
+        held = ", ".join(f"{n} {reason}" for reason, n in self.held.items() if n)
+        lines = [f"held nodes: {held}"] if held else []
+        if self.region_array:
+            lines[-1:] = [*lines[-1:], f"regions: cell data {self.region_array!r}"]
+        if self.slid_nodes:
+            lines.append(f"{self.slid_nodes} sliding nodes, moved up to {self.max_slide:.3g}")
+        if self.volume_change is not None:
+            lines.append(
+                f"boundary not fixed: the volume changed by {100 * self.volume_change:+.3f} %,"
+                f" boundary nodes moved up to {self.boundary_displacement:.3g}"
+            )
+        return lines
 
 
 def _cols(s: TypeStats) -> str:

@@ -26,6 +26,7 @@ from ..elements import validation as v
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
 from ..methods import DEFAULT_MESH_METHOD, MESH_METHODS, METHODS
 from .arrays import mesh_arrays
+from .constraints import BOUNDARY_MODES, INTERFACE_MODES, TAGGED_MODES, NodeRoles, node_roles
 from .foreign import as_mesh
 from .loops import MeshState, run_iterations, run_sequential
 from .model import CellBlock, Mesh
@@ -50,9 +51,6 @@ PHASE_PARAMETERS = {
     "sequential": ("sigma", "sequential_relaxation", "max_steps", "sequential_tol"),
     "laplace": ("max_iter", "tol"),
 }
-
-#: Block types whose cells are 0D-2D: their nodes move with the volume cells.
-_LOW_DIMENSIONAL = ("vertex", "line", "triangle", "quad", "polygon", "pixel")
 
 
 @dataclass(frozen=True)
@@ -108,32 +106,35 @@ def _settings(method: Any, given: dict[str, Any]) -> _Settings:
     )
 
 
-def _fixed_mask(mesh: Mesh, fixed: Any, fix_boundary: bool) -> np.ndarray:
-    """Fixed nodes: the boundary (optional), ``fixed``, and the nodes of cells hepsmooth
-    cannot evaluate (passthrough polyhedra, quadratic and unknown volume cells)."""
-    P = mesh.num_points
-    mask = np.zeros(P, dtype=bool)
-    if not isinstance(fix_boundary, (bool, np.bool_)):
-        raise TypeError(f"fix_boundary must be True or False, got {fix_boundary!r}")
-    if fix_boundary:
-        mask[mesh.boundary_nodes()] = True
-    if fixed is not None:
-        f = np.asarray(fixed)
-        if f.dtype == bool:
-            if f.shape != (P,):
-                raise ValueError(f"a boolean fixed mask must have shape ({P},), got {f.shape}")
-            mask |= f
-        else:
-            if f.size and not np.issubdtype(f.dtype, np.integer):
-                raise TypeError(f"fixed must be node indices or a boolean mask, got {f.dtype}")
-            f = f.astype(np.int64).ravel()
-            if f.size and (f.min() < 0 or f.max() >= P):
-                raise ValueError(f"fixed node indices must lie in 0..{P - 1}")
-            mask[f] = True
-    for b in mesh.blocks:
-        if b.type not in CELL_TYPES and not b.type.startswith(_LOW_DIMENSIONAL):
-            mask[b.cells.ravel()] = True
-    return mask
+def _roles(mesh, fixed, boundary, regions, interfaces, tagged, feature_angle) -> NodeRoles:
+    """Validate the node options and work out which nodes are held and which slide."""
+    boundary = v.as_choice(boundary, "boundary", BOUNDARY_MODES)
+    interfaces = v.as_choice(interfaces, "interfaces", INTERFACE_MODES)
+    tagged = v.as_choice(tagged, "tagged", TAGGED_MODES)
+    angle = v.as_nonnegative(feature_angle, "feature_angle")
+    if angle > 180.0:
+        raise ValueError(f"feature_angle must lie in [0, 180] degrees, got {feature_angle!r}")
+    return node_roles(mesh, fixed=fixed, boundary=boundary, regions=regions,
+                      interfaces=interfaces, tagged=tagged, feature_angle=angle)  # fmt: skip
+
+
+def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str) -> dict[str, Any]:
+    """How far sliding nodes moved and, unless the boundary is fixed, how the domain changed
+    (NumPy volumes: about 10 s per 10⁶ cells, paid only then)."""
+    out: dict[str, Any] = {}
+    if roles.slider is not None:
+        n = roles.slider.nodes
+        out["slid_nodes"] = len(n)
+        out["max_slide"] = float(np.linalg.norm(P[n] - mesh.points[n], axis=1).max())
+    if boundary != "fixed":
+        b = mesh.boundary_nodes()
+        moved = np.linalg.norm(P[b] - mesh.points[b], axis=1)
+        out["boundary_displacement"] = float(moved.max()) if len(b) else 0.0
+        before = mesh.cell_volumes()
+        after = mesh.with_points(P).cell_volumes()
+        ok = np.isfinite(before)
+        out["volume_change"] = float(after[ok].sum() / before[ok].sum() - 1.0)
+    return out
 
 
 def _require_valid(state: MeshState) -> None:
@@ -181,7 +182,11 @@ def smooth_mesh(
     tol: float = DEFAULT_TOL,
     eta: float = 0.0,
     fixed: Any = None,
-    fix_boundary: bool = True,
+    boundary: str = "fixed",
+    regions: Any = None,
+    interfaces: str = "hold",
+    tagged: str = "hold",
+    feature_angle: float = 30.0,
     progress: Progress | None = None,
     sequential_relaxation: float | None = None,
     max_steps: int | None = None,
@@ -224,9 +229,29 @@ def smooth_mesh(
     eta : float >= 0, default 0
         Simultaneous averaging weights ``w = (1 - q)^η`` (``η = 0``: plain mean).
     fixed : node indices or boolean mask ``(P,)``, optional
-        Nodes to keep in place, in addition to the boundary if ``fix_boundary``.
-    fix_boundary : bool, default True
-        Fix the nodes of faces that belong to exactly one volume cell.
+        Nodes to keep in place, whatever the other options say.
+    boundary : {"fixed", "slide", "free"}, default "fixed"
+        The nodes of faces that belong to exactly one volume cell: held; moving within
+        the input's boundary surface (projected back after every step; feature edges,
+        dihedral angle beyond ``feature_angle``, slide along their curve; feature corners
+        are held; the sequential phase holds them); or free like interior nodes (the
+        domain changes: ``MeshInfo.volume_change`` and ``boundary_displacement`` say
+        by how much).
+    regions : str, False or None (default: detect)
+        The cell-data array whose values are regions (materials): nodes shared by cells
+        of different regions are interface nodes. None: the first of
+        ``hepsmooth.mesh.constraints.REGION_ARRAYS`` (``gmsh:physical``,
+        ``CellEntityIds``, ``medit:ref``, ``material``, ``MaterialIds``,
+        ``gmsh:geometrical``) with more than one value on the volume cells. False: none.
+    interfaces : {"hold", "slide"}, default "hold"
+        Interface nodes are held, or slide within their interface (never off it).
+    tagged : {"hold", "slide", "free"}, default "hold"
+        Nodes of the file's 0D-2D cells (surface triangles and quads, lines, vertices):
+        held; sliding on those triangles/quads and along those lines (vertices and
+        higher-order cells held); or moving with the volume.
+    feature_angle : float in [0, 180], default 30
+        Degrees: sliding surfaces have a feature edge where neighbouring faces' normals
+        differ by more than this.
     progress : callable ``(iteration, mean_quality, min_quality)``, optional
         Called after every simultaneous/Laplacian iteration and every 1000
         sequential steps (``iteration`` = steps of that phase so far).
@@ -258,7 +283,7 @@ def smooth_mesh(
     -----
     Nodes of cells hepsmooth cannot evaluate (polyhedra other than heptahedra,
     quadratic or unknown volume cells) are fixed so that those cells keep their
-    shape; nodes of 0D-2D cells move with the volume. Passing a parameter that no
+    shape; nodes of 0D-2D cells follow ``tagged`` (docs/spec.md §4.3). Passing a parameter that no
     phase of the chosen method uses (``PHASE_PARAMETERS``) raises ``ValueError``.
     """
     t0 = time.perf_counter()
@@ -272,7 +297,8 @@ def smooth_mesh(
         raise TypeError(f"progress must be callable or None, got {type(progress).__name__}")
     if not isinstance(reorient, (bool, np.bool_)):
         raise TypeError(f"reorient must be True or False, got {reorient!r}")
-    fixed_mask = _fixed_mask(mesh, fixed, fix_boundary)
+    roles = _roles(mesh, fixed, boundary, regions, interfaces, tagged, feature_angle)
+    fixed_mask = roles.fixed
 
     A = mesh_arrays(mesh)
     if A.num_cells == 0:
@@ -280,14 +306,14 @@ def smooth_mesh(
             f"the mesh has no cells to smooth (supported: {', '.join(TYPE_NAMES)}); "
             f"it has {mesh.cell_types}"
         )
-    state = MeshState(A, mesh.points, ~fixed_mask)
+    state = MeshState(A, mesh.points, ~fixed_mask, roles.slider)
     reoriented = 0
     if not state.valid.all():  # only blocks with invalid cells can be left-handed
         suspects = blocks_with_invalid_cells(mesh, state.valid, A.global_ids)
         mesh, reoriented = _reoriented(mesh, reorient, suspects)
         if reoriented:  # the flip keeps every cell's node set: boundary and fixed nodes too
             A = mesh_arrays(mesh)
-            state = MeshState(A, mesh.points, ~fixed_mask)
+            state = MeshState(A, mesh.points, ~fixed_mask, roles.slider)
     _require_valid(state)
     before = stats_by_type(state.q, state.valid, A.ranges_by_name)
     history = MeshHistory()
@@ -309,6 +335,9 @@ def smooth_mesh(
         reset_nodes=resets,
         reoriented_cells=reoriented,
         parameters=settings.used(),
+        held=roles.counts,
+        region_array=roles.region_array,
+        **_movement(mesh, state.P, roles, boundary),
     )
     return smoothed, info
 

@@ -6,6 +6,8 @@
 * :mod:`~hepsmooth.testing.vtk_oracle`: VTK/Verdict's tet ``shape`` (= the mean ratio)
   as an independent oracle.
 * :mod:`~hepsmooth.testing.samples`: seeded element batches and meshes.
+* :mod:`~hepsmooth.testing.gmsh_meshes`: external meshes of every fixed-node cell type,
+  made and written (``.msh``) by gmsh, read back with ``hepsmooth.read`` (needs gmsh).
 
 Importing this package imports neither numba nor VTK.
 """

@@ -137,7 +137,7 @@ def test_smooth_end_to_end(tmp_path):
 
 def test_smooth_laplace_with_free_boundary(tmp_path):
     out = tmp_path / "s.vtk"
-    proc = run("smooth", str(SAMPLE), str(out), "--method", "laplace", "--free-boundary",
+    proc = run("smooth", str(SAMPLE), str(out), "--method", "laplace", "--boundary", "free",
                "--max-iter", "3", "--quiet")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert out.exists()

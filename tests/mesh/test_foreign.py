@@ -35,11 +35,11 @@ def test_pyvista_in_pyvista_out(expected):
     import pyvista as pv
 
     grid = pv.read(SAMPLE)
-    grid.cell_data["material"] = np.arange(grid.n_cells)
+    grid.cell_data["weight"] = np.arange(grid.n_cells)  # not a region name
     out, info = hs.smooth_mesh(grid, "getme-simultaneous", return_info=True)
     assert isinstance(out, pv.UnstructuredGrid) and info.after["all"].invalid == 0
     np.testing.assert_array_equal(np.asarray(out.points), expected.points)
-    np.testing.assert_array_equal(out.cell_data["material"], np.arange(grid.n_cells))
+    np.testing.assert_array_equal(out.cell_data["weight"], np.arange(grid.n_cells))
     np.testing.assert_array_equal(np.asarray(grid.points), hs.read(SAMPLE).points)
 
 

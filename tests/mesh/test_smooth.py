@@ -77,16 +77,16 @@ def test_user_fixed_nodes_are_bit_identical(sample):
     assert np.array_equal(out.points, out2.points)
 
 
-def test_fix_boundary_false_with_explicit_boundary_is_the_default(sample):
+def test_free_boundary_with_explicit_boundary_is_the_default(sample):
     a = smooth_mesh(sample, "getme-simultaneous")
     b = smooth_mesh(
         sample,
         "getme-simultaneous",
-        fix_boundary=False,
+        boundary="free",
         fixed=sample.boundary_nodes(),
     )
     assert np.array_equal(a.points, b.points)
-    c = smooth_mesh(sample, "getme-simultaneous", fix_boundary=False, max_iter=1)
+    c = smooth_mesh(sample, "getme-simultaneous", boundary="free", max_iter=1)
     assert not np.array_equal(
         c.points[sample.boundary_nodes()], sample.points[sample.boundary_nodes()]
     )
@@ -190,7 +190,11 @@ def test_invalid_start_mesh_is_refused(sample):
         ({"fixed": np.zeros(3, dtype=bool)}, ValueError, "boolean fixed mask"),
         ({"fixed": [10**9]}, ValueError, "fixed node indices"),
         ({"fixed": [0.5]}, TypeError, "fixed must be"),
-        ({"fix_boundary": "yes"}, TypeError, "fix_boundary"),
+        ({"boundary": "yes"}, ValueError, "boundary must be one of"),
+        ({"tagged": "keep"}, ValueError, "tagged must be one of"),
+        ({"interfaces": True}, ValueError, "interfaces must be one of"),
+        ({"regions": "no-such-array"}, ValueError, "not a cell-data array"),
+        ({"feature_angle": 200}, ValueError, "feature_angle"),
         ({"progress": 3}, TypeError, "progress"),
         ({"method": "laplace", "sigma": 0.5}, ValueError, "does not use sigma"),
         ({"method": "getme-sequential", "max_iter": 3}, ValueError, "does not use max_iter"),
