@@ -138,7 +138,7 @@ def run_iterations(
     return it, converged
 
 
-def _heaps(state: MeshState, free: np.ndarray) -> tuple[np.ndarray, ...]:
+def _heaps(state: MeshState) -> tuple[np.ndarray, ...]:
     """``(penalty, key1, heap1, where1, key2, heap2, where2)`` of GETMe sequential.
 
     ``key1 = q + penalty`` picks the next cell, ``key2 = q`` keeps the minimum at
@@ -147,13 +147,31 @@ def _heaps(state: MeshState, free: np.ndarray) -> tuple[np.ndarray, ...]:
     from ..kernels.mesh.sequential import heap_build
 
     C = state.A.num_cells
-    key1 = np.where(state.A.cells_touching(free), state.q, np.inf)
+    key1 = np.where(state.A.cells_touching(state.free), state.q, np.inf)
     key2 = key1.copy()
     heap1, where1 = np.empty(C, np.int64), np.empty(C, np.int64)
     heap2, where2 = np.empty(C, np.int64), np.empty(C, np.int64)
     heap_build(heap1, where1, key1)
     heap_build(heap2, where2, key2)
     return np.zeros(C), key1, heap1, where1, key2, heap2, where2
+
+
+def _tangent_constraints(state: MeshState) -> tuple[np.ndarray, np.ndarray]:
+    """``(kind (P,), axis (P, 3))`` of the sequential kernel: sliding nodes move in their
+    tangent plane (kind 1, axis = normal) or along their curve (kind 2, axis = tangent)."""
+    P = len(state.P)
+    if state.slider is None:
+        return np.zeros(P, dtype=np.int64), np.zeros((1, 3))
+    return state.slider.tangent_constraints(P)
+
+
+def _back_onto_surface(state: MeshState, start: np.ndarray) -> None:
+    """Project the sliding nodes after the sequential phase (its tangent moves leave a curved
+    surface by about d²/2R), then reset the nodes of any cell that inverted to ``start``."""
+    state.slider.project(state.P)
+    state.evaluate()
+    reset = passes.mixed_passes().reset_invalid
+    reset(state.P, start, state.A.topo, state.free, state.q, state.valid)
 
 
 def run_sequential(
@@ -175,10 +193,9 @@ def run_sequential(
 
     A, C = state.A, state.A.num_cells
     free = state.free
-    if state.slider is not None:  # sliding needs the surface index: held in this phase
-        free = free.copy()
-        free[state.slider.nodes] = False
-    heaps = _heaps(state, free)
+    start = state.P.copy() if state.slider is not None else None
+    slide = _tangent_constraints(state)
+    heaps = _heaps(state)
     touched = np.empty(MAX_NODES * max(A.max_node_cells, 1), dtype=np.int64)
     scratch = (np.zeros(C, dtype=np.int64), touched, np.empty(len(touched)))
     # The log holds the moves since the best mesh: at most SEQ_PATIENCE + 1 cycles.
@@ -193,7 +210,7 @@ def run_sequential(
     run = passes.sequential_run()
     status = ks.RUNNING
     while status == ks.RUNNING:
-        status, n = run(state.P, free, A.topo, state.q, sigma, relaxation, heaps,
+        status, n = run(state.P, free, slide, A.topo, state.q, sigma, relaxation, heaps,
                         scratch, undo, istate, fstate, limits, hist)  # fmt: skip
         steps, minima, means = hist
         for i in range(n):
@@ -201,5 +218,7 @@ def run_sequential(
         if progress is not None and n:
             progress(int(istate[ks.STEPS]), float(means[n - 1]), float(minima[n - 1]))
     ks.sequential_rewind(state.P, *undo, int(istate[ks.UNDO_LENGTH]))
+    if start is not None:
+        _back_onto_surface(state, start)
     state.evaluate()
     return int(istate[ks.STEPS]), status in (ks.STALLED, ks.NO_FREE_CELL)

@@ -80,8 +80,39 @@ class Slider:
         self._patches = self._build_patches(faces, joins, patch_node)
         self._curves = self._build_curves(feature, curve_node, degree)
         self.nodes = np.flatnonzero(patch_node | curve_node)
+        self._kind = np.zeros(P, dtype=np.int64)
+        self._kind[patch_node] = 1
+        self._kind[curve_node] = 2
+        self._axis = self._axes(faces, feature, patch_node, curve_node)
+
+    def tangent_constraints(self, P: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(kind (P,), axis (P, 3))`` for GETMe sequential, which cannot query the surface:
+        kind 1 moves within the plane normal to ``axis`` (patch nodes: the mean normal of
+        their faces), kind 2 along ``axis`` (curve nodes: the chord of their two
+        neighbours), kind 0 freely. Afterwards :meth:`project` puts them back."""
+        assert P == len(self._kind)
+        return self._kind, self._axis
 
     # -- construction ---------------------------------------------------------------------
+
+    def _axes(self, faces, feature, patch_node, curve_node) -> np.ndarray:
+        """Unit normals of patch nodes and unit tangents of curve nodes, ``(P, 3)``."""
+        X = self.points0
+        axis = np.zeros_like(X)
+        for f in faces:  # area-weighted: Newell's unnormalised normal
+            p = X[f]
+            n = np.cross(p, np.roll(p, -1, axis=1)).sum(axis=1)
+            np.add.at(axis, f.ravel(), np.repeat(n, f.shape[1], axis=0))
+        axis[~patch_node] = 0.0
+        both = np.concatenate([feature, feature[:, ::-1]])  # (node, neighbour) pairs
+        both = both[curve_node[both[:, 0]]]
+        both = both[np.lexsort((both[:, 1], both[:, 0]))]  # each curve node: 2 rows
+        nodes, pairs = both[0::2, 0], both[:, 1].reshape(-1, 2)
+        chord = np.zeros_like(X)
+        chord[nodes] = X[pairs[:, 1]] - X[pairs[:, 0]]  # from one neighbour to the other
+        axis[curve_node] = chord[curve_node]
+        norm = np.linalg.norm(axis, axis=1, keepdims=True)
+        return np.where(norm > 0, axis / np.maximum(norm, 1e-300), 0.0)
 
     def _edges(self, faces):
         """Directed edges ``(E, 2)`` of all faces, the global face of each, face normals."""

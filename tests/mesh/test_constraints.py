@@ -149,13 +149,32 @@ def test_slide_keeps_the_box_with_a_hole(box_with_hole):
 
 
 def test_slide_keeps_a_sphere_round():
-    mesh = gm.tet_sphere(0.15)  # the faceted surface loses volume with h²: 0.43 % here
-    out, info = hs.smooth_mesh(mesh, "getme-simultaneous", boundary="slide", return_info=True)
+    mesh = gm.tet_sphere(0.15)  # the faceted surface loses volume with h²: 0.4 % here
+    # combined GETMe: its sequential phase moves sliding nodes in their tangent planes, and
+    # they are projected back onto the surface afterwards
+    out, info = hs.smooth_mesh(mesh, "getme", boundary="slide", return_info=True)
     b = mesh.boundary_nodes()
     diagonal = np.linalg.norm(np.ptp(mesh.points, axis=0))
     assert surface_distance(boundary_surface(mesh), out.points[b]).max() <= 1e-9 * diagonal
     assert abs(info.volume_change) <= 0.005
-    assert info.boundary_displacement > 0
+    assert info.boundary_displacement > 0 and info.sequential_steps > 0
+    fixed = hs.smooth_mesh(mesh, "getme", return_info=True)[1]
+    assert info.after["all"].min > fixed.after["all"].min
+    assert rm.quality(out.points[out.cells("tetra")], "tetra")[1].all()
+
+
+def test_closest_point_on_segments_matches_a_dense_sampling():
+    from hepsmooth.mesh.sliding import _closest_on_segments
+
+    rng = np.random.default_rng(7)
+    a, d = rng.standard_normal((5, 3)), rng.standard_normal((5, 3))
+    x = rng.standard_normal((40, 3)) * 2
+    got = _closest_on_segments(x, a, d)
+    t = np.linspace(0.0, 1.0, 20001)
+    samples = (a[:, None] + t[None, :, None] * d[:, None]).reshape(-1, 3)
+    dense = np.linalg.norm(x[:, None] - samples[None], axis=-1).min(axis=1)
+    exact = np.linalg.norm(x - got, axis=1)
+    assert (exact <= dense + 1e-12).all() and (dense - exact < 1e-3).all()
 
 
 @pytest.mark.filterwarnings("ignore:.*cannot store point_sets")

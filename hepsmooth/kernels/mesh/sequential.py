@@ -8,6 +8,7 @@ type's tables frozen in. Its state lives in small arrays so that the caller
 * ``fstate``: ``[BEST_MIN, Q_SUM, REFERENCE_MIN]``
 
 The arrays travel as tuples: ``topo`` (the mesh arrays, see the package docstring),
+``slide = (kind, axis)`` (tangent constraints of sliding nodes),
 ``heaps = (penalty, key1, heap1, where1, key2, heap2, where2)``, ``scratch = (stamp,
 touched, tq)``, ``undo = (undo_node, undo_pos)``, ``history = (hist_step, hist_min,
 hist_mean)`` and ``limits = (cycle, patience, max_steps, max_cycles, tol)``.
@@ -115,14 +116,29 @@ def sequential_rewind(P, undo_node, undo_pos, n):
 
 
 @njit(**INLINE)
-def _move_free_nodes(P, free, cnodes, start, k, new, old):
-    """Write the free nodes of the cell at slots ``start .. start+k-1``; keep their old place."""
+def _move_free_nodes(P, free, slide, cnodes, start, k, new, old):
+    """Write the free nodes of the cell at slots ``start .. start+k-1``; keep their old place.
+
+    ``slide = (kind (P,), axis (P, 3))``: a node of kind 1 moves only within the plane
+    normal to its axis, kind 2 only along its axis, kind 0 freely (docs/spec.md §4.3).
+    """
+    kind, axis = slide
     for j in range(k):
         node = cnodes[start + j]
         if free[node]:
             for d in range(3):
                 old[j, d] = P[node, d]
-                P[node, d] = new[0, j, d]
+            if kind[node] == 0:
+                for d in range(3):
+                    P[node, d] = new[0, j, d]
+                continue
+            s = 0.0
+            for d in range(3):
+                s += (new[0, j, d] - old[j, d]) * axis[node, d]
+            for d in range(3):
+                step = new[0, j, d] - old[j, d]
+                along = s * axis[node, d]
+                P[node, d] = old[j, d] + (step - along if kind[node] == 1 else along)
 
 
 @njit(**INLINE)
@@ -217,15 +233,16 @@ def make_sequential(TABS, name: str):
     EXT = ext_size(TABS)
     KMAX = max(int(tab[0]) for tab in TABS)
 
-    def sequential_run(P, free, topo, q, sigma, relaxation, heaps, scratch, undo, istate,
-                       fstate, limits, history):  # fmt: skip
+    def sequential_run(P, free, slide, topo, q, sigma, relaxation, heaps, scratch, undo,
+                       istate, fstate, limits, history):  # fmt: skip
         """GETMe sequential, resumable: runs at most ``max_cycles`` cycles of ``cycle`` steps.
 
         Each step picks the cell with the smallest ``key1 = q + penalty`` (``inf`` for
         cells without a free node), transforms, scales and relaxes it, writes its free
         nodes and keeps the move only if every cell touching a moved node stays valid.
         Penalties: +1e-4 for a rejected move, +1e-5 when the same cell is picked twice
-        in a row, -1e-3 (not below 0) after a successful move. ``key2 = q`` (``inf``
+        in a row, -1e-3 (not below 0) after a successful move. Sliding nodes move within
+        their tangent plane or line (``slide``, ``_move_free_nodes``). ``key2 = q`` (``inf``
         without a free node) keeps the minimum over cells with a free node at
         ``heap2[0]``; every ``cycle`` steps it is compared with the best so far
         (``_end_of_cycle``). Fills ``history`` per cycle; returns ``(status, cycles
@@ -250,7 +267,7 @@ def make_sequential(TABS, name: str):
             k = load_real(P, cptr, cnodes, c, ext)
             transform_any(ctype[c], ext, sigma, relaxation, new, TABS)
             start = cptr[c]
-            _move_free_nodes(P, free, cnodes, start, k, new, old)
+            _move_free_nodes(P, free, slide, cnodes, start, k, new, old)
             istate[STAMP] += 1
             ok, nt = _evaluate_touched(P, free, topo, start, k, ext, scratch, istate[STAMP], TABS)
             if ok and istate[UNDO_LENGTH] + k > undo[0].shape[0]:
