@@ -10,7 +10,8 @@ from scratch, every ratio measured in the same run::
 Sections: element kernels vs NumPy and ``np.copyto``; ``mean_ratio`` vs VTK's
 tet shape; one GETMe mesh iteration vs NumPy; VTU I/O vs VTK/pyvista/meshio;
 mesh smoothing vs gmsh's optimizers, Mmg and the smart Laplacian; the same on
-external gmsh meshes of every cell type (``external_meshes.py``); the quality
+external gmsh meshes of every cell type (``external_meshes.py``); boundary
+sliding vs the fixed boundary and Mmg (``boundary_sliding.py``); the quality
 ceiling of a global L-BFGS optimization; scaling in N and threads; start-up.
 The report ends with the issue's goals, each met or not.
 """
@@ -26,6 +27,7 @@ import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import boundary_sliding
 import compare_elements
 import compare_meshes
 import element_ratios
@@ -95,6 +97,7 @@ QUICK = dict(
     scaling_time=0.05,
     startup_repeat=1,
     cold_start=False,
+    quick=True,
 )
 
 
@@ -256,6 +259,7 @@ def run_sections(cfg: Config) -> list[Section]:
         "io": lambda: compare_meshes.io_section(cfg, box_mesh),
         "smoothers": lambda: compare_meshes.smoothers_section(cfg, box),
         "external": lambda: external_meshes.external_section(cfg),
+        "sliding": lambda: boundary_sliding.sliding_section(cfg),
         "optimum": lambda: compare_meshes.optimum_section(cfg),
         "scaling": lambda: compare_elements.scaling_section(cfg),
         "startup": lambda: startup_section(cfg),
@@ -276,6 +280,7 @@ SECTIONS = (
     "io",
     "smoothers",
     "external",
+    "sliding",
     "optimum",
     "scaling",
     "startup",
