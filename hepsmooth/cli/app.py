@@ -48,13 +48,14 @@ def _read_mesh(path: str, volume: bool = False):
     return obj
 
 
-def _check_output(src: str | None, dst: str) -> None:
-    """Fail before any work: unwritable output path, or output = input."""
+def _check_output(src: str | None, dst: str, mesh=None, args=None) -> None:
+    """Fail before any work: unwritable output path, output = input, and with ``mesh`` a
+    format that cannot store its cells (``args``: the ``--output-format`` option)."""
     import os
 
     from ..io import check_output
 
-    check_output(dst)
+    check_output(dst, mesh, getattr(args, "output_format", None))
     if (
         src is not None
         and os.path.exists(dst)
@@ -81,8 +82,9 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     from ..mesh.smoothing import smooth_mesh
     from . import text as report
 
-    _check_output(args.input, args.output)
+    _check_output(args.input, args.output, None, args)
     mesh = _read_mesh(args.input)
+    _check_output(args.input, args.output, mesh, args)
     progress = None if args.quiet else report.ProgressLine(args.method)
     smoothed, rep = smooth_mesh(
         mesh,
@@ -105,10 +107,20 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     )
     if progress is not None:
         progress.close()
-    write(args.output, smoothed)
+    write(args.output, smoothed, **_encoding(args))
     print(rep.table())
     print(f"wrote {args.output}")
     return 0
+
+
+def _encoding(args: argparse.Namespace) -> dict:
+    """``write``'s encoding arguments from ``--output-format``, ``--ascii/--binary`` and
+    ``--float32/--float64`` (None: as the input file, else the format's default)."""
+    return {
+        "file_format": args.output_format,
+        "binary": args.binary,
+        "points_dtype": args.points_dtype,
+    }
 
 
 def _fixed_nodes(args: argparse.Namespace, mesh) -> np.ndarray | None:
@@ -227,9 +239,10 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     from ..io import write
     from ..mesh.generate import honeycomb
 
-    _check_output(None, args.output)
+    _check_output(None, args.output, None, args)
     mesh = honeycomb(args.nx, args.ny, args.nz, args.distort, args.seed, args.edge, args.height)
-    write(args.output, mesh)
+    _check_output(None, args.output, mesh, args)
+    write(args.output, mesh, **_encoding(args))
     print(f"wrote {args.output}: {mesh!r}")
     return 0
 
@@ -281,9 +294,40 @@ def _io_arguments(p: argparse.ArgumentParser, what: str) -> None:
     p.add_argument("output", help=f"output {what}; written atomically, never the input")
 
 
+def _encoding_options(p: argparse.ArgumentParser) -> None:
+    """How a mesh output is encoded: by default as the input file was (docs/spec.md §4)."""
+    p.add_argument(
+        "--output-format",
+        metavar="NAME",
+        help="format by name instead of by extension: vtu, vtk, gmsh (msh 4.1), gmsh22,"
+        " xdmf, abaqus, ... (default: from the extension)",
+    )
+    g = p.add_mutually_exclusive_group()
+    g.add_argument(
+        "--ascii",
+        dest="binary",
+        action="store_false",
+        default=None,
+        help="write ASCII (default: as the input file, else the format's default)",
+    )
+    g.add_argument("--binary", dest="binary", action="store_true", help="write binary")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument(
+        "--float32",
+        dest="points_dtype",
+        action="store_const",
+        const="float32",
+        default=None,
+        help="write float32 coordinates (default: as the input file)",
+    )
+    g.add_argument("--float64", dest="points_dtype", action="store_const", const="float64",
+                   help="write float64 coordinates")  # fmt: skip
+
+
 def _add_smooth(sub) -> None:
     p = _command(sub, "smooth", _cmd_smooth)
     _io_arguments(p, "mesh (.vtu, .vtk, or any format meshio reads)")
+    _encoding_options(p)
     _method_option(p, MESH_METHODS, DEFAULT_MESH_METHOD)
     sigma = METHODS[DEFAULT_MESH_METHOD].sigma
     p.add_argument(
@@ -375,6 +419,7 @@ def _add_generate(sub) -> None:
     p = _command(sub, "generate", _cmd_generate)
     p.add_argument("kind", choices=("honeycomb",), help="what to generate")
     p.add_argument("output", help="output mesh (.vtu / .vtk)")
+    _encoding_options(p)
     p.add_argument("--nx", type=int, default=6, help="prisms along x (default 6)")
     p.add_argument("--ny", type=int, default=6, help="prisms along y (default 6)")
     p.add_argument("--nz", type=int, default=4, help="layers (default 4)")
@@ -433,6 +478,17 @@ def _terminate_like_interrupt() -> None:
     signal.signal(signal.SIGTERM, handler)
 
 
+def _one_line_warnings(command: str) -> None:
+    """Show warnings as ``hepsmooth CMD: warning: ...`` lines (no source line, no class)."""
+    import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        text = str(message).strip().splitlines()[0] if str(message).strip() else category.__name__
+        print(f"hepsmooth {command}: warning: {text}", file=sys.stderr)
+
+    warnings.showwarning = show
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -445,6 +501,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return EXIT_USER_ERROR
     _terminate_like_interrupt()
+    _one_line_warnings(args.command)
     try:
         return args.func(args)
     except BrokenPipeError:

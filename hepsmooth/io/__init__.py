@@ -28,11 +28,20 @@ from ..elements.cells import CELL_TYPES, is_polyhedron
 from ..mesh.model import HEPTAHEDRON, Mesh
 from .atomic import atomic_output
 from .errors import MeshFileError
-from .registry import Format, find_format, formats, register_format, supported_extensions
+from .registry import (
+    Format,
+    WriteOptions,
+    find_format,
+    format_named,
+    formats,
+    register_format,
+    supported_extensions,
+)
 
 __all__ = [
     "Format",
     "MeshFileError",
+    "WriteOptions",
     "check_output",
     "formats",
     "from_meshio",
@@ -85,7 +94,7 @@ def _as_mesh(obj: Any) -> Mesh:
 
 
 def _check_storable(path: Path, fmt: Format, mesh: Mesh) -> None:
-    """``MeshFileError`` when ``fmt`` cannot store ``mesh``'s polyhedra (before any file)."""
+    """``MeshFileError`` when ``fmt`` cannot store ``mesh``'s cells (before any file)."""
     poly = [t for t in mesh.cell_types if t == HEPTAHEDRON or is_polyhedron(t)]
     if poly and not fmt.polyhedra:
         stores = [e for f in formats().values() if f.polyhedra for e in f.extensions]
@@ -93,39 +102,68 @@ def _check_storable(path: Path, fmt: Format, mesh: Mesh) -> None:
             f"cannot write {path}: its format cannot store {', '.join(poly)} cells; "
             f"use {' or '.join(stores)}"
         )
+    volume = [t for t in mesh.cell_types if t in CELL_TYPES or is_polyhedron(t)]
+    if volume and fmt.surface_only:
+        raise MeshFileError(
+            f"cannot write {path}: {fmt.name.removeprefix('meshio:')} files hold surfaces only"
+            f" and the mesh's {', '.join(volume)} cells would be lost; write a volume format"
+            " (.vtu, .msh, ...) or use 'hepsmooth surface' for the boundary surface"
+        )
 
 
-def _target(path: str | os.PathLike[str]) -> tuple[Path, Format]:
-    """The output path and its format; errors for a directory or a missing directory."""
+def _target(
+    path: str | os.PathLike[str], file_format: str | None
+) -> tuple[Path, Format, str | None]:
+    """The output path, its format and the version a format name implies; errors for a
+    directory, a missing or unwritable directory."""
     p = Path(path)
-    fmt = find_format(p, write=True)
+    fmt, version = format_named(file_format) if file_format else (find_format(p, True), None)
     if p.is_dir():
         raise MeshFileError(f"cannot write {p}: it is a directory")
     directory = p.parent if str(p.parent) else Path(".")
     if not directory.is_dir():
         raise FileNotFoundError(f"cannot write {p}: directory {directory} does not exist")
-    return p, fmt
+    if not os.access(directory, os.W_OK | os.X_OK):
+        raise MeshFileError(f"cannot write {p}: directory {directory} is not writable")
+    return p, fmt, version
 
 
-def check_output(path: str | os.PathLike[str]) -> None:
-    """Raise the error :func:`write` would raise for ``path`` itself (extension, directory).
+def check_output(
+    path: str | os.PathLike[str], mesh: Mesh | None = None, file_format: str | None = None
+) -> None:
+    """Raise the error :func:`write` would raise for ``path`` (extension, directory, and
+    with ``mesh`` whether the format can store its cells), before any work is done."""
+    p, fmt, _ = _target(path, file_format)
+    if mesh is not None and not fmt.batch:
+        _check_storable(p, fmt, mesh)
 
-    Lets a long job fail before it starts rather than after.
-    """
-    _target(path)
 
-
-def write(path: str | os.PathLike[str], obj: Mesh | np.ndarray) -> None:
+def write(
+    path: str | os.PathLike[str],
+    obj: Mesh | np.ndarray,
+    *,
+    file_format: str | None = None,
+    binary: bool | None = None,
+    points_dtype: str | None = None,
+) -> None:
     """Write a :class:`~hepsmooth.Mesh` or an ``(N, n+1, 3)`` element batch to ``path``.
 
-    The format follows the extension. A batch written to a mesh format becomes
-    unconnected cells (:meth:`Mesh.from_elements`); a mesh written to
-    ``.npy``/``.npz`` must hold one pyramid-family cell type and keeps only its
-    node coordinates. Formats other than ``.vtu``/``.vtk`` cannot store heptahedra
-    or other polyhedra: writing them raises :class:`MeshFileError` and leaves no file.
+    The format follows the extension, or ``file_format`` (a format name: ``"vtu"``,
+    ``"vtk"``, ``"gmsh"`` = msh 4.1, ``"gmsh22"``, ``"xdmf"``, any meshio writer). A mesh
+    read from a file of the same format is written as that file was: its version,
+    ASCII/binary encoding and point dtype (``Mesh.file_info``), unless ``binary`` or
+    ``points_dtype`` (``"float32"``/``"float64"``) say otherwise. A batch written to a mesh
+    format becomes unconnected cells (:meth:`Mesh.from_elements`); a mesh written to
+    ``.npy``/``.npz`` must hold one pyramid-family cell type and keeps only its node
+    coordinates. Formats other than ``.vtu``/``.vtk`` cannot store heptahedra or other
+    polyhedra, and surface formats cannot store volume cells: writing them raises
+    :class:`MeshFileError` and leaves no file.
     """
-    p, fmt = _target(path)
+    if points_dtype not in (None, "float32", "float64"):
+        raise ValueError(f"points_dtype must be 'float32' or 'float64', got {points_dtype!r}")
+    p, fmt, version = _target(path, file_format)
     assert fmt.writer is not None
+    options = WriteOptions(version, binary, points_dtype)
     if fmt.batch:
         from .batch import check_batch
 
@@ -133,8 +171,9 @@ def write(path: str | os.PathLike[str], obj: Mesh | np.ndarray) -> None:
     else:
         content = _as_mesh(obj)
         _check_storable(p, fmt, content)
+        options = options.resolved(fmt.name, content.file_info)
     with atomic_output(p) as tmp:
-        fmt.writer(tmp, p, content)
+        fmt.writer(tmp, p, content, options)
 
 
 def _register_converters() -> None:

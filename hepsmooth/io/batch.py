@@ -56,7 +56,7 @@ def read_batch(path: Path) -> np.ndarray:
     return check_batch(X, f"cannot read {path}")
 
 
-def write_batch(tmp: Path, target: Path, X: np.ndarray) -> None:
+def write_batch(tmp: Path, target: Path, X: np.ndarray, options: object = None) -> None:
     """Save ``X`` into ``tmp``: ``.npy``, or ``.npz`` under the key ``"elements"``."""
     X = check_batch(X, f"cannot write {target}")
     # A file object keeps NumPy from appending its own extension to the temporary name.

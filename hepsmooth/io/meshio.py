@@ -5,16 +5,18 @@ from __future__ import annotations
 
 import contextlib
 import io
+import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..elements.cells import CELL_TYPES, is_polyhedron, polyhedron_name
-from ..mesh.model import HEPTAHEDRON, CellBlock, Mesh
+from ..mesh.model import HEPTAHEDRON, CellBlock, FileInfo, Mesh
 from ..mesh.polyfaces import PolyFaces
 from .errors import MeshFileError
 from .polyhedra import polyhedron_blocks
+from .registry import WriteOptions
 
 #: meshio's block type of heptahedra: 7-node polyhedra.
 MESHIO_HEPTAHEDRON = polyhedron_name(7)
@@ -26,6 +28,8 @@ VTK_EXTENSIONS = (".vtu", ".vtk")
 _PREFERRED = {".msh": "gmsh"}
 # Formats that meshio spreads over several files cannot be renamed into place atomically.
 _MULTI_FILE = ("tetgen",)
+#: meshio formats that hold surfaces only: a volume mesh written there would lose its cells.
+SURFACE_ONLY = ("stl", "obj", "ply", "off", "wkt", "svg")
 
 
 def meshio_extensions(write: bool) -> dict[str, str]:
@@ -60,22 +64,91 @@ def read_meshio(path: Path, fmt: str) -> Mesh:
         raise MeshFileError(f"cannot read {path} as {fmt}: {reason}") from exc
     except Exception as exc:  # meshio's readers raise anything from ReadError to IndexError
         raise MeshFileError(f"cannot read {path} as {fmt}: {_explain(exc)}") from exc
-    return from_meshio(m)
+    version, binary = _gmsh_header(path) if fmt == "gmsh" else (None, None)
+    info = FileInfo(f"meshio:{fmt}", version, binary, str(np.asarray(m.points).dtype))
+    return from_meshio(m, info)
 
 
-def write_meshio(tmp: Path, target: Path, mesh: Mesh, fmt: str) -> None:
-    """Write ``mesh`` to ``tmp`` with meshio as ``fmt`` (``target`` names it in errors)."""
+def _gmsh_header(path: Path) -> tuple[str | None, bool | None]:
+    """``(version, binary)`` from a ``.msh`` file's ``$MeshFormat`` line."""
+    with open(path, "rb") as f:
+        head = f.read(256).split(b"\n")
+    for i, line in enumerate(head[:-1]):
+        if line.strip() == b"$MeshFormat":
+            fields = head[i + 1].split()
+            if len(fields) >= 2:
+                return fields[0].decode("ascii", "replace"), fields[1] == b"1"
+    return None, None
+
+
+def write_meshio(tmp: Path, target: Path, mesh: Mesh, fmt: str, options: WriteOptions) -> None:
+    """Write ``mesh`` to ``tmp`` with meshio as ``fmt`` (``target`` names it in errors),
+    encoded as ``options`` say (version, ASCII/binary, point dtype) where the format can."""
     import meshio
 
-    kwargs = {}
+    kwargs: dict[str, Any] = {}
     if fmt == "xdmf":
         kwargs["data_format"] = "XML"  # inline data: one file, so the rename stays atomic
+    m = to_meshio(mesh)
+    if options.points_dtype == "float32":
+        m.points = m.points.astype(np.float32)
+    if fmt == "gmsh":
+        fmt, kwargs = _gmsh_writer(target, m, options)
+    elif options.binary is not None and fmt in _BINARY_SWITCH:
+        kwargs["binary"] = options.binary
     try:
-        meshio.write(tmp, to_meshio(mesh), file_format=fmt, **kwargs)
+        # meshio prints notes such as "Appending zeros to replace the missing physical tag
+        # data" (msh 2.2 without tags, which is what gmsh itself writes then): keep them in.
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            meshio.write(tmp, m, file_format=fmt, **kwargs)
     except (OSError, MemoryError):
         raise
     except Exception as exc:
         raise MeshFileError(f"cannot write {target} as {fmt}: {_explain(exc, mesh)}") from exc
+
+
+#: meshio writers that take ``binary=`` (besides gmsh's).
+_BINARY_SWITCH = ("ply", "stl", "vtk", "vtu", "flac3d")
+
+
+def _gmsh_writer(target: Path, m: Any, options: WriteOptions) -> tuple[str, dict[str, Any]]:
+    """meshio's gmsh writer and arguments: msh 4.1 only with gmsh's entity information
+    (``gmsh:dim_tags`` and ``gmsh:physical`` on every block, as gmsh writes 4.1 files with
+    physical groups), else msh 2.2, which needs none; ASCII unless asked or read binary."""
+    binary = bool(options.binary)
+    has_entities = "gmsh:dim_tags" in m.point_data and "gmsh:physical" in m.cell_data
+    version = options.version or ("4.1" if has_entities else "2.2")
+    if version.startswith("4") and not has_entities:
+        missing = (
+            "gmsh:dim_tags point data"
+            if "gmsh:dim_tags" not in m.point_data
+            else ("gmsh:physical cell data (physical groups)")
+        )
+        warnings.warn(
+            f"{target}: written as msh 2.2, not {version}: msh 4 needs gmsh's entity"
+            f" information, and this mesh has no {missing}",
+            stacklevel=5,
+        )
+        version = "2.2"
+    if not binary:  # meshio 5.3.5 writes ASCII data with repr(): "np.float64(0.5)" on NumPy 2
+        m.point_data = {
+            k: v if k.startswith("gmsh:") else _python_scalars(v) for k, v in m.point_data.items()
+        }
+        m.cell_data = {
+            k: v if k.startswith("gmsh:") else [_python_scalars(a) for a in v]
+            for k, v in m.cell_data.items()
+        }
+    if version.startswith("4"):
+        return "gmsh", {"binary": binary}
+    return "gmsh22", {"binary": binary}
+
+
+def _python_scalars(a: Any) -> np.ndarray:
+    """``a`` as an object array of Python numbers (their repr is plain: ``0.5``, ``3``)."""
+    a = np.asarray(a)
+    out = np.empty(a.shape, dtype=object)
+    out[...] = a.tolist() if a.ndim else a.item()
+    return out
 
 
 def _explain(exc: Exception, mesh: Mesh | None = None) -> str:
@@ -96,7 +169,7 @@ def _explain(exc: Exception, mesh: Mesh | None = None) -> str:
 # -- meshio.Mesh <-> Mesh --------------------------------------------------------------
 
 
-def from_meshio(m: Any) -> Mesh:
+def from_meshio(m: Any, file_info: FileInfo | None = None) -> Mesh:
     """From a ``meshio.Mesh``. ``polyhedron7`` cells that are hexagonal pyramids become
     canonical heptahedra (a block splits where they alternate with other polyhedra,
     its cell data and sets split with it); 2D points get ``z = 0``.
@@ -123,7 +196,8 @@ def from_meshio(m: Any) -> Mesh:
         for name, arrays in m.cell_data.items()
     }
     cell_sets = {
-        name: [_local_set(sets[j], a, b) for j, a, b, _ in pieces]
+        # gmsh:bounding_entities holds signed entity tags per block, not cell ids
+        name: [sets[j] if _opaque(name) else _local_set(sets[j], a, b) for j, a, b, _ in pieces]
         for name, sets in m.cell_sets.items()
     }
     return Mesh(
@@ -134,6 +208,7 @@ def from_meshio(m: Any) -> Mesh:
         field_data=dict(m.field_data),
         point_sets={k: np.asarray(v) for k, v in m.point_sets.items()},
         cell_sets=cell_sets,
+        file_info=file_info,
     )
 
 
@@ -159,6 +234,11 @@ def to_meshio(mesh: Mesh) -> Any:
         point_sets=dict(mesh.point_sets),
         cell_sets={k: list(v) for k, v in mesh.cell_sets.items()},
     )
+
+
+def _opaque(set_name: str) -> bool:
+    """Cell sets that are not cell ids (meshio keeps gmsh's entity information there)."""
+    return set_name.startswith("gmsh:")
 
 
 def _local_set(ids: Any, start: int, stop: int) -> Any:

@@ -17,10 +17,36 @@ from typing import Any
 
 from .errors import MeshFileError
 
-#: ``reader(path) -> Mesh | ndarray``; ``writer(tmp, target, obj)`` writes ``obj`` into the
-#: temporary file ``tmp`` that becomes ``target`` (named in errors) when complete.
+#: ``reader(path) -> Mesh | ndarray``; ``writer(tmp, target, obj, options)`` writes ``obj``
+#: into the temporary file ``tmp`` that becomes ``target`` (named in errors) when complete.
 Reader = Callable[[Path], Any]
-Writer = Callable[[Path, Path, Any], None]
+Writer = Callable[[Path, Path, Any, "WriteOptions"], None]
+
+
+@dataclass(frozen=True)
+class WriteOptions:
+    """How to encode an output, each None = as the input file had it (``Mesh.file_info``,
+    when the output has the input's format), else the format's default.
+
+    ``version``: the format version (gmsh ``"2.2"``/``"4.1"``, legacy VTK ``"4.2"``/``"5.1"``);
+    ``binary``: binary (True) or ASCII (False); ``points_dtype``: ``"float32"``/``"float64"``.
+    """
+
+    version: str | None = None
+    binary: bool | None = None
+    points_dtype: str | None = None
+
+    def resolved(self, fmt_name: str, info: Any) -> WriteOptions:
+        """These options with the gaps filled from ``info`` (a ``FileInfo``) when the file
+        was of format ``fmt_name``; the dtype is kept across formats too."""
+        same = info is not None and info.format == fmt_name
+        return WriteOptions(
+            self.version if self.version is not None else (info.version if same else None),
+            self.binary if self.binary is not None else (info.binary if same else None),
+            self.points_dtype
+            if self.points_dtype is not None
+            else (info.points_dtype if info is not None else None),
+        )
 
 
 @dataclass(frozen=True)
@@ -29,6 +55,7 @@ class Format:
 
     ``batch``: the format holds ``(N, n+1, 3)`` element batches, not meshes.
     ``polyhedra``: it stores polyhedral cells (heptahedra among them).
+    ``surface_only``: it stores surfaces only (writing a volume mesh there is refused).
     """
 
     name: str
@@ -37,6 +64,7 @@ class Format:
     writer: Writer | None
     batch: bool = False
     polyhedra: bool = False
+    surface_only: bool = False
 
 
 _FORMATS: dict[str, Format] = {}
@@ -59,7 +87,9 @@ def _builtin() -> None:
             name,
             (ext,),
             lambda path: vtk.read_vtk(path, legacy=legacy),
-            lambda tmp, target, mesh: vtk.write_vtk(tmp, target, mesh, legacy=legacy),
+            lambda tmp, target, mesh, options: vtk.write_vtk(
+                tmp, target, mesh, options, legacy=legacy
+            ),
             polyhedra=True,
         )
 
@@ -89,12 +119,13 @@ def _register_meshio() -> None:
                 if ext in readable
                 else None,
                 (
-                    lambda tmp, target, mesh, f=writable[ext]: adapter.write_meshio(
-                        tmp, target, mesh, f
+                    lambda tmp, target, mesh, options, f=writable[ext]: adapter.write_meshio(
+                        tmp, target, mesh, f, options
                     )
                 )
                 if ext in writable
                 else None,
+                surface_only=fmt in adapter.SURFACE_ONLY,
             )
         )
 
@@ -119,6 +150,22 @@ def _match(name: str, write: bool) -> Format | None:
         if name.endswith(ext) and len(name) > len(ext) and (fmt.writer if write else fmt.reader):
             return fmt
     return None
+
+
+def format_named(name: str) -> tuple[Format, str | None]:
+    """``(format, version)`` for ``--output-format NAME``: a registry name (``"vtu"``,
+    ``"vtk"``, ``"meshio:xdmf"``) or a meshio format name (``"xdmf"``, ``"gmsh"`` = msh
+    4.1, ``"gmsh22"`` = msh 2.2, ``"abaqus"``, ...)."""
+    _register_meshio()
+    versions = {"gmsh22": ("meshio:gmsh", "2.2"), "gmsh": ("meshio:gmsh", "4.1")}
+    key, version = versions.get(name, (name, None))
+    for candidate in (key, f"meshio:{key}"):
+        fmt = _FORMATS.get(candidate)
+        if fmt is not None and fmt.writer is not None:
+            return fmt, version
+    known = sorted({n.removeprefix("meshio:") for n, f in _FORMATS.items() if f.writer})
+    known.append("gmsh22")
+    raise MeshFileError(f"unknown output format {name!r}; known: {', '.join(known)}")
 
 
 def find_format(path: Path, write: bool) -> Format:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import itertools
+import re
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -20,12 +21,13 @@ from typing import Any
 import numpy as np
 
 from ..elements.cells import CELL_TYPES, VTK_POLYHEDRON
-from ..mesh.model import CellBlock, Mesh
+from ..mesh.model import CellBlock, FileInfo, Mesh
 from ..mesh.polyfaces import PolyFaces, offsets_from_sizes, ragged_take
 from ..mesh.quality import left_handed_blocks
 from ..mesh.topology import runs
 from .errors import MeshFileError
 from .polyhedra import polyhedron_blocks
+from .registry import WriteOptions
 from .vtk_types import name_of_vtk_id, vtk_id_of
 
 _KEY_SHIFT = np.int64(1) << 32  # key = type * 2^32 + nodes per cell
@@ -299,15 +301,17 @@ def _faces_for_vtk(mesh: Mesh) -> tuple[np.ndarray, PolyFaces] | None:
     return np.concatenate(counts), PolyFaces.concatenate(parts)
 
 
-def mesh_to_grid(mesh: Mesh) -> Any:
-    """A :class:`Mesh` as a ``vtkUnstructuredGrid`` (heptahedra as VTK polyhedra)."""
+def mesh_to_grid(mesh: Mesh, float32: bool = False) -> Any:
+    """A :class:`Mesh` as a ``vtkUnstructuredGrid`` (heptahedra as VTK polyhedra); float32
+    points if ``float32``."""
     from vtkmodules.util.numpy_support import numpy_to_vtk
     from vtkmodules.vtkCommonCore import VTK_UNSIGNED_CHAR, vtkPoints
     from vtkmodules.vtkCommonDataModel import vtkUnstructuredGrid
 
     grid = vtkUnstructuredGrid()
     points = vtkPoints()
-    points.SetData(numpy_to_vtk(mesh.points, deep=True))
+    coordinates = mesh.points.astype(np.float32) if float32 else mesh.points
+    points.SetData(numpy_to_vtk(coordinates, deep=True))
     grid.SetPoints(points)
     blocks = mesh.blocks
     types = np.concatenate(
@@ -403,8 +407,32 @@ def read_vtk(path: Path, legacy: bool) -> Mesh:
         mesh = grid_to_mesh(grid)
     except MeshFileError as exc:
         raise MeshFileError(f"cannot read {path}: {exc}") from exc
+    mesh.file_info = _file_info(path, grid, legacy)
     writer = _writer(path)
     return mesh if writer is None else _unmirror(mesh, path, writer)
+
+
+def _file_info(path: Path, grid: Any, legacy: bool) -> FileInfo:
+    """Version, encoding and point type of a VTK file, from its header and its points."""
+    from vtkmodules.vtkCommonCore import VTK_FLOAT
+
+    with open(path, "rb") as f:
+        head = f.read(4096)
+    points = grid.GetPoints()
+    dtype = "float32" if points is not None and points.GetDataType() == VTK_FLOAT else "float64"
+    if legacy:
+        lines = head.split(b"\n")
+        version = re.search(rb"Version\s+([0-9.]+)", lines[0]) if lines else None
+        binary = len(lines) > 2 and lines[2].strip().upper().startswith(b"BINARY")
+    else:
+        version = re.search(rb'<VTKFile[^>]*\sversion="([0-9.]+)"', head)
+        binary = b'format="ascii"' not in head
+    return FileInfo(
+        "vtk" if legacy else "vtu",
+        version.group(1).decode() if version else None,
+        binary,
+        dtype,
+    )
 
 
 #: Writers whose VTK files list cells of these types in the mirrored (left-handed) node
@@ -445,21 +473,36 @@ def _unmirror(mesh: Mesh, path: Path, writer: tuple[str, tuple[str, ...]]) -> Me
     return mesh.with_blocks(blocks)
 
 
-def write_grid(tmp: Path, target: Path, grid: Any, legacy: bool) -> None:
-    """Write ``grid`` to ``tmp`` (the temporary file for ``target``, named in errors)."""
+def write_grid(
+    tmp: Path, target: Path, grid: Any, legacy: bool, options: WriteOptions | None = None
+) -> None:
+    """Write ``grid`` to ``tmp`` (the temporary file for ``target``, named in errors).
+
+    Binary by default; ``options.binary is False``: ASCII. Legacy files: version 5.1 unless
+    ``options.version`` is below 5 (then 4.2, which older readers and meshio take).
+    """
+    options = options or WriteOptions()
     if legacy:
         from vtkmodules.vtkIOLegacy import vtkUnstructuredGridWriter
 
         writer = vtkUnstructuredGridWriter()
-        writer.SetFileTypeToBinary()
+        if options.binary is False:
+            writer.SetFileTypeToASCII()
+        else:
+            writer.SetFileTypeToBinary()
+        if options.version is not None and _major(options.version) < 5:
+            writer.SetFileVersion(42)
     else:
         from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridWriter
 
         writer = vtkXMLUnstructuredGridWriter()
-        # Still standard zlib (every VTK reader takes it), but level 1 writes a 10^6-cell
-        # honeycomb ~3x faster than VTK's default level 5 for a file 1-2 % larger.
-        writer.SetCompressorTypeToZLib()
-        writer.SetCompressionLevel(1)
+        if options.binary is False:
+            writer.SetDataModeToAscii()
+        else:
+            # Still standard zlib (every VTK reader takes it), but level 1 writes a 10^6-cell
+            # honeycomb ~3x faster than VTK's default level 5 for a file 1-2 % larger.
+            writer.SetCompressorTypeToZLib()
+            writer.SetCompressionLevel(1)
     writer.SetFileName(str(tmp))
     writer.SetInputData(grid)
     with _captured() as messages:
@@ -472,11 +515,21 @@ def write_grid(tmp: Path, target: Path, grid: Any, legacy: bool) -> None:
         raise OSError(f"cannot write {target}: {problem}")
 
 
-def write_vtk(tmp: Path, target: Path, mesh: Mesh, legacy: bool) -> None:
-    """Write ``mesh`` as ``.vtu`` or legacy ``.vtk`` into ``tmp`` (renamed by the caller)."""
-    if mesh.point_sets or mesh.cell_sets:
+def _major(version: str) -> int:
+    try:
+        return int(version.split(".")[0])
+    except ValueError:
+        return 5
+
+
+def write_vtk(tmp: Path, target: Path, mesh: Mesh, options: WriteOptions, legacy: bool) -> None:
+    """Write ``mesh`` as ``.vtu`` or legacy ``.vtk`` into ``tmp`` (renamed by the caller),
+    encoded as ``options`` say (:func:`write_grid`; float32 points if asked)."""
+    user_sets = [n for n in mesh.cell_sets if not n.startswith("gmsh:")]  # gmsh entity info
+    if mesh.point_sets or user_sets:
         warnings.warn(
             f"{target}: VTK files cannot store point_sets/cell_sets; they are not written",
             stacklevel=3,
         )
-    write_grid(tmp, target, mesh_to_grid(mesh), legacy)
+    grid = mesh_to_grid(mesh, options.points_dtype == "float32")
+    write_grid(tmp, target, grid, legacy, options)

@@ -78,6 +78,21 @@ class CellBlock:
         return None if t is None else PolyFaces.from_fixed(self.cells, t.faces)
 
 
+@dataclass(frozen=True)
+class FileInfo:
+    """How the file a mesh was read from was written, so that writing the same format
+    keeps it (``hepsmooth.io.write``). ``format``: the registry's format name (``"vtu"``,
+    ``"vtk"``, ``"meshio:gmsh"``, ...); ``version``: the format's version as written in the
+    file (``"2.2"``, ``"4.1"``, ``"4.2"``, ``"5.1"``, ``"0.1"``, ...), None if unknown;
+    ``binary``: ASCII (False) or binary (True), None if unknown; ``points_dtype``: the
+    file's coordinate type (``"float32"``, ``"float64"``)."""
+
+    format: str
+    version: str | None = None
+    binary: bool | None = None
+    points_dtype: str = "float64"
+
+
 @dataclass(eq=False)
 class Mesh:
     """A volume mesh.
@@ -85,7 +100,9 @@ class Mesh:
     ``points``: ``(P, 3)`` float64 coordinates. ``blocks``: cell runs in file order.
     ``point_data``: name -> ``(P, ...)``; ``cell_data``: name -> one array per block
     (``(M_b, ...)``); ``field_data``: name -> array; ``point_sets``: name -> point
-    ids; ``cell_sets``: name -> one array of block-local cell ids per block.
+    ids; ``cell_sets``: name -> one array of block-local cell ids per block (sets named
+    ``gmsh:*`` hold gmsh's entity information instead and pass through unchanged).
+    ``file_info``: how the file it was read from was written (:class:`FileInfo`), or None.
     """
 
     points: np.ndarray
@@ -95,6 +112,7 @@ class Mesh:
     field_data: dict[str, Any] = field(default_factory=dict)
     point_sets: dict[str, np.ndarray] = field(default_factory=dict)
     cell_sets: dict[str, list[Any]] = field(default_factory=dict)
+    file_info: FileInfo | None = None
 
     def __post_init__(self) -> None:
         pts = np.asarray(self.points, dtype=np.float64)
@@ -199,6 +217,7 @@ class Mesh:
             dict(self.field_data),
             dict(self.point_sets),
             dict(self.cell_sets),
+            self.file_info,
         )
 
     # -- geometry -------------------------------------------------------------------
@@ -302,4 +321,4 @@ class Mesh:
         return cls(X.reshape(-1, 3), [CellBlock(PYRAMID_FAMILY_BY_NODES[k], cells)])
 
 
-__all__ = ["HEPTAHEDRON", "CellBlock", "Mesh"]
+__all__ = ["HEPTAHEDRON", "CellBlock", "FileInfo", "Mesh"]
