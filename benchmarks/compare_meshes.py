@@ -260,8 +260,10 @@ def smoothers_section(cfg, box: tuple[float, np.ndarray, np.ndarray] | None) -> 
     sec = Section("Mesh smoothing side by side")
     sec.lines += [
         "Final quality of every tool's output computed by the same code "
-        "(`hepsmooth.cell_quality`: mean ratio of the decomposition tets / its best value, "
-        "= the mean ratio for tets), invalid = cells with a non-positive decomposition tet "
+        "(`hepsmooth.cell_quality`, docs/spec.md §4.2: the mean ratio for tets, the BDAMe "
+        "mean ratio / its best value for heptahedra, the corner quality for square pyramids "
+        "— so the honeycombs' pyramids score lower than under the decomposition measure of "
+        "earlier reports), invalid = cells with a non-positive decomposition tet "
         "or corner, wall time of the smoothing call only (no I/O, no mesh generation). "
         "Boundary nodes fixed for hepsmooth; the peers keep the cube's surface (see notes). "
         "hepsmooth's methods: `getme` = simultaneous then sequential, `laplace` = smart "

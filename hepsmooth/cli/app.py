@@ -85,6 +85,7 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     _check_output(args.input, args.output, None, args)
     mesh = _read_mesh(args.input)
     _check_output(args.input, args.output, mesh, args)
+    _compile_notice(args.quiet or args.json)
     progress = None if args.quiet else report.ProgressLine(args.method)
     smoothed, rep = smooth_mesh(
         mesh,
@@ -108,8 +109,13 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     if progress is not None:
         progress.close()
     write(args.output, smoothed, **_encoding(args))
-    print(rep.table())
-    print(f"wrote {args.output}")
+    if args.json:
+        from .records import dumps, smooth_record
+
+        print(dumps(smooth_record(rep, args.output)))
+    else:
+        print(rep.table())
+        print(f"wrote {args.output}")
     return 0
 
 
@@ -175,7 +181,17 @@ def _cmd_quality(args: argparse.Namespace) -> int:
 
     if args.bins < 1:
         raise UserError(f"--bins must be a whole number >= 1, got {args.bins}")
-    print(report.quality_report(_read_mesh(args.file, volume=True), bins=args.bins))
+    from .records import quality_data
+
+    mesh = _read_mesh(args.file, volume=True)
+    _compile_notice(args.json)
+    data = quality_data(mesh, bins=args.bins, conformity=not args.no_conformity)
+    if args.json:
+        from .records import dumps, quality_record
+
+        print(dumps(quality_record(data, args.file)))
+    else:
+        print(report.quality_text(data))
     return 0
 
 
@@ -184,7 +200,13 @@ def _cmd_info(args: argparse.Namespace) -> int:
     from ..io import read
     from . import text as report
 
-    print(report.info(read(args.file), args.file))
+    obj = read(args.file)
+    if args.json:
+        from .records import dumps, info_record
+
+        print(dumps(info_record(obj, args.file)))
+    else:
+        print(report.info(obj, args.file))
     return 0
 
 
@@ -336,7 +358,13 @@ def _add_smooth(sub) -> None:
     p.add_argument(
         "--relaxation", type=float, default=None, help="relaxation ρ in (0, 1] (default 1)"
     )
-    p.add_argument("--max-iter", type=int, default=None, help="iteration limit (default 10 000)")
+    p.add_argument(
+        "--max-iter",
+        type=int,
+        default=None,
+        help="iteration limit of the simultaneous (or Laplacian) phase (default 10 000);"
+        " the sequential phase has --max-steps",
+    )
     p.add_argument(
         "--tol",
         type=float,
@@ -344,7 +372,10 @@ def _add_smooth(sub) -> None:
         help="stop when the mean quality improves less in one iteration (default 1e-4)",
     )
     p.add_argument(
-        "--max-steps", type=int, default=None, help="step limit of GETMe sequential (10⁶)"
+        "--max-steps",
+        type=int,
+        default=None,
+        help="step limit of the GETMe sequential phase (default 10⁶)",
     )
     p.add_argument(
         "--sequential-tol",
@@ -359,6 +390,36 @@ def _add_smooth(sub) -> None:
         help="flip the node order of blocks whose every cell is inverted (left-handed)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
+    _json_option(p)
+
+
+def _compile_notice(quiet: bool) -> None:
+    """One line on stderr when the mesh kernels are not in numba's cache yet (they compile
+    on first use: about a minute on 2 cores; later runs load them in well under a second)."""
+    if quiet or _kernels_cached():
+        return
+    print("hepsmooth: compiling kernels (first run only, about a minute)...", file=sys.stderr)
+    sys.stderr.flush()
+
+
+def _kernels_cached() -> bool:
+    """Whether numba's cache holds the per-type mesh passes, newer than their source."""
+    import os
+    from pathlib import Path
+
+    source = Path(__file__).parents[1] / "kernels" / "mesh" / "cell.py"  # no numba import
+    cache_dir = os.environ.get("NUMBA_CACHE_DIR")
+    if cache_dir:
+        found = list(Path(cache_dir).rglob("cell.evaluate_*.nbi"))
+    else:
+        found = list((source.parent / "__pycache__").glob("cell.evaluate_*.nbi"))
+    return any(f.stat().st_mtime >= source.stat().st_mtime for f in found)
+
+
+def _json_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--json", action="store_true", help="print the report as JSON (the same numbers)"
+    )
 
 
 def _node_options(p) -> None:
@@ -442,8 +503,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = _command(sub, "quality", _cmd_quality)
     p.add_argument("file", help="mesh file")
     p.add_argument("--bins", type=int, default=10, help="histogram bins (default 10)")
+    p.add_argument(
+        "--no-conformity",
+        action="store_true",
+        help="skip the boundary-surface and volume check (the slow, memory-hungry part)",
+    )
+    _json_option(p)
     p = _command(sub, "info", _cmd_info)
     p.add_argument("file", help="mesh or batch file")
+    _json_option(p)
     _add_transform(sub)
     p = _command(sub, "surface", _cmd_surface)
     p.add_argument("file", help="volume mesh")

@@ -9,17 +9,6 @@ from typing import Any
 import numpy as np
 
 
-def histogram(values: np.ndarray, bins: int = 10, width: int = 40, lo=0.0, hi=1.0) -> str:
-    """A text histogram of ``values`` over ``[lo, hi]``, one line per bin."""
-    counts, edges = np.histogram(np.clip(values, lo, hi), bins=bins, range=(lo, hi))
-    peak = max(int(counts.max()), 1) if counts.size else 1
-    lines = []
-    for c, a, b in zip(counts, edges[:-1], edges[1:], strict=True):
-        bar = "#" * round(width * c / peak)
-        lines.append(f"  [{a:4.2f}, {b:4.2f}{']' if b == hi else ')'} {c:>9d} {bar}")
-    return "\n".join(lines)
-
-
 def paper_examples_table(path: str | None, method: str, sigma: float, orientation: str) -> str:
     """Energy and mean ratio of the paper's example heptahedra: input, one step, ``smooth``.
 
@@ -101,8 +90,9 @@ def info(obj: Any, path: str) -> str:
 class ProgressLine:
     """Progress callback for long smoothing runs: a line on stderr at most every 0.5 s.
 
-    Called as ``progress(iteration, mean_quality, min_quality)``; on a terminal
-    the line is redrawn in place.
+    Called as ``progress(count, mean_quality, min_quality)``: iterations of the
+    simultaneous and Laplacian phases, steps of the sequential phase (the driver calls
+    :meth:`phase` when one starts). On a terminal the line is redrawn in place.
     """
 
     def __init__(self, label: str, stream=None, interval: float = 0.5) -> None:
@@ -113,6 +103,13 @@ class ProgressLine:
         self._start = time.perf_counter()
         self._shown = False
         self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self._unit = "iteration"
+        self._phase = ""
+
+    def phase(self, name: str) -> None:
+        """A new phase starts: sequential GETMe counts steps, the others iterations."""
+        self._unit = "step" if name == "sequential" else "iteration"
+        self._phase = f" ({name})"
 
     def __call__(self, iteration: int, mean_quality: float, min_quality: float) -> None:
         now = time.perf_counter()
@@ -120,8 +117,8 @@ class ProgressLine:
             return
         self._last = now
         text = (
-            f"{self.label}: iteration {iteration}, mean quality {mean_quality:.4f}, "
-            f"min {min_quality:.4f}, {now - self._start:.1f} s"
+            f"{self.label}{self._phase}: {self._unit} {iteration}, "
+            f"mean quality {mean_quality:.4f}, min {min_quality:.4f}, {now - self._start:.1f} s"
         )
         self.stream.write(("\r" + text) if self._tty else (text + "\n"))
         self.stream.flush()
@@ -133,46 +130,56 @@ class ProgressLine:
             self.stream.flush()
 
 
-def quality_report(mesh: Any, bins: int = 10) -> str:
+def quality_report(mesh: Any, bins: int = 10, conformity: bool = True) -> str:
     """Per cell type: count, invalid, normalized quality and energy; histograms; conformity."""
-    from ..mesh.quality import cell_quality, left_handed_blocks
-    from ..mesh.surface import conformity
+    from .records import quality_data
 
-    per_type = cell_quality(mesh)
+    return quality_text(quality_data(mesh, bins, conformity))
+
+
+def quality_text(data: dict[str, Any]) -> str:
+    """The text table of :func:`hepsmooth.cli.records.quality_data`."""
     head = (
         f"{'cell type':<12} {'count':>8} {'invalid':>8} {'q min':>7} {'q mean':>7} {'q max':>7}"
         f" {'e min':>7} {'e mean':>7} {'e max':>7}"
     )
     lines = [head, "-" * len(head)]
-    for name, cq in per_type.items():
-        s = cq.stats()
+    for name, s in data["types"].items():
         lines.append(
-            f"{name:<12} {s.count:>8d} {s.invalid:>8d} {s.min:>7.4f} {s.mean:>7.4f} {s.max:>7.4f}"
-            f" {s.energy_min:>7.4f} {s.energy_mean:>7.4f} {s.energy_max:>7.4f}"
+            f"{name:<12} {s['count']:>8d} {s['invalid']:>8d} {s['min']:>7.4f} {s['mean']:>7.4f}"
+            f" {s['max']:>7.4f} {s['energy_min']:>7.4f} {s['energy_mean']:>7.4f}"
+            f" {s['energy_max']:>7.4f}"
         )
     lines.append(
         "q: 1 = ideal; hexahedron, wedge, pyramid: corner mean ratios (harmonic mean),"
         " tetra, heptahedron: mean ratio / best of its type; e: BDAMe / decomposition energy"
     )
-    for name, cq in per_type.items():
-        lines += ["", f"normalized quality histogram, {name}:", histogram(cq.quality, bins)]
-    suspects = [  # only blocks of a type with invalid cells can be left-handed
-        i
-        for i, b in enumerate(mesh.blocks)
-        if b.type in per_type and not per_type[b.type].valid.all()
-    ]
-    for i in left_handed_blocks(mesh, suspects):
-        b = mesh.blocks[i]
-        lines += ["", f"block {i} ({len(b)} {b.type} cells) is left-handed: every cell is "
-                  "inverted; 'hepsmooth smooth --reorient' flips its node order"]  # fmt: skip
-    other = [b.type for b in mesh.blocks if b.type not in per_type]
-    if other:
-        lines += ["", f"not measured (passed through): {', '.join(sorted(set(other)))}"]
-    c = conformity(mesh)
-    lines += [
-        "",
-        f"boundary surface watertight: {c.watertight}; enclosed volume {c.surface_volume:.6g}, "
-        f"sum of cell volumes {c.cell_volume:.6g} (relative difference "
-        f"{c.relative_difference:.1e}: {'conforming' if c.ok() else 'GAPS OR OVERLAPS'})",
-    ]
+    for name, s in data["types"].items():
+        lines += ["", f"normalized quality histogram, {name}:", _bars(s["histogram"])]
+    for lh in data["left_handed_blocks"]:
+        block = f"block {lh['block']} ({lh['cells']} {lh['type']} cells)"
+        lines += ["", f"{block} is left-handed: every cell is inverted;"
+                  " 'hepsmooth smooth --reorient' flips its node order"]  # fmt: skip
+    if data["not_measured"]:
+        lines += ["", f"not measured (passed through): {', '.join(data['not_measured'])}"]
+    c = data["conformity"]
+    if c is not None:
+        lines += [
+            "",
+            f"boundary surface watertight: {c['watertight']}; enclosed volume "
+            f"{c['surface_volume']:.6g}, sum of cell volumes {c['cell_volume']:.6g} (relative "
+            f"difference {c['relative_difference']:.1e}: "
+            f"{'conforming' if c['conforming'] else 'GAPS OR OVERLAPS'})",
+        ]
+    return "\n".join(lines)
+
+
+def _bars(h: dict[str, list], width: int = 40) -> str:
+    """Text bars of a histogram ``{"edges", "counts"}`` (as :func:`histogram` prints)."""
+    counts, edges = h["counts"], h["edges"]
+    peak = max(max(counts, default=0), 1)
+    lines = []
+    for c, a, b in zip(counts, edges[:-1], edges[1:], strict=True):
+        bar = "#" * round(width * c / peak)
+        lines.append(f"  [{a:4.2f}, {b:4.2f}{']' if b == edges[-1] else ')'} {c:>9d} {bar}")
     return "\n".join(lines)

@@ -70,7 +70,14 @@ def read(path: str | os.PathLike[str]) -> Mesh | np.ndarray:
     if p.stat().st_size == 0:
         raise MeshFileError(f"cannot read {p}: the file is empty")
     assert fmt.reader is not None
-    return fmt.reader(p)
+    try:
+        return fmt.reader(p)
+    except MeshFileError:
+        raise
+    except (ValueError, IndexError, KeyError, TypeError) as exc:
+        # A reader that parsed something inconsistent (counts, ids, shapes): name the file.
+        text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise MeshFileError(f"cannot read {p}: {text}") from exc
 
 
 def _as_batch(path: Path, obj: Any) -> np.ndarray:

@@ -52,7 +52,9 @@ def read_batch(path: Path) -> np.ndarray:
     except MeshFileError:
         raise
     except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
-        raise MeshFileError(f"cannot read {path}: not a valid NumPy file ({exc})") from exc
+        # NumPy takes any header it cannot parse for a pickle; say what the file is not.
+        reason = "no NumPy array header" if "pickle" in str(exc) else str(exc)
+        raise MeshFileError(f"cannot read {path}: not a valid NumPy file ({reason})") from exc
     return check_batch(X, f"cannot read {path}")
 
 

@@ -51,13 +51,19 @@ def read_meshio(path: Path, fmt: str) -> Mesh:
     """Read ``path`` with meshio as ``fmt``; corrupt files raise :class:`MeshFileError`."""
     import meshio
 
+    fmt = _sniffed(path, fmt)
+    _precheck(path, fmt)
     chatter = io.StringIO()
     try:
         # meshio prints its ReadErrors and then calls sys.exit(1): keep both in here.
         with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
             m = meshio.read(path, file_format=fmt)
-    except (OSError, MemoryError):
+    except MemoryError:
         raise
+    except OSError as exc:  # h5py and friends: "file signature not found", without the path
+        if isinstance(exc, FileNotFoundError) and not Path(path).exists():
+            raise
+        raise MeshFileError(f"cannot read {path} as {fmt}: {_explain(exc)}") from exc
     except SystemExit as exc:
         lines = [ln.strip() for ln in chatter.getvalue().splitlines() if ln.strip()]
         reason = lines[0] if lines else "meshio could not parse it"
@@ -67,6 +73,38 @@ def read_meshio(path: Path, fmt: str) -> Mesh:
     version, binary = _gmsh_header(path) if fmt == "gmsh" else (None, None)
     info = FileInfo(f"meshio:{fmt}", version, binary, str(np.asarray(m.points).dtype))
     return from_meshio(m, info)
+
+
+def _sniffed(path: Path, fmt: str) -> str:
+    """The format by content where an extension is shared: ``.inp`` is Abaqus (keyword lines
+    start with ``*``) or AVS UCD (a line of counts)."""
+    if fmt != "abaqus":
+        return fmt
+    with open(path, "rb") as f:
+        for raw in f:
+            line = raw.strip()
+            if line and not line.startswith(b"#"):
+                return "abaqus" if line.startswith(b"*") else "avsucd"
+    return fmt
+
+
+def _precheck(path: Path, fmt: str) -> None:
+    """Refuse files that make a meshio reader hang: TetGen with a missing or empty ``.ele``
+    or ``.node`` (meshio 5.3.5 loops forever on an empty ``.ele``)."""
+    if fmt != "tetgen":
+        return
+    for ext in (".node", ".ele"):
+        part = Path(path).with_suffix(ext)
+        if not part.exists():
+            raise MeshFileError(f"cannot read {path} as tetgen: {part.name} is missing")
+        with open(part, "rb") as f:
+            header = next((ln for ln in f if ln.strip() and not ln.lstrip().startswith(b"#")), b"")
+        fields = header.split()
+        if not fields or not fields[0].isdigit() or int(fields[0]) == 0:
+            raise MeshFileError(
+                f"cannot read {path} as tetgen: {part.name} has no {ext[1:]} count line"
+                " (empty or not a TetGen file)"
+            )
 
 
 def _gmsh_header(path: Path) -> tuple[str | None, bool | None]:

@@ -68,6 +68,10 @@ class _Messages:
             if not lines:
                 continue
             header, body = lines[0], _strip_object(lines[1] if len(lines) > 1 else lines[0])
+            if "InformationKey" in body:
+                # Array metadata only (e.g. a range of inf written for infinite values): the
+                # data themselves are read; the mesh checks judge them.
+                continue
             if "ERROR" in header or ("Warning" in header and "error" in body.lower()):
                 failures.append(body)
             elif "Warning" in header:
@@ -234,8 +238,15 @@ def _polyfaces(grid: Any, poly: np.ndarray) -> PolyFaces:
     return PolyFaces(cell_off, face_off, nodes)
 
 
+#: VTK cells read as a table type in its node order: a voxel (ImageData cells, cast to an
+#: unstructured grid) is a hexahedron whose nodes run x fastest, then y, then z. Smoothed,
+#: it is no longer axis-aligned, so it is written back as a hexahedron.
+AS_TABLE_TYPE = {"voxel": ("hexahedron", (0, 1, 3, 2, 4, 5, 7, 6))}
+
+
 def grid_to_mesh(grid: Any) -> Mesh:
-    """A ``vtkUnstructuredGrid`` as a :class:`Mesh` (heptahedra recognised, data kept)."""
+    """A ``vtkUnstructuredGrid`` as a :class:`Mesh` (heptahedra recognised, voxels as
+    hexahedra, data kept)."""
     from vtkmodules.util.numpy_support import vtk_to_numpy
 
     vpts = grid.GetPoints()
@@ -268,7 +279,11 @@ def grid_to_mesh(grid: Any) -> Mesh:
             continue
         m, k = stop - start, int(sizes[start])
         cells = conn[offsets[start] : offsets[stop]].reshape(m, k)
-        blocks.append(CellBlock(name_of_vtk_id(int(types[start])), cells))
+        name = name_of_vtk_id(int(types[start]))
+        if name in AS_TABLE_TYPE:  # voxels: hexahedra in another node order
+            name, order = AS_TABLE_TYPE[name]
+            cells = cells[:, order]
+        blocks.append(CellBlock(name, cells))
         bounds.append(stop)
     cell_data = {
         name: [values[a:b] for a, b in itertools.pairwise(bounds)]

@@ -25,6 +25,7 @@ _OTHER_VTK_TYPES: dict[int, str] = {
     7: "polygon",
     8: "pixel",
     9: "quad",
+    11: "voxel",
     21: "line3",
     22: "triangle6",
     23: "quad8",

@@ -101,6 +101,14 @@ class MeshState:
         return self._accept(new)
 
 
+def start_phase(progress: Progress | None, phase: str) -> None:
+    """Tell a progress callback that has a ``phase(name)`` method which phase starts
+    (``"simultaneous"``, ``"laplace"``: it counts iterations; ``"sequential"``: steps)."""
+    hook = getattr(progress, "phase", None)
+    if callable(hook):
+        hook(phase)
+
+
 def run_iterations(
     state: MeshState,
     step: Callable[[], int],
@@ -114,6 +122,7 @@ def run_iterations(
     ``<= tol`` or after ``max_iter`` iterations; leave the best mesh (by mean quality,
     the start included) in ``state``. Returns ``(iterations done, stopped by tol)``.
     """
+    start_phase(progress, phase)
     best_P = state.P.copy()
     best_mean = prev = state.mean
     it = 0
@@ -191,6 +200,7 @@ def run_sequential(
     """
     from ..kernels.mesh import sequential as ks
 
+    start_phase(progress, "sequential")
     A, C = state.A, state.A.num_cells
     free = state.free
     start = state.P.copy() if state.slider is not None else None

@@ -21,7 +21,8 @@ def check_mesh(mesh: Any) -> Mesh:
     mesh, _ = as_mesh(mesh)
     if not np.isfinite(mesh.points).all():
         bad = np.flatnonzero(~np.isfinite(mesh.points).all(axis=1))
-        raise ValueError(f"mesh has {len(bad)} points with non-finite coordinates: {bad[:5]}")
+        points = "1 point" if len(bad) == 1 else f"{len(bad)} points"
+        raise ValueError(f"mesh has {points} with non-finite coordinates (NaN or inf): {bad[:5]}")
     return mesh
 
 

@@ -1,0 +1,91 @@
+"""Machine-readable reports, phase-aware progress and the compile notice (issue 12)."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import numpy as np
+import pytest
+
+import hepsmooth as hs
+from hepsmooth.cli import app
+from hepsmooth.cli.text import ProgressLine
+
+from ..helpers import SAMPLE, run, vtk_scaled_jacobian
+
+
+def test_smooth_json_has_the_numbers_of_the_table(tmp_path):
+    proc = run("smooth", str(SAMPLE), str(tmp_path / "o.vtu"), "--json", "--max-steps", "500")
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads(proc.stdout)
+    _, info = hs.smooth_mesh(hs.read(SAMPLE), max_steps=500, return_info=True)
+    assert record["output"].endswith("o.vtu")
+    assert record["after"]["all"]["mean"] == pytest.approx(info.after["all"].mean, abs=1e-12)
+    assert record["sequential_steps"] == info.sequential_steps
+    assert record["held"] == info.held
+    assert "compiling" not in proc.stderr  # --json keeps stderr for errors
+
+
+def test_quality_json_and_no_conformity():
+    proc = run("quality", str(SAMPLE), "--json", "--bins", "4")
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads(proc.stdout)
+    cq = hs.cell_quality(hs.read(SAMPLE))
+    for name, q in cq.items():
+        t = record["types"][name]
+        assert t["count"] == len(q.quality) and t["min"] == pytest.approx(q.quality.min())
+        assert sum(t["histogram"]["counts"]) == len(q.quality)
+        assert len(t["histogram"]["counts"]) == 4
+    assert record["conformity"]["conforming"] is True
+    fast = run("quality", str(SAMPLE), "--no-conformity")
+    assert fast.returncode == 0 and "watertight" not in fast.stdout
+    fast = json.loads(run("quality", str(SAMPLE), "--no-conformity", "--json").stdout)
+    assert fast["conformity"] is None
+
+
+def test_info_json():
+    record = json.loads(run("info", str(SAMPLE), "--json").stdout)
+    mesh = hs.read(SAMPLE)
+    assert record["points"] == mesh.num_points and record["cells"] == mesh.num_cells
+    assert [b["type"] for b in record["blocks"]] == [b.type for b in mesh.blocks]
+    assert record["file_info"]["format"] == "vtu"
+
+
+def test_progress_names_the_phase_and_counts_steps_in_the_sequential_one():
+    stream = io.StringIO()
+    line = ProgressLine("getme", stream=stream, interval=0.0)
+    hs.smooth_mesh(hs.read(SAMPLE), "getme", max_iter=3, max_steps=2000, progress=line)
+    text = stream.getvalue()
+    assert "getme (simultaneous): iteration 3," in text
+    assert "getme (sequential): step 1000," in text
+    assert "(sequential): iteration" not in text
+
+
+def test_the_compile_notice_appears_only_without_cached_kernels(monkeypatch, tmp_path, capsys):
+    assert app._kernels_cached()  # this test session has run the mesh kernels
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # an empty cache
+    assert not app._kernels_cached()
+    app._compile_notice(quiet=False)
+    assert "compiling kernels (first run only" in capsys.readouterr().err
+    app._compile_notice(quiet=True)
+    assert capsys.readouterr().err == ""
+
+
+def test_voxels_of_an_image_grid_are_smoothed_as_hexahedra():
+    pv = pytest.importorskip("pyvista")
+    grid = pv.ImageData(dimensions=(5, 5, 5)).cast_to_unstructured_grid()
+    rng = np.random.default_rng(3)
+    pts = np.asarray(grid.points).copy()
+    inner = np.all((pts > 0) & (pts < 4), axis=1)
+    pts[inner] += rng.uniform(-0.25, 0.25, (inner.sum(), 3))
+    grid.points = pts
+    assert set(grid.celltypes) == {pv.CellType.VOXEL}
+    before = hs.cell_quality(grid)["hexahedron"]
+    assert before.valid.all() and before.quality.min() < 0.9
+    out, info = hs.smooth_mesh(grid, "getme", return_info=True)
+    assert set(out.celltypes) == {pv.CellType.HEXAHEDRON}
+    assert info.after["hexahedron"].min > info.before["hexahedron"].min
+    from hepsmooth.io.vtk import grid_to_mesh
+
+    assert (vtk_scaled_jacobian(grid_to_mesh(out))["hexahedron"] > 0).all()
