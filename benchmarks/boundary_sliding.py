@@ -47,7 +47,11 @@ CASES = (
         "unit cube minus a radius-0.25 z-cylinder, tets",
         1.0 - math.pi * 0.25**2,
     ),
-    ("hex_sphere", {"h": 0.3}, "OCC unit sphere, tets split into 4 hexahedra", 4 / 3 * math.pi),
+    # h = 0.2: 10 776 hexahedra, 2 294 boundary nodes, a surface resolution like the tet
+    # sphere's. At h = 0.3 (3 592 hexahedra, 1 142 boundary nodes) sliding lost 0.615 % of
+    # the volume (2026-12-15): the input's own faceting (-0.669 % off the exact sphere), as
+    # nodes slide within its flat facets; the loss falls with h^2.
+    ("hex_sphere", {"h": 0.2}, "OCC unit sphere, tets split into 4 hexahedra", 4 / 3 * math.pi),
     (
         "extruded_cylinder",
         {"h": 0.08, "layers": 12},
@@ -564,6 +568,13 @@ def sliding_section(cfg: Any = None) -> Section:
         "(tets only, mmgpy): `remesh(optim=1, noinsert=1, noswap=1 or 0, hausd="
         f"{HAUSD} h)` with the surface free (no `nosurf`): Mmg moves surface nodes onto "
         "its own smooth reconstruction of the surface, within its Hausdorff bound.",
+        "",
+        "Sliding keeps every node on the input's faceted surface, so on a curved boundary "
+        "the volume falls as nodes move into the facets: by about the input's own faceting "
+        "error, which falls with h². The all-hex sphere at h = 0.3 (3 592 hexahedra, 1 142 "
+        "boundary nodes, itself −0.669 % off the exact sphere) lost 0.615 % in an earlier "
+        "run, beyond the 0.5 % goal; at h = 0.2 below, with a surface resolution like the "
+        "tet sphere's, it is within it.",
         "",
     ]
     cases = []

@@ -185,7 +185,8 @@ def _cmd_quality(args: argparse.Namespace) -> int:
 
     mesh = _read_mesh(args.file, volume=True)
     _compile_notice(args.json)
-    data = quality_data(mesh, bins=args.bins, conformity=not args.no_conformity)
+    stage = _stage_printer("quality") if mesh.num_cells >= STAGE_CELLS and not args.json else None
+    data = quality_data(mesh, bins=args.bins, conformity=not args.no_conformity, stage=stage)
     if args.json:
         from .records import dumps, quality_record
 
@@ -391,6 +392,20 @@ def _add_smooth(sub) -> None:
     )
     p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
     _json_option(p)
+
+
+#: Meshes from this size on take over a second to measure: ``quality`` says what it does.
+STAGE_CELLS = 100_000
+
+
+def _stage_printer(command: str):
+    """A ``stage(text)`` callback printing ``hepsmooth CMD: text...`` lines on stderr."""
+
+    def stage(text: str) -> None:
+        print(f"hepsmooth {command}: {text}...", file=sys.stderr)
+        sys.stderr.flush()
+
+    return stage
 
 
 def _compile_notice(quiet: bool) -> None:

@@ -48,12 +48,17 @@ def histogram_counts(values: np.ndarray, bins: int) -> dict[str, list]:
     return {"edges": edges.tolist(), "counts": counts.tolist()}
 
 
-def quality_data(mesh: Any, bins: int = 10, conformity: bool = True) -> dict[str, Any]:
+def quality_data(
+    mesh: Any, bins: int = 10, conformity: bool = True, stage: Any = None
+) -> dict[str, Any]:
     """The numbers of ``hepsmooth quality``: per type stats and histogram, left-handed
-    blocks, unmeasured types and (unless ``conformity=False``) the conformity check."""
+    blocks, unmeasured types and (unless ``conformity=False``) the conformity check.
+    ``stage(text)``, if given, is called as each phase starts (the CLI prints it)."""
     from ..mesh.quality import cell_quality, left_handed_blocks
     from ..mesh.surface import conformity as check_conformity
 
+    if stage is not None:
+        stage(f"measuring {mesh.num_cells} cells")
     per_type = cell_quality(mesh)
     suspects = [  # only blocks of a type with invalid cells can be left-handed
         i
@@ -76,6 +81,8 @@ def quality_data(mesh: Any, bins: int = 10, conformity: bool = True) -> dict[str
         "conformity": None,
     }
     if conformity:
+        if stage is not None:
+            stage("checking the boundary surface and volumes (--no-conformity skips this)")
         c = check_conformity(mesh)
         data["conformity"] = {
             **dataclasses.asdict(c),

@@ -56,7 +56,11 @@ def read_meshio(path: Path, fmt: str) -> Mesh:
     chatter = io.StringIO()
     try:
         # meshio prints its ReadErrors and then calls sys.exit(1): keep both in here.
-        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
+        with (
+            contextlib.redirect_stdout(chatter),
+            contextlib.redirect_stderr(chatter),
+            _gmsh22_element_data_fix(fmt),
+        ):
             m = meshio.read(path, file_format=fmt)
     except MemoryError:
         raise
@@ -73,6 +77,32 @@ def read_meshio(path: Path, fmt: str) -> Mesh:
     version, binary = _gmsh_header(path) if fmt == "gmsh" else (None, None)
     info = FileInfo(f"meshio:{fmt}", version, binary, str(np.asarray(m.points).dtype))
     return from_meshio(m, info)
+
+
+@contextlib.contextmanager
+def _gmsh22_element_data_fix(fmt: str):
+    """meshio 5.3.5's msh 2.2 reader splits ``$ElementData`` by ``len((type, array))`` = 2
+    instead of the block sizes ("Incompatible cell data" for any file with element data
+    and more than one block). Swap in the correct split while reading gmsh files."""
+    module = None
+    if fmt == "gmsh":
+        with contextlib.suppress(ImportError):
+            from meshio.gmsh import _gmsh22 as module
+    original = getattr(module, "cell_data_from_raw", None)
+    if original is None:
+        yield
+        return
+
+    def split_by_blocks(cells, raw):
+        sizes = [len(c[1]) if isinstance(c, tuple) else len(c) for c in cells]
+        cuts = np.cumsum(sizes)[:-1]
+        return {name: np.split(d, cuts) for name, d in raw.items()}
+
+    module.cell_data_from_raw = split_by_blocks
+    try:
+        yield
+    finally:
+        module.cell_data_from_raw = original
 
 
 def _sniffed(path: Path, fmt: str) -> str:
@@ -178,6 +208,14 @@ def _gmsh_writer(target: Path, m: Any, options: WriteOptions) -> tuple[str, dict
         }
     if version.startswith("4"):
         return "gmsh", {"binary": binary}
+    # msh 2.2 tags every element with a physical and a geometrical entity. Missing ones get
+    # 0 (no physical group) and one geometrical entity per block, as gmsh itself writes:
+    # meshio's own fill-in makes its reader mis-split cell data ("Incompatible cell data").
+    for name, value in (("gmsh:physical", lambda i: 0), ("gmsh:geometrical", lambda i: i + 1)):
+        if name not in m.cell_data:
+            m.cell_data[name] = [
+                np.full(len(c.data), value(i), dtype=np.int64) for i, c in enumerate(m.cells)
+            ]
     return "gmsh22", {"binary": binary}
 
 

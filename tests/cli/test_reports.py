@@ -89,3 +89,14 @@ def test_voxels_of_an_image_grid_are_smoothed_as_hexahedra():
     from hepsmooth.io.vtk import grid_to_mesh
 
     assert (vtk_scaled_jacobian(grid_to_mesh(out))["hexahedron"] > 0).all()
+
+
+def test_quality_names_its_stages():
+    from hepsmooth.cli.records import quality_data
+
+    seen = []
+    quality_data(hs.read(SAMPLE), stage=seen.append)
+    assert seen[0] == "measuring 1008 cells" and "boundary surface" in seen[1]
+    seen.clear()
+    quality_data(hs.read(SAMPLE), conformity=False, stage=seen.append)
+    assert len(seen) == 1
