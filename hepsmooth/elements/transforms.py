@@ -140,21 +140,40 @@ def apply_transform(
     """Kernel call for a validated ``(N, n+1, 3)`` batch; ``out`` may be ``X``.
 
     Raises ``ValueError`` if ``X`` has non-finite coordinates; ``out`` then holds
-    its previous contents again if it was ``X``, and is undefined otherwise.
+    its previous contents again if it was ``X``, and is undefined otherwise. ``out is X``
+    (the same memory, element for element) runs the in-place kernel: no copy of the batch,
+    a read-only finiteness pass first. Other overlaps copy the input.
     """
-    source = X.copy() if np.shares_memory(X, out) else X  # kernels read X while writing out
     tables = kernel_tables(method, X.shape[1] - 1, orientation)
-    if transform_kernel(method)(source, tables, X.dtype.type(sigma), scaling == "unit", out):
+    s, unit = X.dtype.type(sigma), scaling == "unit"
+    if _same_memory(X, out):
+        from ..kernels import transforms as kt
+
+        if kt.count_all_nonfinite(X):
+            v.check_finite(X, "H")
+        transform_kernel(method, in_place=True)(X, tables, s, unit)
+        return
+    source = X.copy() if np.shares_memory(X, out) else X  # kernels read X while writing out
+    if transform_kernel(method)(source, tables, s, unit, out):
         if source is not X:
             np.copyto(out, source)
         v.check_finite(source, "H")
 
 
+def _same_memory(a: np.ndarray, b: np.ndarray) -> bool:
+    """``a`` and ``b`` are the same elements in the same memory (not merely overlapping)."""
+    ai, bi = a.__array_interface__, b.__array_interface__
+    return ai["data"][0] == bi["data"][0] and a.shape == b.shape and a.strides == b.strides
+
+
 @functools.cache
-def transform_kernel(method: str):
-    """The batch kernel of a transformation: ``kernel(X, tables, sigma, unit, out)`` (compiled
-    on first call, then cached on disk)."""
+def transform_kernel(method: str, in_place: bool = False):
+    """The batch kernel of a transformation: ``kernel(X, tables, sigma, unit, out)``, or
+    with ``in_place`` ``kernel(X, tables, sigma, unit)`` (compiled on first call, then
+    cached on disk)."""
     from ..kernels import transforms as kt
 
     rule = TABLE[method].node_rule
-    return kt.transform_decomposition if rule is None else kt.make_paper_transform(rule, method)
+    if rule is None:
+        return kt.transform_decomposition_in_place if in_place else kt.transform_decomposition
+    return kt.make_paper_transform(rule, method, in_place)

@@ -15,9 +15,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
-from .decomposition import CENTER_CENTROID, center, subset_centroid, tet
+from .decomposition import CENTER_CENTROID, center, chunk_range, n_chunks, subset_centroid, tet
 from .geometry import JIT, PJIT, add, cross, named, point, scale, scaled_normal, sub
 
 
@@ -160,13 +161,32 @@ def count_nonfinite(X, e):
     return bad
 
 
-def make_paper_transform(node_rule, name):
+@njit(**JIT)
+def load_element(X, e, src):
+    """Copy element ``e`` of ``X`` into ``src[0]``."""
+    for j in range(X.shape[1]):
+        for d in range(3):
+            src[0, j, d] = X[e, j, d]
+
+
+@njit(**PJIT)
+def count_all_nonfinite(X):
+    """Number of NaN/inf coordinates in the batch ``X (N, k, 3)`` (a read-only pass)."""
+    bad = 0
+    for e in prange(X.shape[0]):
+        bad += count_nonfinite(X, e)
+    return bad
+
+
+def make_paper_transform(node_rule, name, in_place=False):
     """The batch kernel of one of the paper's transformations, its node rule compiled in.
 
     ``node_rule = (base_c, base_n, apex_c, apex_n)`` (see ``paper_rule``); ``name``
     names the kernel in numba's cache. ``kernel(X, tables, sigma, unit, out) -> number
-    of non-finite input coordinates``; ``out`` must not overlap ``X`` (the API copies
-    the input for in-place calls).
+    of non-finite input coordinates``; ``out`` must not overlap ``X``. With
+    ``in_place=True``: ``kernel(X, tables, sigma, unit)`` transforms ``X`` itself, each
+    element copied to a per-chunk scratch first (no copy of the batch; compiled only when
+    an in-place call is made). It expects finite input (:func:`count_all_nonfinite`).
     """
     BC, BN, AC, AN = node_rule
 
@@ -177,6 +197,17 @@ def make_paper_transform(node_rule, name):
             bad += count_nonfinite(X, e)
         return bad
 
+    def kernel_in_place(X, tables, sigma, unit):
+        n = X.shape[0]
+        for chunk in prange(n_chunks(n)):
+            start, stop = chunk_range(chunk, n)
+            src = np.empty((1, X.shape[1], 3), dtype=X.dtype)  # per chunk, not per element
+            for e in range(start, stop):
+                load_element(X, e, src)
+                paper_rule(src, 0, tables, sigma, unit, X, e, BC, BN, AC, AN)
+
+    if in_place:
+        return njit(**PJIT)(named(kernel_in_place, "in_place_" + name.replace("-", "_")))
     return njit(**PJIT)(named(kernel, "transform_" + name.replace("-", "_")))
 
 
@@ -188,3 +219,15 @@ def transform_decomposition(X, tables, sigma, unit, out):
         getme_rule(X, e, tables, sigma, unit, out, e)
         bad += count_nonfinite(X, e)
     return bad
+
+
+@njit(**PJIT)
+def transform_decomposition_in_place(X, tables, sigma, unit):
+    """``transform_decomposition`` of ``X`` into itself (see ``make_paper_transform``)."""
+    n = X.shape[0]
+    for chunk in prange(n_chunks(n)):
+        start, stop = chunk_range(chunk, n)
+        src = np.empty((1, X.shape[1], 3), dtype=X.dtype)
+        for e in range(start, stop):
+            load_element(X, e, src)
+            getme_rule(src, 0, tables, sigma, unit, X, e)

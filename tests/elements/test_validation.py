@@ -22,6 +22,36 @@ def test_input_never_modified_and_out_may_alias():
 
 
 @pytest.mark.parametrize("method", [*PAPER, "decomposition"])
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_in_place_equals_out_of_place_bit_for_bit(method, dtype):
+    H = noisy_pyramids(3000, n=5).astype(dtype)
+    expected = hs.transform(H, method)
+    assert hs.transform(H, method, out=H) is H
+    np.testing.assert_array_equal(H, expected)
+
+
+def test_in_place_makes_no_copy_of_the_batch():
+    import tracemalloc
+
+    H = noisy_pyramids(200_000)
+    hs.transform(H[:10], "face-normal", out=H[:10])  # compile outside the measurement
+    tracemalloc.start()
+    hs.transform(H, "face-normal", out=H)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert peak < 0.05 * H.nbytes  # the copy it used to make was 100 %
+
+
+def test_in_place_with_non_finite_input_leaves_it_unchanged():
+    H = noisy_pyramids(100)
+    H[40, 2, 1] = np.nan
+    before = H.copy()
+    with pytest.raises(ValueError, match="NaN or infinite coordinates"):
+        hs.transform(H, "decomposition", out=H)
+    np.testing.assert_array_equal(H, before)
+
+
+@pytest.mark.parametrize("method", [*PAPER, "decomposition"])
 def test_float32_in_float32_out(method):
     H = noisy_pyramids(100)
     T32 = hs.transform(H.astype(np.float32), method)
