@@ -118,9 +118,21 @@ def smooth(
     return (result, info) if return_info else result
 
 
+#: Elements per chunk of the NumPy passes over a batch: their temporaries stay small
+#: (the whole batch at once made ``smooth`` peak at 1.33x its output at 10^6 elements).
+_CHUNK = 1 << 16
+
+
+def _regularity_max(X: np.ndarray) -> np.ndarray:
+    """The largest regularity measure of every element, ``(N,)``, in chunks."""
+    parts = [regularity_array(X[i : i + _CHUNK]).max(axis=1) for i in range(0, len(X), _CHUNK)]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
 def _warn_nonfinite(X: np.ndarray, normalize: bool) -> None:
     """Warn when elements overflowed (possible without normalization, which lets them grow)."""
-    bad = ~np.isfinite(X).all(axis=(1, 2))
+    parts = [~np.isfinite(X[i : i + _CHUNK]).all(axis=(1, 2)) for i in range(0, len(X), _CHUNK)]
+    bad = np.concatenate(parts) if parts else np.zeros(0, dtype=bool)
     if bad.any():
         hint = "; use normalize=True or float64" if not normalize else ""
         warnings.warn(
@@ -136,11 +148,11 @@ def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation
     n_el, n = X.shape[0], X.shape[1] - 1
     tables = kernel_tables(method, n, orientation)
     no_centers = np.zeros((0, 3), dtype=X.dtype)
-    regmax = regularity_array(X).max(axis=1)
+    regmax = _regularity_max(X)
     valid_input = valid_array(X)
     positive = reduce_measure(X, 0, no_centers, "VOLUME") > 0.0
     active = np.flatnonzero(~((regmax < tol) & positive))
-    iterations = np.zeros(n_el, dtype=np.int64)
+    iterations = np.zeros(n_el if want else 0, dtype=np.int64)  # only reported with info
     history = History()
     if want:
         q, f = _stats(X, 0, no_centers)
@@ -157,7 +169,8 @@ def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation
             break
         m = active.size
         step(X, active, tables, sigma_t, unit, finish, step_reg[:m], step_done[:m])
-        iterations[active] = it
+        if want:
+            iterations[active] = it
         regmax[active] = step_reg[:m]
         if want:
             q_new, f_new = _stats(X[active], 0, no_centers)

@@ -78,6 +78,10 @@ class CellBlock:
         return None if t is None else PolyFaces.from_fixed(self.cells, t.faces)
 
 
+#: Cells per chunk of :meth:`Mesh.block_volumes` (bounds its temporaries to a few MB).
+VOLUME_CHUNK = 1 << 12
+
+
 @dataclass(frozen=True)
 class FileInfo:
     """How the file a mesh was read from was written, so that writing the same format
@@ -233,10 +237,16 @@ class Mesh:
         b = self.blocks[i]
         if not is_volume(b.type):
             return np.full(len(b), np.nan)
-        pf = b.polyfaces()
-        assert pf is not None
-        ref = self.points[b.cells].mean(axis=1)  # any point works; a near one is stable
-        return polyhedron_volumes(self.points, pf, ref)
+        out = np.empty(len(b))
+        # In chunks of cells: the fan arrays are ~7 (S, 3) floats per face slot, which for a
+        # whole block made the conformity check need 8x the memory of smoothing.
+        for a in range(0, len(b), VOLUME_CHUNK):
+            z = min(a + VOLUME_CHUNK, len(b))
+            t = CELL_TYPES.get(b.type)
+            pf = PolyFaces.from_fixed(b.cells[a:z], t.faces) if t else b.faces.slice(a, z)
+            ref = self.points[b.cells[a:z]].mean(axis=1)  # any point works; a near one is stable
+            out[a:z] = polyhedron_volumes(self.points, pf, ref)
+        return out
 
     def cell_volumes(self) -> np.ndarray:
         """Signed volume of every cell, ``(num_cells,)`` float64 (length³; see
