@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 import warnings
 from pathlib import Path
 from typing import Any
@@ -75,6 +76,8 @@ def read_meshio(path: Path, fmt: str) -> Mesh:
     except Exception as exc:  # meshio's readers raise anything from ReadError to IndexError
         raise MeshFileError(f"cannot read {path} as {fmt}: {_explain(exc)}") from exc
     version, binary = _gmsh_header(path) if fmt == "gmsh" else (None, None)
+    if fmt == "xdmf":
+        binary = _xdmf_heavy_data(path)
     info = FileInfo(f"meshio:{fmt}", version, binary, str(np.asarray(m.points).dtype))
     return from_meshio(m, info)
 
@@ -155,13 +158,16 @@ def write_meshio(tmp: Path, target: Path, mesh: Mesh, fmt: str, options: WriteOp
     import meshio
 
     kwargs: dict[str, Any] = {}
-    if fmt == "xdmf":
-        kwargs["data_format"] = "XML"  # inline data: one file, so the rename stays atomic
     m = to_meshio(mesh)
     if options.points_dtype == "float32":
         m.points = m.points.astype(np.float32)
     if fmt == "gmsh":
         fmt, kwargs = _gmsh_writer(target, m, options)
+    elif fmt == "xdmf" and options.binary:  # heavy data in HDF5, as the input had it
+        _write_xdmf_hdf5(tmp, target, m)
+        return
+    elif fmt == "xdmf":
+        kwargs["data_format"] = "XML"  # inline data: one file, renamed into place atomically
     elif options.binary is not None and fmt in _BINARY_SWITCH:
         kwargs["binary"] = options.binary
     try:
@@ -173,6 +179,46 @@ def write_meshio(tmp: Path, target: Path, mesh: Mesh, fmt: str, options: WriteOp
         raise
     except Exception as exc:
         raise MeshFileError(f"cannot write {target} as {fmt}: {_explain(exc, mesh)}") from exc
+
+
+def _write_xdmf_hdf5(tmp: Path, target: Path, m: Any) -> None:
+    """XDMF with its heavy data in ``<target stem>.h5`` beside it (meshio's ``HDF`` layout).
+
+    The ``.xdmf`` names its ``.h5`` by basename, so both are written under their final
+    names in a private folder next to the target: the ``.h5`` is renamed into place first,
+    then the ``.xdmf`` goes to ``tmp``, which the caller renames over ``target``. A reader
+    never sees a partial file; only a crash between the two renames leaves a new ``.h5``
+    beside the old ``.xdmf``.
+    """
+    import shutil
+    import tempfile
+
+    import meshio
+
+    folder = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    try:
+        staged = folder / target.name
+        try:
+            with (
+                contextlib.redirect_stdout(io.StringIO()),
+                contextlib.redirect_stderr(io.StringIO()),
+            ):
+                meshio.write(staged, m, file_format="xdmf", data_format="HDF")
+        except (OSError, MemoryError):
+            raise
+        except Exception as exc:
+            raise MeshFileError(f"cannot write {target} as xdmf: {_explain(exc)}") from exc
+        for heavy in folder.glob("*.h5"):
+            os.replace(heavy, target.parent / heavy.name)
+        os.replace(staged, tmp)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _xdmf_heavy_data(path: Path) -> bool:
+    """Whether an XDMF file keeps its data in HDF5 (``Format="HDF"``) rather than inline."""
+    with open(path, "rb") as f:
+        return b'Format="HDF"' in f.read(1 << 16)
 
 
 #: meshio writers that take ``binary=`` (besides gmsh's).

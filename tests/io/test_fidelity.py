@@ -192,3 +192,22 @@ def test_cli_warnings_are_one_line(tmp_path):
     assert lines == [ln for ln in lines if ln.startswith("hepsmooth smooth: warning: ")]
     assert any("written as msh 2.2" in ln for ln in lines)
     assert "UserWarning" not in proc.stderr and "Appending zeros" not in proc.stdout
+
+
+def test_xdmf_with_hdf5_heavy_data_stays_so(tmp_path):
+    box = hs.Mesh(*_tet_box())
+    box.point_data = {"temperature": np.linspace(0.0, 1.0, box.num_points)}
+    src = tmp_path / "in.xdmf"
+    meshio.write(src, hs.to_meshio(box))  # meshio's default: data in in.h5
+    assert (tmp_path / "in.h5").exists()
+    out = tmp_path / "out.xdmf"
+    hs.write(out, hs.read(src))
+    assert b'Format="HDF"' in out.read_bytes() and (tmp_path / "out.h5").exists()
+    back = meshio.read(out)  # the format's reader follows the .xdmf to its .h5
+    np.testing.assert_array_equal(back.cells_dict["tetra"], box.cells("tetra"))
+    np.testing.assert_array_equal(back.point_data["temperature"], box.point_data["temperature"])
+    leftovers = sorted(p.name for p in tmp_path.iterdir())
+    assert leftovers == ["in.h5", "in.xdmf", "out.h5", "out.xdmf"]
+    hs.write(tmp_path / "inline.xdmf", hs.read(src), binary=False)  # --ascii: inline XML
+    assert b'Format="XML"' in (tmp_path / "inline.xdmf").read_bytes()
+    assert not (tmp_path / "inline.h5").exists()
