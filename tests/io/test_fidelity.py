@@ -7,6 +7,8 @@ boundaries), VTK and meshio: the format's own tools, not hepsmooth's reader.
 
 from __future__ import annotations
 
+import os
+
 import meshio
 import numpy as np
 import pytest
@@ -211,3 +213,19 @@ def test_xdmf_with_hdf5_heavy_data_stays_so(tmp_path):
     hs.write(tmp_path / "inline.xdmf", hs.read(src), binary=False)  # --ascii: inline XML
     assert b'Format="XML"' in (tmp_path / "inline.xdmf").read_bytes()
     assert not (tmp_path / "inline.h5").exists()
+
+
+@pytest.mark.skipif(
+    not hasattr(os, "geteuid") or os.geteuid() == 0,
+    reason="root may write into a read-only directory: the check cannot be observed",
+)
+def test_an_unwritable_output_directory_is_refused_before_work(tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o555)
+    try:
+        proc = run("smooth", str(SAMPLE), str(locked / "out.vtu"))
+        assert_user_error(proc, "locked", "not writable")
+        assert "iteration" not in proc.stderr
+    finally:
+        locked.chmod(0o755)
