@@ -19,18 +19,14 @@ Also a section of ``compare.py`` (``--sections sliding``).
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
 import time
 from dataclasses import dataclass
 from typing import Any
 
-import numba
 import numpy as np
 import peers
-import workloads
-from sections import Goal, Section, fmt, table
+from sections import Goal, Section, fmt, section_main, table
 
 import hepsmooth as hs
 from hepsmooth.elements.cells import CELL_TYPES
@@ -590,16 +586,7 @@ def sliding_section(cfg: Any = None) -> Section:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="small meshes (checks the script)")
-    p.add_argument("--threads", type=int, default=2, help="numba threads (default 2)")
-    args = p.parse_args(argv)
-    t0 = time.perf_counter()
-    with workloads.numba_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS)):
-        sec = sliding_section(argparse.Namespace(quick=args.quick))
-    print("\n".join(sec.markdown()))
-    print(f"[boundary_sliding] {time.perf_counter() - t0:.1f} s", file=sys.stderr)
-    return 0
+    return section_main(sliding_section, __doc__, argv)
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from sections import Goal, Section
+from sections import Goal, Section, section_main
 
 HERE = Path(__file__).resolve().parent
 
@@ -138,7 +138,7 @@ def memory_section(cfg: Any = None) -> Section:
 
 
 if __name__ == "__main__":
-    if len(sys.argv) == 3:
+    if len(sys.argv) == 3 and not sys.argv[1].startswith("-"):  # one case, for measure()
         print(json.dumps(_case(sys.argv[1], int(sys.argv[2]))))
     else:
-        print("\n".join(memory_section(None).markdown()))
+        raise SystemExit(section_main(memory_section, __doc__))

@@ -19,10 +19,8 @@ need them, so that this module imports without them.
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import time
-from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -125,25 +123,12 @@ def shortest_incident_edge(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
 # --- gmsh --------------------------------------------------------------------------------
 
 
-@contextlib.contextmanager
-def _gmsh_model() -> Iterator[Any]:
-    """A fresh gmsh model; gmsh is initialized (and finalized) here unless it already is
-    (then only the model is removed afterwards)."""
-    import gmsh
+def _gmsh_model() -> Any:
+    """A fresh gmsh model (``hepsmooth.testing.gmsh_meshes.gmsh_model``), gmsh's own thread
+    count kept: its optimizers are timed here as users run them."""
+    from hepsmooth.testing.gmsh_meshes import gmsh_model
 
-    own = not gmsh.isInitialized()
-    if own:
-        gmsh.initialize(readConfigFiles=False)
-    try:
-        gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.model.add("hepsmooth-peers-box")
-        try:
-            yield gmsh
-        finally:
-            gmsh.model.remove()
-    finally:
-        if own:
-            gmsh.finalize()
+    return gmsh_model("hepsmooth-peers-box", one_thread=False)
 
 
 def _generate_box(gmsh: Any, h: float) -> None:

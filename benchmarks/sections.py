@@ -78,3 +78,26 @@ def timed(fn: Callable[[], object]) -> tuple[object, float]:
     t0 = time.perf_counter()
     result = fn()
     return result, time.perf_counter() - t0
+
+
+def section_main(make: Callable[..., Section], doc: str, argv: Sequence[str] | None = None) -> int:
+    """The command line of a section script: ``--quick``, ``--threads``; prints the markdown
+    and the goals, the time on stderr."""
+    import argparse
+    import sys
+
+    import numba
+    import workloads
+
+    p = argparse.ArgumentParser(description=doc.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="small inputs (checks the script)")
+    p.add_argument("--threads", type=int, default=2, help="numba threads (default 2)")
+    args = p.parse_args(argv)
+    t0 = time.perf_counter()
+    with workloads.numba_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS)):
+        sec = make(argparse.Namespace(quick=args.quick))
+    print("\n".join(sec.markdown()))
+    for g in sec.goals:
+        print(f"- goal: {g.name} {g.op} {g.bound:g}: {fmt(g.measured, 3)}, {g.verdict}")
+    print(f"[{make.__name__}] {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return 0

@@ -1,10 +1,11 @@
 """hepsmooth: bulk regularization and smoothing of finite elements with GETMe.
 
-Layers, imports pointing down: :mod:`hepsmooth.cli` → :mod:`hepsmooth.io` →
-:mod:`hepsmooth.mesh` → :mod:`hepsmooth.elements` → :mod:`hepsmooth.kernels`, with
-:mod:`hepsmooth.methods` (the method table) beside them and
-:mod:`hepsmooth.testing` (NumPy references, the VTK oracle, sample generators) on
-top. Importing hepsmooth is cheap: it imports neither numba nor VTK; kernels are
+Layers, imports pointing down: :mod:`hepsmooth.cli` → :mod:`hepsmooth.report` →
+:mod:`hepsmooth.io` → :mod:`hepsmooth.mesh` → :mod:`hepsmooth.elements` →
+:mod:`hepsmooth.kernels`, with :mod:`hepsmooth.methods` (the method table) beside them
+and :mod:`hepsmooth.testing` (NumPy references, the VTK oracle, sample generators) on
+top. Importing hepsmooth is cheap: it imports neither numba nor VTK (nor matplotlib or
+pyvista, which :func:`render` and the reports import when they draw); kernels are
 imported and compiled (or loaded from cache) on first use.
 """
 
@@ -38,6 +39,7 @@ from .mesh import (
     honeycomb,
     smooth_mesh,
 )
+from .report import render
 
 __version__ = "0.1.0"
 
@@ -65,6 +67,7 @@ __all__ = [
     "normals",
     "read",
     "regularity",
+    "render",
     "smooth",
     "smooth_mesh",
     "tet_mean_ratio",

@@ -1,7 +1,8 @@
 """The package's layering, checked on the source: imports point one way, privacy is kept.
 
 Layers, lowest first: ``kernels`` and ``methods`` (import nothing of hepsmooth's
-above them), ``elements``, ``mesh``, ``io``, then ``cli`` and ``testing`` on top.
+above them), ``elements``, ``mesh``, ``io``, ``report`` (pictures and reports), then
+``cli`` and ``testing`` on top.
 A module may import its own layer and the layers below; a leading underscore is
 private to its subpackage.
 """
@@ -14,7 +15,17 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "hepsmooth"
-RANK = {"kernels": 0, "methods": 0, "elements": 1, "mesh": 2, "io": 3, "cli": 4, "testing": 4}
+RANK = {
+    "kernels": 0,
+    "methods": 0,
+    "elements": 1,
+    "mesh": 2,
+    "io": 3,
+    "report": 4,
+    "cli": 5,
+    "testing": 5,
+}
+TOP = max(RANK.values())
 
 
 def _modules() -> list[Path]:
@@ -56,7 +67,7 @@ def test_imports_point_down(path):
     for module, _, line in _imports(path):
         target = _layer(module)
         if target is None:  # "import hepsmooth": the public API, for the layers on top
-            assert RANK[own] == 4, f"{path.name}:{line} imports the hepsmooth root"
+            assert RANK[own] == TOP, f"{path.name}:{line} imports the hepsmooth root"
             continue
         if target == "data":
             continue

@@ -83,6 +83,7 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     from . import text as report
 
     _check_output(args.input, args.output, None, args)
+    _check_report(args, args.input, args.output)
     mesh = _read_mesh(args.input)
     _check_output(args.input, args.output, mesh, args)
     _compile_notice(args.quiet or args.json)
@@ -109,6 +110,7 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     if progress is not None:
         progress.close()
     write(args.output, smoothed, **_encoding(args))
+    _write_report(args, mesh, smoothed, rep)
     if args.json:
         from .records import dumps, smooth_record
 
@@ -116,6 +118,8 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     else:
         print(rep.table())
         print(f"wrote {args.output}")
+        if args.report:
+            print(f"wrote {args.report}")
     return 0
 
 
@@ -183,6 +187,7 @@ def _cmd_quality(args: argparse.Namespace) -> int:
         raise UserError(f"--bins must be a whole number >= 1, got {args.bins}")
     from .records import quality_data
 
+    _check_report(args, args.file)
     mesh = _read_mesh(args.file, volume=True)
     _compile_notice(args.json)
     stage = _stage_printer("quality") if mesh.num_cells >= STAGE_CELLS and not args.json else None
@@ -193,6 +198,86 @@ def _cmd_quality(args: argparse.Namespace) -> int:
         print(dumps(quality_record(data, args.file)))
     else:
         print(report.quality_text(data))
+    _write_report(args, mesh)
+    if args.report and not args.json:
+        print(f"wrote {args.report}")
+    return 0
+
+
+def _check_report(args: argparse.Namespace, *inputs: str) -> None:
+    """Fail before any work when ``--report`` cannot be written: the ``[plot]`` extra is
+    missing, its directory does not exist, or it is one of the command's files."""
+    import os
+
+    if not args.report:
+        return
+    from ..report import MissingExtraError
+    from ..report.extras import require_plot
+
+    try:
+        require_plot("--report")
+    except MissingExtraError as e:
+        raise UserError(str(e)) from None
+    directory = os.path.dirname(args.report) or "."
+    if not os.path.isdir(directory):
+        raise UserError(f"--report {args.report}: directory {directory} does not exist")
+    for path in inputs:
+        if os.path.abspath(path) == os.path.abspath(args.report):
+            raise UserError(f"--report {args.report} is also the mesh file; choose another path")
+
+
+def _write_report(args: argparse.Namespace, mesh, smoothed=None, info=None) -> None:
+    """The HTML report of ``--report`` (the mesh alone, or before/after a smoothing run)."""
+    if not args.report:
+        return
+    from ..report import write_report
+
+    write_report(
+        args.report,
+        mesh,
+        smoothed,
+        info,
+        source=getattr(args, "input", None) or getattr(args, "file", None),
+        output=getattr(args, "output", None),
+    )
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    """Draw a mesh off screen into a PNG: cells coloured by normalised quality (or by an
+    array of the file), invalid cells magenta, a colour bar; a clip shows the interior."""
+    import os
+
+    from ..report import MissingExtraError, render
+    from ..report.extras import require
+    from ..report.render import parse_clip, parse_size
+
+    if not args.output.lower().endswith(".png"):
+        raise UserError(f"output {args.output}: render writes PNG images; name it *.png")
+    try:
+        size = parse_size(args.size)
+        clip = None if args.clip is None else parse_clip(args.clip)
+    except ValueError as e:  # "size '12': ..." -> "--size '12': ..."
+        raise UserError(f"--{e}") from None
+    if args.worst is not None and args.worst < 1:
+        raise UserError(f"--worst must be a whole number >= 1, got {args.worst}")
+    directory = os.path.dirname(args.output) or "."
+    if not os.path.isdir(directory):
+        raise UserError(f"cannot write {args.output}: directory {directory} does not exist")
+    try:
+        require("pyvista", "hepsmooth render")
+    except MissingExtraError as e:
+        raise UserError(str(e)) from None
+    mesh = _read_mesh(args.file, volume=True)
+    _compile_notice(False)
+    pic = render(mesh, args.output, scalars=args.scalars, clip=clip, worst=args.worst,
+                 size=size, camera=args.camera, label=os.path.basename(args.file))  # fmt: skip
+    what = "normalised quality" if pic.scalars == "quality" else repr(pic.scalars)
+    text = f"wrote {args.output}: {pic.width}x{pic.height}, {pic.cells} cells by {what}"
+    if pic.clip is not None:
+        text += f", clipped at {pic.clip[0]} = {pic.clip[1]:.4g}"
+    if pic.invalid:
+        text += f", {pic.invalid} invalid (magenta)"
+    print(text)
     return 0
 
 
@@ -392,6 +477,46 @@ def _add_smooth(sub) -> None:
     )
     p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
     _json_option(p)
+    _report_option(p, "before/after report")
+
+
+def _report_option(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument(
+        "--report",
+        metavar="REPORT.html",
+        help=f"also write a self-contained HTML {what}: tables, histograms, renders"
+        " (needs the [plot] extra)",
+    )
+
+
+def _add_render(sub) -> None:
+    p = _command(sub, "render", _cmd_render)
+    p.add_argument("file", help="volume mesh")
+    p.add_argument("output", help="PNG image; written atomically")
+    p.add_argument(
+        "--clip",
+        metavar="AXIS[=VALUE]",
+        help="cut at x, y or z = VALUE (default: through the middle) and show the cells on"
+        " the low side and those cut, whole",
+    )
+    p.add_argument(
+        "--worst",
+        type=int,
+        metavar="K",
+        help="only the K worst cells (invalid first), over a faint outline of the boundary",
+    )
+    p.add_argument(
+        "--scalars",
+        metavar="NAME",
+        help="colour by this cell or point array of the file (default: normalised quality)",
+    )
+    p.add_argument("--size", default="800x600", metavar="WxH", help="pixels (default 800x600)")
+    p.add_argument(
+        "--camera",
+        choices=("iso", "x", "y", "z"),
+        default="iso",
+        help="isometric, or looking along the x, y or z axis (default iso)",
+    )
 
 
 #: Meshes from this size on take over a second to measure: ``quality`` says what it does.
@@ -524,6 +649,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="skip the boundary-surface and volume check (the slow, memory-hungry part)",
     )
     _json_option(p)
+    _report_option(p, "quality report")
     p = _command(sub, "info", _cmd_info)
     p.add_argument("file", help="mesh or batch file")
     _json_option(p)
@@ -532,6 +658,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", help="volume mesh")
     p.add_argument("output", help="surface file (.stl, .ply, .obj, .glb, .off)")
     _add_generate(sub)
+    _add_render(sub)
     _command(sub, "methods", _cmd_methods)
     p = _command(sub, "examples", _cmd_examples)
     p.add_argument(

@@ -86,3 +86,47 @@ class SmoothInfo:
             f"{int((~self.valid_input).sum())} invalid on input, {int((~self.valid).sum())} "
             "invalid on output"
         )
+
+    def plot(self, path=None):
+        """The history of the batch statistics as a matplotlib figure (PNG at ``path`` if
+        given): mean and minimum mean ratio, mean energy, the paper's changing cost function
+        ``|f(H_k) - f(H_{k+1})|`` (§6), the largest regularity measure and the elements still
+        iterating, per iteration. Needs matplotlib (the ``[plot]`` extra)."""
+        try:
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+            from matplotlib.figure import Figure
+        except ImportError:
+            raise ImportError(
+                "SmoothInfo.plot needs matplotlib, which is not installed: "
+                "pip install 'hepsmooth[plot]'"
+            ) from None
+        h = self.history.as_arrays()
+        k = np.arange(len(h["mean_ratio_mean"]))
+        fig = Figure(figsize=(10, 6), dpi=100, layout="constrained")
+        FigureCanvasAgg(fig)
+        (a, b), (c, d) = fig.subplots(2, 2, sharex=True)
+        a.plot(k, h["mean_ratio_mean"], label="mean")
+        a.plot(k, h["mean_ratio_min"], label="minimum")
+        a.set_ylabel("mean ratio")
+        a.legend(fontsize=8)
+        b.plot(k, h["energy_mean"], color="C2")
+        b.set_ylabel("mean energy f")
+        c.semilogy(k[1:], np.maximum(h["energy_change"][1:], 1e-18), color="C3")
+        c.set_ylabel("changing cost |f(H_k) - f(H_k+1)|")
+        d.semilogy(k, np.maximum(h["regularity_max"], 1e-18), color="C4", label="largest measure")
+        d.axhline(self.tol, color="grey", linestyle=":", label=f"tol {self.tol:g}")
+        d.set_ylabel("regularity (0 = regular)")
+        d.legend(fontsize=8, loc="lower left")
+        twin = d.twinx()
+        twin.plot(k, h["active"], color="C1", linestyle="--")
+        twin.set_ylabel("elements iterating", color="C1")
+        for ax in (c, d):
+            ax.set_xlabel("iteration")
+        n = self.iterations.size
+        fig.suptitle(
+            f"{self.method}, sigma {self.sigma:g}: {int(self.converged.sum())}/{n} regular",
+            fontsize=11,
+        )
+        if path is not None:
+            fig.savefig(path, format="png")
+        return fig

@@ -54,8 +54,9 @@ Folder = str | os.PathLike[str] | None
 
 
 @contextlib.contextmanager
-def _gmsh(name: str) -> Iterator[Any]:
-    """A fresh gmsh model named ``name``, quiet and on one thread.
+def gmsh_model(name: str, one_thread: bool = True) -> Iterator[Any]:
+    """A fresh gmsh model named ``name``, quiet (and on one thread, so that a size always
+    gives the same mesh, unless ``one_thread=False``).
 
     gmsh is initialized and finalized here unless it already is (then only the model
     is removed afterwards, and the options set here stay set)."""
@@ -66,8 +67,9 @@ def _gmsh(name: str) -> Iterator[Any]:
         gmsh.initialize(readConfigFiles=False)
     try:
         gmsh.option.setNumber("General.Terminal", 0)
-        gmsh.option.setNumber("General.NumThreads", 1)
-        gmsh.option.setNumber("Mesh.MaxNumThreads3D", 1)
+        if one_thread:
+            gmsh.option.setNumber("General.NumThreads", 1)
+            gmsh.option.setNumber("Mesh.MaxNumThreads3D", 1)
         gmsh.model.add(name)
         try:
             yield gmsh
@@ -85,7 +87,7 @@ def meshed(name: str, **params: Any) -> Iterator[Any]:
     size parameters (``h``, and ``layers``, ``thickness`` for ``extruded_tet_wedge``)."""
     if name not in _BUILDERS:
         raise ValueError(f"unknown gmsh mesh {name!r}; choose from {', '.join(_BUILDERS)}")
-    with _gmsh(name) as gmsh:
+    with gmsh_model(name) as gmsh:
         _BUILDERS[name](gmsh, **params)
         yield gmsh
 
@@ -171,13 +173,20 @@ def hybrid_box(h: float = 0.2, folder: Folder = None) -> Mesh:
         return write_and_read(gmsh, "hybrid_box", folder)
 
 
-def _build_hybrid_box(gmsh: Any, h: float) -> None:
+def _two_unit_cubes(gmsh: Any, h: float) -> tuple[int, int]:
+    """``[0, 1]³`` and ``[1, 2] × [0, 1]²`` sharing the face x = 1 (OCC fragment), size ``h``;
+    returns their volume tags."""
     _sizes(gmsh, h)
     occ = gmsh.model.occ
-    hexes = occ.addBox(0.0, 0.0, 0.0, 1.0, 1.0, 1.0)
-    tets = occ.addBox(1.0, 0.0, 0.0, 1.0, 1.0, 1.0)
-    occ.fragment([(3, hexes)], [(3, tets)])
+    a = occ.addBox(0.0, 0.0, 0.0, 1.0, 1.0, 1.0)
+    b = occ.addBox(1.0, 0.0, 0.0, 1.0, 1.0, 1.0)
+    occ.fragment([(3, a)], [(3, b)])
     occ.synchronize()
+    return a, b
+
+
+def _build_hybrid_box(gmsh: Any, h: float) -> None:
+    hexes, _ = _two_unit_cubes(gmsh, h)
     n = max(1, round(1.0 / h)) + 1  # nodes per edge
     mesh = gmsh.model.mesh
     faces = gmsh.model.getBoundary([(3, hexes)], combined=False, oriented=False)
@@ -297,12 +306,7 @@ def two_boxes(h: float = 0.15, folder: Folder = None) -> Mesh:
 
 
 def _build_two_boxes(gmsh: Any, h: float) -> None:
-    _sizes(gmsh, h)
-    occ = gmsh.model.occ
-    a = occ.addBox(0.0, 0.0, 0.0, 1.0, 1.0, 1.0)
-    b = occ.addBox(1.0, 0.0, 0.0, 1.0, 1.0, 1.0)
-    occ.fragment([(3, a)], [(3, b)])
-    occ.synchronize()
+    _two_unit_cubes(gmsh, h)
     left, right = sorted(
         (tag for _, tag in gmsh.model.getEntities(3)),
         key=lambda t: gmsh.model.occ.getCenterOfMass(3, t)[0],
@@ -361,6 +365,7 @@ __all__ = [
     "CELL_TYPES_OF",
     "GENERATORS",
     "extruded_tet_wedge",
+    "gmsh_model",
     "hex_sphere",
     "hybrid_box",
     "meshed",

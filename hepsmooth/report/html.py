@@ -1,0 +1,300 @@
+"""One self-contained HTML report of a mesh's quality, and of what smoothing did to it.
+
+Everything is in the one file: the images are PNGs in ``data:`` URIs, the style is
+inline, nothing is fetched from the network. The report of a smoothing run has the
+before/after table, the quality histograms before/after per cell type, the convergence
+history, before/after renders clipped through the middle, the worst cells by id and the
+held nodes; the report of a mesh alone (``hepsmooth quality --report``) has the before
+half.
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+from html import escape
+from pathlib import Path
+
+import numpy as np
+
+from ..mesh.model import Mesh
+from ..mesh.results import CellQuality, MeshInfo, TypeStats
+from .extras import require_plot
+
+STYLE = """
+body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 1200px; color: #222; }
+h1 { font-size: 1.5em; } h2 { font-size: 1.2em; margin-top: 1.6em; border-bottom: 1px solid #ccc; }
+table { border-collapse: collapse; margin: 0.5em 0; font-variant-numeric: tabular-nums; }
+th, td { border: 1px solid #ccc; padding: 0.2em 0.6em; text-align: right; }
+th { background: #f0f0f0; } td.name, th.name { text-align: left; }
+td.bad { color: #b00; font-weight: bold; }
+pre { background: #f7f7f7; padding: 0.6em; overflow-x: auto; font-size: 0.85em; }
+figure { display: inline-block; margin: 0.4em; vertical-align: top; }
+figcaption { font-size: 0.9em; color: #555; text-align: center; }
+img { max-width: 100%; height: auto; border: 1px solid #ddd; }
+"""
+
+
+def write_report(
+    path: str | os.PathLike[str],
+    mesh: Mesh,
+    smoothed: Mesh | None = None,
+    info: MeshInfo | None = None,
+    *,
+    source: str | None = None,
+    output: str | None = None,
+    worst: int = 10,
+    clip: str = "x",
+    size: tuple[int, int] = (560, 420),
+    bins: int = 20,
+) -> Path:
+    """Write the HTML report of ``mesh`` (before) and, with ``smoothed`` and ``info`` (from
+    ``smooth_mesh(..., return_info=True)``), of the smoothing run, atomically to ``path``.
+
+    ``source`` / ``output``: file names shown in the report; ``worst``: how many of the
+    worst cells to list; ``clip``: the axis of the renders' cut through the middle of the
+    mesh; ``size``: render size in pixels; ``bins``: histogram bins over 0..1. Needs the
+    ``[plot]`` extra (matplotlib and pyvista). Returns the path.
+    """
+    from ..io.atomic import atomic_output
+
+    if (smoothed is None) != (info is None):
+        raise ValueError("write_report needs both smoothed and info, or neither")
+    require_plot("the HTML report")
+    text = report_html(
+        mesh, smoothed, info, source=source, output=output, worst=worst, clip=clip, size=size,
+        bins=bins,
+    )  # fmt: skip
+    path = Path(path)
+    with atomic_output(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return path
+
+
+def report_html(
+    mesh: Mesh,
+    smoothed: Mesh | None = None,
+    info: MeshInfo | None = None,
+    *,
+    source: str | None = None,
+    output: str | None = None,
+    worst: int = 10,
+    clip: str = "x",
+    size: tuple[int, int] = (560, 420),
+    bins: int = 20,
+) -> str:
+    """:func:`write_report`'s HTML as a string."""
+    from ..mesh.quality import cell_quality
+    from . import plots
+    from .render import parse_clip, png_bytes, render_image
+
+    before = cell_quality(mesh, energy=False)
+    after = None if smoothed is None else cell_quality(smoothed, energy=False)
+    name = escape(source or "mesh")
+    heading = f"hepsmooth report: {name}"
+    if info is not None:
+        heading += f" smoothed with {escape(info.method)}"
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>{heading}</title><style>{STYLE}</style></head><body>",
+        f"<h1>{heading}</h1>",
+        _summary(mesh, info, source, output),
+        '<section id="table"><h2>Quality per cell type</h2>',
+        _stats_table(info.before if info else _stats(before), info.after if info else None),
+    ]
+    if info is not None:
+        parts.append(f"<pre>{escape(info.table())}</pre>")
+    parts.append("</section>")
+
+    parts.append('<section id="histograms"><h2>Quality histograms</h2>')
+    caption = "before (filled) and after (outline), same bins" if after else "normalised quality"
+    parts.append(_figure(plots.histograms(before, after, bins), "quality histograms", caption))
+    parts.append("</section>")
+
+    if info is not None and len(info.history.mean) > 1:
+        parts.append('<section id="convergence"><h2>Convergence</h2>')
+        parts.append(
+            _figure(
+                plots.convergence(info.history),
+                "convergence history",
+                "mean and minimum normalised quality after each iteration / sequential cycle",
+            )
+        )
+        parts.append("</section>")
+
+    parts.append('<section id="renders"><h2>Cells, clipped through the middle</h2>')
+    axis, value = parse_clip(clip)
+    image, pic = render_image(mesh, clip=(axis, value), size=size, label="before")
+    parts.append(_figure(png_bytes(image), "render before", _render_caption("before", pic)))
+    if smoothed is not None:
+        image, pic2 = render_image(smoothed, clip=pic.clip, size=size, label="after")
+        parts.append(_figure(png_bytes(image), "render after", _render_caption("after", pic2)))
+    parts.append("</section>")
+
+    parts.append('<section id="worst"><h2>Worst cells</h2>')
+    parts.append(_worst_tables(mesh, before, after, worst))
+    parts.append("</section>")
+
+    if info is not None:
+        parts.append('<section id="held"><h2>Held nodes and run</h2>')
+        parts.append(_held(info))
+        parts.append("</section>")
+    parts.append(f"<p><small>{escape(_version())}</small></p></body></html>")
+    return "\n".join(parts) + "\n"
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return f"written by hepsmooth {version('hepsmooth')}"
+    except PackageNotFoundError:
+        return "written by hepsmooth"
+
+
+def data_uri(png: bytes) -> str:
+    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+
+
+def _figure(png: bytes, alt: str, caption: str) -> str:
+    return (
+        f'<figure><img alt="{escape(alt)}" src="{data_uri(png)}">'
+        f"<figcaption>{escape(caption)}</figcaption></figure>"
+    )
+
+
+def _render_caption(when: str, pic) -> str:
+    axis, value = pic.clip
+    text = f"{when}: {pic.cells} cells on the low side of {axis} = {value:.4g} or cut by it"
+    if pic.invalid:
+        text += f"; {pic.invalid} invalid (magenta)"
+    return text
+
+
+def _stats(per_type: dict[str, CellQuality]) -> dict[str, TypeStats]:
+    out = {name: c.stats() for name, c in per_type.items()}
+    if per_type:
+        q = np.concatenate([c.quality for c in per_type.values()])
+        v = np.concatenate([c.valid for c in per_type.values()])
+        out["all"] = TypeStats.of(q, v)
+    return out
+
+
+def _num(x: float, digits: int = 4) -> str:
+    return "–" if not np.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _stats_table(before: dict[str, TypeStats], after: dict[str, TypeStats] | None) -> str:
+    cols = ("invalid", "min", "mean", "max")
+    head = '<tr><th class="name" rowspan="2">cell type</th><th rowspan="2">count</th>'
+    head += f'<th colspan="4">{"before" if after else "quality"}</th>'
+    head += '<th colspan="4">after</th></tr>' if after else "</tr>"
+    head += "<tr>" + "".join(f"<th>{c}</th>" for c in cols) * (2 if after else 1) + "</tr>"
+    rows = []
+    for name, b in before.items():
+        cells = [f'<td class="name">{escape(name)}</td><td>{b.count}</td>']
+        for s in (b, after[name]) if after else (b,):
+            bad = ' class="bad"' if s.invalid else ""
+            cells.append(
+                f"<td{bad}>{s.invalid}</td><td>{_num(s.min, 3)}</td><td>{_num(s.mean)}</td>"
+                f"<td>{_num(s.max, 3)}</td>"
+            )
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    return f'<table class="stats">{head}{"".join(rows)}</table>'
+
+
+def _summary(mesh: Mesh, info: MeshInfo | None, source: str | None, output: str | None) -> str:
+    types = ", ".join(f"{escape(t)} {len(mesh.cell_indices(t))}" for t in mesh.cell_types)
+    rows = [("mesh", escape(source or "(in memory)")), ("points", str(mesh.num_points)),
+            ("cells", f"{mesh.num_cells} ({types})")]  # fmt: skip
+    if info is not None:
+        steps = f"{info.iterations} iterations"
+        if info.sequential_steps:
+            steps += f", {info.sequential_steps} sequential steps"
+        rows += [
+            ("output", escape(output or "(in memory)")),
+            ("method", escape(info.method)),
+            ("run", f"{steps}, {info.seconds:.2f} s, "
+                    + ("converged" if info.converged else "stopped at the iteration limit")),
+        ]  # fmt: skip
+    body = "".join(f'<tr><th class="name">{k}</th><td class="name">{v}</td></tr>' for k, v in rows)
+    return f'<table class="summary">{body}</table>'
+
+
+def _cell_types(per_type: dict[str, CellQuality], n: int) -> np.ndarray:
+    names = np.full(n, "", dtype=object)
+    for name, c in per_type.items():
+        names[c.cells] = name
+    return names
+
+
+def _flat(per_type: dict[str, CellQuality], n: int) -> tuple[np.ndarray, np.ndarray]:
+    q = np.full(n, np.nan)
+    v = np.ones(n, dtype=bool)
+    for c in per_type.values():
+        q[c.cells] = c.quality
+        v[c.cells] = c.valid
+    return q, v
+
+
+def worst_cells(per_type: dict[str, CellQuality], n: int, k: int) -> np.ndarray:
+    """Global ids of the ``k`` worst measured cells: invalid first, then lowest quality."""
+    q, v = _flat(per_type, n)
+    measured = np.flatnonzero(np.isfinite(q))
+    return measured[np.lexsort((q[measured], v[measured]))][:k]
+
+
+def _worst_tables(
+    mesh: Mesh, before: dict[str, CellQuality], after: dict[str, CellQuality] | None, k: int
+) -> str:
+    n = mesh.num_cells
+    names = _cell_types(before, n)
+    qb, vb = _flat(before, n)
+    qa, va = _flat(after, n) if after is not None else (None, None)
+
+    def table(ids: np.ndarray, caption: str) -> str:
+        head = '<tr><th>cell id</th><th class="name">type</th>'
+        if after is None:
+            head += "<th>quality</th><th>valid</th></tr>"
+        else:
+            head += "<th>before</th><th>valid before</th><th>after</th><th>valid after</th></tr>"
+        rows = []
+        for c in ids:
+            row = f'<td>{c}</td><td class="name">{escape(names[c])}</td><td>{_num(qb[c])}</td>'
+            row += f"<td>{'yes' if vb[c] else '<b>no</b>'}</td>"
+            if after is not None:
+                row += f"<td>{_num(qa[c])}</td><td>{'yes' if va[c] else '<b>no</b>'}</td>"
+            rows.append(f"<tr>{row}</tr>")
+        return f'<p>{escape(caption)}</p><table class="worst">{head}{"".join(rows)}</table>'
+
+    when = "before smoothing" if after is not None else "of the mesh"
+    out = [table(worst_cells(before, n, k), f"The {k} worst cells {when} (ids: cell index in "
+                 "the file, invalid cells first):")]  # fmt: skip
+    if after is not None:
+        out.append(table(worst_cells(after, n, k), f"The {k} worst cells after smoothing:"))
+    return "\n".join(out)
+
+
+def _held(info: MeshInfo) -> str:
+    rows = [(reason, str(n)) for reason, n in info.held.items()]
+    rows += [("fixed nodes (total)", str(info.fixed_nodes)),
+             ("node resets (invalid-cell reset)", str(info.reset_nodes))]  # fmt: skip
+    if info.reoriented_cells:
+        rows.append(("reoriented cells", str(info.reoriented_cells)))
+    rows.append(("regions", escape(info.region_array) if info.region_array else "one region"))
+    if info.slid_nodes:
+        rows.append(("sliding nodes", f"{info.slid_nodes}, moved up to {info.max_slide:.3g}"))
+    if info.volume_change is not None:
+        rows.append(("volume change", f"{100 * info.volume_change:+.3f} %"))
+        rows.append(("boundary moved up to", f"{info.boundary_displacement:.3g}"))
+    body = "".join(f'<tr><th class="name">{k}</th><td>{v}</td></tr>' for k, v in rows)
+    params = "".join(
+        f'<tr><th class="name">{escape(str(k))}</th><td>{escape(str(v))}</td></tr>'
+        for k, v in info.parameters.items()
+    )
+    return (
+        "<p>Held nodes by reason (a node counts for its first reason):</p>"
+        f'<table class="held">{body}</table>'
+        f'<p>Parameters:</p><table class="parameters">{params}</table>'
+    )

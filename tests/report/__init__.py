@@ -1,0 +1,1 @@
+"""Pictures and reports (issue 16)."""
