@@ -303,6 +303,7 @@ def _cmd_transform(args: argparse.Namespace) -> int:
     import hepsmooth as hs
 
     from ..io import read, write
+    from ..mesh.results import MeshHistory
 
     _check_output(args.input, args.output)
     H = read(args.input)
@@ -313,17 +314,30 @@ def _cmd_transform(args: argparse.Namespace) -> int:
     if args.iterations < 0:
         raise UserError(f"--iterations must be >= 0, got {args.iterations}")
     sigma = hs.methods.default_sigma(args.method) if args.sigma is None else args.sigma
+    _check_report(args, args.input, args.output)
     before = (hs.mean_ratio(H), hs.energy(H))
+    history = MeshHistory()
+    history.add("start", 0, float(before[0].mean()), float(before[0].min()))
     T = H
-    for _ in range(args.iterations):
+    for step in range(1, args.iterations + 1):
         T = hs.transform(T, args.method, sigma=sigma, orientation=args.orientation)
+        if args.report:
+            q = hs.mean_ratio(T)
+            history.add("transform", step, float(q.mean()), float(q.min()))
     write(args.output, T)
+    if args.report:
+        from ..report.html import write_batch_report
+
+        write_batch_report(args.report, H, T, history, method=args.method, sigma=sigma,
+                           source=args.input, output=args.output)  # fmt: skip
     after = (hs.mean_ratio(T), hs.energy(T))
     print(f"{len(H)} elements, {args.iterations} step(s) of {args.method!r}, sigma {sigma:g}")
     for name, b, a in (("mean ratio", before[0], after[0]), ("energy", before[1], after[1])):
         print(f"  {name:<11} mean {b.mean():.4f} -> {a.mean():.4f}", end="")
         print(f"   min {b.min():.4f} -> {a.min():.4f}")
     print(f"wrote {args.output}")
+    if args.report:
+        print(f"wrote {args.report}")
     return 0
 
 
@@ -614,6 +628,7 @@ def _add_transform(sub) -> None:
     )
     p.add_argument("--iterations", type=int, default=1, help="number of steps (default 1)")
     _orientation_option(p, "consistent")
+    _report_option(p, "report of the batch")
 
 
 def _add_generate(sub) -> None:

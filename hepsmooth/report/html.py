@@ -14,6 +14,7 @@ import base64
 import os
 from html import escape
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -298,3 +299,75 @@ def _held(info: MeshInfo) -> str:
         f'<table class="held">{body}</table>'
         f'<p>Parameters:</p><table class="parameters">{params}</table>'
     )
+
+
+def write_batch_report(
+    path: str | os.PathLike[str],
+    before: np.ndarray,
+    after: np.ndarray,
+    history: Any,
+    *,
+    method: str,
+    sigma: float,
+    source: str | None = None,
+    output: str | None = None,
+    bins: int = 20,
+) -> Path:
+    """The HTML report of ``hepsmooth transform``: an element batch ``(N, n+1, 3)`` before
+    and after ``history.step[-1]`` steps of ``method``.
+
+    Mean ratio (paper §4.3, unnormalised) and BDAMe energy statistics before/after, the
+    mean ratio histograms on the same axes and their mean and minimum after every step
+    (``history``: a :class:`~hepsmooth.mesh.results.MeshHistory` of the mean ratio).
+    """
+    from ..elements.quality import energy, mean_ratio, valid
+    from ..io.atomic import atomic_output
+    from . import plots
+
+    require_plot("the HTML report")
+
+    def per_batch(X: np.ndarray) -> dict[str, CellQuality]:
+        q = np.asarray(mean_ratio(X), dtype=np.float64).reshape(-1)
+        ok = np.asarray(valid(X)).reshape(-1)
+        return {f"{X.shape[1] - 1}-gonal pyramid": CellQuality(q, ok, None, np.arange(len(q)))}
+
+    def row(label: str, X: np.ndarray) -> str:
+        q, e = np.asarray(mean_ratio(X)), np.asarray(energy(X))
+        cells = [f"{x:.4f}" for x in (q.min(), q.mean(), q.max(), e.min(), e.mean(), e.max())]
+        tds = "".join(f"<td>{c}</td>" for c in cells)
+        return f'<tr><td class="name">{label}</td>{tds}</tr>'
+
+    title = f"hepsmooth transform report: {escape(source or 'batch')}"
+    steps = history.step[-1] if history.step else 0
+    parts = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        f"<title>{title}</title><style>{STYLE}</style></head><body>",
+        f"<h1>{title}</h1>",
+        f"<p>{len(before)} elements of {before.shape[1]} nodes, {steps} step(s) of "
+        f"{escape(method)}, σ = {sigma:g}"
+        + (f"; written to {escape(output)}" if output else "")
+        + "</p>",
+        '<section id="table"><h2>Mean ratio and energy</h2><table>',
+        "<tr><th class='name'></th><th>q min</th><th>q mean</th><th>q max</th>"
+        "<th>e min</th><th>e mean</th><th>e max</th></tr>",
+        row("before", before),
+        row("after", after),
+        "</table><p>q: mean ratio (1 = regular tet; the best heptahedron 0.8618);"
+        " e: BDAMe energy (lower is better).</p></section>",
+        '<section id="histograms"><h2>Mean ratio histograms</h2>',
+        _figure(plots.histograms(per_batch(before), per_batch(after), bins), "histograms",
+                "before (filled) and after (outline), same bins"),
+        "</section>",
+    ]  # fmt: skip
+    if len(history.mean) > 1:
+        parts += [
+            '<section id="convergence"><h2>Steps</h2>',
+            _figure(plots.convergence(history), "steps", "mean and minimum mean ratio per step"),
+            "</section>",
+        ]
+    parts.append(f"<p><small>{escape(_version())}</small></p></body></html>")
+    path = Path(path)
+    with atomic_output(path) as tmp:
+        tmp.write_text("\n".join(parts) + "\n", encoding="utf-8")
+    return path

@@ -209,3 +209,19 @@ def test_report_renders_in_headless_chromium(smooth_report, tmp_path):
     assert (np.abs(pixels - yellow).max(axis=2) < 60).sum() > 5000
     rows = np.flatnonzero((pixels != 255).any(axis=(1, 2)))
     assert rows.max() > 1500  # the page is long: the images are shown, not broken icons
+
+
+def test_transform_report_of_a_batch(tmp_path):
+    from hepsmooth.testing.samples import noisy_pyramids
+
+    H = noisy_pyramids(500)
+    np.save(tmp_path / "b.npy", H)
+    code = main(["transform", str(tmp_path / "b.npy"), str(tmp_path / "o.npy"),
+                 "--iterations", "4", "--report", str(tmp_path / "r.html")])  # fmt: skip
+    assert code == 0
+    page = _parse(tmp_path / "r.html")
+    assert page.sections == ["table", "histograms", "convergence"]
+    assert all(img["src"].startswith("data:image/png;base64,") for img in page.images)
+    assert len(page.images) == 2 and not [u for u in page.urls if u.startswith("http")]
+    after = hs.mean_ratio(np.load(tmp_path / "o.npy"))
+    assert f"{after.mean():.4f}" in page.cells
