@@ -357,12 +357,13 @@ def _cmd_surface(args: argparse.Namespace) -> int:
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
-    """Generate a sample mesh: hexagonal prisms split into heptahedra and pyramids."""
+    """Generate a sample mesh: hexagonal prisms, split into heptahedra and pyramids or whole."""
     from ..io import write
-    from ..mesh.generate import honeycomb
+    from ..mesh.generate import honeycomb, prism_honeycomb
 
     _check_output(None, args.output, None, args)
-    mesh = honeycomb(args.nx, args.ny, args.nz, args.distort, args.seed, args.edge, args.height)
+    make = prism_honeycomb if args.kind == "prisms" else honeycomb
+    mesh = make(args.nx, args.ny, args.nz, args.distort, args.seed, args.edge, args.height)
     _check_output(None, args.output, mesh, args)
     write(args.output, mesh, **_encoding(args))
     print(f"wrote {args.output}: {mesh!r}")
@@ -633,7 +634,12 @@ def _add_transform(sub) -> None:
 
 def _add_generate(sub) -> None:
     p = _command(sub, "generate", _cmd_generate)
-    p.add_argument("kind", choices=("honeycomb",), help="what to generate")
+    p.add_argument(
+        "kind",
+        choices=("honeycomb", "prisms"),
+        help="honeycomb: hexagonal prisms split into heptahedra and pyramids; prisms: the"
+        " same prisms whole (hexa_prism cells)",
+    )
     p.add_argument("output", help="output mesh (.vtu / .vtk)")
     _encoding_options(p)
     p.add_argument("--nx", type=int, default=6, help="prisms along x (default 6)")
@@ -644,7 +650,12 @@ def _add_generate(sub) -> None:
     )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--edge", type=float, default=1.0, help="hexagon edge length (default 1)")
-    p.add_argument("--height", type=float, default=None, help="prism height (0.913 × edge)")
+    p.add_argument(
+        "--height",
+        type=float,
+        default=None,
+        help="prism height (default: honeycomb 0.913 × edge, prisms 1 × edge)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -272,6 +272,45 @@ def _regular_wedge(edge: float) -> np.ndarray:
     return X
 
 
+#: Height / base edge of the best-shaped pentagonal and hexagonal prisms (right prisms over
+#: regular polygons): ``minimize_scalar`` of the decomposition mean ratio over the height
+#: (bounded, xatol 1e-12), the procedure that gives the wedge's 0.8148399; BFGS over all
+#: node coordinates from five perturbations found nothing better (2026-12-15).
+PRISM_BEST_HEIGHT = {5: 1.1545647903176008, 6: 1.318282484237638}
+
+
+def _prism_faces(n: int) -> tuple[tuple[int, ...], ...]:
+    """Outward faces of an n-gonal prism in VTK's order: base ``0 .. n-1`` counter-clockwise
+    seen from the top ``n .. 2n-1`` (vtkPentagonalPrism, vtkHexagonalPrism), so the base is
+    walked backwards; then the top, then the sides ``(i, i+1, n+i+1, n+i)``."""
+    bottom = (0, *range(n - 1, 0, -1))
+    sides = tuple((i, (i + 1) % n, n + (i + 1) % n, n + i) for i in range(n))
+    return (bottom, tuple(range(n, 2 * n)), *sides)
+
+
+def _right_prism(n: int, height: float, edge: float) -> np.ndarray:
+    """The right prism over the regular n-gon of side ``edge``, height ``height * edge``."""
+    t = 2.0 * np.pi * np.arange(n) / n
+    base = np.column_stack([np.cos(t), np.sin(t), np.zeros(n)]) * (edge / (2 * np.sin(np.pi / n)))
+    return np.vstack([base, base + np.array([0.0, 0.0, height * edge])])
+
+
+def _prism(name: str, n: int, vtk_id: int, q_max: float) -> CellType:
+    """An n-gonal prism (n = 5, 6): best cell at :data:`PRISM_BEST_HEIGHT`, regular cell (all
+    edges equal, the corner quality's reference) at height = edge."""
+    mirror = (0, *range(n - 1, 0, -1), n, *range(2 * n - 1, n, -1))
+    return CellType(
+        name,
+        2 * n,
+        vtk_id,
+        _prism_faces(n),
+        q_max,
+        lambda edge: _right_prism(n, PRISM_BEST_HEIGHT[n], edge),
+        mirror_order=mirror,
+        regular=lambda edge: _right_prism(n, 1.0, edge),
+    )
+
+
 def _best_hexahedron(edge: float) -> np.ndarray:
     """The cube; VTK order: bottom 0-3 counter-clockwise seen from the top 4-7."""
     bits = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=np.float64)
@@ -306,6 +345,9 @@ CELL_TYPES: dict[str, CellType] = {
             mirror_order=(0, 3, 2, 1, 4, 7, 6, 5),
         ),
         _pyramid("heptahedron", 6, VTK_POLYHEDRON, 0.8617738760127535, _best_heptahedron),
+        # meshio's names for VTK_PENTAGONAL_PRISM (15) and VTK_HEXAGONAL_PRISM (16)
+        _prism("penta_prism", 5, 15, 0.832404396876839),
+        _prism("hexa_prism", 6, 16, 0.8224849507663347),
     )
 }
 

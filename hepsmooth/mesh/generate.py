@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..elements.cells import CELL_TYPES
 from .model import CellBlock, Mesh
 
 #: Default prism height / edge length: the height that maximises the heptahedron's
@@ -207,6 +208,43 @@ def honeycomb(
     if not distort >= 0 or not np.isfinite(distort):
         raise ValueError(f"distort must be >= 0 (a fraction of the edge length), got {distort!r}")
     mesh = _structure(nx, ny, nz, float(edge), h)
+    if distort > 0:
+        mesh = distort_interior(mesh, float(distort), seed=seed, edge=float(edge))
+    return mesh
+
+
+def prism_honeycomb(
+    nx: int,
+    ny: int,
+    nz: int,
+    distort: float = 0.0,
+    seed: int = 0,
+    edge: float = 1.0,
+    height: float | None = None,
+) -> Mesh:
+    """The same hexagonal tiling as :func:`honeycomb`, extruded into ``nz`` layers of
+    hexagonal prisms (``hexa_prism``, VTK 16), not split: a ``"hexa_prism"`` block of
+    ``nx·ny·nz`` cells, layer-major, positively oriented. ``height``: default ``edge``
+    (the regular prism, quality 1). ``distort``: as in :func:`honeycomb`.
+    """
+    nx, ny, nz = (_check_size(n, v) for n, v in (("nx", nx), ("ny", ny), ("nz", nz)))
+    if not edge > 0 or not np.isfinite(edge):
+        raise ValueError(f"edge must be a positive length, got {edge!r}")
+    h = float(edge) if height is None else float(height)
+    if not h > 0 or not np.isfinite(h):
+        raise ValueError(f"height must be a positive length, got {height!r}")
+    if not distort >= 0 or not np.isfinite(distort):
+        raise ValueError(f"distort must be >= 0 (a fraction of the edge length), got {distort!r}")
+    corners, corner_ids, _ = _tiling(nx, ny, float(edge))
+    nv = len(corners)
+    points = np.column_stack([np.tile(corners, (nz + 1, 1)), np.repeat(np.arange(nz + 1) * h, nv)])
+    layer = np.repeat(np.arange(nz), len(corner_ids))[:, None]
+    ring = np.tile(corner_ids, (nz, 1))
+    cells = np.hstack([layer * nv + ring, (layer + 1) * nv + ring])
+    block = CellBlock("hexa_prism", cells)
+    if (Mesh(points, [block]).cell_volumes() < 0).any():  # the tiling walks clockwise
+        block = CellBlock("hexa_prism", cells[:, CELL_TYPES["hexa_prism"].mirror])
+    mesh = Mesh(points, [block])
     if distort > 0:
         mesh = distort_interior(mesh, float(distort), seed=seed, edge=float(edge))
     return mesh

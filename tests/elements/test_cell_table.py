@@ -142,14 +142,17 @@ def test_kernels_agree_with_the_reference(name):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_decomposition_getme_regularizes_the_type(name):
-    """300 reference GETMe steps lift a perturbed best cell to >= 0.97 of the best quality."""
+    """300 reference GETMe steps lift perturbed best cells to the best cell's quality (to
+    0.03; the decomposition's best cell is the limit, which for prisms is not the regular
+    prism the corner quality measures against: hexagonal prism 0.947, docs/spec.md §8)."""
     t = CELL_TYPES[name]
     X = t.best(1.0) + 0.1 * np.random.default_rng(0).standard_normal((8, t.num_nodes, 3))
     q0 = rm.quality(X, name)[0]
     for _ in range(300):
         X = rm.getme_transform(X, name, 0.5, 1.0)
     q = rm.quality(X, name)[0]
-    assert (q > q0).all() and q.min() > 0.97
+    q_best = rm.quality(t.best(1.0)[None], name)[0][0]
+    assert (q > q0).all() and q.min() > q_best - 0.03
 
 
 @pytest.mark.parametrize("name", NAMES)

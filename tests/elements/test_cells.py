@@ -47,6 +47,7 @@ def test_pyramid_family_faces_outward_on_positive_element(name):
 def test_table_ids_and_sizes():
     expect = {"tetra": (4, 10), "pyramid": (5, 14), "wedge": (6, 13), "hexahedron": (8, 12)}
     expect["heptahedron"] = (7, VTK_POLYHEDRON)
+    expect |= {"penta_prism": (10, 15), "hexa_prism": (12, 16)}
     assert {k: (t.num_nodes, t.vtk_id) for k, t in CELL_TYPES.items()} == expect
     assert name_of_vtk_id(12) == "hexahedron" and vtk_id_of("heptahedron") == 42
     assert name_of_vtk_id(5) == "triangle" and vtk_id_of("triangle") == 5
@@ -66,6 +67,8 @@ def test_table_ids_and_sizes():
         ("wedge", 14, 4, 5, 9),
         ("hexahedron", 24, 7, 6, 12),
         ("heptahedron", 6, 1, None, 12),
+        ("penta_prism", 30, 8, None, 15),  # 5 quads x 4 + 2 pentagons x 5; 7 faces + cell
+        ("hexa_prism", 36, 9, None, 18),
     ],
 )
 def test_decomposition_tables(name, tets, virtual, images, edges):
@@ -89,7 +92,8 @@ def test_pyramid_family_uses_bdame():
 
 
 def _q(name: str, X: np.ndarray) -> float:
-    return float(rm.quality(X[None], name)[0][0]) * CELL_TYPES[name].q_max
+    """The raw decomposition mean ratio (what q_max normalises; not the corner quality)."""
+    return float(rm.decomposition_quality(X[None], name)[0][0]) * CELL_TYPES[name].q_max
 
 
 def test_q_max_recomputed():
@@ -100,11 +104,13 @@ def test_q_max_recomputed():
         "pyramid": lambda h: regular_pyramid(4, circumradius=1.0, height=h),
         "heptahedron": lambda h: regular_pyramid(6, circumradius=1.0, height=h),
         "wedge": lambda h: CELL_TYPES["wedge"].best(1.0) * [1.0, 1.0, h / WEDGE_BEST_HEIGHT],
+        "penta_prism": lambda h: CELL_TYPES["penta_prism"].ideal(1.0) * [1.0, 1.0, h],
+        "hexa_prism": lambda h: CELL_TYPES["hexa_prism"].ideal(1.0) * [1.0, 1.0, h],
     }
     for name, shape in families.items():
         r = minimize_scalar(
             lambda h, n=name, f=shape: -_q(n, f(h)),
-            bounds=(0.4, 1.6),
+            bounds=(0.4, 1.8),
             method="bounded",
             options={"xatol": 1e-10},
         )
@@ -114,7 +120,9 @@ def test_q_max_recomputed():
     ).x == pytest.approx(1.0, abs=1e-4)  # all eight edges equal
 
 
-@pytest.mark.parametrize("name", ["pyramid", "wedge", "hexahedron", "heptahedron"])
+@pytest.mark.parametrize(
+    "name", ["pyramid", "wedge", "hexahedron", "heptahedron", "penta_prism", "hexa_prism"]
+)
 def test_no_shape_beats_q_max(name):
     """Free optimisation over all node coordinates, from a perturbed best cell."""
     X0 = CELL_TYPES[name].best(1.0) + 0.05 * np.random.default_rng(1).standard_normal(
