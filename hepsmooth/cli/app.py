@@ -550,10 +550,10 @@ def _stage_printer(command: str):
 
 def _compile_notice(quiet: bool) -> None:
     """One line on stderr when the mesh kernels are not in numba's cache yet (they compile
-    on first use: about a minute on 2 cores; later runs load them in well under a second)."""
+    on first use: 22 s for the sample job on 2 cores; later runs load them in about a second)."""
     if quiet or _kernels_cached():
         return
-    print("hepsmooth: compiling kernels (first run only, about a minute)...", file=sys.stderr)
+    print("hepsmooth: compiling kernels (first run only, up to a minute)...", file=sys.stderr)
     sys.stderr.flush()
 
 
