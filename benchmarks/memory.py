@@ -48,7 +48,8 @@ def _case(name: str, n: int) -> dict[str, Any]:
             hs.smooth(H[:1000], max_iter=3)
             call = lambda: hs.smooth(H, max_iter=3)  # noqa: E731  (the peak comes in iteration 1)
         else:
-            hs.transform(H[:1000].copy(), "face-normal", out=H[:1000])
+            warm = H[:1000].copy()
+            hs.transform(warm, "face-normal", out=warm)  # the in-place kernel, compiled
             call = lambda: hs.transform(H, "face-normal", out=H)  # noqa: E731
         output = H.nbytes
     else:  # a honeycomb mesh of about n cells: smooth_mesh vs the quality report
