@@ -90,6 +90,19 @@ def _check_size(name: str, value: int) -> int:
     return int(value)
 
 
+def _tiling_args(nx, ny, nz, distort, edge, height, default_height) -> tuple[int, int, int, float]:
+    """Validated ``(nx, ny, nz, height)`` of a honeycomb generator; clear errors otherwise."""
+    nx, ny, nz = (_check_size(n, v) for n, v in (("nx", nx), ("ny", ny), ("nz", nz)))
+    if not edge > 0 or not np.isfinite(edge):
+        raise ValueError(f"edge must be a positive length, got {edge!r}")
+    h = float(default_height) if height is None else float(height)
+    if not h > 0 or not np.isfinite(h):
+        raise ValueError(f"height must be a positive length, got {height!r}")
+    if not distort >= 0 or not np.isfinite(distort):
+        raise ValueError(f"distort must be >= 0 (a fraction of the edge length), got {distort!r}")
+    return nx, ny, nz, h
+
+
 def _structure(nx: int, ny: int, nz: int, edge: float, height: float) -> Mesh:
     corners, corner_ids, centers = _tiling(nx, ny, edge)
     nv, nh = len(corners), len(centers)
@@ -199,14 +212,7 @@ def honeycomb(
     Returns a :class:`Mesh` with a ``"heptahedron"`` block (``nx·ny·nz`` cells,
     prism order: layer-major) and a ``"pyramid"`` block (six per prism, same order).
     """
-    nx, ny, nz = (_check_size(n, v) for n, v in (("nx", nx), ("ny", ny), ("nz", nz)))
-    if not edge > 0 or not np.isfinite(edge):
-        raise ValueError(f"edge must be a positive length, got {edge!r}")
-    h = DEFAULT_HEIGHT * edge if height is None else float(height)
-    if not h > 0 or not np.isfinite(h):
-        raise ValueError(f"height must be a positive length, got {height!r}")
-    if not distort >= 0 or not np.isfinite(distort):
-        raise ValueError(f"distort must be >= 0 (a fraction of the edge length), got {distort!r}")
+    nx, ny, nz, h = _tiling_args(nx, ny, nz, distort, edge, height, DEFAULT_HEIGHT * edge)
     mesh = _structure(nx, ny, nz, float(edge), h)
     if distort > 0:
         mesh = distort_interior(mesh, float(distort), seed=seed, edge=float(edge))
@@ -227,14 +233,7 @@ def prism_honeycomb(
     ``nx·ny·nz`` cells, layer-major, positively oriented. ``height``: default ``edge``
     (the regular prism, quality 1). ``distort``: as in :func:`honeycomb`.
     """
-    nx, ny, nz = (_check_size(n, v) for n, v in (("nx", nx), ("ny", ny), ("nz", nz)))
-    if not edge > 0 or not np.isfinite(edge):
-        raise ValueError(f"edge must be a positive length, got {edge!r}")
-    h = float(edge) if height is None else float(height)
-    if not h > 0 or not np.isfinite(h):
-        raise ValueError(f"height must be a positive length, got {height!r}")
-    if not distort >= 0 or not np.isfinite(distort):
-        raise ValueError(f"distort must be >= 0 (a fraction of the edge length), got {distort!r}")
+    nx, ny, nz, h = _tiling_args(nx, ny, nz, distort, edge, height, edge)
     corners, corner_ids, _ = _tiling(nx, ny, float(edge))
     nv = len(corners)
     points = np.column_stack([np.tile(corners, (nz + 1, 1)), np.repeat(np.arange(nz + 1) * h, nv)])
