@@ -107,6 +107,7 @@ def real_files(tmp_path_factory):
 MUTATIONS = st.sampled_from(["truncate", "flip", "zero"])
 
 
+@pytest.mark.filterwarnings("ignore::UserWarning")  # VTK notes about a mutated file
 @settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
