@@ -234,7 +234,8 @@ def smooth_mesh(
         The nodes of faces that belong to exactly one volume cell: held; moving within
         the input's boundary surface (projected back after every step; feature edges,
         dihedral angle beyond ``feature_angle``, slide along their curve; feature corners
-        are held; the sequential phase holds them); or free like interior nodes (the
+        are held; in the sequential phase they move within their tangent plane and are
+        projected back after it); or free like interior nodes (the
         domain changes: ``MeshInfo.volume_change`` and ``boundary_displacement`` say
         by how much).
     regions : str, False or None (default: detect)
