@@ -17,6 +17,7 @@ import numpy as np
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
 from .collapsed import split_collapsed
 from .model import Mesh
+from .polytypes import split_polyhedra
 
 _EMPTY = np.zeros(0, dtype=np.int64)
 
@@ -134,7 +135,7 @@ def mesh_arrays(mesh: Mesh) -> MeshArrays:
 
 def _cells_by_type(mesh: Mesh) -> dict[int, tuple[list[np.ndarray], list[np.ndarray]]]:
     """``{type index: (node lists, global ids)}`` of the table-type cells, collapsed cells
-    under the type they really are."""
+    and polyhedra that are table types under the type they really are."""
     offsets = mesh.block_offsets()
     per_type: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
 
@@ -144,9 +145,13 @@ def _cells_by_type(mesh: Mesh) -> dict[int, tuple[list[np.ndarray], list[np.ndar
         acc[1].append(ids)
 
     for i, b in enumerate(mesh.blocks):
-        if b.type not in CELL_TYPES or not len(b):
+        if not len(b) or (b.type not in CELL_TYPES and b.faces is None):
             continue
         ids = np.arange(offsets[i], offsets[i + 1], dtype=np.int64)
+        if b.type not in CELL_TYPES:  # a polyhedron block: its cells that are table types
+            for name, (rows, cells) in split_polyhedra(mesh.points, b.cells, b.faces).items():
+                add(name, cells, ids[rows])
+            continue
         keep, found = split_collapsed(b.type, b.cells)
         if keep.any():
             add(b.type, b.cells[keep], ids[keep])

@@ -220,11 +220,7 @@ def node_roles(
 
     P = mesh.num_points
     masks: dict[str, np.ndarray] = {"user": user_mask(P, fixed)}
-    unsupported = [
-        b.cells.ravel()
-        for b in mesh.blocks
-        if b.type not in CELL_TYPES and not is_lower_dimensional(b.type)
-    ]
+    unsupported = [_unsupported_nodes(mesh, b) for b in mesh.blocks if b.type not in CELL_TYPES]
     masks["unsupported"] = _mask(P, np.concatenate(unsupported)) if unsupported else _mask(P, [])
     surfaces: list[np.ndarray] = []  # polygons the sliding nodes stay on
     bfaces = mesh.boundary_faces()
@@ -278,6 +274,21 @@ def node_roles(
         counts[reason] = int(new.sum())
         fixed_mask |= masks[reason]
     return NodeRoles(held, fixed_mask, slider, name, counts)
+
+
+def _unsupported_nodes(mesh: Mesh, b: Any) -> np.ndarray:
+    """Nodes of a block's cells that hepsmooth cannot evaluate: every node of quadratic
+    and unknown volume cells, and of the polyhedra that are no table type."""
+    if is_lower_dimensional(b.type):
+        return np.zeros(0, dtype=np.int64)
+    if b.faces is None:
+        return b.cells.ravel()
+    from .polytypes import split_polyhedra
+
+    known = np.zeros(len(b), dtype=bool)
+    for rows, _ in split_polyhedra(mesh.points, b.cells, b.faces).values():
+        known[rows] = True
+    return b.cells[~known].ravel()
 
 
 def _nodes_of(polygons: list[np.ndarray]) -> np.ndarray:

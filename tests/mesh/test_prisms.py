@@ -103,3 +103,42 @@ def test_generate_prisms_from_the_command_line(tmp_path):
     grid = pv.read(tmp_path / "p.vtu")
     assert set(grid.celltypes) == {16} and grid.n_cells == 12
     assert (vtk_volumes(grid) > 0).all()
+
+
+def _as_polyhedra(mesh: hs.Mesh, rng) -> hs.Mesh:
+    """Every cell of ``mesh`` as a polyhedron: faces shuffled, some walked backwards."""
+    from hepsmooth.elements.cells import CELL_TYPES
+    from hepsmooth.mesh.polyfaces import PolyFaces
+
+    blocks = []
+    for b in mesh.blocks:
+        lists = []
+        for row in b.cells:
+            faces = [row[list(f)] for f in CELL_TYPES[b.type].faces]
+            order = rng.permutation(len(faces))
+            lists.append([faces[i][::-1] if i % 3 == 0 else faces[i] for i in order])
+        pf = PolyFaces.from_lists(lists)
+        k = b.cells.shape[1]
+        blocks.append(hs.CellBlock(f"polyhedron{k}", np.sort(b.cells, axis=1), pf))
+    return hs.Mesh(mesh.points, blocks)
+
+
+def test_polyhedra_that_are_table_types_are_smoothed_as_such(tmp_path):
+    """Hexagonal prisms written as VTK polyhedra (faces in any order and direction): measured
+    and smoothed as hexagonal prisms, written back as polyhedra with their face lists."""
+    native = prism_honeycomb(3, 3, 2, distort=0.3, seed=6)
+    poly = _as_polyhedra(native, np.random.default_rng(0))
+    src, out = tmp_path / "poly.vtu", tmp_path / "out.vtu"
+    hs.write(src, poly)
+    read = hs.read(src)
+    assert read.cell_types == ["polyhedron12"]
+    q_native = hs.cell_quality(native)["hexa_prism"]
+    q_poly = hs.cell_quality(read)["hexa_prism"]
+    np.testing.assert_allclose(np.sort(q_poly.quality), np.sort(q_native.quality), atol=1e-12)
+    smoothed, info = hs.smooth_mesh(read, "getme", max_steps=2000, return_info=True)
+    assert info.held["unsupported"] == 0 and info.after["all"].invalid == 0
+    assert info.after["all"].min > q_poly.quality.min()
+    hs.write(out, smoothed)
+    back = pv.read(out)
+    assert set(back.celltypes) == {42} and back.n_cells == len(native.cells("hexa_prism"))
+    assert hs.read(out).blocks[0].faces.equals(read.blocks[0].faces)
