@@ -361,13 +361,37 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     from ..io import write
     from ..mesh.generate import honeycomb, prism_honeycomb
 
-    _check_output(None, args.output, None, args)
-    make = prism_honeycomb if args.kind == "prisms" else honeycomb
-    mesh = make(args.nx, args.ny, args.nz, args.distort, args.seed, args.edge, args.height)
+    if args.kind == "dual" and len(args.paths) != 2:
+        raise UserError("generate dual needs an input tet mesh and an output: IN OUT")
+    if args.kind != "dual" and len(args.paths) != 1:
+        raise UserError(f"generate {args.kind} needs one output path, got {len(args.paths)}")
+    args.output = args.paths[-1]
+    _check_output(args.paths[0] if args.kind == "dual" else None, args.output, None, args)
+    if args.kind == "dual":
+        mesh = _dual_of(args)
+    else:
+        make = prism_honeycomb if args.kind == "prisms" else honeycomb
+        mesh = make(args.nx, args.ny, args.nz, args.distort, args.seed, args.edge, args.height)
     _check_output(None, args.output, mesh, args)
     write(args.output, mesh, **_encoding(args))
     print(f"wrote {args.output}: {mesh!r}")
     return 0
+
+
+def _dual_of(args: argparse.Namespace):
+    """The median dual of the tets of ``IN`` (their interior distorted first by
+    ``--distort``, which keeps every tet valid)."""
+    from ..mesh.dual import median_dual
+    from ..mesh.generate import distort_interior, shortest_edges
+    from ..mesh.model import CellBlock, Mesh
+
+    source = _read_mesh(args.paths[0], volume=True)
+    if "tetra" not in source.cell_types:
+        raise UserError(f"{args.paths[0]}: generate dual needs tets; it has {source.cell_types}")
+    tets = Mesh(source.points, [CellBlock("tetra", source.cells("tetra"))])
+    if args.distort > 0:
+        tets = distort_interior(tets, args.distort, seed=args.seed, edge=shortest_edges(tets))
+    return median_dual(tets.points, tets.cells("tetra"))
 
 
 def _cmd_methods(args: argparse.Namespace) -> int:
@@ -636,11 +660,14 @@ def _add_generate(sub) -> None:
     p = _command(sub, "generate", _cmd_generate)
     p.add_argument(
         "kind",
-        choices=("honeycomb", "prisms"),
+        choices=("honeycomb", "prisms", "dual"),
         help="honeycomb: hexagonal prisms split into heptahedra and pyramids; prisms: the"
-        " same prisms whole (hexa_prism cells)",
+        " same prisms whole (hexa_prism cells); dual: the median-dual polyhedral mesh of"
+        " the tets of IN",
     )
-    p.add_argument("output", help="output mesh (.vtu / .vtk)")
+    p.add_argument(
+        "paths", nargs="+", metavar="[IN] OUT", help="output mesh (.vtu); dual: IN then OUT"
+    )
     _encoding_options(p)
     p.add_argument("--nx", type=int, default=6, help="prisms along x (default 6)")
     p.add_argument("--ny", type=int, default=6, help="prisms along y (default 6)")

@@ -247,3 +247,18 @@ def prism_honeycomb(
     if distort > 0:
         mesh = distort_interior(mesh, float(distort), seed=seed, edge=float(edge))
     return mesh
+
+
+def shortest_edges(mesh: Mesh) -> np.ndarray:
+    """Length of the shortest cell edge at each node, ``(P,)`` (inf for nodes of no volume
+    cell): the ``edge`` of :func:`distort_interior` for meshes of
+    varying size."""
+    out = np.full(mesh.num_points, np.inf)
+    for t in mesh.cell_types:
+        if t not in CELL_TYPES:
+            continue
+        e = mesh.cells(t)[:, CELL_TYPES[t].edges].reshape(-1, 2)
+        length = np.linalg.norm(mesh.points[e[:, 0]] - mesh.points[e[:, 1]], axis=1)
+        np.minimum.at(out, e[:, 0], length)
+        np.minimum.at(out, e[:, 1], length)
+    return out

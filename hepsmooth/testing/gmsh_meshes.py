@@ -32,9 +32,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ..elements.cells import CELL_TYPES
+from ..mesh.generate import shortest_edges
 from ..mesh.model import Mesh
 from . import reference_mesh as rm
 
@@ -344,21 +343,6 @@ GENERATORS = {
     "extruded_cylinder": extruded_cylinder,
     "two_boxes": two_boxes,
 }
-
-
-def shortest_edges(mesh: Mesh) -> np.ndarray:
-    """Length of the shortest cell edge at each node, ``(P,)`` (inf for nodes of no volume
-    cell): the ``edge`` of :func:`hepsmooth.mesh.generate.distort_interior` for meshes of
-    varying size."""
-    out = np.full(mesh.num_points, np.inf)
-    for t in mesh.cell_types:
-        if t not in CELL_TYPES:
-            continue
-        e = mesh.cells(t)[:, CELL_TYPES[t].edges].reshape(-1, 2)
-        length = np.linalg.norm(mesh.points[e[:, 0]] - mesh.points[e[:, 1]], axis=1)
-        np.minimum.at(out, e[:, 0], length)
-        np.minimum.at(out, e[:, 1], length)
-    return out
 
 
 __all__ = [
