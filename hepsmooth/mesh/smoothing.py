@@ -303,9 +303,17 @@ def smooth_mesh(
 
     A = mesh_arrays(mesh)
     if A.num_cells == 0:
+        types = mesh.cell_types
+        shown = ", ".join(types[:6]) + (f" and {len(types) - 6} more" if len(types) > 6 else "")
+        hint = (
+            "; general polyhedra (other than polyhedra that are one of those types) are not"
+            " smoothed yet"
+            if any(t.startswith("polyhedron") for t in types)
+            else ""
+        )
         raise ValueError(
             f"the mesh has no cells to smooth (supported: {', '.join(TYPE_NAMES)}); "
-            f"it has {mesh.cell_types}"
+            f"it has {shown}{hint}"
         )
     state = MeshState(A, mesh.points, ~fixed_mask, roles.slider)
     reoriented = 0
