@@ -11,6 +11,7 @@ VTK is imported inside the functions: ``import hepsmooth`` stays VTK-free.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import itertools
 import re
 import warnings
@@ -266,7 +267,7 @@ def grid_to_mesh(grid: Any) -> Mesh:
     keys = types.astype(np.int64) * _KEY_SHIFT + np.where(is_poly, 0, sizes)
     poly = np.flatnonzero(is_poly)
     faces = _polyfaces(grid, poly) if len(poly) else None
-    blocks, bounds = [], [0]
+    blocks, bounds, voxels = [], [0], []
     for start, stop in runs(keys):
         if types[start] == VTK_POLYHEDRON:
             a, b = np.searchsorted(poly, [start, stop])
@@ -283,6 +284,7 @@ def grid_to_mesh(grid: Any) -> Mesh:
         if name in AS_TABLE_TYPE:  # voxels: hexahedra in another node order
             name, order = AS_TABLE_TYPE[name]
             cells = cells[:, order]
+            voxels.append(len(blocks))
         blocks.append(CellBlock(name, cells))
         bounds.append(stop)
     cell_data = {
@@ -295,6 +297,7 @@ def grid_to_mesh(grid: Any) -> Mesh:
         point_data=_arrays_from(grid.GetPointData()),
         cell_data=cell_data,
         field_data=_arrays_from(grid.GetFieldData()),
+        file_info=FileInfo("vtk-grid", voxel_blocks=tuple(voxels)) if voxels else None,
     )
 
 
@@ -316,6 +319,41 @@ def _faces_for_vtk(mesh: Mesh) -> tuple[np.ndarray, PolyFaces] | None:
     return np.concatenate(counts), PolyFaces.concatenate(parts)
 
 
+#: VTK_VOXEL and VTK_HEXAHEDRON.
+_VOXEL, _HEXAHEDRON = 11, 12
+
+
+def _voxels_back(mesh: Mesh) -> tuple[list[CellBlock], list[int]]:
+    """The blocks to write and their VTK ids: blocks read from voxels go back as voxels
+    while every cell is still an axis-aligned box in voxel order, else as hexahedra with a
+    warning (a smoothed voxel is no longer axis-aligned)."""
+    blocks = list(mesh.blocks)
+    ids = [vtk_id_of(b.type) for b in blocks]
+    voxel_blocks = mesh.file_info.voxel_blocks if mesh.file_info else ()
+    order = AS_TABLE_TYPE["voxel"][1]  # its own inverse
+    for i in voxel_blocks:
+        if i >= len(blocks) or blocks[i].type != "hexahedron":
+            continue
+        cells = blocks[i].cells[:, order]
+        if _axis_aligned(mesh.points[cells]):
+            blocks[i], ids[i] = CellBlock("voxel", cells), _VOXEL
+        else:
+            warnings.warn(
+                f"{len(cells)} cells read as VTK voxels are written as hexahedra: their nodes"
+                " moved, so they are no longer axis-aligned boxes",
+                stacklevel=4,
+            )
+    return blocks, ids
+
+
+def _axis_aligned(X: np.ndarray) -> bool:
+    """Whether every cell ``X (M, 8, 3)`` in voxel order is an axis-aligned box."""
+    bits = np.array([[i & 1, (i >> 1) & 1, (i >> 2) & 1] for i in range(8)], dtype=bool)
+    lo, hi = X[:, 0], X[:, 7]
+    expected = np.where(bits[None], hi[:, None, :], lo[:, None, :])
+    return bool(np.array_equal(X, expected))
+
+
 def mesh_to_grid(mesh: Mesh, float32: bool = False) -> Any:
     """A :class:`Mesh` as a ``vtkUnstructuredGrid`` (heptahedra as VTK polyhedra); float32
     points if ``float32``."""
@@ -328,9 +366,10 @@ def mesh_to_grid(mesh: Mesh, float32: bool = False) -> Any:
     coordinates = mesh.points.astype(np.float32) if float32 else mesh.points
     points.SetData(numpy_to_vtk(coordinates, deep=True))
     grid.SetPoints(points)
-    blocks = mesh.blocks
+    blocks, ids = _voxels_back(mesh)
     types = np.concatenate(
-        [np.full(len(b), vtk_id_of(b.type), dtype=np.uint8) for b in blocks] or [np.zeros(0)]
+        [np.full(len(b), i, dtype=np.uint8) for b, i in zip(blocks, ids, strict=True)]
+        or [np.zeros(0)]
     ).astype(np.uint8)
     sizes = np.concatenate(
         [np.full(len(b), b.cells.shape[1], dtype=np.int64) for b in blocks] or [np.zeros(0)]
@@ -422,7 +461,8 @@ def read_vtk(path: Path, legacy: bool) -> Mesh:
         mesh = grid_to_mesh(grid)
     except MeshFileError as exc:
         raise MeshFileError(f"cannot read {path}: {exc}") from exc
-    mesh.file_info = _file_info(path, grid, legacy)
+    voxels = mesh.file_info.voxel_blocks if mesh.file_info else ()
+    mesh.file_info = dataclasses.replace(_file_info(path, grid, legacy), voxel_blocks=voxels)
     writer = _writer(path)
     return mesh if writer is None else _unmirror(mesh, path, writer)
 

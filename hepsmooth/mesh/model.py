@@ -89,12 +89,14 @@ class FileInfo:
     ``"vtk"``, ``"meshio:gmsh"``, ...); ``version``: the format's version as written in the
     file (``"2.2"``, ``"4.1"``, ``"4.2"``, ``"5.1"``, ``"0.1"``, ...), None if unknown;
     ``binary``: ASCII (False) or binary (True), None if unknown; ``points_dtype``: the
-    file's coordinate type (``"float32"``, ``"float64"``)."""
+    file's coordinate type (``"float32"``, ``"float64"``); ``voxel_blocks``: the blocks that
+    were VTK voxels (read as hexahedra; written back as voxels while still axis-aligned)."""
 
     format: str
     version: str | None = None
     binary: bool | None = None
     points_dtype: str = "float64"
+    voxel_blocks: tuple[int, ...] = ()  # blocks read from VTK voxels (now hexahedra)
 
 
 @dataclass(eq=False)

@@ -83,7 +83,8 @@ def test_voxels_of_an_image_grid_are_smoothed_as_hexahedra():
     assert set(grid.celltypes) == {pv.CellType.VOXEL}
     before = hs.cell_quality(grid)["hexahedron"]
     assert before.valid.all() and before.quality.min() < 0.9
-    out, info = hs.smooth_mesh(grid, "getme", return_info=True)
+    with pytest.warns(UserWarning, match="written as hexahedra"):  # they moved
+        out, info = hs.smooth_mesh(grid, "getme", return_info=True)
     assert set(out.celltypes) == {pv.CellType.HEXAHEDRON}
     assert info.after["hexahedron"].min > info.before["hexahedron"].min
     from hepsmooth.io.vtk import grid_to_mesh

@@ -142,3 +142,18 @@ def test_polyhedra_that_are_table_types_are_smoothed_as_such(tmp_path):
     back = pv.read(out)
     assert set(back.celltypes) == {42} and back.n_cells == len(native.cells("hexa_prism"))
     assert hs.read(out).blocks[0].faces.equals(read.blocks[0].faces)
+
+
+def test_voxels_go_back_as_voxels_until_they_move(tmp_path):
+    grid = pv.ImageData(dimensions=(4, 4, 4)).cast_to_unstructured_grid()
+    src = tmp_path / "voxels.vtu"
+    grid.save(src)
+    mesh = hs.read(src)
+    assert mesh.cell_types == ["hexahedron"] and hs.cell_quality(mesh)["hexahedron"].valid.all()
+    hs.write(tmp_path / "same.vtu", mesh)  # read and written back: still voxels
+    assert set(pv.read(tmp_path / "same.vtu").celltypes) == {pv.CellType.VOXEL}
+    moved = distort_interior(mesh, 0.25, seed=1)
+    with pytest.warns(UserWarning, match="written as hexahedra"):
+        hs.write(tmp_path / "moved.vtu", hs.smooth_mesh(moved, "getme-simultaneous"))
+    back = pv.read(tmp_path / "moved.vtu")
+    assert set(back.celltypes) == {pv.CellType.HEXAHEDRON} and (vtk_volumes(back) > 0).all()
