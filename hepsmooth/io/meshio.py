@@ -222,7 +222,7 @@ def _xdmf_heavy_data(path: Path) -> bool:
 
 
 #: meshio writers that take ``binary=`` (besides gmsh's).
-_BINARY_SWITCH = ("ply", "stl", "vtk", "vtu", "flac3d")
+_BINARY_SWITCH = ("ply", "stl", "flac3d")  # (.vtu/.vtk never go through meshio)
 
 
 def _gmsh_writer(target: Path, m: Any, options: WriteOptions) -> tuple[str, dict[str, Any]]:

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..elements.cells import CELL_TYPES, is_volume
+from ..elements.cells import is_volume
 from .model import Mesh
 from .topology import unique_rows_count
 
@@ -87,11 +87,11 @@ def cell_regions(mesh: Mesh, name: str) -> np.ndarray:
     return np.concatenate(parts) if parts else np.zeros(0)
 
 
-def interface_faces(mesh: Mesh, region: np.ndarray) -> dict[int, np.ndarray]:
+def interface_faces(mesh: Mesh, region: np.ndarray, faces: dict | None = None) -> dict:
     """Faces shared by two volume cells of different regions: ``{s: (F_s, s)}`` node cycles
-    (oriented out of one of the two cells)."""
+    (oriented out of one of the two cells; ``faces``: ``mesh.faces()`` if already made)."""
     out = {}
-    for s, (nodes, cell) in mesh.faces().items():
+    for s, (nodes, cell) in (mesh.faces() if faces is None else faces).items():
         key = np.sort(nodes, axis=1)
         order = np.lexsort(key.T[::-1])
         key, nodes, cell = key[order], nodes[order], cell[order]
@@ -166,10 +166,10 @@ def tag_borders(polygons: list[np.ndarray], tags: list[np.ndarray]) -> np.ndarra
 
 @dataclass
 class NodeRoles:
-    """Held nodes by reason (``held[reason]``: ids first held for that reason), the sliding
-    constraint (None: nothing slides) and the region array used."""
+    """The held nodes (``fixed (P,)``), how many were held for each reason (``counts``; a
+    node counts for its first reason), the sliding constraint (None: nothing slides) and
+    the region array used."""
 
-    held: dict[str, np.ndarray]
     fixed: np.ndarray
     slider: Any = None
     region_array: str | None = None
@@ -214,16 +214,21 @@ def node_roles(
     interfaces: str = "hold",
     tagged: str = "hold",
     feature_angle: float = 30.0,
+    measured: np.ndarray | None = None,
 ) -> NodeRoles:
-    """Held and sliding nodes of a smoothing run (module docstring; modes validated)."""
+    """Held and sliding nodes of a smoothing run (module docstring; modes validated).
+
+    ``measured``: the global ids of the cells the kernels evaluate (``MeshArrays.global_ids``);
+    the nodes of every other volume cell are held as ``unsupported``. None: work them out.
+    """
     from .sliding import Slider
 
     P = mesh.num_points
     masks: dict[str, np.ndarray] = {"user": user_mask(P, fixed)}
-    unsupported = [_unsupported_nodes(mesh, b) for b in mesh.blocks if b.type not in CELL_TYPES]
-    masks["unsupported"] = _mask(P, np.concatenate(unsupported)) if unsupported else _mask(P, [])
+    masks["unsupported"] = _mask(P, _unsupported_nodes(mesh, measured))
     surfaces: list[np.ndarray] = []  # polygons the sliding nodes stay on
-    bfaces = mesh.boundary_faces()
+    all_faces = mesh.faces()  # once: the boundary and the interfaces both need them
+    bfaces = mesh.boundary_faces(all_faces)
     bnodes = _nodes_of(_faces_list(bfaces))
     masks["boundary"] = _mask(P, bnodes) if boundary == "fixed" else _mask(P, [])
     if boundary == "slide":
@@ -231,7 +236,7 @@ def node_roles(
     name = region_array(mesh, regions)
     masks["interface"] = _mask(P, [])
     if name is not None:
-        ifaces = _faces_list(interface_faces(mesh, cell_regions(mesh, name)))
+        ifaces = _faces_list(interface_faces(mesh, cell_regions(mesh, name), all_faces))
         if interfaces == "hold":
             masks["interface"] = _mask(P, _nodes_of(ifaces))
         else:
@@ -267,28 +272,28 @@ def node_roles(
         if not len(slider.nodes):
             slider = None
     fixed_mask = np.zeros(P, dtype=bool)
-    held, counts = {}, {}
+    counts = {}
     for reason in REASONS:
-        new = masks[reason] & ~fixed_mask
-        held[reason] = np.flatnonzero(new)
-        counts[reason] = int(new.sum())
+        counts[reason] = int((masks[reason] & ~fixed_mask).sum())
         fixed_mask |= masks[reason]
-    return NodeRoles(held, fixed_mask, slider, name, counts)
+    return NodeRoles(fixed_mask, slider, name, counts)
 
 
-def _unsupported_nodes(mesh: Mesh, b: Any) -> np.ndarray:
-    """Nodes of a block's cells that hepsmooth cannot evaluate: every node of quadratic
-    and unknown volume cells, and of the polyhedra that are no table type."""
-    if is_lower_dimensional(b.type):
-        return np.zeros(0, dtype=np.int64)
-    if b.faces is None:
-        return b.cells.ravel()
-    from .polytypes import split_polyhedra
+def _unsupported_nodes(mesh: Mesh, measured: np.ndarray | None) -> np.ndarray:
+    """Nodes of the volume cells the kernels do not evaluate: quadratic and unknown volume
+    cells, and polyhedra that are no table type."""
+    if measured is None:
+        from .arrays import mesh_arrays
 
-    known = np.zeros(len(b), dtype=bool)
-    for rows, _ in split_polyhedra(mesh.points, b.cells, b.faces).values():
-        known[rows] = True
-    return b.cells[~known].ravel()
+        measured = mesh_arrays(mesh).global_ids
+    off = mesh.block_offsets()
+    volume = [
+        np.arange(off[i], off[i + 1])
+        for i, b in enumerate(mesh.blocks)
+        if not is_lower_dimensional(b.type)
+    ]
+    ids = np.concatenate(volume) if volume else np.zeros(0, dtype=np.int64)
+    return mesh.cell_nodes(np.setdiff1d(ids, measured))
 
 
 def _nodes_of(polygons: list[np.ndarray]) -> np.ndarray:

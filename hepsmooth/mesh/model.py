@@ -298,10 +298,11 @@ class Mesh:
             out[s] = (rows, counts)
         return out
 
-    def boundary_faces(self) -> dict[int, np.ndarray]:
-        """Faces that belong to exactly one volume cell: ``{s: (F_s, s)}`` outward node cycles."""
+    def boundary_faces(self, faces: dict | None = None) -> dict[int, np.ndarray]:
+        """Faces that belong to exactly one volume cell: ``{s: (F_s, s)}`` outward node cycles
+        (``faces``: :meth:`faces` if the caller already has them)."""
         out = {}
-        for s, (nodes, _) in self.faces().items():
+        for s, (nodes, _) in (self.faces() if faces is None else faces).items():
             out[s] = nodes[singleton_rows(np.sort(nodes, axis=1))]
         return out
 

@@ -78,7 +78,7 @@ class Slider:
         patch_node[surface_nodes] = True
         patch_node &= ~on_feature & ~held
         self._patches = self._build_patches(faces, joins, patch_node)
-        self._curves = self._build_curves(feature, curve_node, degree)
+        self._curves = self._build_curves(feature, curve_node)
         self.nodes = np.flatnonzero(patch_node | curve_node)
         self._kind = np.zeros(P, dtype=np.int64)
         self._kind[patch_node] = 1
@@ -176,7 +176,7 @@ class Slider:
             out.append((nodes, tm))
         return out
 
-    def _build_curves(self, feature, curve_node, degree):
+    def _build_curves(self, feature, curve_node):
         """Per feature curve: ``(node ids, segment starts (S, 3), segment vectors (S, 3))``."""
         inner = curve_node[feature[:, 0]] & curve_node[feature[:, 1]]
         label = _labels(len(self.points0), feature[inner, 0], feature[inner, 1])

@@ -106,16 +106,17 @@ def _settings(method: Any, given: dict[str, Any]) -> _Settings:
     )
 
 
-def _roles(mesh, fixed, boundary, regions, interfaces, tagged, feature_angle) -> NodeRoles:
-    """Validate the node options and work out which nodes are held and which slide."""
-    boundary = v.as_choice(boundary, "boundary", BOUNDARY_MODES)
-    interfaces = v.as_choice(interfaces, "interfaces", INTERFACE_MODES)
-    tagged = v.as_choice(tagged, "tagged", TAGGED_MODES)
+def _node_options(boundary, interfaces, tagged, feature_angle) -> dict[str, Any]:
+    """The validated node options of :func:`node_roles`."""
     angle = v.as_nonnegative(feature_angle, "feature_angle")
     if angle > 180.0:
         raise ValueError(f"feature_angle must lie in [0, 180] degrees, got {feature_angle!r}")
-    return node_roles(mesh, fixed=fixed, boundary=boundary, regions=regions,
-                      interfaces=interfaces, tagged=tagged, feature_angle=angle)  # fmt: skip
+    return {
+        "boundary": v.as_choice(boundary, "boundary", BOUNDARY_MODES),
+        "interfaces": v.as_choice(interfaces, "interfaces", INTERFACE_MODES),
+        "tagged": v.as_choice(tagged, "tagged", TAGGED_MODES),
+        "feature_angle": angle,
+    }
 
 
 def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str) -> dict[str, Any]:
@@ -298,9 +299,7 @@ def smooth_mesh(
         raise TypeError(f"progress must be callable or None, got {type(progress).__name__}")
     if not isinstance(reorient, (bool, np.bool_)):
         raise TypeError(f"reorient must be True or False, got {reorient!r}")
-    roles = _roles(mesh, fixed, boundary, regions, interfaces, tagged, feature_angle)
-    fixed_mask = roles.fixed
-
+    options = _node_options(boundary, interfaces, tagged, feature_angle)
     A = mesh_arrays(mesh)
     if A.num_cells == 0:
         types = mesh.cell_types
@@ -315,6 +314,8 @@ def smooth_mesh(
             f"the mesh has no cells to smooth (supported: {', '.join(TYPE_NAMES)}); "
             f"it has {shown}{hint}"
         )
+    roles = node_roles(mesh, fixed=fixed, regions=regions, measured=A.global_ids, **options)
+    fixed_mask = roles.fixed
     state = MeshState(A, mesh.points, ~fixed_mask, roles.slider)
     reoriented = 0
     if not state.valid.all():  # only blocks with invalid cells can be left-handed
@@ -346,7 +347,7 @@ def smooth_mesh(
         parameters=settings.used(),
         held=roles.counts,
         region_array=roles.region_array,
-        **_movement(mesh, state.P, roles, boundary),
+        **_movement(mesh, state.P, roles, options["boundary"]),
     )
     return smoothed, info
 
