@@ -11,7 +11,8 @@ Sections: element kernels vs NumPy and ``np.copyto``; ``mean_ratio`` vs VTK's
 tet shape; one GETMe mesh iteration vs NumPy; VTU I/O vs VTK/pyvista/meshio;
 mesh smoothing vs gmsh's optimizers, Mmg and the smart Laplacian; the same on
 external gmsh meshes of every cell type (``external_meshes.py``); boundary
-sliding vs the fixed boundary and Mmg (``boundary_sliding.py``); peak memory of the big
+sliding vs the fixed boundary and Mmg (``boundary_sliding.py``); every mesh method on a
+distorted median dual and prism honeycomb (``polyhedra.py``); peak memory of the big
 calls (``memory.py``); the quality
 ceiling of a global L-BFGS optimization; scaling in N and threads; start-up.
 The report ends with the issue's goals, each met or not.
@@ -37,6 +38,7 @@ import memory
 import numba
 import numpy as np
 import peers
+import polyhedra
 import workloads
 from sections import Goal, Section, fmt, table
 
@@ -262,6 +264,7 @@ def run_sections(cfg: Config) -> list[Section]:
         "smoothers": lambda: compare_meshes.smoothers_section(cfg, box),
         "external": lambda: external_meshes.external_section(cfg),
         "sliding": lambda: boundary_sliding.sliding_section(cfg),
+        "polyhedra": lambda: polyhedra.polyhedra_section(cfg),
         "memory": lambda: memory.memory_section(cfg),
         "optimum": lambda: compare_meshes.optimum_section(cfg),
         "scaling": lambda: compare_elements.scaling_section(cfg),
@@ -284,6 +287,7 @@ SECTIONS = (
     "smoothers",
     "external",
     "sliding",
+    "polyhedra",
     "memory",
     "optimum",
     "scaling",

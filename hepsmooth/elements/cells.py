@@ -181,12 +181,12 @@ class CellType:
 
         Pyramid family: BDAMe (:func:`~hepsmooth.elements.pyramids.pyramid_decomposition`;
         the tetra is its own decomposition). Others: face centroids + cell centroid
-        (:func:`_centroid_decomposition`). Node ``k + v`` of the tets is virtual node
+        (:func:`centroid_decomposition`). Node ``k + v`` of the tets is virtual node
         ``v``; every virtual node is a centroid of real nodes.
         """
         if self.pyramid_base is not None:
             return pyramid_decomposition(self.pyramid_base)
-        return _centroid_decomposition(self.num_nodes, self.faces)
+        return centroid_decomposition(self.num_nodes, self.faces)
 
     @property
     def num_virtual(self) -> int:
@@ -194,7 +194,7 @@ class CellType:
         return int((self.decomposition.virtual_sizes > 0).sum())
 
 
-def _centroid_decomposition(k: int, faces: tuple[tuple[int, ...], ...]) -> Decomposition:
+def centroid_decomposition(k: int, faces: tuple[tuple[int, ...], ...]) -> Decomposition:
     """Face-centroid + cell-centroid tets of a cell with polygonal faces (docs/spec.md §1.4).
 
     Virtual nodes: the centroid ``f`` of every face with more than three nodes (in

@@ -112,6 +112,21 @@ def _add(out, eo, j, v):
 
 
 @njit(**JIT)
+def add_tet_moves(out, eo, k, i0, i1, i2, i3, p0, p1, p2, p3):
+    """Add the classic GETMe move ``ν`` of tet ``(p0, p1, p2, p3)`` (nodes ``i0 .. i3``) to
+    ``out[eo, i]`` for each of its real nodes ``i < k`` (the faces opposite ``p0 .. p3`` of a
+    positively oriented tet, as ``tet_step`` uses them); virtual nodes are dropped."""
+    if i0 < k:
+        _add(out, eo, i0, face_nu(p1, p3, p2))
+    if i1 < k:
+        _add(out, eo, i1, face_nu(p0, p2, p3))
+    if i2 < k:
+        _add(out, eo, i2, face_nu(p0, p3, p1))
+    if i3 < k:
+        _add(out, eo, i3, face_nu(p0, p1, p2))
+
+
+@njit(**JIT)
 def getme_rule(X, e, tables, sigma, unit, out, eo):
     """Decomposition GETMe of element ``e`` into ``out[eo] (k, 3)`` (docs/spec.md §1.4).
 
@@ -131,15 +146,7 @@ def getme_rule(X, e, tables, sigma, unit, out, eo):
         out[eo, j, 2] = 0.0
     for t in range(tets.shape[0]):
         p0, p1, p2, p3 = tet(X, e, tets, t, c)
-        # Faces opposite p0..p3 of a positively oriented tet, as tet_step uses them.
-        if tets[t, 0] < k:
-            _add(out, eo, tets[t, 0], face_nu(p1, p3, p2))
-        if tets[t, 1] < k:
-            _add(out, eo, tets[t, 1], face_nu(p0, p2, p3))
-        if tets[t, 2] < k:
-            _add(out, eo, tets[t, 2], face_nu(p0, p3, p1))
-        if tets[t, 3] < k:
-            _add(out, eo, tets[t, 3], face_nu(p0, p1, p2))
+        add_tet_moves(out, eo, k, tets[t, 0], tets[t, 1], tets[t, 2], tets[t, 3], p0, p1, p2, p3)
     for j in range(k):
         s = sigma / images[j]
         for d in range(3):

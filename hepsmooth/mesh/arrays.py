@@ -17,9 +17,14 @@ import numpy as np
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
 from .collapsed import split_collapsed
 from .model import Mesh
+from .polycells import PolyCells, poly_cells
 from .polytypes import split_polyhedra
 
 _EMPTY = np.zeros(0, dtype=np.int64)
+
+#: Kernel type index of the general polyhedra (after the table types) and every index's name.
+POLY_TYPE = len(TYPE_NAMES)
+KERNEL_TYPE_NAMES = (*TYPE_NAMES, "polyhedron")
 
 
 def _csr(keys: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -34,8 +39,9 @@ def _csr(keys: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
 class MeshArrays:
     """A mesh's supported cells as flat arrays (see ``kernels.mesh`` for the layout).
 
-    ``type_ranges[t] = (c0, c1)``: internal cells of type index ``t``;
-    ``global_ids (C,)``: each internal cell's index among all the mesh's cells.
+    ``type_ranges[t] = (c0, c1)``: internal cells of type index ``t`` (``POLY_TYPE``: the
+    general polyhedra, last); ``global_ids (C,)``: each internal cell's index among all the
+    mesh's cells; ``poly``: the general polyhedra's tables (``mesh.polycells``).
     """
 
     num_points: int
@@ -47,26 +53,45 @@ class MeshArrays:
     ns_slot: np.ndarray
     type_ranges: dict[int, tuple[int, int]]
     global_ids: np.ndarray
+    poly: PolyCells
 
     @property
     def num_cells(self) -> int:
         return len(self.ctype)
 
-    @property
-    def topo(self) -> tuple[np.ndarray, ...]:
-        """The kernels' ``topo`` tuple: ``(cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell)``."""
-        return (self.cptr, self.cnodes, self.ctype, self.ns_ptr, self.ns_slot, self.slot_cell)
+    @cached_property
+    def topo(self) -> tuple:
+        """The kernels' ``topo`` tuple: ``(cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell,
+        POLY)`` (``POLY``: the polyhedra's tables, ``kernels.mesh.polyhedra``)."""
+        first = self.type_ranges.get(POLY_TYPE, (self.num_cells, 0))[0]
+        poly = self.poly.kernel_tuple(first)
+        return (
+            self.cptr,
+            self.cnodes,
+            self.ctype,
+            self.ns_ptr,
+            self.ns_slot,
+            self.slot_cell,
+            poly,
+        )
 
     @property
     def ranges_by_name(self) -> dict[str, tuple[int, int]]:
-        """``type_ranges`` keyed by type name."""
-        return {TYPE_NAMES[t]: r for t, r in self.type_ranges.items()}
+        """``type_ranges`` keyed by type name (``"polyhedron"``: the general polyhedra)."""
+        return {KERNEL_TYPE_NAMES[t]: r for t, r in self.type_ranges.items()}
+
+    @property
+    def max_cell_nodes(self) -> int:
+        """Most real nodes of any cell (the sequential pass's scratch sizes)."""
+        return int(np.diff(self.cptr).max()) if self.num_cells else 0
 
     @cached_property
     def edge_pairs(self) -> np.ndarray:
         """The distinct edges ``(E, 2)`` of all cells, ``i < j``, sorted (built on demand)."""
-        parts = []
+        parts = [self.poly.edges()]
         for t, (c0, c1) in self.type_ranges.items():
+            if t == POLY_TYPE:
+                continue
             cells = self.cnodes[self.cptr[c0] : self.cptr[c1]].reshape(c1 - c0, -1)
             parts.append(cells[:, CELL_TYPES[TYPE_NAMES[t]].edges].reshape(-1, 2))
         if not parts:
@@ -98,10 +123,18 @@ class MeshArrays:
         return np.logical_or.reduceat(nodes[self.cnodes], self.cptr[:-1])
 
 
-def mesh_arrays(mesh: Mesh) -> MeshArrays:
-    """Flatten the supported cells of ``mesh`` (types in ``TYPE_NAMES``) for the kernels."""
-    per_type = _cells_by_type(mesh)
-    blocks, types, gids, ranges = [], [], [], {}
+def mesh_arrays(mesh: Mesh, without: np.ndarray | None = None) -> MeshArrays:
+    """Flatten the cells of ``mesh`` the kernels evaluate: the table types (``TYPE_NAMES``),
+    then the general polyhedra (``POLY_TYPE``) but those whose global ids are in ``without``."""
+    per_type, general = _cells_by_type(mesh)
+    if without is not None and len(without):
+        keep = [~np.isin(ids, without) for _, _, ids in general]
+        general = [
+            (c[k], f.take(np.flatnonzero(k)), i[k])
+            for (c, f, i), k in zip(general, keep, strict=True)
+        ]
+    poly = poly_cells(general, mesh.points)
+    blocks, types, gids, sizes, ranges = [], [], [], [], {}
     c = 0
     for t in sorted(per_type):
         ids = np.concatenate(per_type[t][1])
@@ -110,9 +143,16 @@ def mesh_arrays(mesh: Mesh) -> MeshArrays:
         ranges[t] = (c, c + len(cells))
         c += len(cells)
         blocks.append(cells.ravel())
-        types.append(np.full(len(cells), t, dtype=np.int64))
         gids.append(ids[order])
-    sizes = [np.full(hi - lo, cell_size(t), dtype=np.int64) for t, (lo, hi) in ranges.items()]
+        sizes.append(np.full(len(cells), cell_size(t), dtype=np.int64))
+    if poly.num_cells:
+        ranges[POLY_TYPE] = (c, c + poly.num_cells)
+        c += poly.num_cells
+        blocks.append(poly.nodes)
+        gids.append(poly.global_ids)
+        sizes.append(np.diff(poly.node_ptr))
+    for t, (lo, hi) in ranges.items():
+        types.append(np.full(hi - lo, t, dtype=np.int64))
     sizes = np.concatenate(sizes) if sizes else _EMPTY
     cptr = np.zeros(c + 1, dtype=np.int64)
     np.cumsum(sizes, out=cptr[1:])
@@ -130,14 +170,17 @@ def mesh_arrays(mesh: Mesh) -> MeshArrays:
         ns_slot,
         ranges,
         np.concatenate(gids) if gids else _EMPTY,
+        poly,
     )
 
 
-def _cells_by_type(mesh: Mesh) -> dict[int, tuple[list[np.ndarray], list[np.ndarray]]]:
-    """``{type index: (node lists, global ids)}`` of the table-type cells, collapsed cells
-    and polyhedra that are table types under the type they really are."""
+def _cells_by_type(mesh: Mesh) -> tuple[dict, list]:
+    """``({type index: (node lists, global ids)}, general polyhedra)``: the table-type cells,
+    collapsed cells and polyhedra that are table types under the type they really are; the
+    other polyhedra as ``[(node lists (M, k), faces, global ids)]`` per block."""
     offsets = mesh.block_offsets()
     per_type: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
+    general = []
 
     def add(name: str, cells: np.ndarray, ids: np.ndarray) -> None:
         acc = per_type.setdefault(TYPE_NAMES.index(name), ([], []))
@@ -149,17 +192,22 @@ def _cells_by_type(mesh: Mesh) -> dict[int, tuple[list[np.ndarray], list[np.ndar
             continue
         ids = np.arange(offsets[i], offsets[i + 1], dtype=np.int64)
         if b.type not in CELL_TYPES:  # a polyhedron block: its cells that are table types
+            taken = np.zeros(len(b), dtype=bool)
             for name, (rows, cells) in split_polyhedra(mesh.points, b.cells, b.faces).items():
                 add(name, cells, ids[rows])
+                taken[rows] = True
+            rest = np.flatnonzero(~taken)
+            if len(rest):
+                general.append((b.cells[rest], b.faces.take(rest), ids[rest]))
             continue
         keep, found = split_collapsed(b.type, b.cells)
         if keep.any():
             add(b.type, b.cells[keep], ids[keep])
         for name, (rows, cells) in found.items():
             add(name, cells, ids[rows])
-    return per_type
+    return per_type, general
 
 
 def cell_size(t: int) -> int:
-    """Number of real nodes of type index ``t``."""
+    """Number of real nodes of table type index ``t``."""
     return CELL_TYPES[TYPE_NAMES[t]].num_nodes

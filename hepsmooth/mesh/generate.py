@@ -251,14 +251,13 @@ def prism_honeycomb(
 
 def shortest_edges(mesh: Mesh) -> np.ndarray:
     """Length of the shortest cell edge at each node, ``(P,)`` (inf for nodes of no volume
-    cell): the ``edge`` of :func:`distort_interior` for meshes of
-    varying size."""
+    cell the kernels measure): the ``edge`` of :func:`distort_interior` for meshes of
+    varying size. General polyhedra count with the edges of their faces."""
+    from .arrays import mesh_arrays
+
     out = np.full(mesh.num_points, np.inf)
-    for t in mesh.cell_types:
-        if t not in CELL_TYPES:
-            continue
-        e = mesh.cells(t)[:, CELL_TYPES[t].edges].reshape(-1, 2)
-        length = np.linalg.norm(mesh.points[e[:, 0]] - mesh.points[e[:, 1]], axis=1)
-        np.minimum.at(out, e[:, 0], length)
-        np.minimum.at(out, e[:, 1], length)
+    e = mesh_arrays(mesh).edge_pairs
+    length = np.linalg.norm(mesh.points[e[:, 0]] - mesh.points[e[:, 1]], axis=1)
+    np.minimum.at(out, e[:, 0], length)
+    np.minimum.at(out, e[:, 1], length)
     return out

@@ -47,7 +47,7 @@ class MeshState:
     def evaluate(self) -> None:
         """Recompute ``q`` and ``valid`` of every cell at ``P``."""
         for t, (c0, c1) in self.A.type_ranges.items():
-            passes.cell_kernels(t).evaluate(
+            passes.range_kernels(self.A, t).evaluate(
                 self.P, c0, c1, self.A.cptr, self.A.cnodes, self.q, self.valid
             )
 
@@ -86,7 +86,7 @@ class MeshState:
         A = self.A
         Y, w, new = self._buffers()
         for t, (c0, c1) in A.type_ranges.items():
-            passes.cell_kernels(t).getme(
+            passes.range_kernels(A, t).getme(
                 self.P, c0, c1, A.cptr, A.cnodes, self.q, sigma, relaxation, eta, Y, w
             )
         average_nodes(self.P, Y, w, A.topo, self.free, new)
@@ -206,10 +206,11 @@ def run_sequential(
     start = state.P.copy() if state.slider is not None else None
     slide = _tangent_constraints(state)
     heaps = _heaps(state)
-    touched = np.empty(MAX_NODES * max(A.max_node_cells, 1), dtype=np.int64)
+    kmax = max(MAX_NODES, A.max_cell_nodes)
+    touched = np.empty(kmax * max(A.max_node_cells, 1), dtype=np.int64)
     scratch = (np.zeros(C, dtype=np.int64), touched, np.empty(len(touched)))
     # The log holds the moves since the best mesh: at most SEQ_PATIENCE + 1 cycles.
-    cap = (SEQ_PATIENCE + 1) * SEQ_CYCLE * MAX_NODES
+    cap = (SEQ_PATIENCE + 1) * SEQ_CYCLE * kmax
     undo = (np.empty(cap, np.int64), np.empty((cap, 3)))
     istate = np.array([-1, 0, 0, 0, 0], dtype=np.int64)
     key2, heap2 = heaps[4], heaps[5]

@@ -70,3 +70,21 @@ def sequential_run():
     from ..kernels.mesh.sequential import make_sequential
 
     return make_sequential(all_tables(), "all_types")
+
+
+def range_kernels(A, t: int):
+    """The passes over the cells of type index ``t`` of the mesh arrays ``A``: the type's
+    compiled passes, or for ``POLY_TYPE`` the polyhedron passes with ``A``'s tables bound."""
+    from .arrays import POLY_TYPE
+
+    if t != POLY_TYPE:
+        return cell_kernels(t)
+    from ..kernels.mesh import polyhedra as kp
+    from ..kernels.mesh.cell import CellKernels
+
+    POLY = A.topo[6]
+    return CellKernels(
+        lambda *args: kp.evaluate(*args, POLY),
+        lambda *args: kp.evaluate_energy(*args, POLY),
+        lambda *args: kp.getme(*args, POLY),
+    )

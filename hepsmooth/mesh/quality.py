@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from ..elements.cells import CELL_TYPES, TYPE_NAMES
+from ..elements.cells import CELL_TYPES
 from . import passes
-from .arrays import mesh_arrays
+from .arrays import KERNEL_TYPE_NAMES, mesh_arrays
 from .foreign import as_mesh
 from .model import Mesh
 from .results import CellQuality
@@ -41,12 +41,12 @@ def cell_quality(mesh: Mesh, energy: bool = True) -> dict[str, CellQuality]:
     ok = np.empty(A.num_cells, dtype=bool)
     e = np.empty(A.num_cells) if energy else None
     for t, (a, b) in A.type_ranges.items():
-        kernels = passes.cell_kernels(t)
+        kernels = passes.range_kernels(A, t)
         kernels.evaluate(mesh.points, a, b, A.cptr, A.cnodes, q, ok)
         if e is not None:
             kernels.evaluate_energy(mesh.points, a, b, A.cptr, A.cnodes, e)
     return {
-        TYPE_NAMES[t]: CellQuality(
+        KERNEL_TYPE_NAMES[t]: CellQuality(
             q[a:b], ok[a:b], None if e is None else e[a:b], A.global_ids[a:b]
         )
         for t, (a, b) in A.type_ranges.items()

@@ -17,6 +17,7 @@ The methods and the phases each one runs come from the method table
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,7 +26,8 @@ import numpy as np
 from ..elements import validation as v
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
 from ..methods import DEFAULT_MESH_METHOD, MESH_METHODS, METHODS
-from .arrays import mesh_arrays
+from . import passes
+from .arrays import KERNEL_TYPE_NAMES, POLY_TYPE, MeshArrays, mesh_arrays
 from .constraints import BOUNDARY_MODES, INTERFACE_MODES, TAGGED_MODES, NodeRoles, node_roles
 from .foreign import as_mesh
 from .loops import MeshState, run_iterations, run_sequential
@@ -143,7 +145,7 @@ def _require_valid(state: MeshState) -> None:
     if not len(bad):
         return
     first = ", ".join(
-        f"{int(state.A.global_ids[c])} ({TYPE_NAMES[state.A.ctype[c]]})" for c in bad[:5]
+        f"{int(state.A.global_ids[c])} ({KERNEL_TYPE_NAMES[state.A.ctype[c]]})" for c in bad[:5]
     )
     more = ", ..." if len(bad) > 5 else ""
     raise ValueError(
@@ -305,15 +307,16 @@ def smooth_mesh(
         types = mesh.cell_types
         shown = ", ".join(types[:6]) + (f" and {len(types) - 6} more" if len(types) > 6 else "")
         hint = (
-            "; general polyhedra (other than polyhedra that are one of those types) are not"
-            " smoothed yet"
-            if any(t.startswith("polyhedron") for t in types)
+            f"; its {len(A.poly.rejected)} polyhedra have faces that do not close consistently"
+            if len(A.poly.rejected)
             else ""
         )
         raise ValueError(
-            f"the mesh has no cells to smooth (supported: {', '.join(TYPE_NAMES)}); "
-            f"it has {shown}{hint}"
+            f"the mesh has no cells to smooth (supported: {', '.join(TYPE_NAMES)} and closed"
+            f" polyhedra); it has {shown}{hint}"
         )
+    _warn_rejected(A.poly.rejected)
+    A = _without_invalid_polyhedra(mesh, A)
     roles = node_roles(mesh, fixed=fixed, regions=regions, measured=A.global_ids, **options)
     fixed_mask = roles.fixed
     state = MeshState(A, mesh.points, ~fixed_mask, roles.slider)
@@ -350,6 +353,42 @@ def smooth_mesh(
         **_movement(mesh, state.P, roles, options["boundary"]),
     )
     return smoothed, info
+
+
+def _warn_rejected(rejected: np.ndarray) -> None:
+    """Say which polyhedra are held because their faces do not close (docs/spec.md §4.6)."""
+    if len(rejected):
+        shown = ", ".join(str(int(c)) for c in rejected[:5]) + (
+            " ..." if len(rejected) > 5 else ""
+        )
+        warnings.warn(
+            f"smooth_mesh: {len(rejected)} polyhedra have faces that do not close consistently"
+            f" (every edge once in each direction) and keep their nodes: cells {shown}",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+
+
+def _without_invalid_polyhedra(mesh: Mesh, A: MeshArrays) -> MeshArrays:
+    """``A`` without the general polyhedra that are invalid at the start (a decomposition tet
+    or corner about their vertex centroid not positive: a cell not star-shaped about it, as
+    some boundary cells of median duals are); their nodes are then held, with a warning."""
+    if POLY_TYPE not in A.type_ranges:
+        return A
+    c0, c1 = A.type_ranges[POLY_TYPE]
+    q, ok = np.empty(A.num_cells), np.ones(A.num_cells, dtype=bool)
+    passes.range_kernels(A, POLY_TYPE).evaluate(mesh.points, c0, c1, A.cptr, A.cnodes, q, ok)
+    bad = A.global_ids[c0:c1][~ok[c0:c1]]
+    if not len(bad):
+        return A
+    shown = ", ".join(str(int(c)) for c in bad[:5]) + (" ..." if len(bad) > 5 else "")
+    warnings.warn(
+        f"smooth_mesh: {len(bad)} polyhedra are not star-shaped about their vertex centroid"
+        f" (a decomposition tet or corner has volume <= 0) and keep their nodes: cells {shown}",
+        RuntimeWarning,
+        stacklevel=3,
+    )
+    return mesh_arrays(mesh, without=bad)
 
 
 def _run_phases(

@@ -5,26 +5,102 @@ vectorized per cell type with ``np.add.at`` scatters and a full re-evaluation in
 the invalid-cell reset (where the kernels gather over a node->cell CSR and
 re-evaluate only the touched cells). Float64 throughout; clarity over speed.
 
-``cells`` arguments are ``{type: (M, k) int array}`` of the supported types.
+``cells`` arguments are ``{type: (M, k) int array}`` of the supported types; a general
+polyhedron is its own type, a :class:`PolyType` key with its one cell ``(1, k)``
+(:func:`polyhedron_cells`).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from functools import cached_property
+
 import numpy as np
 
-from ..elements.cells import CELL_TYPES
+from ..elements.cells import CELL_TYPES, centroid_decomposition
 from ..mesh.model import Mesh
 from . import reference as ref
 
 
-def mesh_cells(mesh: Mesh) -> dict[str, np.ndarray]:
-    """The supported cells of ``mesh`` by type (``{type: (M, k)}``)."""
-    return {t: mesh.cells(t) for t in CELL_TYPES if t in mesh.cell_types}
+def mesh_cells(mesh: Mesh) -> dict:
+    """The supported cells of ``mesh`` by type (``{type: (M, k)}``), general polyhedra too."""
+    out: dict = {t: mesh.cells(t) for t in CELL_TYPES if t in mesh.cell_types}
+    out.update(polyhedron_cells(mesh))
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class PolyType:
+    """One general polyhedron as a cell type of its own (docs/spec.md §4.6), from its faces.
+
+    ``faces``: local node cycles, made outward here (walked backwards if the cell's signed
+    volume over them is negative). Its tables follow the spec's rules, computed per cell
+    with plain loops (the kernels' tables are built vectorised by ``mesh.polycells``).
+    """
+
+    num_nodes: int
+    faces: tuple[tuple[int, ...], ...]
+    measured_at_corners = False
+    q_max = float(CELL_TYPES["hexahedron"].q_max)  # the cube's value: a cube scores 1
+
+    @staticmethod
+    def of(X: np.ndarray, faces: list[tuple[int, ...]]) -> PolyType:
+        """The type of the cell with nodes ``X (k, 3)`` and local ``faces``, faces outward."""
+        t = PolyType(len(X), tuple(faces))
+        T = extended(X[None], t)[0][t.decomposition.tets]
+        if np.linalg.det(T[:, 1:] - T[:, :1]).sum() < 0:  # listed inward: walk them back
+            t = PolyType(len(X), tuple(tuple(reversed(f)) for f in faces))
+        return t
+
+    @cached_property
+    def decomposition(self):
+        return centroid_decomposition(self.num_nodes, self.faces)
+
+    @cached_property
+    def edges(self) -> np.ndarray:
+        pairs = {
+            tuple(sorted((f[i], f[(i + 1) % len(f)]))) for f in self.faces for i in range(len(f))
+        }
+        return np.array(sorted(pairs), dtype=np.int64)
+
+    @cached_property
+    def jacobian_corners(self) -> np.ndarray:
+        """``(v, p, s, t)`` at every vertex with three edges: ``p``/``s`` its neighbours before
+        and after it in the first face holding it, ``t`` the third."""
+        rows = []
+        for v in range(self.num_nodes):
+            nb = {int(j) for e in self.edges if v in e for j in e} - {v}
+            if len(nb) != 3:
+                continue
+            f = next(f for f in self.faces if v in f)
+            i = f.index(v)
+            p, s = f[i - 1], f[(i + 1) % len(f)]
+            rows.append((v, p, s, (nb - {p, s}).pop()))
+        return np.array(rows, dtype=np.int64).reshape(-1, 4)
+
+
+def polyhedron_cells(mesh: Mesh) -> dict:
+    """``{PolyType: (1, k)}`` for every polyhedron of ``mesh`` that is no table type."""
+    from ..mesh.polytypes import local_faces, recognise_polyhedron
+
+    out = {}
+    for b in mesh.blocks:
+        if b.type in CELL_TYPES or b.faces is None:
+            continue
+        for c in range(len(b)):
+            faces = local_faces(b.cells, b.faces, c)
+            if recognise_polyhedron(faces) is None:
+                out[PolyType.of(mesh.points[b.cells[c]], list(faces))] = b.cells[c : c + 1]
+    return out
+
+
+def _type(name):
+    return name if isinstance(name, PolyType) else CELL_TYPES[name]
 
 
 def extended(X: np.ndarray, name: str) -> np.ndarray:
     """Cells ``X (M, k, 3)`` with their virtual nodes appended: ``(M, k + v, 3)``."""
-    d = CELL_TYPES[name].decomposition
+    d = _type(name).decomposition
     pairs = zip(d.virtual, d.virtual_sizes, strict=True)
     virt = [X[:, row[:size]].mean(axis=1) for row, size in pairs if size]
     return np.concatenate([X, np.stack(virt, axis=1)], axis=1) if virt else X
@@ -34,9 +110,9 @@ def decomposition_quality(X: np.ndarray, name: str) -> tuple[np.ndarray, np.ndar
     """``(mean decomposition-tet mean ratio / q_max (M,), every tet positive (M,))`` of cells
     ``X (M, k, 3)``: the quality of tetra and the n >= 5 pyramids (docs/spec.md §2.3, §4.2),
     and the measure hepsmooth used for every type before corner quality."""
-    T = extended(X, name)[:, CELL_TYPES[name].decomposition.tets]  # (M, nt, 4, 3)
+    T = extended(X, name)[:, _type(name).decomposition.tets]  # (M, nt, 4, 3)
     qt = ref.tet_mean_ratio(T.reshape(-1, 4, 3)).reshape(T.shape[:2])
-    return qt.mean(axis=1) / CELL_TYPES[name].q_max, (qt > 0.0).all(axis=1)
+    return qt.mean(axis=1) / _type(name).q_max, (qt > 0.0).all(axis=1)
 
 
 def corner_mean_ratios(X: np.ndarray, name: str) -> np.ndarray:
@@ -68,7 +144,8 @@ def quality(X: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
     """
     q, valid = decomposition_quality(X, name)
     valid &= (corner_determinants(X, name) > 0.0).all(axis=1)
-    if len(CELL_TYPES[name].jacobian_corners):
+    t = _type(name)
+    if len(t.jacobian_corners) and getattr(t, "measured_at_corners", True):
         m = corner_mean_ratios(X, name)
         safe = np.where(m > 0.0, m, 1.0)
         q = np.where((m > 0.0).all(axis=1), m.shape[1] / (1.0 / safe).sum(axis=1), 0.0)
@@ -78,7 +155,7 @@ def quality(X: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
 def corner_determinants(X: np.ndarray, name: str) -> np.ndarray:
     """``det[x_a - x_c, x_b - x_c, x_d - x_c]`` of the type's ``jacobian_corners``, ``(M, C)``."""
     X = np.asarray(X, dtype=np.float64)
-    C = CELL_TYPES[name].jacobian_corners
+    C = _type(name).jacobian_corners
     if len(C) == 0:
         return np.ones((len(X), 0))
     edges = X[:, C[:, 1:]] - X[:, C[:, :1]]  # (M, C, 3 edges, 3)
@@ -87,7 +164,7 @@ def corner_determinants(X: np.ndarray, name: str) -> np.ndarray:
 
 def energy(X: np.ndarray, name: str) -> np.ndarray:
     """Mean tet energy over the decomposition tets, ``(M,)`` (docs/spec.md §2.2)."""
-    T = extended(X, name)[:, CELL_TYPES[name].decomposition.tets]
+    T = extended(X, name)[:, _type(name).decomposition.tets]
     return ref.tet_energy(T.reshape(-1, 4, 3)).reshape(T.shape[:2]).mean(axis=1)
 
 
@@ -98,7 +175,7 @@ def getme_transform(X: np.ndarray, name: str, sigma: float, relaxation: float) -
     mean of its images; the result is scaled about its vertex centroid to the
     old mean edge length, then ``(1 - ρ) X + ρ X'``.
     """
-    d = CELL_TYPES[name].decomposition
+    d = _type(name).decomposition
     M, k = X.shape[:2]
     moved = ref.tet_getme(extended(X, name)[:, d.tets], sigma)  # (M, nt, 4, 3)
     total = np.zeros((M, k, 3))
@@ -107,7 +184,7 @@ def getme_transform(X: np.ndarray, name: str, sigma: float, relaxation: float) -
         real = idx < k
         np.add.at(total, (slice(None), idx[real]), moved[:, real, v])
     new = total / d.images[None, :, None]
-    e = CELL_TYPES[name].edges
+    e = _type(name).edges
 
     def mean_edge(Y):
         return np.linalg.norm(Y[:, e[:, 0]] - Y[:, e[:, 1]], axis=-1).mean(axis=1)
@@ -178,7 +255,7 @@ def laplace_iteration(
     """
     P = np.asarray(P, dtype=np.float64)
     n = len(P)
-    edges = np.concatenate([c[:, CELL_TYPES[t].edges].reshape(-1, 2) for t, c in cells.items()])
+    edges = np.concatenate([c[:, _type(t).edges].reshape(-1, 2) for t, c in cells.items()])
     edges = np.unique(np.sort(edges, axis=1), axis=0)
     both = np.concatenate([edges, edges[:, ::-1]])
     count = np.bincount(both[:, 0], minlength=n)

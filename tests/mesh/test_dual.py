@@ -65,11 +65,3 @@ def test_the_shipped_polyhedral_samples():
     prisms = hs.read(ROOT / "data" / "prisms_distorted.vtu")
     q = hs.cell_quality(prisms)["hexa_prism"]
     assert q.valid.all() and q.quality.min() < 0.9
-
-
-def test_smoothing_a_dual_mesh_says_general_polyhedra_are_not_smoothed(tmp_path):
-    from ..helpers import ROOT
-
-    proc = run("smooth", str(ROOT / "data" / "dual_sphere.vtu"), str(tmp_path / "o.vtu"))
-    assert_user_error(proc, "no cells to smooth", "general polyhedra", "not smoothed yet")
-    assert not list(tmp_path.iterdir())

@@ -7,6 +7,7 @@ import pytest
 
 import hepsmooth as hs
 from hepsmooth.mesh.generate import distort_interior, prism_honeycomb
+from hepsmooth.mesh.polyfaces import PolyFaces
 from hepsmooth.methods import MESH_METHODS, METHODS
 from hepsmooth.testing import reference_mesh as rm
 
@@ -61,19 +62,33 @@ def _union(*meshes: hs.Mesh) -> hs.Mesh:
     points, blocks, offset = [], [], 0
     for m in meshes:
         points.append(m.points)
-        blocks += [hs.CellBlock(b.type, b.cells + offset, b.faces) for b in m.blocks]
+        for b in m.blocks:
+            faces = b.faces
+            if faces is not None:  # the face lists name point ids too
+                faces = PolyFaces(faces.cell_offsets, faces.face_offsets, faces.nodes + offset)
+            blocks.append(hs.CellBlock(b.type, b.cells + offset, faces))
         offset += m.num_points
     return hs.Mesh(np.vstack(points), blocks)
 
 
-def test_a_vtu_of_every_prism_voxels_and_heptahedra_round_trips(tmp_path):
-    """Types 13, 15, 16, 11 (read as hexahedra) and heptahedra (42) in one VTU: read, smoothed
-    (no invalid cell, the interior of every multi-cell piece moves), written, and VTK reads
-    the same cell types and counts back."""
+def _general_polyhedra() -> hs.Mesh:
+    """A distorted median dual (general polyhedra), its cells not star-shaped left out."""
+    from .test_polyhedra import _valid_dual
+
+    tets = hs.testing.gmsh_meshes.tet_sphere(0.4)
+    dual = _valid_dual(tets.points, tets.cells("tetra"), distort=0.15, seed=2)
+    return hs.Mesh(dual.points + np.array([0.0, -20.0, 0.0]), dual.blocks)
+
+
+def test_a_vtu_of_every_prism_voxels_heptahedra_and_polyhedra_round_trips(tmp_path):
+    """Types 13, 15, 16, 11 (read as hexahedra), heptahedra and general polyhedra (42) in one
+    VTU: read, smoothed (no invalid cell, the interior of every multi-cell piece moves),
+    written, and VTK reads the same cell types and counts, and the same faces, back."""
     honey = hs.honeycomb(3, 3, 2, distort=0.3, seed=4)
     honey = hs.Mesh(honey.points + np.array([0.0, 20.0, 0.0]), honey.blocks)
+    poly = _general_polyhedra()
     mesh = _union(prism_honeycomb(3, 3, 2, distort=0.3, seed=5), _voxels(), honey,
-                  _single("wedge", -10.0), _single("penta_prism", -20.0))  # fmt: skip
+                  _single("wedge", -10.0), _single("penta_prism", -20.0), poly)  # fmt: skip
     src, out = tmp_path / "mixed.vtu", tmp_path / "smoothed.vtu"
     hs.write(src, mesh)
     before = pv.read(src)
@@ -85,6 +100,8 @@ def test_a_vtu_of_every_prism_voxels_and_heptahedra_round_trips(tmp_path):
     moved = np.linalg.norm(smoothed.points - read.points, axis=1) > 0
     for t in ("hexa_prism", "hexahedron", "heptahedron", "pyramid"):
         assert moved[smoothed.cells(t)].any(), t
+    general = [b for b in smoothed.blocks if b.type.startswith("polyhedron")]
+    assert moved[np.concatenate([b.cells.ravel() for b in general])].any()
     hs.write(out, smoothed)
     after = pv.read(out)
     assert sorted(np.unique(after.celltypes, return_counts=True)[1]) == sorted(
@@ -92,6 +109,9 @@ def test_a_vtu_of_every_prism_voxels_and_heptahedra_round_trips(tmp_path):
     )
     assert set(after.celltypes) == set(before.celltypes) == {12, 13, 14, 15, 16, 42}
     assert (vtk_volumes(after) > 0).all()
+    back = hs.read(out)
+    for a, b in zip(back.blocks, read.blocks, strict=True):
+        assert a.type == b.type and (a.faces is None or a.faces.equals(b.faces))
 
 
 def test_generate_prisms_from_the_command_line(tmp_path):

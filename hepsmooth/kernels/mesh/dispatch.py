@@ -16,6 +16,7 @@ from numba import njit
 from numba.extending import overload
 
 from ..geometry import JIT
+from . import polyhedra
 from .cell import load_real, quality, transform
 
 
@@ -56,8 +57,30 @@ quality_any = by_type(quality, "ext", "quality_any")
 transform_any = by_type(transform, "ext, sigma, relaxation, out", "transform_any")
 
 
-@njit(**dict(JIT, inline="always"))
-def cell_quality(P, cptr, cnodes, ctype, c, ext, TABS):
+INLINE = dict(JIT, inline="always")
+
+
+@njit(**INLINE)
+def quality_of(t, c, k, ext, TABS, POLY):
+    """``(normalized quality, valid)`` of cell ``c`` of type ``t`` with ``k`` real nodes loaded in
+    ``ext``: a table type's (``quality_any``), or a general polyhedron's (type ``len(TABS)``,
+    tables ``POLY``, ``kernels.mesh.polyhedra``)."""
+    if t == len(TABS):
+        return polyhedra.quality(ext, c - POLY[0][0], k, POLY)
+    return quality_any(t, ext, TABS)
+
+
+@njit(**INLINE)
+def transform_of(t, c, k, ext, sigma, relaxation, out, TABS, POLY):
+    """docs/spec.md §4 step 1 of cell ``c`` (as ``quality_of``) into ``out[0, :k]``."""
+    if t == len(TABS):
+        polyhedra.transform(ext, c - POLY[0][0], k, sigma, relaxation, out, POLY)
+    else:
+        transform_any(t, ext, sigma, relaxation, out, TABS)
+
+
+@njit(**INLINE)
+def cell_quality(P, cptr, cnodes, ctype, c, ext, TABS, POLY):
     """``(normalized quality, valid)`` of cell ``c`` at node positions ``P``."""
-    load_real(P, cptr, cnodes, c, ext)
-    return quality_any(ctype[c], ext, TABS)
+    k = load_real(P, cptr, cnodes, c, ext)
+    return quality_of(ctype[c], c, k, ext, TABS, POLY)

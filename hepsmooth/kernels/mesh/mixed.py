@@ -16,7 +16,7 @@ from numba import njit, prange
 from ..decomposition import chunk_range, n_chunks
 from ..geometry import JIT, PJIT, named
 from .cell import ext_size, load_real
-from .dispatch import cell_quality, quality_any
+from .dispatch import cell_quality, quality_of
 
 
 @njit(**PJIT)
@@ -72,9 +72,9 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
         touch few cells. ``topo``: the mesh arrays (see the package docstring). Returns
         the number of nodes reset.
         """
-        cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell = topo
+        cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell, POLY = topo
         C = ctype.shape[0]
-        ext = np.empty((1, EXT, 3), dtype=P.dtype)
+        ext = np.empty((1, max(EXT, POLY[0][1]), 3), dtype=P.dtype)
         bad = np.empty(C, dtype=np.int64)
         nbad = 0
         for c in range(C):
@@ -110,7 +110,7 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
             nbad = 0
             for j in range(nq):
                 c = queue[j]
-                q[c], valid[c] = cell_quality(P, cptr, cnodes, ctype, c, ext, TABS)
+                q[c], valid[c] = cell_quality(P, cptr, cnodes, ctype, c, ext, TABS, POLY)
                 if not valid[c]:
                     bad[nbad] = c
                     nbad += 1
@@ -127,11 +127,11 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
         fixed nodes) ``out[i] = P[i]``. ``q``: current normalized quality per cell.
         """
         nn_ptr, nn_idx = neighbours
-        cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell = topo
+        cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell, POLY = topo
         N = P.shape[0]
         for chunk in prange(n_chunks(N)):
             start, stop = chunk_range(chunk, N)
-            ext = np.empty((1, EXT, 3), dtype=P.dtype)
+            ext = np.empty((1, max(EXT, POLY[0][1]), 3), dtype=P.dtype)
             for i in range(start, stop):
                 out[i, 0] = P[i, 0]
                 out[i, 1] = P[i, 1]
@@ -154,12 +154,12 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
                 for r in range(ns_ptr[i], ns_ptr[i + 1]):
                     s = ns_slot[r]
                     c = slot_cell[s]
-                    load_real(P, cptr, cnodes, c, ext)
+                    k = load_real(P, cptr, cnodes, c, ext)
                     local = s - cptr[c]
                     ext[0, local, 0] = cx
                     ext[0, local, 1] = cy
                     ext[0, local, 2] = cz
-                    qc, vc = quality_any(ctype[c], ext, TABS)
+                    qc, vc = quality_of(ctype[c], c, k, ext, TABS, POLY)
                     if not vc:
                         ok = False
                         break

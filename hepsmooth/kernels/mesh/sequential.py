@@ -23,7 +23,7 @@ from numba import njit
 
 from ..geometry import JIT, named
 from .cell import ext_size, load_real
-from .dispatch import cell_quality, transform_any
+from .dispatch import cell_quality, transform_of
 
 #: Penalties of the cell choice (docs/spec.md §4).
 PENALTY_INVALID = 1e-4
@@ -144,7 +144,7 @@ def _move_free_nodes(P, free, slide, cnodes, start, k, new, old):
 @njit(**INLINE)
 def _evaluate_touched(P, free, topo, start, k, ext, scratch, stamp_value, TABS):
     """Measure every cell touching a moved node once; ``(all valid, cells measured)``."""
-    cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell = topo
+    cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell, POLY = topo
     stamp, touched, tq = scratch
     nt = 0
     for j in range(k):
@@ -156,7 +156,7 @@ def _evaluate_touched(P, free, topo, start, k, ext, scratch, stamp_value, TABS):
             if stamp[e] == stamp_value:
                 continue
             stamp[e] = stamp_value
-            qe, ve = cell_quality(P, cptr, cnodes, ctype, e, ext, TABS)
+            qe, ve = cell_quality(P, cptr, cnodes, ctype, e, ext, TABS, POLY)
             touched[nt] = e
             tq[nt] = qe
             nt += 1
@@ -248,12 +248,12 @@ def make_sequential(TABS, name: str):
         (``_end_of_cycle``). Fills ``history`` per cycle; returns ``(status, cycles
         recorded)``.
         """
-        cptr, cnodes, ctype = topo[0], topo[1], topo[2]
+        cptr, cnodes, ctype, POLY = topo[0], topo[1], topo[2], topo[6]
         penalty, key1, heap1, where1 = heaps[0], heaps[1], heaps[2], heaps[3]
         cycle, patience, max_steps, max_cycles, tol = limits
-        ext = np.empty((1, EXT, 3), dtype=P.dtype)
-        new = np.empty((1, KMAX, 3), dtype=P.dtype)
-        old = np.empty((KMAX, 3), dtype=P.dtype)
+        ext = np.empty((1, max(EXT, POLY[0][1]), 3), dtype=P.dtype)
+        new = np.empty((1, max(KMAX, POLY[0][2]), 3), dtype=P.dtype)
+        old = np.empty((max(KMAX, POLY[0][2]), 3), dtype=P.dtype)
         recorded = 0
         while True:
             if istate[STEPS] >= max_steps:
@@ -265,7 +265,7 @@ def make_sequential(TABS, name: str):
                 penalty[c] += PENALTY_REPEAT
             istate[LAST_CELL] = c
             k = load_real(P, cptr, cnodes, c, ext)
-            transform_any(ctype[c], ext, sigma, relaxation, new, TABS)
+            transform_of(ctype[c], c, k, ext, sigma, relaxation, new, TABS, POLY)
             start = cptr[c]
             _move_free_nodes(P, free, slide, cnodes, start, k, new, old)
             istate[STAMP] += 1

@@ -1,0 +1,193 @@
+"""General polyhedra in the mesh passes (docs/spec.md §4.6): tables read at run time.
+
+A cell type's tables are compile-time constants (``cell``); general polyhedra each have
+their own faces, so their tables travel as one run-time tuple ``POLY`` (built by
+``hepsmooth.mesh.polycells``), the last entry of ``topo``. Polyhedron ``p`` is internal
+cell ``c = INFO[0] + p``; its ``k`` real nodes are loaded into ``ext[0, :k]`` as for any
+cell, its virtual nodes (face centroids, then the cell centroid) after them.
+
+``POLY = (INFO, CFACE, FPTR, FLOC, FVIRT, CG, CPTR, CORNERS, EPTR, EDGES, IPTR, IMAGES,
+QREF)``: ``INFO = [first cell, ext size, most real nodes]``; faces ``CFACE[p] ..
+CFACE[p+1]-1``, face ``f`` the local node cycle ``FLOC[FPTR[f]:FPTR[f+1]]`` (outward),
+its centroid at ext index ``FVIRT[f]`` (``-1`` for a triangle, which has none); the cell
+centroid at ``CG[p]``; corner tets ``CORNERS[CPTR[p]:CPTR[p+1]]`` (local ``(v, a, b, d)``),
+edges ``EDGES[EPTR[p]:EPTR[p+1]]``, tets per real node ``IMAGES[IPTR[p] + j]``; ``QREF``
+the quality normalisation (the cube's mean decomposition-tet mean ratio).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..decomposition import chunk_range, n_chunks
+from ..geometry import JIT, PJIT, point, tet_energy, tet_mean_ratio, tet_volume6
+from ..transforms import add_tet_moves
+from .cell import load_real, scale_and_relax, weight
+
+
+@njit(**JIT)
+def add_virtual(ext, p, k, POLY):
+    """Face centroids of the polygons and the vertex centroid of polyhedron ``p``, after its
+    ``k`` real nodes in ``ext``."""
+    CFACE, FPTR, FLOC, FVIRT, CG = POLY[1], POLY[2], POLY[3], POLY[4], POLY[5]
+    for f in range(CFACE[p], CFACE[p + 1]):
+        v = FVIRT[f]
+        if v < 0:
+            continue
+        s0, s1 = FPTR[f], FPTR[f + 1]
+        for d in range(3):
+            acc = 0.0
+            for r in range(s0, s1):
+                acc += ext[0, FLOC[r], d]
+            ext[0, v, d] = acc / (s1 - s0)
+    g = CG[p]
+    for d in range(3):
+        acc = 0.0
+        for j in range(k):
+            acc += ext[0, j, d]
+        ext[0, g, d] = acc / k
+
+
+@njit(**JIT)
+def face_tets(FPTR, f):
+    """Number of decomposition tets of face ``f``: one for a triangle, one per edge else."""
+    m = FPTR[f + 1] - FPTR[f]
+    return 1 if m == 3 else m
+
+
+@njit(**JIT)
+def face_tet(FPTR, FLOC, FVIRT, f, i, g):
+    """Tet ``i`` of face ``f`` as ext indices: ``(p_{i+1}, p_i, f, g)``, a triangle
+    ``(p_0, p_2, p_1, g)`` (the face walked backwards, then the cell centroid)."""
+    s0 = FPTR[f]
+    m = FPTR[f + 1] - s0
+    if m == 3:
+        return FLOC[s0], FLOC[s0 + 2], FLOC[s0 + 1], g
+    j = i + 1 if i + 1 < m else 0
+    return FLOC[s0 + j], FLOC[s0 + i], FVIRT[f], g
+
+
+@njit(**JIT)
+def _points(ext, t):
+    return point(ext, 0, t[0]), point(ext, 0, t[1]), point(ext, 0, t[2]), point(ext, 0, t[3])
+
+
+@njit(**JIT)
+def quality(ext, p, k, POLY):
+    """``(normalized quality, valid)`` of polyhedron ``p`` (real nodes loaded in ``ext``).
+
+    Quality: the mean decomposition-tet mean ratio over ``QREF``. Valid: every
+    decomposition tet and every corner tet positive (docs/spec.md §4.6).
+    """
+    add_virtual(ext, p, k, POLY)
+    CFACE, FPTR, FLOC, FVIRT, CG = POLY[1], POLY[2], POLY[3], POLY[4], POLY[5]
+    CPTR, CORNERS = POLY[6], POLY[7]
+    acc = 0.0
+    worst = math.inf
+    n = 0
+    for f in range(CFACE[p], CFACE[p + 1]):
+        for i in range(face_tets(FPTR, f)):
+            p0, p1, p2, p3 = _points(ext, face_tet(FPTR, FLOC, FVIRT, f, i, CG[p]))
+            m = tet_mean_ratio(p0, p1, p2, p3)
+            acc += m
+            worst = min(worst, m)
+            n += 1
+    for r in range(CPTR[p], CPTR[p + 1]):
+        c = (CORNERS[r, 0], CORNERS[r, 1], CORNERS[r, 2], CORNERS[r, 3])
+        p0, p1, p2, p3 = _points(ext, c)
+        if not tet_volume6(p0, p1, p2, p3) > 0.0:
+            worst = 0.0
+    return acc / n / POLY[12], worst > 0.0
+
+
+@njit(**JIT)
+def energy(ext, p, k, POLY):
+    """Mean tet energy (docs/spec.md §2.2) over polyhedron ``p``'s decomposition tets."""
+    add_virtual(ext, p, k, POLY)
+    CFACE, FPTR, FLOC, FVIRT, CG = POLY[1], POLY[2], POLY[3], POLY[4], POLY[5]
+    acc = 0.0
+    n = 0
+    for f in range(CFACE[p], CFACE[p + 1]):
+        for i in range(face_tets(FPTR, f)):
+            p0, p1, p2, p3 = _points(ext, face_tet(FPTR, FLOC, FVIRT, f, i, CG[p]))
+            acc += tet_energy(p0, p1, p2, p3)
+            n += 1
+    return acc / n
+
+
+@njit(**JIT)
+def transform(ext, p, k, sigma, relaxation, out, POLY):
+    """docs/spec.md §4 step 1 of polyhedron ``p`` into ``out[0, :k]``: decomposition GETMe
+    (each real node to the mean of its tet images), scaling to the old mean edge length,
+    relaxation."""
+    add_virtual(ext, p, k, POLY)
+    CFACE, FPTR, FLOC, FVIRT, CG = POLY[1], POLY[2], POLY[3], POLY[4], POLY[5]
+    EPTR, EDGES, IPTR, IMAGES = POLY[8], POLY[9], POLY[10], POLY[11]
+    for j in range(k):
+        out[0, j, 0] = 0.0
+        out[0, j, 1] = 0.0
+        out[0, j, 2] = 0.0
+    for f in range(CFACE[p], CFACE[p + 1]):
+        for i in range(face_tets(FPTR, f)):
+            t = face_tet(FPTR, FLOC, FVIRT, f, i, CG[p])
+            p0, p1, p2, p3 = _points(ext, t)
+            add_tet_moves(out, 0, k, t[0], t[1], t[2], t[3], p0, p1, p2, p3)
+    i0 = IPTR[p]
+    for j in range(k):
+        s = sigma / IMAGES[i0 + j]
+        for d in range(3):
+            out[0, j, d] = ext[0, j, d] + s * out[0, j, d]
+    scale_and_relax(ext, out, k, EDGES[EPTR[p] : EPTR[p + 1]], relaxation)
+
+
+# --- passes over the polyhedra c0 .. c1-1 (the same arguments as the cell passes + POLY) ----
+
+
+@njit(**PJIT)
+def evaluate(P, c0, c1, cptr, cnodes, q, valid, POLY):
+    """Normalized quality ``q[c]`` and validity ``valid[c]`` of polyhedra ``c0 .. c1-1``."""
+    n = c1 - c0
+    for chunk in prange(n_chunks(n)):
+        start, stop = chunk_range(chunk, n)
+        ext = np.empty((1, POLY[0][1], 3), dtype=P.dtype)  # per chunk, not per cell
+        for i in range(start, stop):
+            c = c0 + i
+            k = load_real(P, cptr, cnodes, c, ext)
+            q[c], valid[c] = quality(ext, c - POLY[0][0], k, POLY)
+
+
+@njit(**PJIT)
+def evaluate_energy(P, c0, c1, cptr, cnodes, out, POLY):
+    """Mean tet energy of polyhedra ``c0 .. c1-1``."""
+    n = c1 - c0
+    for chunk in prange(n_chunks(n)):
+        start, stop = chunk_range(chunk, n)
+        ext = np.empty((1, POLY[0][1], 3), dtype=P.dtype)
+        for i in range(start, stop):
+            c = c0 + i
+            k = load_real(P, cptr, cnodes, c, ext)
+            out[c] = energy(ext, c - POLY[0][0], k, POLY)
+
+
+@njit(**PJIT)
+def getme(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, POLY):
+    """docs/spec.md §4 step 1 for polyhedra ``c0 .. c1-1``: new node positions into
+    ``Y[slot]``, averaging weights ``(1 - q)^η`` into ``w[c]``."""
+    n = c1 - c0
+    for chunk in prange(n_chunks(n)):
+        start, stop = chunk_range(chunk, n)
+        ext = np.empty((1, POLY[0][1], 3), dtype=P.dtype)
+        out = np.empty((1, POLY[0][2], 3), dtype=P.dtype)
+        for i in range(start, stop):
+            c = c0 + i
+            k = load_real(P, cptr, cnodes, c, ext)
+            transform(ext, c - POLY[0][0], k, sigma, relaxation, out, POLY)
+            s0 = cptr[c]
+            for j in range(k):
+                Y[s0 + j, 0] = out[0, j, 0]
+                Y[s0 + j, 1] = out[0, j, 1]
+                Y[s0 + j, 2] = out[0, j, 2]
+            w[c] = weight(q[c], eta)
