@@ -1,14 +1,19 @@
 """Element definitions (the cell tables) and the element-level API.
 
 * :mod:`~hepsmooth.elements.pyramids`: tables of the n-gonal pyramid family (node
-  order, faces, normal assignment, BDAMe decomposition) and the regular shapes.
+  order, faces, normal assignment, BDAMe decomposition) and of the bipyramids, and the
+  regular shapes.
+* :mod:`~hepsmooth.elements.families`: the two element families of the element API
+  (``cell="pyramid"`` / ``"bipyramid"``) and their tables.
 * :mod:`~hepsmooth.elements.cells`: the table of mesh cell types, one entry per type.
 * :mod:`~hepsmooth.elements.transforms`, :mod:`~hepsmooth.elements.quality`,
-  :mod:`~hepsmooth.elements.smoothing`: the validated API on ``(N, n+1, 3)`` batches.
+  :mod:`~hepsmooth.elements.smoothing`: the validated API on ``(N, n+1, 3)`` batches
+  (``(N, n+2, 3)`` bipyramids with ``cell="bipyramid"``).
 * :mod:`~hepsmooth.elements.validation`: argument checks shared by every API layer.
 """
 
-from .pyramids import diagonal_ratio, regular_pyramid, regular_tetrahedron
+from .families import CELLS
+from .pyramids import diagonal_ratio, regular_bipyramid, regular_pyramid, regular_tetrahedron
 from .quality import (
     decompose,
     energy,
@@ -24,6 +29,7 @@ from .smoothing import smooth
 from .transforms import face_centroids, normals, transform
 
 __all__ = [
+    "CELLS",
     "History",
     "Regularity",
     "SmoothInfo",
@@ -34,6 +40,7 @@ __all__ = [
     "is_regular",
     "mean_ratio",
     "normals",
+    "regular_bipyramid",
     "regular_pyramid",
     "regular_tetrahedron",
     "regularity",

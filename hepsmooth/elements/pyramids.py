@@ -8,6 +8,11 @@ path (docs/spec.md §1).
 Node order of an n-gonal pyramid (``n + 1`` nodes): base ``b_0 .. b_{n-1}`` in
 cyclic order, apex ``a`` last (index ``n``). Positive orientation: walked
 ``b_0 -> b_1 -> ...`` the base is counter-clockwise seen from the apex.
+
+Node order of an n-gonal bipyramid (``n + 2`` nodes; docs/bipyramids.md): base
+``b_0 .. b_{n-1}`` counter-clockwise seen from the top apex ``a`` (index ``n``),
+then the bottom apex ``a'`` (index ``n + 1``). n = 4 is the octahedron, n = 5 the
+pentagonal bipyramid (the seed paper's decahedron).
 """
 
 from __future__ import annotations
@@ -191,6 +196,59 @@ def regular_pyramid(n: int = 6, circumradius: float = 1.0, height: float = 1.0) 
     pts[:n, 0] = circumradius * np.cos(t)
     pts[:n, 1] = circumradius * np.sin(t)
     pts[n, 2] = height
+    return pts
+
+
+@cache
+def bipyramid_tets(n: int) -> np.ndarray:
+    """BDAMe tetrahedra of the n-gonal bipyramid, shape ``(2n, 4)`` (docs/bipyramids.md).
+
+    Rows ``0 .. n-1``: ``(b_i, b_{i+1}, c, a)`` over the top apex ``a`` (index ``n``);
+    rows ``n .. 2n-1``: ``(b_{i+1}, b_i, c, a')`` under the bottom apex ``a'``
+    (index ``n + 1``). Index ``n + 2`` is the virtual base centre ``c``. Every tet of a
+    positively oriented convex bipyramid is positive. n = 3 uses the centre as well
+    (6 tets): unlike the tetrahedron, a triangular bipyramid is no single tet.
+    """
+    i = np.arange(n)
+    top = np.stack([i, (i + 1) % n, np.full(n, n + 2), np.full(n, n)], axis=1)
+    bottom = np.stack([(i + 1) % n, i, np.full(n, n + 2), np.full(n, n + 1)], axis=1)
+    tets = np.concatenate([top, bottom]).astype(np.int64)
+    tets.setflags(write=False)
+    return tets
+
+
+@cache
+def bipyramid_decomposition(n: int) -> Decomposition:
+    """BDAMe decomposition of the n-gonal bipyramid: ``2n`` tets, ``c`` = base centroid."""
+    return make_decomposition(n + 2, [list(range(n))], bipyramid_tets(n))
+
+
+@cache
+def bipyramid_edges(n: int) -> np.ndarray:
+    """The ``3n`` edges, shape ``(3n, 2)``: base ``(b_i, b_{i+1})``, lateral ``(b_i, a)``, then
+    lateral ``(b_i, a')``."""
+    i = np.arange(n)
+    edges = np.concatenate(
+        [
+            np.stack([i, (i + 1) % n], axis=1),
+            np.stack([i, np.full(n, n)], axis=1),
+            np.stack([i, np.full(n, n + 1)], axis=1),
+        ]
+    )
+    edges.setflags(write=False)
+    return edges
+
+
+def regular_bipyramid(n: int = 4, circumradius: float = 1.0, height: float = 1.0) -> np.ndarray:
+    """Regular n-gonal bipyramid, positively oriented, shape ``(n+2, 3)``.
+
+    Base in the plane ``z = 0`` (counter-clockwise seen from the top apex), top apex
+    ``(0, 0, height)``, bottom apex ``(0, 0, -height)``. ``n = 4`` with
+    ``height == circumradius`` is the regular octahedron.
+    """
+    pts = np.zeros((n + 2, 3))
+    pts[: n + 1] = regular_pyramid(n, circumradius, height)
+    pts[n + 1, 2] = -height
     return pts
 
 

@@ -1,7 +1,10 @@
-"""Public quality measures of n-gonal pyramids: BDAMe energy, mean ratio, regularity.
+"""Public quality measures of n-gonal pyramids and bipyramids: BDAMe energy, mean ratio,
+regularity.
 
-All functions take ``(N, n+1, 3)`` batches or one ``(n+1, 3)`` element and
-return one value per element (a Python float for a single element).
+All functions take ``(N, k, 3)`` batches or one ``(k, 3)`` element and return one
+value per element (a Python float for a single element): ``k = n + 1`` for
+``cell="pyramid"`` (default), ``k = n + 2`` for ``cell="bipyramid"``
+(docs/bipyramids.md).
 """
 
 from __future__ import annotations
@@ -11,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from . import validation as v
-from .pyramids import diagonal_ratio, pyramid_corners, pyramid_decomposition
+from .families import family
+from .pyramids import diagonal_ratio
 from .results import Regularity
 
 CENTERS = ("centroid", "diagonals")
@@ -21,7 +25,9 @@ def _scalar_or_array(out: np.ndarray, single: bool):
     return out[0].item() if single else out
 
 
-def _centers(X: np.ndarray, center: Any, single: bool) -> tuple[int, np.ndarray]:
+def _centers(
+    X: np.ndarray, center: Any, single: bool, cell: str = "pyramid"
+) -> tuple[int, np.ndarray]:
     """Kernel arguments ``(mode, centers)`` for the BDAMe center option (docs/spec.md §2.1)."""
     from ..kernels import decomposition as kp
     from ..kernels import quality as kq
@@ -30,14 +36,19 @@ def _centers(X: np.ndarray, center: Any, single: bool) -> tuple[int, np.ndarray]
         v.as_choice(center, "center", CENTERS)
         if center == "centroid":
             return kp.CENTER_CENTROID, kp.empty_centers(X.dtype)
-        n = X.shape[1] - 1
+        if cell != "pyramid":
+            raise ValueError(
+                f'center="diagonals" is defined for pyramids only, not for cell={cell!r}; '
+                'use center="centroid" (the default) or an array of centres'
+            )
+        n = family(cell, X.shape[1]).n
         if n % 2:
             raise ValueError(
                 f'center="diagonals" needs an even number of base nodes (long diagonals '
                 f'b_i b_(i+n/2)), got n = {n}; use center="centroid" or an array'
             )
         c = np.empty((X.shape[0], 3), dtype=X.dtype)
-        kq.diagonal_centers(X, c)
+        kq.diagonal_centers(X, n, c)
         return kp.CENTER_GIVEN, c
     c = v.as_float_array(center, "center")
     expected = (3,) if single else (X.shape[0], 3)
@@ -50,72 +61,89 @@ def _centers(X: np.ndarray, center: Any, single: bool) -> tuple[int, np.ndarray]
     return kp.CENTER_GIVEN, np.ascontiguousarray(c.reshape(-1, 3), dtype=X.dtype)
 
 
-def reduce_measure(X: np.ndarray, mode: int, centers: np.ndarray, measure: str) -> np.ndarray:
+def reduce_measure(
+    X: np.ndarray, mode: int, centers: np.ndarray, measure: str, cell: str = "pyramid"
+) -> np.ndarray:
     """Per-element reduction of a tet measure over the BDAMe tets (kernel call)."""
     from ..kernels import quality as kq
 
-    d = pyramid_decomposition(X.shape[1] - 1)
+    d = family(cell, X.shape[1]).decomposition
     out = np.empty(X.shape[0], dtype=X.dtype)
     kq.REDUCERS[measure](X, d.virtual, d.virtual_sizes, d.tets, mode, centers, out)
     return out
 
 
-def _per_element(measure: str, H: Any, center: Any):
-    X, single = v.as_elements(H)
-    mode, centers = _centers(X, center, single)
-    return X, single, reduce_measure(X, mode, centers, measure)
+def _per_element(measure: str, H: Any, center: Any, cell: str):
+    X, single = v.as_elements(H, cell=cell)
+    mode, centers = _centers(X, center, single, cell)
+    return X, single, reduce_measure(X, mode, centers, measure, cell)
 
 
-def energy(H: Any, center: Any = "centroid"):
-    """BDAMe energy ``f(H) = (1/n) Σ_i max_v |h(v, T_i)| / R(T_i)`` (paper Theorem 2.1).
+def energy(H: Any, center: Any = "centroid", *, cell: str = "pyramid"):
+    """BDAMe energy ``f(H) = (1/m) Σ_i max_v |h(v, T_i)| / R(T_i)`` (paper Theorem 2.1).
 
-    ``T_i = (b_i, b_{i+1}, c, a)`` are the BDAMe tets; ``h`` is the distance from
-    the circumcenter of ``T_i`` to the plane of the facet opposite ``v`` and ``R``
-    its circumradius (docs/spec.md §2.2). Dimensionless; 1/3 for every tet of a regular
-    tetrahedron. A degenerate tet (zero volume, infinite circumradius)
-    contributes its limit value 1, so results lie in ``[0, 1]``.
+    ``T_i`` are the ``m`` BDAMe tets: ``(b_i, b_{i+1}, c, a)`` of a pyramid (``m = n``;
+    the tetrahedron is its own tet), and of a bipyramid also ``(b_{i+1}, b_i, c, a')``
+    (``m = 2n``). ``h`` is the distance from the circumcenter of ``T_i`` to the plane of
+    the facet opposite ``v`` and ``R`` its circumradius (docs/spec.md §2.2).
+    Dimensionless; 1/3 for every tet of a regular tetrahedron. A degenerate tet
+    (zero volume, infinite circumradius) contributes its limit value 1, so results
+    lie in ``[0, 1]``.
 
-    ``center``: ``"centroid"`` (base vertex centroid, default), ``"diagonals"``
-    (least-squares intersection of the long base diagonals, even n) or an array
-    ``(N, 3)`` (``(3,)`` for one element).
+    Parameters
+    ----------
+    H : array ``(N, k, 3)`` or ``(k, 3)``, float32 or float64
+        ``k = n + 1`` (pyramids) or ``n + 2`` (bipyramids).
+    center : ``"centroid"`` (base vertex centroid, default), ``"diagonals"``
+        (least-squares intersection of the long base diagonals; pyramids with even n
+        only) or an array ``(N, 3)`` (``(3,)`` for one element).
+    cell : ``"pyramid"`` (default) or ``"bipyramid"``.
+
+    Returns
+    -------
+    ``(N,)`` array of ``H``'s dtype, or a float for one element.
     """
-    _, single, out = _per_element("ENERGY", H, center)
+    _, single, out = _per_element("ENERGY", H, center, cell)
     return _scalar_or_array(out, single)
 
 
-def mean_ratio(H: Any, center: Any = "centroid"):
-    """Element mean ratio ``q(H) = (1/n) Σ_i q(T_i)`` over the BDAMe tets (paper §4.3).
+def mean_ratio(H: Any, center: Any = "centroid", *, cell: str = "pyramid"):
+    """Element mean ratio ``q(H) = (1/m) Σ_i q(T_i)`` over the ``m`` BDAMe tets (paper §4.3).
 
     ``q(T) = 3 det(S)^(2/3) / ||S||_F²`` with ``S = A W^{-1}`` (the standard mean
     ratio; the paper prints ``||S||_F`` unsquared, docs/spec.md §2.3). Dimensionless in
     ``[0, 1]``. A tet with ``det <= 0`` contributes 0: check :func:`valid`
-    separately. Regular hexagonal pyramid (circumradius 1, height 1): 0.8585.
-    ``center`` as in :func:`energy`.
+    separately. Regular hexagonal pyramid (circumradius 1, height 1): 0.8585;
+    regular octahedron (``cell="bipyramid"``): ``(4/3) 2^(-2/3) = 0.8399``.
+    ``H``, ``center``, ``cell`` and the result as in :func:`energy`.
     """
-    _, single, out = _per_element("MEAN_RATIO", H, center)
+    _, single, out = _per_element("MEAN_RATIO", H, center, cell)
     return _scalar_or_array(out, single)
 
 
-def valid(H: Any, center: Any = "centroid"):
+def valid(H: Any, center: Any = "centroid", *, cell: str = "pyramid"):
     """True where the element is valid (bool per element; docs/spec.md §4).
 
     Valid: every BDAMe tet has positive volume and, for square pyramids (n = 4), so do
     the four base corners ``(b_i, b_{i+1}, b_{i-1}, a)`` (VTK/Verdict's corners; the
-    same definition as the mesh's cells of type ``pyramid``).
+    same definition as the mesh's cells of type ``pyramid``). Bipyramids: the ``2n``
+    BDAMe tets only. ``H``, ``center``, ``cell`` as in :func:`energy`.
     """
-    X, single = v.as_elements(H)
-    mode, centers = _centers(X, center, single)
-    ok = valid_array(X, mode, centers)
+    X, single = v.as_elements(H, cell=cell)
+    mode, centers = _centers(X, center, single, cell)
+    ok = valid_array(X, mode, centers, cell)
     return bool(ok[0]) if single else ok
 
 
-def valid_array(X: np.ndarray, mode: int = 0, centers: np.ndarray | None = None) -> np.ndarray:
-    """:func:`valid` of a validated ``(N, n+1, 3)`` batch, ``(N,)`` bool."""
+def valid_array(
+    X: np.ndarray, mode: int = 0, centers: np.ndarray | None = None, cell: str = "pyramid"
+) -> np.ndarray:
+    """:func:`valid` of a validated ``(N, k, 3)`` batch, ``(N,)`` bool."""
     from ..kernels import quality as kq
 
     centers = np.zeros((0, 3), X.dtype) if centers is None else centers
-    ok = reduce_measure(X, mode, centers, "MIN_VOLUME6") > 0.0
-    corners = pyramid_corners(X.shape[1] - 1)
+    ok = reduce_measure(X, mode, centers, "MIN_VOLUME6", cell) > 0.0
+    corners = family(cell, X.shape[1]).corners
     if len(corners):
         out = np.empty(X.shape[0], dtype=X.dtype)
         kq.min_corner_volume6(X, corners, out)
@@ -123,25 +151,33 @@ def valid_array(X: np.ndarray, mode: int = 0, centers: np.ndarray | None = None)
     return ok
 
 
-def volume(H: Any):
-    """Signed volume ``Σ_i det[b_{i+1}-b_i, c-b_i, a-b_i] / 6``, ``c`` = base centroid.
+def volume(H: Any, *, cell: str = "pyramid"):
+    """Signed volume: the sum of the BDAMe tet volumes, ``c`` = base centroid (length³).
 
-    Units: length³. Positive for a positively oriented element (docs/spec.md §1).
+    Pyramid: ``Σ_i det[b_{i+1}-b_i, c-b_i, a-b_i] / 6``; a bipyramid adds the bottom
+    tets ``Σ_i det[b_i-b_{i+1}, c-b_{i+1}, a'-b_{i+1}] / 6``. Positive for a positively
+    oriented element (docs/spec.md §1, docs/bipyramids.md). Regular octahedron of
+    circumradius R: ``4 R³ / 3``. ``H`` and ``cell`` as in :func:`energy`.
     """
-    X, single = v.as_elements(H)
-    return _scalar_or_array(reduce_measure(X, 0, np.zeros((0, 3), X.dtype), "VOLUME"), single)
+    X, single = v.as_elements(H, cell=cell)
+    out = reduce_measure(X, 0, np.zeros((0, 3), X.dtype), "VOLUME", cell)
+    return _scalar_or_array(out, single)
 
 
-def decompose(H: Any, center: Any = "centroid") -> np.ndarray:
-    """BDAMe tetrahedra ``(b_i, b_{i+1}, c, a)``: shape ``(N, n, 4, 3)``, ``(n, 4, 3)`` for one.
+def decompose(H: Any, center: Any = "centroid", *, cell: str = "pyramid") -> np.ndarray:
+    """BDAMe tetrahedra as coordinates: shape ``(N, m, 4, 3)``, ``(m, 4, 3)`` for one.
 
-    A tetrahedron (n = 3) is its own decomposition: shape ``(N, 1, 4, 3)``.
+    Pyramids: ``m = n`` tets ``(b_i, b_{i+1}, c, a)``; a tetrahedron (n = 3) is its own
+    decomposition, ``m = 1``. Bipyramids: ``m = 2n``, the top tets
+    ``(b_i, b_{i+1}, c, a)`` (rows ``0 .. n-1``) then the bottom tets
+    ``(b_{i+1}, b_i, c, a')`` (rows ``n .. 2n-1``). ``H``, ``center``, ``cell`` as in
+    :func:`energy`.
     """
-    X, single = v.as_elements(H)
-    mode, centers = _centers(X, center, single)
+    X, single = v.as_elements(H, cell=cell)
+    mode, centers = _centers(X, center, single, cell)
     from ..kernels import quality as kq
 
-    d = pyramid_decomposition(X.shape[1] - 1)
+    d = family(cell, X.shape[1]).decomposition
     out = np.empty((X.shape[0], d.tets.shape[0], 4, 3), dtype=X.dtype)
     kq.decompose(X, d.virtual, d.virtual_sizes, d.tets, mode, centers, out)
     return out[0] if single else out
@@ -166,31 +202,39 @@ def tet_mean_ratio(T: Any):
     return _scalar_or_array(out, single)
 
 
-def regularity_array(X: np.ndarray) -> np.ndarray:
+def regularity_array(X: np.ndarray, cell: str = "pyramid") -> np.ndarray:
+    """The six §2.4 measures of a validated ``(N, k, 3)`` batch, ``(N, 6)`` float64."""
     from ..kernels import quality as kq
 
+    n = family(cell, X.shape[1]).n
     out = np.empty((X.shape[0], 6), dtype=np.float64)
-    kq.regularity(X, diagonal_ratio(X.shape[1] - 1), out)
+    kq.regularity(X, n, diagonal_ratio(n), out)
     return out
 
 
-def regularity(H: Any) -> Regularity:
+def regularity(H: Any, *, cell: str = "pyramid") -> Regularity:
     """Per-element regularity measures of docs/spec.md §2.4 (paper §5: regular base, equal lateral
     edges).
 
     Returns a :class:`Regularity` of ``(N,)`` float64 arrays (floats for one
     element). Equal edges alone are not enough: the measures also check equal
     short diagonals, their ratio to the edges, base planarity and the apex position.
+    For bipyramids (``cell="bipyramid"``) the lateral-edge CV is over the ``2n``
+    lateral edges of both apexes (so, with both apexes on the axis, equal heights) and
+    the apex offset is the larger of the two apexes' (docs/bipyramids.md).
     """
-    X, single = v.as_elements(H)
-    r = regularity_array(X)
+    X, single = v.as_elements(H, cell=cell)
+    r = regularity_array(X, cell)
     cols = [r[0, j].item() if single else r[:, j] for j in range(6)]
     return Regularity(*cols)
 
 
-def is_regular(H: Any, tol: float = 1e-6):
-    """True where all regularity measures are ``< tol`` and the element is positively oriented."""
+def is_regular(H: Any, tol: float = 1e-6, *, cell: str = "pyramid"):
+    """True where all regularity measures are ``< tol`` and the element is positively oriented.
+
+    ``cell``: ``"pyramid"`` (default) or ``"bipyramid"``; bool per element.
+    """
     tol = v.as_nonnegative(tol, "tol")
-    X, single = v.as_elements(H)
-    ok = (regularity_array(X).max(axis=1) < tol) & (volume(X) > 0.0)
+    X, single = v.as_elements(H, cell=cell)
+    ok = (regularity_array(X, cell).max(axis=1) < tol) & (volume(X, cell=cell) > 0.0)
     return bool(ok[0]) if single else ok

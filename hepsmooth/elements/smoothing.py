@@ -16,14 +16,11 @@ import numpy as np
 from ..methods import DEFAULT_TRANSFORMATION
 from ..methods import METHODS as TABLE
 from . import validation as v
-from .pyramids import (
-    ORIENTATIONS,
-    diagonal_ratio,
-    pyramid_edges,
-)
+from .families import family
+from .pyramids import ORIENTATIONS, diagonal_ratio
 from .quality import reduce_measure, regularity_array, valid_array
 from .results import History, SmoothInfo
-from .transforms import METHODS, SCALINGS, kernel_tables
+from .transforms import METHODS, SCALINGS, check_method, kernel_tables
 
 #: Termination defaults (docs/decisions.md): with σ = 2 the noisy sets of the
 #: regularization study converge in at most ~80 iterations. σ: the method table's.
@@ -40,9 +37,9 @@ def _record(history: History, q: np.ndarray, f: np.ndarray, df: float, reg, acti
     history.active.append(active)
 
 
-def _stats(X: np.ndarray, center_mode: int, centers: np.ndarray):
-    return reduce_measure(X, center_mode, centers, "MEAN_RATIO"), reduce_measure(
-        X, center_mode, centers, "ENERGY"
+def _stats(X: np.ndarray, center_mode: int, centers: np.ndarray, cell: str = "pyramid"):
+    return reduce_measure(X, center_mode, centers, "MEAN_RATIO", cell), reduce_measure(
+        X, center_mode, centers, "ENERGY", cell
     )
 
 
@@ -58,13 +55,16 @@ def smooth(
     scaling: str = "sqrt",
     return_info: bool = False,
     out: np.ndarray | None = None,
+    *,
+    cell: str = "pyramid",
 ):
     """Regularize every element by iterating a transformation (docs/spec.md §3).
 
     Parameters
     ----------
     H : array ``(N, n+1, 3)`` or ``(n+1, 3)``, float32 or float64
-        n-gonal pyramids (n = 6: heptahedra). Not modified (unless ``out is H``).
+        n-gonal pyramids (n = 6: heptahedra); ``(N, n+2, 3)`` / ``(n+2, 3)``
+        bipyramids with ``cell="bipyramid"``. Not modified (unless ``out is H``).
     method : ``"decomposition"`` (default; decomposition GETMe, the one that
         regularizes, docs/spec.md §1.4) or one of the paper's five (see ``transform``).
     sigma : float, optional
@@ -92,13 +92,17 @@ def smooth(
         much as the smoothing itself).
     out : array, optional
         Where to write the result (same shape and dtype); may be ``H``.
+    cell : ``"pyramid"`` (default) or ``"bipyramid"`` (base, top apex, bottom apex;
+        docs/bipyramids.md). Bipyramids take ``method="decomposition"`` only; they are
+        normalized with their ``3n`` edges and the centroid of all ``n + 2`` nodes.
 
     Returns
     -------
     array like ``H`` (and a :class:`SmoothInfo` if ``return_info``).
     """
     method = v.as_choice(method, "method", METHODS)
-    X, single = v.as_elements(H)
+    check_method(method, cell)
+    X, single = v.as_elements(H, cell=cell)
     sigma = v.as_nonnegative(TABLE[method].sigma if sigma is None else sigma, "sigma")
     tol = v.as_nonnegative(tol, "tol")
     max_iter = v.as_count(max_iter, "max_iter")
@@ -111,9 +115,8 @@ def smooth(
         np.copyto(res, X)
     elif res is not X:
         res[...] = X.copy()
-    info = _iterate(
-        res, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, return_info
-    )
+    options = (method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling)
+    info = _iterate(res, *options, return_info, cell)
     result = out if out is not None else (res[0] if single else res)
     return (result, info) if return_info else result
 
@@ -123,9 +126,11 @@ def smooth(
 _CHUNK = 1 << 16
 
 
-def _regularity_max(X: np.ndarray) -> np.ndarray:
+def _regularity_max(X: np.ndarray, cell: str = "pyramid") -> np.ndarray:
     """The largest regularity measure of every element, ``(N,)``, in chunks."""
-    parts = [regularity_array(X[i : i + _CHUNK]).max(axis=1) for i in range(0, len(X), _CHUNK)]
+    parts = [
+        regularity_array(X[i : i + _CHUNK], cell).max(axis=1) for i in range(0, len(X), _CHUNK)
+    ]
     return np.concatenate(parts) if parts else np.zeros(0)
 
 
@@ -143,19 +148,22 @@ def _warn_nonfinite(X: np.ndarray, normalize: bool) -> None:
         )
 
 
-def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, want):
-    """The smoothing loop, in place on the validated ``(N, n+1, 3)`` batch ``X``."""
-    n_el, n = X.shape[0], X.shape[1] - 1
-    tables = kernel_tables(method, n, orientation)
+def _iterate(
+    X, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, want, cell
+):
+    """The smoothing loop, in place on the validated ``(N, k, 3)`` batch ``X``."""
+    fam = family(cell, X.shape[1])
+    n_el, n = X.shape[0], fam.n
+    tables = kernel_tables(method, X.shape[1], orientation, cell)
     no_centers = np.zeros((0, 3), dtype=X.dtype)
-    regmax = _regularity_max(X)
-    valid_input = valid_array(X)
-    positive = reduce_measure(X, 0, no_centers, "VOLUME") > 0.0
+    regmax = _regularity_max(X, cell)
+    valid_input = valid_array(X, cell=cell)
+    positive = reduce_measure(X, 0, no_centers, "VOLUME", cell) > 0.0
     active = np.flatnonzero(~((regmax < tol) & positive))
     iterations = np.zeros(n_el if want else 0, dtype=np.int64)  # only reported with info
     history = History()
     if want:
-        q, f = _stats(X, 0, no_centers)
+        q, f = _stats(X, 0, no_centers, cell)
         _record(history, q, f, 0.0, regmax, active.size)
     step_reg = np.empty(n_el)
     step_done = np.empty(n_el, dtype=np.bool_)
@@ -163,7 +171,7 @@ def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation
     sigma_t, unit = X.dtype.type(sigma), scaling == "unit"
     # With info, every iteration's regmax is exact (for the history); otherwise the
     # kernel skips the costly plane measures of elements that already fail the test.
-    finish = (normalize, pyramid_edges(n), relaxation, diagonal_ratio(n), tol, want)
+    finish = (normalize, fam.edges, relaxation, n, diagonal_ratio(n), tol, want)
     for it in range(1, max_iter + 1):
         if active.size == 0:
             break
@@ -173,7 +181,7 @@ def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation
             iterations[active] = it
         regmax[active] = step_reg[:m]
         if want:
-            q_new, f_new = _stats(X[active], 0, no_centers)
+            q_new, f_new = _stats(X[active], 0, no_centers, cell)
             df = float(np.abs(f_new - f[active]).sum() / n_el)
             q[active], f[active] = q_new, f_new
         active = active[~step_done[:m]]
@@ -182,13 +190,13 @@ def _iterate(X, method, sigma, max_iter, tol, normalize, relaxation, orientation
     _warn_nonfinite(X, normalize)
     if not want:
         return None
-    positive = reduce_measure(X, 0, no_centers, "VOLUME") > 0.0
+    positive = reduce_measure(X, 0, no_centers, "VOLUME", cell) > 0.0
     return SmoothInfo(
         iterations=iterations,
         converged=(regmax < tol) & positive,
         regularity_max=regmax,
         valid_input=valid_input,
-        valid=valid_array(X),
+        valid=valid_array(X, cell=cell),
         history=history,
         method=method,
         sigma=sigma,

@@ -10,7 +10,14 @@ from typing import Any
 
 import numpy as np
 
-from .pyramids import MAX_BASE, MIN_BASE
+from .families import CELLS, node_range
+
+#: How the error messages describe an element of each family.
+SHAPES = {"pyramid": "n+1", "bipyramid": "n+2"}
+DESCRIPTIONS = {
+    "pyramid": "an n-gonal pyramid: n base nodes and the apex",
+    "bipyramid": "an n-gonal bipyramid: n base nodes, the top apex, the bottom apex",
+}
 
 FLOAT_TYPES = (np.float32, np.float64)
 
@@ -54,17 +61,27 @@ def check_finite(a: np.ndarray, name: str) -> None:
 
 
 def as_elements(
-    H: Any, name: str = "H", nodes: int | None = None, finite: bool = True
+    H: Any,
+    name: str = "H",
+    nodes: int | None = None,
+    finite: bool = True,
+    cell: str = "pyramid",
 ) -> tuple[np.ndarray, bool]:
-    """Validate a batch of pyramid-family elements.
+    """Validate a batch of elements of the family ``cell`` (docs/spec.md §1).
 
-    Returns ``(X, single)``: ``X`` is C-contiguous with shape ``(N, n+1, 3)``
+    Returns ``(X, single)``: ``X`` is C-contiguous with shape ``(N, k, 3)``
     (a view of the input when possible, never modified), ``single`` tells
-    whether the input was one element of shape ``(n+1, 3)``.
+    whether the input was one element of shape ``(k, 3)``. ``k = n + 1`` for
+    ``cell="pyramid"`` (4 .. 65 nodes), ``k = n + 2`` for ``cell="bipyramid"``
+    (5 .. 66 nodes).
     """
+    as_choice(cell, "cell", CELLS)
+    shape = SHAPES[cell]
     X = as_float_array(H, name)
     if X.ndim not in (2, 3) or X.shape[-1] != 3:
-        expected = f"(N, {nodes}, 3) or ({nodes}, 3)" if nodes else "(N, n+1, 3) or (n+1, 3)"
+        expected = (
+            f"(N, {nodes}, 3) or ({nodes}, 3)" if nodes else f"(N, {shape}, 3) or ({shape}, 3)"
+        )
         raise ValueError(f"{name} must have shape {expected}, got shape {X.shape}")
     single = X.ndim == 2
     if single:
@@ -72,10 +89,12 @@ def as_elements(
     m = X.shape[1]
     if nodes is not None and m != nodes:
         raise ValueError(f"{name} must have {nodes} nodes per element, got {m} (shape {X.shape})")
-    if not MIN_BASE + 1 <= m <= MAX_BASE + 1:
+    lo, hi = node_range(cell)
+    if not lo <= m <= hi:
         raise ValueError(
-            f"{name} must have between {MIN_BASE + 1} and {MAX_BASE + 1} nodes per element "
-            f"(an n-gonal pyramid: n base nodes and the apex), got {m} (shape {X.shape})"
+            f"{name} must have between {lo} and {hi} nodes per element "
+            f"({DESCRIPTIONS[cell]}; cell={cell!r}: shape (N, {shape}, 3)), "
+            f"got {m} (shape {X.shape})"
         )
     X = np.ascontiguousarray(X)
     if finite:

@@ -1,4 +1,9 @@
-"""Batched quality kernels over ``(N, n+1, 3)`` pyramid-family arrays.
+"""Batched quality kernels over ``(N, k, 3)`` arrays of the element families.
+
+An element has ``n`` base nodes ``b_0 .. b_{n-1}`` and ``k - n`` apexes after them:
+one for an n-gonal pyramid (``k = n + 1``), two for a bipyramid (``k = n + 2``: top
+apex ``n``, bottom apex ``n + 1``). Kernels that need the base receive ``n``
+explicitly; the decomposition kernels read tables only.
 
 All loops are ``prange`` over elements; each element is independent, so the
 results are identical for any thread count.
@@ -114,14 +119,13 @@ def tet_mean_ratios(T, out):
 
 
 @njit(**PJIT)
-def diagonal_centers(X, out):
-    """Least-squares point nearest to the long diagonals ``b_i b_{i+n/2}`` (even n).
+def diagonal_centers(X, n, out):
+    """Least-squares point nearest to the long diagonals ``b_i b_{i+n/2}`` (even base size n).
 
     Solves ``(Σ P_i) x = Σ P_i b_i`` with ``P_i = I - d_i d_i^T`` (``d_i`` unit
     direction of diagonal ``i``). Falls back to the base centroid when the
     system is singular (all diagonals parallel or of zero length).
     """
-    n = X.shape[1] - 1
     half = n // 2
     for e in prange(X.shape[0]):
         m00 = m01 = m02 = m11 = m12 = m22 = 0.0
@@ -228,15 +232,17 @@ def _next(i, n):
 
 
 @njit(**JIT)
-def _edge_lengths(X, e, n, i):
-    """Base edge ``b_i b_{i+1}``, short diagonal ``b_i b_{i+2}`` and lateral edge ``b_i a``."""
+def _base_lengths(X, e, n, i):
+    """Base edge ``b_i b_{i+1}`` and short diagonal ``b_i b_{i+2}``."""
     b = point(X, e, i)
     i1 = _next(i, n)
-    return (
-        norm(sub(point(X, e, i1), b)),
-        norm(sub(point(X, e, _next(i1, n)), b)),
-        norm(sub(point(X, e, n), b)),
-    )
+    return (norm(sub(point(X, e, i1), b)), norm(sub(point(X, e, _next(i1, n)), b)))
+
+
+@njit(**JIT)
+def _lateral_length(X, e, i, j):
+    """Lateral edge ``b_i x_j`` to apex ``j``."""
+    return norm(sub(point(X, e, j), point(X, e, i)))
 
 
 @njit(**JIT)
@@ -246,38 +252,56 @@ def _cv(s2, mean, m):
 
 
 @njit(**JIT)
-def edge_measures(X, e, target_ratio):
+def edge_measures(X, e, n, target_ratio):
     """The first four docs/spec.md §2.4 measures of element ``e`` (edge and diagonal CVs, ratio).
 
+    ``n``: base size; nodes ``n .. k-1`` are the apexes, and the lateral-edge CV is
+    over all ``n (k - n)`` lateral edges ``b_i x_j`` (both apexes of a bipyramid).
     Returns ``(base-edge CV, short-diagonal CV, lateral-edge CV, ratio deviation,
     mean base edge)``; all ``inf`` for a collapsed base.
     """
-    n = X.shape[1] - 1
+    k = X.shape[1]
+    lateral = n * (k - n)
     se = sd = sl = 0.0
     for i in range(n):
-        le, ld, ll = _edge_lengths(X, e, n, i)
+        le, ld = _base_lengths(X, e, n, i)
         se += le
         sd += ld
-        sl += ll
-    me, md, ml = se / n, sd / n, sl / n
+        for j in range(n, k):
+            sl += _lateral_length(X, e, i, j)
+    me, md, ml = se / n, sd / n, sl / lateral
     ve = vd = vl = 0.0
     for i in range(n):
-        le, ld, ll = _edge_lengths(X, e, n, i)
+        le, ld = _base_lengths(X, e, n, i)
         ve += (le - me) ** 2
         vd += (ld - md) ** 2
-        vl += (ll - ml) ** 2
+        for j in range(n, k):
+            vl += (_lateral_length(X, e, i, j) - ml) ** 2
     if not me > 0.0:
         return (math.inf, math.inf, math.inf, math.inf, me)
-    return (_cv(ve, me, n), _cv(vd, md, n), _cv(vl, ml, n), abs(md / me / target_ratio - 1.0), me)
+    return (
+        _cv(ve, me, n),
+        _cv(vd, md, n),
+        _cv(vl, ml, lateral),
+        abs(md / me / target_ratio - 1.0),
+        me,
+    )
 
 
 @njit(**JIT)
-def plane_measures(X, e, mean_edge):
+def _apex_offset(X, e, j, c, nrm):
+    """Distance of apex ``j``'s projection onto the plane ``(c, nrm)`` from ``c``."""
+    ac = sub(point(X, e, j), c)
+    return norm(sub(ac, scale(nrm, dot(ac, nrm))))
+
+
+@njit(**JIT)
+def plane_measures(X, e, n, mean_edge):
     """Base planarity and apex offset of element ``e`` (docs/spec.md §2.4), relative to
-    ``mean_edge``."""
+    ``mean_edge``; ``n``: base size, the apex offset is the largest over the apexes
+    ``n .. k-1``."""
     if not mean_edge > 0.0:
         return (math.inf, math.inf)
-    n = X.shape[1] - 1
     # Best-fit plane of the base: centroid and smallest principal axis.
     c = node_centroid(X, e, n)
     m00 = m01 = m02 = m11 = m12 = m22 = 0.0
@@ -293,41 +317,50 @@ def plane_measures(X, e, mean_edge):
     dist = 0.0
     for i in range(n):
         dist = max(dist, abs(dot(sub(point(X, e, i), c), nrm)))
-    ac = sub(point(X, e, n), c)
-    off = norm(sub(ac, scale(nrm, dot(ac, nrm))))
+    off = _apex_offset(X, e, n, c, nrm)
+    for j in range(n + 1, X.shape[1]):
+        off = max(off, _apex_offset(X, e, j, c, nrm))
     return (dist / mean_edge, off / mean_edge)
 
 
 @njit(**JIT)
-def element_regularity(X, e, target_ratio):
-    """docs/spec.md §2.4 measures of element ``e`` as a 6-tuple (see ``regularity``)."""
-    r0, r1, r2, r3, me = edge_measures(X, e, target_ratio)
-    r4, r5 = plane_measures(X, e, me)
+def element_regularity(X, e, n, target_ratio):
+    """docs/spec.md §2.4 measures of element ``e`` (base size ``n``) as a 6-tuple (see
+    ``regularity``)."""
+    r0, r1, r2, r3, me = edge_measures(X, e, n, target_ratio)
+    r4, r5 = plane_measures(X, e, n, me)
     return (r0, r1, r2, r3, r4, r5)
 
 
 @njit(**PJIT)
-def regularity(X, target_ratio, out):
-    """docs/spec.md §2.4 measures per element into ``out (N, 6)``.
+def regularity(X, n, target_ratio, out):
+    """docs/spec.md §2.4 measures per element (base size ``n``) into ``out (N, 6)``.
 
-    Columns: base-edge CV, short-diagonal CV, lateral-edge CV,
+    Columns: base-edge CV, short-diagonal CV, lateral-edge CV (over every apex),
     ``|mean short diagonal / mean base edge / target_ratio - 1|``, base planarity,
-    apex offset (last two relative to the mean base edge). Two passes (mean,
-    then squared deviations) keep small CVs accurate to rounding.
+    apex offset (largest over the apexes; last two relative to the mean base edge). Two
+    passes (mean, then squared deviations) keep small CVs accurate to rounding.
     """
     for e in prange(X.shape[0]):
-        r = element_regularity(X, e, target_ratio)
+        r = element_regularity(X, e, n, target_ratio)
         for j in range(6):
             out[e, j] = r[j]
 
 
 @njit(**JIT)
-def pyramid_volume6(X, e):
-    """Six times the signed volume of pyramid-family element ``e`` (docs/spec.md §1 formula)."""
-    n = X.shape[1] - 1
+def pyramid_volume6(X, e, n):
+    """Six times the signed volume of element ``e`` with base size ``n`` (docs/spec.md §1).
+
+    Top tets ``(b_i, b_{i+1}, c, a)`` over apex ``n``, and for a bipyramid (``k = n + 2``)
+    bottom tets ``(b_{i+1}, b_i, c, a')`` under apex ``n + 1``; ``c`` = base centroid.
+    """
     c = node_centroid(X, e, n)
     a = point(X, e, n)
     s = 0.0
     for i in range(n):
         s += tet_volume6(point(X, e, i), point(X, e, _next(i, n)), c, a)
+    if X.shape[1] > n + 1:
+        a = point(X, e, n + 1)
+        for i in range(n):
+            s += tet_volume6(point(X, e, _next(i, n)), point(X, e, i), c, a)
     return s

@@ -34,27 +34,28 @@ def normalize_element(X, e, edges, new):
 def finish_step(X, e, new, finish, regmax, done, i):
     """Normalize and relax the transformed element ``new``, store it in ``X[e]``, and test it.
 
-    ``finish = (normalize, edges, relaxation, target_ratio, tol, exact)``.
+    ``finish = (normalize, edges, relaxation, n, target_ratio, tol, exact)``: ``edges``
+    the element's edge table, ``n`` its base size (nodes ``n ..`` are apexes).
     ``regmax[i]``: its largest regularity measure; ``done[i] = regmax[i] < tol``
     and positive volume (the termination test of ``smooth``). Unless ``exact``,
     the plane measures are skipped while the edge measures already fail the test
     (``regmax`` is then a lower bound): they cost as much as all the others.
     """
-    normalize, edges, relaxation, target_ratio, tol, exact = finish
+    normalize, edges, relaxation, n, target_ratio, tol, exact = finish
     if normalize:
         normalize_element(X, e, edges, new)
     for j in range(X.shape[1]):
         for d in range(3):
             X[e, j, d] = (1.0 - relaxation) * X[e, j, d] + relaxation * new[0, j, d]
-    r0, r1, r2, r3, mean_edge = edge_measures(X, e, target_ratio)
+    r0, r1, r2, r3, mean_edge = edge_measures(X, e, n, target_ratio)
     m = max(max(r0, r1), max(r2, r3))
     if exact or m < tol:
-        r4, r5 = plane_measures(X, e, mean_edge)
+        r4, r5 = plane_measures(X, e, n, mean_edge)
         m = max(m, max(r4, r5))
     if math.isnan(m):
         m = math.inf
     regmax[i] = m
-    done[i] = m < tol and pyramid_volume6(X, e) > 0.0
+    done[i] = m < tol and pyramid_volume6(X, e, n) > 0.0
 
 
 def make_paper_step(node_rule, name):

@@ -1,7 +1,8 @@
 """Sample inputs for tests, benchmarks and users' own checks: element batches and meshes.
 
 Every generator is seeded (``numpy.random.default_rng``) and returns float64 unless
-asked otherwise. Element batches are ``(N, n+1, 3)`` n-gonal pyramids; meshes are
+asked otherwise. Element batches are ``(N, n+1, 3)`` n-gonal pyramids (``(N, n+2, 3)``
+bipyramids where a generator takes ``cell="bipyramid"``); meshes are
 :class:`hepsmooth.Mesh` objects (see also :func:`hepsmooth.honeycomb` and
 :func:`hepsmooth.mesh.generate.distort_interior`).
 """
@@ -13,7 +14,8 @@ import itertools
 import numpy as np
 
 from ..elements.cells import CELL_TYPES
-from ..elements.pyramids import regular_pyramid
+from ..elements.pyramids import regular_bipyramid, regular_pyramid
+from ..elements.quality import valid
 from ..mesh.model import CellBlock, Mesh
 
 _CHUNK = 1 << 20
@@ -62,17 +64,66 @@ def random_convex(n_elements: int, n: int = 6, seed: int = 0) -> np.ndarray:
     return out
 
 
-def mixed_elements(n: int, N: int, seed: int, dtype=np.float64) -> np.ndarray:
+def _regular(n: int, cell: str) -> np.ndarray:
+    if cell not in ("pyramid", "bipyramid"):
+        raise ValueError(f'cell must be "pyramid" or "bipyramid", got {cell!r}')
+    return regular_pyramid(n) if cell == "pyramid" else regular_bipyramid(n)
+
+
+def mixed_elements(
+    n: int, N: int, seed: int, dtype=np.float64, cell: str = "pyramid"
+) -> np.ndarray:
     """``N`` elements: 3/4 a perturbed regular pyramid (noise 0.2), 1/4 fully random.
 
     Moved off the origin and scaled so that translation/scale handling is exercised.
+    ``cell="bipyramid"``: the same for bipyramids (``regular_bipyramid(n)``, ``n + 2``
+    nodes).
     """
     rng = np.random.default_rng(seed)
     m = N - N // 4
-    pert = regular_pyramid(n) + 0.2 * rng.standard_normal((m, n + 1, 3))
-    wild = rng.uniform(-1.0, 1.0, (N - m, n + 1, 3))
+    regular = _regular(n, cell)
+    pert = regular + 0.2 * rng.standard_normal((m, *regular.shape))
+    wild = rng.uniform(-1.0, 1.0, (N - m, *regular.shape))
     X = np.concatenate([pert, wild]) * 2.5 + np.array([3.0, -1.0, 2.0])
     return X.astype(dtype)
+
+
+def noisy_bipyramids(
+    n_elements: int, noise: float = 0.2, n: int = 4, seed: int = 0, dtype=np.float64
+) -> np.ndarray:
+    """Regular n-gonal bipyramids (circumradius 1, apexes at heights ±1) plus Gaussian node
+    noise of standard deviation ``noise`` × circumradius, shape ``(N, n+2, 3)``."""
+    rng = np.random.default_rng(seed)
+    X = regular_bipyramid(n) + noise * rng.standard_normal((n_elements, n + 2, 3))
+    return X.astype(dtype)
+
+
+def random_valid(n_elements: int, n: int = 6, cell: str = "pyramid", seed: int = 0) -> np.ndarray:
+    """Random valid elements (every BDAMe tet positive), star-shaped, often badly shaped.
+
+    The regularization study's model (docs/regularization.md): base nodes at sorted uniform
+    random angles, radii U(0.5, 1.5), z ~ N(0, 0.05); the apex at xy ~ N(0, 0.3), height
+    U(0.3, 2); a bipyramid's bottom apex likewise at depth U(0.3, 2) below. Draws are
+    kept only if :func:`hepsmooth.valid` (``cell``); shape ``(N, n+1, 3)`` or
+    ``(N, n+2, 3)``.
+    """
+    apexes = _regular(n, cell).shape[0] - n
+    rng = np.random.default_rng(seed)
+    parts, found = [], 0
+    while found < n_elements:
+        m = 2 * (n_elements - found) + 16
+        X = np.zeros((m, n + apexes, 3))
+        t = np.sort(rng.uniform(0.0, 2.0 * np.pi, (m, n)), axis=1)
+        r = rng.uniform(0.5, 1.5, (m, n))
+        X[:, :n, 0], X[:, :n, 1] = r * np.cos(t), r * np.sin(t)
+        X[:, :n, 2] = rng.normal(0.0, 0.05, (m, n))
+        for j, side in zip(range(n, n + apexes), (1.0, -1.0), strict=False):
+            X[:, j, :2] = rng.normal(0.0, 0.3, (m, 2))
+            X[:, j, 2] = side * rng.uniform(0.3, 2.0, m)
+        X = X[valid(X, cell=cell)]
+        parts.append(X)
+        found += len(X)
+    return np.concatenate(parts)[:n_elements]
 
 
 # --- a layered block of tets, pyramids, wedges and hexahedra ------------------------------
