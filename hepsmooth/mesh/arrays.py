@@ -123,17 +123,13 @@ class MeshArrays:
         return np.logical_or.reduceat(nodes[self.cnodes], self.cptr[:-1])
 
 
-def mesh_arrays(mesh: Mesh, without: np.ndarray | None = None) -> MeshArrays:
+def mesh_arrays(mesh: Mesh, poly: PolyCells | None = None) -> MeshArrays:
     """Flatten the cells of ``mesh`` the kernels evaluate: the table types (``TYPE_NAMES``),
-    then the general polyhedra (``POLY_TYPE``) but those whose global ids are in ``without``."""
+    then the general polyhedra (``POLY_TYPE``; ``poly``: their tables when already built,
+    e.g. a ``PolyCells.subset``)."""
     per_type, general = _cells_by_type(mesh)
-    if without is not None and len(without):
-        keep = [~np.isin(ids, without) for _, _, ids in general]
-        general = [
-            (c[k], f.take(np.flatnonzero(k)), i[k])
-            for (c, f, i), k in zip(general, keep, strict=True)
-        ]
-    poly = poly_cells(general, mesh.points)
+    if poly is None:
+        poly = poly_cells(general, mesh.points)
     blocks, types, gids, sizes, ranges = [], [], [], [], {}
     c = 0
     for t in sorted(per_type):

@@ -136,13 +136,14 @@ def _random_ball(rng: np.random.Generator, n: int, radius: np.ndarray) -> np.nda
     return d * (radius[:, None] * rng.random((n, 1)) ** (1.0 / 3.0))
 
 
-def _invalid_nodes(mesh: Mesh, points: np.ndarray) -> np.ndarray:
-    """Point ids of the cells that are invalid at ``points`` (:func:`cell_quality`)."""
-    from .quality import cell_quality
+def _invalid_nodes(mesh: Mesh, A, points: np.ndarray) -> np.ndarray:
+    """Point ids of the cells of ``mesh`` (mesh arrays ``A``) invalid at ``points``."""
+    from . import passes
 
-    moved = mesh.with_points(points)
-    bad = [cq.cells[~cq.valid] for cq in cell_quality(moved, False).values()]
-    return moved.cell_nodes(np.concatenate(bad)) if bad else np.zeros(0, dtype=np.int64)
+    q, ok = np.empty(A.num_cells), np.empty(A.num_cells, dtype=bool)
+    for t, (c0, c1) in A.type_ranges.items():
+        passes.range_kernels(A, t).evaluate(points, c0, c1, A.cptr, A.cnodes, q, ok)
+    return mesh.cell_nodes(A.global_ids[~ok])
 
 
 def distort_interior(
@@ -157,19 +158,23 @@ def distort_interior(
     ``edge``: one length, or one per node ``(P,)`` (e.g. its shortest edge, for
     meshes of varying size). Moves are uniform in a ball. Nodes of cells made
     invalid are re-drawn up to ``redraws`` times, then their moves are halved, and
-    finally dropped — the undistorted mesh is valid, so this ends with every cell
-    valid. Boundary nodes
-    (:meth:`Mesh.boundary_nodes`) never move.
+    finally dropped, so this ends with every cell valid that was valid before. Boundary
+    nodes (:meth:`Mesh.boundary_nodes`) and the nodes of cells invalid already (such as
+    polyhedra not star-shaped about their centroid, docs/spec.md §4.6) never move.
     """
+    from .arrays import mesh_arrays
+
     rng = np.random.default_rng(seed)
+    A = mesh_arrays(mesh)
     moving = np.ones(mesh.num_points, dtype=bool)
     moving[mesh.boundary_nodes()] = False
+    moving[_invalid_nodes(mesh, A, mesh.points)] = False
     disp = np.zeros_like(mesh.points)
     radius = distort * np.broadcast_to(np.asarray(edge, dtype=np.float64), moving.shape)
     ids = np.flatnonzero(moving)
     disp[ids] = _random_ball(rng, len(ids), radius[ids])
     for attempt in range(redraws + 20):
-        bad = _invalid_nodes(mesh, mesh.points + disp)
+        bad = _invalid_nodes(mesh, A, mesh.points + disp)
         bad = bad[moving[bad]]
         if len(bad) == 0:
             break
@@ -178,7 +183,7 @@ def distort_interior(
         else:
             disp[bad] *= 0.5
     while True:  # last resort: put the nodes of invalid cells back (terminates, see above)
-        bad = _invalid_nodes(mesh, mesh.points + disp)
+        bad = _invalid_nodes(mesh, A, mesh.points + disp)
         bad = bad[np.any(disp[bad] != 0.0, axis=1)]
         if len(bad) == 0:
             break

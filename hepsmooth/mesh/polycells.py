@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..elements.cells import CELL_TYPES
-from .polyfaces import PolyFaces, offsets_from_sizes
+from .polyfaces import PolyFaces, offsets_from_sizes, ragged_take
 
 #: Quality normalisation of general polyhedra: the mean decomposition-tet mean ratio of
 #: the cube under this decomposition (the hexahedron's ``q_max``), so a cube scores 1.
@@ -59,6 +59,20 @@ class PolyCells:
         ext, kmax = self.tables[0]
         info = np.array([first_cell, ext, kmax], dtype=_I)
         return (info, *self.tables[1:], Q_REF)
+
+    def subset(self, keep: np.ndarray) -> PolyCells:
+        """The cells where ``keep (M,)`` is true, their tables cut out (nothing recomputed)."""
+        rows = np.flatnonzero(keep)
+        ext_k, cface, fptr, floc, fvirt, cg, cptr, corners, eptr, edges, iptr, images = self.tables
+        cface2, face_ids = ragged_take(cface, np.arange(len(fvirt), dtype=_I), rows)
+        fptr2, floc2 = ragged_take(fptr, floc, face_ids)
+        cptr2, corner_ids = ragged_take(cptr, np.arange(len(corners), dtype=_I), rows)
+        eptr2, edge_ids = ragged_take(eptr, np.arange(len(edges), dtype=_I), rows)
+        iptr2, images2 = ragged_take(iptr, images, rows)
+        node_ptr, nodes = ragged_take(self.node_ptr, self.nodes, rows)
+        tables = (ext_k, cface2, fptr2, floc2, fvirt[face_ids], cg[rows], cptr2,
+                  corners[corner_ids], eptr2, edges[edge_ids], iptr2, images2)  # fmt: skip
+        return PolyCells(node_ptr, nodes, self.global_ids[rows], tables, self.rejected)
 
     def edges(self) -> np.ndarray:
         """Every cell's edges as point-id pairs, ``(E, 2)``."""
@@ -95,36 +109,48 @@ def poly_cells(parts: list[tuple[np.ndarray, PolyFaces, np.ndarray]], points) ->
 def _block(cells: np.ndarray, faces: PolyFaces, ids: np.ndarray, points) -> dict:
     """Tables of one block's polyhedra (all ``k`` nodes), local node indices."""
     M, k = cells.shape
-    fsize = faces.face_sizes()
-    entry_cell = np.repeat(faces.face_cells(), fsize)
-    loc = _local_index(cells, entry_cell, faces.nodes)
-    start = np.repeat(faces.face_offsets[:-1], fsize)
-    pos = np.arange(len(loc)) - start
-    size = np.repeat(fsize, fsize)
-    nxt = start + (pos + 1) % size
-    ok = _closed(M, k, entry_cell, loc, loc[nxt])
-    ok[faces.face_cells()[fsize < 3]] = False
+    e = _entries(cells, faces)
+    ok = _closed(M, k, e.cell, e.loc, e.loc[e.next])
+    ok[e.face_cell[e.fsize < 3]] = False
     keep = np.flatnonzero(ok)
-    out = {"rejected": ids[~ok]}
-    faces, cells, ids = faces.take(keep), cells[keep], ids[keep]
+    out = {"rejected": ids[~ok], "ids": ids[keep]}
     if not len(keep):
-        out["ids"] = ids
         return out
-    # Recompute the entry arrays of the kept cells, then walk inward cells backwards.
-    fsize = faces.face_sizes()
-    face_cell = faces.face_cells()
-    entry_cell = np.repeat(face_cell, fsize)
-    loc = _local_index(cells, entry_cell, faces.nodes)
-    start = np.repeat(faces.face_offsets[:-1], fsize)
-    pos = np.arange(len(loc)) - start
-    size = np.repeat(fsize, fsize)
-    flip = _volumes(points, cells, fsize, entry_cell, loc, start + (pos + 1) % size) < 0.0
-    backwards = flip[entry_cell]
-    loc = loc[np.where(backwards, start + (size - pos) % size, start + pos)]
-    nxt, prv = start + (pos + 1) % size, start + (pos - 1) % size
-    out.update(_tables(len(keep), k, fsize, face_cell, entry_cell, loc, loc[nxt], loc[prv]))
-    out.update(ids=ids, cells=cells, k=k)
+    if len(keep) < M:  # rare: the entries of the kept cells only
+        faces, cells = faces.take(keep), cells[keep]
+        e = _entries(cells, faces)
+    # Walk the cells listed inward backwards.
+    flip = _volumes(points, cells, e.fsize, e.cell, faces.nodes, e.next) < 0.0
+    loc = e.loc[np.where(flip[e.cell], e.start + (e.size - e.pos) % e.size, e.start + e.pos)]
+    prv = e.start + (e.pos - 1) % e.size
+    out.update(_tables(len(keep), k, e.fsize, e.face_cell, e.cell, loc, loc[e.next], loc[prv]))
+    out.update(cells=cells, k=k)
     return out
+
+
+@dataclass(frozen=True)
+class _Entries:
+    """Per face entry (one node of one face cycle): its cell, local node index, position in
+    its face, the face's start and size, and the entry after it in the cycle."""
+
+    fsize: np.ndarray
+    face_cell: np.ndarray
+    cell: np.ndarray
+    loc: np.ndarray
+    start: np.ndarray
+    pos: np.ndarray
+    size: np.ndarray
+    next: np.ndarray
+
+
+def _entries(cells: np.ndarray, faces: PolyFaces) -> _Entries:
+    fsize, face_cell = faces.face_sizes(), faces.face_cells()
+    cell = np.repeat(face_cell, fsize)
+    start = np.repeat(faces.face_offsets[:-1], fsize)
+    pos = np.arange(len(cell)) - start
+    size = np.repeat(fsize, fsize)
+    loc = _local_index(cells, cell, faces.nodes)
+    return _Entries(fsize, face_cell, cell, loc, start, pos, size, start + (pos + 1) % size)
 
 
 def _local_index(cells: np.ndarray, entry_cell: np.ndarray, nodes: np.ndarray) -> np.ndarray:
@@ -145,31 +171,34 @@ def _closed(M: int, k: int, cell: np.ndarray, a: np.ndarray, b: np.ndarray) -> n
     bad_entry = (a < 0) | (b < 0) | (a == b)
     ok[cell[bad_entry]] = False
     kk = np.int64(k) * k
-    key = cell * kk + a * k + b
+    key = np.sort(cell * kk + a * k + b)  # sorting beats np.unique/np.isin here (measured)
+    ok[key[1:][key[1:] == key[:-1]] // kk] = False  # a directed edge twice
     rev = cell * kk + b * k + a
-    uniq, counts = np.unique(key, return_counts=True)
-    ok[(uniq[counts > 1] // kk)] = False
-    has_rev = np.isin(rev, uniq)
-    ok[cell[~has_rev]] = False
+    at = np.minimum(np.searchsorted(key, rev), len(key) - 1)
+    ok[cell[key[at] != rev]] = False  # an edge without its reverse
     used = np.zeros(M * k, dtype=bool)
     used[(cell * k + a)[~bad_entry]] = True
     ok &= used.reshape(M, k).all(axis=1)  # every node on some face
     return ok
 
 
-def _volumes(points, cells, fsize, entry_cell, loc, nxt) -> np.ndarray:
-    """Signed volume of every cell from its faces as listed: the divergence theorem over
-    fans from the face centroids, about the cell's vertex centroid."""
-    X = np.asarray(points, dtype=np.float64)[cells]  # (M, k, 3)
-    g = X.mean(axis=1)
-    a = X[entry_cell, loc] - g[entry_cell]
-    b = X[entry_cell, loc[nxt]] - g[entry_cell]
+def _volumes(points, cells, fsize, cell, nodes, nxt) -> np.ndarray:
+    """Signed volume of every cell from its faces as listed (``nodes``: the entries' point
+    ids, ``nxt``: each entry's successor): the divergence theorem over fans from the face
+    centroids, about the cell's first node (any point gives the volume of a closed surface;
+    a node of the cell keeps the cancellation small far from the origin)."""
+    P = np.asarray(points, dtype=np.float64)
+    g = P[cells[:, 0]][cell]
+    a = P[nodes] - g
+    b = a[nxt]
     face = np.repeat(np.arange(len(fsize)), fsize)
-    fc = np.zeros((len(fsize), 3))
-    np.add.at(fc, face, a)
-    fc /= fsize[:, None]
-    det = np.einsum("ij,ij->i", np.cross(a, b), fc[face])
-    return np.bincount(entry_cell, weights=det, minlength=len(cells)) / 6.0
+    fc = [np.bincount(face, weights=a[:, d], minlength=len(fsize))[face] / np.repeat(fsize, fsize)
+          for d in range(3)]  # fmt: skip
+    # (a x b) . fc, written out: np.cross on (S, 3) took most of this function's time
+    det = (a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]) * fc[0]
+    det += (a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]) * fc[1]
+    det += (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]) * fc[2]
+    return np.bincount(cell, weights=det, minlength=len(cells)) / 6.0
 
 
 def _tables(M, k, fsize, face_cell, entry_cell, loc, nxt, prv) -> dict:
@@ -186,7 +215,7 @@ def _tables(M, k, fsize, face_cell, entry_cell, loc, nxt, prv) -> dict:
     per_entry = np.where(np.repeat(polygon, fsize), 2, 1)
     images = np.bincount(entry_cell * k + loc, weights=per_entry, minlength=M * k).astype(_I)
     corners = _corners(M, k, entry_cell, loc, nxt, prv)
-    edges = np.unique(entry_cell * (k * k) + np.minimum(loc, nxt) * k + np.maximum(loc, nxt))
+    edges = _distinct(entry_cell * (k * k) + np.minimum(loc, nxt) * k + np.maximum(loc, nxt))
     e_cell, rest = np.divmod(edges, k * k)
     return {
         "fsize": fsize,
@@ -206,13 +235,24 @@ def _corners(M, k, entry_cell, loc, nxt, prv) -> tuple[np.ndarray, np.ndarray]:
     vertex = entry_cell * k + loc
     faces_at = np.bincount(vertex, minlength=M * k)
     nb_sum = np.bincount(vertex, weights=nxt + prv, minlength=M * k)
-    _, first = np.unique(vertex, return_index=True)
+    order = np.argsort(vertex, kind="stable")
+    starts = np.ones(len(order), dtype=bool)
+    starts[1:] = vertex[order[1:]] != vertex[order[:-1]]
+    first = order[starts]  # each vertex's first entry
     first = first[faces_at[vertex[first]] == 3]
     v = vertex[first]
     p, s = prv[first], nxt[first]
     t = (nb_sum[v] / 2).astype(_I) - p - s
     rows = np.column_stack([loc[first], p, s, t]).astype(_I)
     return entry_cell[first], rows
+
+
+def _distinct(keys: np.ndarray) -> np.ndarray:
+    """The distinct values of ``keys``, ascending."""
+    keys = np.sort(keys)
+    keep = np.ones(len(keys), dtype=bool)
+    keep[1:] = keys[1:] != keys[:-1]
+    return keys[keep]
 
 
 def _concatenate(built: list[dict], rejected: np.ndarray) -> PolyCells:

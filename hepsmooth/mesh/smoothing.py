@@ -388,7 +388,7 @@ def _without_invalid_polyhedra(mesh: Mesh, A: MeshArrays) -> MeshArrays:
         RuntimeWarning,
         stacklevel=3,
     )
-    return mesh_arrays(mesh, without=bad)
+    return mesh_arrays(mesh, poly=A.poly.subset(ok[c0:c1]))
 
 
 def _run_phases(
