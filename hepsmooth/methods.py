@@ -67,10 +67,11 @@ METHODS: dict[str, Method] = {
             "decomposition",
             TRANSFORMATION,
             "decomposition GETMe: classic tet GETMe on every decomposition tet, "
-            "each node to the mean of its images (regularizes n = 3..7)",
+            "each node to the mean of its images (regularizes n = 3..6 from any valid start,"
+            " n = 7 from near-regular ones)",
             "docs/spec.md §1.4",
             DECOMPOSITION_SIGMA,
-            f"{_PYRAMIDS}; every cell type of a mesh",
+            "n-gonal pyramids and bipyramids, n = 3..64; every cell type of a mesh",
         ),
         Method(
             "face-normal",
