@@ -22,6 +22,7 @@ RANK = {
     "mesh": 2,
     "io": 3,
     "report": 4,
+    "dask": 4,
     "cli": 5,
     "testing": 5,
 }

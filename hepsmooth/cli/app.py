@@ -656,6 +656,36 @@ def _add_transform(sub) -> None:
     _report_option(p, "report of the batch")
 
 
+def _cmd_smooth_batch(args: argparse.Namespace) -> int:
+    """Transform or smooth an element batch larger than memory (.npy / .zarr) on Dask."""
+    from .batches import run_batch
+
+    return run_batch(args, UserError)
+
+
+def _add_smooth_batch(sub) -> None:
+    p = _command(sub, "smooth-batch", _cmd_smooth_batch)
+    p.add_argument("input", help="batch (N, k, 3): a .npy file or a .zarr store")
+    p.add_argument("output", help="result: a .npy file or a .zarr store")
+    _method_option(p, TRANSFORMATIONS, DEFAULT_TRANSFORMATION)
+    p.add_argument(
+        "--sigma", type=float, default=None, help="scaling factor σ (default: the method's)"
+    )
+    p.add_argument("--iterations", type=int, default=0,
+                   help="transformation steps; 0 (default): smooth until regular")  # fmt: skip
+    p.add_argument("--max-iter", type=int, default=1000, help="smooth: most steps (default 1000)")
+    p.add_argument("--cell", choices=("pyramid", "bipyramid"), default="pyramid",
+                   help="element family (default pyramid)")  # fmt: skip
+    p.add_argument("--chunk", type=int, default=None,
+                   help="elements per chunk (default: the store's chunks, else 8192)")  # fmt: skip
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler")
+    p.add_argument("--workers", type=int, default=0,
+                   help="start a LocalCluster of this many worker processes")  # fmt: skip
+    p.add_argument("--threads", type=int, default=1, help="numba threads per task (default 1)")
+    p.add_argument("--progress", action="store_true",
+                   help="progress bar on stderr even when it is no terminal")  # fmt: skip
+
+
 def _add_generate(sub) -> None:
     p = _command(sub, "generate", _cmd_generate)
     p.add_argument(
@@ -707,6 +737,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", help="mesh or batch file")
     _json_option(p)
     _add_transform(sub)
+    _add_smooth_batch(sub)
     p = _command(sub, "surface", _cmd_surface)
     p.add_argument("file", help="volume mesh")
     p.add_argument("output", help="surface file (.stl, .ply, .obj, .glb, .off)")
