@@ -130,6 +130,7 @@ def _encoding(args: argparse.Namespace) -> dict:
         "file_format": args.output_format,
         "binary": args.binary,
         "points_dtype": args.points_dtype,
+        "pieces": args.pieces,
     }
 
 
@@ -469,6 +470,9 @@ def _encoding_options(p: argparse.ArgumentParser) -> None:
     )
     g.add_argument("--float64", dest="points_dtype", action="store_const", const="float64",
                    help="write float64 coordinates")  # fmt: skip
+    p.add_argument("--pieces", type=int, default=None,
+                   help=".pvtu output: number of .vtu pieces (default: as the input, else one"
+                   " per core)")  # fmt: skip
 
 
 def _add_smooth(sub) -> None:

@@ -152,6 +152,7 @@ def write(
     file_format: str | None = None,
     binary: bool | None = None,
     points_dtype: str | None = None,
+    pieces: int | None = None,
 ) -> None:
     """Write a :class:`~hepsmooth.Mesh` or an ``(N, n+1, 3)`` element batch to ``path``.
 
@@ -159,7 +160,9 @@ def write(
     ``"vtk"``, ``"gmsh"`` = msh 4.1, ``"gmsh22"``, ``"xdmf"``, any meshio writer). A mesh
     read from a file of the same format is written as that file was: its version,
     ASCII/binary encoding and point dtype (``Mesh.file_info``), unless ``binary`` or
-    ``points_dtype`` (``"float32"``/``"float64"``) say otherwise. A batch written to a mesh
+    ``points_dtype`` (``"float32"``/``"float64"``) say otherwise. A ``.pvtu`` is written in
+    ``pieces`` ``.vtu`` pieces (default: as many as the ``.pvtu`` it was read from had, else
+    one per CPU core) in a folder named after it. A batch written to a mesh
     format becomes unconnected cells (:meth:`Mesh.from_elements`); a mesh written to
     ``.npy``/``.npz`` must hold one pyramid-family cell type and keeps only its node
     coordinates. Formats other than ``.vtu``/``.vtk`` cannot store heptahedra or other
@@ -168,9 +171,13 @@ def write(
     """
     if points_dtype not in (None, "float32", "float64"):
         raise ValueError(f"points_dtype must be 'float32' or 'float64', got {points_dtype!r}")
+    if pieces is not None and (
+        isinstance(pieces, bool) or not isinstance(pieces, int) or pieces < 1
+    ):
+        raise ValueError(f"pieces must be a whole number >= 1, got {pieces!r}")
     p, fmt, version = _target(path, file_format)
     assert fmt.writer is not None
-    options = WriteOptions(version, binary, points_dtype)
+    options = WriteOptions(version, binary, points_dtype, pieces)
     if fmt.batch:
         from .batch import check_batch
 

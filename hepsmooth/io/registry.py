@@ -29,12 +29,14 @@ class WriteOptions:
     when the output has the input's format), else the format's default.
 
     ``version``: the format version (gmsh ``"2.2"``/``"4.1"``, legacy VTK ``"4.2"``/``"5.1"``);
-    ``binary``: binary (True) or ASCII (False); ``points_dtype``: ``"float32"``/``"float64"``.
+    ``binary``: binary (True) or ASCII (False); ``points_dtype``: ``"float32"``/``"float64"``;
+    ``pieces``: the pieces of a ``.pvtu`` (None: as the input, else one per core).
     """
 
     version: str | None = None
     binary: bool | None = None
     points_dtype: str | None = None
+    pieces: int | None = None
 
     def resolved(self, fmt_name: str, info: Any) -> WriteOptions:
         """These options with the gaps filled from ``info`` (a ``FileInfo``) when the file
@@ -46,6 +48,7 @@ class WriteOptions:
             self.points_dtype
             if self.points_dtype is not None
             else (info.points_dtype if info is not None else None),
+            self.pieces,
         )
 
 
@@ -95,6 +98,9 @@ def _builtin() -> None:
 
     register_format(vtk_format("vtu", ".vtu", legacy=False))
     register_format(vtk_format("vtk", ".vtk", legacy=True))
+    from . import pvtu
+
+    register_format(Format("pvtu", (".pvtu",), pvtu.read_pvtu, pvtu.write_pvtu, polyhedra=True))
     register_format(Format("npy", (".npy", ".npz"), batch.read_batch, batch.write_batch, True))
 
 

@@ -90,13 +90,15 @@ class FileInfo:
     file (``"2.2"``, ``"4.1"``, ``"4.2"``, ``"5.1"``, ``"0.1"``, ...), None if unknown;
     ``binary``: ASCII (False) or binary (True), None if unknown; ``points_dtype``: the
     file's coordinate type (``"float32"``, ``"float64"``); ``voxel_blocks``: the blocks that
-    were VTK voxels (read as hexahedra; written back as voxels while still axis-aligned)."""
+    were VTK voxels (read as hexahedra; written back as voxels while still axis-aligned);
+    ``pieces``: how many ``.vtu`` pieces a ``.pvtu`` had."""
 
     format: str
     version: str | None = None
     binary: bool | None = None
     points_dtype: str = "float64"
     voxel_blocks: tuple[int, ...] = ()  # blocks read from VTK voxels (now hexahedra)
+    pieces: int = 0  # a .pvtu's number of pieces (0: not a partitioned file)
 
 
 @dataclass(eq=False)
