@@ -77,6 +77,6 @@ def _scheduler(args: argparse.Namespace):
         with Client(args.scheduler) as client:
             yield client
         return
-    with LocalCluster(n_workers=args.workers, threads_per_worker=1, dashboard_address=None,
+    with LocalCluster(n_workers=args.workers, threads_per_worker=1, dashboard_address=":0",
                       processes=True) as cluster, Client(cluster) as client:  # fmt: skip
         yield client

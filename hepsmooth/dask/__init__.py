@@ -4,6 +4,8 @@
   ``regularity``, ``valid`` on ``(N, k, 3)`` dask arrays chunked along ``N``, equal to the
   in-memory API bit for bit; ``open_batch`` / ``save_batch`` for ``.npy`` memory maps and
   zarr stores.
+* :mod:`~hepsmooth.dask.meshes`: ``smooth_mesh(mesh, parts=k, client=None, ...)``, GETMe
+  with the mesh split into parts on the workers; only shared nodes' sums travel.
 
 Importing :mod:`hepsmooth` does not import Dask; this subpackage does.
 """
@@ -19,6 +21,7 @@ from .batches import (
     transform,
     valid,
 )
+from .meshes import smooth_mesh
 
 __all__ = [
     "as_batch",
@@ -28,6 +31,7 @@ __all__ = [
     "regularity",
     "save_batch",
     "smooth",
+    "smooth_mesh",
     "transform",
     "valid",
 ]

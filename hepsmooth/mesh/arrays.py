@@ -116,6 +116,38 @@ class MeshArrays:
     def max_node_cells(self) -> int:
         return int(np.diff(self.ns_ptr).max()) if self.num_points else 0
 
+    def subset(self, cells: np.ndarray) -> tuple[MeshArrays, np.ndarray]:
+        """The internal cells ``cells`` (ascending) as arrays of their own, their nodes
+        renumbered: ``(arrays, node_ids)`` with ``node_ids[local] = global`` (ascending, so
+        local order is global order). A partitioned run gives each part one of these."""
+        cells = np.asarray(cells, dtype=np.int64)
+        sizes = np.diff(self.cptr)[cells]
+        starts = self.cptr[cells]
+        pos = np.repeat(starts - np.cumsum(np.r_[0, sizes[:-1]]), sizes) + np.arange(sizes.sum())
+        glob = self.cnodes[pos]
+        node_ids = np.unique(glob)
+        cnodes = np.searchsorted(node_ids, glob).astype(np.int64)
+        cptr = np.zeros(len(cells) + 1, dtype=np.int64)
+        np.cumsum(sizes, out=cptr[1:])
+        ctype = self.ctype[cells]
+        ranges = {}
+        for t in np.unique(ctype):
+            where = np.flatnonzero(ctype == t)
+            ranges[int(t)] = (int(where[0]), int(where[-1]) + 1)
+        poly = self.poly
+        if POLY_TYPE in self.type_ranges:
+            c0, c1 = self.type_ranges[POLY_TYPE]
+            keep = np.zeros(c1 - c0, dtype=bool)
+            keep[cells[(cells >= c0) & (cells < c1)] - c0] = True
+            poly = poly.subset(keep)
+            poly = PolyCells(poly.node_ptr, np.searchsorted(node_ids, poly.nodes), poly.global_ids,
+                             poly.tables, poly.rejected)  # fmt: skip
+        ns_ptr, ns_slot = _csr(cnodes, len(node_ids))
+        slot_cell = np.repeat(np.arange(len(cells), dtype=np.int64), sizes)
+        sub = MeshArrays(len(node_ids), cptr, cnodes, ctype, slot_cell, ns_ptr, ns_slot, ranges,
+                         self.global_ids[cells], poly)  # fmt: skip
+        return sub, node_ids
+
     def cells_touching(self, nodes: np.ndarray) -> np.ndarray:
         """Mask ``(C,)`` of cells with at least one node in ``nodes (P,) bool``."""
         if not len(self.cnodes):

@@ -117,7 +117,10 @@ class MeshInfo:
     ``reset_nodes``: node resets of the invalid-cell reset (docs/spec.md §4 step 3), summed.
     ``reoriented_cells``: cells of left-handed blocks flipped by ``reorient=True``.
     ``held``: held nodes by reason (``user``, ``unsupported``, ``boundary``, ``interface``,
-    ``tagged``, ``corner``; a node counts for its first reason), ``region_array``: the
+    ``tagged``, ``corner``; a node counts for its first reason), ``parts``: the parts a
+    partitioned run (``hepsmooth.dask.smooth_mesh``) split the mesh into and
+    ``exchanged_bytes`` the node sums that travelled between them per simultaneous
+    iteration (both ways), ``region_array``: the
     cell-data array taken as regions (None: one region). ``slid_nodes``/``max_slide``:
     sliding nodes and the largest distance one moved (length units). Unless the boundary
     is fixed: ``boundary_displacement``, the largest distance a boundary node moved, and
@@ -142,6 +145,8 @@ class MeshInfo:
     max_slide: float = 0.0
     boundary_displacement: float | None = None
     volume_change: float | None = None
+    parts: int = 1
+    exchanged_bytes: int = 0
 
     def table(self) -> str:
         """Before/after table of normalized quality per cell type (plain text)."""

@@ -53,6 +53,7 @@ PHASE_PARAMETERS = {
     "sequential": ("sigma", "sequential_relaxation", "max_steps", "sequential_tol"),
     "laplace": ("max_iter", "tol"),
 }
+PHASE_PARAMETERS_ALL = tuple(dict.fromkeys(p for ps in PHASE_PARAMETERS.values() for p in ps))
 
 
 @dataclass(frozen=True)
@@ -290,69 +291,122 @@ def smooth_mesh(
     shape; nodes of 0D-2D cells follow ``tagged`` (docs/spec.md §4.3). Passing a parameter that no
     phase of the chosen method uses (``PHASE_PARAMETERS``) raises ``ValueError``.
     """
+    run = prepare(mesh, method, locals())
+    history = MeshHistory()
+    history.add("start", 0, run.state.mean, run.state.min)
+    outcome = _run_phases(run.settings, run.state, history, progress)
+    return finish(run, run.state, outcome, history, return_info)
+
+
+#: ``smooth_mesh``'s keyword options that ``prepare`` reads from its ``given`` mapping.
+OPTIONS = ("sigma", "relaxation", "max_iter", "tol", "eta", "sequential_relaxation",
+           "max_steps", "sequential_tol", "progress", "reorient", "boundary", "interfaces",
+           "tagged", "feature_angle", "fixed", "regions")  # fmt: skip
+
+
+@dataclass
+class Prepared:
+    """A validated smoothing run before its phases: the (reoriented) mesh, how to give the
+    result back in the input's kind, the settings, node roles and the evaluated state."""
+
+    mesh: Mesh
+    back: Any
+    settings: _Settings
+    options: dict[str, Any]
+    roles: NodeRoles
+    state: MeshState
+    reoriented: int
+    t0: float
+    before: dict = None  # type: ignore[assignment]  # stats at the start, per type
+
+    def __post_init__(self) -> None:
+        if self.before is None:  # taken now: the phases then change ``state`` in place
+            self.before = stats_by_type(self.state.q, self.state.valid, self.ranges)
+
+    @property
+    def ranges(self) -> dict[str, tuple[int, int]]:
+        return self.state.A.ranges_by_name
+
+
+def prepare(mesh: Any, method: str, given: dict[str, Any]) -> Prepared:
+    """Everything ``smooth_mesh`` does before its phases (``given``: its keyword options,
+    :data:`OPTIONS`): argument checks, the kernels' arrays, held and sliding nodes, the
+    left-handed-block check, the start state (which must be valid). ``hepsmooth.dask``
+    prepares its partitioned runs with it too."""
     t0 = time.perf_counter()
     mesh, back = as_mesh(mesh)
     mesh = check_mesh(mesh)
-    given = dict(sigma=sigma, relaxation=relaxation, max_iter=max_iter, tol=tol, eta=eta,
-                 sequential_relaxation=sequential_relaxation, max_steps=max_steps,
-                 sequential_tol=sequential_tol)  # fmt: skip
-    settings = _settings(method, given)
+    params = {k: given[k] for k in PHASE_PARAMETERS_ALL}
+    settings = _settings(method, params)
+    progress, reorient = given["progress"], given["reorient"]
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be callable or None, got {type(progress).__name__}")
     if not isinstance(reorient, (bool, np.bool_)):
         raise TypeError(f"reorient must be True or False, got {reorient!r}")
-    options = _node_options(boundary, interfaces, tagged, feature_angle)
+    options = _node_options(given["boundary"], given["interfaces"], given["tagged"],
+                            given["feature_angle"])  # fmt: skip
     A = mesh_arrays(mesh)
     if A.num_cells == 0:
-        types = mesh.cell_types
-        shown = ", ".join(types[:6]) + (f" and {len(types) - 6} more" if len(types) > 6 else "")
-        hint = (
-            f"; its {len(A.poly.rejected)} polyhedra have faces that do not close consistently"
-            if len(A.poly.rejected)
-            else ""
-        )
-        raise ValueError(
-            f"the mesh has no cells to smooth (supported: {', '.join(TYPE_NAMES)} and closed"
-            f" polyhedra); it has {shown}{hint}"
-        )
+        _no_cells(mesh, A)
     _warn_rejected(A.poly.rejected)
     A = _without_invalid_polyhedra(mesh, A)
-    roles = node_roles(mesh, fixed=fixed, regions=regions, measured=A.global_ids, **options)
-    fixed_mask = roles.fixed
-    state = MeshState(A, mesh.points, ~fixed_mask, roles.slider)
+    roles = node_roles(mesh, fixed=given["fixed"], regions=given["regions"],
+                       measured=A.global_ids, **options)  # fmt: skip
+    state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
     reoriented = 0
     if not state.valid.all():  # only blocks with invalid cells can be left-handed
         suspects = blocks_with_invalid_cells(mesh, state.valid, A.global_ids)
         mesh, reoriented = _reoriented(mesh, reorient, suspects)
         if reoriented:  # the flip keeps every cell's node set: boundary and fixed nodes too
             A = mesh_arrays(mesh)
-            state = MeshState(A, mesh.points, ~fixed_mask, roles.slider)
+            state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
     _require_valid(state)
-    before = stats_by_type(state.q, state.valid, A.ranges_by_name)
-    history = MeshHistory()
-    history.add("start", 0, state.mean, state.min)
-    iterations, steps, converged, resets = _run_phases(settings, state, history, progress)
-    smoothed = back(mesh.with_points(state.P))
-    if not return_info:
+    return Prepared(mesh, back, settings, options, roles, state, reoriented, t0)
+
+
+def finish(run: Prepared, state: Any, outcome: tuple, history: MeshHistory, want: bool):
+    """The smoothed mesh in the input's kind (and its :class:`MeshInfo` if ``want``).
+
+    ``state``: the final positions ``P`` and per-cell ``q``/``valid`` (a ``MeshState`` or
+    an object with those arrays and ``A``); ``outcome``: ``(iterations, sequential steps,
+    converged, resets)``.
+    """
+    smoothed = run.back(run.mesh.with_points(state.P))
+    if not want:
         return smoothed
+    iterations, steps, converged, resets = outcome
     info = MeshInfo(
-        method=settings.method,
+        method=run.settings.method,
         iterations=iterations,
         sequential_steps=steps,
         converged=converged,
-        before=before,
-        after=stats_by_type(state.q, state.valid, A.ranges_by_name),
+        before=run.before,
+        after=stats_by_type(state.q, state.valid, run.ranges),
         history=history,
-        seconds=time.perf_counter() - t0,
-        fixed_nodes=int(fixed_mask.sum()),
+        seconds=time.perf_counter() - run.t0,
+        fixed_nodes=int(run.roles.fixed.sum()),
         reset_nodes=resets,
-        reoriented_cells=reoriented,
-        parameters=settings.used(),
-        held=roles.counts,
-        region_array=roles.region_array,
-        **_movement(mesh, state.P, roles, options["boundary"]),
+        reoriented_cells=run.reoriented,
+        parameters=run.settings.used(),
+        held=run.roles.counts,
+        region_array=run.roles.region_array,
+        **_movement(run.mesh, state.P, run.roles, run.options["boundary"]),
     )
     return smoothed, info
+
+
+def _no_cells(mesh: Mesh, A: MeshArrays) -> None:
+    types = mesh.cell_types
+    shown = ", ".join(types[:6]) + (f" and {len(types) - 6} more" if len(types) > 6 else "")
+    hint = (
+        f"; its {len(A.poly.rejected)} polyhedra have faces that do not close consistently"
+        if len(A.poly.rejected)
+        else ""
+    )
+    raise ValueError(
+        f"the mesh has no cells to smooth (supported: {', '.join(TYPE_NAMES)} and closed"
+        f" polyhedra); it has {shown}{hint}"
+    )
 
 
 def _warn_rejected(rejected: np.ndarray) -> None:

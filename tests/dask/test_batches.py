@@ -28,7 +28,7 @@ def client():
     X = _batch(10)  # compile (or load) the kernels here first: the workers load the cache
     hs.transform(X), hs.smooth(X), hs.energy(X), hs.mean_ratio(X), hs.regularity(X)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None) as cluster:  # fmt: skip
+                                  dashboard_address=":0") as cluster:  # fmt: skip
         with distributed.Client(cluster) as c:
             yield c
 

@@ -48,6 +48,28 @@ def average_nodes(P, Y, w, topo, free, out):
             out[i, 2] = P[i, 2]
 
 
+@njit(**PJIT)
+def node_sums(Y, w, topo, out):
+    """``out[i] = (Σ w_E Y_E,i, Σ w_E)`` over node ``i``'s cells, ``(P, 4)``: the numerator and
+    denominator of ``average_nodes``, summed in the same order, for a mesh in parts (a node
+    shared by parts adds the parts' sums)."""
+    ns_ptr, ns_slot, slot_cell = topo[3], topo[4], topo[5]
+    for i in prange(out.shape[0]):
+        sw = 0.0
+        sx = sy = sz = 0.0
+        for r in range(ns_ptr[i], ns_ptr[i + 1]):
+            s = ns_slot[r]
+            wc = w[slot_cell[s]]
+            sw += wc
+            sx += wc * Y[s, 0]
+            sy += wc * Y[s, 1]
+            sz += wc * Y[s, 2]
+        out[i, 0] = sx
+        out[i, 1] = sy
+        out[i, 2] = sz
+        out[i, 3] = sw
+
+
 class MixedPasses(NamedTuple):
     """The passes that visit cells of any type (``make_mixed_passes``)."""
 

@@ -1,0 +1,108 @@
+"""Partitioned mesh smoothing on Dask (issue 14, item 2): hepsmooth.dask.smooth_mesh on a
+LocalCluster this test starts itself, against the single-process hepsmooth.smooth_mesh."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import hepsmooth as hs
+
+distributed = pytest.importorskip("distributed")
+hd = pytest.importorskip("hepsmooth.dask")
+
+from ..helpers import ROOT  # noqa: E402
+from ..mesh.test_passes import thin_layer_block  # noqa: E402
+
+#: What "equal" means here: parts add the partial sums of the nodes they share, which
+#: rounds differently from one process; measured agreement is ~4e-15 (docs/dask.md).
+TOL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def client():
+    hs.smooth_mesh(hs.honeycomb(2, 2, 1, distort=0.2), max_steps=10)  # fill numba's cache
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=":0") as cluster:  # fmt: skip
+        with distributed.Client(cluster) as c:
+            yield c
+
+
+def _meshes():
+    from hepsmooth.testing import gmsh_meshes as gm
+
+    return {
+        "honeycomb": hs.read(ROOT / "data" / "honeycomb_distorted.vtu"),
+        "tets": gm.tet_sphere(0.3),
+        "thin": thin_layer_block(),
+    }
+
+
+@pytest.mark.parametrize("case", ["honeycomb", "tets", "thin"])
+@pytest.mark.parametrize("parts", [2, 3])
+def test_partitioned_getme_simultaneous_equals_one_process(client, case, parts):
+    mesh = _meshes()[case]
+    single, si = hs.smooth_mesh(mesh, "getme-simultaneous", return_info=True)
+    split, pi = hd.smooth_mesh(mesh, parts, client, "getme-simultaneous", return_info=True)
+    scale = np.abs(mesh.points).max()
+    assert np.abs(split.points - single.points).max() <= TOL * scale
+    assert pi.iterations == si.iterations and pi.reset_nodes == si.reset_nodes
+    assert pi.after["all"].mean == pytest.approx(si.after["all"].mean, abs=1e-12)
+    assert pi.after["all"].invalid == 0 and pi.parts == parts and pi.exchanged_bytes > 0
+    if case == "thin":
+        assert si.reset_nodes > 0  # the reset rounds really ran
+    held = ~np.isin(np.arange(mesh.num_points), np.flatnonzero(
+        np.linalg.norm(single.points - mesh.points, axis=1) > 0))  # fmt: skip
+    np.testing.assert_array_equal(split.points[held], mesh.points[held])
+
+
+def test_partitioned_general_polyhedra(client):
+    mesh = hs.read(ROOT / "data" / "dual_sphere.vtu")
+    with pytest.warns(RuntimeWarning, match="not star-shaped"):
+        single = hs.smooth_mesh(mesh, "getme-simultaneous")
+    with pytest.warns(RuntimeWarning, match="not star-shaped"):
+        split = hd.smooth_mesh(mesh, 2, client, "getme-simultaneous")
+    assert np.abs(split.points - single.points).max() <= TOL * np.abs(mesh.points).max()
+
+
+def test_combined_getme_in_parts_improves_like_one_process(client):
+    """GETMe sequential runs per part with the shared nodes held, then over the shared
+    nodes: not the single-process phase, so its quality is compared, not its nodes."""
+    mesh = hs.read(ROOT / "data" / "honeycomb_distorted.vtu")
+    _, si = hs.smooth_mesh(mesh, "getme", return_info=True)
+    _, sim = hs.smooth_mesh(mesh, "getme-simultaneous", return_info=True)
+    _, pi = hd.smooth_mesh(mesh, 3, client, "getme", return_info=True)
+    assert pi.after["all"].invalid == 0
+    assert pi.after["all"].min > sim.after["all"].min  # the sequential phases raised it
+    assert pi.after["all"].min > si.after["all"].min - 0.01
+    assert pi.sequential_steps > 0
+
+
+def test_a_pvtu_in_and_out(client, tmp_path):
+    mesh = hs.read(ROOT / "data" / "honeycomb_distorted.vtu")
+    hs.write(tmp_path / "in.pvtu", mesh, pieces=3)
+    split = hd.smooth_mesh(tmp_path / "in.pvtu", 3, client, "getme-simultaneous")
+    hs.write(tmp_path / "out.pvtu", split)
+    back = hs.read(tmp_path / "out.pvtu")
+    single = hs.smooth_mesh(mesh, "getme-simultaneous")
+    assert back.file_info.pieces == 3
+    assert np.abs(back.points - single.points).max() <= TOL * np.abs(mesh.points).max()
+
+
+def test_what_is_not_partitioned_says_so(client):
+    mesh = hs.honeycomb(2, 2, 1, distort=0.2)
+    with pytest.raises(NotImplementedError, match="smart Laplacian"):
+        hd.smooth_mesh(mesh, 2, client, "laplace")
+    with pytest.raises(NotImplementedError, match="sliding"):
+        hd.smooth_mesh(mesh, 2, client, "getme-simultaneous", boundary="slide")
+    with pytest.raises(ValueError, match="parts must be"):
+        hd.smooth_mesh(mesh, 0, client)
+    with pytest.raises(TypeError, match="unexpected options"):
+        hd.smooth_mesh(mesh, 2, client, sigmaa=1.0)
+
+
+def test_the_default_client_is_a_local_cluster_it_starts_and_stops():
+    mesh = hs.honeycomb(3, 3, 2, distort=0.2, seed=3)
+    split = hd.smooth_mesh(mesh, 2, method="getme-simultaneous")
+    single = hs.smooth_mesh(mesh, "getme-simultaneous")
+    assert np.abs(split.points - single.points).max() <= TOL * np.abs(mesh.points).max()
