@@ -79,7 +79,6 @@ def _cmd_examples(args: argparse.Namespace) -> int:
 def _cmd_smooth(args: argparse.Namespace) -> int:
     """Smooth a volume mesh with GETMe (or the smart Laplacian) and print a quality table."""
     from ..io import write
-    from ..mesh.smoothing import smooth_mesh
     from . import text as report
 
     _check_output(args.input, args.output, None, args)
@@ -88,7 +87,7 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     _check_output(args.input, args.output, mesh, args)
     _compile_notice(args.quiet or args.json)
     progress = None if args.quiet else report.ProgressLine(args.method)
-    smoothed, rep = smooth_mesh(
+    smoothed, rep = _smoother(args)(
         mesh,
         method=args.method,
         sigma=args.sigma,
@@ -121,6 +120,32 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
         if args.report:
             print(f"wrote {args.report}")
     return 0
+
+
+def _smoother(args: argparse.Namespace):
+    """``smooth_mesh``, or with ``--parts K`` its partitioned form on Dask (``--scheduler``)."""
+    from ..mesh.smoothing import smooth_mesh
+
+    if not args.parts:
+        return smooth_mesh
+    if args.parts < 1:
+        raise UserError(f"--parts must be a whole number >= 1, got {args.parts}")
+    try:
+        from distributed import Client
+
+        import hepsmooth.dask as hd
+    except ImportError as exc:
+        raise UserError(
+            f"--parts needs Dask ({exc.name} is missing): pip install 'hepsmooth[dask]'"
+        ) from None
+
+    def partitioned(mesh, **kw):
+        if args.scheduler:
+            with Client(args.scheduler) as client:
+                return hd.smooth_mesh(mesh, args.parts, client, **kw)
+        return hd.smooth_mesh(mesh, args.parts, None, **kw)
+
+    return partitioned
 
 
 def _encoding(args: argparse.Namespace) -> dict:
@@ -512,6 +537,10 @@ def _add_smooth(sub) -> None:
         default=None,
         help="GETMe sequential stops when its minimum rises less in 2000 steps (1e-3)",
     )
+    p.add_argument("--parts", type=int, default=0,
+                   help="split the mesh into this many parts smoothed on Dask workers (a"
+                   " LocalCluster unless --scheduler; needs hepsmooth[dask])")  # fmt: skip
+    p.add_argument("--scheduler", metavar="ADDRESS", help="--parts: a running Dask scheduler")
     _node_options(p)
     p.add_argument(
         "--reorient",

@@ -21,7 +21,9 @@ for bit; a shared node's sum is the parts' partial sums added, which agrees to r
 GETMe sequential (``"getme"``'s second phase) runs on every part with its shared nodes
 held, then once more on the whole mesh with only the shared nodes free (the client
 gathers the positions for it); it is not the single-process sequential phase and is
-compared with it by quality. The smart Laplacian is not partitioned.
+compared with it by quality. A smart-Laplacian sweep exchanges twice: the neighbours'
+coordinate sums (each edge summed by the lowest part that has it, so a neighbour counts
+once) and then the test's quality sums and validity of the shared nodes.
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ from ..mesh.smoothing import smooth_mesh as _single
 from ..methods import DEFAULT_MESH_METHOD, METHODS
 
 #: The phases a partitioned run can do.
-PARTITIONED_PHASES = ("simultaneous", "sequential")
+PARTITIONED_PHASES = ("simultaneous", "sequential", "laplace")
 
 
 class Part:
@@ -53,13 +55,14 @@ class Part:
     """
 
     def __init__(self, A: MeshArrays, P: np.ndarray, free: np.ndarray, shared: np.ndarray,
-                 owned: np.ndarray, threads: int = 1) -> None:  # fmt: skip
+                 owned: np.ndarray, edges: np.ndarray, threads: int = 1) -> None:  # fmt: skip
         import numba
 
         numba.set_num_threads(max(1, min(threads, numba.config.NUMBA_NUM_THREADS)))
         self.state = MeshState(A, P, free)
         self.shared = shared
         self.owned = owned  # nodes this part counts (a shared node: its lowest part)
+        self.edges = A.edge_pairs[edges]  # the edges this part sums (``edges``: a mask)
         self.best = self.state.P.copy()
         self.sums = np.zeros((len(P), 4))
         self.P_old = self.state.P
@@ -97,11 +100,54 @@ class Part:
         move = s.free & (den > 0.0)
         new = s.P.copy()
         new[move] = num[move] / den[move, None]
+        return self._moved(new)
+
+    def _moved(self, new: np.ndarray) -> bool:
+        s = self.state
         self.P_old, s.P = s.P, new
         s.evaluate()
         self.was_reset[:] = False
         self.bad = np.flatnonzero(~s.valid)
         return len(self.bad) > 0
+
+    # -- one smart-Laplacian sweep ---------------------------------------------------------
+
+    def neighbour_sums(self) -> np.ndarray:
+        """``(Σ x_j, count)`` over each node's edge neighbours along this part's own edges;
+        returns the shared nodes' ``(S, 4)`` (an edge of several parts counts once)."""
+        P, (a, b) = self.state.P, self.edges.T
+        sums = np.zeros((len(P), 4))
+        both, other = np.concatenate([a, b]), np.concatenate([b, a])
+        order = np.lexsort((other, both))  # neighbours in ascending order, as in one process
+        both, other = both[order], other[order]
+        for d in range(3):
+            sums[:, d] = np.bincount(both, weights=P[other, d], minlength=len(P))
+        sums[:, 3] = np.bincount(both, minlength=len(P))
+        self.sums = sums
+        return sums[self.shared]
+
+    def laplace_test(self, shared_totals: np.ndarray) -> np.ndarray:
+        """Candidates (the neighbours' mean) and the test of every free node over this part's
+        cells; returns the shared nodes' ``(old Σ q, new Σ q, valid)`` ``(S, 3)``."""
+        s = self.state
+        self.sums[self.shared] = shared_totals
+        count = self.sums[:, 3]
+        self.cand = self.sums[:, :3] / np.maximum(count, 1)[:, None]
+        self.test = np.empty((len(s.P), 3))
+        sums = passes.mixed_passes().laplace_sums
+        sums(s.P, self.cand, count, s.A.topo, s.free, s.q, self.test)
+        return self.test[self.shared]
+
+    def laplace_move(self, shared_totals: np.ndarray) -> bool:
+        """Accept the candidates that keep every cell valid and raise the summed quality, then
+        measure (as :meth:`move`); True if a cell is invalid."""
+        s = self.state
+        self.test[self.shared] = shared_totals
+        old, new, ok = self.test.T
+        accept = s.free & (self.sums[:, 3] > 0) & (ok > 0) & (new > old)
+        P = s.P.copy()
+        P[accept] = self.cand[accept]
+        return self._moved(P)
 
     def reset_own(self) -> np.ndarray:
         """A reset round, first half: put the free nodes of the invalid cells back; returns
@@ -218,10 +264,7 @@ def smooth_mesh(
         raise ValueError(f"parts must be a whole number >= 1, got {parts!r}")
     run = prepare(mesh, method, _given(method, options))
     phases = METHODS[run.settings.method].phases
-    if any(p not in PARTITIONED_PHASES for p in phases):
-        raise NotImplementedError(
-            f"method {method!r}: the smart Laplacian is not partitioned; use hepsmooth.smooth_mesh"
-        )
+    assert all(p in PARTITIONED_PHASES for p in phases)
     if run.roles.slider is not None:
         raise NotImplementedError("sliding nodes are not partitioned; use hepsmooth.smooth_mesh")
     with _client(client, parts) as c:
@@ -242,13 +285,24 @@ def _client(client: Any, parts: int):
 
 def _smooth(run, parts: int, client: Any, threads: int, progress: Any, want: bool):
     A, s = run.state.A, run.settings
-    cells, node_ids, shared = _split(A, run.state.P, parts)
+    cells, subs, node_ids, shared = _split(A, run.state.P, parts)
     owner = np.full(A.num_points, parts, dtype=np.int64)
     for p in range(parts - 1, -1, -1):
         owner[node_ids[p]] = p
+    edges_owned = _edge_owners(subs, node_ids, A.num_points)
     futures = [
-        client.submit(Part, *_part_input(run, A, c, ids, sh, owner[ids] == p, threads), actor=True)
-        for p, (c, ids, sh) in enumerate(zip(cells, node_ids, shared, strict=True))
+        client.submit(
+            Part,
+            sub,
+            run.state.P[ids],
+            run.state.free[ids],
+            sh,
+            owner[ids] == p,
+            edges_owned[p],
+            threads,
+            actor=True,
+        )
+        for p, (sub, ids, sh) in enumerate(zip(subs, node_ids, shared, strict=True))
     ]
     actors = client.gather(futures)
     shared_global = [ids[sh] for ids, sh in zip(node_ids, shared, strict=True)]
@@ -258,8 +312,9 @@ def _smooth(run, parts: int, client: Any, threads: int, progress: Any, want: boo
     iterations = steps = resets = 0
     converged = True
     for phase in METHODS[s.method].phases:
-        if phase == "simultaneous":
-            iterations, converged, resets = _simultaneous(actors, exchange, s, history, progress)
+        if phase in STEPS:
+            iterations, converged, more = _iterate(actors, exchange, phase, s, history, progress)
+            resets += more
         else:
             steps, converged = _sequential(run, actors, cells, node_ids, shared_global, history,
                                            progress)  # fmt: skip
@@ -278,17 +333,25 @@ def _split(A: MeshArrays, P: np.ndarray, parts: int):
     )
     part = rcb(centroids, parts)
     cells = [np.flatnonzero(part == p) for p in range(parts)]
-    node_ids = [A.subset(c)[1] for c in cells]
+    subs, node_ids = zip(*(A.subset(c) for c in cells), strict=True)
     count = np.zeros(A.num_points, dtype=np.int64)
     for ids in node_ids:
         count[ids] += 1
     shared = [np.flatnonzero(count[ids] > 1) for ids in node_ids]
-    return cells, node_ids, shared
+    return cells, list(subs), list(node_ids), shared
 
 
-def _part_input(run, A: MeshArrays, cells, node_ids, shared, owned, threads):
-    sub, _ = A.subset(cells)
-    return sub, run.state.P[node_ids], run.state.free[node_ids], shared, owned, threads
+def _edge_owners(subs, node_ids, num_points: int) -> list[np.ndarray]:
+    """Per part, which of its edges it sums for the Laplacian: an edge in several parts
+    belongs to the lowest of them (so every edge counts once)."""
+    keys = [ids[sub.edge_pairs[:, 0]] * num_points + ids[sub.edge_pairs[:, 1]]
+            for sub, ids in zip(subs, node_ids, strict=True)]  # fmt: skip
+    seen = np.zeros(0, dtype=np.int64)
+    out = []
+    for k in keys:
+        out.append(~np.isin(k, seen))
+        seen = np.union1d(seen, k)
+    return out
 
 
 class _Exchange:
@@ -299,10 +362,19 @@ class _Exchange:
         self.where = [np.searchsorted(self.keys, g) for g in shared_global]
         self.bytes_per_iteration = 2 * sum(len(g) for g in shared_global) * 4 * 8
 
-    def totals(self, partial: list[np.ndarray]) -> list[np.ndarray]:
-        total = np.zeros((len(self.keys), 4))
-        for where, sums in zip(self.where, partial, strict=True):
-            total[where] += sums  # each node at most once per part: no repeated index
+    def totals(self, partial: list[np.ndarray], valid_column: int | None = None) -> list:
+        """Every part's shared rows added over the parts (in part order; a ``valid_column``
+        of 1/0 flags is combined by ``min`` instead: valid only if valid in every part)."""
+        total = np.zeros((len(self.keys), partial[0].shape[1] if partial else 4))
+        if valid_column is not None:
+            total[:, valid_column] = 1.0
+        for where, rows in zip(self.where, partial, strict=True):
+            if valid_column is None:
+                total[where] += rows  # each node at most once per part: no repeated index
+                continue
+            flags = np.minimum(total[where, valid_column], rows[:, valid_column])
+            total[where] += rows
+            total[where, valid_column] = flags
         return [total[where] for where in self.where]
 
     def union(self, reset: list[np.ndarray]) -> list[np.ndarray]:
@@ -336,23 +408,45 @@ def _quality(actors) -> tuple[float, float]:
     return total / max(count, 1), min(s[1] for s in summaries)
 
 
-def _simultaneous(actors, exchange: _Exchange, s, history: MeshHistory, progress):
-    """``run_iterations`` of GETMe simultaneous over the parts; ``(iterations, converged,
-    node resets)``."""
-    start_phase(progress, "simultaneous")
+def _resets(actors, exchange: _Exchange, invalid: bool) -> int:
+    """The invalid-cell reset in rounds (module docstring, step 3); returns the nodes reset."""
+    resets = 0
+    while invalid:
+        own = _same(actors, "reset_own")
+        done = _each(actors, "reset_remote", exchange.union(own))
+        resets += sum(d[0] for d in done)
+        invalid = any(d[1] for d in done)
+    return resets
+
+
+def _getme_step(actors, exchange: _Exchange, s) -> int:
+    """One GETMe simultaneous iteration over the parts; returns the nodes reset."""
+    partial = _same(actors, "node_sums", s.sigma, s.relaxation, s.eta)
+    return _resets(actors, exchange, any(_each(actors, "move", exchange.totals(partial))))
+
+
+def _laplace_step(actors, exchange: _Exchange, s) -> int:
+    """One smart-Laplacian sweep over the parts: the neighbours' sums, then the cells'
+    test, both completed across parts; returns the nodes reset."""
+    sums = exchange.totals(_same(actors, "neighbour_sums"))
+    tests = exchange.totals(_each(actors, "laplace_test", sums), valid_column=2)
+    return _resets(actors, exchange, any(_each(actors, "laplace_move", tests)))
+
+
+STEPS = {"simultaneous": _getme_step, "laplace": _laplace_step}
+
+
+def _iterate(actors, exchange: _Exchange, phase: str, s, history: MeshHistory, progress):
+    """``run_iterations`` over the parts (its stop and best-mesh rules); ``(iterations,
+    converged, node resets)``."""
+    start_phase(progress, phase)
     best_mean = prev = _quality(actors)[0]
     best_is_current, it, converged, resets = True, 0, False, 0
     while it < s.max_iter:
-        partial = _same(actors, "node_sums", s.sigma, s.relaxation, s.eta)
-        invalid = any(_each(actors, "move", exchange.totals(partial)))
-        while invalid:
-            own = _same(actors, "reset_own")
-            done = _each(actors, "reset_remote", exchange.union(own))
-            resets += sum(d[0] for d in done)
-            invalid = any(d[1] for d in done)
+        resets += STEPS[phase](actors, exchange, s)
         it += 1
         mean, minimum = _quality(actors)
-        history.add("simultaneous", it, mean, minimum)
+        history.add(phase, it, mean, minimum)
         if progress is not None:
             progress(it, mean, minimum)
         best_is_current = False

@@ -169,6 +169,9 @@ class MeshInfo:
         )
         if self.reoriented_cells:
             lines.append(f"reoriented {self.reoriented_cells} cells of left-handed blocks")
+        if self.parts > 1:
+            lines.append(f"in {self.parts} parts on Dask: {self.exchanged_bytes} bytes of shared"
+                         " node sums exchanged per simultaneous iteration")  # fmt: skip
         lines += self._node_lines()
         return "\n".join(lines)
 

@@ -38,18 +38,19 @@ def _meshes():
     }
 
 
+@pytest.mark.parametrize("method", ["getme-simultaneous", "laplace"])
 @pytest.mark.parametrize("case", ["honeycomb", "tets", "thin"])
 @pytest.mark.parametrize("parts", [2, 3])
-def test_partitioned_getme_simultaneous_equals_one_process(client, case, parts):
+def test_partitioned_smoothing_equals_one_process(client, case, parts, method):
     mesh = _meshes()[case]
-    single, si = hs.smooth_mesh(mesh, "getme-simultaneous", return_info=True)
-    split, pi = hd.smooth_mesh(mesh, parts, client, "getme-simultaneous", return_info=True)
+    single, si = hs.smooth_mesh(mesh, method, return_info=True)
+    split, pi = hd.smooth_mesh(mesh, parts, client, method, return_info=True)
     scale = np.abs(mesh.points).max()
     assert np.abs(split.points - single.points).max() <= TOL * scale
     assert pi.iterations == si.iterations and pi.reset_nodes == si.reset_nodes
     assert pi.after["all"].mean == pytest.approx(si.after["all"].mean, abs=1e-12)
     assert pi.after["all"].invalid == 0 and pi.parts == parts and pi.exchanged_bytes > 0
-    if case == "thin":
+    if case == "thin" and method == "getme-simultaneous":
         assert si.reset_nodes > 0  # the reset rounds really ran
     held = ~np.isin(np.arange(mesh.num_points), np.flatnonzero(
         np.linalg.norm(single.points - mesh.points, axis=1) > 0))  # fmt: skip
@@ -91,8 +92,6 @@ def test_a_pvtu_in_and_out(client, tmp_path):
 
 def test_what_is_not_partitioned_says_so(client):
     mesh = hs.honeycomb(2, 2, 1, distort=0.2)
-    with pytest.raises(NotImplementedError, match="smart Laplacian"):
-        hd.smooth_mesh(mesh, 2, client, "laplace")
     with pytest.raises(NotImplementedError, match="sliding"):
         hd.smooth_mesh(mesh, 2, client, "getme-simultaneous", boundary="slide")
     with pytest.raises(ValueError, match="parts must be"):
@@ -106,3 +105,16 @@ def test_the_default_client_is_a_local_cluster_it_starts_and_stops():
     split = hd.smooth_mesh(mesh, 2, method="getme-simultaneous")
     single = hs.smooth_mesh(mesh, "getme-simultaneous")
     assert np.abs(split.points - single.points).max() <= TOL * np.abs(mesh.points).max()
+
+
+def test_smooth_in_parts_from_the_command_line(tmp_path):
+    from ..helpers import run
+
+    src = ROOT / "data" / "honeycomb_distorted.vtu"
+    proc = run("smooth", str(src), str(tmp_path / "s.pvtu"), "--parts", "2",
+               "--method", "getme-simultaneous", "--pieces", "2")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "in 2 parts on Dask" in proc.stdout
+    single = hs.smooth_mesh(hs.read(src), "getme-simultaneous")
+    back = hs.read(tmp_path / "s.pvtu")
+    assert np.abs(back.points - single.points).max() <= TOL * np.abs(single.points).max()

@@ -70,11 +70,37 @@ def node_sums(Y, w, topo, out):
         out[i, 3] = sw
 
 
+@njit(**dict(JIT, inline="always"))
+def moved_quality(P, i, cx, cy, cz, cells, POLY, q, ext, TABS):
+    """``(Σ q before, Σ q with node i at (cx, cy, cz), all valid)`` over node ``i``'s cells
+    (the smart Laplacian's test; the sums stop at the first invalid cell). ``cells``: the
+    first six arrays of ``topo`` (unpacked by the caller outside its parallel loop, which
+    cannot take ``topo`` whole)."""
+    cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell = cells
+    old = 0.0
+    new = 0.0
+    for r in range(ns_ptr[i], ns_ptr[i + 1]):
+        s = ns_slot[r]
+        c = slot_cell[s]
+        k = load_real(P, cptr, cnodes, c, ext)
+        local = s - cptr[c]
+        ext[0, local, 0] = cx
+        ext[0, local, 1] = cy
+        ext[0, local, 2] = cz
+        qc, vc = quality_of(ctype[c], c, k, ext, TABS, POLY)
+        if not vc:
+            return old, new, False
+        old += q[c]
+        new += qc
+    return old, new, True
+
+
 class MixedPasses(NamedTuple):
     """The passes that visit cells of any type (``make_mixed_passes``)."""
 
     reset_invalid: object
     laplace_candidates: object
+    laplace_sums: object
 
 
 def make_mixed_passes(TABS, name: str) -> MixedPasses:
@@ -149,7 +175,8 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
         fixed nodes) ``out[i] = P[i]``. ``q``: current normalized quality per cell.
         """
         nn_ptr, nn_idx = neighbours
-        cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell, POLY = topo
+        cells = (topo[0], topo[1], topo[2], topo[3], topo[4], topo[5])
+        ns_ptr, POLY = topo[3], topo[6]
         N = P.shape[0]
         for chunk in prange(n_chunks(N)):
             start, stop = chunk_range(chunk, N)
@@ -170,29 +197,36 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
                 cx /= m
                 cy /= m
                 cz /= m
-                old = 0.0
-                new = 0.0
-                ok = True
-                for r in range(ns_ptr[i], ns_ptr[i + 1]):
-                    s = ns_slot[r]
-                    c = slot_cell[s]
-                    k = load_real(P, cptr, cnodes, c, ext)
-                    local = s - cptr[c]
-                    ext[0, local, 0] = cx
-                    ext[0, local, 1] = cy
-                    ext[0, local, 2] = cz
-                    qc, vc = quality_of(ctype[c], c, k, ext, TABS, POLY)
-                    if not vc:
-                        ok = False
-                        break
-                    old += q[c]
-                    new += qc
+                old, new, ok = moved_quality(P, i, cx, cy, cz, cells, POLY, q, ext, TABS)
                 if ok and new > old:
                     out[i, 0] = cx
                     out[i, 1] = cy
                     out[i, 2] = cz
 
+    def laplace_sums(P, cand, count, topo, free, q, out):
+        """The smart Laplacian's test for a mesh in parts: ``out[i] = (Σ q before, Σ q with
+        node i at cand[i], 1 if all valid else 0)`` over node ``i``'s cells here (``(0, 0,
+        1)`` for held nodes and nodes without neighbours, ``count[i] == 0``, or cells)."""
+        cells = (topo[0], topo[1], topo[2], topo[3], topo[4], topo[5])
+        ns_ptr, POLY = topo[3], topo[6]
+        N = P.shape[0]
+        for chunk in prange(n_chunks(N)):
+            start, stop = chunk_range(chunk, N)
+            ext = np.empty((1, max(EXT, POLY[0][1]), 3), dtype=P.dtype)
+            for i in range(start, stop):
+                out[i, 0] = 0.0
+                out[i, 1] = 0.0
+                out[i, 2] = 1.0
+                if not free[i] or count[i] == 0 or ns_ptr[i + 1] == ns_ptr[i]:
+                    continue
+                old, new, ok = moved_quality(P, i, cand[i, 0], cand[i, 1], cand[i, 2], cells,
+                                             POLY, q, ext, TABS)  # fmt: skip
+                out[i, 0] = old
+                out[i, 1] = new
+                out[i, 2] = 1.0 if ok else 0.0
+
     return MixedPasses(
         njit(**JIT)(named(reset_invalid, f"reset_invalid_{name}")),
         njit(**PJIT)(named(laplace_candidates, f"laplace_candidates_{name}")),
+        njit(**PJIT)(named(laplace_sums, f"laplace_sums_{name}")),
     )
