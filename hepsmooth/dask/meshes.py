@@ -251,10 +251,9 @@ def smooth_mesh(
     ``distributed.Client`` (default: a ``LocalCluster`` of ``parts`` single-threaded
     worker processes, started and stopped here); ``threads``: numba threads per part;
     ``options``: ``smooth_mesh``'s. Returns what ``smooth_mesh`` returns; ``MeshInfo.parts``
-    and ``MeshInfo.exchanged_bytes`` say how it was split and what travelled. Methods:
-    ``getme-simultaneous``, ``getme-sequential``, ``getme`` (see the module docstring);
-    ``laplace``, ``boundary="slide"`` and sliding interfaces or tagged nodes raise
-    ``NotImplementedError``.
+    and ``MeshInfo.exchanged_bytes`` say how it was split and what travelled. Every method
+    (see the module docstring); sliding nodes (``boundary="slide"``, sliding interfaces or
+    tagged nodes) raise ``NotImplementedError``.
     """
     if isinstance(mesh, (str,)) or hasattr(mesh, "__fspath__"):
         from ..io import read
