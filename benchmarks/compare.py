@@ -12,7 +12,8 @@ tet shape; one GETMe mesh iteration vs NumPy; VTU I/O vs VTK/pyvista/meshio;
 mesh smoothing vs gmsh's optimizers, Mmg and the smart Laplacian; the same on
 external gmsh meshes of every cell type (``external_meshes.py``); boundary
 sliding vs the fixed boundary and Mmg (``boundary_sliding.py``); every mesh method on a
-distorted median dual and prism honeycomb (``polyhedra.py``); peak memory of the big
+distorted median dual and prism honeycomb (``polyhedra.py``); a batch streamed from zarr
+and a mesh smoothed in parts on Dask (``dask_scale.py``); peak memory of the big
 calls (``memory.py``); the quality
 ceiling of a global L-BFGS optimization; scaling in N and threads; start-up.
 The report ends with the issue's goals, each met or not.
@@ -32,6 +33,7 @@ from pathlib import Path
 import boundary_sliding
 import compare_elements
 import compare_meshes
+import dask_scale
 import element_ratios
 import external_meshes
 import memory
@@ -217,6 +219,13 @@ LIMITS = """## What limits the missed goals (profiled)
   GETMe's own time (0.75–2× in the runs of 2026-12-13) — GETMe's edge is needing no
   gradient, working cell by cell for any cell type, and (combined with its sequential
   phase) the minimum quality, which the mean-maximizing optimum leaves low.
+- **A batch streamed from zarr vs the disk's read speed** (measured 2026-12-15 on 10^7
+  float32 heptahedra, 0.84 GB): reading the store alone ran at ≈ 1.1 GB/s, copying it to a
+  new store with no computation at ≈ 0.45 GB/s (the write and the second stream share the
+  disk), and the transform at ≈ 0.28 GB/s with 4 threads on the 2 cores. The output is as
+  large as the input, so a transform cannot beat the copy; what it adds is the decomposition
+  GETMe itself, ≈ 1 s per 10^7 elements on both cores. The bound is the write plus the
+  arithmetic, not Dask: the same chunks run through the in-memory kernel at the same rate.
 """
 
 
@@ -265,6 +274,7 @@ def run_sections(cfg: Config) -> list[Section]:
         "external": lambda: external_meshes.external_section(cfg),
         "sliding": lambda: boundary_sliding.sliding_section(cfg),
         "polyhedra": lambda: polyhedra.polyhedra_section(cfg),
+        "dask": lambda: dask_scale.dask_section(cfg),
         "memory": lambda: memory.memory_section(cfg),
         "optimum": lambda: compare_meshes.optimum_section(cfg),
         "scaling": lambda: compare_elements.scaling_section(cfg),
@@ -288,6 +298,7 @@ SECTIONS = (
     "external",
     "sliding",
     "polyhedra",
+    "dask",
     "memory",
     "optimum",
     "scaling",

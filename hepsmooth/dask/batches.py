@@ -291,7 +291,9 @@ def _run(job, client, progress: bool) -> None:
     from dask.diagnostics import ProgressBar
 
     bar = ProgressBar(out=sys.stderr, dt=1.0) if progress else contextlib.nullcontext()
-    with ThreadPoolExecutor(os.cpu_count() or 1) as pool, bar:  # exit waits for the pool
+    # Two threads per core: while one waits for the disk the other computes (measured: a
+    # 10^7-element zarr-to-zarr transform took 3.0 s with 4 threads, 3.8-5.5 s with 2).
+    with ThreadPoolExecutor(2 * (os.cpu_count() or 1)) as pool, bar:  # exit waits for the pool
         job.compute(scheduler="threads", pool=pool)
 
 
