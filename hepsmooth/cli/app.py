@@ -81,6 +81,8 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     from ..io import write
     from . import text as report
 
+    if args.parts and all(str(x).lower().endswith(".pvtu") for x in (args.input, args.output)):
+        return _smooth_pieces(args)
     _check_output(args.input, args.output, None, args)
     _check_report(args, args.input, args.output)
     mesh = _read_mesh(args.input)
@@ -122,14 +124,45 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     return 0
 
 
-def _smoother(args: argparse.Namespace):
-    """``smooth_mesh``, or with ``--parts K`` its partitioned form on Dask (``--scheduler``)."""
-    from ..mesh.smoothing import smooth_mesh
+def _smooth_pieces(args: argparse.Namespace) -> int:
+    """``.pvtu`` to ``.pvtu`` with ``--parts``: every worker reads and writes its own piece
+    (``hepsmooth.dask.smooth_pvtu``); the whole mesh is never in one process."""
+    from ..io.pvtu import piece_paths
+    from . import text as report
 
-    if not args.parts:
-        return smooth_mesh
-    if args.parts < 1:
-        raise UserError(f"--parts must be a whole number >= 1, got {args.parts}")
+    _check_output(args.input, args.output, None, args)
+    if args.report:
+        raise UserError("--report draws the whole mesh; it cannot go with .pvtu pieces")
+    from pathlib import Path
+
+    pieces = len(piece_paths(Path(args.input)))
+    if args.parts != pieces:
+        raise UserError(
+            f"{args.input} has {pieces} pieces: a .pvtu is smoothed in its own pieces "
+            f"(--parts {pieces}), or read it into one file first"
+        )
+    hd, Client = _dask()
+    progress = None if args.quiet else report.ProgressLine(args.method)
+    kw = dict(method=args.method, sigma=args.sigma, relaxation=args.relaxation,
+              max_iter=args.max_iter, tol=args.tol, max_steps=args.max_steps,
+              sequential_tol=args.sequential_tol, reorient=args.reorient,
+              boundary=args.boundary, interfaces="slide" if args.free_interfaces else "hold",
+              regions=False if args.regions == "none" else args.regions, tagged=args.tagged,
+              feature_angle=args.feature_angle, progress=progress)  # fmt: skip
+    if args.scheduler:
+        with Client(args.scheduler) as client:
+            info = hd.smooth_pvtu(args.input, args.output, client, **kw)
+    else:
+        info = hd.smooth_pvtu(args.input, args.output, None, **kw)
+    if progress is not None:
+        progress.close()
+    print(info.table())
+    print(f"wrote {args.output} ({pieces} pieces, each written by its worker)")
+    return 0
+
+
+def _dask():
+    """``(hepsmooth.dask, distributed.Client)``, or a clear error without the extra."""
     try:
         from distributed import Client
 
@@ -138,6 +171,18 @@ def _smoother(args: argparse.Namespace):
         raise UserError(
             f"--parts needs Dask ({exc.name} is missing): pip install 'hepsmooth[dask]'"
         ) from None
+    return hd, Client
+
+
+def _smoother(args: argparse.Namespace):
+    """``smooth_mesh``, or with ``--parts K`` its partitioned form on Dask (``--scheduler``)."""
+    from ..mesh.smoothing import smooth_mesh
+
+    if not args.parts:
+        return smooth_mesh
+    if args.parts < 1:
+        raise UserError(f"--parts must be a whole number >= 1, got {args.parts}")
+    hd, Client = _dask()
 
     def partitioned(mesh, **kw):
         if args.scheduler:

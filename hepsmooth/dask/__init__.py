@@ -6,6 +6,8 @@
   zarr stores.
 * :mod:`~hepsmooth.dask.meshes`: ``smooth_mesh(mesh, parts=k, client=None, ...)``, GETMe
   with the mesh split into parts on the workers; only shared nodes' sums travel.
+* :mod:`~hepsmooth.dask.pieces`: ``smooth_pvtu(src, dst)``, a ``.pvtu`` smoothed piece by
+  piece, each worker reading and writing its own piece.
 
 Importing :mod:`hepsmooth` does not import Dask; this subpackage does.
 """
@@ -22,6 +24,7 @@ from .batches import (
     valid,
 )
 from .meshes import smooth_mesh
+from .pieces import smooth_pvtu
 
 __all__ = [
     "as_batch",
@@ -32,6 +35,7 @@ __all__ = [
     "save_batch",
     "smooth",
     "smooth_mesh",
+    "smooth_pvtu",
     "transform",
     "valid",
 ]

@@ -23,7 +23,8 @@ from typing import Any
 import dask.array as da
 import numpy as np
 
-from .. import elements as el
+import hepsmooth.elements as el
+
 from ..elements.families import CELLS, node_range
 from ..elements.results import Regularity
 from ..elements.smoothing import DEFAULT_MAX_ITER, DEFAULT_TOL

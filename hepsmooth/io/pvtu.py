@@ -49,62 +49,70 @@ def default_pieces(mesh: Mesh) -> int:
 def write_pvtu(tmp: Path, target: Path, mesh: Mesh, options: WriteOptions) -> None:
     """Write the pieces into a private folder, the summary into ``tmp``, then move the folder
     into place as ``<stem>/`` (the caller renames ``tmp`` to ``target`` last)."""
-    from .vtk import write_grid
-
     k = max(1, min(options.pieces or default_pieces(mesh), mesh.num_cells))
     part = rcb(cell_centroids(mesh), k)
     folder = Path(tempfile.mkdtemp(prefix=f".{target.stem}.", dir=target.parent))
     try:
-        grids = []
-        for p in range(k):
-            grid = _piece_grid(piece(mesh, part, p), options)
-            write_grid(folder / f"{target.stem}_{p}.vtu", target, grid, False, options)
-            grids.append(grid)
-        _write_summary(tmp, target.stem, grids[0], k)
-        final = target.parent / target.stem
-        if final.exists():
-            shutil.rmtree(final)
-        os.replace(folder, final)
+        described = [write_piece(folder / f"{target.stem}_{p}.vtu", target, piece(mesh, part, p),
+                                 options) for p in range(k)]  # fmt: skip
+        write_summary(tmp, target.stem, described[0], k)
+        move_folder(folder, target)
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)
         raise
 
 
-def _piece_grid(pc: Piece, options: WriteOptions):
-    from .vtk import mesh_to_grid
+def move_folder(folder: Path, target: Path) -> None:
+    """Put the pieces' folder in place as ``target``'s ``<stem>/`` (replacing an old one)."""
+    final = target.parent / target.stem
+    if final.exists():
+        shutil.rmtree(final)
+    os.replace(folder, final)
+
+
+def write_piece(path: Path, target: Path, pc: Piece, options: WriteOptions) -> tuple:
+    """Write one piece, with its global ids, through VTK's VTU writer; returns its arrays'
+    descriptions for the summary (:func:`write_summary`)."""
+    from .vtk import mesh_to_grid, write_grid
 
     sub = pc.mesh
     sub.point_data = {**sub.point_data, NODE_IDS: pc.node_ids}
     sizes = np.cumsum([0] + [len(b) for b in sub.blocks])
     ids = [pc.cell_ids[a:b] for a, b in itertools.pairwise(sizes)]
     sub.cell_data = {**sub.cell_data, CELL_IDS: ids}
-    return mesh_to_grid(sub, options.points_dtype == "float32")
+    grid = mesh_to_grid(sub, options.points_dtype == "float32")
+    write_grid(path, target, grid, False, options)
+    return _describe(grid)
 
 
-def _array_entries(data) -> list[ET.Element]:
+def _describe(grid) -> tuple[list[dict], list[dict], str]:
+    """``(point arrays, cell arrays, points type)`` as PDataArray attributes."""
     from vtkmodules.util.numpy_support import vtk_to_numpy
 
-    out = []
-    for i in range(data.GetNumberOfArrays()):
-        a = data.GetAbstractArray(i)
-        values = vtk_to_numpy(a)
-        kind = _XML_TYPES.get(values.dtype.str[1:], "Float64")
-        out.append(ET.Element("PDataArray", type=kind, Name=a.GetName(),
-                              NumberOfComponents=str(a.GetNumberOfComponents())))  # fmt: skip
-    return out
+    def arrays(data) -> list[dict]:
+        out = []
+        for i in range(data.GetNumberOfArrays()):
+            a = data.GetAbstractArray(i)
+            kind = _XML_TYPES.get(vtk_to_numpy(a).dtype.str[1:], "Float64")
+            out.append({"type": kind, "Name": a.GetName(),
+                        "NumberOfComponents": str(a.GetNumberOfComponents())})  # fmt: skip
+        return out
+
+    points = _XML_TYPES[vtk_to_numpy(grid.GetPoints().GetData()).dtype.str[1:]]
+    return arrays(grid.GetPointData()), arrays(grid.GetCellData()), points
 
 
-def _write_summary(tmp: Path, stem: str, grid, k: int) -> None:
-    from vtkmodules.util.numpy_support import vtk_to_numpy
-
+def write_summary(tmp: Path, stem: str, described: tuple, k: int) -> None:
+    """The ``.pvtu`` summary of ``k`` pieces ``<stem>/<stem>_<i>.vtu`` whose arrays are
+    ``described`` (:func:`write_piece`)."""
+    point_arrays, cell_arrays, points_type = described
     root = ET.Element("VTKFile", type="PUnstructuredGrid", version="1.0",
                       byte_order="LittleEndian", header_type="UInt64")  # fmt: skip
     body = ET.SubElement(root, "PUnstructuredGrid", GhostLevel="0")
-    ET.SubElement(body, "PPointData").extend(_array_entries(grid.GetPointData()))
-    ET.SubElement(body, "PCellData").extend(_array_entries(grid.GetCellData()))
+    ET.SubElement(body, "PPointData").extend(ET.Element("PDataArray", a) for a in point_arrays)
+    ET.SubElement(body, "PCellData").extend(ET.Element("PDataArray", a) for a in cell_arrays)
     points = ET.SubElement(body, "PPoints")
-    kind = _XML_TYPES[vtk_to_numpy(grid.GetPoints().GetData()).dtype.str[1:]]
-    ET.SubElement(points, "PDataArray", type=kind, Name="Points", NumberOfComponents="3")
+    ET.SubElement(points, "PDataArray", type=points_type, Name="Points", NumberOfComponents="3")
     for p in range(k):
         ET.SubElement(body, "Piece", Source=f"{stem}/{stem}_{p}.vtu")
     ET.indent(root)

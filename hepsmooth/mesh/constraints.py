@@ -20,7 +20,7 @@ import numpy as np
 
 from ..elements.cells import is_volume
 from .model import Mesh
-from .topology import unique_rows_count
+from .topology import singleton_rows, unique_rows_count
 
 #: Cell-data arrays that name regions, by convention of the formats that write them, in
 #: the order they are tried: gmsh's physical groups, VTK/Exodus/meshio's entity ids,
@@ -205,6 +205,16 @@ def _faces_list(faces: dict[int, np.ndarray]) -> list[np.ndarray]:
     return [f for f in faces.values() if len(f)]
 
 
+def single_faces(all_faces: dict) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """The faces of one volume cell only, ``{s: (outward nodes (F_s, s), cell (F_s,))}``, in
+    the order of :meth:`Mesh.boundary_faces` (``all_faces``: :meth:`Mesh.faces`)."""
+    out = {}
+    for s, (nodes, cell) in all_faces.items():
+        rows = singleton_rows(np.sort(nodes, axis=1))
+        out[s] = (nodes[rows], cell[rows])
+    return out
+
+
 def node_roles(
     mesh: Mesh,
     *,
@@ -215,11 +225,15 @@ def node_roles(
     tagged: str = "hold",
     feature_angle: float = 30.0,
     measured: np.ndarray | None = None,
+    elsewhere: dict | None = None,
 ) -> NodeRoles:
     """Held and sliding nodes of a smoothing run (module docstring; modes validated).
 
     ``measured``: the global ids of the cells the kernels evaluate (``MeshArrays.global_ids``);
     the nodes of every other volume cell are held as ``unsupported``. None: work them out.
+    ``elsewhere``: for a piece of a larger mesh, which of its :func:`single_faces` another
+    piece has too, ``{s: (shared (F_s,) bool, region on the other side (F_s,))}``: those are
+    no boundary, and an interface where the other side's region differs.
     """
     from .sliding import Slider
 
@@ -228,7 +242,11 @@ def node_roles(
     masks["unsupported"] = _mask(P, _unsupported_nodes(mesh, measured))
     surfaces: list[np.ndarray] = []  # polygons the sliding nodes stay on
     all_faces = mesh.faces()  # once: the boundary and the interfaces both need them
-    bfaces = mesh.boundary_faces(all_faces)
+    single = single_faces(all_faces)
+    inner = {s: np.zeros(len(n), dtype=bool) for s, (n, _) in single.items()}
+    if elsewhere is not None:
+        inner = {s: np.asarray(elsewhere[s][0], dtype=bool) for s in single}
+    bfaces = {s: n[~inner[s]] for s, (n, _) in single.items()}
     bnodes = _nodes_of(_faces_list(bfaces))
     masks["boundary"] = _mask(P, bnodes) if boundary == "fixed" else _mask(P, [])
     if boundary == "slide":
@@ -236,7 +254,12 @@ def node_roles(
     name = region_array(mesh, regions)
     masks["interface"] = _mask(P, [])
     if name is not None:
-        ifaces = _faces_list(interface_faces(mesh, cell_regions(mesh, name), all_faces))
+        region = cell_regions(mesh, name)
+        ifaces = _faces_list(interface_faces(mesh, region, all_faces))
+        if elsewhere is not None:  # faces shared with other pieces across a region change
+            ifaces += [n[inner[s] & (np.asarray(elsewhere[s][1]) != region[c])]
+                       for s, (n, c) in single.items()]  # fmt: skip
+            ifaces = [f for f in ifaces if len(f)]
         if interfaces == "hold":
             masks["interface"] = _mask(P, _nodes_of(ifaces))
         else:

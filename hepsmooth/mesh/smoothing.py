@@ -81,6 +81,11 @@ def _parameters_of(method: str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(p for phase in phases for p in PHASE_PARAMETERS[phase]))
 
 
+def settings_for(method: str, given: dict[str, Any]) -> _Settings:
+    """The validated settings of ``method`` from ``smooth_mesh``'s options ``given``."""
+    return _settings(method, {k: given[k] for k in PHASE_PARAMETERS_ALL})
+
+
 def _settings(method: Any, given: dict[str, Any]) -> _Settings:
     """Validate the method and its parameters; refuse those the method would ignore."""
     method = v.as_choice(method, "method", MESH_METHODS)
@@ -328,11 +333,14 @@ class Prepared:
         return self.state.A.ranges_by_name
 
 
-def prepare(mesh: Any, method: str, given: dict[str, Any]) -> Prepared:
+def prepare(
+    mesh: Any, method: str, given: dict[str, Any], elsewhere: dict | None = None
+) -> Prepared:
     """Everything ``smooth_mesh`` does before its phases (``given``: its keyword options,
     :data:`OPTIONS`): argument checks, the kernels' arrays, held and sliding nodes, the
     left-handed-block check, the start state (which must be valid). ``hepsmooth.dask``
-    prepares its partitioned runs with it too."""
+    prepares its partitioned runs with it too; ``elsewhere``: for one piece of a mesh in
+    pieces, its faces other pieces share (:func:`~hepsmooth.mesh.constraints.node_roles`)."""
     t0 = time.perf_counter()
     mesh, back = as_mesh(mesh)
     mesh = check_mesh(mesh)
@@ -351,7 +359,7 @@ def prepare(mesh: Any, method: str, given: dict[str, Any]) -> Prepared:
     _warn_rejected(A.poly.rejected)
     A = _without_invalid_polyhedra(mesh, A)
     roles = node_roles(mesh, fixed=given["fixed"], regions=given["regions"],
-                       measured=A.global_ids, **options)  # fmt: skip
+                       measured=A.global_ids, elsewhere=elsewhere, **options)  # fmt: skip
     state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
     reoriented = 0
     if not state.valid.all():  # only blocks with invalid cells can be left-handed

@@ -118,3 +118,48 @@ def test_smooth_in_parts_from_the_command_line(tmp_path):
     single = hs.smooth_mesh(hs.read(src), "getme-simultaneous")
     back = hs.read(tmp_path / "s.pvtu")
     assert np.abs(back.points - single.points).max() <= TOL * np.abs(single.points).max()
+
+
+@pytest.mark.parametrize("method", ["getme-simultaneous", "laplace"])
+def test_a_pvtu_smoothed_piece_by_piece_equals_one_process(client, tmp_path, method):
+    """Each worker reads and writes its own piece; the border faces, the shared nodes' held
+    flags and edges are exchanged instead (hepsmooth.dask.pieces)."""
+    mesh = _regions_mesh()
+    hs.write(tmp_path / "in.pvtu", mesh, pieces=3)
+    info = hd.smooth_pvtu(tmp_path / "in.pvtu", tmp_path / "out.pvtu", client, method)
+    single, si = hs.smooth_mesh(mesh, method, return_info=True)
+    back = hs.read(tmp_path / "out.pvtu")
+    assert back.file_info.pieces == 3 and info.parts == 3
+    assert np.abs(back.points - single.points).max() <= TOL * np.abs(mesh.points).max()
+    assert info.iterations == si.iterations and info.reset_nodes == si.reset_nodes
+    assert info.fixed_nodes == si.fixed_nodes  # boundary and region interface, as in one piece
+    assert info.after["all"].mean == pytest.approx(si.after["all"].mean, abs=1e-12)
+    assert info.before["all"].count == si.before["all"].count
+    np.testing.assert_array_equal(back.cell_data["material"][0], mesh.cell_data["material"][0])
+
+
+def _regions_mesh() -> hs.Mesh:
+    """The honeycomb sample with two materials (a region interface across the pieces)."""
+    mesh = hs.read(ROOT / "data" / "honeycomb_distorted.vtu")
+    material = []
+    for b in mesh.blocks:
+        x = mesh.points[b.cells].mean(axis=1)[:, 0]
+        material.append((x > np.median(x)).astype(np.int32))
+    mesh.cell_data = {"material": material}
+    return mesh
+
+
+def test_smooth_a_pvtu_in_its_pieces_from_the_command_line(tmp_path):
+    from ..helpers import assert_user_error, run
+
+    mesh = _regions_mesh()
+    hs.write(tmp_path / "in.pvtu", mesh, pieces=2)
+    proc = run("smooth", str(tmp_path / "in.pvtu"), str(tmp_path / "out.pvtu"), "--parts", "2",
+               "--method", "getme-simultaneous")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "each written by its worker" in proc.stdout
+    single = hs.smooth_mesh(mesh, "getme-simultaneous")
+    back = hs.read(tmp_path / "out.pvtu")
+    assert np.abs(back.points - single.points).max() <= TOL * np.abs(mesh.points).max()
+    proc = run("smooth", str(tmp_path / "in.pvtu"), str(tmp_path / "o.pvtu"), "--parts", "3")
+    assert_user_error(proc, "has 2 pieces", "--parts 2")
