@@ -36,13 +36,17 @@ from hepsmooth.mesh.generate import distort_interior, prism_honeycomb, shortest_
 from hepsmooth.methods import MESH_METHODS, METHODS
 
 #: gmsh size of the tet cube whose dual is measured: h = 0.021 gives ~10^5 dual cells.
-DUAL_H, QUICK_DUAL_H = 0.035, 0.15
+DUAL_H, QUICK_DUAL_H = 0.021, 0.15
 #: Prism honeycomb columns x rows x layers.
-PRISMS, QUICK_PRISMS = (20, 20, 10), (5, 5, 3)
+PRISMS, QUICK_PRISMS = (40, 40, 20), (5, 5, 3)
 DISTORT = 0.3
 RECOVERY_GOAL = 99.0  # percent of the undistorted mean quality
 #: Sequential steps for the methods with a sequential phase (about one per cell).
 STEPS_PER_CELL = 1.0
+#: Smart-Laplacian sweeps on the dual: each tests every node against all its cells (~50
+#: tets each), ~15 s a sweep at 10^5 cells on 2 cores, and it runs until the mean gains
+#: < 1e-4 (2026-12-15: 74 s in all at 2·10^4 cells); capped so the report stays minutes.
+DUAL_LAPLACE_SWEEPS = 10
 
 
 def _stats(mesh: hs.Mesh) -> tuple[float, float, int]:
@@ -58,7 +62,9 @@ def _dual(h: float) -> hs.Mesh:
     return median_dual(points, tets)
 
 
-def _smooth_all(name: str, good: hs.Mesh, bad: hs.Mesh) -> tuple[list[list[Any]], dict]:
+def _smooth_all(
+    name: str, good: hs.Mesh, bad: hs.Mesh, laplace_sweeps: int | None = None
+) -> tuple[list[list[Any]], dict]:
     """One row per method: time, quality after, recovery of the undistorted mean."""
     ref_mean, ref_min, _ = _stats(good)
     mean0, min0, inv0 = _stats(bad)
@@ -71,7 +77,9 @@ def _smooth_all(name: str, good: hs.Mesh, bad: hs.Mesh) -> tuple[list[list[Any]]
         t0 = time.perf_counter()
         with warnings.catch_warnings():  # the held cells' warning: counted in the table
             warnings.simplefilter("ignore", RuntimeWarning)
-            out, info = hs.smooth_mesh(bad, method, return_info=True, **_steps(method, steps))
+            sweeps = laplace_sweeps if method == "laplace" else None
+            out, info = hs.smooth_mesh(bad, method, return_info=True,
+                                       **_steps(method, steps, sweeps))  # fmt: skip
         seconds = time.perf_counter() - t0
         mean, minimum, invalid = _stats(out)
         recovered[method] = 100 * mean / ref_mean
@@ -111,7 +119,8 @@ def polyhedra_section(cfg: Any) -> Section:
     nx, ny, nz = QUICK_PRISMS if quick else PRISMS
     prisms = prism_honeycomb(nx, ny, nz)
     bad_prisms = prism_honeycomb(nx, ny, nz, distort=DISTORT, seed=1)
-    rows, rec_dual = _smooth_all(f"dual ({dual.num_cells} cells)", dual, bad_dual)
+    sweeps = None if quick else DUAL_LAPLACE_SWEEPS
+    rows, rec_dual = _smooth_all(f"dual ({dual.num_cells} cells)", dual, bad_dual, sweeps)
     more, rec_prisms = _smooth_all(f"prisms ({prisms.num_cells} cells)", prisms, bad_prisms)
     sec.lines += [
         f"The median dual of gmsh's tet cube (h = {h}): {dual.num_cells} general polyhedra,"
@@ -119,7 +128,8 @@ def polyhedra_section(cfg: Any) -> Section:
         f" honeycomb: {nx} × {ny} × {nz} hexagonal prisms. Both distorted by up to"
         f" {DISTORT} × each node's shortest edge (interior nodes only; every cell stays"
         " valid), then smoothed with default settings, the boundary fixed; methods with a"
-        f" sequential phase get {STEPS_PER_CELL:g} step per cell. `recovered`: mean quality"
+        f" sequential phase get {STEPS_PER_CELL:g} step per cell, the smart Laplacian at most"
+        f" {DUAL_LAPLACE_SWEEPS} sweeps on the dual. `recovered`: mean quality"
         " as a percentage of the undistorted mesh's; `held`: nodes held because their cell"
         " is not star-shaped about its vertex centroid (docs/spec.md §4.6); `invalid`: cells"
         " hepsmooth's measure rejects, which are those same held cells (they keep their"

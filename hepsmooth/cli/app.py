@@ -764,6 +764,19 @@ def _add_smooth_batch(sub) -> None:
                    help="progress bar on stderr even when it is no terminal")  # fmt: skip
 
 
+def _cmd_warmup(args: argparse.Namespace) -> int:
+    """Compile every kernel into numba's cache now, so the first real job does not wait."""
+    from ..mesh.warmup import warm_up
+
+    def step(name: str, seconds: float) -> None:
+        if not args.quiet:
+            print(f"  {name:<28} {seconds:6.1f} s")
+
+    seconds = warm_up(step)
+    print(f"kernels compiled or loaded in {seconds:.1f} s; later runs load them from the cache")
+    return 0
+
+
 def _add_generate(sub) -> None:
     p = _command(sub, "generate", _cmd_generate)
     p.add_argument(
@@ -822,6 +835,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_generate(sub)
     _add_render(sub)
     _command(sub, "methods", _cmd_methods)
+    p = _command(sub, "warmup", _cmd_warmup)
+    p.add_argument("--quiet", action="store_true", help="print only the total")
     p = _command(sub, "examples", _cmd_examples)
     p.add_argument(
         "file",

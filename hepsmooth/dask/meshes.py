@@ -285,10 +285,9 @@ def _client(client: Any, parts: int):
 def _smooth(run, parts: int, client: Any, threads: int, progress: Any, want: bool):
     A, s = run.state.A, run.settings
     cells, subs, node_ids, shared = _split(A, run.state.P, parts)
-    owner = np.full(A.num_points, parts, dtype=np.int64)
-    for p in range(parts - 1, -1, -1):
-        owner[node_ids[p]] = p
-    edges_owned = _edge_owners(subs, node_ids, A.num_points)
+    owned = lowest_owner(node_ids)
+    pairs = [ids[sub.edge_pairs] for sub, ids in zip(subs, node_ids, strict=True)]
+    edges_owned = lowest_owner([edge_keys(e, A.num_points) for e in pairs])
     futures = [
         client.submit(
             Part,
@@ -296,7 +295,7 @@ def _smooth(run, parts: int, client: Any, threads: int, progress: Any, want: boo
             run.state.P[ids],
             run.state.free[ids],
             sh,
-            owner[ids] == p,
+            owned[p],
             edges_owned[p],
             threads,
             actor=True,
@@ -340,17 +339,21 @@ def _split(A: MeshArrays, P: np.ndarray, parts: int):
     return cells, list(subs), list(node_ids), shared
 
 
-def _edge_owners(subs, node_ids, num_points: int) -> list[np.ndarray]:
-    """Per part, which of its edges it sums for the Laplacian: an edge in several parts
-    belongs to the lowest of them (so every edge counts once)."""
-    keys = [ids[sub.edge_pairs[:, 0]] * num_points + ids[sub.edge_pairs[:, 1]]
-            for sub, ids in zip(subs, node_ids, strict=True)]  # fmt: skip
+def lowest_owner(keys: list[np.ndarray]) -> list[np.ndarray]:
+    """Per part, which of its ``keys`` (node ids, or edge keys) it is the lowest part to have:
+    the one part that counts a shared node or sums a shared edge."""
     seen = np.zeros(0, dtype=np.int64)
     out = []
     for k in keys:
         out.append(~np.isin(k, seen))
         seen = np.union1d(seen, k)
     return out
+
+
+def edge_keys(pairs: np.ndarray, num_points: int) -> np.ndarray:
+    """One int64 per edge ``(i, j)`` of global node ids, whichever way round."""
+    pairs = np.sort(pairs, axis=1)
+    return pairs[:, 0] * np.int64(num_points) + pairs[:, 1]
 
 
 class _Exchange:

@@ -35,7 +35,17 @@ from ..mesh.constraints import REGION_ARRAYS, cell_regions, single_faces
 from ..mesh.results import MeshHistory, MeshInfo, TypeStats
 from ..mesh.smoothing import prepare, settings_for
 from ..methods import DEFAULT_MESH_METHOD, METHODS
-from .meshes import STEPS, Part, _client, _Exchange, _given, _iterate, _same
+from .meshes import (
+    STEPS,
+    Part,
+    _client,
+    _Exchange,
+    _given,
+    _iterate,
+    _same,
+    edge_keys,
+    lowest_owner,
+)
 
 
 class PieceRun(Part):
@@ -232,7 +242,8 @@ def smooth_pvtu(
         ):
             held[np.searchsorted(keys, g)] |= h
         edges = [a.shared_edges(sh).result() for a, sh in zip(actors, shared, strict=True)]
-        owned_edges = _edge_owners(edges)
+        span = 1 + max(int(ids.max()) for ids in node_ids if len(ids))
+        owned_edges = lowest_owner([edge_keys(e, span) for e in edges])
         for a, sh, ow, oe, g in zip(
             actors, shared, owned, owned_edges, shared_global, strict=True
         ):
@@ -268,28 +279,11 @@ def smooth_pvtu(
 
 def _shared(node_ids: list[np.ndarray]):
     """Shared nodes (local, per piece), the nodes each piece counts, and the shared global ids."""
-    every = np.concatenate(node_ids)
-    keys, counts = np.unique(every, return_counts=True)
+    keys, counts = np.unique(np.concatenate(node_ids), return_counts=True)
     multi = keys[counts > 1]
     shared = [np.flatnonzero(np.isin(ids, multi)) for ids in node_ids]
-    seen = np.zeros(0, dtype=np.int64)
-    owned = []
-    for ids in node_ids:  # a shared node counts in its lowest piece
-        owned.append(~np.isin(ids, seen))
-        seen = np.union1d(seen, ids[np.isin(ids, multi)])
-    return shared, owned, [ids[sh] for ids, sh in zip(node_ids, shared, strict=True)]
-
-
-def _edge_owners(edges: list[np.ndarray]) -> list[np.ndarray]:
-    """Per piece, which of its shared-node edges it sums: the lowest piece that has it."""
-    seen = np.zeros((0, 2), dtype=np.int64)
-    out = []
-    for e in edges:
-        e = np.sort(e, axis=1)
-        view = lambda a: a.view([("a", a.dtype), ("b", a.dtype)]).ravel()  # noqa: E731
-        out.append(~np.isin(view(np.ascontiguousarray(e)), view(np.ascontiguousarray(seen))))
-        seen = np.unique(np.concatenate([seen, e]), axis=0)
-    return out
+    shared_global = [ids[sh] for ids, sh in zip(node_ids, shared, strict=True)]
+    return shared, lowest_owner(node_ids), shared_global
 
 
 def _write(actors, dst: Path, k: int) -> None:

@@ -1,0 +1,80 @@
+"""Compile every kernel once so that later runs load them from numba's cache.
+
+numba compiles a kernel on its first call and caches it on disk (``cache=True``), so the
+first ``hepsmooth smooth`` on a machine pays the compilation (tens of seconds on 2 cores)
+and every later one loads the kernels in about a second. :func:`warm_up` makes that first
+call on tiny inputs — the mesh passes of every cell type, the mixed passes, GETMe
+sequential, general polyhedra, and the element kernels in float64 and float32 — so that
+an install step (``hepsmooth warmup``, the README's first command) pays it instead of the
+user's first job.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable
+
+import numpy as np
+
+from ..elements.cells import CELL_TYPES, TYPE_NAMES
+from .model import CellBlock, Mesh
+
+
+def _every_type() -> Mesh:
+    """One ideal cell of every table type, side by side, plus a cube as a polyhedron."""
+    from .polyfaces import PolyFaces
+
+    points, blocks, offset = [], [], 0
+    for i, name in enumerate(TYPE_NAMES):
+        X = CELL_TYPES[name].ideal(1.0) + np.array([3.0 * i, 0.0, 0.0])
+        points.append(X)
+        blocks.append(CellBlock(name, np.arange(len(X))[None] + offset))
+        offset += len(X)
+    cube = CELL_TYPES["hexahedron"].ideal(1.0) + np.array([-3.0, 0.0, 0.0])
+    top = ((4, 5, 6), (4, 6, 7))  # the top split in two: no table type, a general polyhedron
+    faces = [f for f in CELL_TYPES["hexahedron"].faces if set(f) != {4, 5, 6, 7}] + list(top)
+    points.append(cube)
+    pf = PolyFaces.from_lists([[np.add(f, offset) for f in faces]])
+    blocks.append(CellBlock("polyhedron8", np.arange(8)[None] + offset, pf))
+    return Mesh(np.vstack(points), blocks)
+
+
+def warm_up(report: Callable[[str, float], None] | None = None) -> float:
+    """Compile (or load) every kernel; returns the seconds it took. ``report(step, s)`` is
+    told each step as it finishes."""
+    import hepsmooth.elements as el
+
+    from ..methods import MESH_METHODS, METHODS, TRANSFORMATIONS
+    from .generate import honeycomb
+    from .quality import cell_quality
+    from .smoothing import smooth_mesh
+
+    t0 = time.perf_counter()
+
+    def step(name: str, fn: Callable[[], object]) -> None:
+        start = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            fn()
+        if report is not None:
+            report(name, time.perf_counter() - start)
+
+    sample = honeycomb(2, 2, 1, distort=0.2)
+    mixed = _every_type()
+
+    def short(method: str) -> dict:  # a short run: only the limits the method's phases take
+        return {"max_steps": 50} if "sequential" in METHODS[method].phases else {}
+
+    for method in MESH_METHODS:
+        step(f"mesh: {method}", lambda m=method: smooth_mesh(sample, m, **short(m)))
+    step("mesh: every cell type", lambda: [smooth_mesh(mixed, m, boundary="free", **short(m))
+                                           for m in MESH_METHODS])  # fmt: skip
+    step("mesh: quality", lambda: cell_quality(mixed))
+    for dtype in (np.float64, np.float32):
+        H = el.regular_pyramid() + 0.1 * np.random.default_rng(0).standard_normal((64, 7, 3))
+        H = H.astype(dtype)
+        step(f"elements ({np.dtype(dtype).name})", lambda H=H: (
+            [el.transform(H, m) for m in TRANSFORMATIONS], el.smooth(H), el.energy(H),
+            el.mean_ratio(H), el.regularity(H), el.valid(H)))  # fmt: skip
+    return time.perf_counter() - t0

@@ -1,0 +1,27 @@
+"""hepsmooth warmup: every kernel compiled (or loaded) once, so first jobs do not wait."""
+
+from __future__ import annotations
+
+from hepsmooth.mesh.warmup import _every_type, warm_up
+
+from ..helpers import run
+
+
+def test_warm_up_covers_every_cell_type_and_reports_each_step():
+    import hepsmooth as hs
+
+    mesh = _every_type()
+    q = hs.cell_quality(mesh)
+    assert set(q) == {*hs.elements.cells.TYPE_NAMES, "polyhedron"}
+    assert all(c.valid.all() for c in q.values())
+    steps = []
+    seconds = warm_up(lambda name, s: steps.append((name, s)))
+    assert seconds >= sum(s for _, s in steps) * 0.99
+    assert [n for n, _ in steps][:2] == ["mesh: getme", "mesh: getme-simultaneous"]
+    assert any(n.startswith("elements (float32)") for n, _ in steps)
+
+
+def test_warmup_from_the_command_line():
+    proc = run("warmup", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert "kernels compiled or loaded in" in proc.stdout
