@@ -205,17 +205,21 @@ def mesh_part(quick: bool) -> tuple[list[str], dict[str, Any]]:
                 distributed.Client(cluster) as client:  # fmt: skip
             hd.smooth_mesh(hs.honeycomb(2, 2, 1, distort=0.2), parts, client,
                            "getme-simultaneous")  # warm the workers  # fmt: skip
+            base = client.run(_worker_peak)
             t0 = time.perf_counter()
             split, pi = hd.smooth_mesh(mesh, parts, client, "getme-simultaneous",
                                        return_info=True)  # fmt: skip
             seconds = time.perf_counter() - t0
             peaks = client.run(_worker_peak)
+            growth = max(peaks[w] - base[w] for w in peaks)
         diff = float(np.abs(split.points - single.points).max())
         measured[parts] = pi.exchanged_bytes
-        rows.append([f"{parts} worker{'s' if parts > 1 else ''} (1 thread each)", fmt(seconds, 1),
-                     f"{max(peaks.values()):.0f}", str(pi.iterations),
+        rows.append([f"{parts} worker{'s' if parts > 1 else ''} (1 thread each)",
+                     f"{seconds:.1f} ({pi.setup_seconds:.1f} setup)",
+                     f"{max(peaks.values()):.0f} (+{growth:.0f})", str(pi.iterations),
                      f"{pi.exchanged_bytes:,}", f"{diff:.1e}"])  # fmt: skip
-    head = ["run", "seconds", "peak RSS per worker (MB)", "iterations",
+    head = ["run", "seconds (of which setup)", "peak RSS per worker, MB (growth in the run)",
+            "iterations",
             "bytes exchanged / iteration", "max |Δ node| vs one process"]  # fmt: skip
     text = [f"GETMe simultaneous on a distorted honeycomb of {mesh.num_cells} cells "
             f"({mesh.num_points} nodes):", "", *table(head, rows, "lrrrrr")]  # fmt: skip

@@ -35,8 +35,9 @@ from hepsmooth.mesh.dual import median_dual
 from hepsmooth.mesh.generate import distort_interior, prism_honeycomb, shortest_edges
 from hepsmooth.methods import MESH_METHODS, METHODS
 
-#: gmsh size of the tet cube whose dual is measured: h = 0.021 gives ~10^5 dual cells.
-DUAL_H, QUICK_DUAL_H = 0.021, 0.15
+#: gmsh size of the tet cube whose dual is measured: h = 0.021 gave 87 444 dual cells,
+#: h = 0.020 about 10^5.
+DUAL_H, QUICK_DUAL_H = 0.0200, 0.15
 #: Prism honeycomb columns x rows x layers.
 PRISMS, QUICK_PRISMS = (40, 40, 20), (5, 5, 3)
 DISTORT = 0.3
@@ -46,7 +47,7 @@ STEPS_PER_CELL = 1.0
 #: Smart-Laplacian sweeps on the dual: each tests every node against all its cells (~50
 #: tets each), ~15 s a sweep at 10^5 cells on 2 cores, and it runs until the mean gains
 #: < 1e-4 (2026-12-15: 74 s in all at 2·10^4 cells); capped so the report stays minutes.
-DUAL_LAPLACE_SWEEPS = 10
+DUAL_LAPLACE_SWEEPS = 5
 
 
 def _stats(mesh: hs.Mesh) -> tuple[float, float, int]:

@@ -283,6 +283,8 @@ def _client(client: Any, parts: int):
 
 
 def _smooth(run, parts: int, client: Any, threads: int, progress: Any, want: bool):
+    import time
+
     A, s = run.state.A, run.settings
     cells, subs, node_ids, shared = _split(A, run.state.P, parts)
     owned = lowest_owner(node_ids)
@@ -303,6 +305,7 @@ def _smooth(run, parts: int, client: Any, threads: int, progress: Any, want: boo
         for p, (sub, ids, sh) in enumerate(zip(subs, node_ids, shared, strict=True))
     ]
     actors = client.gather(futures)
+    setup = time.perf_counter() - run.t0  # the client's preparation, the split, the actors
     shared_global = [ids[sh] for ids, sh in zip(node_ids, shared, strict=True)]
     exchange = _Exchange(shared_global)
     history = MeshHistory()
@@ -320,6 +323,7 @@ def _smooth(run, parts: int, client: Any, threads: int, progress: Any, want: boo
     out = finish(run, state, (iterations, steps, converged, resets), history, want)
     if want:
         out[1].parts, out[1].exchanged_bytes = parts, exchange.bytes_per_iteration
+        out[1].setup_seconds = setup
     return out
 
 

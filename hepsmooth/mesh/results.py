@@ -120,7 +120,8 @@ class MeshInfo:
     ``tagged``, ``corner``; a node counts for its first reason), ``parts``: the parts a
     partitioned run (``hepsmooth.dask.smooth_mesh``) split the mesh into and
     ``exchanged_bytes`` the node sums that travelled between them per simultaneous
-    iteration (both ways), ``region_array``: the
+    iteration (both ways), ``setup_seconds`` how long its setup took (preparation, split,
+    the parts on their workers) of ``seconds``, ``region_array``: the
     cell-data array taken as regions (None: one region). ``slid_nodes``/``max_slide``:
     sliding nodes and the largest distance one moved (length units). Unless the boundary
     is fixed: ``boundary_displacement``, the largest distance a boundary node moved, and
@@ -147,6 +148,7 @@ class MeshInfo:
     volume_change: float | None = None
     parts: int = 1
     exchanged_bytes: int = 0
+    setup_seconds: float = 0.0
 
     def table(self) -> str:
         """Before/after table of normalized quality per cell type (plain text)."""

@@ -152,6 +152,15 @@ def tet_transform(t, sigma, relaxation):
 
 
 @njit(**JIT)
+def store_cell(Y, s0, out, k):
+    """The transformed cell ``out[0, :k]`` into the slots ``Y[s0 : s0 + k]``."""
+    for j in range(k):
+        Y[s0 + j, 0] = out[0, j, 0]
+        Y[s0 + j, 1] = out[0, j, 1]
+        Y[s0 + j, 2] = out[0, j, 2]
+
+
+@njit(**JIT)
 def store(Y, s, p):
     Y[s, 0] = p[0]
     Y[s, 1] = p[1]
@@ -356,11 +365,7 @@ def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
                 c = c0 + i
                 load_real(P, cptr, cnodes, c, ext)
                 transform(ext, sigma, relaxation, out, TAB)
-                s0 = cptr[c]
-                for j in range(K):
-                    Y[s0 + j, 0] = out[0, j, 0]
-                    Y[s0 + j, 1] = out[0, j, 1]
-                    Y[s0 + j, 2] = out[0, j, 2]
+                store_cell(Y, cptr[c], out, K)
                 w[c] = weight(q[c], eta)
 
     def evaluate_tets(P, c0, c1, cptr, cnodes, q, valid):

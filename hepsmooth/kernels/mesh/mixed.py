@@ -19,6 +19,21 @@ from .cell import ext_size, load_real
 from .dispatch import cell_quality, quality_of
 
 
+@njit(**dict(JIT, inline="always"))
+def weighted_sums(Y, w, ns_ptr, ns_slot, slot_cell, i):
+    """``(Σ w_E Y_E,i (3 values), Σ w_E)`` over node ``i``'s slots, in ascending slot order."""
+    sw = 0.0
+    sx = sy = sz = 0.0
+    for r in range(ns_ptr[i], ns_ptr[i + 1]):
+        s = ns_slot[r]
+        wc = w[slot_cell[s]]
+        sw += wc
+        sx += wc * Y[s, 0]
+        sy += wc * Y[s, 1]
+        sz += wc * Y[s, 2]
+    return sx, sy, sz, sw
+
+
 @njit(**PJIT)
 def average_nodes(P, Y, w, topo, free, out):
     """docs/spec.md §4 step 2: ``out[i] = Σ w_E Y_E,i / Σ w_E`` over node ``i``'s cells (free
@@ -28,16 +43,9 @@ def average_nodes(P, Y, w, topo, free, out):
     """
     ns_ptr, ns_slot, slot_cell = topo[3], topo[4], topo[5]
     for i in prange(P.shape[0]):
-        sw = 0.0
-        sx = sy = sz = 0.0
+        sx = sy = sz = sw = 0.0
         if free[i]:
-            for r in range(ns_ptr[i], ns_ptr[i + 1]):
-                s = ns_slot[r]
-                wc = w[slot_cell[s]]
-                sw += wc
-                sx += wc * Y[s, 0]
-                sy += wc * Y[s, 1]
-                sz += wc * Y[s, 2]
+            sx, sy, sz, sw = weighted_sums(Y, w, ns_ptr, ns_slot, slot_cell, i)
         if sw > 0.0:
             out[i, 0] = sx / sw
             out[i, 1] = sy / sw
@@ -55,19 +63,8 @@ def node_sums(Y, w, topo, out):
     shared by parts adds the parts' sums)."""
     ns_ptr, ns_slot, slot_cell = topo[3], topo[4], topo[5]
     for i in prange(out.shape[0]):
-        sw = 0.0
-        sx = sy = sz = 0.0
-        for r in range(ns_ptr[i], ns_ptr[i + 1]):
-            s = ns_slot[r]
-            wc = w[slot_cell[s]]
-            sw += wc
-            sx += wc * Y[s, 0]
-            sy += wc * Y[s, 1]
-            sz += wc * Y[s, 2]
-        out[i, 0] = sx
-        out[i, 1] = sy
-        out[i, 2] = sz
-        out[i, 3] = sw
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = weighted_sums(Y, w, ns_ptr, ns_slot,
+                                                                    slot_cell, i)  # fmt: skip
 
 
 @njit(**dict(JIT, inline="always"))

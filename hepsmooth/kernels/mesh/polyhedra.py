@@ -25,7 +25,7 @@ from numba import njit, prange
 from ..decomposition import chunk_range, n_chunks
 from ..geometry import JIT, PJIT, point, tet_energy, tet_mean_ratio, tet_volume6
 from ..transforms import add_tet_moves
-from .cell import load_real, scale_and_relax, weight
+from .cell import load_real, scale_and_relax, store_cell, weight
 
 
 @njit(**JIT)
@@ -185,9 +185,5 @@ def getme(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, POLY):
             c = c0 + i
             k = load_real(P, cptr, cnodes, c, ext)
             transform(ext, c - POLY[0][0], k, sigma, relaxation, out, POLY)
-            s0 = cptr[c]
-            for j in range(k):
-                Y[s0 + j, 0] = out[0, j, 0]
-                Y[s0 + j, 1] = out[0, j, 1]
-                Y[s0 + j, 2] = out[0, j, 2]
+            store_cell(Y, cptr[c], out, k)
             w[c] = weight(q[c], eta)
