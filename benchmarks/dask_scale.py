@@ -183,7 +183,13 @@ def stream_part(quick: bool) -> tuple[list[str], list[Goal]]:
 
 
 def _worker_peak() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    return _vmhwm_mb()
+
+
+def _reset_peak() -> None:
+    """A new peak from now on (writing 5 to ``/proc/self/clear_refs`` resets ``VmHWM``): the
+    workers' earlier peak is their kernels' compilation, not the run."""
+    Path("/proc/self/clear_refs").write_text("5")
 
 
 def mesh_part(quick: bool) -> tuple[list[str], dict[str, Any]]:
@@ -205,6 +211,7 @@ def mesh_part(quick: bool) -> tuple[list[str], dict[str, Any]]:
                 distributed.Client(cluster) as client:  # fmt: skip
             hd.smooth_mesh(hs.honeycomb(2, 2, 1, distort=0.2), parts, client,
                            "getme-simultaneous")  # warm the workers  # fmt: skip
+            client.run(_reset_peak)
             base = client.run(_worker_peak)
             t0 = time.perf_counter()
             split, pi = hd.smooth_mesh(mesh, parts, client, "getme-simultaneous",
