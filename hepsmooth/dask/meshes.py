@@ -44,9 +44,6 @@ from ..mesh.smoothing import OPTIONS, finish, prepare
 from ..mesh.smoothing import smooth_mesh as _single
 from ..methods import DEFAULT_MESH_METHOD, METHODS
 
-#: The phases a partitioned run can do.
-PARTITIONED_PHASES = ("simultaneous", "sequential", "laplace")
-
 
 class Part:
     """One part of the mesh on a worker (a Dask actor): its cells, nodes and quality.
@@ -262,8 +259,6 @@ def smooth_mesh(
     if isinstance(parts, bool) or not isinstance(parts, int) or parts < 1:
         raise ValueError(f"parts must be a whole number >= 1, got {parts!r}")
     run = prepare(mesh, method, _given(method, options))
-    phases = METHODS[run.settings.method].phases
-    assert all(p in PARTITIONED_PHASES for p in phases)
     if run.roles.slider is not None:
         raise NotImplementedError("sliding nodes are not partitioned; use hepsmooth.smooth_mesh")
     with _client(client, parts) as c:
