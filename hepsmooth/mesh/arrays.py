@@ -159,7 +159,7 @@ def mesh_arrays(mesh: Mesh, poly: PolyCells | None = None) -> MeshArrays:
     """Flatten the cells of ``mesh`` the kernels evaluate: the table types (``TYPE_NAMES``),
     then the general polyhedra (``POLY_TYPE``; ``poly``: their tables when already built,
     e.g. a ``PolyCells.subset``)."""
-    per_type, general = _cells_by_type(mesh)
+    per_type, general = _cells_by_type(mesh, want_general=poly is None)
     if poly is None:
         poly = poly_cells(general, mesh.points)
     blocks, types, gids, sizes, ranges = [], [], [], [], {}
@@ -202,10 +202,11 @@ def mesh_arrays(mesh: Mesh, poly: PolyCells | None = None) -> MeshArrays:
     )
 
 
-def _cells_by_type(mesh: Mesh) -> tuple[dict, list]:
+def _cells_by_type(mesh: Mesh, want_general: bool = True) -> tuple[dict, list]:
     """``({type index: (node lists, global ids)}, general polyhedra)``: the table-type cells,
     collapsed cells and polyhedra that are table types under the type they really are; the
-    other polyhedra as ``[(node lists (M, k), faces, global ids)]`` per block."""
+    other polyhedra as ``[(node lists (M, k), faces, global ids)]`` per block (not gathered
+    unless ``want_general``: a caller with their tables built already skips the copy)."""
     offsets = mesh.block_offsets()
     per_type: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
     general = []
@@ -225,7 +226,7 @@ def _cells_by_type(mesh: Mesh) -> tuple[dict, list]:
                 add(name, cells, ids[rows])
                 taken[rows] = True
             rest = np.flatnonzero(~taken)
-            if len(rest):
+            if len(rest) and want_general:
                 general.append((b.cells[rest], b.faces.take(rest), ids[rest]))
             continue
         keep, found = split_collapsed(b.type, b.cells)

@@ -322,11 +322,7 @@ class Prepared:
     state: MeshState
     reoriented: int
     t0: float
-    before: dict = None  # type: ignore[assignment]  # stats at the start, per type
-
-    def __post_init__(self) -> None:
-        if self.before is None:  # taken now: the phases then change ``state`` in place
-            self.before = stats_by_type(self.state.q, self.state.valid, self.ranges)
+    before: dict  # the start's stats per type (the phases then change ``state`` in place)
 
     @property
     def ranges(self) -> dict[str, tuple[int, int]]:
@@ -369,7 +365,8 @@ def prepare(
             A = mesh_arrays(mesh)
             state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
     _require_valid(state)
-    return Prepared(mesh, back, settings, options, roles, state, reoriented, t0)
+    before = stats_by_type(state.q, state.valid, state.A.ranges_by_name)
+    return Prepared(mesh, back, settings, options, roles, state, reoriented, t0, before)
 
 
 def finish(run: Prepared, state: Any, outcome: tuple, history: MeshHistory, want: bool):
