@@ -15,7 +15,7 @@ import numpy as np
 
 from . import validation as v
 from .families import family
-from .pyramids import diagonal_ratio
+from .pyramids import Decomposition, diagonal_ratio, make_decomposition
 from .results import Regularity
 
 CENTERS = ("centroid", "diagonals")
@@ -62,15 +62,30 @@ def _centers(
 
 
 def reduce_measure(
-    X: np.ndarray, mode: int, centers: np.ndarray, measure: str, cell: str = "pyramid"
+    X: np.ndarray,
+    mode: int,
+    centers: np.ndarray,
+    measure: str,
+    cell: str = "pyramid",
+    decomposition: Decomposition | None = None,
 ) -> np.ndarray:
-    """Per-element reduction of a tet measure over the BDAMe tets (kernel call)."""
+    """Per-element reduction of a tet measure over the BDAMe tets (kernel call), or over
+    the tets of another ``decomposition`` of the same nodes."""
     from ..kernels import quality as kq
 
-    d = family(cell, X.shape[1]).decomposition
+    d = family(cell, X.shape[1]).decomposition if decomposition is None else decomposition
     out = np.empty(X.shape[0], dtype=X.dtype)
     kq.REDUCERS[measure](X, d.virtual, d.virtual_sizes, d.tets, mode, centers, out)
     return out
+
+
+def _tets_only(tets: np.ndarray) -> Decomposition:
+    """The tets ``tets (T, 4)`` over real nodes as a decomposition without virtual nodes."""
+    return make_decomposition(int(tets.max()) + 1 if len(tets) else 4, [], tets)
+
+
+#: A tet as the decomposition of itself (``tet_mean_ratio``'s table).
+ONE_TET = _tets_only(np.array([[0, 1, 2, 3]]))
 
 
 def _per_element(measure: str, H: Any, center: Any, cell: str):
@@ -139,15 +154,12 @@ def valid_array(
     X: np.ndarray, mode: int = 0, centers: np.ndarray | None = None, cell: str = "pyramid"
 ) -> np.ndarray:
     """:func:`valid` of a validated ``(N, k, 3)`` batch, ``(N,)`` bool."""
-    from ..kernels import quality as kq
 
     centers = np.zeros((0, 3), X.dtype) if centers is None else centers
     ok = reduce_measure(X, mode, centers, "MIN_VOLUME6", cell) > 0.0
     corners = family(cell, X.shape[1]).corners
     if len(corners):
-        out = np.empty(X.shape[0], dtype=X.dtype)
-        kq.min_corner_volume6(X, corners, out)
-        ok &= out > 0.0
+        ok &= reduce_measure(X, 0, centers, "MIN_VOLUME6", decomposition=_tets_only(corners)) > 0
     return ok
 
 
@@ -195,10 +207,7 @@ def tet_mean_ratio(T: Any):
     single = X.ndim == 2
     X = np.ascontiguousarray(X.reshape(-1, 4, 3))
     v.check_finite(X, "T")
-    from ..kernels import quality as kq
-
-    out = np.empty(X.shape[0], dtype=X.dtype)
-    kq.tet_mean_ratios(X, out)
+    out = reduce_measure(X, 0, np.zeros((0, 3), X.dtype), "MEAN_RATIO", decomposition=ONE_TET)
     return _scalar_or_array(out, single)
 
 

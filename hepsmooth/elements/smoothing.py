@@ -210,5 +210,4 @@ def step_kernel(method: str):
     """The fused smoothing iteration of a transformation (``kernels.smoothing``)."""
     from ..kernels import smoothing as ks
 
-    rule = TABLE[method].node_rule
-    return ks.step_decomposition if rule is None else ks.make_paper_step(rule, method)
+    return ks.make_step(TABLE[method].node_rule, method)

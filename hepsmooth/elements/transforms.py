@@ -193,9 +193,9 @@ def apply_transform(
     if _same_memory(X, out):
         from ..kernels import transforms as kt
 
-        if kt.count_all_nonfinite(X):
+        if kt.count_all_nonfinite(X):  # before the kernel writes: X stays unchanged
             v.check_finite(X, "H")
-        transform_kernel(method, in_place=True)(X, tables, s, unit)
+        transform_kernel(method)(X, tables, s, unit, X)
         return
     source = X.copy() if np.shares_memory(X, out) else X  # kernels read X while writing out
     if transform_kernel(method)(source, tables, s, unit, out):
@@ -211,13 +211,9 @@ def _same_memory(a: np.ndarray, b: np.ndarray) -> bool:
 
 
 @functools.cache
-def transform_kernel(method: str, in_place: bool = False):
-    """The batch kernel of a transformation: ``kernel(X, tables, sigma, unit, out)``, or
-    with ``in_place`` ``kernel(X, tables, sigma, unit)`` (compiled on first call, then
-    cached on disk)."""
+def transform_kernel(method: str):
+    """The batch kernel of a transformation: ``kernel(X, tables, sigma, unit, out)``, ``out``
+    may be ``X`` (compiled on first call, then cached on disk)."""
     from ..kernels import transforms as kt
 
-    rule = TABLE[method].node_rule
-    if rule is None:
-        return kt.transform_decomposition_in_place if in_place else kt.transform_decomposition
-    return kt.make_paper_transform(rule, method, in_place)
+    return kt.make_transform(TABLE[method].node_rule, method)

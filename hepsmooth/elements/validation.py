@@ -54,7 +54,9 @@ def as_float_array(a: Any, name: str) -> np.ndarray:
 
 def check_finite(a: np.ndarray, name: str) -> None:
     """Raise ``ValueError`` naming the first element with a NaN or infinite coordinate."""
-    if a.size and not np.isfinite(a).all():
+    # A sum is finite when every term is, and costs no temporary array: only when it is
+    # not (a non-finite value, or an overflow) are the values checked one by one.
+    if a.size and not np.isfinite(a.sum()) and not np.isfinite(a).all():
         flat = ~np.isfinite(a.reshape(a.shape[0], -1)).all(axis=1) if a.ndim > 1 else None
         where = f" (first at element {int(np.argmax(flat))})" if flat is not None else ""
         raise ValueError(f"{name} contains NaN or infinite coordinates{where}; all must be finite")

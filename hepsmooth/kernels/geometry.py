@@ -7,56 +7,42 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
-#: No fastmath: the restricted set {nsz, arcp, contract, afn} was measured not to
-#: speed these kernels up (within noise), and exact IEEE arithmetic keeps results
-#: reproducible across machines.
-JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
-PJIT = dict(JIT, parallel=True)
+from .floatmath import cbrt, like
+from .jit import IJIT, JIT, PJIT, named  # noqa: F401  (re-exported: the kernels' options)
+
+# Constants go through ``like`` so that float32 data is computed in float32 (twice the
+# SIMD lanes) and float64 data exactly as before.
 
 
-def named(fn, name: str):
-    """Give a factory-made kernel a unique name before jitting it.
-
-    Numba's cache keys kernels by name: factory closures that share a name can
-    load each other's compiled code, and closures that capture a jitted
-    function are recompiled in every process. So factories capture only
-    numbers and call module-level functions, and each kernel gets its own name.
-    """
-    fn.__name__ = name
-    fn.__qualname__ = name
-    return fn
-
-
-@njit(**JIT)
+@njit(**IJIT)
 def point(X, e, i):
     """Node ``i`` of element ``e`` of an ``(N, k, 3)`` array, as a tuple."""
     return (X[e, i, 0], X[e, i, 1], X[e, i, 2])
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def sub(p, q):
     return (p[0] - q[0], p[1] - q[1], p[2] - q[2])
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def add(p, q):
     return (p[0] + q[0], p[1] + q[1], p[2] + q[2])
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def scale(p, s):
     return (p[0] * s, p[1] * s, p[2] * s)
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def dot(p, q):
     return p[0] * q[0] + p[1] * q[1] + p[2] * q[2]
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def cross(p, q):
     return (
         p[1] * q[2] - p[2] * q[1],
@@ -65,34 +51,37 @@ def cross(p, q):
     )
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def norm(p):
     return math.sqrt(dot(p, p))
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def triple(p, q, r):
     """``det[p, q, r] = p · (q × r)``."""
     return dot(p, cross(q, r))
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def scaled_normal(nrm, unit):
     """``ν = n / sqrt|n|`` (``unit=False``, docs/spec.md §1.2) or ``n / |n|`` (``unit=True``).
 
-    A zero normal (degenerate face) gives ``ν = 0``: the node does not move.
+    A zero normal (degenerate face) gives ``ν = 0``: the node does not move; a normal
+    whose squared length overflows gives NaN.
     """
     nn = dot(nrm, nrm)
+    one = like(nn, 1.0)
     if nn == 0.0:
-        return (nrm[0] * 0.0, nrm[1] * 0.0, nrm[2] * 0.0)
+        return scale(nrm, nn)
     if unit:
-        s = 1.0 / math.sqrt(nn)
+        s = one / math.sqrt(nn)
     else:
-        s = 1.0 / math.sqrt(math.sqrt(nn))
-    return scale(nrm, s)
+        s = one / math.sqrt(math.sqrt(nn))
+    # |n|^2 overflows first (float32: edges ~1e9 long): NaN, not a silent ν = 0.
+    return scale(nrm, s if nn < math.inf else nn - nn)
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def tet_volume6(p0, p1, p2, p3):
     """Six times the signed volume of tet ``(p0, p1, p2, p3)``: ``det[p1-p0, p2-p0, p3-p0]``."""
     return triple(sub(p1, p0), sub(p2, p0), sub(p3, p0))
@@ -110,25 +99,29 @@ _WI22 = math.sqrt(1.5)
 _DETW_INV = math.sqrt(2.0)  # 1 / det(W), det(W) = 1/sqrt(2)
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def tet_mean_ratio(p0, p1, p2, p3):
     """Mean ratio of one tet in ``[0, 1]``; 1 for the regular tet, 0 if ``det <= 0``."""
     a = sub(p1, p0)
     b = sub(p2, p0)
     c = sub(p3, p0)
     det_a = triple(a, b, c)
-    if not det_a > 0.0:
-        return det_a * 0.0
+    zero = like(det_a, 0.0)
+    if not det_a > zero:
+        return det_a * zero  # NaN stays NaN
     # Columns of S = [a b c] W^{-1}: s0 = a, s1 = a w01 + b w11, s2 = a w02 + b w12 + c w22.
-    s1 = add(scale(a, _WI01), scale(b, _WI11))
-    s2 = add(add(scale(a, _WI02), scale(b, _WI12)), scale(c, _WI22))
+    s1 = add(scale(a, like(det_a, _WI01)), scale(b, like(det_a, _WI11)))
+    s2 = add(
+        add(scale(a, like(det_a, _WI02)), scale(b, like(det_a, _WI12))),
+        scale(c, like(det_a, _WI22)),
+    )
     frob2 = dot(a, a) + dot(s1, s1) + dot(s2, s2)
-    det_s = det_a * _DETW_INV
-    c = np.cbrt(det_s)  # cbrt is several times cheaper than pow(det, 2/3)
-    return 3.0 * c * c / frob2
+    det_s = det_a * like(det_a, _DETW_INV)
+    c = cbrt(det_s)  # branch-free fdlibm cbrt: vectorizes, where libm's is a scalar call
+    return like(det_a, 3.0) * c * c / frob2
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def _face_distance(c, q0, q1, q2):
     """Unsigned distance from point ``c`` to the plane through ``q0, q1, q2``."""
     nrm = cross(sub(q1, q0), sub(q2, q0))
@@ -136,7 +129,7 @@ def _face_distance(c, q0, q1, q2):
     return abs(dot(sub(c, q0), nrm)) / nn
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def tet_energy(p0, p1, p2, p3):
     """``max_v |h(v, T)| / R(T)`` of one tet (paper Theorem 2.1, docs/spec.md §2.2).
 
@@ -148,22 +141,23 @@ def tet_energy(p0, p1, p2, p3):
     b = sub(p2, p0)
     c = sub(p3, p0)
     det_a = triple(a, b, c)
+    one = like(det_a, 1.0)
     if det_a == 0.0:
-        return det_a * 0.0 + 1.0
+        return det_a + one
     # Circumcentre relative to p0: (|a|^2 b×c + |b|^2 c×a + |c|^2 a×b) / (2 det).
     u = add(
         add(scale(cross(b, c), dot(a, a)), scale(cross(c, a), dot(b, b))),
         scale(cross(a, b), dot(c, c)),
     )
-    cc = scale(u, 0.5 / det_a)
+    cc = scale(u, like(det_a, 0.5) / det_a)
     radius = norm(cc)
-    zero = (cc[0] * 0.0, cc[1] * 0.0, cc[2] * 0.0)
+    zero = scale(cc, like(det_a, 0.0))
     # Facets opposite p0, p1, p2, p3 (coordinates relative to p0).
     h = _face_distance(cc, a, b, c)
     h = max(h, _face_distance(cc, zero, b, c))
     h = max(h, _face_distance(cc, zero, a, c))
     h = max(h, _face_distance(cc, zero, a, b))
     r = h / radius
-    if not r <= 1.0:  # rounding on a nearly flat tet, or NaN from overflow
-        return det_a * 0.0 + 1.0
+    if not r <= one:  # rounding on a nearly flat tet, or NaN from overflow
+        return det_a * like(det_a, 0.0) + one  # NaN input stays NaN
     return r

@@ -13,14 +13,18 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
-from .decomposition import center, node_centroid, tet, vertex
+from . import blocks
+from .decomposition import center, node_centroid, vertex
 from .geometry import (
+    IJIT,
     JIT,
     PJIT,
     cross,
     dot,
+    like,
     named,
     norm,
     point,
@@ -38,7 +42,7 @@ MIN_VOLUME6 = 2
 VOLUME = 3
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def _tet_measure(p0, p1, p2, p3, measure):
     if measure == ENERGY:
         return tet_energy(p0, p1, p2, p3)
@@ -53,24 +57,43 @@ def make_reducer(measure):
     ``kernel(X, virt, vsize, tets, mode, centers, out)`` writes ``out (N,)``.
     ``measure``: ``ENERGY`` or ``MEAN_RATIO`` (mean over the tets: paper
     Theorem 2.1 and §4.3), ``MIN_VOLUME6`` (smallest 6 × tet volume), ``VOLUME``
-    (sum of tet volumes). The measure is a compile-time constant: a runtime
-    switch made these kernels 3-5x slower.
+    (sum of tet volumes). SIMD across elements (``kernels.blocks``): each tet of the
+    table is one loop over the block. The measure is a compile-time constant: a
+    runtime switch made these kernels 3-5x slower.
     """
 
     def kernel(X, virt, vsize, tets, mode, centers, out):
-        n_tets = tets.shape[0]
-        for e in prange(X.shape[0]):
-            c = center(X, e, virt, vsize, mode, centers)
-            acc = math.inf if measure == MIN_VOLUME6 else 0.0
+        n, k, n_tets = X.shape[0], X.shape[1], tets.shape[0]
+        for b in prange(blocks.n_blocks(n)):
+            start, m = blocks.block_span(b, n)
+            rows = blocks.scratch(k, X.dtype)  # per block, not per element
+            acc = np.empty(blocks.BLOCK, dtype=X.dtype)
+            blocks.load(X, start, m, rows)
+            blocks.load_center(rows, k, virt, vsize, mode, centers, start, m)
+            first = like(acc[0], math.inf if measure == MIN_VOLUME6 else 0.0)
+            for i in range(m):
+                acc[i] = first
             for t in range(n_tets):
-                p0, p1, p2, p3 = tet(X, e, tets, t, c)
-                m = _tet_measure(p0, p1, p2, p3, measure)
-                acc = min(acc, m) if measure == MIN_VOLUME6 else acc + m
-            if measure == ENERGY or measure == MEAN_RATIO:
-                acc /= n_tets
-            elif measure == VOLUME:
-                acc /= 6.0
-            out[e] = acc
+                ax, ay, az = blocks.node(rows, tets[t, 0])
+                bx, by, bz = blocks.node(rows, tets[t, 1])
+                cx, cy, cz = blocks.node(rows, tets[t, 2])
+                dx, dy, dz = blocks.node(rows, tets[t, 3])
+                for i in range(m):
+                    v = _tet_measure(
+                        blocks.lane(ax, ay, az, i),
+                        blocks.lane(bx, by, bz, i),
+                        blocks.lane(cx, cy, cz, i),
+                        blocks.lane(dx, dy, dz, i),
+                        measure,
+                    )
+                    acc[i] = min(acc[i], v) if measure == MIN_VOLUME6 else acc[i] + v
+            for i in range(m):
+                if measure == ENERGY or measure == MEAN_RATIO:
+                    out[start + i] = acc[i] / like(acc[0], n_tets)
+                elif measure == VOLUME:
+                    out[start + i] = acc[i] / like(acc[0], 6.0)
+                else:
+                    out[start + i] = acc[i]
 
     return njit(**PJIT)(named(kernel, f"reduce_{measure}"))
 
@@ -97,25 +120,6 @@ def decompose(X, virt, vsize, tets, mode, centers, out):
                 out[e, t, j, 0] = p[0]
                 out[e, t, j, 1] = p[1]
                 out[e, t, j, 2] = p[2]
-
-
-@njit(**PJIT)
-def min_corner_volume6(X, corners, out):
-    """``out[e]``: the smallest 6 × volume of the corner tets ``corners (C, 4)`` (inf if C = 0)."""
-    for e in prange(X.shape[0]):
-        acc = math.inf
-        for i in range(corners.shape[0]):
-            c, a = point(X, e, corners[i, 0]), point(X, e, corners[i, 1])
-            b, d = point(X, e, corners[i, 2]), point(X, e, corners[i, 3])
-            acc = min(acc, tet_volume6(c, a, b, d))
-        out[e] = acc
-
-
-@njit(**PJIT)
-def tet_mean_ratios(T, out):
-    """Mean ratio of each tet of a ``(M, 4, 3)`` array, into ``out (M,)``."""
-    for t in prange(T.shape[0]):
-        out[t] = tet_mean_ratio(point(T, t, 0), point(T, t, 1), point(T, t, 2), point(T, t, 3))
 
 
 @njit(**PJIT)

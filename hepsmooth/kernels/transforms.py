@@ -15,11 +15,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
-from .decomposition import CENTER_CENTROID, center, chunk_range, n_chunks, subset_centroid, tet
-from .geometry import JIT, PJIT, add, cross, named, point, scale, scaled_normal, sub
+from . import blocks
+from .decomposition import CENTER_CENTROID, center, subset_centroid, tet
+from .geometry import IJIT, JIT, PJIT, add, cross, like, named, point, scale, scaled_normal, sub
 
 
 @njit(**JIT)
@@ -52,36 +52,59 @@ def face_centroids(X, faces, sizes, out):
 
 
 @njit(**JIT)
-def paper_rule(X, e, tables, sigma, unit, out, eo, base_c, base_n, apex_c, apex_n):
-    """One of the paper's transformations of element ``e`` into ``out[eo] (n+1, 3)``.
-
-    New node ``k``: ``origin_k + σ ν_k`` where ``origin_k`` is ``x_k`` or (flag
-    ``*_c``) the centroid ``c_k`` of face k, and ``σ ν_k`` (``ν_k = n_k / sqrt|n_k|``,
-    or ``/|n_k|`` if ``unit``) is added if flag ``*_n``; base nodes and apex have
-    their own flags (``hepsmooth.methods.Method.node_rule``). The kernels pass the
-    flags as compile-time constants so that LLVM drops the unused branches: with run-time flags the
-    kernel ran 2x slower (measured).
-    """
-    ntab, faces, sizes = tables
-    m = X.shape[1]
-    for k in range(m):
-        if k < m - 1:
-            from_centroid, add_normal = base_c, base_n
-        else:
-            from_centroid, add_normal = apex_c, apex_n
-        if from_centroid:
-            o = subset_centroid(X, e, faces, sizes, k)
-        else:
-            o = point(X, e, k)
-        if add_normal:
-            nu = scaled_normal(face_normal(X, e, ntab, k), unit)
-            o = (o[0] + sigma * nu[0], o[1] + sigma * nu[1], o[2] + sigma * nu[2])
-        out[eo, k, 0] = o[0]
-        out[eo, k, 1] = o[1]
-        out[eo, k, 2] = o[2]
+def copy_rows(src, dst, m):
+    """``dst[d][i] = src[d][i]`` for the three rows of a node."""
+    for d in range(3):
+        s, t = src[d], dst[d]
+        for i in range(m):
+            t[i] = s[i]
 
 
 @njit(**JIT)
+def add_sigma_normal(rows, ntab, q, sigma, unit, o, m):
+    """``o += σ ν_q`` on every lane, ``ν_q`` the scaled normal of node ``q``'s face
+    ``n_q = (x_b - x_a) × (x_c - x_a)``, ``(a, b, c) = ntab[q]`` (docs/spec.md §1.2)."""
+    ax, ay, az = blocks.node(rows, ntab[q, 0])
+    bx, by, bz = blocks.node(rows, ntab[q, 1])
+    cx, cy, cz = blocks.node(rows, ntab[q, 2])
+    ox, oy, oz = o
+    for i in range(m):
+        p = blocks.lane(ax, ay, az, i)
+        nrm = cross(sub(blocks.lane(bx, by, bz, i), p), sub(blocks.lane(cx, cy, cz, i), p))
+        nu = scaled_normal(nrm, unit)
+        ox[i] = ox[i] + sigma * nu[0]
+        oy[i] = oy[i] + sigma * nu[1]
+        oz[i] = oz[i] + sigma * nu[2]
+
+
+@njit(**JIT)
+def paper_block(rows, tables, sigma, unit, out, m, base_c, base_n, apex_c, apex_n):
+    """One of the paper's transformations of a block (``kernels.blocks``) into ``out`` rows.
+
+    New node ``q``: ``origin_q + σ ν_q`` where ``origin_q`` is ``x_q`` or (flag
+    ``*_c``) the centroid ``c_q`` of face q, and ``σ ν_q`` (``ν_q = n_q / sqrt|n_q|``,
+    or ``/|n_q|`` if ``unit``) is added if flag ``*_n``; base nodes and apex have
+    their own flags (``hepsmooth.methods.Method.node_rule``). The kernels pass the
+    flags as compile-time constants so that LLVM drops the unused branches: with run-time
+    flags the kernel ran 2x slower (measured).
+    """
+    ntab, faces, sizes = tables
+    k = ntab.shape[0]
+    for q in range(k):
+        if q < k - 1:
+            from_centroid, add_normal = base_c, base_n
+        else:
+            from_centroid, add_normal = apex_c, apex_n
+        o = blocks.node(out, q)
+        if from_centroid:
+            blocks.subset_sum(rows, faces[q], sizes[q], o, m)
+        else:
+            copy_rows(blocks.node(rows, q), o, m)
+        if add_normal:
+            add_sigma_normal(rows, ntab, q, sigma, unit, o, m)
+
+
+@njit(**IJIT)
 def face_nu(a, b, c):
     """``ν = n / sqrt|n|`` of the face ``(a, b, c)``, ``n = (b - a) × (c - a)`` (docs/spec.md
     §1.2).
@@ -92,7 +115,7 @@ def face_nu(a, b, c):
     return scaled_normal(cross(sub(b, a), sub(c, a)), False)
 
 
-@njit(**JIT)
+@njit(**IJIT)
 def tet_step(p0, p1, p2, p3, sigma):
     """Classic tetrahedral GETMe (docs/spec.md §1.4): each vertex moves by ``σ ν`` of its opposite
     face."""
@@ -154,26 +177,46 @@ def getme_rule(X, e, tables, sigma, unit, out, eo):
 
 
 @njit(**JIT)
-def count_nonfinite(X, e):
-    """Number of NaN/inf coordinates of element ``e``.
+def getme_block(rows, tables, sigma, out, m):
+    """Decomposition GETMe (``getme_rule``) of a block into ``out`` rows, bit for bit.
 
-    The transform kernels count them while the element is in cache, which is
-    free, where a separate ``np.isfinite`` pass cost a third of the kernel time.
+    ``out`` has rows for the virtual node too: its moves are summed there and dropped.
     """
-    bad = 0
-    for j in range(X.shape[1]):
+    tets, images = tables[2], tables[3]
+    k = images.shape[0]
+    for r in range(3 * (k + 1)):
+        row = out[r]
+        for i in range(m):
+            row[i] = like(sigma, 0.0)
+    for t in range(tets.shape[0]):
+        ax, ay, az = blocks.node(rows, tets[t, 0])
+        bx, by, bz = blocks.node(rows, tets[t, 1])
+        cx, cy, cz = blocks.node(rows, tets[t, 2])
+        dx, dy, dz = blocks.node(rows, tets[t, 3])
+        ma, mb = blocks.node(out, tets[t, 0]), blocks.node(out, tets[t, 1])
+        mc, md = blocks.node(out, tets[t, 2]), blocks.node(out, tets[t, 3])
+        for i in range(m):
+            p0 = blocks.lane(ax, ay, az, i)
+            p1 = blocks.lane(bx, by, bz, i)
+            p2 = blocks.lane(cx, cy, cz, i)
+            p3 = blocks.lane(dx, dy, dz, i)
+            _add_lane(ma, i, face_nu(p1, p3, p2))
+            _add_lane(mb, i, face_nu(p0, p2, p3))
+            _add_lane(mc, i, face_nu(p0, p3, p1))
+            _add_lane(md, i, face_nu(p0, p1, p2))
+    for j in range(k):
+        s = sigma / like(sigma, images[j])
         for d in range(3):
-            if not math.isfinite(X[e, j, d]):
-                bad += 1
-    return bad
+            src, dst = rows[3 * j + d], out[3 * j + d]
+            for i in range(m):
+                dst[i] = src[i] + s * dst[i]
 
 
-@njit(**JIT)
-def load_element(X, e, src):
-    """Copy element ``e`` of ``X`` into ``src[0]``."""
-    for j in range(X.shape[1]):
-        for d in range(3):
-            src[0, j, d] = X[e, j, d]
+@njit(**IJIT)
+def _add_lane(rows3, i, v):
+    rows3[0][i] += v[0]
+    rows3[1][i] += v[1]
+    rows3[2][i] += v[2]
 
 
 @njit(**PJIT)
@@ -181,60 +224,41 @@ def count_all_nonfinite(X):
     """Number of NaN/inf coordinates in the batch ``X (N, k, 3)`` (a read-only pass)."""
     bad = 0
     for e in prange(X.shape[0]):
-        bad += count_nonfinite(X, e)
+        for j in range(X.shape[1]):
+            for d in range(3):
+                bad += not math.isfinite(X[e, j, d])
     return bad
 
 
-def make_paper_transform(node_rule, name, in_place=False):
-    """The batch kernel of one of the paper's transformations, its node rule compiled in.
+def make_transform(node_rule, name):
+    """The batch kernel of a transformation: ``kernel(X, tables, sigma, unit, out) -> number
+    of non-finite input coordinates``.
 
-    ``node_rule = (base_c, base_n, apex_c, apex_n)`` (see ``paper_rule``); ``name``
-    names the kernel in numba's cache. ``kernel(X, tables, sigma, unit, out) -> number
-    of non-finite input coordinates``; ``out`` must not overlap ``X``. With
-    ``in_place=True``: ``kernel(X, tables, sigma, unit)`` transforms ``X`` itself, each
-    element copied to a per-chunk scratch first (no copy of the batch; compiled only when
-    an in-place call is made). It expects finite input (:func:`count_all_nonfinite`).
+    ``node_rule``: ``None`` for decomposition GETMe (``getme_block``), or one of the
+    paper's ``(base_c, base_n, apex_c, apex_n)`` compiled in (``paper_block``); ``name``
+    names the kernel in numba's cache. SIMD across elements (``kernels.blocks``). ``out``
+    may be ``X`` itself: each block is read before it is written. The non-finite count is
+    taken while a block is in cache, which is free, where a separate ``np.isfinite`` pass
+    cost a third of the kernel time.
     """
-    BC, BN, AC, AN = node_rule
+    GETME = node_rule is None
+    BC, BN, AC, AN = (False,) * 4 if GETME else node_rule
 
     def kernel(X, tables, sigma, unit, out):
+        n, k = X.shape[0], X.shape[1]
         bad = 0
-        for e in prange(X.shape[0]):
-            paper_rule(X, e, tables, sigma, unit, out, e, BC, BN, AC, AN)
-            bad += count_nonfinite(X, e)
+        for b in prange(blocks.n_blocks(n)):
+            start, m = blocks.block_span(b, n)
+            rows = blocks.scratch(k, X.dtype)  # per block, not per element
+            new = blocks.scratch(k, X.dtype)
+            blocks.load(X, start, m, rows)
+            bad += blocks.count_nonfinite(rows, k, m)
+            if GETME:
+                blocks.centroid_center(rows, k, tables[0], tables[1], m)
+                getme_block(rows, tables, sigma, new, m)
+            else:
+                paper_block(rows, tables, sigma, unit, new, m, BC, BN, AC, AN)
+            blocks.store(new, k, out, start, m)
         return bad
 
-    def kernel_in_place(X, tables, sigma, unit):
-        n = X.shape[0]
-        for chunk in prange(n_chunks(n)):
-            start, stop = chunk_range(chunk, n)
-            src = np.empty((1, X.shape[1], 3), dtype=X.dtype)  # per chunk, not per element
-            for e in range(start, stop):
-                load_element(X, e, src)
-                paper_rule(src, 0, tables, sigma, unit, X, e, BC, BN, AC, AN)
-
-    if in_place:
-        return njit(**PJIT)(named(kernel_in_place, "in_place_" + name.replace("-", "_")))
     return njit(**PJIT)(named(kernel, "transform_" + name.replace("-", "_")))
-
-
-@njit(**PJIT)
-def transform_decomposition(X, tables, sigma, unit, out):
-    """Decomposition GETMe of every element (``getme_rule``); arguments as the paper kernels'."""
-    bad = 0
-    for e in prange(X.shape[0]):
-        getme_rule(X, e, tables, sigma, unit, out, e)
-        bad += count_nonfinite(X, e)
-    return bad
-
-
-@njit(**PJIT)
-def transform_decomposition_in_place(X, tables, sigma, unit):
-    """``transform_decomposition`` of ``X`` into itself (see ``make_paper_transform``)."""
-    n = X.shape[0]
-    for chunk in prange(n_chunks(n)):
-        start, stop = chunk_range(chunk, n)
-        src = np.empty((1, X.shape[1], 3), dtype=X.dtype)
-        for e in range(start, stop):
-            load_element(X, e, src)
-            getme_rule(src, 0, tables, sigma, unit, X, e)

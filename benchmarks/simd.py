@@ -1,0 +1,146 @@
+"""Which element kernels numba compiled to SIMD code, how wide, for which instruction set.
+
+    python benchmarks/simd.py [--json]
+
+Compiles the element kernels afresh (a new numba cache in a temporary folder: numba
+shows no assembly for kernels loaded from its cache), runs each on a small batch in
+float64 and float32, and counts the packed floating-point arithmetic in the generated
+x86-64 assembly (``vaddpd``, ``vdivps``, ``vsqrtpd``, ``vfmadd…``: instructions on
+``xmm``/``ymm``/``zmm`` registers that work on 2-16 lanes at once) against the scalar
+arithmetic (``…sd``/``…ss``: one lane). Honours ``NUMBA_CPU_NAME`` and
+``NUMBA_CPU_FEATURES`` (e.g. an AVX2-only target: ``NUMBA_CPU_NAME=haswell``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ARITH = r"(?:add|sub|mul|div|sqrt|min|max|f[n]?m(?:add|sub)\d{3})"
+PACKED = re.compile(rf"\tv{ARITH}p([sd])\t[^\n]*%([xyz])mm")
+SCALAR = re.compile(rf"\tv{ARITH}s([sd])\t")
+WIDTH = {"x": 128, "y": 256, "z": 512}
+TRANSFORMS = (
+    "decomposition",
+    "face-normal",
+    "apex",
+    "centroid",
+    "apex-centroid",
+    "apex-centroid-fixed-base",
+)
+
+
+def isa() -> dict[str, str]:
+    """The target numba compiles for: CPU name and whether AVX2 / AVX-512 are enabled."""
+    import llvmlite.binding as llvm
+    from numba.core import config
+
+    name = config.CPU_NAME or llvm.get_host_cpu_name()
+    features = config.CPU_FEATURES or llvm.get_host_cpu_features().flatten()
+    enabled = {f[1:] for f in features.split(",") if f.startswith("+")}
+    widest = "AVX-512" if "avx512f" in enabled else "AVX2" if "avx2" in enabled else "SSE"
+    return {"cpu": name, "vector ISA": widest, "forced": str(bool(config.CPU_NAME))}
+
+
+def count(asm: str) -> dict[str, int]:
+    """Packed arithmetic by register width, and scalar arithmetic, in one kernel's assembly."""
+    out = {"scalar": len(SCALAR.findall(asm))}
+    for _, reg in PACKED.findall(asm):
+        key = f"packed{WIDTH[reg]}"
+        out[key] = out.get(key, 0) + 1
+    return out
+
+
+def _kernels():
+    """``name -> (dispatcher, call)`` of every element kernel (``call(dtype)`` runs it)."""
+    import hepsmooth as hs
+    from hepsmooth.elements.smoothing import step_kernel
+    from hepsmooth.elements.transforms import transform_kernel
+    from hepsmooth.kernels import quality as kq
+    from hepsmooth.testing.samples import noisy_pyramids
+
+    def batch(dtype):
+        return noisy_pyramids(300, seed=3).astype(dtype)
+
+    kernels = {
+        "mean_ratio": (kq.REDUCERS["MEAN_RATIO"], lambda t: hs.mean_ratio(batch(t))),
+        "energy": (kq.REDUCERS["ENERGY"], lambda t: hs.energy(batch(t))),
+        "valid": (kq.REDUCERS["MIN_VOLUME6"], lambda t: hs.valid(batch(t))),
+        "volume": (kq.REDUCERS["VOLUME"], lambda t: hs.volume(batch(t))),
+        "regularity": (kq.regularity, lambda t: hs.regularity(batch(t))),
+    }
+    for m in TRANSFORMS:
+        kernels[f"transform {m}"] = (
+            transform_kernel(m),
+            lambda t, m=m: hs.transform(batch(t), m),
+        )
+    kernels["smooth step (decomposition)"] = (
+        step_kernel("decomposition"),
+        lambda t: hs.smooth(batch(t), max_iter=2),
+    )
+    return kernels
+
+
+def measure(dtypes=("float64", "float32")) -> dict:
+    """Compile and count in this process (its numba cache must be empty: see ``main``)."""
+    import numpy as np
+
+    rows = []
+    for name, (dispatcher, call) in _kernels().items():
+        for dt in dtypes:
+            call(np.dtype(dt).type)
+            sig = next(s for s in dispatcher.signatures if str(s[0].dtype) == dt)
+            asm = dispatcher.inspect_asm(sig)
+            rows.append({"kernel": name, "dtype": dt, **count(asm)})
+    return {"isa": isa(), "kernels": rows}
+
+
+def fresh_measure(env: dict | None = None) -> dict:
+    """``measure`` in a subprocess with an empty numba cache (and ``env`` added)."""
+    with tempfile.TemporaryDirectory() as cache:
+        full = dict(os.environ, NUMBA_CACHE_DIR=cache, **(env or {}))
+        script = Path(__file__).resolve()
+        res = subprocess.run(
+            [sys.executable, str(script), "--json", "--here"],
+            env=full,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+    return json.loads(res.stdout)
+
+
+def markdown(result: dict) -> str:
+    """The table of ``measure``'s result."""
+    i = result["isa"]
+    lines = [
+        f"Target: `{i['cpu']}` ({i['vector ISA']}{', forced' if i['forced'] == 'True' else ''})",
+        "",
+        "| kernel | dtype | packed 128 | packed 256 | packed 512 | scalar |",
+        "| --- | --- | ---: | ---: | ---: | ---: |",
+    ]
+    for r in result["kernels"]:
+        cells = [r.get(f"packed{w}", 0) for w in (128, 256, 512)]
+        lines.append(
+            f"| {r['kernel']} | {r['dtype']} | " + " | ".join(map(str, cells)) + f" | {r['scalar']} |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--here", action="store_true", help="measure in this process (empty cache)")
+    args = ap.parse_args()
+    result = measure() if args.here else fresh_measure()
+    print(json.dumps(result) if args.json else markdown(result))
+
+
+if __name__ == "__main__":
+    main()

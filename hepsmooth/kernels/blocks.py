@@ -1,0 +1,168 @@
+"""The block layout: element kernels that run SIMD across elements.
+
+A kernel over ``(N, k, 3)`` elements works on blocks of :data:`BLOCK` elements. Each
+block is first transposed into coordinate-major *rows*, ``rows[3 j + d, i]`` =
+coordinate ``d`` of node ``j`` of element ``start + i``; the arithmetic then runs in
+loops whose innermost index is ``i``, over the block, which LLVM turns into packed
+(SIMD) instructions, one element per lane; the result is transposed back. Row
+``3 k .. 3 k + 2`` holds the decomposition's virtual node (the BDAMe base centre),
+so that a decomposition tet's four nodes are four row triples wherever they come from.
+
+The per-element arithmetic is the scalar code of ``geometry``/``transforms``, called on
+the lanes: one implementation of each formula for the block kernels, the mesh passes
+and the references' cross-checks. What it takes to vectorize, each measured on
+numba 0.68 (one of them missing and the loop stays scalar):
+
+* ``error_model="numpy"`` (``jit.JIT``): the default model branches on every division;
+* indices LLVM can prove in range: loops index 1-D row views (``xs[i]``, ``i`` from
+  ``range``); ``rows[3 * j, i]`` with ``j`` from a table keeps numba's
+  negative-index wraparound, a branch per access;
+* no libm call in the loop (``floatmath.cbrt``);
+* a GETMe tet pass reads 12 rows and updates 12: LLVM's default limit of 8 run-time
+  alias checks per loop leaves it scalar, so :data:`ALIAS_CHECKS` raises the limit
+  for this process (``llvmlite`` option ``--runtime-memory-check-threshold``).
+
+The block size is the trade-off between the per-block overhead (transposition, table
+lookups, the row views) and the scratch staying in L1: 64 elements was fastest of
+32 .. 512 on 10^6 heptahedra (``benchmarks/element_ratios.py``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import llvmlite.binding as llvm
+import numpy as np
+from numba import njit
+
+from .decomposition import CENTER_GIVEN
+from .floatmath import like
+from .jit import IJIT, JIT
+
+#: Elements per block (one SIMD lane each; see the module docstring).
+BLOCK = 64
+
+#: Run-time pointer-overlap checks LLVM may emit to vectorize one loop (default 8).
+ALIAS_CHECKS = 256
+llvm.set_option("hepsmooth", f"--runtime-memory-check-threshold={ALIAS_CHECKS}")
+
+
+@njit(**JIT)
+def n_blocks(n_elements):
+    return (n_elements + BLOCK - 1) // BLOCK
+
+
+@njit(**JIT)
+def block_span(block, n_elements):
+    """First element and number of elements of block ``block``."""
+    start = block * BLOCK
+    return start, min(BLOCK, n_elements - start)
+
+
+@njit(**JIT)
+def scratch(k, dtype):
+    """Rows for ``k`` nodes and the virtual one: ``(3 (k + 1), BLOCK)``."""
+    return np.empty((3 * (k + 1), BLOCK), dtype=dtype)
+
+
+@njit(**JIT)
+def load(X, start, m, rows):
+    """Transpose elements ``start .. start + m - 1`` of ``X (N, k, 3)`` into ``rows``.
+
+    Element-major reads, contiguous in ``X``: faster than row-major (gathers) and than
+    flat 1-D indexing (measured, 10^5 heptahedra in cache, one thread).
+    """
+    k = X.shape[1]
+    for i in range(m):
+        for j in range(k):
+            for d in range(3):
+                rows[3 * j + d, i] = X[start + i, j, d]
+
+
+@njit(**JIT)
+def gather(X, index, start, m, rows):
+    """``load`` of the elements ``X[index[start : start + m]]``."""
+    k = X.shape[1]
+    for i in range(m):
+        e = index[start + i]
+        for j in range(k):
+            for d in range(3):
+                rows[3 * j + d, i] = X[e, j, d]
+
+
+@njit(**JIT)
+def store(rows, k, out, start, m):
+    """Transpose the first ``3 k`` rows back into ``out[start : start + m]``."""
+    for i in range(m):
+        for j in range(k):
+            for d in range(3):
+                out[start + i, j, d] = rows[3 * j + d, i]
+
+
+@njit(**JIT)
+def count_nonfinite(rows, k, m):
+    """NaN/inf coordinates among the first ``3 k`` rows (read while they are in cache)."""
+    bad = 0
+    for r in range(3 * k):
+        row = rows[r]
+        for i in range(m):
+            bad += not math.isfinite(row[i])
+    return bad
+
+
+@njit(**IJIT)
+def node(rows, j):
+    """The three coordinate rows of node ``j``."""
+    return rows[3 * j], rows[3 * j + 1], rows[3 * j + 2]
+
+
+@njit(**IJIT)
+def lane(xs, ys, zs, i):
+    """Node of lane ``i`` as a point tuple."""
+    return (xs[i], ys[i], zs[i])
+
+
+@njit(**JIT)
+def subset_sum(rows, nodes, size, target, m):
+    """``target[i]`` (3 rows) = vertex centroid of ``nodes[:size]`` (a padded table row),
+    summed in the order of ``decomposition.subset_centroid`` (bit-identical)."""
+    for d in range(3):
+        t = target[d]
+        src = rows[3 * nodes[0] + d]
+        for i in range(m):
+            t[i] = src[i]
+        for s in range(1, size):
+            src = rows[3 * nodes[s] + d]
+            for i in range(m):
+                t[i] += src[i]
+        inv = like(t[0], size)
+        for i in range(m):
+            t[i] = t[i] / inv
+
+
+@njit(**JIT)
+def load_center(rows, k, virt, vsize, mode, centers, start, m):
+    """The virtual node into rows ``3 k ..``: ``centers[start + i]`` (``mode ==
+    CENTER_GIVEN``), else the centroid of its node subset, else node 0 (unused)."""
+    if mode != CENTER_GIVEN:
+        centroid_center(rows, k, virt, vsize, m)
+        return
+    c = node(rows, k)
+    for d in range(3):
+        t = c[d]
+        for i in range(m):
+            t[i] = centers[start + i, d]
+
+
+@njit(**JIT)
+def centroid_center(rows, k, virt, vsize, m):
+    """The virtual node into rows ``3 k ..``: the centroid of its node subset, or node 0
+    (unused) for a decomposition without virtual node (``decomposition.center``)."""
+    c = node(rows, k)
+    if vsize[0] == 0:
+        for d in range(3):
+            t, s = c[d], rows[d]
+            for i in range(m):
+                t[i] = s[i]
+    else:
+        subset_sum(rows, virt[0], vsize[0], c, m)
