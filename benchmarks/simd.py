@@ -126,10 +126,8 @@ def markdown(result: dict) -> str:
         "| --- | --- | ---: | ---: | ---: | ---: |",
     ]
     for r in result["kernels"]:
-        cells = [r.get(f"packed{w}", 0) for w in (128, 256, 512)]
-        lines.append(
-            f"| {r['kernel']} | {r['dtype']} | " + " | ".join(map(str, cells)) + f" | {r['scalar']} |"
-        )
+        cells = [r["kernel"], r["dtype"], *(r.get(f"packed{w}", 0) for w in (128, 256, 512))]
+        lines.append("| " + " | ".join(map(str, [*cells, r["scalar"]])) + " |")
     return "\n".join(lines)
 
 

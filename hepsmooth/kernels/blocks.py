@@ -14,13 +14,15 @@ and the references' cross-checks. What it takes to vectorize, each measured on
 numba 0.68 (one of them missing and the loop stays scalar):
 
 * ``error_model="numpy"`` (``jit.JIT``): the default model branches on every division;
-* indices LLVM can prove in range: loops index 1-D row views (``xs[i]``, ``i`` from
-  ``range``); ``rows[3 * j, i]`` with ``j`` from a table keeps numba's
-  negative-index wraparound, a branch per access;
+* indices LLVM can prove non-negative: ``rows[r, i]`` with ``i`` from ``range`` (numba's
+  wraparound of a negative index is a branch per access; for the table-driven ``r`` it
+  is loop-invariant and hoisted). No array views in the loops either: each view costs an
+  atomic reference count, which made a row copy 20x slower than the copy itself;
 * no libm call in the loop (``floatmath.cbrt``);
-* a GETMe tet pass reads 12 rows and updates 12: LLVM's default limit of 8 run-time
-  alias checks per loop leaves it scalar, so :data:`ALIAS_CHECKS` raises the limit
-  for this process (``llvmlite`` option ``--runtime-memory-check-threshold``).
+* a GETMe tet pass reads 12 rows and updates 12: 288 run-time alias checks, beyond
+  LLVM's limits (8 and 128: ``--runtime-memory-check-threshold``,
+  ``--vectorize-memory-check-threshold``), which leave the loop scalar ("too many
+  memory checks needed"); :data:`ALIAS_CHECKS` raises both for this process.
 
 The block size is the trade-off between the per-block overhead (transposition, table
 lookups, the row views) and the scratch staying in L1: 64 elements was fastest of
@@ -42,9 +44,15 @@ from .jit import IJIT, JIT
 #: Elements per block (one SIMD lane each; see the module docstring).
 BLOCK = 64
 
+#: Extra columns per row: a row stride of exactly 64 doubles (512 bytes) made the
+#: transposition back 1.5x slower (measured; likely 4K aliasing between the rows' loads
+#: and the output's stores).
+PAD = 8
+
 #: Run-time pointer-overlap checks LLVM may emit to vectorize one loop (default 8).
-ALIAS_CHECKS = 256
+ALIAS_CHECKS = 1024
 llvm.set_option("hepsmooth", f"--runtime-memory-check-threshold={ALIAS_CHECKS}")
+llvm.set_option("hepsmooth", f"--vectorize-memory-check-threshold={ALIAS_CHECKS}")
 
 
 @njit(**JIT)
@@ -62,7 +70,7 @@ def block_span(block, n_elements):
 @njit(**JIT)
 def scratch(k, dtype):
     """Rows for ``k`` nodes and the virtual one: ``(3 (k + 1), BLOCK)``."""
-    return np.empty((3 * (k + 1), BLOCK), dtype=dtype)
+    return np.empty((3 * (k + 1), BLOCK + PAD), dtype=dtype)
 
 
 @njit(**JIT)
@@ -104,40 +112,40 @@ def count_nonfinite(rows, k, m):
     """NaN/inf coordinates among the first ``3 k`` rows (read while they are in cache)."""
     bad = 0
     for r in range(3 * k):
-        row = rows[r]
         for i in range(m):
-            bad += not math.isfinite(row[i])
+            bad += not math.isfinite(rows[r, i])
     return bad
 
 
 @njit(**IJIT)
-def node(rows, j):
-    """The three coordinate rows of node ``j``."""
-    return rows[3 * j], rows[3 * j + 1], rows[3 * j + 2]
-
-
-@njit(**IJIT)
-def lane(xs, ys, zs, i):
-    """Node of lane ``i`` as a point tuple."""
-    return (xs[i], ys[i], zs[i])
+def lane(rows, r, i):
+    """The point in rows ``r, r + 1, r + 2`` (node ``r // 3``) of lane ``i``, as a tuple."""
+    return (rows[r, i], rows[r + 1, i], rows[r + 2, i])
 
 
 @njit(**JIT)
-def subset_sum(rows, nodes, size, target, m):
-    """``target[i]`` (3 rows) = vertex centroid of ``nodes[:size]`` (a padded table row),
-    summed in the order of ``decomposition.subset_centroid`` (bit-identical)."""
+def copy_node(src, r, dst, t, m):
+    """Rows ``r .. r + 2`` of ``src`` into rows ``t .. t + 2`` of ``dst``."""
     for d in range(3):
-        t = target[d]
-        src = rows[3 * nodes[0] + d]
         for i in range(m):
-            t[i] = src[i]
+            dst[t + d, i] = src[r + d, i]
+
+
+@njit(**JIT)
+def subset_sum(rows, nodes, size, dst, t, m):
+    """Rows ``t .. t + 2`` of ``dst`` = vertex centroid of the nodes ``nodes[:size]`` (a
+    padded table row), summed in the order of ``decomposition.subset_centroid``."""
+    for d in range(3):
+        r = 3 * nodes[0] + d
+        for i in range(m):
+            dst[t + d, i] = rows[r, i]
         for s in range(1, size):
-            src = rows[3 * nodes[s] + d]
+            r = 3 * nodes[s] + d
             for i in range(m):
-                t[i] += src[i]
-        inv = like(t[0], size)
+                dst[t + d, i] += rows[r, i]
+        inv = like(dst[t, 0], size)
         for i in range(m):
-            t[i] = t[i] / inv
+            dst[t + d, i] = dst[t + d, i] / inv
 
 
 @njit(**JIT)
@@ -147,22 +155,16 @@ def load_center(rows, k, virt, vsize, mode, centers, start, m):
     if mode != CENTER_GIVEN:
         centroid_center(rows, k, virt, vsize, m)
         return
-    c = node(rows, k)
     for d in range(3):
-        t = c[d]
         for i in range(m):
-            t[i] = centers[start + i, d]
+            rows[3 * k + d, i] = centers[start + i, d]
 
 
 @njit(**JIT)
 def centroid_center(rows, k, virt, vsize, m):
     """The virtual node into rows ``3 k ..``: the centroid of its node subset, or node 0
     (unused) for a decomposition without virtual node (``decomposition.center``)."""
-    c = node(rows, k)
     if vsize[0] == 0:
-        for d in range(3):
-            t, s = c[d], rows[d]
-            for i in range(m):
-                t[i] = s[i]
+        copy_node(rows, 0, rows, 3 * k, m)
     else:
-        subset_sum(rows, virt[0], vsize[0], c, m)
+        subset_sum(rows, virt[0], vsize[0], rows, 3 * k, m)

@@ -74,16 +74,13 @@ def make_reducer(measure):
             for i in range(m):
                 acc[i] = first
             for t in range(n_tets):
-                ax, ay, az = blocks.node(rows, tets[t, 0])
-                bx, by, bz = blocks.node(rows, tets[t, 1])
-                cx, cy, cz = blocks.node(rows, tets[t, 2])
-                dx, dy, dz = blocks.node(rows, tets[t, 3])
+                r0, r1, r2, r3 = 3 * tets[t, 0], 3 * tets[t, 1], 3 * tets[t, 2], 3 * tets[t, 3]
                 for i in range(m):
                     v = _tet_measure(
-                        blocks.lane(ax, ay, az, i),
-                        blocks.lane(bx, by, bz, i),
-                        blocks.lane(cx, cy, cz, i),
-                        blocks.lane(dx, dy, dz, i),
+                        blocks.lane(rows, r0, i),
+                        blocks.lane(rows, r1, i),
+                        blocks.lane(rows, r2, i),
+                        blocks.lane(rows, r3, i),
                         measure,
                     )
                     acc[i] = min(acc[i], v) if measure == MIN_VOLUME6 else acc[i] + v

@@ -52,29 +52,18 @@ def face_centroids(X, faces, sizes, out):
 
 
 @njit(**JIT)
-def copy_rows(src, dst, m):
-    """``dst[d][i] = src[d][i]`` for the three rows of a node."""
-    for d in range(3):
-        s, t = src[d], dst[d]
-        for i in range(m):
-            t[i] = s[i]
-
-
-@njit(**JIT)
-def add_sigma_normal(rows, ntab, q, sigma, unit, o, m):
-    """``o += σ ν_q`` on every lane, ``ν_q`` the scaled normal of node ``q``'s face
-    ``n_q = (x_b - x_a) × (x_c - x_a)``, ``(a, b, c) = ntab[q]`` (docs/spec.md §1.2)."""
-    ax, ay, az = blocks.node(rows, ntab[q, 0])
-    bx, by, bz = blocks.node(rows, ntab[q, 1])
-    cx, cy, cz = blocks.node(rows, ntab[q, 2])
-    ox, oy, oz = o
+def add_sigma_normal(rows, ntab, q, sigma, unit, out, m):
+    """``out`` node ``q`` ``+= σ ν_q`` on every lane, ``ν_q`` the scaled normal of node
+    ``q``'s face ``n_q = (x_b - x_a) × (x_c - x_a)``, ``(a, b, c) = ntab[q]`` (docs/spec.md
+    §1.2)."""
+    a, b, c, o = 3 * ntab[q, 0], 3 * ntab[q, 1], 3 * ntab[q, 2], 3 * q
     for i in range(m):
-        p = blocks.lane(ax, ay, az, i)
-        nrm = cross(sub(blocks.lane(bx, by, bz, i), p), sub(blocks.lane(cx, cy, cz, i), p))
+        p = blocks.lane(rows, a, i)
+        nrm = cross(sub(blocks.lane(rows, b, i), p), sub(blocks.lane(rows, c, i), p))
         nu = scaled_normal(nrm, unit)
-        ox[i] = ox[i] + sigma * nu[0]
-        oy[i] = oy[i] + sigma * nu[1]
-        oz[i] = oz[i] + sigma * nu[2]
+        out[o, i] = out[o, i] + sigma * nu[0]
+        out[o + 1, i] = out[o + 1, i] + sigma * nu[1]
+        out[o + 2, i] = out[o + 2, i] + sigma * nu[2]
 
 
 @njit(**JIT)
@@ -95,13 +84,12 @@ def paper_block(rows, tables, sigma, unit, out, m, base_c, base_n, apex_c, apex_
             from_centroid, add_normal = base_c, base_n
         else:
             from_centroid, add_normal = apex_c, apex_n
-        o = blocks.node(out, q)
         if from_centroid:
-            blocks.subset_sum(rows, faces[q], sizes[q], o, m)
+            blocks.subset_sum(rows, faces[q], sizes[q], out, 3 * q, m)
         else:
-            copy_rows(blocks.node(rows, q), o, m)
+            blocks.copy_node(rows, 3 * q, out, 3 * q, m)
         if add_normal:
-            add_sigma_normal(rows, ntab, q, sigma, unit, o, m)
+            add_sigma_normal(rows, ntab, q, sigma, unit, out, m)
 
 
 @njit(**IJIT)
@@ -185,38 +173,29 @@ def getme_block(rows, tables, sigma, out, m):
     tets, images = tables[2], tables[3]
     k = images.shape[0]
     for r in range(3 * (k + 1)):
-        row = out[r]
         for i in range(m):
-            row[i] = like(sigma, 0.0)
+            out[r, i] = like(sigma, 0.0)
     for t in range(tets.shape[0]):
-        ax, ay, az = blocks.node(rows, tets[t, 0])
-        bx, by, bz = blocks.node(rows, tets[t, 1])
-        cx, cy, cz = blocks.node(rows, tets[t, 2])
-        dx, dy, dz = blocks.node(rows, tets[t, 3])
-        ma, mb = blocks.node(out, tets[t, 0]), blocks.node(out, tets[t, 1])
-        mc, md = blocks.node(out, tets[t, 2]), blocks.node(out, tets[t, 3])
+        a, b, c, d = 3 * tets[t, 0], 3 * tets[t, 1], 3 * tets[t, 2], 3 * tets[t, 3]
         for i in range(m):
-            p0 = blocks.lane(ax, ay, az, i)
-            p1 = blocks.lane(bx, by, bz, i)
-            p2 = blocks.lane(cx, cy, cz, i)
-            p3 = blocks.lane(dx, dy, dz, i)
-            _add_lane(ma, i, face_nu(p1, p3, p2))
-            _add_lane(mb, i, face_nu(p0, p2, p3))
-            _add_lane(mc, i, face_nu(p0, p3, p1))
-            _add_lane(md, i, face_nu(p0, p1, p2))
+            p0, p1 = blocks.lane(rows, a, i), blocks.lane(rows, b, i)
+            p2, p3 = blocks.lane(rows, c, i), blocks.lane(rows, d, i)
+            _add_lane(out, a, i, face_nu(p1, p3, p2))
+            _add_lane(out, b, i, face_nu(p0, p2, p3))
+            _add_lane(out, c, i, face_nu(p0, p3, p1))
+            _add_lane(out, d, i, face_nu(p0, p1, p2))
     for j in range(k):
         s = sigma / like(sigma, images[j])
-        for d in range(3):
-            src, dst = rows[3 * j + d], out[3 * j + d]
+        for r in range(3 * j, 3 * j + 3):
             for i in range(m):
-                dst[i] = src[i] + s * dst[i]
+                out[r, i] = rows[r, i] + s * out[r, i]
 
 
 @njit(**IJIT)
-def _add_lane(rows3, i, v):
-    rows3[0][i] += v[0]
-    rows3[1][i] += v[1]
-    rows3[2][i] += v[2]
+def _add_lane(out, r, i, v):
+    out[r, i] += v[0]
+    out[r + 1, i] += v[1]
+    out[r + 2, i] += v[2]
 
 
 @njit(**PJIT)
