@@ -78,7 +78,7 @@ def scaled_normal(nrm, unit):
     else:
         s = one / math.sqrt(math.sqrt(nn))
     # |n|^2 overflows first (float32: edges ~1e9 long): NaN, not a silent ν = 0.
-    return scale(nrm, s if nn < math.inf else nn - nn)
+    return scale(nrm, s if nn < like(nn, math.inf) else nn - nn)
 
 
 @njit(**IJIT)
