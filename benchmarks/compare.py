@@ -268,6 +268,7 @@ def run_sections(cfg: Config) -> list[Section]:
     makers = {
         "kernels": lambda: compare_elements.kernels_section(cfg),
         "vtk": lambda: compare_elements.vtk_section(cfg),
+        "simd": lambda: compare_elements.simd_section(cfg),
         "iteration": lambda: compare_meshes.iteration_section(cfg),
         "io": lambda: compare_meshes.io_section(cfg, box_mesh),
         "smoothers": lambda: compare_meshes.smoothers_section(cfg, box),
@@ -292,6 +293,7 @@ def run_sections(cfg: Config) -> list[Section]:
 SECTIONS = (
     "kernels",
     "vtk",
+    "simd",
     "iteration",
     "io",
     "smoothers",

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import plots
+import simd
 import workloads
 from compare_meshes import getme_iteration_times
 from element_ratios import Row, Setup, best_of, measure_quality, measure_smooth, measure_transform
@@ -24,6 +25,10 @@ SCALING_KERNELS = {
     "energy": lambda X, out: hs.energy(X),
     "mean_ratio": lambda X, out: hs.mean_ratio(X),
 }
+
+
+#: Bound on transform time / np.copyto: 2, and 1.5 for the light ones and decomposition GETMe.
+TRANSFORM_BOUND = {"apex": 1.5, "decomposition": 1.5, "apex-centroid-fixed-base": 1.5}
 
 
 # -- kernels vs NumPy and np.copyto ---------------------------------------------------------
@@ -87,7 +92,7 @@ def _kernel_goals(rows: list[Row]) -> list[Goal]:
                 f"transform {m}: time / np.copyto",
                 out.ratio("kernel / baseline"),
                 "<=",
-                2.0,
+                TRANSFORM_BOUND.get(m, 2.0),
                 "into a preallocated out",
             )
         )
@@ -153,6 +158,95 @@ def vtk_section(cfg) -> Section:
         Goal("mean_ratio: VTK / hepsmooth", t["VTK"] / t["hs.mean_ratio(H)"], ">=", 20.0),
         Goal("energy: VTK shape / hepsmooth energy", t["VTK"] / t["hs.energy(H)"], ">=", 20.0),
     ]
+    return sec
+
+
+# -- SIMD across elements ---------------------------------------------------------------------
+
+
+def simd_section(cfg) -> Section:
+    """Packed instructions and throughput of the element kernels, this CPU vs AVX2 only."""
+    runs = {
+        "native": simd.fresh_measure(n=cfg.n),
+        "AVX2": simd.fresh_measure(simd.avx2_env(), cfg.n),
+    }
+    native, avx2 = runs["native"], runs["AVX2"]
+    sec = Section("SIMD across elements")
+    sec.lines += [
+        "The element kernels work on blocks of 64 elements transposed to coordinate rows, the "
+        "innermost loop over the block (docs/simd.md). `benchmarks/simd.py` compiles them "
+        "afresh (an empty numba cache) for two targets, this CPU and an AVX2-only one "
+        "(`NUMBA_CPU_NAME=haswell`, this CPU's features without AVX-512), counts the packed "
+        "floating-point arithmetic in the generated assembly (instructions on 128/256/512-bit "
+        "registers) against the scalar one, and times every kernel against `np.copyto` on "
+        f"{power_of_ten(cfg.n)} heptahedra, float64 and float32, {cfg.threads} threads, "
+        "interleaved.",
+        "",
+        f"- this CPU: `{native['isa']['cpu']}`, {native['isa']['vector ISA']}; numba's LLVM "
+        "prefers 256-bit vectors on it (4 float64 / 8 float32 lanes)",
+        f"- AVX2 run: `{avx2['isa']['cpu']}`, {avx2['isa']['vector ISA']}",
+        "",
+        *table(
+            [
+                "kernel",
+                "dtype",
+                "packed 256 (this CPU)",
+                "packed 512",
+                "scalar",
+                "packed 256 (AVX2)",
+            ],
+            [
+                [
+                    a["kernel"],
+                    a["dtype"],
+                    a.get("packed256", 0),
+                    a.get("packed512", 0),
+                    a["scalar"],
+                    b.get("packed256", 0),
+                ]
+                for a, b in zip(native["kernels"], avx2["kernels"], strict=True)
+            ],
+            "llrrrr",
+        ),
+        "",
+        *table(
+            [
+                "kernel",
+                "f64 / copyto",
+                "f32 / copyto",
+                "f64 / f32",
+                "AVX2: f64 / copyto",
+                "AVX2: f32 / copyto",
+                "AVX2: f64 / f32",
+            ],
+            [
+                [
+                    k,
+                    fmt(a["float64"], 2),
+                    fmt(a["float32"], 2),
+                    fmt(a["f64 / f32"], 2),
+                    fmt(b["float64"], 2),
+                    fmt(b["float32"], 2),
+                    fmt(b["f64 / f32"], 2),
+                ]
+                for (k, a), b in zip(
+                    native["throughput"].items(), avx2["throughput"].values(), strict=True
+                )
+            ],
+            "lrrrrrr",
+        ),
+    ]
+    for name, run in runs.items():
+        worst = min(run["throughput"].items(), key=lambda kv: kv[1]["f64 / f32"])
+        sec.goals.append(
+            Goal(
+                f"float32 / float64 throughput, {name} target (smallest over kernels)",
+                worst[1]["f64 / f32"],
+                ">=",
+                1.7,
+                worst[0],
+            )
+        )
     return sec
 
 

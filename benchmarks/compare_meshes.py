@@ -83,7 +83,8 @@ def iteration_section(cfg) -> Section:
             "GETMe mesh iteration: NumPy / hepsmooth (smallest over sizes)",
             min(ratios),
             ">=",
-            10.0,
+            30.0,
+            "the mesh passes are not block-SIMD yet (docs/simd.md)",
         )
     )
     return sec

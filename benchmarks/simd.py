@@ -1,19 +1,23 @@
 """Which element kernels numba compiled to SIMD code, how wide, for which instruction set.
 
-    python benchmarks/simd.py [--json]
+    python benchmarks/simd.py [--json] [--throughput N] [--avx2]
 
 Compiles the element kernels afresh (a new numba cache in a temporary folder: numba
 shows no assembly for kernels loaded from its cache), runs each on a small batch in
 float64 and float32, and counts the packed floating-point arithmetic in the generated
 x86-64 assembly (``vaddpd``, ``vdivps``, ``vsqrtpd``, ``vfmadd…``: instructions on
 ``xmm``/``ymm``/``zmm`` registers that work on 2-16 lanes at once) against the scalar
-arithmetic (``…sd``/``…ss``: one lane). Honours ``NUMBA_CPU_NAME`` and
-``NUMBA_CPU_FEATURES`` (e.g. an AVX2-only target: ``NUMBA_CPU_NAME=haswell``).
+arithmetic (``…sd``/``…ss``: one lane). ``--throughput N`` also times each kernel
+against ``np.copyto`` on N heptahedra, float64 and float32, interleaved. ``--avx2``
+compiles for an AVX2-only target instead of this CPU (``NUMBA_CPU_NAME=haswell`` and
+this CPU's features without AVX-512, :func:`avx2_env`), which is how a CPU without
+AVX-512 runs the same code.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import re
@@ -87,8 +91,53 @@ def _kernels():
     return kernels
 
 
-def measure(dtypes=("float64", "float32")) -> dict:
-    """Compile and count in this process (its numba cache must be empty: see ``main``)."""
+def avx2_env() -> dict[str, str]:
+    """Environment for an AVX2-only numba target: Haswell, this CPU's features minus
+    AVX-512 and AMX."""
+    import llvmlite.binding as llvm
+
+    features = llvm.get_host_cpu_features().flatten().split(",")
+    off = [("-" + f[1:]) if f[1:].startswith(("avx512", "amx")) else f for f in features]
+    return {"NUMBA_CPU_NAME": "haswell", "NUMBA_CPU_FEATURES": ",".join(off)}
+
+
+def throughput(n: int, threads: int = 2) -> dict[str, dict[str, float]]:
+    """``kernel -> {"float64": t / copyto, "float32": t / copyto, "f64 / f32": time ratio}``
+    on ``n`` distorted heptahedra (best of interleaved repetitions)."""
+    import numpy as np
+    import workloads
+    from element_ratios import best_of
+
+    import hepsmooth as hs
+
+    calls = {
+        "mean_ratio": lambda X, o: hs.mean_ratio(X),
+        "energy": lambda X, o: hs.energy(X),
+        "valid": lambda X, o: hs.valid(X),
+        **{f"transform {m}": (lambda X, o, m=m: hs.transform(X, m, out=o)) for m in TRANSFORMS},
+    }
+    res: dict[str, dict[str, float]] = {}
+    with workloads.numba_threads(threads):
+        data = {}
+        for dt in (np.float64, np.float32):
+            X = workloads.distorted_heptahedra(n, dt)
+            data[np.dtype(dt).name] = (X, workloads.preallocated_like(X))
+        for name, f in calls.items():
+            funcs = {}
+            for dt, (X, o) in data.items():
+                funcs[dt] = (lambda f=f, X=X, o=o: f(X, o), 10)
+                funcs["copy " + dt] = (lambda X=X, o=o: np.copyto(o, X), 10)
+            for fn, _ in funcs.values():
+                fn()  # compile outside the timing
+            t = best_of(funcs)
+            res[name] = {dt: t[dt] / t["copy " + dt] for dt in data}
+            res[name]["f64 / f32"] = t["float64"] / t["float32"]
+    return res
+
+
+def measure(dtypes=("float64", "float32"), n: int = 0) -> dict:
+    """Compile and count in this process (its numba cache must be empty: see ``main``);
+    with ``n``, also :func:`throughput` on ``n`` elements."""
     import numpy as np
 
     rows = []
@@ -98,22 +147,31 @@ def measure(dtypes=("float64", "float32")) -> dict:
             sig = next(s for s in dispatcher.signatures if str(s[0].dtype) == dt)
             asm = dispatcher.inspect_asm(sig)
             rows.append({"kernel": name, "dtype": dt, **count(asm)})
-    return {"isa": isa(), "kernels": rows}
+    out = {"isa": isa(), "kernels": rows}
+    if n:
+        out["throughput"] = throughput(n)
+    return out
 
 
-def fresh_measure(env: dict | None = None) -> dict:
-    """``measure`` in a subprocess with an empty numba cache (and ``env`` added)."""
+def fresh_measure(env: dict | None = None, n: int = 0) -> dict:
+    """``measure`` in a subprocess with an empty numba cache (and ``env`` added); the same
+    call again in this process returns the first result (each costs a full compilation)."""
+    return json.loads(_fresh_measure(tuple(sorted((env or {}).items())), n))
+
+
+@functools.cache
+def _fresh_measure(env: tuple[tuple[str, str], ...], n: int) -> str:
     with tempfile.TemporaryDirectory() as cache:
-        full = dict(os.environ, NUMBA_CACHE_DIR=cache, **(env or {}))
+        full = dict(os.environ, NUMBA_CACHE_DIR=cache, **dict(env))
         script = Path(__file__).resolve()
         res = subprocess.run(
-            [sys.executable, str(script), "--json", "--here"],
+            [sys.executable, str(script), "--json", "--here", "--throughput", str(n)],
             env=full,
             capture_output=True,
             text=True,
             check=True,
         )
-    return json.loads(res.stdout)
+    return res.stdout
 
 
 def markdown(result: dict) -> str:
@@ -128,6 +186,13 @@ def markdown(result: dict) -> str:
     for r in result["kernels"]:
         cells = [r["kernel"], r["dtype"], *(r.get(f"packed{w}", 0) for w in (128, 256, 512))]
         lines.append("| " + " | ".join(map(str, [*cells, r["scalar"]])) + " |")
+    if "throughput" in result:
+        lines += ["", "| kernel | float64 / np.copyto | float32 / np.copyto | f64 / f32 |"]
+        lines.append("| --- | ---: | ---: | ---: |")
+        for name, r in result["throughput"].items():
+            lines.append(
+                f"| {name} | {r['float64']:.2f} | {r['float32']:.2f} | {r['f64 / f32']:.2f} |"
+            )
     return "\n".join(lines)
 
 
@@ -135,8 +200,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--here", action="store_true", help="measure in this process (empty cache)")
+    ap.add_argument("--throughput", type=int, default=0, metavar="N", help="also time on N")
+    ap.add_argument("--avx2", action="store_true", help="compile for an AVX2-only target")
     args = ap.parse_args()
-    result = measure() if args.here else fresh_measure()
+    if args.here:
+        result = measure(n=args.throughput)
+    else:
+        result = fresh_measure(avx2_env() if args.avx2 else None, args.throughput)
     print(json.dumps(result) if args.json else markdown(result))
 
 

@@ -108,6 +108,16 @@ def store(rows, k, out, start, m):
 
 
 @njit(**JIT)
+def scatter(rows, k, out, index, start, m):
+    """``store`` into the elements ``out[index[start : start + m]]``."""
+    for i in range(m):
+        e = index[start + i]
+        for j in range(k):
+            for d in range(3):
+                out[e, j, d] = rows[3 * j + d, i]
+
+
+@njit(**JIT)
 def count_nonfinite(rows, k, m):
     """NaN/inf coordinates among the first ``3 k`` rows (read while they are in cache)."""
     bad = 0

@@ -233,60 +233,71 @@ def _next(i, n):
 
 
 @njit(**JIT)
-def _base_lengths(X, e, n, i):
-    """Base edge ``b_i b_{i+1}`` and short diagonal ``b_i b_{i+2}``."""
-    b = point(X, e, i)
-    i1 = _next(i, n)
-    return (norm(sub(point(X, e, i1), b)), norm(sub(point(X, e, _next(i1, n)), b)))
-
-
-@njit(**JIT)
-def _lateral_length(X, e, i, j):
-    """Lateral edge ``b_i x_j`` to apex ``j``."""
-    return norm(sub(point(X, e, j), point(X, e, i)))
-
-
-@njit(**JIT)
 def _cv(s2, mean, m):
     """Coefficient of variation (population std / mean) from the squared deviations ``s2``."""
     return math.sqrt(s2 / m) / mean if mean > 0.0 else math.inf
 
 
-@njit(**JIT)
-def edge_measures(X, e, n, target_ratio):
-    """The first four docs/spec.md §2.4 measures of element ``e`` (edge and diagonal CVs, ratio).
+#: Rows of ``edge_rows``' result: the four measures and the mean base edge, then scratch.
+EDGE_ROWS = 11
 
-    ``n``: base size; nodes ``n .. k-1`` are the apexes, and the lateral-edge CV is
-    over all ``n (k - n)`` lateral edges ``b_i x_j`` (both apexes of a bipyramid).
-    Returns ``(base-edge CV, short-diagonal CV, lateral-edge CV, ratio deviation,
-    mean base edge)``; all ``inf`` for a collapsed base.
-    """
-    k = X.shape[1]
+
+@njit(**JIT)
+def _edge_pass(rows, k, n, res, m, first):
+    """Sum the base edges ``b_i b_{i+1}``, short diagonals ``b_i b_{i+2}`` and lateral edges
+    ``b_i x_j`` of every lane into rows 5, 6, 7 of ``res`` (``first``), or their squared
+    deviations from the means in rows 0, 1, 2 into rows 8, 9, 10."""
+    o = 5 if first else 8
+    for r in range(o, o + 3):
+        for i in range(m):
+            res[r, i] = 0.0
+    for b in range(n):
+        b1 = _next(b, n)
+        rb, r1, r2 = 3 * b, 3 * b1, 3 * _next(b1, n)
+        for i in range(m):
+            p = blocks.lane(rows, rb, i)
+            le = norm(sub(blocks.lane(rows, r1, i), p))
+            ld = norm(sub(blocks.lane(rows, r2, i), p))
+            if first:
+                res[5, i] += le
+                res[6, i] += ld
+            else:
+                res[8, i] += (le - res[0, i]) ** 2
+                res[9, i] += (ld - res[1, i]) ** 2
+        for j in range(n, k):
+            for i in range(m):
+                ll = norm(sub(blocks.lane(rows, 3 * j, i), blocks.lane(rows, rb, i)))
+                if first:
+                    res[7, i] += ll
+                else:
+                    res[10, i] += (ll - res[2, i]) ** 2
+
+
+@njit(**JIT)
+def edge_rows(rows, k, n, target_ratio, res, m):
+    """The first four docs/spec.md §2.4 measures of every lane of a block, into ``res``
+    (``EDGE_ROWS`` rows): rows 0-3 base-edge CV, short-diagonal CV, lateral-edge CV
+    (over all ``n (k - n)`` lateral edges ``b_i x_j``, both apexes of a bipyramid), ratio
+    deviation; row 4 the mean base edge; all ``inf`` for a collapsed base. ``n``: base
+    size, nodes ``n .. k-1`` the apexes. Two passes (means, then squared deviations)
+    keep small CVs accurate to rounding."""
     lateral = n * (k - n)
-    se = sd = sl = 0.0
-    for i in range(n):
-        le, ld = _base_lengths(X, e, n, i)
-        se += le
-        sd += ld
-        for j in range(n, k):
-            sl += _lateral_length(X, e, i, j)
-    me, md, ml = se / n, sd / n, sl / lateral
-    ve = vd = vl = 0.0
-    for i in range(n):
-        le, ld = _base_lengths(X, e, n, i)
-        ve += (le - me) ** 2
-        vd += (ld - md) ** 2
-        for j in range(n, k):
-            vl += (_lateral_length(X, e, i, j) - ml) ** 2
-    if not me > 0.0:
-        return (math.inf, math.inf, math.inf, math.inf, me)
-    return (
-        _cv(ve, me, n),
-        _cv(vd, md, n),
-        _cv(vl, ml, lateral),
-        abs(md / me / target_ratio - 1.0),
-        me,
-    )
+    _edge_pass(rows, k, n, res, m, True)
+    for i in range(m):
+        res[0, i] = res[5, i] / n
+        res[1, i] = res[6, i] / n
+        res[2, i] = res[7, i] / lateral
+    _edge_pass(rows, k, n, res, m, False)
+    for i in range(m):
+        me, md, ml = res[0, i], res[1, i], res[2, i]
+        if me > 0.0:
+            res[0, i] = _cv(res[8, i], me, n)
+            res[1, i] = _cv(res[9, i], md, n)
+            res[2, i] = _cv(res[10, i], ml, lateral)
+            res[3, i] = abs(md / me / target_ratio - 1.0)
+        else:
+            res[0, i] = res[1, i] = res[2, i] = res[3, i] = math.inf
+        res[4, i] = me
 
 
 @njit(**JIT)
@@ -324,28 +335,27 @@ def plane_measures(X, e, n, mean_edge):
     return (dist / mean_edge, off / mean_edge)
 
 
-@njit(**JIT)
-def element_regularity(X, e, n, target_ratio):
-    """docs/spec.md §2.4 measures of element ``e`` (base size ``n``) as a 6-tuple (see
-    ``regularity``)."""
-    r0, r1, r2, r3, me = edge_measures(X, e, n, target_ratio)
-    r4, r5 = plane_measures(X, e, n, me)
-    return (r0, r1, r2, r3, r4, r5)
-
-
 @njit(**PJIT)
 def regularity(X, n, target_ratio, out):
     """docs/spec.md §2.4 measures per element (base size ``n``) into ``out (N, 6)``.
 
     Columns: base-edge CV, short-diagonal CV, lateral-edge CV (over every apex),
     ``|mean short diagonal / mean base edge / target_ratio - 1|``, base planarity,
-    apex offset (largest over the apexes; last two relative to the mean base edge). Two
-    passes (mean, then squared deviations) keep small CVs accurate to rounding.
+    apex offset (largest over the apexes; last two relative to the mean base edge). The
+    edge measures run SIMD across a block (``edge_rows``); the plane measures per element
+    (their eigenvector needs ``acos``/``cos``, scalar library calls).
     """
-    for e in prange(X.shape[0]):
-        r = element_regularity(X, e, n, target_ratio)
-        for j in range(6):
-            out[e, j] = r[j]
+    k = X.shape[1]
+    for b in prange(blocks.n_blocks(X.shape[0])):
+        start, m = blocks.block_span(b, X.shape[0])
+        rows = blocks.scratch(k, X.dtype)
+        res = np.empty((EDGE_ROWS, blocks.BLOCK), dtype=np.float64)
+        blocks.load(X, start, m, rows)
+        edge_rows(rows, k, n, target_ratio, res, m)
+        for i in range(m):
+            for j in range(4):
+                out[start + i, j] = res[j, i]
+            out[start + i, 4], out[start + i, 5] = plane_measures(X, start + i, n, res[4, i])
 
 
 @njit(**JIT)

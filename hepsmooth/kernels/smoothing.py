@@ -13,52 +13,79 @@ import numpy as np
 from numba import njit, prange
 
 from . import blocks
-from .decomposition import mean_edge, node_centroid
-from .geometry import JIT, PJIT, named
-from .quality import edge_measures, plane_measures, pyramid_volume6
+from .geometry import JIT, PJIT, named, norm, sub
+from .quality import EDGE_ROWS, edge_rows, plane_measures, pyramid_volume6
 from .transforms import getme_block, paper_block
 
 
 @njit(**JIT)
-def normalize_element(X, e, edges, new, ni):
-    """Move ``new[ni] (k, 3)`` to the vertex centroid of ``X[e]`` and scale it to its mean
-    edge."""
-    k = X.shape[1]
-    c_old, l_old = node_centroid(X, e, k), mean_edge(X, e, edges)
-    c_new, l_new = node_centroid(new, ni, k), mean_edge(new, ni, edges)
-    s = l_old / l_new if l_new > 0.0 else 1.0
-    for j in range(k):
-        for d in range(3):
-            new[ni, j, d] = c_old[d] + s * (new[ni, j, d] - c_new[d])
+def _centroid_and_mean_edge(rows, k, edges, tmp, t, m):
+    """Rows ``t .. t + 2`` of ``tmp``: each lane's vertex centroid (``node_centroid``'s
+    order), row ``t + 3``: its mean edge length over ``edges`` (``mean_edge``'s)."""
+    for d in range(3):
+        for i in range(m):
+            tmp[t + d, i] = 0.0
+        for j in range(k):
+            for i in range(m):
+                tmp[t + d, i] += rows[3 * j + d, i]
+        for i in range(m):
+            tmp[t + d, i] = tmp[t + d, i] / k
+    for i in range(m):
+        tmp[t + 3, i] = 0.0
+    for a in range(edges.shape[0]):
+        ra, rb = 3 * edges[a, 0], 3 * edges[a, 1]
+        for i in range(m):
+            tmp[t + 3, i] += norm(sub(blocks.lane(rows, ra, i), blocks.lane(rows, rb, i)))
+    for i in range(m):
+        tmp[t + 3, i] = tmp[t + 3, i] / edges.shape[0]
 
 
 @njit(**JIT)
-def finish_step(X, e, new, ni, finish, regmax, done, i):
-    """Normalize and relax the transformed element ``new[ni]``, store it in ``X[e]``, and
-    test it.
+def normalize_rows(rows, new, k, edges, tmp, m):
+    """Move each lane of ``new`` to the vertex centroid of ``rows`` and scale it to its
+    mean edge length (the smoothing loop's normalization, docs/spec.md §3)."""
+    _centroid_and_mean_edge(rows, k, edges, tmp, 0, m)
+    _centroid_and_mean_edge(new, k, edges, tmp, 4, m)
+    for i in range(m):
+        tmp[3, i] = tmp[3, i] / tmp[7, i] if tmp[7, i] > 0.0 else 1.0
+    for j in range(k):
+        for d in range(3):
+            for i in range(m):
+                new[3 * j + d, i] = tmp[d, i] + tmp[3, i] * (new[3 * j + d, i] - tmp[4 + d, i])
+
+
+@njit(**JIT)
+def finish_block(X, active, start, m, rows, new, tmp, finish, regmax, done):
+    """Normalize and relax the transformed block ``new``, store it in ``X[active]``, and
+    test each element.
 
     ``finish = (normalize, edges, relaxation, n, target_ratio, tol, exact)``: ``edges``
     the element's edge table, ``n`` its base size (nodes ``n ..`` are apexes).
     ``regmax[i]``: its largest regularity measure; ``done[i] = regmax[i] < tol``
     and positive volume (the termination test of ``smooth``). Unless ``exact``,
     the plane measures are skipped while the edge measures already fail the test
-    (``regmax`` is then a lower bound): they cost as much as all the others.
+    (``regmax`` is then a lower bound): they cost as much as all the others. Everything
+    but the plane measures and the volume runs SIMD across the block.
     """
     normalize, edges, relaxation, n, target_ratio, tol, exact = finish
+    k = X.shape[1]
     if normalize:
-        normalize_element(X, e, edges, new, ni)
-    for j in range(X.shape[1]):
-        for d in range(3):
-            X[e, j, d] = (1.0 - relaxation) * X[e, j, d] + relaxation * new[ni, j, d]
-    r0, r1, r2, r3, mean_edge = edge_measures(X, e, n, target_ratio)
-    m = max(max(r0, r1), max(r2, r3))
-    if exact or m < tol:
-        r4, r5 = plane_measures(X, e, n, mean_edge)
-        m = max(m, max(r4, r5))
-    if math.isnan(m):
-        m = math.inf
-    regmax[i] = m
-    done[i] = m < tol and pyramid_volume6(X, e, n) > 0.0
+        normalize_rows(rows, new, k, edges, tmp, m)
+    for r in range(3 * k):
+        for i in range(m):
+            rows[r, i] = (1.0 - relaxation) * rows[r, i] + relaxation * new[r, i]
+    edge_rows(rows, k, n, target_ratio, tmp, m)
+    blocks.scatter(rows, k, X, active, start, m)
+    for i in range(m):
+        e = active[start + i]
+        worst = max(max(tmp[0, i], tmp[1, i]), max(tmp[2, i], tmp[3, i]))
+        if exact or worst < tol:
+            r4, r5 = plane_measures(X, e, n, tmp[4, i])
+            worst = max(worst, max(r4, r5))
+        if math.isnan(worst):
+            worst = math.inf
+        regmax[start + i] = worst
+        done[start + i] = worst < tol and pyramid_volume6(X, e, n) > 0.0
 
 
 def make_step(node_rule, name):
@@ -67,8 +94,8 @@ def make_step(node_rule, name):
 
     ``step(X, active, tables, sigma, unit, finish, regmax, done)``: one fused iteration
     on the elements ``X[active]``, in place (see ``finish_step``). The transformation runs
-    SIMD across a block of active elements (``kernels.blocks``), the normalization,
-    relaxation and test per element while the block is in cache.
+    SIMD across a block of active elements (``kernels.blocks``), then ``finish_block``
+    while the block is in cache.
     """
     GETME = node_rule is None
     BC, BN, AC, AN = (False,) * 4 if GETME else node_rule
@@ -79,15 +106,13 @@ def make_step(node_rule, name):
             start, m = blocks.block_span(b, active.shape[0])
             rows = blocks.scratch(k, X.dtype)  # per block, not per element
             new = blocks.scratch(k, X.dtype)
-            moved = np.empty((blocks.BLOCK, k, 3), dtype=X.dtype)
+            tmp = np.empty((EDGE_ROWS, blocks.BLOCK), dtype=np.float64)
             blocks.gather(X, active, start, m, rows)
             if GETME:
                 blocks.centroid_center(rows, k, tables[0], tables[1], m)
                 getme_block(rows, tables, sigma, new, m)
             else:
                 paper_block(rows, tables, sigma, unit, new, m, BC, BN, AC, AN)
-            blocks.store(new, k, moved, 0, m)
-            for i in range(m):
-                finish_step(X, active[start + i], moved, i, finish, regmax, done, start + i)
+            finish_block(X, active, start, m, rows, new, tmp, finish, regmax, done)
 
     return njit(**PJIT)(named(step, "step_" + name.replace("-", "_")))
