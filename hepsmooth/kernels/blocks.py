@@ -39,6 +39,7 @@ from numba import njit
 
 from .decomposition import CENTER_GIVEN
 from .floatmath import like
+from .geometry import norm, sub
 from .jit import IJIT, JIT
 
 #: Elements per block (one SIMD lane each; see the module docstring).
@@ -69,8 +70,28 @@ def block_span(block, n_elements):
 
 @njit(**JIT)
 def scratch(k, dtype):
-    """Rows for ``k`` nodes and the virtual one: ``(3 (k + 1), BLOCK)``."""
-    return np.empty((3 * (k + 1), BLOCK + PAD), dtype=dtype)
+    """Rows for ``k`` nodes and the virtual one: ``(3 (k + 1), BLOCK + PAD)``."""
+    return node_rows(k + 1, dtype)
+
+
+@njit(**JIT)
+def node_rows(nodes, dtype):
+    """Rows for ``nodes`` nodes (real and virtual): ``(3 nodes, BLOCK + PAD)``."""
+    return np.empty((3 * nodes, BLOCK + PAD), dtype=dtype)
+
+
+@njit(**IJIT)
+def _load_element(X, e, rows, i):
+    for j in range(X.shape[1]):
+        for d in range(3):
+            rows[3 * j + d, i] = X[e, j, d]
+
+
+@njit(**IJIT)
+def _store_element(rows, k, out, e, i):
+    for j in range(k):
+        for d in range(3):
+            out[e, j, d] = rows[3 * j + d, i]
 
 
 @njit(**JIT)
@@ -80,41 +101,51 @@ def load(X, start, m, rows):
     Element-major reads, contiguous in ``X``: faster than row-major (gathers) and than
     flat 1-D indexing (measured, 10^5 heptahedra in cache, one thread).
     """
-    k = X.shape[1]
     for i in range(m):
-        for j in range(k):
-            for d in range(3):
-                rows[3 * j + d, i] = X[start + i, j, d]
+        _load_element(X, start + i, rows, i)
 
 
 @njit(**JIT)
 def gather(X, index, start, m, rows):
     """``load`` of the elements ``X[index[start : start + m]]``."""
-    k = X.shape[1]
     for i in range(m):
-        e = index[start + i]
-        for j in range(k):
-            for d in range(3):
-                rows[3 * j + d, i] = X[e, j, d]
+        _load_element(X, index[start + i], rows, i)
 
 
 @njit(**JIT)
 def store(rows, k, out, start, m):
     """Transpose the first ``3 k`` rows back into ``out[start : start + m]``."""
     for i in range(m):
-        for j in range(k):
-            for d in range(3):
-                out[start + i, j, d] = rows[3 * j + d, i]
+        _store_element(rows, k, out, start + i, i)
 
 
 @njit(**JIT)
 def scatter(rows, k, out, index, start, m):
     """``store`` into the elements ``out[index[start : start + m]]``."""
     for i in range(m):
-        e = index[start + i]
+        _store_element(rows, k, out, index[start + i], i)
+
+
+@njit(**JIT)
+def gather_cells(P, cptr, cnodes, first, m, k, rows):
+    """``load`` of the ``k`` nodes of the mesh cells ``first .. first + m - 1`` from the
+    point array ``P (P, 3)`` (cell ``c``'s nodes ``cnodes[cptr[c] : cptr[c] + k]``)."""
+    for i in range(m):
+        s0 = cptr[first + i]
+        for j in range(k):
+            p = cnodes[s0 + j]
+            for d in range(3):
+                rows[3 * j + d, i] = P[p, d]
+
+
+@njit(**JIT)
+def store_slots(rows, k, Y, cptr, first, m):
+    """Each lane's ``k`` nodes into its cell's slots ``Y[cptr[c] : cptr[c] + k]``."""
+    for i in range(m):
+        s0 = cptr[first + i]
         for j in range(k):
             for d in range(3):
-                out[e, j, d] = rows[3 * j + d, i]
+                Y[s0 + j, d] = rows[3 * j + d, i]
 
 
 @njit(**JIT)
@@ -131,6 +162,18 @@ def count_nonfinite(rows, k, m):
 def lane(rows, r, i):
     """The point in rows ``r, r + 1, r + 2`` (node ``r // 3``) of lane ``i``, as a tuple."""
     return (rows[r, i], rows[r + 1, i], rows[r + 2, i])
+
+
+@njit(**IJIT)
+def tet_rows(tets, t):
+    """First rows of the four nodes of tet ``t`` of a table ``tets (T, 4)``."""
+    return 3 * tets[t, 0], 3 * tets[t, 1], 3 * tets[t, 2], 3 * tets[t, 3]
+
+
+@njit(**IJIT)
+def tet_lanes(rows, r, i):
+    """The tet whose nodes start at the rows ``r`` (``tet_rows``) in lane ``i``: 4 points."""
+    return lane(rows, r[0], i), lane(rows, r[1], i), lane(rows, r[2], i), lane(rows, r[3], i)
 
 
 @njit(**JIT)
@@ -178,3 +221,34 @@ def centroid_center(rows, k, virt, vsize, m):
         copy_node(rows, 0, rows, 3 * k, m)
     else:
         subset_sum(rows, virt[0], vsize[0], rows, 3 * k, m)
+
+
+@njit(**JIT)
+def centroid_and_mean_edge(rows, k, edges, tmp, t, m):
+    """Rows ``t .. t + 2`` of ``tmp``: each lane's vertex centroid of nodes ``0 .. k-1``
+    (``decomposition.node_centroid``'s order), row ``t + 3``: its mean edge length over
+    ``edges (E, 2)`` (``decomposition.mean_edge``'s order)."""
+    for d in range(3):
+        for i in range(m):
+            tmp[t + d, i] = 0.0
+        for j in range(k):
+            for i in range(m):
+                tmp[t + d, i] += rows[3 * j + d, i]
+        for i in range(m):
+            tmp[t + d, i] = tmp[t + d, i] / k
+    for i in range(m):
+        tmp[t + 3, i] = 0.0
+    for a in range(edges.shape[0]):
+        ra, rb = 3 * edges[a, 0], 3 * edges[a, 1]
+        for i in range(m):
+            tmp[t + 3, i] += norm(sub(lane(rows, ra, i), lane(rows, rb, i)))
+    for i in range(m):
+        tmp[t + 3, i] = tmp[t + 3, i] / edges.shape[0]
+
+
+@njit(**JIT)
+def add_virtual(rows, K, NV, VIRT, VSIZE, m):
+    """Virtual nodes ``K .. K + NV - 1`` (centroids of the real nodes ``VIRT[v, :VSIZE[v]]``)
+    into their rows."""
+    for v in range(NV):
+        subset_sum(rows, VIRT[v], VSIZE[v], rows, 3 * (K + v), m)

@@ -14,6 +14,8 @@ Two things stop LLVM from turning a loop over elements into SIMD code here:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, types
 from numba.extending import intrinsic, overload
@@ -33,44 +35,24 @@ def _like(x, value):
     return lambda x, value: np.float64(value)
 
 
-@intrinsic
-def _bits(typingctx, x):
-    """The IEEE bits of a float64 as an int64 (an LLVM bitcast: vectorizes)."""
+def _bitcast(source, target):
+    """An intrinsic reinterpreting the bits of a ``source`` scalar as a ``target`` one (an
+    LLVM bitcast: free, and it vectorizes, where ``np.frexp`` & co. are library calls)."""
 
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], context.get_value_type(types.int64))
+    @intrinsic
+    def bitcast(typingctx, x):
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], context.get_value_type(target))
 
-    return types.int64(types.float64), codegen
+        return target(source), codegen
 
-
-@intrinsic
-def _from_bits(typingctx, i):
-    """The float64 whose IEEE bits are the int64 ``i``."""
-
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], context.get_value_type(types.float64))
-
-    return types.float64(types.int64), codegen
+    return bitcast
 
 
-@intrinsic
-def _bits32(typingctx, x):
-    """The IEEE bits of a float32 as an int32."""
-
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], context.get_value_type(types.int32))
-
-    return types.int32(types.float32), codegen
-
-
-@intrinsic
-def _from_bits32(typingctx, i):
-    """The float32 whose IEEE bits are the int32 ``i``."""
-
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], context.get_value_type(types.float32))
-
-    return types.float32(types.int32), codegen
+_bits = _bitcast(types.float64, types.int64)
+_from_bits = _bitcast(types.int64, types.float64)
+_bits32 = _bitcast(types.float32, types.int32)
+_from_bits32 = _bitcast(types.int32, types.float32)
 
 
 # fdlibm's constants: B1 = (1023 - 1023/3 - 0.03306235651) * 2^20 puts the first guess's
@@ -88,7 +70,8 @@ _TWO_M18 = 3.814697265625e-06
 
 @njit(**IJIT)
 def cbrt64(x):
-    """Cube root of a float64 ``x >= 0`` (0 for ``x <= 0``), branch-free; fdlibm's method."""
+    """Cube root of a float64 ``x >= 0`` (0 for ``x <= 0``; inf and NaN stay), branch-free;
+    fdlibm's method."""
     small = x < _TINY
     xs = x * _TWO54 if small else x
     hi = np.int32(_bits(xs) >> 32)
@@ -105,6 +88,7 @@ def cbrt64(x):
     r = (r - t) / (w + r)
     t = t + t * r
     t = t * _TWO_M18 if small else t
+    t = t if x < math.inf else x  # inf and NaN stay
     return t if x > 0.0 else x * 0.0
 
 
@@ -133,6 +117,7 @@ def cbrt32(x):
     t3 = t * t * t
     t = t - t * ((t3 - xs) / (t3 + t3 + xs))
     t = t * _ROOT_DOWN32 if small else t * _ROOT_UP32 if large else t
+    t = t if x < _F32(math.inf) else x  # inf and NaN stay
     return t if x > _F32(0.0) else x * _F32(0.0)
 
 

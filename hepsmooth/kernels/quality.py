@@ -74,15 +74,10 @@ def make_reducer(measure):
             for i in range(m):
                 acc[i] = first
             for t in range(n_tets):
-                r0, r1, r2, r3 = 3 * tets[t, 0], 3 * tets[t, 1], 3 * tets[t, 2], 3 * tets[t, 3]
+                r = blocks.tet_rows(tets, t)
                 for i in range(m):
-                    v = _tet_measure(
-                        blocks.lane(rows, r0, i),
-                        blocks.lane(rows, r1, i),
-                        blocks.lane(rows, r2, i),
-                        blocks.lane(rows, r3, i),
-                        measure,
-                    )
+                    p0, p1, p2, p3 = blocks.tet_lanes(rows, r, i)
+                    v = _tet_measure(p0, p1, p2, p3, measure)
                     acc[i] = min(acc[i], v) if measure == MIN_VOLUME6 else acc[i] + v
             for i in range(m):
                 if measure == ENERGY or measure == MEAN_RATIO:

@@ -13,39 +13,17 @@ import numpy as np
 from numba import njit, prange
 
 from . import blocks
-from .geometry import JIT, PJIT, named, norm, sub
+from .geometry import JIT, PJIT, named
 from .quality import EDGE_ROWS, edge_rows, plane_measures, pyramid_volume6
 from .transforms import getme_block, paper_block
-
-
-@njit(**JIT)
-def _centroid_and_mean_edge(rows, k, edges, tmp, t, m):
-    """Rows ``t .. t + 2`` of ``tmp``: each lane's vertex centroid (``node_centroid``'s
-    order), row ``t + 3``: its mean edge length over ``edges`` (``mean_edge``'s)."""
-    for d in range(3):
-        for i in range(m):
-            tmp[t + d, i] = 0.0
-        for j in range(k):
-            for i in range(m):
-                tmp[t + d, i] += rows[3 * j + d, i]
-        for i in range(m):
-            tmp[t + d, i] = tmp[t + d, i] / k
-    for i in range(m):
-        tmp[t + 3, i] = 0.0
-    for a in range(edges.shape[0]):
-        ra, rb = 3 * edges[a, 0], 3 * edges[a, 1]
-        for i in range(m):
-            tmp[t + 3, i] += norm(sub(blocks.lane(rows, ra, i), blocks.lane(rows, rb, i)))
-    for i in range(m):
-        tmp[t + 3, i] = tmp[t + 3, i] / edges.shape[0]
 
 
 @njit(**JIT)
 def normalize_rows(rows, new, k, edges, tmp, m):
     """Move each lane of ``new`` to the vertex centroid of ``rows`` and scale it to its
     mean edge length (the smoothing loop's normalization, docs/spec.md §3)."""
-    _centroid_and_mean_edge(rows, k, edges, tmp, 0, m)
-    _centroid_and_mean_edge(new, k, edges, tmp, 4, m)
+    blocks.centroid_and_mean_edge(rows, k, edges, tmp, 0, m)
+    blocks.centroid_and_mean_edge(new, k, edges, tmp, 4, m)
     for i in range(m):
         tmp[3, i] = tmp[3, i] / tmp[7, i] if tmp[7, i] > 0.0 else 1.0
     for j in range(k):

@@ -168,18 +168,18 @@ def getme_rule(X, e, tables, sigma, unit, out, eo):
 def getme_block(rows, tables, sigma, out, m):
     """Decomposition GETMe (``getme_rule``) of a block into ``out`` rows, bit for bit.
 
-    ``out`` has rows for the virtual node too: its moves are summed there and dropped.
+    ``out`` has rows for the virtual nodes too: their moves are summed there and dropped.
     """
     tets, images = tables[2], tables[3]
     k = images.shape[0]
-    for r in range(3 * (k + 1)):
+    for r in range(out.shape[0]):
         for i in range(m):
             out[r, i] = like(sigma, 0.0)
     for t in range(tets.shape[0]):
-        a, b, c, d = 3 * tets[t, 0], 3 * tets[t, 1], 3 * tets[t, 2], 3 * tets[t, 3]
+        r = blocks.tet_rows(tets, t)
+        a, b, c, d = r
         for i in range(m):
-            p0, p1 = blocks.lane(rows, a, i), blocks.lane(rows, b, i)
-            p2, p3 = blocks.lane(rows, c, i), blocks.lane(rows, d, i)
+            p0, p1, p2, p3 = blocks.tet_lanes(rows, r, i)
             _add_lane(out, a, i, face_nu(p1, p3, p2))
             _add_lane(out, b, i, face_nu(p0, p2, p3))
             _add_lane(out, c, i, face_nu(p0, p3, p1))

@@ -22,7 +22,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
+from .. import blocks
 from ..decomposition import chunk_range, mean_edge, n_chunks, node_centroid
+from ..floatmath import cbrt
 from ..geometry import (
     JIT,
     PJIT,
@@ -35,7 +37,7 @@ from ..geometry import (
     tet_mean_ratio,
     triple,
 )
-from ..transforms import getme_rule, tet_step
+from ..transforms import getme_block, getme_rule, tet_step
 
 # --- shared per-cell helpers -------------------------------------------------------------
 
@@ -249,7 +251,7 @@ def corner_quality(ext, TAB):
         s0 = _target_column(e0, e1, e2, WINV, i, 0)
         s1 = _target_column(e0, e1, e2, WINV, i, 1)
         s2 = _target_column(e0, e1, e2, WINV, i, 2)
-        c = np.cbrt(det * DETWINV[i])
+        c = cbrt(det * DETWINV[i])  # floatmath: as in corner_rows, bit for bit
         inverse_sum += (dot(s0, s0) + dot(s1, s1) + dot(s2, s2)) / (3.0 * c * c)
     return NC / inverse_sum
 
@@ -303,6 +305,90 @@ def transform(ext, sigma, relaxation, out, TAB):
     scale_and_relax(ext, out, TAB[0], TAB[7], relaxation)
 
 
+# --- blocks of cells (kernels.blocks): SIMD across the cells of one type ------------------
+#
+# The same arithmetic as ``quality``/``transform`` above, bit for bit, on a block of cells
+# gathered into coordinate rows (real nodes, then the virtual ones).
+
+
+@njit(**JIT)
+def quality_rows(rows, TAB, tmp, m):
+    """Normalized quality of every lane into ``tmp[0]``, its validity (1.0 / 0.0) into
+    ``tmp[1]`` (``quality`` per lane; virtual nodes already in ``rows``)."""
+    TETS = TAB[4]
+    for i in range(m):
+        tmp[0, i] = 0.0
+        tmp[1, i] = math.inf
+    for t in range(TETS.shape[0]):
+        r = blocks.tet_rows(TETS, t)
+        for i in range(m):
+            p0, p1, p2, p3 = blocks.tet_lanes(rows, r, i)
+            v = tet_mean_ratio(p0, p1, p2, p3)
+            tmp[0, i] += v
+            tmp[1, i] = min(tmp[1, i], v)
+    if TAB[10] > 0:
+        corner_rows(rows, TAB, tmp, m)
+        for i in range(m):
+            tmp[1, i] = 1.0 if tmp[1, i] > 0.0 and tmp[2, i] > 0.0 else 0.0
+            tmp[0, i] = tmp[2, i]
+        return
+    for i in range(m):
+        tmp[0, i] = tmp[0, i] / TETS.shape[0] / TAB[5]
+        tmp[1, i] = 1.0 if tmp[1, i] > 0.0 else 0.0
+
+
+@njit(**JIT)
+def corner_rows(rows, TAB, tmp, m):
+    """``corner_quality`` of every lane into ``tmp[2]`` (rows 3, 4: scratch). A lane's
+    first corner with ``det <= 0`` decides, as the scalar early return does."""
+    NC, CORNERS, WINV, DETWINV = TAB[10], TAB[11], TAB[12], TAB[13]
+    for i in range(m):
+        tmp[2, i] = 0.0  # sum of inverse corner qualities
+        tmp[3, i] = 1.0  # 1 while no corner failed
+    for c in range(NC):
+        rc, ra = 3 * CORNERS[c, 0], 3 * CORNERS[c, 1]
+        rb, rd = 3 * CORNERS[c, 2], 3 * CORNERS[c, 3]
+        for i in range(m):
+            pc = blocks.lane(rows, rc, i)
+            e0 = sub(blocks.lane(rows, ra, i), pc)
+            e1 = sub(blocks.lane(rows, rb, i), pc)
+            e2 = sub(blocks.lane(rows, rd, i), pc)
+            det = triple(e0, e1, e2)
+            s0 = _target_column(e0, e1, e2, WINV, c, 0)
+            s1 = _target_column(e0, e1, e2, WINV, c, 1)
+            s2 = _target_column(e0, e1, e2, WINV, c, 2)
+            r = cbrt(det * DETWINV[c])
+            inverse = (dot(s0, s0) + dot(s1, s1) + dot(s2, s2)) / (3.0 * r * r)
+            failed = tmp[3, i] > 0.0 and not det > 0.0
+            tmp[4, i] = det * 0.0 if failed else tmp[4, i]
+            tmp[3, i] = 0.0 if failed else tmp[3, i]
+            tmp[2, i] += inverse
+    for i in range(m):
+        tmp[2, i] = NC / tmp[2, i] if tmp[3, i] > 0.0 else tmp[4, i]
+
+
+@njit(**JIT)
+def transform_rows(rows, sigma, relaxation, new, TAB, tmp, m):
+    """``transform`` of every lane (virtual nodes already in ``rows``) into ``new``."""
+    K, EDGES = TAB[0], TAB[7]
+    getme_block(rows, (TAB[8], TAB[9], TAB[4], TAB[6]), sigma, new, m)
+    blocks.centroid_and_mean_edge(rows, K, EDGES, tmp, 0, m)  # old mean edge: tmp[3]
+    blocks.centroid_and_mean_edge(new, K, EDGES, tmp, 4, m)  # new centroid, mean edge
+    for i in range(m):
+        tmp[3, i] = tmp[3, i] / tmp[7, i] if tmp[7, i] > 0.0 else 1.0
+    a = 1.0 - relaxation
+    for j in range(K):
+        for d in range(3):
+            r = 3 * j + d
+            for i in range(m):
+                c = tmp[4 + d, i]
+                new[r, i] = a * rows[r, i] + relaxation * (c + tmp[3, i] * (new[r, i] - c))
+
+
+#: Scratch rows of the block passes.
+TMP_ROWS = 8
+
+
 class CellKernels(NamedTuple):
     """Parallel passes over the cells ``c0 .. c1-1`` of one type (``make_cell_kernels``)."""
 
@@ -336,12 +422,16 @@ def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
     def evaluate(P, c0, c1, cptr, cnodes, q, valid):
         """Normalized quality ``q[c]`` and validity ``valid[c]`` of cells ``c0 .. c1-1``."""
         n = c1 - c0
-        for chunk in prange(n_chunks(n)):
-            start, stop = chunk_range(chunk, n)
-            ext = np.empty((1, EXT, 3), dtype=P.dtype)  # per chunk, not per cell
-            for i in range(start, stop):
-                load_real(P, cptr, cnodes, c0 + i, ext)
-                q[c0 + i], valid[c0 + i] = quality(ext, TAB)
+        for b in prange(blocks.n_blocks(n)):
+            start, m = blocks.block_span(b, n)
+            rows = blocks.node_rows(EXT, P.dtype)  # per block, not per cell
+            tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=np.float64)
+            blocks.gather_cells(P, cptr, cnodes, c0 + start, m, K, rows)
+            blocks.add_virtual(rows, K, TAB[1], TAB[2], TAB[3], m)
+            quality_rows(rows, TAB, tmp, m)
+            for i in range(m):
+                q[c0 + start + i] = tmp[0, i]
+                valid[c0 + start + i] = tmp[1, i] > 0.0
 
     def evaluate_energy(P, c0, c1, cptr, cnodes, out):
         """Mean tet energy over the decomposition tets of cells ``c0 .. c1-1``."""
@@ -357,16 +447,17 @@ def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
         """docs/spec.md §4 step 1 for cells ``c0 .. c1-1``: new node positions into ``Y[slot]``,
         averaging weights ``(1 - q)^η`` into ``w[c]``."""
         n = c1 - c0
-        for chunk in prange(n_chunks(n)):
-            start, stop = chunk_range(chunk, n)
-            ext = np.empty((1, EXT, 3), dtype=P.dtype)
-            out = np.empty((1, K, 3), dtype=P.dtype)
-            for i in range(start, stop):
-                c = c0 + i
-                load_real(P, cptr, cnodes, c, ext)
-                transform(ext, sigma, relaxation, out, TAB)
-                store_cell(Y, cptr[c], out, K)
-                w[c] = weight(q[c], eta)
+        for b in prange(blocks.n_blocks(n)):
+            start, m = blocks.block_span(b, n)
+            rows = blocks.node_rows(EXT, P.dtype)  # per block, not per cell
+            new = blocks.node_rows(EXT, P.dtype)
+            tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=np.float64)
+            blocks.gather_cells(P, cptr, cnodes, c0 + start, m, K, rows)
+            blocks.add_virtual(rows, K, TAB[1], TAB[2], TAB[3], m)
+            transform_rows(rows, sigma, relaxation, new, TAB, tmp, m)
+            blocks.store_slots(new, K, Y, cptr, c0 + start, m)
+            for i in range(m):
+                w[c0 + start + i] = weight(q[c0 + start + i], eta)
 
     def evaluate_tets(P, c0, c1, cptr, cnodes, q, valid):
         """``evaluate`` for tets, nodes in registers."""

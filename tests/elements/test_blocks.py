@@ -1,0 +1,101 @@
+"""The block layout of the element kernels (docs/simd.md): block edges, sizes, precision.
+
+The kernels work on blocks of ``kernels.blocks.BLOCK`` elements; these tests check that
+an element's result does not depend on where it falls in a block, that the largest and
+smallest element families go through the rows, that float32 is computed in float32 to
+float32 accuracy, and the vectorizable cube roots against NumPy's.
+"""
+
+import numpy as np
+import pytest
+from numba import njit
+
+import hepsmooth as hs
+from hepsmooth.kernels.blocks import BLOCK
+from hepsmooth.kernels.floatmath import cbrt32, cbrt64
+from hepsmooth.methods import TRANSFORMATIONS
+from hepsmooth.testing import reference as ref
+from hepsmooth.testing.samples import noisy_pyramids
+
+from ..helpers import close
+
+#: Batch sizes around the block edges.
+SIZES = (1, BLOCK - 1, BLOCK, BLOCK + 1, 3 * BLOCK + 5)
+
+
+@pytest.mark.parametrize("method", TRANSFORMATIONS)
+def test_transform_of_a_batch_equals_each_element_alone(method):
+    """Every lane of every block (and the short last block) computes its own element."""
+    X = noisy_pyramids(3 * BLOCK + 5, seed=11)
+    whole = hs.transform(X, method)
+    alone = np.stack([hs.transform(x, method) for x in X[:: BLOCK // 4]])
+    np.testing.assert_array_equal(whole[:: BLOCK // 4], alone)
+
+
+@pytest.mark.parametrize("n_elements", SIZES)
+def test_quality_at_every_block_size(n_elements):
+    X = noisy_pyramids(n_elements, seed=12)
+    close(hs.mean_ratio(X), ref.mean_ratio(X), rtol=1e-12, atol=1e-12)
+    close(hs.energy(X), ref.energy(X), rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(hs.valid(X), ref.valid(X))
+
+
+@pytest.mark.parametrize("n", [3, 64])
+def test_smallest_and_largest_pyramids_through_the_rows(n):
+    """n = 3 (no virtual node: the tet is its own decomposition) and n = 64 (65 nodes,
+    198 rows per block)."""
+    X = noisy_pyramids(BLOCK + 3, n=n, noise=0.01, seed=13)
+    close(hs.mean_ratio(X), ref.mean_ratio(X), rtol=1e-12, atol=1e-12)
+    close(hs.transform(X), ref.decomposition_transform(X, 2.0), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("method", ["decomposition", "face-normal", "apex-centroid"])
+def test_float32_is_computed_to_float32_accuracy(method):
+    """float32 arithmetic: results within a few float32 ulp of the float64 ones."""
+    X = noisy_pyramids(500, seed=14)
+    Y32 = hs.transform(X.astype(np.float32), method)
+    assert Y32.dtype == np.float32
+    close(Y32, hs.transform(X, method), rtol=0, atol=2e-6)
+    q32 = hs.mean_ratio(X.astype(np.float32))
+    assert q32.dtype == np.float32
+    close(q32, hs.mean_ratio(X), rtol=0, atol=2e-6)
+
+
+@njit(cache=True)
+def _roots(x, out64, out32):
+    for i in range(x.shape[0]):
+        out64[i] = cbrt64(x[i])
+        out32[i] = cbrt32(np.float32(x[i]))
+
+
+def _ulps(got, want):
+    return np.abs(got.astype(np.float64) - want) / np.spacing(want.astype(got.dtype))
+
+
+def test_cube_roots_within_one_ulp_of_numpy():
+    rng = np.random.default_rng(15)
+    x = np.concatenate([10.0 ** rng.uniform(-44, 38, 200_000), rng.uniform(0, 10, 100_000)])
+    r64, r32 = np.empty_like(x), np.empty(x.shape, np.float32)
+    _roots(x, r64, r32)
+    assert _ulps(r64, np.cbrt(x)).max() <= 1.0
+    x32 = x.astype(np.float32)
+    ok = x32 > 0
+    assert _ulps(r32[ok], np.cbrt(x32[ok].astype(np.float64)).astype(np.float32)).max() <= 1.0
+
+
+def test_cube_roots_of_zero_negative_and_extreme_values():
+    x = np.array([0.0, -1.0, 5e-324, 1e-310, 1e300, 27.0, np.inf, np.nan])
+    r64, r32 = np.empty_like(x), np.empty(x.shape, np.float32)
+    _roots(x, r64, r32)
+    assert r64[0] == 0 and r64[1] == 0 and r64[5] == 3.0
+    close(r64[2:5], np.cbrt(x[2:5]), rtol=3e-16, atol=0)
+    assert r32[0] == 0 and r32[1] == 0 and r32[5] == 3.0
+    assert np.isinf(r32[4]) and np.isinf(r32[6]) and np.isinf(r64[6])  # 1e300: inf in float32
+    assert np.isnan(r32[7]) and np.isnan(r64[7])
+
+
+def test_huge_float32_elements_give_nan_not_a_silent_zero_move():
+    """|n|^2 overflows float32 for edges ~1e9 long: the transform says so with NaN."""
+    X = (noisy_pyramids(2, seed=16) * 1e10).astype(np.float32)
+    assert np.isnan(hs.transform(X, "decomposition")).all(axis=(1, 2)).any()
+    assert np.isfinite(hs.transform(X.astype(np.float64), "decomposition")).all()
