@@ -389,6 +389,47 @@ def transform_rows(rows, sigma, relaxation, new, TAB, tmp, m):
 TMP_ROWS = 8
 
 
+# The block passes take the tables ``TAB`` as an argument, not as compile-time constants:
+# one compiled pass serves every cell type (the tables' tuple has the same type for all),
+# where constant tables, fully unrolled and vectorized tet by tet, took 4x longer to
+# compile per type; a block amortizes the table reads over its 64 cells.
+
+
+@njit(**PJIT)
+def evaluate_blocks(P, c0, c1, cptr, cnodes, q, valid, TAB):
+    """Normalized quality ``q[c]`` and validity ``valid[c]`` of the cells ``c0 .. c1-1`` of
+    the type whose tables are ``TAB``, SIMD across blocks of cells."""
+    n, K, NV = c1 - c0, TAB[0], TAB[1]
+    for b in prange(blocks.n_blocks(n)):
+        start, m = blocks.block_span(b, n)
+        rows = blocks.node_rows(K + NV, P.dtype)  # per block, not per cell
+        tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=np.float64)
+        blocks.gather_cells(P, cptr, cnodes, c0 + start, m, K, rows)
+        blocks.add_virtual(rows, K, NV, TAB[2], TAB[3], m)
+        quality_rows(rows, TAB, tmp, m)
+        for i in range(m):
+            q[c0 + start + i] = tmp[0, i]
+            valid[c0 + start + i] = tmp[1, i] > 0.0
+
+
+@njit(**PJIT)
+def getme_blocks(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, TAB):
+    """docs/spec.md §4 step 1 for the cells ``c0 .. c1-1`` of the type whose tables are
+    ``TAB``: new node positions into ``Y[slot]``, weights ``(1 - q)^η`` into ``w[c]``."""
+    n, K, NV = c1 - c0, TAB[0], TAB[1]
+    for b in prange(blocks.n_blocks(n)):
+        start, m = blocks.block_span(b, n)
+        rows = blocks.node_rows(K + NV, P.dtype)  # per block, not per cell
+        new = blocks.node_rows(K + NV, P.dtype)
+        tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=np.float64)
+        blocks.gather_cells(P, cptr, cnodes, c0 + start, m, K, rows)
+        blocks.add_virtual(rows, K, NV, TAB[2], TAB[3], m)
+        transform_rows(rows, sigma, relaxation, new, TAB, tmp, m)
+        blocks.store_slots(new, K, Y, cptr, c0 + start, m)
+        for i in range(m):
+            w[c0 + start + i] = weight(q[c0 + start + i], eta)
+
+
 class CellKernels(NamedTuple):
     """Parallel passes over the cells ``c0 .. c1-1`` of one type (``make_cell_kernels``)."""
 
@@ -416,22 +457,11 @@ def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
     passes (``getme_tets``, ``evaluate_tets``) unless ``registers=False`` (the general
     passes, which the tests compare them with).
     """
-    K = TAB[0]
     EXT = ext_size((TAB,))
 
     def evaluate(P, c0, c1, cptr, cnodes, q, valid):
         """Normalized quality ``q[c]`` and validity ``valid[c]`` of cells ``c0 .. c1-1``."""
-        n = c1 - c0
-        for b in prange(blocks.n_blocks(n)):
-            start, m = blocks.block_span(b, n)
-            rows = blocks.node_rows(EXT, P.dtype)  # per block, not per cell
-            tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=np.float64)
-            blocks.gather_cells(P, cptr, cnodes, c0 + start, m, K, rows)
-            blocks.add_virtual(rows, K, TAB[1], TAB[2], TAB[3], m)
-            quality_rows(rows, TAB, tmp, m)
-            for i in range(m):
-                q[c0 + start + i] = tmp[0, i]
-                valid[c0 + start + i] = tmp[1, i] > 0.0
+        evaluate_blocks(P, c0, c1, cptr, cnodes, q, valid, TAB)
 
     def evaluate_energy(P, c0, c1, cptr, cnodes, out):
         """Mean tet energy over the decomposition tets of cells ``c0 .. c1-1``."""
@@ -446,18 +476,7 @@ def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
     def getme(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w):
         """docs/spec.md §4 step 1 for cells ``c0 .. c1-1``: new node positions into ``Y[slot]``,
         averaging weights ``(1 - q)^η`` into ``w[c]``."""
-        n = c1 - c0
-        for b in prange(blocks.n_blocks(n)):
-            start, m = blocks.block_span(b, n)
-            rows = blocks.node_rows(EXT, P.dtype)  # per block, not per cell
-            new = blocks.node_rows(EXT, P.dtype)
-            tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=np.float64)
-            blocks.gather_cells(P, cptr, cnodes, c0 + start, m, K, rows)
-            blocks.add_virtual(rows, K, TAB[1], TAB[2], TAB[3], m)
-            transform_rows(rows, sigma, relaxation, new, TAB, tmp, m)
-            blocks.store_slots(new, K, Y, cptr, c0 + start, m)
-            for i in range(m):
-                w[c0 + start + i] = weight(q[c0 + start + i], eta)
+        getme_blocks(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, TAB)
 
     def evaluate_tets(P, c0, c1, cptr, cnodes, q, valid):
         """``evaluate`` for tets, nodes in registers."""
