@@ -192,22 +192,31 @@ def goals_table(goals: list[Goal]) -> list[str]:
 #: this run (the tables above are).
 LIMITS = """## What limits the missed goals (profiled)
 
-- **Transforms vs `np.copyto`**: compute-bound scalar code, not memory. `face-normal` needs two
-  square roots and a division per node (`ν = n / sqrt|n|`), 7 per element, ≈ 75 ns per
-  element per thread against ≈ 11 ns for the copy; `apex`, one normal per element, meets
-  the goal (≈ 1.5×), which shows the floor is arithmetic. `centroid`/`apex-centroid` add
-  a face-centroid gather per node through run-time tables (n = 3 … 64 share one kernel);
-  replacing their divisions by reciprocal multiplications gained nothing (measured).
-  `decomposition` computes 24 scaled normals per heptahedron. Going further needs SIMD across
-  elements, which LLVM does not generate for this array-of-structures loop.
+The element kernels and the mesh passes run SIMD across elements (blocks of 64 as
+coordinate rows, docs/simd.md); the section "SIMD across elements" shows the packed
+instructions LLVM generated for each. What is left:
+
+- **Decomposition GETMe vs `np.copyto`**: 24 scaled face normals per heptahedron, each
+  `ν = n / sqrt(sqrt(|n|²))`: 48 square roots and 24 divisions per element. A 256-bit
+  `vsqrtpd` issues every ~12 cycles (4 lanes) and `vdivpd` every ~8 on this core, so the
+  divider alone needs ≈ 190 cycles per element, about 1.2× the copy on 2 cores before any
+  other arithmetic; measured ≈ 2.6×. Taking the roots out (a wrong formula, to see the
+  bound) saved a third; an inverse-fourth-root Newton iteration instead of the roots was
+  slower. 512-bit vectors do not help a divider-bound loop (same lanes per cycle).
+- **`mean_ratio` / `energy` vs VTK's tet shape** (17.6× and 15.3× in the run of
+  2026-12-15, from 3.5× and 3.8× with the scalar kernels): three divisions in the cube
+  root per tet (`mean_ratio`), five divisions and four roots per tet (`energy`); 20× needs
+  ≤ 5 ns per tet per thread against VTK's ≈ 120 ns per tet.
+- **float32 vs float64 ≥ 1.7×**: met by the arithmetic-bound kernels (energy 1.8–1.9×,
+  the transforms 1.5–1.7×), not by those whose time is the two transpositions and memory
+  (`valid` 1.3×, `apex` 1.4–1.5×): half the bytes, but the same number of loads and stores
+  per coordinate in the transposition.
+- **Cold start** (the sample job with an empty numba cache ≈ 40 s, against 30.6 s with the
+  scalar kernels): compile time, most of it LLVM vectorizing the block passes (their loops
+  with hundreds of run-time alias checks) and the sequential pass; `hepsmooth warmup`
+  compiles everything once (docs/simd.md, README).
 - **NumPy / transform**: the NumPy references' own time varies by ±20 % between runs, so
-  ratios near 25 (`face-normal`, `apex-centroid-fixed-base`) fall either side of the goal.
-- **`mean_ratio` / `energy` vs NumPy and VTK**: one cube root per tet. Replacing `np.cbrt`
-  by the identity (a wrong result, to measure its cost) made `mean_ratio` 2.3× faster
-  (16.5 → 7.1 ms on 10⁵ heptahedra, 2 threads), so even a free cube root leaves VTK /
-  hepsmooth near 8×, not 20×: VTK's Verdict `shape` costs ≈ 95 ns per tet on one core,
-  and 20× on two threads needs ≤ 10 ns per tet per thread — a SIMD cube root across
-  tets (no vector `cbrt` without SVML). The values agree with VTK to 1e-15.
+  ratios near 25 fall either side of the goal.
 - **GETMe time vs the global optimum on the small box**: SciPy's L-BFGS-B with an
   analytic, vectorized gradient converges in ≈ 20 iterations on 1 600 tets (≈ 25 ms);
   GETMe simultaneous needs 14 iterations of ≈ 0.25 ms, where per-iteration overheads

@@ -497,11 +497,18 @@ def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
             store(Y, s0 + 3, y3)
             w[c] = weight(q[c], eta)
 
+    # The block passes' wrappers run no loop of their own (the parallel one is inside).
+    options = {"evaluate": JIT, "getme": JIT, "evaluate_energy": PJIT}
     if registers and is_plain_tet(TAB):
         evaluate, getme = evaluate_tets, getme_tets
+        options.update(evaluate=PJIT, getme=PJIT)
     return CellKernels(
         *(
-            njit(**PJIT)(named(f, f"{f.__name__}_{name}"))
-            for f in (evaluate, evaluate_energy, getme)
+            njit(**options[key])(named(f, f"{f.__name__}_{name}"))
+            for key, f in (
+                ("evaluate", evaluate),
+                ("evaluate_energy", evaluate_energy),
+                ("getme", getme),
+            )
         )
     )
