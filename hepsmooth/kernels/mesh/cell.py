@@ -17,6 +17,7 @@ positive mean ratio (``tet_mean_ratio`` is 0 for ``det <= 0``).
 from __future__ import annotations
 
 import math
+import warnings
 from typing import NamedTuple
 
 import numpy as np
@@ -38,6 +39,11 @@ from ..geometry import (
     triple,
 )
 from ..transforms import getme_block, getme_rule, tet_step
+
+warnings.filterwarnings(
+    "ignore",
+    message=r"(?s).*no transformation for parallel execution.*hepsmooth.kernels.mesh.cell\.py",
+)
 
 # --- shared per-cell helpers -------------------------------------------------------------
 
@@ -392,7 +398,11 @@ TMP_ROWS = 8
 # The block passes take the tables ``TAB`` as an argument, not as compile-time constants:
 # one compiled pass serves every cell type (the tables' tuple has the same type for all),
 # where constant tables, fully unrolled and vectorized tet by tet, took 4x longer to
-# compile per type; a block amortizes the table reads over its 64 cells.
+# compile per type; a block amortizes the table reads over its 64 cells. Their per-type
+# wrappers in ``make_cell_kernels`` are compiled with ``parallel=True`` although their own
+# body has no parallel loop: a plain wrapper calling the parallel pass crashed the process
+# (segmentation fault on hexahedra, numba 0.68), so numba's "no transformation for
+# parallel execution" warning about this file is filtered (top of the module).
 
 
 @njit(**PJIT)
@@ -497,18 +507,11 @@ def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
             store(Y, s0 + 3, y3)
             w[c] = weight(q[c], eta)
 
-    # The block passes' wrappers run no loop of their own (the parallel one is inside).
-    options = {"evaluate": JIT, "getme": JIT, "evaluate_energy": PJIT}
     if registers and is_plain_tet(TAB):
         evaluate, getme = evaluate_tets, getme_tets
-        options.update(evaluate=PJIT, getme=PJIT)
     return CellKernels(
         *(
-            njit(**options[key])(named(f, f"{f.__name__}_{name}"))
-            for key, f in (
-                ("evaluate", evaluate),
-                ("evaluate_energy", evaluate_energy),
-                ("getme", getme),
-            )
+            njit(**PJIT)(named(f, f"{f.__name__}_{name}"))
+            for f in (evaluate, evaluate_energy, getme)
         )
     )
