@@ -2,7 +2,8 @@
 
 For each still-active element: transform, normalize (restore vertex centroid
 and mean edge length), relax, then evaluate the termination test — all while
-the element is in cache, in a single pass.
+the element is in cache, in a single pass, SIMD across blocks of active elements
+(``kernels.blocks``) but for the plane measures of the test.
 """
 
 from __future__ import annotations

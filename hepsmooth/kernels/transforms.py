@@ -1,14 +1,18 @@
 """Batched element transformations of the n-gonal pyramid family.
 
-Two per-element rules, each written once and used by the batch kernels here
-and by the smoothing loop (``kernels.smoothing``):
+Two rules, each written once on a block of elements (``kernels.blocks``: SIMD across
+the block) and used by the batch kernels here, the smoothing loop (``kernels.smoothing``)
+and the mesh passes (``kernels.mesh.cell``):
 
-* ``paper_element``: the paper's (1)-(5). Each method is a choice, for base
+* ``paper_block``: the paper's (1)-(5). Each method is a choice, for base
   nodes and apex separately, of where the new node starts (the node itself or
   the centroid of its assigned face) and whether ``σ ν_k`` is added (docs/spec.md §1.3).
-* ``getme_element``: decomposition GETMe (docs/spec.md §1.4): every tet of the cell's
+* ``getme_block``: decomposition GETMe (docs/spec.md §1.4): every tet of the cell's
   decomposition takes a classic tetrahedral GETMe step, each real node moves
-  to the mean of its images.
+  to the mean of its images. ``getme_rule`` is the same rule on one element, for the
+  passes that work cell by cell (GETMe sequential, the invalid-cell reset).
+
+The per-lane formulas (``face_nu``, ``tet_step``, ``geometry.scaled_normal``) are shared.
 """
 
 from __future__ import annotations
