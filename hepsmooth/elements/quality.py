@@ -9,6 +9,7 @@ value per element (a Python float for a single element): ``k = n + 1`` for
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -84,6 +85,12 @@ def _tets_only(tets: np.ndarray) -> Decomposition:
     return make_decomposition(int(tets.max()) + 1 if len(tets) else 4, [], tets)
 
 
+@functools.cache
+def _corner_decomposition(cell: str, nodes: int) -> Decomposition:
+    """The family member's extra corner tets (``Family.corners``) as a decomposition."""
+    return _tets_only(family(cell, nodes).corners)
+
+
 #: A tet as the decomposition of itself (``tet_mean_ratio``'s table).
 ONE_TET = _tets_only(np.array([[0, 1, 2, 3]]))
 
@@ -154,12 +161,12 @@ def valid_array(
     X: np.ndarray, mode: int = 0, centers: np.ndarray | None = None, cell: str = "pyramid"
 ) -> np.ndarray:
     """:func:`valid` of a validated ``(N, k, 3)`` batch, ``(N,)`` bool."""
-
     centers = np.zeros((0, 3), X.dtype) if centers is None else centers
     ok = reduce_measure(X, mode, centers, "MIN_VOLUME6", cell) > 0.0
     corners = family(cell, X.shape[1]).corners
     if len(corners):
-        ok &= reduce_measure(X, 0, centers, "MIN_VOLUME6", decomposition=_tets_only(corners)) > 0
+        corner_tets = _corner_decomposition(cell, X.shape[1])
+        ok &= reduce_measure(X, 0, centers, "MIN_VOLUME6", decomposition=corner_tets) > 0
     return ok
 
 

@@ -247,6 +247,17 @@ def centroid_and_mean_edge(rows, k, edges, tmp, t, m):
 
 
 @njit(**JIT)
+def size_ratio(rows, new, k, edges, tmp, m):
+    """Centroids and mean edges of ``rows`` (``tmp`` rows 0-3) and of ``new`` (rows 4-7),
+    then row 3 := old / new mean edge (1 where the new one is 0): what the smoothing
+    loop's normalization and the mesh transform's scaling both need."""
+    centroid_and_mean_edge(rows, k, edges, tmp, 0, m)
+    centroid_and_mean_edge(new, k, edges, tmp, 4, m)
+    for i in range(m):
+        tmp[3, i] = tmp[3, i] / tmp[7, i] if tmp[7, i] > 0.0 else 1.0
+
+
+@njit(**JIT)
 def add_virtual(rows, K, NV, VIRT, VSIZE, m):
     """Virtual nodes ``K .. K + NV - 1`` (centroids of the real nodes ``VIRT[v, :VSIZE[v]]``)
     into their rows."""

@@ -14,25 +14,10 @@ from numba import njit
 
 from .geometry import JIT, norm, point, sub
 
-#: Work is split into chunks of this many elements; each chunk (not each
-#: element) allocates its scratch buffers.
-CHUNK = 512
-
 #: Virtual node 0 is the vertex centroid of its node subset (``CENTROID``) or
 #: read from a ``centers (N, 3)`` array (``GIVEN``, the BDAMe center option).
 CENTER_CENTROID = 0
 CENTER_GIVEN = 1
-
-
-@njit(**JIT)
-def n_chunks(n_elements):
-    return (n_elements + CHUNK - 1) // CHUNK
-
-
-@njit(**JIT)
-def chunk_range(chunk, n_elements):
-    start = chunk * CHUNK
-    return start, min(start + CHUNK, n_elements)
 
 
 @njit(**JIT)

@@ -23,10 +23,7 @@ from .transforms import getme_block, paper_block
 def normalize_rows(rows, new, k, edges, tmp, m):
     """Move each lane of ``new`` to the vertex centroid of ``rows`` and scale it to its
     mean edge length (the smoothing loop's normalization, docs/spec.md §3)."""
-    blocks.centroid_and_mean_edge(rows, k, edges, tmp, 0, m)
-    blocks.centroid_and_mean_edge(new, k, edges, tmp, 4, m)
-    for i in range(m):
-        tmp[3, i] = tmp[3, i] / tmp[7, i] if tmp[7, i] > 0.0 else 1.0
+    blocks.size_ratio(rows, new, k, edges, tmp, m)
     for j in range(k):
         for d in range(3):
             for i in range(m):

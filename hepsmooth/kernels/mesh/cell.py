@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from .. import blocks
-from ..decomposition import chunk_range, mean_edge, n_chunks, node_centroid
+from ..decomposition import mean_edge, node_centroid
 from ..floatmath import cbrt
 from ..geometry import (
     JIT,
@@ -378,10 +378,7 @@ def transform_rows(rows, sigma, relaxation, new, TAB, tmp, m):
     """``transform`` of every lane (virtual nodes already in ``rows``) into ``new``."""
     K, EDGES = TAB[0], TAB[7]
     getme_block(rows, (TAB[8], TAB[9], TAB[4], TAB[6]), sigma, new, m)
-    blocks.centroid_and_mean_edge(rows, K, EDGES, tmp, 0, m)  # old mean edge: tmp[3]
-    blocks.centroid_and_mean_edge(new, K, EDGES, tmp, 4, m)  # new centroid, mean edge
-    for i in range(m):
-        tmp[3, i] = tmp[3, i] / tmp[7, i] if tmp[7, i] > 0.0 else 1.0
+    blocks.size_ratio(rows, new, K, EDGES, tmp, m)  # tmp[3]: the scale, tmp[4:7]: new centroid
     a = 1.0 - relaxation
     for j in range(K):
         for d in range(3):
@@ -476,8 +473,9 @@ def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
     def evaluate_energy(P, c0, c1, cptr, cnodes, out):
         """Mean tet energy over the decomposition tets of cells ``c0 .. c1-1``."""
         n = c1 - c0
-        for chunk in prange(n_chunks(n)):
-            start, stop = chunk_range(chunk, n)
+        for b in prange(blocks.n_blocks(n)):
+            start, m = blocks.block_span(b, n)
+            stop = start + m
             ext = np.empty((1, EXT, 3), dtype=P.dtype)
             for i in range(start, stop):
                 load_real(P, cptr, cnodes, c0 + i, ext)

@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit, prange
 
-from ..decomposition import chunk_range, n_chunks
+from .. import blocks
 from ..geometry import JIT, PJIT, named
 from .cell import ext_size, load_real
 from .dispatch import cell_quality, quality_of
@@ -175,8 +175,9 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
         cells = (topo[0], topo[1], topo[2], topo[3], topo[4], topo[5])
         ns_ptr, POLY = topo[3], topo[6]
         N = P.shape[0]
-        for chunk in prange(n_chunks(N)):
-            start, stop = chunk_range(chunk, N)
+        for b in prange(blocks.n_blocks(N)):
+            start, m = blocks.block_span(b, N)
+            stop = start + m
             ext = np.empty((1, max(EXT, POLY[0][1]), 3), dtype=P.dtype)
             for i in range(start, stop):
                 out[i, 0] = P[i, 0]
@@ -207,8 +208,9 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
         cells = (topo[0], topo[1], topo[2], topo[3], topo[4], topo[5])
         ns_ptr, POLY = topo[3], topo[6]
         N = P.shape[0]
-        for chunk in prange(n_chunks(N)):
-            start, stop = chunk_range(chunk, N)
+        for b in prange(blocks.n_blocks(N)):
+            start, m = blocks.block_span(b, N)
+            stop = start + m
             ext = np.empty((1, max(EXT, POLY[0][1]), 3), dtype=P.dtype)
             for i in range(start, stop):
                 out[i, 0] = 0.0

@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..decomposition import chunk_range, n_chunks
+from .. import blocks
 from ..geometry import JIT, PJIT, point, tet_energy, tet_mean_ratio, tet_volume6
 from ..transforms import add_tet_moves
 from .cell import load_real, scale_and_relax, store_cell, weight
@@ -150,9 +150,10 @@ def transform(ext, p, k, sigma, relaxation, out, POLY):
 def evaluate(P, c0, c1, cptr, cnodes, q, valid, POLY):
     """Normalized quality ``q[c]`` and validity ``valid[c]`` of polyhedra ``c0 .. c1-1``."""
     n = c1 - c0
-    for chunk in prange(n_chunks(n)):
-        start, stop = chunk_range(chunk, n)
-        ext = np.empty((1, POLY[0][1], 3), dtype=P.dtype)  # per chunk, not per cell
+    for b in prange(blocks.n_blocks(n)):
+        start, m = blocks.block_span(b, n)
+        stop = start + m
+        ext = np.empty((1, POLY[0][1], 3), dtype=P.dtype)  # per block, not per cell
         for i in range(start, stop):
             c = c0 + i
             k = load_real(P, cptr, cnodes, c, ext)
@@ -163,8 +164,9 @@ def evaluate(P, c0, c1, cptr, cnodes, q, valid, POLY):
 def evaluate_energy(P, c0, c1, cptr, cnodes, out, POLY):
     """Mean tet energy of polyhedra ``c0 .. c1-1``."""
     n = c1 - c0
-    for chunk in prange(n_chunks(n)):
-        start, stop = chunk_range(chunk, n)
+    for b in prange(blocks.n_blocks(n)):
+        start, m = blocks.block_span(b, n)
+        stop = start + m
         ext = np.empty((1, POLY[0][1], 3), dtype=P.dtype)
         for i in range(start, stop):
             c = c0 + i
@@ -177,8 +179,9 @@ def getme(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, POLY):
     """docs/spec.md §4 step 1 for polyhedra ``c0 .. c1-1``: new node positions into
     ``Y[slot]``, averaging weights ``(1 - q)^η`` into ``w[c]``."""
     n = c1 - c0
-    for chunk in prange(n_chunks(n)):
-        start, stop = chunk_range(chunk, n)
+    for b in prange(blocks.n_blocks(n)):
+        start, m = blocks.block_span(b, n)
+        stop = start + m
         ext = np.empty((1, POLY[0][1], 3), dtype=P.dtype)
         out = np.empty((1, POLY[0][2], 3), dtype=P.dtype)
         for i in range(start, stop):
