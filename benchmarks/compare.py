@@ -133,10 +133,11 @@ def _best_run(cmd: list[str], env: dict[str, str], repeat: int) -> float:
 
 
 def startup_section(cfg: Config) -> Section:
-    """``hepsmooth --help``, and the sample job / a first ``smooth`` with a cold and warm cache."""
+    """``hepsmooth --help``, the sample job / a first ``smooth`` with a cold and warm cache,
+    and ``hepsmooth warmup`` (the install step) from an empty cache."""
     exe = str(Path(sys.executable).with_name("hepsmooth"))
     sample = ROOT / "data" / "honeycomb_distorted.vtu"
-    rows = []
+    rows, cold_job = [], None
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "NUMBA_CACHE_DIR": str(Path(tmp) / "numba-cache")}
         help_t = _best_run([exe, "--help"], env, cfg.startup_repeat)
@@ -151,9 +152,18 @@ def startup_section(cfg: Config) -> Section:
         ):
             if cfg.cold_start:
                 cold = _run_seconds(cmd, env)
+                cold_job = cold if cmd is job else cold_job
                 rows.append([f"{label}, cold numba cache", fmt(cold, 2), "compiles its kernels"])
             warm = _best_run(cmd, env, cfg.startup_repeat)
             rows.append([f"{label}, warm numba cache", fmt(warm, 2), "loads them from the cache"])
+        if cfg.cold_start:
+            env["NUMBA_CACHE_DIR"] = str(Path(tmp) / "warmup-cache")
+            t = _run_seconds([exe, "warmup", "--quiet"], env)
+            rows.append(["`hepsmooth warmup`, cold numba cache", fmt(t, 2),
+                         "the install step: compiles what `mesh.warmup` lists"])  # fmt: skip
+            t = _run_seconds(job, env)
+            rows.append(["`hepsmooth smooth` on the sample, after `hepsmooth warmup`", fmt(t, 2),
+                         "its first run"])  # fmt: skip
     sec = Section("Start-up")
     sec.lines += [
         "Fresh processes; the cold runs use an empty `NUMBA_CACHE_DIR`, the warm ones the "
@@ -163,6 +173,10 @@ def startup_section(cfg: Config) -> Section:
         *table(["command", "wall time [s]", "note"], rows, "lrl"),
     ]
     sec.goals.append(Goal("`hepsmooth --help` wall time [s]", help_t, "<=", 0.5))
+    if cold_job is not None:
+        why = "numba's compilation of the kernels it needs (docs/simd.md)"
+        name = "sample job with an empty numba cache [s]"
+        sec.goals.append(Goal(name, cold_job, "<=", 6.0, why))
     return sec
 
 

@@ -61,22 +61,33 @@ def getme_iteration_times(mesh: hs.Mesh, repeat: int, with_reference: bool) -> t
 
 
 def iteration_section(cfg) -> Section:
-    """One GETMe simultaneous iteration vs the NumPy reference, on honeycombs of N cells."""
-    rows, ratios = [], []
+    """One GETMe simultaneous iteration vs the NumPy reference, on honeycombs of N cells, in
+    float64 and (the same coordinates rounded) float32."""
+    rows, ratios, widths = [], [], []
     for n in cfg.mesh_sizes:
         mesh = workloads.honeycomb_of(n)
         t, t_ref = getme_iteration_times(mesh, cfg.k_mesh, True)
+        t32, _ = getme_iteration_times(mesh.with_points(mesh.points.astype(np.float32)),
+                                       cfg.k_mesh, False)  # fmt: skip
         ratios.append(t_ref / t)
-        rows.append([mesh.num_cells, fmt(t * 1e3), fmt(t_ref * 1e3, 0), fmt(t_ref / t, 1)])
+        widths.append(t / t32)
+        rows.append([mesh.num_cells, fmt(t * 1e3), fmt(t_ref * 1e3, 0), fmt(t_ref / t, 1),
+                     fmt(t32 * 1e3), fmt(t / t32)])  # fmt: skip
     sec = Section("GETMe mesh iteration vs a NumPy reference")
+    HEADER = ["cells", "hepsmooth [ms]", "NumPy [ms]", "NumPy / hepsmooth", "float32 [ms]",
+              "float64 / float32"]  # fmt: skip
     sec.lines += [
         "One GETMe simultaneous iteration (docs/spec.md §4 steps 1-3: transform every cell by its "
         f"decomposition GETMe, σ = {SIGMA}, average at the nodes, reset nodes of invalid cells; "
         "with the quality evaluation it needs) on distorted honeycombs (heptahedra + pyramids), "
         f"boundary fixed, {cfg.threads} numba threads. Reference: the same iteration in plain "
-        "NumPy (`hepsmooth.testing.reference_mesh.getme_iteration`, vectorized over cells).",
+        "NumPy (`hepsmooth.testing.reference_mesh.getme_iteration`, vectorized over cells). "
+        "float32: the same mesh with float32 points, which `Mesh` keeps and the passes compute "
+        "in (the connectivity, the weights and the qualities stay 64-bit).",
         "",
-        *table(["cells", "hepsmooth [ms]", "NumPy [ms]", "NumPy / hepsmooth"], rows, "rrrr"),
+        *table(HEADER, rows, "rrrrrr"),
+        "",
+        f"float64 / float32, smallest over sizes: {fmt(min(widths))}.",
     ]
     sec.goals.append(
         Goal(
@@ -84,7 +95,8 @@ def iteration_section(cfg) -> Section:
             min(ratios),
             ">=",
             30.0,
-            "the mesh passes are not block-SIMD yet (docs/simd.md)",
+            "the cells' gather through the connectivity and the node averaging are "
+            "memory-bound (docs/simd.md)",
         )
     )
     return sec

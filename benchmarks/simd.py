@@ -64,12 +64,11 @@ def count(asm: str) -> dict[str, int]:
 def _kernels():
     """``name -> (dispatcher, call)`` of every element kernel (``call(dtype)`` runs it)."""
     import hepsmooth as hs
-    from hepsmooth.elements.cells import TYPE_NAMES
     from hepsmooth.elements.smoothing import step_kernel
     from hepsmooth.elements.transforms import transform_kernel
     from hepsmooth.kernels import quality as kq
+    from hepsmooth.kernels.mesh import cell as kc
     from hepsmooth.mesh.generate import honeycomb
-    from hepsmooth.mesh.passes import cell_kernels
     from hepsmooth.testing.samples import noisy_pyramids
 
     def batch(dtype):
@@ -91,12 +90,16 @@ def _kernels():
         step_kernel("decomposition"),
         lambda t: hs.smooth(batch(t), max_iter=2),
     )
-    # The mesh passes of one cell type (they run in float64: Mesh points are float64).
+    # The mesh block passes (one compilation serves every table type; a float32 mesh runs
+    # them in float32).
     mesh = honeycomb(4, 4, 2, distort=0.3)
-    passes = cell_kernels(TYPE_NAMES.index("heptahedron"))
-    run = lambda t: hs.smooth_mesh(mesh, method="getme-simultaneous", max_iter=2)  # noqa: E731
-    kernels["mesh quality pass (heptahedron)"] = (passes.evaluate, run)
-    kernels["mesh GETMe pass (heptahedron)"] = (passes.getme, run)
+
+    def run(t):
+        mesh_t = mesh.with_points(mesh.points.astype(t))
+        hs.smooth_mesh(mesh_t, method="getme-simultaneous", max_iter=2)
+
+    kernels["mesh quality pass"] = (kc.evaluate_blocks, run)
+    kernels["mesh GETMe pass"] = (kc.getme_blocks, run)
     return kernels
 
 
@@ -151,7 +154,7 @@ def measure(dtypes=("float64", "float32"), n: int = 0) -> dict:
 
     rows = []
     for name, (dispatcher, call) in _kernels().items():
-        for dt in dtypes if not name.startswith("mesh") else ("float64",):
+        for dt in dtypes:
             call(np.dtype(dt).type)
             sig = next(s for s in dispatcher.signatures if str(s[0].dtype) == dt)
             asm = dispatcher.inspect_asm(sig)

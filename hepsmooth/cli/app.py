@@ -85,7 +85,7 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
         return _smooth_pieces(args)
     _check_output(args.input, args.output, None, args)
     _check_report(args, args.input, args.output)
-    mesh = _read_mesh(args.input)
+    mesh = _in_precision(_read_mesh(args.input), args.points_dtype)
     _check_output(args.input, args.output, mesh, args)
     _compile_notice(args.quiet or args.json)
     progress = None if args.quiet else report.ProgressLine(args.method)
@@ -191,6 +191,16 @@ def _smoother(args: argparse.Namespace):
         return hd.smooth_mesh(mesh, args.parts, None, **kw)
 
     return partitioned
+
+
+def _in_precision(mesh, points_dtype: str | None):
+    """``mesh`` with its points in ``--float32``/``--float64``'s type, so that smoothing
+    computes in the precision that is written (None: as read)."""
+    import numpy as np
+
+    if points_dtype is None or mesh.points.dtype == np.dtype(points_dtype):
+        return mesh
+    return mesh.with_points(mesh.points.astype(points_dtype))
 
 
 def _encoding(args: argparse.Namespace) -> dict:
@@ -536,10 +546,10 @@ def _encoding_options(p: argparse.ArgumentParser) -> None:
         action="store_const",
         const="float32",
         default=None,
-        help="write float32 coordinates (default: as the input file)",
+        help="float32 coordinates, and smooth computes in float32 (default: as the input)",
     )
     g.add_argument("--float64", dest="points_dtype", action="store_const", const="float64",
-                   help="write float64 coordinates")  # fmt: skip
+                   help="float64 coordinates, and smooth computes in float64")  # fmt: skip
     p.add_argument("--pieces", type=int, default=None,
                    help=".pvtu output: number of .vtu pieces (default: as the input, else one"
                    " per core)")  # fmt: skip

@@ -131,7 +131,7 @@ class Part:
         count = self.sums[:, 3]
         self.cand = self.sums[:, :3] / np.maximum(count, 1)[:, None]
         self.test = np.empty((len(s.P), 3))
-        sums = passes.mixed_passes().laplace_sums
+        sums = passes.mixed_passes(s.A).laplace_sums
         sums(s.P, self.cand, count, s.A.topo, s.free, s.q, self.test)
         return self.test[self.shared]
 

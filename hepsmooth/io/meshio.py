@@ -159,8 +159,8 @@ def write_meshio(tmp: Path, target: Path, mesh: Mesh, fmt: str, options: WriteOp
 
     kwargs: dict[str, Any] = {}
     m = to_meshio(mesh)
-    if options.points_dtype == "float32":
-        m.points = m.points.astype(np.float32)
+    if options.points_dtype is not None:
+        m.points = m.points.astype(options.points_dtype)
     if fmt == "gmsh":
         fmt, kwargs = _gmsh_writer(target, m, options)
     elif fmt == "xdmf" and options.binary:  # heavy data in HDF5, as the input had it
@@ -301,9 +301,10 @@ def from_meshio(m: Any, file_info: FileInfo | None = None) -> Mesh:
     VTU/VTK writers swap nodes 1/2 and 4/5 (and so invert wedges), which is
     why ``.vtu``/``.vtk`` files never go through meshio here.
     """
-    pts = np.asarray(m.points, dtype=np.float64)
+    pts = np.asarray(m.points)  # float32 stays float32 (Mesh), anything else becomes float64
+    pts = pts.astype(np.float32 if pts.dtype == np.float32 else np.float64, copy=False)
     if pts.ndim == 2 and pts.shape[1] == 2:
-        pts = np.column_stack([pts, np.zeros(len(pts))])
+        pts = np.column_stack([pts, np.zeros(len(pts), dtype=pts.dtype)])
     pieces: list[tuple[int, int, int, CellBlock]] = []  # (meshio block, start, stop, block)
     for j, cb in enumerate(m.cells):
         if is_polyhedron(cb.type):

@@ -80,7 +80,7 @@ def write_piece(path: Path, target: Path, pc: Piece, options: WriteOptions) -> t
     sizes = np.cumsum([0] + [len(b) for b in sub.blocks])
     ids = [pc.cell_ids[a:b] for a, b in itertools.pairwise(sizes)]
     sub.cell_data = {**sub.cell_data, CELL_IDS: ids}
-    grid = mesh_to_grid(sub, options.points_dtype == "float32")
+    grid = mesh_to_grid(sub, options.points_dtype)
     write_grid(path, target, grid, False, options)
     return _describe(grid)
 

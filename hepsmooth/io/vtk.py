@@ -251,11 +251,10 @@ def grid_to_mesh(grid: Any) -> Mesh:
     from vtkmodules.util.numpy_support import vtk_to_numpy
 
     vpts = grid.GetPoints()
-    points = (
-        np.array(vtk_to_numpy(vpts.GetData()), dtype=np.float64)
-        if vpts is not None
-        else np.zeros((0, 3))
-    )
+    points = np.zeros((0, 3))
+    if vpts is not None:  # float32 coordinates stay float32 (Mesh), others become float64
+        raw = vtk_to_numpy(vpts.GetData())
+        points = np.array(raw, dtype=np.float32 if raw.dtype == np.float32 else np.float64)
     types = _cell_types(grid)
     if len(types):
         offsets, conn = _csr(grid.GetCells())
@@ -354,16 +353,16 @@ def _axis_aligned(X: np.ndarray) -> bool:
     return bool(np.array_equal(X, expected))
 
 
-def mesh_to_grid(mesh: Mesh, float32: bool = False) -> Any:
-    """A :class:`Mesh` as a ``vtkUnstructuredGrid`` (heptahedra as VTK polyhedra); float32
-    points if ``float32``."""
+def mesh_to_grid(mesh: Mesh, points_dtype: str | None = None) -> Any:
+    """A :class:`Mesh` as a ``vtkUnstructuredGrid`` (heptahedra as VTK polyhedra); points in
+    ``points_dtype`` (``"float32"``/``"float64"``; None: the mesh's own)."""
     from vtkmodules.util.numpy_support import numpy_to_vtk
     from vtkmodules.vtkCommonCore import VTK_UNSIGNED_CHAR, vtkPoints
     from vtkmodules.vtkCommonDataModel import vtkUnstructuredGrid
 
     grid = vtkUnstructuredGrid()
     points = vtkPoints()
-    coordinates = mesh.points.astype(np.float32) if float32 else mesh.points
+    coordinates = mesh.points if points_dtype is None else mesh.points.astype(points_dtype)
     points.SetData(numpy_to_vtk(coordinates, deep=True))
     grid.SetPoints(points)
     blocks, ids = _voxels_back(mesh)
@@ -586,5 +585,5 @@ def write_vtk(tmp: Path, target: Path, mesh: Mesh, options: WriteOptions, legacy
             f"{target}: VTK files cannot store point_sets/cell_sets; they are not written",
             stacklevel=3,
         )
-    grid = mesh_to_grid(mesh, options.points_dtype == "float32")
+    grid = mesh_to_grid(mesh, options.points_dtype)
     write_grid(tmp, target, grid, legacy, options)

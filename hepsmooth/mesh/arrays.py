@@ -59,16 +59,30 @@ class MeshArrays:
     def num_cells(self) -> int:
         return len(self.ctype)
 
+    @property
+    def kernel_types(self) -> tuple[int, ...]:
+        """The type indices present, ascending (``POLY_TYPE`` last when present): the passes
+        over cells of any type are compiled for these types only (``mesh.passes``). Never
+        without a table type: type 0 stands in when there is none (the kernels need one)."""
+        types = sorted(self.type_ranges)
+        if not [t for t in types if t != POLY_TYPE]:
+            types.insert(0, 0)
+        return tuple(types)
+
     @cached_property
     def topo(self) -> tuple:
         """The kernels' ``topo`` tuple: ``(cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell,
-        POLY)`` (``POLY``: the polyhedra's tables, ``kernels.mesh.polyhedra``)."""
-        first = self.type_ranges.get(POLY_TYPE, (self.num_cells, 0))[0]
-        poly = self.poly.kernel_tuple(first)
+        POLY)``. Its ``ctype`` numbers the types present (``kernel_types``) from 0 (the
+        general polyhedra last); ``POLY``: the polyhedra's tables
+        (``kernels.mesh.polyhedra``), ``None`` without polyhedra."""
+        local = np.searchsorted(np.array(self.kernel_types, dtype=np.int64), self.ctype)
+        poly = None
+        if POLY_TYPE in self.type_ranges:
+            poly = self.poly.kernel_tuple(self.type_ranges[POLY_TYPE][0])
         return (
             self.cptr,
             self.cnodes,
-            self.ctype,
+            local.astype(np.int64),
             self.ns_ptr,
             self.ns_slot,
             self.slot_cell,

@@ -25,13 +25,15 @@ SEQ_CYCLES_PER_CALL = 10
 
 
 class MeshState:
-    """Node positions ``P (P, 3)``, quality ``q (C,)``/``valid (C,)`` and kernel buffers."""
+    """Node positions ``P (P, 3)`` (float32 or float64, as ``points``: the passes compute in
+    that type), quality ``q (C,)``/``valid (C,)`` and kernel buffers."""
 
     def __init__(
         self, arrays: MeshArrays, points: np.ndarray, free: np.ndarray, slider: Any = None
     ) -> None:
         self.A = arrays
-        self.P = np.array(points, dtype=np.float64, order="C")
+        dtype = np.float32 if np.asarray(points).dtype == np.float32 else np.float64
+        self.P = np.array(points, dtype=dtype, order="C")
         self.free = np.ascontiguousarray(free, dtype=np.bool_)
         self.slider = slider  # sliding nodes: free, projected back after every step
         C = arrays.num_cells
@@ -63,7 +65,7 @@ class MeshState:
 
     def _buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self._Y is None:
-            self._Y = np.empty((len(self.A.cnodes), 3))
+            self._Y = np.empty((len(self.A.cnodes), 3), dtype=self.P.dtype)
             self._w = np.empty(self.A.num_cells)
             self._next = np.empty_like(self.P)
         return self._Y, self._w, self._next  # type: ignore[return-value]
@@ -76,7 +78,7 @@ class MeshState:
         self.P = new
         self._next = old  # the old positions' buffer is reused next iteration
         self.evaluate()
-        reset = passes.mixed_passes().reset_invalid
+        reset = passes.mixed_passes(self.A).reset_invalid
         return reset(self.P, old, self.A.topo, self.free, self.q, self.valid)
 
     def getme_step(self, sigma: float, relaxation: float, eta: float) -> int:
@@ -96,7 +98,7 @@ class MeshState:
         """One smart-Laplacian pass (docs/spec.md §4) plus the invalid-cell reset; returns
         #resets."""
         _, _, new = self._buffers()
-        candidates = passes.mixed_passes().laplace_candidates
+        candidates = passes.mixed_passes(self.A).laplace_candidates
         candidates(self.P, self.A.neighbours, self.A.topo, self.free, self.q, new)
         return self._accept(new)
 
@@ -179,7 +181,7 @@ def _back_onto_surface(state: MeshState, start: np.ndarray) -> None:
     surface by about d²/2R), then reset the nodes of any cell that inverted to ``start``."""
     state.slider.project(state.P)
     state.evaluate()
-    reset = passes.mixed_passes().reset_invalid
+    reset = passes.mixed_passes(state.A).reset_invalid
     reset(state.P, start, state.A.topo, state.free, state.q, state.valid)
 
 
@@ -211,14 +213,14 @@ def run_sequential(
     scratch = (np.zeros(C, dtype=np.int64), touched, np.empty(len(touched)))
     # The log holds the moves since the best mesh: at most SEQ_PATIENCE + 1 cycles.
     cap = (SEQ_PATIENCE + 1) * SEQ_CYCLE * kmax
-    undo = (np.empty(cap, np.int64), np.empty((cap, 3)))
+    undo = (np.empty(cap, np.int64), np.empty((cap, 3), dtype=state.P.dtype))
     istate = np.array([-1, 0, 0, 0, 0], dtype=np.int64)
     key2, heap2 = heaps[4], heaps[5]
     start_min = float(key2[heap2[0]]) if C else np.inf
     fstate = np.array([start_min, float(state.q.sum()), start_min])
     hist = (np.empty(SEQ_CYCLES_PER_CALL, np.int64), *np.empty((2, SEQ_CYCLES_PER_CALL)))
     limits = (SEQ_CYCLE, SEQ_PATIENCE, max_steps, SEQ_CYCLES_PER_CALL, float(tol))
-    run = passes.sequential_run()
+    run = passes.sequential_run(A)
     status = ks.RUNNING
     while status == ks.RUNNING:
         status, n = run(state.P, free, slide, A.topo, state.q, sigma, relaxation, heaps,

@@ -105,7 +105,9 @@ class FileInfo:
 class Mesh:
     """A volume mesh.
 
-    ``points``: ``(P, 3)`` float64 coordinates. ``blocks``: cell runs in file order.
+    ``points``: ``(P, 3)`` coordinates, float64, or float32 when given float32 (a file's
+    float32 coordinates stay float32, and the mesh passes then compute in float32;
+    anything else becomes float64). ``blocks``: cell runs in file order.
     ``point_data``: name -> ``(P, ...)``; ``cell_data``: name -> one array per block
     (``(M_b, ...)``); ``field_data``: name -> array; ``point_sets``: name -> point
     ids; ``cell_sets``: name -> one array of block-local cell ids per block (sets named
@@ -123,7 +125,8 @@ class Mesh:
     file_info: FileInfo | None = None
 
     def __post_init__(self) -> None:
-        pts = np.asarray(self.points, dtype=np.float64)
+        pts = np.asarray(self.points)
+        pts = pts.astype(pts.dtype if pts.dtype == np.float32 else np.float64, copy=False)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ValueError(f"points must have shape (P, 3), got {pts.shape}")
         self.points = np.ascontiguousarray(pts)
@@ -204,8 +207,10 @@ class Mesh:
         return self.points[self.cells(type)]
 
     def with_points(self, points: np.ndarray) -> Mesh:
-        """The same mesh with new ``(P, 3)`` coordinates (topology and data shared)."""
-        pts = np.asarray(points, dtype=np.float64)
+        """The same mesh with new ``(P, 3)`` coordinates (topology and data shared; float32
+        points stay float32, others become float64)."""
+        pts = np.asarray(points)
+        pts = pts.astype(np.float32 if pts.dtype == np.float32 else np.float64, copy=False)
         if pts.shape != self.points.shape:
             raise ValueError(f"points must have shape {self.points.shape}, got {pts.shape}")
         return self._with(pts.copy(), self.blocks)

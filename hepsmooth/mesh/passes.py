@@ -15,30 +15,39 @@ import numpy as np
 from ..elements.cells import CELL_TYPES, TYPE_NAMES, CellType
 
 
+def _table(a, dtype) -> np.ndarray:
+    """A read-only C-contiguous copy: every table array gets the same numba type, so that
+    one compiled pass serves every cell type."""
+    a = np.array(a, dtype=dtype, order="C")
+    a.flags.writeable = False
+    return a
+
+
 def cell_tables(cell: CellType) -> tuple:
     """The kernel tables ``TAB`` of a cell type (layout: ``kernels.mesh.cell``)."""
     d = cell.decomposition
     nv = cell.num_virtual
     nc = len(cell.jacobian_corners)
-    corners = cell.jacobian_corners if nc else np.zeros((1, 4), dtype=np.int64)
+    corners = cell.jacobian_corners if nc else np.zeros((1, 4))
     targets = cell.corner_targets if nc else np.eye(3).reshape(1, 3, 3)
-    virt = np.ascontiguousarray(d.virtual[:nv]) if nv else np.zeros((1, 1), dtype=np.int64)
-    vsize = np.ascontiguousarray(d.virtual_sizes[:nv]) if nv else np.ones(1, dtype=np.int64)
+    virt = d.virtual[:nv] if nv else np.zeros((1, 1))
+    vsize = d.virtual_sizes[:nv] if nv else np.ones(1)
+    i8, f8 = np.int64, np.float64
     return (
         cell.num_nodes,
         nv,
-        virt,
-        vsize,
-        np.ascontiguousarray(d.tets),
+        _table(virt, i8),
+        _table(vsize, i8),
+        _table(d.tets, i8),
         float(cell.q_max),
-        np.ascontiguousarray(d.images),
-        np.ascontiguousarray(cell.edges),
-        np.full((1, 1), -1, dtype=np.int64),
-        np.zeros(1, dtype=np.int64),
+        _table(d.images, i8),
+        _table(cell.edges, i8),
+        _table(np.full((1, 1), -1), i8),
+        _table(np.zeros(1), i8),
         nc,
-        np.ascontiguousarray(corners),
-        np.ascontiguousarray(targets),
-        np.ascontiguousarray(np.linalg.det(targets)),
+        _table(corners, i8),
+        _table(targets, f8),
+        _table(np.linalg.det(targets), f8),
     )
 
 
@@ -56,20 +65,40 @@ def cell_kernels(t: int, registers: bool = True):
     return make_cell_kernels(all_tables()[t], TYPE_NAMES[t], registers)
 
 
+def _present_tables(types: tuple[int, ...]) -> tuple[tuple, str]:
+    """``(TABS, name)`` of the table types among ``types`` (type indices, ascending): the
+    passes that visit cells of any type compile only the types a mesh has, named for them
+    in numba's cache."""
+    from .arrays import KERNEL_TYPE_NAMES, POLY_TYPE
+
+    tables = tuple(all_tables()[t] for t in types if t != POLY_TYPE)
+    return tables, "_".join(KERNEL_TYPE_NAMES[t] for t in types)
+
+
+def mixed_passes(A):
+    """The reset and Laplacian passes over the cells of the mesh arrays ``A``
+    (``MixedPasses``), compiled for the cell types ``A`` has."""
+    return _mixed_passes(A.kernel_types)
+
+
 @cache
-def mixed_passes():
-    """The reset and Laplacian passes over cells of every type (``MixedPasses``)."""
+def _mixed_passes(types: tuple[int, ...]):
     from ..kernels.mesh.mixed import make_mixed_passes
 
-    return make_mixed_passes(all_tables(), "all_types")
+    return make_mixed_passes(*_present_tables(types))
+
+
+def sequential_run(A):
+    """The GETMe-sequential stepping loop over the cells of the mesh arrays ``A``, compiled
+    for the cell types ``A`` has."""
+    return _sequential_run(A.kernel_types)
 
 
 @cache
-def sequential_run():
-    """The GETMe-sequential stepping loop over cells of every type."""
+def _sequential_run(types: tuple[int, ...]):
     from ..kernels.mesh.sequential import make_sequential
 
-    return make_sequential(all_tables(), "all_types")
+    return make_sequential(*_present_tables(types))
 
 
 def range_kernels(A, t: int):
@@ -82,7 +111,7 @@ def range_kernels(A, t: int):
     from ..kernels.mesh import polyhedra as kp
     from ..kernels.mesh.cell import CellKernels
 
-    POLY = A.topo[6]
+    POLY = A.poly.kernel_tuple(A.type_ranges[POLY_TYPE][0])
     return CellKernels(
         lambda *args: kp.evaluate(*args, POLY),
         lambda *args: kp.evaluate_energy(*args, POLY),

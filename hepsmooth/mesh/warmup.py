@@ -3,10 +3,12 @@
 numba compiles a kernel on its first call and caches it on disk (``cache=True``), so the
 first ``hepsmooth smooth`` on a machine pays the compilation (tens of seconds on 2 cores)
 and every later one loads the kernels in about a second. :func:`warm_up` makes that first
-call on tiny inputs — the mesh passes of every cell type, the mixed passes, GETMe
-sequential, general polyhedra, and the element kernels in float64 and float32 — so that
-an install step (``hepsmooth warmup``, the README's first command) pays it instead of the
-user's first job.
+call on tiny inputs, so that an install step (``hepsmooth warmup``) pays it instead of the
+user's first job: the mesh passes of every method, in float64 and float32, on the sample's
+cell types, on tet-only and hex-only meshes and on a mesh of every cell type and a general
+polyhedron, and the element kernels in float64 and float32. The passes that visit cells of
+any type are compiled for the set of types a mesh has (``mesh.passes``): a mesh with
+another mix of types still compiles those (a few seconds) on its first run.
 """
 
 from __future__ import annotations
@@ -19,6 +21,9 @@ import numpy as np
 
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
 from .model import CellBlock, Mesh
+
+#: Cell types whose single-type meshes are warmed up too (the most common meshes).
+WARM_SINGLE = ("tetra", "hexahedron")
 
 
 def _every_type() -> Mesh:
@@ -62,12 +67,20 @@ def warm_up(report: Callable[[str, float], None] | None = None) -> float:
 
     sample = honeycomb(2, 2, 1, distort=0.2)
     mixed = _every_type()
+    single = {b.type: Mesh(mixed.points, [b]) for b in mixed.blocks if b.type in WARM_SINGLE}
 
     def short(method: str) -> dict:  # a short run: only the limits the method's phases take
         return {"max_steps": 50} if "sequential" in METHODS[method].phases else {}
 
-    for method in MESH_METHODS:
-        step(f"mesh: {method}", lambda m=method: smooth_mesh(sample, m, **short(m)))
+    for dtype in (np.float64, np.float32):
+        mesh = sample.with_points(sample.points.astype(dtype))
+        for method in MESH_METHODS:
+            step(f"mesh: {method} ({np.dtype(dtype).name})",
+                 lambda m=method, mesh=mesh: smooth_mesh(mesh, m, **short(m)))  # fmt: skip
+    for name, mesh in single.items():
+        step(f"mesh: {name} only", lambda mesh=mesh: [smooth_mesh(mesh, m, boundary="free",
+                                                                  **short(m))
+                                                     for m in MESH_METHODS])  # fmt: skip
     step("mesh: every cell type", lambda: [smooth_mesh(mixed, m, boundary="free", **short(m))
                                            for m in MESH_METHODS])  # fmt: skip
     step("mesh: quality", lambda: cell_quality(mixed))

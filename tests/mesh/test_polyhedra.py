@@ -160,10 +160,10 @@ def test_cells_not_star_shaped_about_their_centroid_are_held(tmp_path):
     assert info.after["all"].invalid == 0 and info.held["unsupported"] == len(nodes)
 
 
-def test_no_polyhedra_gives_empty_tables(sample):
+def test_no_polyhedra_gives_no_tables(sample):
     A = mesh_arrays(sample)
     assert POLY_TYPE not in A.type_ranges and A.poly.num_cells == 0
-    assert A.topo[6][0][0] == A.num_cells
+    assert A.topo[6] is None  # the passes leave the polyhedron branch out
 
 
 def test_smooth_a_dual_mesh_from_the_command_line(tmp_path):

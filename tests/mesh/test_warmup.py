@@ -17,7 +17,9 @@ def test_warm_up_covers_every_cell_type_and_reports_each_step():
     steps = []
     seconds = warm_up(lambda name, s: steps.append((name, s)))
     assert seconds >= sum(s for _, s in steps) * 0.99
-    assert [n for n, _ in steps][:2] == ["mesh: getme", "mesh: getme-simultaneous"]
+    names = [n for n, _ in steps]
+    assert names[:2] == ["mesh: getme (float64)", "mesh: getme-simultaneous (float64)"]
+    assert {"mesh: getme (float32)", "mesh: tetra only", "mesh: hexahedron only"} <= set(names)
     assert any(n.startswith("elements (float32)") for n, _ in steps)
 
 

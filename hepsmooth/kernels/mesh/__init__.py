@@ -1,10 +1,11 @@
 """Mesh passes of GETMe and the smart Laplacian (docs/spec.md §4): numba, parallel, race-free.
 
 Layout (built by ``hepsmooth.mesh.arrays``), all int64 unless noted, passed to the
-kernels as the tuple ``topo = (cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell)``:
+kernels as the tuple ``topo = (cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell, POLY)``:
 
 * cells of every supported type in one flat list, grouped by type: cell ``c``
-  has type ``ctype[c]`` (index into the type tables ``TABS``) and nodes
+  has type ``ctype[c]`` (index into the tables ``TABS`` of the types present; the
+  general polyhedra, tables ``POLY`` or ``None`` without them, are ``len(TABS)``) and nodes
   ``cnodes[cptr[c] : cptr[c+1]]`` (VTK order). Position ``s`` in ``cnodes`` is a
   *slot*; ``slot_cell[s]`` is its cell.
 * node -> slot CSR ``ns_ptr (P+1,)``, ``ns_slot``: the slots of node ``i`` are
@@ -13,7 +14,7 @@ kernels as the tuple ``topo = (cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell)`
   in the same order, so results are bit-identical for any thread count.
 * ``free (P,)`` bool: nodes that may move. Fixed nodes are never written.
 
-Modules: ``cell`` (per-type passes, tables compiled in), ``dispatch`` (run-time type
+Modules: ``cell`` (per-type passes, tables as arguments), ``dispatch`` (run-time type
 dispatch generated from the number of tables), ``mixed`` (node averaging, the
 invalid-cell reset, the smart Laplacian), ``sequential`` (GETMe sequential). The
 kernels receive the cell tables as tuples (``hepsmooth.mesh.passes`` builds them

@@ -1,9 +1,10 @@
 """Per-cell-type passes of mesh smoothing (docs/spec.md §4): quality, energy, GETMe step.
 
-Every cell type gets its own compiled passes (``make_cell_kernels``) with its
-tables frozen in as constants: against one kernel reading stacked tables at run
-time, that made the quality pass 6.5x faster (measured on 86 400 pyramids, one
-thread), because LLVM then unrolls the tet loops and folds the indices.
+The parallel passes (``evaluate_blocks``, ``getme_blocks``, ``energy_cells``) take a
+type's tables ``TAB`` as an argument: one compilation serves every type, and blocks of
+cells amortize the table reads (``kernels.blocks``). The per-cell helpers (``quality``,
+``transform``) are also inlined with constant tables by the passes that visit cells of
+any type (``kernels.mesh.dispatch``).
 
 A cell's decomposition may have several virtual nodes (face centroids, cell
 centroid): the kernels copy the cell into a per-chunk scratch *extended element*
@@ -17,7 +18,6 @@ positive mean ratio (``tet_mean_ratio`` is 0 for ``det <= 0``).
 from __future__ import annotations
 
 import math
-import warnings
 from typing import NamedTuple
 
 import numpy as np
@@ -39,11 +39,6 @@ from ..geometry import (
     triple,
 )
 from ..transforms import getme_block, getme_rule, tet_step
-
-warnings.filterwarnings(
-    "ignore",
-    message=r"(?s).*no transformation for parallel execution.*hepsmooth.kernels.mesh.cell\.py",
-)
 
 # --- shared per-cell helpers -------------------------------------------------------------
 
@@ -395,11 +390,11 @@ TMP_ROWS = 8
 # The block passes take the tables ``TAB`` as an argument, not as compile-time constants:
 # one compiled pass serves every cell type (the tables' tuple has the same type for all),
 # where constant tables, fully unrolled and vectorized tet by tet, took 4x longer to
-# compile per type; a block amortizes the table reads over its 64 cells. Their per-type
-# wrappers in ``make_cell_kernels`` are compiled with ``parallel=True`` although their own
-# body has no parallel loop: a plain wrapper calling the parallel pass crashed the process
-# (segmentation fault on hexahedra, numba 0.68), so numba's "no transformation for
-# parallel execution" warning about this file is filtered (top of the module).
+# compile per type; a block amortizes the table reads over its 64 cells. They are called
+# from Python with the tables (``make_cell_kernels``), not through per-type compiled
+# wrappers: each wrapper cost a second of compilation (the passes' code generated again
+# in its module), and a plain-jit wrapper calling a parallel pass crashed the process
+# (segmentation fault on hexahedra, numba 0.68).
 
 
 @njit(**PJIT)
@@ -437,6 +432,19 @@ def getme_blocks(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, TAB):
             w[c0 + start + i] = weight(q[c0 + start + i], eta)
 
 
+@njit(**PJIT)
+def energy_cells(P, c0, c1, cptr, cnodes, out, TAB):
+    """Mean tet energy over the decomposition tets of the cells ``c0 .. c1-1`` of the type
+    whose tables are ``TAB``, into ``out[c]``."""
+    n, EXT = c1 - c0, TAB[0] + TAB[1]
+    for b in prange(blocks.n_blocks(n)):
+        start, m = blocks.block_span(b, n)
+        ext = np.empty((1, EXT, 3), dtype=P.dtype)  # per block, not per cell
+        for i in range(start, start + m):
+            load_real(P, cptr, cnodes, c0 + i, ext)
+            out[c0 + i] = energy(ext, TAB)
+
+
 class CellKernels(NamedTuple):
     """Parallel passes over the cells ``c0 .. c1-1`` of one type (``make_cell_kernels``)."""
 
@@ -458,13 +466,15 @@ def is_plain_tet(TAB) -> bool:
 
 
 def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
-    """The passes of one cell type, its tables ``TAB`` compiled in as constants.
+    """The passes of one cell type, for its tables ``TAB``.
 
-    ``name`` names the kernels in numba's cache. A plain tet type gets the register
-    passes (``getme_tets``, ``evaluate_tets``) unless ``registers=False`` (the general
-    passes, which the tests compare them with).
+    A plain tet type gets the register passes (``getme_tets``, ``evaluate_tets``, tables
+    compiled in as constants, ``name`` naming them in numba's cache) unless
+    ``registers=False``; every other type calls the block passes with ``TAB`` as an
+    argument, so one compilation serves them all.
     """
-    EXT = ext_size((TAB,))
+    if registers and is_plain_tet(TAB):
+        return _tet_kernels(TAB, name)
 
     def evaluate(P, c0, c1, cptr, cnodes, q, valid):
         """Normalized quality ``q[c]`` and validity ``valid[c]`` of cells ``c0 .. c1-1``."""
@@ -472,19 +482,18 @@ def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
 
     def evaluate_energy(P, c0, c1, cptr, cnodes, out):
         """Mean tet energy over the decomposition tets of cells ``c0 .. c1-1``."""
-        n = c1 - c0
-        for b in prange(blocks.n_blocks(n)):
-            start, m = blocks.block_span(b, n)
-            stop = start + m
-            ext = np.empty((1, EXT, 3), dtype=P.dtype)
-            for i in range(start, stop):
-                load_real(P, cptr, cnodes, c0 + i, ext)
-                out[c0 + i] = energy(ext, TAB)
+        energy_cells(P, c0, c1, cptr, cnodes, out, TAB)
 
     def getme(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w):
         """docs/spec.md §4 step 1 for cells ``c0 .. c1-1``: new node positions into ``Y[slot]``,
         averaging weights ``(1 - q)^η`` into ``w[c]``."""
         getme_blocks(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, TAB)
+
+    return CellKernels(evaluate, evaluate_energy, getme)
+
+
+def _tet_kernels(TAB, name: str) -> CellKernels:
+    """The register passes of a plain tet type (``make_cell_kernels``)."""
 
     def evaluate_tets(P, c0, c1, cptr, cnodes, q, valid):
         """``evaluate`` for tets, nodes in registers."""
@@ -505,11 +514,12 @@ def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
             store(Y, s0 + 3, y3)
             w[c] = weight(q[c], eta)
 
-    if registers and is_plain_tet(TAB):
-        evaluate, getme = evaluate_tets, getme_tets
+    def evaluate_energy(P, c0, c1, cptr, cnodes, out):
+        """Mean tet energy of cells ``c0 .. c1-1``."""
+        energy_cells(P, c0, c1, cptr, cnodes, out, TAB)
+
     return CellKernels(
-        *(
-            njit(**PJIT)(named(f, f"{f.__name__}_{name}"))
-            for f in (evaluate, evaluate_energy, getme)
-        )
+        njit(**PJIT)(named(evaluate_tets, f"evaluate_tets_{name}")),
+        evaluate_energy,
+        njit(**PJIT)(named(getme_tets, f"getme_tets_{name}")),
     )

@@ -12,7 +12,7 @@ numba-level inlining made sequential steps 1.9x faster (18 -> 9.6 µs) than a ca
 
 from __future__ import annotations
 
-from numba import njit
+from numba import njit, types
 from numba.extending import overload
 
 from ..geometry import JIT
@@ -59,24 +59,65 @@ transform_any = by_type(transform, "ext, sigma, relaxation, out", "transform_any
 
 INLINE = dict(JIT, inline="always")
 
+# ``POLY`` is ``None`` in a mesh without general polyhedra: the overloads below then leave
+# the polyhedron branch out of the compiled pass (about a second and a half of compile).
 
-@njit(**INLINE)
+
+def poly_sizes(POLY):
+    """``(largest extended element, most real nodes)`` of the general polyhedra, ``(0, 0)``
+    without them. Callable only inside numba kernels."""
+    raise NotImplementedError("only callable inside numba kernels")
+
+
+@overload(poly_sizes, inline="always")
+def _poly_sizes(POLY):
+    if isinstance(POLY, types.NoneType):
+        return lambda POLY: (0, 0)
+    return lambda POLY: (POLY[0][1], POLY[0][2])
+
+
 def quality_of(t, c, k, ext, TABS, POLY):
     """``(normalized quality, valid)`` of cell ``c`` of type ``t`` with ``k`` real nodes loaded in
     ``ext``: a table type's (``quality_any``), or a general polyhedron's (type ``len(TABS)``,
-    tables ``POLY``, ``kernels.mesh.polyhedra``)."""
-    if t == len(TABS):
-        return polyhedra.quality(ext, c - POLY[0][0], k, POLY)
-    return quality_any(t, ext, TABS)
+    tables ``POLY``, ``kernels.mesh.polyhedra``). Callable only inside numba kernels."""
+    raise NotImplementedError("only callable inside numba kernels")
 
 
-@njit(**INLINE)
+@overload(quality_of, inline="always")
+def _quality_of(t, c, k, ext, TABS, POLY):
+    if isinstance(POLY, types.NoneType):
+        return lambda t, c, k, ext, TABS, POLY: quality_any(t, ext, TABS)
+
+    def impl(t, c, k, ext, TABS, POLY):
+        if t == len(TABS):
+            return polyhedra.quality(ext, c - POLY[0][0], k, POLY)
+        return quality_any(t, ext, TABS)
+
+    return impl
+
+
 def transform_of(t, c, k, ext, sigma, relaxation, out, TABS, POLY):
-    """docs/spec.md §4 step 1 of cell ``c`` (as ``quality_of``) into ``out[0, :k]``."""
-    if t == len(TABS):
-        polyhedra.transform(ext, c - POLY[0][0], k, sigma, relaxation, out, POLY)
-    else:
-        transform_any(t, ext, sigma, relaxation, out, TABS)
+    """docs/spec.md §4 step 1 of cell ``c`` (as ``quality_of``) into ``out[0, :k]``. Callable
+    only inside numba kernels."""
+    raise NotImplementedError("only callable inside numba kernels")
+
+
+@overload(transform_of, inline="always")
+def _transform_of(t, c, k, ext, sigma, relaxation, out, TABS, POLY):
+    if isinstance(POLY, types.NoneType):
+
+        def tables_only(t, c, k, ext, sigma, relaxation, out, TABS, POLY):
+            transform_any(t, ext, sigma, relaxation, out, TABS)
+
+        return tables_only
+
+    def impl(t, c, k, ext, sigma, relaxation, out, TABS, POLY):
+        if t == len(TABS):
+            polyhedra.transform(ext, c - POLY[0][0], k, sigma, relaxation, out, POLY)
+        else:
+            transform_any(t, ext, sigma, relaxation, out, TABS)
+
+    return impl
 
 
 @njit(**INLINE)

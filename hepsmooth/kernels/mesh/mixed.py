@@ -1,9 +1,9 @@
 """Passes that visit cells of any type: the invalid-cell reset and the smart Laplacian.
 
-``make_mixed_passes(TABS)`` compiles them with every type's tables (``TABS``, in
-type index order) frozen in; the per-type calls inside go through the generated
-dispatch (``dispatch.quality_any``). Node averaging, which never looks at a cell's
-type, is a plain kernel.
+``make_mixed_passes(TABS)`` compiles them with the tables of a mesh's cell types
+(``TABS``, in the order of ``topo``'s type numbers) frozen in; the per-type calls
+inside go through the generated dispatch (``dispatch.quality_any``). Node averaging,
+which never looks at a cell's type, is a plain kernel.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from numba import njit, prange
 from .. import blocks
 from ..geometry import JIT, PJIT, named
 from .cell import ext_size, load_real
-from .dispatch import cell_quality, quality_of
+from .dispatch import cell_quality, poly_sizes, quality_of
 
 
 @njit(**dict(JIT, inline="always"))
@@ -101,7 +101,7 @@ class MixedPasses(NamedTuple):
 
 
 def make_mixed_passes(TABS, name: str) -> MixedPasses:
-    """The reset and Laplacian passes with every type's tables ``TABS`` compiled in.
+    """The reset and Laplacian passes with the cell types' tables ``TABS`` compiled in.
 
     Closures over ``TABS``, so that their cache key covers the tables they inline (a
     module-level function would keep a stale copy of a changed table in its cache);
@@ -119,7 +119,7 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
         """
         cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell, POLY = topo
         C = ctype.shape[0]
-        ext = np.empty((1, max(EXT, POLY[0][1]), 3), dtype=P.dtype)
+        ext = np.empty((1, max(EXT, poly_sizes(POLY)[0]), 3), dtype=P.dtype)
         bad = np.empty(C, dtype=np.int64)
         nbad = 0
         for c in range(C):
@@ -178,7 +178,7 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
         for b in prange(blocks.n_blocks(N)):
             start, m = blocks.block_span(b, N)
             stop = start + m
-            ext = np.empty((1, max(EXT, POLY[0][1]), 3), dtype=P.dtype)
+            ext = np.empty((1, max(EXT, poly_sizes(POLY)[0]), 3), dtype=P.dtype)
             for i in range(start, stop):
                 out[i, 0] = P[i, 0]
                 out[i, 1] = P[i, 1]
@@ -211,7 +211,7 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
         for b in prange(blocks.n_blocks(N)):
             start, m = blocks.block_span(b, N)
             stop = start + m
-            ext = np.empty((1, max(EXT, POLY[0][1]), 3), dtype=P.dtype)
+            ext = np.empty((1, max(EXT, poly_sizes(POLY)[0]), 3), dtype=P.dtype)
             for i in range(start, stop):
                 out[i, 0] = 0.0
                 out[i, 1] = 0.0

@@ -1,7 +1,7 @@
 """GETMe sequential (docs/spec.md §4): the worst cell first, one cell per step.
 
-``make_sequential(TABS, name)`` compiles the resumable stepping loop with every
-type's tables frozen in. Its state lives in small arrays so that the caller
+``make_sequential(TABS, name)`` compiles the resumable stepping loop with the
+tables of a mesh's cell types frozen in. Its state lives in small arrays so that the caller
 (``hepsmooth.mesh.loops.run_sequential``) can report progress between calls:
 
 * ``istate``: ``[LAST_CELL, STEPS, STALLED_CYCLES, UNDO_LENGTH, STAMP]``
@@ -23,7 +23,7 @@ from numba import njit
 
 from ..geometry import JIT, named
 from .cell import ext_size, load_real
-from .dispatch import cell_quality, transform_of
+from .dispatch import cell_quality, poly_sizes, transform_of
 
 #: Penalties of the cell choice (docs/spec.md §4).
 PENALTY_INVALID = 1e-4
@@ -229,7 +229,7 @@ def _end_of_cycle(heaps, history, recorded, istate, fstate, num_cells, patience,
 
 
 def make_sequential(TABS, name: str):
-    """The resumable GETMe-sequential loop with every type's tables ``TABS`` compiled in."""
+    """The resumable GETMe-sequential loop with the cell types' tables ``TABS`` compiled in."""
     EXT = ext_size(TABS)
     KMAX = max(int(tab[0]) for tab in TABS)
 
@@ -251,9 +251,10 @@ def make_sequential(TABS, name: str):
         cptr, cnodes, ctype, POLY = topo[0], topo[1], topo[2], topo[6]
         penalty, key1, heap1, where1 = heaps[0], heaps[1], heaps[2], heaps[3]
         cycle, patience, max_steps, max_cycles, tol = limits
-        ext = np.empty((1, max(EXT, POLY[0][1]), 3), dtype=P.dtype)
-        new = np.empty((1, max(KMAX, POLY[0][2]), 3), dtype=P.dtype)
-        old = np.empty((max(KMAX, POLY[0][2]), 3), dtype=P.dtype)
+        poly_ext, poly_k = poly_sizes(POLY)
+        ext = np.empty((1, max(EXT, poly_ext), 3), dtype=P.dtype)
+        new = np.empty((1, max(KMAX, poly_k), 3), dtype=P.dtype)
+        old = np.empty((max(KMAX, poly_k), 3), dtype=P.dtype)
         recorded = 0
         while True:
             if istate[STEPS] >= max_steps:
