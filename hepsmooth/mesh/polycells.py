@@ -81,11 +81,6 @@ class PolyCells:
         return self.nodes[self.node_ptr[cell][:, None] + edges]
 
 
-def empty_tables() -> tuple:
-    """The ``POLY`` tuple of a mesh without general polyhedra (same types, no cells)."""
-    return PolyCells(*_empty()).kernel_tuple(0)
-
-
 def _empty() -> tuple:
     z1 = np.zeros(1, dtype=_I)
     z0 = np.zeros(0, dtype=_I)

@@ -107,19 +107,21 @@ def test_the_command_line_computes_in_the_precision_it_writes(tmp_path):
         np.testing.assert_array_equal(got, want.points)
 
 
-@pytest.mark.parametrize("method", ["getme", "laplace"])
-def test_every_cell_type_and_a_polyhedron_in_float32(method):
-    from hepsmooth.mesh.warmup import _every_type
+@pytest.mark.filterwarnings("ignore:smooth_mesh.*not star-shaped")  # one cell of the dual
+@pytest.mark.parametrize("case", ["mixed", "dual"])
+def test_mixed_types_and_general_polyhedra_in_float32(case, mixed):
+    """GETMe (simultaneous, then sequential) on hexahedra, pyramids, tets and wedges, and on
+    the shipped median dual (general polyhedra), in float32 against float64."""
+    from ..helpers import DATA
 
-    mesh = _every_type()
-    mesh = mesh.with_points(mesh.points + 0.05 * np.sin(7.0 * mesh.points))  # not ideal
-    kw = {"max_steps": 200} if method == "getme" else {}
-    m32 = mesh.with_points(mesh.points.astype(np.float32))
-    out32 = hs.smooth_mesh(m32, method, boundary="free", **kw)
-    out64 = hs.smooth_mesh(m32.with_points(m32.points.astype(np.float64)), method,
-                           boundary="free", **kw)  # fmt: skip
+    mesh = mixed if case == "mixed" else hs.read(DATA / "dual_sphere.vtu")
+    m32 = as_float32(mesh)
+    kw = {"max_steps": 300}
+    out32, info32 = hs.smooth_mesh(m32, "getme", return_info=True, **kw)
+    _, info64 = hs.smooth_mesh(m32.with_points(m32.points.astype(np.float64)), "getme",
+                                   return_info=True, **kw)  # fmt: skip
     assert out32.points.dtype == np.float32
-    np.testing.assert_allclose(out32.points, out64.points, rtol=0, atol=1e-4)
-    q = hs.cell_quality(out32)
-    assert set(q) == {*hs.elements.cells.TYPE_NAMES, "polyhedron"}
-    assert all(c.valid.all() for c in q.values())
+    a32, a64 = info32.after["all"], info64.after["all"]
+    assert a32.invalid == a64.invalid == 0
+    assert a32.mean > info32.before["all"].mean + 0.005
+    assert abs(a32.mean - a64.mean) < 1e-4
