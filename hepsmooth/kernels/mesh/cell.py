@@ -25,7 +25,7 @@ from numba import njit, prange
 
 from .. import blocks
 from ..decomposition import mean_edge, node_centroid
-from ..floatmath import cbrt
+from ..floatmath import cbrt, like
 from ..geometry import (
     JIT,
     PJIT,
@@ -223,11 +223,12 @@ def _tet(ext, TETS, i):
 
 @njit(**JIT)
 def _target_column(e0, e1, e2, W, i, j):
-    """Column ``j`` of ``S = [e0 e1 e2] W[i]``."""
+    """Column ``j`` of ``S = [e0 e1 e2] W[i]`` (``W`` cast to the type of ``e0``)."""
+    w0, w1, w2 = like(e0[0], W[i, 0, j]), like(e0[0], W[i, 1, j]), like(e0[0], W[i, 2, j])
     return (
-        e0[0] * W[i, 0, j] + e1[0] * W[i, 1, j] + e2[0] * W[i, 2, j],
-        e0[1] * W[i, 0, j] + e1[1] * W[i, 1, j] + e2[1] * W[i, 2, j],
-        e0[2] * W[i, 0, j] + e1[2] * W[i, 1, j] + e2[2] * W[i, 2, j],
+        e0[0] * w0 + e1[0] * w1 + e2[0] * w2,
+        e0[1] * w0 + e1[1] * w1 + e2[1] * w2,
+        e0[2] * w0 + e1[2] * w1 + e2[2] * w2,
     )
 
 
@@ -333,8 +334,9 @@ def quality_rows(rows, TAB, tmp, m):
             tmp[1, i] = 1.0 if tmp[1, i] > 0.0 and tmp[2, i] > 0.0 else 0.0
             tmp[0, i] = tmp[2, i]
         return
+    n_tets, q_max = like(tmp[0, 0], TETS.shape[0]), like(tmp[0, 0], TAB[5])
     for i in range(m):
-        tmp[0, i] = tmp[0, i] / TETS.shape[0] / TAB[5]
+        tmp[0, i] = tmp[0, i] / n_tets / q_max
         tmp[1, i] = 1.0 if tmp[1, i] > 0.0 else 0.0
 
 
@@ -343,6 +345,8 @@ def corner_rows(rows, TAB, tmp, m):
     """``corner_quality`` of every lane into ``tmp[2]`` (rows 3, 4: scratch). A lane's
     first corner with ``det <= 0`` decides, as the scalar early return does."""
     NC, CORNERS, WINV, DETWINV = TAB[10], TAB[11], TAB[12], TAB[13]
+    x = tmp[0, 0]  # the data type: the tables' float64 targets are cast to it
+    three = like(x, 3.0)
     for i in range(m):
         tmp[2, i] = 0.0  # sum of inverse corner qualities
         tmp[3, i] = 1.0  # 1 while no corner failed
@@ -358,14 +362,15 @@ def corner_rows(rows, TAB, tmp, m):
             s0 = _target_column(e0, e1, e2, WINV, c, 0)
             s1 = _target_column(e0, e1, e2, WINV, c, 1)
             s2 = _target_column(e0, e1, e2, WINV, c, 2)
-            r = cbrt(det * DETWINV[c])
-            inverse = (dot(s0, s0) + dot(s1, s1) + dot(s2, s2)) / (3.0 * r * r)
+            r = cbrt(det * like(x, DETWINV[c]))
+            inverse = (dot(s0, s0) + dot(s1, s1) + dot(s2, s2)) / (three * r * r)
             failed = tmp[3, i] > 0.0 and not det > 0.0
             tmp[4, i] = det * 0.0 if failed else tmp[4, i]
             tmp[3, i] = 0.0 if failed else tmp[3, i]
             tmp[2, i] += inverse
+    nc = like(x, NC)
     for i in range(m):
-        tmp[2, i] = NC / tmp[2, i] if tmp[3, i] > 0.0 else tmp[4, i]
+        tmp[2, i] = nc / tmp[2, i] if tmp[3, i] > 0.0 else tmp[4, i]
 
 
 @njit(**JIT)
@@ -374,13 +379,13 @@ def transform_rows(rows, sigma, relaxation, new, TAB, tmp, m):
     K, EDGES = TAB[0], TAB[7]
     getme_block(rows, (TAB[8], TAB[9], TAB[4], TAB[6]), sigma, new, m)
     blocks.size_ratio(rows, new, K, EDGES, tmp, m)  # tmp[3]: the scale, tmp[4:7]: new centroid
-    a = 1.0 - relaxation
+    a, rel = like(tmp[0, 0], 1.0 - relaxation), like(tmp[0, 0], relaxation)
     for j in range(K):
         for d in range(3):
             r = 3 * j + d
             for i in range(m):
                 c = tmp[4 + d, i]
-                new[r, i] = a * rows[r, i] + relaxation * (c + tmp[3, i] * (new[r, i] - c))
+                new[r, i] = a * rows[r, i] + rel * (c + tmp[3, i] * (new[r, i] - c))
 
 
 #: Scratch rows of the block passes.
@@ -405,7 +410,7 @@ def evaluate_blocks(P, c0, c1, cptr, cnodes, q, valid, TAB):
     for b in prange(blocks.n_blocks(n)):
         start, m = blocks.block_span(b, n)
         rows = blocks.node_rows(K + NV, P.dtype)  # per block, not per cell
-        tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=np.float64)
+        tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=P.dtype)
         blocks.gather_cells(P, cptr, cnodes, c0 + start, m, K, rows)
         blocks.add_virtual(rows, K, NV, TAB[2], TAB[3], m)
         quality_rows(rows, TAB, tmp, m)
@@ -423,7 +428,7 @@ def getme_blocks(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, TAB):
         start, m = blocks.block_span(b, n)
         rows = blocks.node_rows(K + NV, P.dtype)  # per block, not per cell
         new = blocks.node_rows(K + NV, P.dtype)
-        tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=np.float64)
+        tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=P.dtype)
         blocks.gather_cells(P, cptr, cnodes, c0 + start, m, K, rows)
         blocks.add_virtual(rows, K, NV, TAB[2], TAB[3], m)
         transform_rows(rows, sigma, relaxation, new, TAB, tmp, m)
