@@ -24,6 +24,10 @@ _EMPTY = np.zeros(0, dtype=np.int64)
 
 #: Kernel type index of the general polyhedra (after the table types) and every index's name.
 POLY_TYPE = len(TYPE_NAMES)
+#: Most table types a mesh may have for the mixed passes to be compiled for its types only:
+#: for 2 types (the sample's) they compile in 7.8 s, for all 7 in 13 s, so a mesh of more
+#: types gets the all-type passes, which every such mesh then shares.
+EXACT_TYPES = 2
 KERNEL_TYPE_NAMES = (*TYPE_NAMES, "polyhedron")
 
 
@@ -61,13 +65,16 @@ class MeshArrays:
 
     @property
     def kernel_types(self) -> tuple[int, ...]:
-        """The type indices present, ascending (``POLY_TYPE`` last when present): the passes
-        over cells of any type are compiled for these types only (``mesh.passes``). Never
-        without a table type: type 0 stands in when there is none (the kernels need one)."""
-        types = sorted(self.type_ranges)
-        if not [t for t in types if t != POLY_TYPE]:
-            types.insert(0, 0)
-        return tuple(types)
+        """The type indices the passes over cells of any type are compiled for (``mesh.passes``),
+        ascending, ``POLY_TYPE`` last when there are general polyhedra: the table types
+        present, or every table type when more than ``EXACT_TYPES`` are (one compilation
+        then serves every hybrid mesh). Never without a table type: type 0 stands in when
+        there is none (the kernels need one)."""
+        table = [t for t in sorted(self.type_ranges) if t != POLY_TYPE]
+        if len(table) > EXACT_TYPES:
+            table = list(range(len(TYPE_NAMES)))
+        table = table or [0]
+        return (*table, POLY_TYPE) if POLY_TYPE in self.type_ranges else tuple(table)
 
     @cached_property
     def topo(self) -> tuple:

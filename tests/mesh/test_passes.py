@@ -74,3 +74,29 @@ def test_tet_register_passes_equal_the_general_passes_bit_for_bit():
     assert results[0][1].all() and c1 > 100
     for a, b in zip(*results, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_mixed_passes_are_compiled_for_the_types_present_or_for_all():
+    from hepsmooth.elements.cells import TYPE_NAMES
+    from hepsmooth.mesh import arrays
+
+    def types(*layers):
+        return mesh_arrays(layered_block(2, layers)).kernel_types
+
+    tet, wedge, hexa = (TYPE_NAMES.index(n) for n in ("tetra", "wedge", "hexahedron"))
+    assert types("tetra", "tetra") == (tet,)
+    assert types("wedge", "tetra") == (tet, wedge)
+    assert types("hexahedron", "transition", "tetra", "wedge") == tuple(range(len(TYPE_NAMES)))
+    assert hexa in types("hexahedron", "hexahedron") and arrays.EXACT_TYPES == 2
+
+
+def test_results_do_not_depend_on_which_types_the_passes_are_compiled_for(sample, monkeypatch):
+    """The sample's two types against the all-type passes, bit for bit (sequential and reset)."""
+    import hepsmooth as hs
+    from hepsmooth.mesh import arrays
+
+    exact = hs.smooth_mesh(sample, "getme", max_steps=500)
+    monkeypatch.setattr(arrays, "EXACT_TYPES", 0)
+    assert len(mesh_arrays(sample).kernel_types) == len(arrays.TYPE_NAMES)
+    every = hs.smooth_mesh(sample, "getme", max_steps=500)
+    np.testing.assert_array_equal(exact.points, every.points)
