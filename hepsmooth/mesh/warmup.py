@@ -5,10 +5,11 @@ first ``hepsmooth smooth`` on a machine pays the compilation (tens of seconds on
 and every later one loads the kernels in about a second. :func:`warm_up` makes that first
 call on tiny inputs, so that an install step (``hepsmooth warmup``) pays it instead of the
 user's first job: the mesh passes of every method, in float64 and float32, on the sample's
-cell types, on tet-only and hex-only meshes and on a mesh of every cell type and a general
-polyhedron, and the element kernels in float64 and float32. The passes that visit cells of
-any type are compiled for the set of types a mesh has (``mesh.passes``): a mesh with
-another mix of types still compiles those (a few seconds) on its first run.
+cell types, on tet-only and hex-only meshes, on a mesh of every table type (what every
+mesh of three or more types runs) with and without a general polyhedron, and the element
+kernels in float64 and float32. The passes that visit cells of any type are compiled for
+the types of a one- or two-type mesh (``mesh.arrays.EXACT_TYPES``): another such mix
+still compiles those (a few seconds) on its first run.
 """
 
 from __future__ import annotations
@@ -81,8 +82,11 @@ def warm_up(report: Callable[[str, float], None] | None = None) -> float:
         step(f"mesh: {name} only", lambda mesh=mesh: [smooth_mesh(mesh, m, boundary="free",
                                                                   **short(m))
                                                      for m in MESH_METHODS])  # fmt: skip
-    step("mesh: every cell type", lambda: [smooth_mesh(mixed, m, boundary="free", **short(m))
-                                           for m in MESH_METHODS])  # fmt: skip
+    tables = Mesh(mixed.points, [b for b in mixed.blocks if b.type in CELL_TYPES])
+    for name, mesh in (("every table type", tables), ("every cell type", mixed)):
+        step(f"mesh: {name}", lambda mesh=mesh: [smooth_mesh(mesh, m, boundary="free",
+                                                             **short(m))
+                                                 for m in MESH_METHODS])  # fmt: skip
     step("mesh: quality", lambda: cell_quality(mixed))
     for dtype in (np.float64, np.float32):
         H = el.regular_pyramid() + 0.1 * np.random.default_rng(0).standard_normal((64, 7, 3))

@@ -19,7 +19,8 @@ def test_warm_up_covers_every_cell_type_and_reports_each_step():
     assert seconds >= sum(s for _, s in steps) * 0.99
     names = [n for n, _ in steps]
     assert names[:2] == ["mesh: getme (float64)", "mesh: getme-simultaneous (float64)"]
-    assert {"mesh: getme (float32)", "mesh: tetra only", "mesh: hexahedron only"} <= set(names)
+    assert {"mesh: getme (float32)", "mesh: tetra only", "mesh: hexahedron only",
+            "mesh: every table type", "mesh: every cell type"} <= set(names)  # fmt: skip
     assert any(n.startswith("elements (float32)") for n, _ in steps)
 
 
