@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..elements.cells import CELL_TYPES, is_polyhedron, polyhedron_name
-from ..mesh.model import HEPTAHEDRON, CellBlock, FileInfo, Mesh
+from ..mesh.model import HEPTAHEDRON, CellBlock, FileInfo, Mesh, coordinates
 from ..mesh.polyfaces import PolyFaces
 from .errors import MeshFileError
 from .polyhedra import polyhedron_blocks
@@ -301,8 +301,7 @@ def from_meshio(m: Any, file_info: FileInfo | None = None) -> Mesh:
     VTU/VTK writers swap nodes 1/2 and 4/5 (and so invert wedges), which is
     why ``.vtu``/``.vtk`` files never go through meshio here.
     """
-    pts = np.asarray(m.points)  # float32 stays float32 (Mesh), anything else becomes float64
-    pts = pts.astype(np.float32 if pts.dtype == np.float32 else np.float64, copy=False)
+    pts = coordinates(m.points)  # float32 stays float32 (Mesh), anything else becomes float64
     if pts.ndim == 2 and pts.shape[1] == 2:
         pts = np.column_stack([pts, np.zeros(len(pts), dtype=pts.dtype)])
     pieces: list[tuple[int, int, int, CellBlock]] = []  # (meshio block, start, stop, block)

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..elements.cells import CELL_TYPES, VTK_POLYHEDRON
-from ..mesh.model import CellBlock, FileInfo, Mesh
+from ..mesh.model import CellBlock, FileInfo, Mesh, coordinates
 from ..mesh.polyfaces import PolyFaces, offsets_from_sizes, ragged_take
 from ..mesh.quality import left_handed_blocks
 from ..mesh.topology import runs
@@ -253,8 +253,7 @@ def grid_to_mesh(grid: Any) -> Mesh:
     vpts = grid.GetPoints()
     points = np.zeros((0, 3))
     if vpts is not None:  # float32 coordinates stay float32 (Mesh), others become float64
-        raw = vtk_to_numpy(vpts.GetData())
-        points = np.array(raw, dtype=np.float32 if raw.dtype == np.float32 else np.float64)
+        points = coordinates(vtk_to_numpy(vpts.GetData()), copy=True)
     types = _cell_types(grid)
     if len(types):
         offsets, conn = _csr(grid.GetCells())

@@ -15,6 +15,7 @@ import numpy as np
 from ..elements.cells import MAX_NODES
 from . import passes
 from .arrays import MeshArrays
+from .model import coordinates
 from .results import MeshHistory, Progress
 
 #: Steps per GETMe-sequential cycle and cycles without a better minimum before it stops.
@@ -32,8 +33,7 @@ class MeshState:
         self, arrays: MeshArrays, points: np.ndarray, free: np.ndarray, slider: Any = None
     ) -> None:
         self.A = arrays
-        dtype = np.float32 if np.asarray(points).dtype == np.float32 else np.float64
-        self.P = np.array(points, dtype=dtype, order="C")
+        self.P = coordinates(points, copy=True)
         self.free = np.ascontiguousarray(free, dtype=np.bool_)
         self.slider = slider  # sliding nodes: free, projected back after every step
         C = arrays.num_cells

@@ -101,6 +101,14 @@ class FileInfo:
     pieces: int = 0  # a .pvtu's number of pieces (0: not a partitioned file)
 
 
+def coordinates(points: Any, copy: bool = False) -> np.ndarray:
+    """``points`` as a float32 array if they are float32, else float64: the types a
+    :class:`Mesh` holds (and smoothing computes in). ``copy``: always a new C array."""
+    a = np.asarray(points)
+    dtype = np.float32 if a.dtype == np.float32 else np.float64
+    return np.array(a, dtype=dtype, order="C") if copy else a.astype(dtype, copy=False)
+
+
 @dataclass(eq=False)
 class Mesh:
     """A volume mesh.
@@ -125,8 +133,7 @@ class Mesh:
     file_info: FileInfo | None = None
 
     def __post_init__(self) -> None:
-        pts = np.asarray(self.points)
-        pts = pts.astype(pts.dtype if pts.dtype == np.float32 else np.float64, copy=False)
+        pts = coordinates(self.points)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ValueError(f"points must have shape (P, 3), got {pts.shape}")
         self.points = np.ascontiguousarray(pts)
@@ -209,8 +216,7 @@ class Mesh:
     def with_points(self, points: np.ndarray) -> Mesh:
         """The same mesh with new ``(P, 3)`` coordinates (topology and data shared; float32
         points stay float32, others become float64)."""
-        pts = np.asarray(points)
-        pts = pts.astype(np.float32 if pts.dtype == np.float32 else np.float64, copy=False)
+        pts = coordinates(points)
         if pts.shape != self.points.shape:
             raise ValueError(f"points must have shape {self.points.shape}, got {pts.shape}")
         return self._with(pts.copy(), self.blocks)
