@@ -89,7 +89,7 @@ class MeshArrays:
         return (
             self.cptr,
             self.cnodes,
-            local.astype(np.int64),
+            local,
             self.ns_ptr,
             self.ns_slot,
             self.slot_cell,

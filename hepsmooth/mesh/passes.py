@@ -65,10 +65,10 @@ def cell_kernels(t: int, registers: bool = True):
     return make_cell_kernels(all_tables()[t], TYPE_NAMES[t], registers)
 
 
-def _present_tables(types: tuple[int, ...]) -> tuple[tuple, str]:
-    """``(TABS, name)`` of the table types among ``types`` (type indices, ascending): the
-    passes that visit cells of any type compile only the types a mesh has, named for them
-    in numba's cache."""
+def _compiled_tables(types: tuple[int, ...]) -> tuple[tuple, str]:
+    """``(TABS, name)`` of the table types among ``types`` (type indices, ascending,
+    ``MeshArrays.kernel_types``): the tables the passes over cells of any type are compiled
+    with, and the name that keys them in numba's cache."""
     from .arrays import KERNEL_TYPE_NAMES, POLY_TYPE
 
     tables = tuple(all_tables()[t] for t in types if t != POLY_TYPE)
@@ -77,7 +77,7 @@ def _present_tables(types: tuple[int, ...]) -> tuple[tuple, str]:
 
 def mixed_passes(A):
     """The reset and Laplacian passes over the cells of the mesh arrays ``A``
-    (``MixedPasses``), compiled for the cell types ``A`` has."""
+    (``MixedPasses``), compiled for ``A.kernel_types``."""
     return _mixed_passes(A.kernel_types)
 
 
@@ -85,12 +85,12 @@ def mixed_passes(A):
 def _mixed_passes(types: tuple[int, ...]):
     from ..kernels.mesh.mixed import make_mixed_passes
 
-    return make_mixed_passes(*_present_tables(types))
+    return make_mixed_passes(*_compiled_tables(types))
 
 
 def sequential_run(A):
     """The GETMe-sequential stepping loop over the cells of the mesh arrays ``A``, compiled
-    for the cell types ``A`` has."""
+    for ``A.kernel_types``."""
     return _sequential_run(A.kernel_types)
 
 
@@ -98,7 +98,7 @@ def sequential_run(A):
 def _sequential_run(types: tuple[int, ...]):
     from ..kernels.mesh.sequential import make_sequential
 
-    return make_sequential(*_present_tables(types))
+    return make_sequential(*_compiled_tables(types))
 
 
 def range_kernels(A, t: int):
@@ -111,7 +111,7 @@ def range_kernels(A, t: int):
     from ..kernels.mesh import polyhedra as kp
     from ..kernels.mesh.cell import CellKernels
 
-    POLY = A.poly.kernel_tuple(A.type_ranges[POLY_TYPE][0])
+    POLY = A.topo[6]  # not None: A has general polyhedra
     return CellKernels(
         lambda *args: kp.evaluate(*args, POLY),
         lambda *args: kp.evaluate_energy(*args, POLY),

@@ -78,12 +78,10 @@ def warm_up(report: Callable[[str, float], None] | None = None) -> float:
         for method in MESH_METHODS:
             step(f"mesh: {method} ({np.dtype(dtype).name})",
                  lambda m=method, mesh=mesh: smooth_mesh(mesh, m, **short(m)))  # fmt: skip
-    for name, mesh in single.items():
-        step(f"mesh: {name} only", lambda mesh=mesh: [smooth_mesh(mesh, m, boundary="free",
-                                                                  **short(m))
-                                                     for m in MESH_METHODS])  # fmt: skip
     tables = Mesh(mixed.points, [b for b in mixed.blocks if b.type in CELL_TYPES])
-    for name, mesh in (("every table type", tables), ("every cell type", mixed)):
+    free = {f"{name} only": mesh for name, mesh in single.items()}
+    free.update({"every table type": tables, "every cell type": mixed})
+    for name, mesh in free.items():
         step(f"mesh: {name}", lambda mesh=mesh: [smooth_mesh(mesh, m, boundary="free",
                                                              **short(m))
                                                  for m in MESH_METHODS])  # fmt: skip
