@@ -6,6 +6,7 @@ smallest element families go through the rows, that float32 is computed in float
 float32 accuracy, and the vectorizable cube roots against NumPy's.
 """
 
+import mpmath
 import numpy as np
 import pytest
 from numba import njit
@@ -72,15 +73,34 @@ def _ulps(got, want):
     return np.abs(got.astype(np.float64) - want) / np.spacing(want.astype(got.dtype))
 
 
-def test_cube_roots_within_one_ulp_of_numpy():
+def _correctly_rounded_cbrt(x: np.ndarray) -> np.ndarray:
+    """The cube roots of ``x`` rounded once to float64 from 113-bit arithmetic (mpmath): a
+    CPU-independent oracle (NumPy's ``cbrt`` takes another SIMD path on AVX2 than on AVX-512
+    CPUs and is up to 3 ulp off on the former)."""
+    with mpmath.workprec(113):
+        return np.array([float(mpmath.cbrt(mpmath.mpf(float(v)))) for v in x])
+
+
+def test_cube_roots_within_one_ulp_of_the_correctly_rounded_value():
     rng = np.random.default_rng(15)
-    x = np.concatenate([10.0 ** rng.uniform(-44, 38, 200_000), rng.uniform(0, 10, 100_000)])
+    x = np.concatenate([10.0 ** rng.uniform(-44, 38, 20_000), rng.uniform(0, 10, 10_000)])
     r64, r32 = np.empty_like(x), np.empty(x.shape, np.float32)
     _roots(x, r64, r32)
-    assert _ulps(r64, np.cbrt(x)).max() <= 1.0
+    want = _correctly_rounded_cbrt(x)
+    assert _ulps(r64, want).max() <= 1.0
     x32 = x.astype(np.float32)
     ok = x32 > 0
-    assert _ulps(r32[ok], np.cbrt(x32[ok].astype(np.float64)).astype(np.float32)).max() <= 1.0
+    want32 = _correctly_rounded_cbrt(x32[ok].astype(np.float64)).astype(np.float32)
+    assert _ulps(r32[ok], want32).max() <= 1.0
+
+
+def test_cube_roots_of_perfect_cubes_are_exact():
+    n = np.arange(1, 2000, dtype=np.float64)
+    r64, r32 = np.empty_like(n), np.empty(n.shape, np.float32)
+    _roots(n**3, r64, r32)
+    np.testing.assert_array_equal(r64, n)
+    small = n <= 256  # n^3 exact in float32
+    np.testing.assert_array_equal(r32[small], n[small].astype(np.float32))
 
 
 def test_cube_roots_of_zero_negative_and_extreme_values():
@@ -88,7 +108,7 @@ def test_cube_roots_of_zero_negative_and_extreme_values():
     r64, r32 = np.empty_like(x), np.empty(x.shape, np.float32)
     _roots(x, r64, r32)
     assert r64[0] == 0 and r64[1] == 0 and r64[5] == 3.0
-    close(r64[2:5], np.cbrt(x[2:5]), rtol=3e-16, atol=0)
+    assert _ulps(r64[2:5], _correctly_rounded_cbrt(x[2:5])).max() <= 1.0
     assert r32[0] == 0 and r32[1] == 0 and r32[5] == 3.0
     assert np.isinf(r32[4]) and np.isinf(r32[6]) and np.isinf(r64[6])  # 1e300: inf in float32
     assert np.isnan(r32[7]) and np.isnan(r64[7])

@@ -120,7 +120,9 @@ def test_shipped_samples_match_the_generator():
     assert plain.num_cells == distorted.num_cells == 1008
     for got, want in ((plain, honeycomb(6, 6, 4)), (distorted, honeycomb(6, 6, 4, 0.3, 1))):
         assert got.cell_types == ["heptahedron", "pyramid"]
-        np.testing.assert_array_equal(got.points, want.points)
+        # The generator's sin/cos take CPU-dependent SIMD paths (1 ulp apart on AVX2 and
+        # AVX-512 machines): the sample matches to a few ulp, the connectivity exactly.
+        np.testing.assert_allclose(got.points, want.points, rtol=0, atol=1e-14)
         for t in got.cell_types:
             np.testing.assert_array_equal(got.cells(t), want.cells(t))
             assert hs.valid(got.elements(t)).all()
