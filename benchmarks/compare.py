@@ -41,6 +41,7 @@ import numba
 import numpy as np
 import peers
 import polyhedra
+import untangling
 import workloads
 from sections import Goal, Section, fmt, table
 
@@ -303,6 +304,7 @@ def run_sections(cfg: Config) -> list[Section]:
         "external": lambda: external_meshes.external_section(cfg),
         "sliding": lambda: boundary_sliding.sliding_section(cfg),
         "polyhedra": lambda: polyhedra.polyhedra_section(cfg),
+        "untangling": lambda: untangling.untangling_section(cfg),
         "dask": lambda: dask_scale.dask_section(cfg),
         "memory": lambda: memory.memory_section(cfg),
         "optimum": lambda: compare_meshes.optimum_section(cfg),
@@ -328,6 +330,7 @@ SECTIONS = (
     "external",
     "sliding",
     "polyhedra",
+    "untangling",
     "dask",
     "memory",
     "optimum",

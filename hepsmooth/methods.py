@@ -171,6 +171,10 @@ PAPER_METHODS = tuple(m.name for m in METHODS.values() if m.is_paper)
 #: Defaults of ``smooth`` and ``smooth_mesh``.
 DEFAULT_TRANSFORMATION = "decomposition"
 DEFAULT_MESH_METHOD = "getme"
+#: What every mesh method does first with a start mesh that has invalid cells
+#: (``smooth_mesh(untangle=...)``, ``--untangle``; docs/spec.md §4.8): untangle it, or refuse.
+UNTANGLE_MODES = ("auto", "off")
+DEFAULT_UNTANGLE = "auto"
 
 
 def default_sigma(name: str) -> float | None:

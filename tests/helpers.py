@@ -16,6 +16,11 @@ from hepsmooth.elements import regular_pyramid
 from hepsmooth.elements.cells import CELL_TYPES
 from hepsmooth.mesh import CellBlock, Mesh
 from hepsmooth.mesh.polyfaces import PolyFaces
+from hepsmooth.testing.vtk_oracle import (  # noqa: F401  (the tests import them from here)
+    VTK_MEASURE_PREFIX,
+    vtk_quality,
+    vtk_scaled_jacobian,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "data"
@@ -222,39 +227,6 @@ def vtk_volumes(grid):
     f.SetInputData(grid)
     f.Update()
     return vtk_to_numpy(f.GetOutput().GetCellData().GetArray("Volume"))
-
-
-#: VTK's setter prefix of each fixed-node type (``Set<prefix>QualityMeasureTo<measure>``).
-VTK_MEASURE_PREFIX = {"tetra": "Tet", "pyramid": "Pyramid", "wedge": "Wedge", "hexahedron": "Hex"}
-
-
-def vtk_quality(mesh: Mesh, measure: str) -> dict[str, np.ndarray]:
-    """VTK's (Verdict's) ``measure`` (e.g. ``"ScaledJacobian"``, ``"Shape"``) of every cell of
-    the fixed-node types, by type, computed on VTK's own grid of the mesh."""
-    import pyvista as pv
-    from vtkmodules.util.numpy_support import vtk_to_numpy
-    from vtkmodules.vtkFiltersVerdict import vtkMeshQuality
-
-    out = {}
-    for name, prefix in VTK_MEASURE_PREFIX.items():
-        if name not in mesh.cell_types:
-            continue
-        cells = mesh.cells(name)
-        k = cells.shape[1]
-        conn = np.hstack([np.full((len(cells), 1), k), cells]).ravel()
-        types = np.full(len(cells), CELL_TYPES[name].vtk_id, dtype=np.uint8)
-        grid = pv.UnstructuredGrid(conn, types, mesh.points)
-        quality = vtkMeshQuality()
-        quality.SetInputData(grid)
-        getattr(quality, f"Set{prefix}QualityMeasureTo{measure}")()
-        quality.Update()
-        out[name] = vtk_to_numpy(quality.GetOutput().GetCellData().GetArray("Quality"))
-    return out
-
-
-def vtk_scaled_jacobian(mesh: Mesh) -> dict[str, np.ndarray]:
-    """VTK's scaled Jacobian of every cell of the fixed-node types, by type."""
-    return vtk_quality(mesh, "ScaledJacobian")
 
 
 def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:

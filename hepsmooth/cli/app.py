@@ -20,13 +20,17 @@ if TYPE_CHECKING:  # numpy is imported where it is used: --help stays fast
 from ..methods import (
     DEFAULT_MESH_METHOD,
     DEFAULT_TRANSFORMATION,
+    DEFAULT_UNTANGLE,
     MESH_METHODS,
     METHODS,
     PAPER_METHODS,
     TRANSFORMATIONS,
+    UNTANGLE_MODES,
 )
 
 EXIT_USER_ERROR = 2
+#: ``smooth --allow-invalid`` wrote the best mesh untangling found, with cells still invalid.
+EXIT_STILL_INVALID = 3
 
 
 class UserError(Exception):
@@ -81,12 +85,16 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     from ..io import write
     from . import text as report
 
+    if args.parts is not None:
+        _check_parts(args)
     if args.parts and all(str(x).lower().endswith(".pvtu") for x in (args.input, args.output)):
         return _smooth_pieces(args)
     _check_output(args.input, args.output, None, args)
     _check_report(args, args.input, args.output)
     mesh = _in_precision(_read_mesh(args.input), args.points_dtype)
     _check_output(args.input, args.output, mesh, args)
+    if args.parts is not None:
+        _check_parts(args, mesh.num_cells)
     _compile_notice(args.quiet or args.json)
     progress = None if args.quiet else report.ProgressLine(args.method)
     smoothed, rep = _smoother(args)(
@@ -99,6 +107,9 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
         max_steps=args.max_steps,
         sequential_tol=args.sequential_tol,
         reorient=args.reorient,
+        untangle=args.untangle,
+        allow_invalid=args.allow_invalid,
+        **_morph_options(args, mesh),
         fixed=_fixed_nodes(args, mesh),
         boundary=args.boundary,
         regions=False if args.regions == "none" else args.regions,
@@ -121,7 +132,35 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
         print(f"wrote {args.output}")
         if args.report:
             print(f"wrote {args.report}")
-    return 0
+    return _still_invalid(rep.untangle)
+
+
+def _morph_options(args: argparse.Namespace, mesh) -> dict:
+    """``displace``/``steps`` of ``smooth_mesh`` from ``--displace``/``--steps``."""
+    if args.displace is not None and args.displace not in mesh.point_data:
+        known = ", ".join(sorted(mesh.point_data)) or "none"
+        raise UserError(
+            f"--displace {args.displace}: no such point-data array (the mesh has {known})"
+        )
+    if args.displace is None:
+        if args.steps != 1:
+            raise UserError("--steps goes with --displace (morphing increments)")
+        return {}
+    if args.steps < 1:
+        raise UserError(f"--steps must be a whole number >= 1, got {args.steps}")
+    if args.parts is not None:
+        raise UserError("--displace runs in one process; it cannot go with --parts")
+    return {"displace": args.displace, "steps": args.steps}
+
+
+def _still_invalid(untangled) -> int:
+    """0, or with cells left invalid by ``--allow-invalid`` a one-line warning and status 3."""
+    if not untangled.invalid_after:
+        return 0
+    print(f"hepsmooth smooth: warning: {untangled.invalid_after} cells are still invalid after"
+          " untangling (--allow-invalid: the best mesh found was written, not smoothed)",
+          file=sys.stderr)  # fmt: skip
+    return EXIT_STILL_INVALID
 
 
 def _smooth_pieces(args: argparse.Namespace) -> int:
@@ -178,10 +217,9 @@ def _smoother(args: argparse.Namespace):
     """``smooth_mesh``, or with ``--parts K`` its partitioned form on Dask (``--scheduler``)."""
     from ..mesh.smoothing import smooth_mesh
 
-    if not args.parts:
+    if args.parts is None:
         return smooth_mesh
-    if args.parts < 1:
-        raise UserError(f"--parts must be a whole number >= 1, got {args.parts}")
+    _check_parts(args)
     hd, Client = _dask()
 
     def partitioned(mesh, **kw):
@@ -191,6 +229,34 @@ def _smoother(args: argparse.Namespace):
         return hd.smooth_mesh(mesh, args.parts, None, **kw)
 
     return partitioned
+
+
+#: Most worker processes per core that ``--parts`` starts on this machine (no --scheduler).
+LOCAL_PARTS_PER_CORE = 8
+
+
+def _check_parts(args: argparse.Namespace, cells: int | None = None) -> None:
+    """``--parts``: a whole number >= 1, at most the cells, a LocalCluster of a sane size,
+    and only with the node policies the partitioned driver runs (no sliding)."""
+    import os
+
+    if args.parts < 1:
+        raise UserError(f"--parts must be a whole number >= 1, got {args.parts}")
+    if cells is not None and args.parts > cells:
+        raise UserError(f"--parts {args.parts}: the mesh has only {cells} cells")
+    most = LOCAL_PARTS_PER_CORE * (os.cpu_count() or 1)
+    if not args.scheduler and args.parts > most:
+        raise UserError(
+            f"--parts {args.parts} would start {args.parts} worker processes on this machine "
+            f"(at most {most}, {LOCAL_PARTS_PER_CORE} per core); use --scheduler ADDRESS for a "
+            "larger cluster"
+        )
+    sliding = [flag for flag, on in (("--boundary slide", args.boundary == "slide"),
+               ("--free-interfaces", args.free_interfaces),
+               ("--tagged slide", args.tagged == "slide")) if on]  # fmt: skip
+    if sliding:
+        raise UserError(f"--parts cannot go with {', '.join(sliding)}: sliding nodes are not "
+                        "partitioned; smooth without --parts")  # fmt: skip
 
 
 def _in_precision(mesh, points_dtype: str | None):
@@ -592,7 +658,7 @@ def _add_smooth(sub) -> None:
         default=None,
         help="GETMe sequential stops when its minimum rises less in 2000 steps (1e-3)",
     )
-    p.add_argument("--parts", type=int, default=0,
+    p.add_argument("--parts", type=int, default=None,
                    help="split the mesh into this many parts smoothed on Dask workers (a"
                    " LocalCluster unless --scheduler; needs hepsmooth[dask])")  # fmt: skip
     p.add_argument("--scheduler", metavar="ADDRESS", help="--parts: a running Dask scheduler")
@@ -601,6 +667,33 @@ def _add_smooth(sub) -> None:
         "--reorient",
         action="store_true",
         help="flip the node order of blocks whose every cell is inverted (left-handed)",
+    )
+    p.add_argument(
+        "--untangle",
+        choices=UNTANGLE_MODES,
+        default=DEFAULT_UNTANGLE,
+        help="auto: first move the free nodes of a start mesh with invalid cells until none is"
+        " invalid, then smooth; off: refuse such a mesh (default auto)",
+    )
+    p.add_argument(
+        "--allow-invalid",
+        action="store_true",
+        help="when untangling leaves invalid cells, write the best mesh found (not smoothed)"
+        f" and exit with status {EXIT_STILL_INVALID} instead of refusing",
+    )
+    p.add_argument(
+        "--displace",
+        metavar="NAME",
+        help="morph: the point-data vector array NAME moves the nodes where it is not zero"
+        " (and the held nodes); the others follow by its harmonic extension, then untangle"
+        " and smooth",
+    )
+    p.add_argument(
+        "--steps",
+        type=int,
+        default=1,
+        help="--displace: apply it in this many increments, untangling and smoothing after"
+        " each (default 1)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
     _json_option(p)

@@ -34,6 +34,8 @@ def run_batch(args: argparse.Namespace, user_error: type[Exception]) -> int:
         raise user_error(f"no such batch: {src}")
     if args.chunk is not None and args.chunk < 1:
         raise user_error(f"--chunk must be >= 1 elements, got {args.chunk}")
+    if args.iterations < 0:
+        raise user_error(f"--iterations must be >= 0, got {args.iterations}")
     try:
         H = hd.open_batch(src, args.chunk, cell=args.cell)
         out = _pipeline(hd, H, args)

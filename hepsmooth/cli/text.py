@@ -105,10 +105,11 @@ class ProgressLine:
         self._tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self._unit = "iteration"
         self._phase = ""
+        self._width = 0
 
     def phase(self, name: str) -> None:
         """A new phase starts: sequential GETMe counts steps, the others iterations."""
-        self._unit = "step" if name == "sequential" else "iteration"
+        self._unit = {"sequential": "step", "untangle": "round"}.get(name, "iteration")
         self._phase = f" ({name})"
 
     def __call__(self, iteration: int, mean_quality: float, min_quality: float) -> None:
@@ -117,10 +118,13 @@ class ProgressLine:
             return
         self._last = now
         text = (
-            f"{self.label}{self._phase}: {self._unit} {iteration}, "
-            f"mean quality {mean_quality:.4f}, min {min_quality:.4f}, {now - self._start:.1f} s"
-        )
-        self.stream.write(("\r" + text) if self._tty else (text + "\n"))
+            f"{self.label}{self._phase}: {self._unit} {iteration}, mean quality "
+            f"{mean_quality + 0.0:.4f}, min {min_quality + 0.0:.4f}, {now - self._start:.1f} s"
+        )  # + 0.0: no "-0.0000"
+        # On a terminal the line is redrawn in place: pad it over a longer previous one.
+        padded = text.ljust(self._width)
+        self._width = len(text)
+        self.stream.write(("\r" + padded) if self._tty else (text + "\n"))
         self.stream.flush()
         self._shown = True
 

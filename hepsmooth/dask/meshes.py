@@ -259,6 +259,8 @@ def smooth_mesh(
     if isinstance(parts, bool) or not isinstance(parts, int) or parts < 1:
         raise ValueError(f"parts must be a whole number >= 1, got {parts!r}")
     run = prepare(mesh, method, _given(method, options))
+    if parts > run.state.A.num_cells:
+        raise ValueError(f"parts must be at most the {run.state.A.num_cells} cells, got {parts}")
     if run.roles.slider is not None:
         raise NotImplementedError("sliding nodes are not partitioned; use hepsmooth.smooth_mesh")
     with _client(client, parts) as c:
@@ -303,11 +305,11 @@ def _smooth(run, parts: int, client: Any, threads: int, progress: Any, want: boo
     setup = time.perf_counter() - run.t0  # the client's preparation, the split, the actors
     shared_global = [ids[sh] for ids, sh in zip(node_ids, shared, strict=True)]
     exchange = _Exchange(shared_global)
-    history = MeshHistory()
-    history.add("start", 0, run.state.mean, run.state.min)
+    history = run.history  # the start and the untangling rounds (done in this process)
     iterations = steps = resets = 0
     converged = True
-    for phase in METHODS[s.method].phases:
+    phases = () if run.untangled.invalid_after else METHODS[s.method].phases
+    for phase in phases:
         if phase in STEPS:
             iterations, converged, more = _iterate(actors, exchange, phase, s, history, progress)
             resets += more

@@ -33,7 +33,7 @@ import numpy as np
 from ..io.pvtu import piece_paths, read_piece
 from ..mesh.constraints import REGION_ARRAYS, cell_regions, single_faces
 from ..mesh.results import MeshHistory, MeshInfo, TypeStats
-from ..mesh.smoothing import prepare, settings_for
+from ..mesh.smoothing import TangledMeshError, prepare, settings_for
 from ..methods import DEFAULT_MESH_METHOD, METHODS
 from .meshes import (
     STEPS,
@@ -83,7 +83,13 @@ class PieceRun(Part):
         given = dict(given)
         if given["fixed"] is not None:
             given["fixed"] = np.isin(self.piece.node_ids, np.asarray(given["fixed"]).ravel())
-        self.run = prepare(self.mesh, method, given, elsewhere)
+        try:
+            self.run = prepare(self.mesh, method, given, elsewhere)
+        except TangledMeshError as exc:
+            raise TangledMeshError(
+                f"{exc}; a .pvtu is not untangled piece by piece (the pieces share nodes): "
+                "smooth it in one process (without --parts) first"
+            ) from None
         return self.piece.node_ids
 
     def before(self) -> dict[str, tuple]:
@@ -224,6 +230,7 @@ def smooth_pvtu(
     if given["boundary"] == "slide" or "slide" in (given["interfaces"], given["tagged"]):
         raise NotImplementedError("sliding nodes are not partitioned; use hepsmooth.smooth_mesh")
     progress, given["progress"] = given["progress"], None  # the client reports, not the pieces
+    given["untangle"] = "off"  # a piece cannot move the nodes it shares: refuse a tangled one
     with _client(client, len(paths)) as c:
         actors = c.gather([c.submit(PieceRun, str(p), threads, actor=True) for p in paths])
         given["regions"] = _region_name(_same(actors, "region_values"), given["regions"])

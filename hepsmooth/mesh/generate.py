@@ -100,7 +100,29 @@ def _tiling_args(nx, ny, nz, distort, edge, height, default_height) -> tuple[int
         raise ValueError(f"height must be a positive length, got {height!r}")
     if not distort >= 0 or not np.isfinite(distort):
         raise ValueError(f"distort must be >= 0 (a fraction of the edge length), got {distort!r}")
+    _check_memory(nx * ny * nz)
     return nx, ny, nz, h
+
+
+#: Bytes the generator holds per hexagonal column cell (points, connectivity, temporaries;
+#: measured: a 60 x 60 x 40 honeycomb, 144 000 columns, peaks at ~1.1 GB).
+BYTES_PER_COLUMN = 8_000
+
+
+def _check_memory(columns: int) -> None:
+    """Refuse a honeycomb whose arrays would not fit in the machine's memory."""
+    import os
+
+    need = columns * BYTES_PER_COLUMN
+    try:
+        have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return
+    if need > have:
+        raise ValueError(
+            f"a honeycomb of {columns:.3g} hexagonal columns needs about {need / 2**30:.3g} GiB"
+            f" of memory; this machine has {have / 2**30:.3g} GiB (choose smaller --nx/--ny/--nz)"
+        )
 
 
 def _structure(nx: int, ny: int, nz: int, edge: float, height: float) -> Mesh:

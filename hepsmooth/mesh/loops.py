@@ -70,19 +70,24 @@ class MeshState:
             self._next = np.empty_like(self.P)
         return self._Y, self._w, self._next  # type: ignore[return-value]
 
-    def _accept(self, new: np.ndarray) -> int:
-        """Make ``new`` the current positions after the invalid-cell reset; returns #resets."""
+    def _accept(self, new: np.ndarray, reset: bool = True) -> int:
+        """Make ``new`` the current positions after the invalid-cell reset (unless not
+        ``reset``); returns #resets."""
         old = self.P
         if self.slider is not None:  # before the reset: it undoes moves that invert a cell
             self.slider.project(new)
         self.P = new
         self._next = old  # the old positions' buffer is reused next iteration
         self.evaluate()
-        reset = passes.mixed_passes(self.A).reset_invalid
-        return reset(self.P, old, self.A.topo, self.free, self.q, self.valid)
+        if not reset:
+            return 0
+        reset_invalid = passes.mixed_passes(self.A).reset_invalid
+        return reset_invalid(self.P, old, self.A.topo, self.free, self.q, self.valid)
 
-    def getme_step(self, sigma: float, relaxation: float, eta: float) -> int:
-        """One GETMe simultaneous iteration (docs/spec.md §4 steps 1-3); returns #nodes reset."""
+    def getme_step(self, sigma: float, relaxation: float, eta: float, reset: bool = True) -> int:
+        """One GETMe simultaneous iteration (docs/spec.md §4 steps 1-3); returns #nodes reset.
+        ``reset=False`` leaves step 3 out ("basic GETMe simultaneous", which the benchmarks
+        measure as a candidate untangler)."""
         from ..kernels.mesh.mixed import average_nodes
 
         A = self.A
@@ -92,7 +97,7 @@ class MeshState:
                 self.P, c0, c1, A.cptr, A.cnodes, self.q, sigma, relaxation, eta, Y, w
             )
         average_nodes(self.P, Y, w, A.topo, self.free, new)
-        return self._accept(new)
+        return self._accept(new, reset)
 
     def laplace_step(self) -> int:
         """One smart-Laplacian pass (docs/spec.md §4) plus the invalid-cell reset; returns

@@ -117,3 +117,17 @@ def range_kernels(A, t: int):
         lambda *args: kp.evaluate_energy(*args, POLY),
         lambda *args: kp.getme(*args, POLY),
     )
+
+
+def untangle_passes(A):
+    """The untangling sweep and cell energies over the cells of the mesh arrays ``A``
+    (``kernels.mesh.untangle.UntanglePasses``), compiled for ``A.kernel_types`` on first use
+    (only a tangled mesh needs them)."""
+    return _untangle_passes(A.kernel_types)
+
+
+@cache
+def _untangle_passes(types: tuple[int, ...]):
+    from ..kernels.mesh.untangle import make_untangle_passes
+
+    return make_untangle_passes(*_compiled_tables(types))

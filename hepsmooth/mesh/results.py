@@ -104,6 +104,24 @@ def stats_by_type(
 
 
 @dataclass
+class UntangleResult:
+    """What the untangling phase did: ``invalid_before``/``invalid_after`` cells,
+    ``rounds`` of ``SWEEPS`` sweeps, ``moved_nodes``, ``seconds``, and ``remaining``: the
+    internal indices of the cells still invalid (empty on success)."""
+
+    invalid_before: int = 0
+    invalid_after: int = 0
+    rounds: int = 0
+    moved_nodes: int = 0
+    seconds: float = 0.0
+    remaining: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @property
+    def ran(self) -> bool:
+        return self.invalid_before > 0
+
+
+@dataclass
 class MeshInfo:
     """What :func:`~hepsmooth.smooth_mesh` did (``return_info=True``).
 
@@ -125,7 +143,12 @@ class MeshInfo:
     cell-data array taken as regions (None: one region). ``slid_nodes``/``max_slide``:
     sliding nodes and the largest distance one moved (length units). Unless the boundary
     is fixed: ``boundary_displacement``, the largest distance a boundary node moved, and
-    ``volume_change``, (volume after) / (volume before) - 1.
+    ``volume_change``, (volume after) / (volume before) - 1. ``untangle``: what the
+    untangling phase did (docs/spec.md §4.8; ``untangle.ran`` is False for a valid start).
+    ``morph`` (with ``displace=``, §4.9): ``steps``, ``steps_done``, ``prescribed_nodes``,
+    ``extended_nodes``, ``max_displacement`` and ``invalid_after_displacement`` (invalid
+    cells after each increment, before its untangling); ``before``/``after`` are then the
+    last increment's.
     """
 
     method: str
@@ -149,6 +172,8 @@ class MeshInfo:
     parts: int = 1
     exchanged_bytes: int = 0
     setup_seconds: float = 0.0
+    untangle: UntangleResult = field(default_factory=lambda: UntangleResult())
+    morph: dict[str, Any] | None = None
 
     def table(self) -> str:
         """Before/after table of normalized quality per cell type (plain text)."""
@@ -171,9 +196,23 @@ class MeshInfo:
         )
         if self.reoriented_cells:
             lines.append(f"reoriented {self.reoriented_cells} cells of left-handed blocks")
+        if self.untangle.ran:
+            u = self.untangle
+            lines.append(
+                f"untangled: {u.invalid_before} invalid cells -> {u.invalid_after} in {u.rounds}"
+                f" rounds, {u.moved_nodes} nodes moved, {u.seconds:.2f} s"
+                + ("" if not u.invalid_after else " (still invalid: not smoothed)")
+            )
         if self.parts > 1:
             lines.append(f"in {self.parts} parts on Dask: {self.exchanged_bytes} bytes of shared"
                          " node sums exchanged per simultaneous iteration")  # fmt: skip
+        if self.morph is not None:
+            m = self.morph
+            lines.append(
+                f"morphed in {m['steps_done']} of {m['steps']} steps ({m['prescribed_nodes']} "
+                f"nodes prescribed, {m['extended_nodes']} extended); invalid cells after each"
+                f" displacement: {', '.join(map(str, m['invalid_after_displacement']))}"
+            )
         lines += self._node_lines()
         return "\n".join(lines)
 
@@ -193,4 +232,5 @@ class MeshInfo:
 
 
 def _cols(s: TypeStats) -> str:
-    return f"{s.invalid:>7} {s.min:6.3f} {s.mean:6.4f} {s.max:6.3f}"
+    # + 0.0 turns -0.0 (the quality of a cell with a zero-volume corner) into 0.0
+    return f"{s.invalid:>7} {s.min + 0.0:6.3f} {s.mean + 0.0:6.4f} {s.max + 0.0:6.3f}"

@@ -27,13 +27,23 @@ from ..elements import validation as v
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
 from ..methods import DEFAULT_MESH_METHOD, MESH_METHODS, METHODS
 from . import passes
-from .arrays import KERNEL_TYPE_NAMES, POLY_TYPE, MeshArrays, mesh_arrays
+from .arrays import POLY_TYPE, MeshArrays, mesh_arrays
 from .constraints import BOUNDARY_MODES, INTERFACE_MODES, TAGGED_MODES, NodeRoles, node_roles
 from .foreign import as_mesh
 from .loops import MeshState, run_iterations, run_sequential
 from .model import CellBlock, Mesh
 from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks
 from .results import MeshHistory, MeshInfo, Progress, stats_by_type
+from .topology import folded_faces, mirrored_cells
+from .untangle import (
+    DEFAULT_UNTANGLE,
+    UNTANGLE_MODES,
+    TangledMeshError,
+    UntangleResult,
+    describe_invalid,
+    failure_message,
+    untangle,
+)
 
 #: Relaxation ρ of the simultaneous and the sequential phase (docs/spec.md §4 defaults).
 DEFAULT_RELAXATION = 1.0
@@ -54,6 +64,9 @@ PHASE_PARAMETERS = {
     "laplace": ("max_iter", "tol"),
 }
 PHASE_PARAMETERS_ALL = tuple(dict.fromkeys(p for ps in PHASE_PARAMETERS.values() for p in ps))
+_UNKNOWN_PHASES = {p for m in METHODS.values() for p in m.phases} - set(PHASE_PARAMETERS)
+if _UNKNOWN_PHASES:  # a method table entry naming a phase no driver runs: fail at import
+    raise ImportError(f"hepsmooth.methods names unknown phases {sorted(_UNKNOWN_PHASES)}")
 
 
 @dataclass(frozen=True)
@@ -147,18 +160,84 @@ def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str) -> dic
 
 
 def _require_valid(state: MeshState) -> None:
+    """Refuse an invalid start mesh (``untangle="off"``)."""
     bad = np.flatnonzero(~state.valid)
     if not len(bad):
         return
-    first = ", ".join(
-        f"{int(state.A.global_ids[c])} ({KERNEL_TYPE_NAMES[state.A.ctype[c]]})" for c in bad[:5]
-    )
-    more = ", ..." if len(bad) > 5 else ""
-    raise ValueError(
+    raise TangledMeshError(
         f"the start mesh has {len(bad)} invalid cell{'s' if len(bad) > 1 else ''} (a "
-        f"decomposition tet or a corner with volume <= 0): cells {first}{more}; mesh "
-        "smoothing needs a valid start mesh (untangle or fix those cells first)"
+        f"decomposition tet or a corner with volume <= 0): cells {describe_invalid(state, bad)};"
+        " with untangle='off' (--untangle off) mesh smoothing needs a valid start mesh"
     )
+
+
+def _refuse_folds(mesh: Mesh, allow_invalid: bool) -> None:
+    """Cells that overlap by their topology (``topology.folded_faces``, over the cells of table
+    types, whose faces are outward by construction) are no tangle node moves can undo: one
+    line naming them (a warning with ``allow_invalid``)."""
+    table = np.zeros(mesh.num_cells, dtype=bool)
+    off = mesh.block_offsets()
+    for i, b in enumerate(mesh.blocks):
+        table[off[i] : off[i + 1]] = b.type in CELL_TYPES
+    faces = {s: (n[table[c]], c[table[c]]) for s, (n, c) in mesh.faces().items()}
+    pairs = folded_faces(faces)
+    if not len(pairs):
+        return
+    mirrored = mirrored_cells(faces, pairs)
+    if len(mirrored):
+        shown = ", ".join(str(c) for c in mirrored[:5]) + (", ..." if len(mirrored) > 5 else "")
+        message = (
+            f"{len(mirrored)} cell{'s have' if len(mirrored) > 1 else ' has'} a mirrored node "
+            f"order (cells {shown}): every face shared with a neighbour is held the same way "
+            "by it; fix their node order (reorient=True, --reorient, flips whole left-handed "
+            "blocks)"
+        )
+    else:
+        shown = ", ".join(f"{a} and {b}" for a, b in pairs[:3]) + (
+            ", ..." if len(pairs) > 3 else ""
+        )
+        message = (
+            f"{len(pairs)} pair{'s' if len(pairs) > 1 else ''} of cells overlap (cells {shown}):"
+            " each pair holds a face with the same orientation, or with a third cell (a fold);"
+            " moving nodes cannot undo that, fix the connectivity"
+        )
+    if not allow_invalid:
+        raise TangledMeshError(message)
+    warnings.warn(f"smooth_mesh: {message}", RuntimeWarning, stacklevel=4)
+
+
+def _movable(state: MeshState) -> np.ndarray:
+    """The nodes untangling may move: the free ones, less the sliding ones (projecting them
+    back onto their surface would undo the untangling moves)."""
+    movable = state.free.copy()
+    if state.slider is not None:
+        movable[state.slider.nodes] = False
+    return movable
+
+
+def _untangled(state: MeshState, mode: str, allow_invalid: bool, history: MeshHistory,
+               progress: Progress | None) -> UntangleResult:  # fmt: skip
+    """The untangling phase (docs/spec.md §4.8) of an invalid start, or the refusal."""
+    if state.valid.all():
+        return UntangleResult()
+    if mode == "off":
+        _require_valid(state)
+    bad = np.flatnonzero(~state.valid)
+    A = state.A
+    movable = _movable(state)
+    stuck = [c for c in bad if not movable[A.cnodes[A.cptr[c] : A.cptr[c + 1]]].any()]
+    lenient = allow_invalid or _only_polyhedra(state, np.array(stuck, dtype=np.int64))
+    if stuck and not lenient:
+        raise TangledMeshError(
+            f"{len(stuck)} of the {len(bad)} invalid cells cannot be untangled, every node of "
+            f"them being held: cells {describe_invalid(state, np.array(stuck))}; free their "
+            "nodes (boundary='free', fewer fixed nodes) or pass allow_invalid=True "
+            "(--allow-invalid) to get the best mesh found"
+        )
+    result = untangle(state, movable, history, progress)
+    if result.invalid_after and not (allow_invalid or _only_polyhedra(state, result.remaining)):
+        raise TangledMeshError(failure_message(state, result), result)
+    return result
 
 
 def _reoriented(mesh: Mesh, reorient: bool, candidates: list[int]) -> tuple[Mesh, int]:
@@ -201,6 +280,10 @@ def smooth_mesh(
     max_steps: int | None = None,
     sequential_tol: float | None = None,
     reorient: bool = False,
+    untangle: str = DEFAULT_UNTANGLE,
+    allow_invalid: bool = False,
+    displace: Any = None,
+    steps: int = 1,
     return_info: bool = False,
 ) -> Mesh | tuple[Mesh, MeshInfo]:
     """Smooth the node positions of a valid mixed volume mesh (docs/spec.md §4).
@@ -277,7 +360,28 @@ def smooth_mesh(
         Flip the node order of left-handed blocks (every cell of the block inverted, as
         some writers produce) before smoothing; the result keeps the corrected order.
         Without it such a block is a ``ValueError`` naming this option. Cells inverted
-        among right-handed ones stay an error naming the cells.
+        among right-handed ones are untangled (``untangle``).
+    untangle : {"auto", "off"}, default "auto"
+        When the start mesh has invalid cells: ``"auto"`` first moves the free nodes near
+        them until no cell is invalid (the untangling phase, docs/spec.md §4.8; held nodes
+        stay bit-identical), then runs ``method`` on the valid mesh; ``"off"`` refuses an
+        invalid start with a :class:`~hepsmooth.mesh.untangle.TangledMeshError`.
+    allow_invalid : bool, default False
+        When untangling cannot make every cell valid (a cell whose nodes are all held, a
+        tangle the free nodes cannot undo): False raises ``TangledMeshError`` (a
+        ``ValueError``) naming the cells left invalid and why; True returns the best mesh
+        untangling found, without smoothing it (``MeshInfo.untangle.invalid_after`` says
+        how many cells are still invalid).
+    displace : point-data name or array ``(P, 3)``, optional
+        Morph the mesh (docs/spec.md §4.9): the displacement is applied where it is given
+        (non-zero) and at the held nodes, spread to the other nodes by its harmonic
+        extension over the mesh edges, then the mesh is untangled and smoothed. The
+        prescribed nodes end exactly at ``x + d`` (held while smoothing). Not with
+        sliding nodes.
+    steps : int >= 1, default 1
+        Apply ``displace`` in this many increments, untangling and smoothing after each
+        (larger deformations stay valid with more steps; ``MeshInfo.morph`` says what each
+        increment left invalid).
     return_info : bool, default False
         Also return a :class:`~hepsmooth.mesh.results.MeshInfo` (before/after
         statistics per cell type, history, timing), as ``smooth`` returns its
@@ -296,23 +400,46 @@ def smooth_mesh(
     shape; nodes of 0D-2D cells follow ``tagged`` (docs/spec.md §4.3). Passing a parameter that no
     phase of the chosen method uses (``PHASE_PARAMETERS``) raises ``ValueError``.
     """
+    if displace is not None:
+        return _morphed(mesh, method, locals(), displace, steps, return_info)
+    if steps != 1:
+        raise ValueError("steps applies to displace= only (morphing increments)")
     run = prepare(mesh, method, locals())
-    history = MeshHistory()
-    history.add("start", 0, run.state.mean, run.state.min)
-    outcome = _run_phases(run.settings, run.state, history, progress)
-    return finish(run, run.state, outcome, history, return_info)
+    outcome = (0, 0, False, 0)  # allow_invalid and still tangled: no smoothing
+    if not run.untangled.invalid_after:
+        outcome = _run_phases(run.settings, run.state, run.history, progress)
+    return finish(run, run.state, outcome, run.history, return_info)
+
+
+def _morphed(mesh: Any, method: str, given: dict, displace: Any, steps: Any, want: bool):
+    """``smooth_mesh`` with ``displace``: :func:`hepsmooth.mesh.morph.morph` over it."""
+    from .morph import morph
+
+    steps = v.as_count(steps, "steps")
+    if steps < 1:
+        raise ValueError(f"steps must be a whole number >= 1, got {steps!r}")
+    mesh, back = as_mesh(mesh)
+    options = {k: given[k] for k in OPTIONS if k != "fixed"}
+
+    def smooth(m: Mesh, fixed: np.ndarray):
+        return smooth_mesh(m, method, **options, fixed=fixed, return_info=True)
+
+    out, info = morph(check_mesh(mesh), displace, steps, given, smooth)
+    return (back(out), info) if want else back(out)
 
 
 #: ``smooth_mesh``'s keyword options that ``prepare`` reads from its ``given`` mapping.
 OPTIONS = ("sigma", "relaxation", "max_iter", "tol", "eta", "sequential_relaxation",
            "max_steps", "sequential_tol", "progress", "reorient", "boundary", "interfaces",
-           "tagged", "feature_angle", "fixed", "regions")  # fmt: skip
+           "tagged", "feature_angle", "fixed", "regions", "untangle",
+           "allow_invalid")  # fmt: skip
 
 
 @dataclass
 class Prepared:
     """A validated smoothing run before its phases: the (reoriented) mesh, how to give the
-    result back in the input's kind, the settings, node roles and the evaluated state."""
+    result back in the input's kind, the settings, node roles, the evaluated (untangled)
+    state, the history so far and what untangling did."""
 
     mesh: Mesh
     back: Any
@@ -323,6 +450,8 @@ class Prepared:
     reoriented: int
     t0: float
     before: dict  # the start's stats per type (the phases then change ``state`` in place)
+    history: MeshHistory
+    untangled: UntangleResult
 
     @property
     def ranges(self) -> dict[str, tuple[int, int]]:
@@ -345,28 +474,57 @@ def prepare(
     progress, reorient = given["progress"], given["reorient"]
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be callable or None, got {type(progress).__name__}")
-    if not isinstance(reorient, (bool, np.bool_)):
-        raise TypeError(f"reorient must be True or False, got {reorient!r}")
+    for flag in ("reorient", "allow_invalid"):
+        if not isinstance(given[flag], (bool, np.bool_)):
+            raise TypeError(f"{flag} must be True or False, got {given[flag]!r}")
+    v.as_choice(given["untangle"], "untangle", UNTANGLE_MODES)
     options = _node_options(given["boundary"], given["interfaces"], given["tagged"],
                             given["feature_angle"])  # fmt: skip
     A = mesh_arrays(mesh)
     if A.num_cells == 0:
         _no_cells(mesh, A)
     _warn_rejected(A.poly.rejected)
-    A = _without_invalid_polyhedra(mesh, A)
-    roles = node_roles(mesh, fixed=given["fixed"], regions=given["regions"],
-                       measured=A.global_ids, elsewhere=elsewhere, **options)  # fmt: skip
+    if given["untangle"] == "off":  # else untangling tries them first
+        A = _without_invalid_polyhedra(mesh, A)
+    roles = _roles(mesh, A, given, options, elsewhere)
     state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
     reoriented = 0
     if not state.valid.all():  # only blocks with invalid cells can be left-handed
         suspects = blocks_with_invalid_cells(mesh, state.valid, A.global_ids)
         mesh, reoriented = _reoriented(mesh, reorient, suspects)
         if reoriented:  # the flip keeps every cell's node set: boundary and fixed nodes too
-            A = mesh_arrays(mesh)
+            A = mesh_arrays(mesh, poly=A.poly)
             state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
-    _require_valid(state)
+    _refuse_folds(mesh, given["allow_invalid"])
     before = stats_by_type(state.q, state.valid, state.A.ranges_by_name)
-    return Prepared(mesh, back, settings, options, roles, state, reoriented, t0, before)
+    history = MeshHistory()
+    history.add("start", 0, state.mean, state.min)
+    untangled = _untangled(state, given["untangle"], given["allow_invalid"], history, progress)
+    if untangled.invalid_after and _only_polyhedra(state, untangled.remaining):
+        # Polyhedra still invalid (not star-shaped about their centroid) are held, as with
+        # untangle="off"; the rest of the mesh is valid and is smoothed.
+        mesh = mesh.with_points(state.P)
+        A = _without_invalid_polyhedra(mesh, A)
+        roles = _roles(mesh, A, given, options, elsewhere)
+        state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
+        untangled.invalid_after, untangled.remaining = 0, untangled.remaining[:0]
+    return Prepared(mesh, back, settings, options, roles, state, reoriented, t0, before,
+                    history, untangled)  # fmt: skip
+
+
+def _roles(mesh: Mesh, A: MeshArrays, given: dict, options: dict, elsewhere) -> NodeRoles:
+    return node_roles(mesh, fixed=given["fixed"], regions=given["regions"],
+                      measured=A.global_ids, elsewhere=elsewhere, **options)  # fmt: skip
+
+
+def _only_polyhedra(state: MeshState, cells: np.ndarray) -> bool:
+    """Whether the internal cells ``cells`` (not none) are all general polyhedra."""
+    span = state.A.type_ranges.get(POLY_TYPE)
+    return (
+        span is not None
+        and len(cells) > 0
+        and bool(((cells >= span[0]) & (cells < span[1])).all())
+    )
 
 
 def finish(run: Prepared, state: Any, outcome: tuple, history: MeshHistory, want: bool):
@@ -395,6 +553,7 @@ def finish(run: Prepared, state: Any, outcome: tuple, history: MeshHistory, want
         parameters=run.settings.used(),
         held=run.roles.counts,
         region_array=run.roles.region_array,
+        untangle=run.untangled,
         **_movement(run.mesh, state.P, run.roles, run.options["boundary"]),
     )
     return smoothed, info
@@ -403,6 +562,7 @@ def finish(run: Prepared, state: Any, outcome: tuple, history: MeshHistory, want
 def _no_cells(mesh: Mesh, A: MeshArrays) -> None:
     types = mesh.cell_types
     shown = ", ".join(types[:6]) + (f" and {len(types) - 6} more" if len(types) > 6 else "")
+    shown = shown or "no cells at all"
     hint = (
         f"; its {len(A.poly.rejected)} polyhedra have faces that do not close consistently"
         if len(A.poly.rejected)
@@ -484,4 +644,4 @@ def _run_phases(
     return iterations, steps, converged, resets
 
 
-__all__ = ["PHASE_PARAMETERS", "smooth_mesh"]
+__all__ = ["PHASE_PARAMETERS", "TangledMeshError", "smooth_mesh"]

@@ -75,3 +75,63 @@ def polyhedron_volumes(points: np.ndarray, pf: PolyFaces, ref: np.ndarray) -> np
     tet6 = np.einsum("ij,ij->i", a, np.cross(b, c))
     per_face = np.bincount(face_of_node, weights=tet6, minlength=pf.num_faces)
     return np.bincount(fcell, weights=per_face, minlength=pf.num_cells) / 6.0
+
+
+def _rotated_to_min(cycles: np.ndarray) -> np.ndarray:
+    """Each cycle of ``cycles (F, s)`` rotated to start at its smallest node id."""
+    start = np.argmin(cycles, axis=1)
+    cols = (start[:, None] + np.arange(cycles.shape[1])) % cycles.shape[1]
+    return np.take_along_axis(cycles, cols, axis=1)
+
+
+def folded_faces(faces: dict[int, tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """Pairs of cells ``(K, 2)`` (global ids, each pair once, ascending) that overlap by
+    their topology: they hold a face with the *same* orientation (two positive cells then lie
+    on the same side of it), or a face that a third cell holds too.
+
+    ``faces``: :meth:`Mesh.faces` (outward cycles and their cells). In a conforming mesh of
+    positive cells every interior face is held twice, once in each direction.
+    """
+    pairs = []
+    for nodes, cell in faces.values():
+        if len(nodes) < 2:
+            continue
+        order, differs = _sorted_rows(np.sort(nodes, axis=1))
+        first = np.concatenate([[True], differs])  # a group of equal faces starts here
+        if first.all():
+            continue
+        group = np.cumsum(first) - 1
+        size = np.bincount(group)[group]
+        lead = np.maximum.accumulate(np.where(first, np.arange(len(order)), 0))
+        later = np.flatnonzero(~first)
+        # the node after the smallest one gives a cycle's direction
+        turn = _rotated_to_min(nodes[order[later]])[:, 1]
+        turn_lead = _rotated_to_min(nodes[order[lead[later]]])[:, 1]
+        bad = later[(turn == turn_lead) | (size[later] > 2)]
+        pairs.append(np.sort(np.stack([cell[order[lead[bad]]], cell[order[bad]]], axis=1), 1))
+    if not pairs:
+        return np.zeros((0, 2), dtype=np.int64)
+    return np.unique(np.concatenate(pairs), axis=0).astype(np.int64)
+
+
+def mirrored_cells(faces: dict, pairs: np.ndarray) -> np.ndarray:
+    """The cells of ``pairs`` (:func:`folded_faces`) whose every shared face is held the same
+    way by the one neighbour across it: a cell with a mirrored node order (its outward faces
+    all point in), ascending. A cell with a face held three times is none."""
+    if not len(pairs):
+        return np.zeros(0, dtype=np.int64)
+    shared, crowded = [], []
+    for nodes, cell in faces.values():
+        if len(nodes) < 2:
+            continue
+        order, differs = _sorted_rows(np.sort(nodes, axis=1))
+        first = np.concatenate([[True], differs])
+        group = np.cumsum(first) - 1
+        size = np.bincount(group)[group]
+        shared.append(cell[order[size >= 2]])
+        crowded.append(cell[order[size > 2]])
+    n = int(pairs.max()) + 1
+    count = lambda cells: np.bincount(np.concatenate(cells), minlength=n)[:n]  # noqa: E731
+    folded = np.bincount(pairs.ravel(), minlength=n)
+    mirrored = (folded > 0) & (folded == count(shared)) & (count(crowded) == 0)
+    return np.flatnonzero(mirrored).astype(np.int64)

@@ -47,6 +47,7 @@ CELL_TYPES_OF = {
     "box_with_hole": ("tetra",),
     "extruded_cylinder": ("hexahedron",),
     "two_boxes": ("tetra",),
+    "sphere_in_box": ("tetra",),
 }
 
 Folder = str | os.PathLike[str] | None
@@ -321,7 +322,31 @@ def _build_two_boxes(gmsh: Any, h: float) -> None:
     gmsh.model.mesh.generate(3)
 
 
+def sphere_in_box(h: float = 0.25, folder: Folder = None) -> Mesh:
+    """The box ``[-1, 1]³`` minus a ball of radius 0.35 at the origin, in tets of size ``h``
+    (the ball's surface twice as fine): a body in a flow domain, for morphing (move or turn
+    the body's surface, the box stays). h = 0.25: about 3 300 tets."""
+    with meshed("sphere_in_box", h=h) as gmsh:
+        return write_and_read(gmsh, "sphere_in_box", folder)
+
+
+def _build_sphere_in_box(gmsh: Any, h: float) -> None:
+    _sizes(gmsh, h / 2)
+    gmsh.option.setNumber("Mesh.MeshSizeMax", h)
+    occ = gmsh.model.occ
+    box = occ.addBox(-1.0, -1.0, -1.0, 2.0, 2.0, 2.0)
+    ball = occ.addSphere(0.0, 0.0, 0.0, 0.35)
+    occ.cut([(3, box)], [(3, ball)])
+    occ.synchronize()
+    near = gmsh.model.getBoundary([(3, box)], combined=False, oriented=False)
+    sphere = [t for d, t in near if d == 2 and abs(gmsh.model.occ.getMass(2, t) - 24.0) > 1.0]
+    points = gmsh.model.getBoundary([(2, t) for t in sphere], recursive=True)
+    gmsh.model.mesh.setSize([p for p in points if p[0] == 0], h / 2)
+    gmsh.model.mesh.generate(3)
+
+
 _BUILDERS = {
+    "sphere_in_box": _build_sphere_in_box,
     "hex_sphere": _build_hex_sphere,
     "hybrid_box": _build_hybrid_box,
     "extruded_tet_wedge": _build_extruded_tet_wedge,
@@ -334,6 +359,7 @@ _BUILDERS = {
 
 #: The generators by name.
 GENERATORS = {
+    "sphere_in_box": sphere_in_box,
     "hex_sphere": hex_sphere,
     "hybrid_box": hybrid_box,
     "extruded_tet_wedge": extruded_tet_wedge,

@@ -279,3 +279,115 @@ def laplace_iteration(
     new = P.copy()
     new[accept] = cand[accept]
     return new, reset_invalid(new, P, cells, free)
+
+
+# --- untangling (docs/spec.md §4.8) -----------------------------------------------------------
+
+
+def _hinge(d: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """``max(0, 1 - d / θ)²`` per determinant, 0 where ``θ <= 0``; ``theta (M,)``."""
+    th = theta[:, None]
+    safe = np.where(th > 0, th, 1.0)
+    return np.where(th > 0, np.maximum(0.0, 1.0 - d / safe) ** 2, 0.0)
+
+
+def untangle_terms(X: np.ndarray, name, theta_tet=None, theta_corner=None):
+    """``(F (M,), mean |d| of the decomposition tets (M,), mean |d| of the corners (M,))`` of
+    cells ``X (M, k, 3)``: ``F = Σ max(0, 1 - d/θ)²`` over the tets' ``6V`` and the corners'
+    ``det J`` (``θ`` None: 0, no energy)."""
+    X = np.asarray(X, dtype=np.float64)
+    T = extended(X, name)[:, _type(name).decomposition.tets]
+    dt = np.linalg.det(T[:, :, 1:] - T[:, :, :1])  # rows p_i - p_0: det of the transpose
+    dc = corner_determinants(X, name)
+    zero = np.zeros(len(X))
+    f = _hinge(dt, zero if theta_tet is None else np.asarray(theta_tet, float)).sum(axis=1)
+    f += _hinge(dc, zero if theta_corner is None else np.asarray(theta_corner, float)).sum(axis=1)
+    mean_c = np.abs(dc).mean(axis=1) if dc.shape[1] else zero
+    return f, np.abs(dt).mean(axis=1), mean_c
+
+
+@dataclass
+class _Star:
+    """The cells around one node: ``(type, cell nodes (k,), local index)`` each."""
+
+    cells: list
+
+
+def _stars(cells: dict, num_points: int) -> list[_Star]:
+    stars = [_Star([]) for _ in range(num_points)]
+    for name, conn in cells.items():
+        for row in conn:
+            for local, node in enumerate(row):
+                stars[node].cells.append((name, row, local))
+    return stars
+
+
+def _edge_neighbours(cells: dict, num_points: int) -> list[set]:
+    nb: list[set] = [set() for _ in range(num_points)]
+    for name, conn in cells.items():
+        for a, b in _type(name).edges:
+            for row in conn:
+                nb[row[a]].add(int(row[b]))
+                nb[row[b]].add(int(row[a]))
+    return nb
+
+
+def untangle_sweeps(mesh: Mesh, P: np.ndarray, movable: np.ndarray, nodes, tau: float,
+                    count: int, steps: int = 3, halvings: int = 30, fd: float = 1e-5):  # fmt: skip
+    """``count`` Gauss-Seidel untangling sweeps over ``nodes`` (docs/spec.md §4.8), from the
+    spec: per node, thresholds ``θ = τ max(mean |d|, 1e-3 L³)`` of its cells (``L`` its mean
+    edge length), then ``steps`` steepest-descent
+    steps on ``F`` with a central-difference gradient (step ``fd L``) and a halving line search
+    from ``L / |∇F|``. Returns the new points (float64) and the last sweep's summed ``F``."""
+    P = np.array(P, dtype=np.float64)
+    cells = mesh_cells(mesh)
+    stars = _stars(cells, len(P))
+    nb = _edge_neighbours(cells, len(P))
+    total = 0.0
+    for _ in range(count):
+        total = 0.0
+        for i in nodes:
+            if not movable[i] or not nb[i]:
+                continue
+            L = np.linalg.norm(P[sorted(nb[i])] - P[i], axis=1).mean()
+            if L > 0:
+                total += _visit(P, i, stars[i].cells, L, tau, steps, halvings, fd)
+    return P, total
+
+
+def _visit(P, i, star, L, tau, steps, halvings, fd) -> float:
+    floor = 1e-3 * L**3
+    theta = []
+    for name, row, _ in star:
+        _, st, sc = untangle_terms(P[row][None], name)
+        theta.append((tau * max(st[0], floor), tau * max(sc[0], floor)))
+
+    def F(x):
+        total = 0.0
+        for (name, row, local), (tt, tc) in zip(star, theta, strict=True):
+            X = P[row].copy()
+            X[local] = x
+            total += untangle_terms(X[None], name, [tt], [tc])[0][0]
+        return total
+
+    x = P[i].copy()
+    f0 = F(x)
+    h = fd * L
+    for _ in range(steps):
+        if f0 == 0.0:
+            break
+        g = np.array([F(x + h * e) - F(x - h * e) for e in np.eye(3)])
+        gn = np.linalg.norm(g)
+        if not gn > 0:
+            break
+        step = L / gn
+        for _ in range(halvings):
+            f = F(x - step * g)
+            if f < f0:
+                x, f0 = x - step * g, f
+                break
+            step *= 0.5
+        else:
+            break
+    P[i] = x
+    return f0

@@ -1,5 +1,5 @@
 """VTK as an independent oracle: Verdict's tet ``shape`` quality is the mean ratio (docs/spec.md
-§2.3).
+§2.3), and its scaled Jacobian judges every mesh cell a solver would reject.
 
 Used by the tests (``tests/elements/test_vtk_oracle.py``) and the benchmarks
 (``benchmarks/compare_elements.py``); imports VTK only when called.
@@ -43,3 +43,38 @@ def vtk_shape(grid) -> np.ndarray:
 def vtk_tet_shape(T: np.ndarray) -> np.ndarray:
     """VTK's ``shape`` quality of the tets ``T (M, 4, 3)``."""
     return vtk_shape(vtk_tet_grid(T))
+
+
+#: VTK's setter prefix of each fixed-node type (``Set<prefix>QualityMeasureTo<measure>``).
+VTK_MEASURE_PREFIX = {"tetra": "Tet", "pyramid": "Pyramid", "wedge": "Wedge", "hexahedron": "Hex"}
+
+
+def vtk_quality(mesh, measure: str) -> dict[str, np.ndarray]:
+    """VTK's (Verdict's) ``measure`` (e.g. ``"ScaledJacobian"``, ``"Shape"``) of every cell of
+    the fixed-node types, by type, computed on VTK's own grid of the mesh."""
+    import pyvista as pv
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkFiltersVerdict import vtkMeshQuality
+
+    from ..elements.cells import CELL_TYPES
+
+    out = {}
+    for name, prefix in VTK_MEASURE_PREFIX.items():
+        if name not in mesh.cell_types:
+            continue
+        cells = mesh.cells(name)
+        k = cells.shape[1]
+        conn = np.hstack([np.full((len(cells), 1), k), cells]).ravel()
+        types = np.full(len(cells), CELL_TYPES[name].vtk_id, dtype=np.uint8)
+        grid = pv.UnstructuredGrid(conn, types, mesh.points)
+        quality = vtkMeshQuality()
+        quality.SetInputData(grid)
+        getattr(quality, f"Set{prefix}QualityMeasureTo{measure}")()
+        quality.Update()
+        out[name] = vtk_to_numpy(quality.GetOutput().GetCellData().GetArray("Quality"))
+    return out
+
+
+def vtk_scaled_jacobian(mesh) -> dict[str, np.ndarray]:
+    """VTK's scaled Jacobian of every cell of the fixed-node types, by type."""
+    return vtk_quality(mesh, "ScaledJacobian")

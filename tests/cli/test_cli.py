@@ -156,7 +156,7 @@ def test_quality_report():
     assert "watertight: True" in proc.stdout and "conforming" in proc.stdout
 
 
-def test_tangled_mesh_is_rejected(tmp_path):
+def test_tangled_mesh_is_rejected_without_untangling(tmp_path):
     import hepsmooth as hs
 
     mesh = hs.read(SAMPLE)
@@ -165,8 +165,8 @@ def test_tangled_mesh_is_rejected(tmp_path):
     points[interior[0]] += 5.0  # one node far through its neighbours: cells invert
     bad = tmp_path / "tangled.vtu"
     hs.write(bad, mesh.with_points(points))
-    proc = run("smooth", str(bad), str(tmp_path / "out.vtu"))
-    assert_user_error(proc, "invalid")
+    proc = run("smooth", str(bad), str(tmp_path / "out.vtu"), "--untangle", "off")
+    assert_user_error(proc, "invalid", "--untangle off")
     assert not (tmp_path / "out.vtu").exists()
 
 

@@ -3,6 +3,8 @@ LocalCluster this test starts itself, against the single-process hepsmooth.smoot
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -59,11 +61,13 @@ def test_partitioned_smoothing_equals_one_process(client, case, parts, method):
 
 def test_partitioned_general_polyhedra(client):
     mesh = hs.read(ROOT / "data" / "dual_sphere.vtu")
-    with pytest.warns(RuntimeWarning, match="not star-shaped"):
-        single = hs.smooth_mesh(mesh, "getme-simultaneous")
-    with pytest.warns(RuntimeWarning, match="not star-shaped"):
-        split = hd.smooth_mesh(mesh, 2, client, "getme-simultaneous")
-    assert np.abs(split.points - single.points).max() <= TOL * np.abs(mesh.points).max()
+    for untangle in ("off", "auto"):  # its one cell not star-shaped held, or untangled
+        with warnings.catch_warnings(record=True) as seen:
+            warnings.simplefilter("always")
+            single = hs.smooth_mesh(mesh, "getme-simultaneous", untangle=untangle)
+            split = hd.smooth_mesh(mesh, 2, client, "getme-simultaneous", untangle=untangle)
+        assert sum("not star-shaped" in str(w.message) for w in seen) == 2 * (untangle == "off")
+        assert np.abs(split.points - single.points).max() <= TOL * np.abs(mesh.points).max()
 
 
 def test_combined_getme_in_parts_improves_like_one_process(client):

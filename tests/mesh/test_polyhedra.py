@@ -148,16 +148,20 @@ def test_polyhedra_that_do_not_close_are_held_with_a_warning(dual):
 
 def test_cells_not_star_shaped_about_their_centroid_are_held(tmp_path):
     """The shipped median dual has one boundary cell whose decomposition about its vertex
-    centroid is not positive: smoothing holds it and says so."""
+    centroid is not positive: without untangling, smoothing holds it and says so; with it
+    (the default), untangling makes it positive."""
     mesh = hs.read(ROOT / "data" / "dual_sphere.vtu")
     q = hs.cell_quality(mesh)["polyhedron"]
     bad = q.cells[~q.valid]
     assert len(bad) == 1
     with pytest.warns(RuntimeWarning, match="1 polyhedra are not star-shaped"):
-        out, info = hs.smooth_mesh(mesh, "laplace", return_info=True)
+        out, info = hs.smooth_mesh(mesh, "laplace", untangle="off", return_info=True)
     nodes = mesh.cell_nodes(bad)
     np.testing.assert_array_equal(out.points[nodes], mesh.points[nodes])
     assert info.after["all"].invalid == 0 and info.held["unsupported"] == len(nodes)
+    out, info = hs.smooth_mesh(mesh, "laplace", return_info=True)
+    assert info.untangle.invalid_before == 1 and info.untangle.invalid_after == 0
+    assert info.held["unsupported"] == 0 and hs.cell_quality(out)["polyhedron"].valid.all()
 
 
 def test_no_polyhedra_gives_no_tables(sample):
@@ -172,7 +176,7 @@ def test_smooth_a_dual_mesh_from_the_command_line(tmp_path):
     pv = pytest.importorskip("pyvista")
     src, out = ROOT / "data" / "dual_sphere.vtu", tmp_path / "o.vtu"
     with warnings.catch_warnings():
-        proc = run("smooth", str(src), str(out), "--method", "laplace")
+        proc = run("smooth", str(src), str(out), "--method", "laplace", "--untangle", "off")
     assert proc.returncode == 0, proc.stderr
     assert "not star-shaped" in proc.stderr
     before, after = pv.read(src), pv.read(out)

@@ -52,7 +52,7 @@ def test_a_few_inverted_cells_stay_an_error_naming_them(left_handed):
     cells = mesh.cells("hexahedron").copy()
     cells[[3, 7]] = cells[[3, 7]][:, hs.elements.cells.CELL_TYPES["hexahedron"].mirror]
     bad = mesh.with_blocks([hs.CellBlock("hexahedron", cells)])
-    with pytest.raises(ValueError, match=r"2 invalid cells.*cells 3 \(hexahedron\), 7"):
+    with pytest.raises(ValueError, match=r"2 cells have a mirrored node order \(cells 3, 7\)"):
         hs.smooth_mesh(bad, reorient=True)
 
 

@@ -161,7 +161,7 @@ def test_unsupported_cells_keep_their_nodes(mixed):
 # --- errors ------------------------------------------------------------------------------
 
 
-def test_invalid_start_mesh_is_refused(sample):
+def test_invalid_start_mesh_is_refused_without_untangling(sample):
     P = sample.points.copy()
     node = np.flatnonzero(interior_free(sample))[7]
     P[node] += [3.0, 3.0, 0.0]  # far through its neighbours
@@ -169,14 +169,14 @@ def test_invalid_start_mesh_is_refused(sample):
     n_bad = sum(int((~c.valid).sum()) for c in cell_quality(bad, energy=False).values())
     assert n_bad > 5
     with pytest.raises(ValueError, match=rf"{n_bad} invalid cells .*cells \d+ \(\w+\), ") as exc:
-        smooth_mesh(bad)
+        smooth_mesh(bad, untangle="off")
     assert len(re.findall(r"\d+ \(\w+\)", str(exc.value))) == 5  # five named, then "..."
     assert ", ...;" in str(exc.value) and "valid start mesh" in str(exc.value)
     one = sample.points.copy()
     hep = sample.cells("heptahedron")
     one[hep[5, 6]] = one[hep[5, :6]].mean(axis=0) - [0.0, 0.0, 0.5]  # apex through the base
     with pytest.raises(ValueError, match=r"has 1 invalid cell \(.*cells 5 \(heptahedron\);"):
-        smooth_mesh(sample.with_points(one), "laplace")
+        smooth_mesh(sample.with_points(one), "laplace", untangle="off")
 
 
 @pytest.mark.parametrize(

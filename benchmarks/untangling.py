@@ -1,0 +1,371 @@
+"""Untangling: tangled meshes made by real tools, hepsmooth's default against the peers.
+
+The suite (every mesh written and read back through a file, as a user's would be):
+
+* gmsh meshes (``hepsmooth.testing.gmsh_meshes``) tangled by pushing free nodes through
+  a neighbour (``push`` times the way to it): hexahedra of an OCC sphere, tets of an OCC
+  sphere, a hex/pyramid/tet box (inverted pyramids), a tet/wedge extrusion, the median
+  dual of a tet sphere (general polyhedra); a wedge boundary layer whose first layer is
+  folded (its nodes pushed through the wall);
+* the field's public tangled meshes (Mesquite's ``meshFiles/3D/vtk/*/tangled``) when a
+  folder holding them is given (``--mesquite-meshes DIR`` or ``MESQUITE_MESHES``);
+* morphing: a ball in a box moved by a fraction of its local cell size and turned 15°.
+
+Every result is counted by the independent NumPy corner/decomposition reference
+(``hepsmooth.testing.reference_mesh``) and VTK's scaled Jacobian. Peers: gmsh's
+``UntangleMeshGeometry`` (tets and hexahedra only), and Mesquite's UntangleWrapper
+(beta, size, shape-size) when its driver is built (``benchmarks/mesquite/build.sh``;
+``--mesquite DRIVER`` or ``MESQUITE_DRIVER``). A candidate untangler is measured too:
+GETMe simultaneous without the invalid-cell reset ("basic GETMe", docs/decisions.md)::
+
+    python benchmarks/untangling.py [--quick] [--mesquite-meshes DIR] [--mesquite DRIVER]
+
+Also a section of ``compare.py`` (``--sections untangling``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import tempfile
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import peers
+from sections import Goal, Section, fmt, section_main, table
+
+import hepsmooth as hs
+from hepsmooth.elements.cells import is_volume
+from hepsmooth.mesh.arrays import mesh_arrays
+from hepsmooth.mesh.constraints import node_roles
+from hepsmooth.mesh.smoothing import TangledMeshError, smooth_mesh
+from hepsmooth.testing import gmsh_meshes as gm
+from hepsmooth.testing import reference_mesh as rm
+
+MESQUITE_FILES = ("hex_5_tangled.vtk", "tet_4_tangled.vtk", "mixed-hex-pyr-tet.vtk",
+                  "pave1.e.vtk", "pave2.e.vtk", "pave3.e.vtk", "pave_cyl.e.vtk")  # fmt: skip
+MESQUITE_MODES = ("untangle-beta", "untangle-size", "untangle-shape-size")
+#: Seconds a peer may take on one mesh.
+PEER_TIMEOUT = 300
+
+
+def free_nodes(mesh: hs.Mesh) -> np.ndarray:
+    return ~node_roles(mesh, measured=mesh_arrays(mesh).global_ids).fixed
+
+
+def tangled(mesh: hs.Mesh, count: int, seed: int, push: float = 1.6) -> hs.Mesh:
+    """``count`` free nodes each pushed ``push`` times the way to an edge neighbour."""
+    rng = np.random.default_rng(seed)
+    nn_ptr, nn_idx = mesh_arrays(mesh).neighbours
+    P = mesh.points.copy()
+    for i in rng.choice(np.flatnonzero(free_nodes(mesh)), count, replace=False):
+        j = nn_idx[rng.integers(nn_ptr[i], nn_ptr[i + 1])]
+        P[i] += push * (P[j] - P[i])
+    return mesh.with_points(P)
+
+
+def folded_layer(h: float) -> hs.Mesh:
+    """A tet/wedge extrusion whose first wedge layer is folded: the nodes of its top face
+    (not on the box's sides) pushed below the wall z = 0."""
+    mesh = gm.extruded_tet_wedge(h=h, layers=3, thickness=0.06)
+    P = mesh.points.copy()
+    z = P[:, 2]
+    first = np.isclose(z, 0.02, atol=1e-9) & free_nodes(mesh)
+    rng = np.random.default_rng(3)
+    pick = rng.choice(np.flatnonzero(first), max(1, first.sum() // 5), replace=False)
+    P[pick, 2] = -0.01
+    return mesh.with_points(P)
+
+
+def dual_of_sphere(h: float) -> hs.Mesh:
+    from hepsmooth.mesh.dual import median_dual
+
+    tets = gm.tet_sphere(h=h)
+    return median_dual(tets.points, tets.cells("tetra"))
+
+
+def invalid_by_reference(mesh: hs.Mesh) -> int:
+    cells = rm.mesh_cells(mesh).items()
+    return sum(int((~rm.quality(mesh.points[c], t)[1]).sum()) for t, c in cells)
+
+
+def vtk_nonpositive(mesh: hs.Mesh) -> int | None:
+    """Cells whose VTK scaled Jacobian is <= 0 (the fixed-node types VTK measures)."""
+    from hepsmooth.testing.vtk_oracle import vtk_scaled_jacobian
+
+    return int(sum((sj <= 0).sum() for sj in vtk_scaled_jacobian(mesh).values()))
+
+
+@dataclass
+class Case:
+    name: str
+    mesh: hs.Mesh
+    what: str
+    rows: list[list[Any]] = field(default_factory=list)
+
+    @property
+    def types(self) -> str:
+        counts = {}
+        for b in self.mesh.blocks:
+            if b.type in hs.elements.cells.CELL_TYPES or b.faces is not None:
+                counts[b.type] = counts.get(b.type, 0) + len(b)
+        return ", ".join(f"{n} {t}" for t, n in counts.items())
+
+
+def suite(quick: bool, mesquite_meshes: Path | None) -> list[Case]:
+    s = 0.7 if quick else 1.0  # mesh sizes grow with 1/s
+    cases = [
+        Case("hex sphere", tangled(gm.hex_sphere(h=0.5 / s), 12, 1), "gmsh OCC sphere, hexahedra"),
+        Case("tet sphere", tangled(gm.tet_sphere(h=0.15 / s), 20, 1), "gmsh OCC sphere, tets"),
+        Case("hybrid box", tangled(gm.hybrid_box(h=0.15 / s), 20, 1), "gmsh hex/pyramid/tet box"),
+        Case(
+            "tet/wedge",
+            tangled(gm.extruded_tet_wedge(h=0.12 / s), 20, 1),
+            "gmsh extrusion, wedges under tets",
+        ),
+        Case("folded layer", folded_layer(0.12 / s), "wedge layer pushed through the wall"),
+        Case(
+            "median dual",
+            tangled(dual_of_sphere(0.25 / s), 10, 2, push=0.8),
+            "median dual of a gmsh tet sphere",
+        ),
+    ]
+    if mesquite_meshes is not None:
+        for f in MESQUITE_FILES:
+            path = mesquite_meshes / f
+            if path.exists():
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    cases.append(Case(f, hs.read(path), "Mesquite meshFiles"))
+    return cases
+
+
+def hepsmooth_row(case: Case) -> list[Any]:
+    mesh = case.mesh
+    free = free_nodes(mesh)
+    with warnings.catch_warnings():  # compile this cell-type mix's passes before timing
+        warnings.simplefilter("ignore")
+        smooth_mesh(mesh, allow_invalid=True, max_iter=1, max_steps=1)
+    t0 = time.perf_counter()
+    try:
+        out, info = smooth_mesh(mesh, return_info=True)
+    except TangledMeshError as exc:
+        return ["hepsmooth getme", "error", fmt(time.perf_counter() - t0), "—", "—", str(exc)[:60]]
+    total = time.perf_counter() - t0
+    held_same = bool(np.array_equal(out.points[~free], mesh.points[~free]))
+    left = invalid_by_reference(out)
+    return ["hepsmooth getme", f"{left} / VTK {vtk_nonpositive(out)}",
+            fmt(info.untangle.seconds, 3), fmt(total), fmt(info.after["all"].min, 3),
+            f"{info.untangle.rounds} rounds, held nodes identical: {held_same}"]  # fmt: skip
+
+
+def basic_getme_row(case: Case, iterations: int = 200) -> list[Any]:
+    """GETMe simultaneous without the invalid-cell reset (a candidate untangler)."""
+    from hepsmooth.mesh.loops import MeshState
+
+    A = mesh_arrays(case.mesh)
+    state = MeshState(A, case.mesh.points, free_nodes(case.mesh))
+    t0 = time.perf_counter()
+    it = 0
+    while it < iterations and not state.valid.all():
+        state.getme_step(0.5, 1.0, 0.0, reset=False)
+        it += 1
+    left = int((~state.valid).sum())
+    return ["basic GETMe (no reset)", f"{left}", fmt(time.perf_counter() - t0, 3), "—", "—",
+            f"{it} iterations"]  # fmt: skip
+
+
+def gmsh_row(case: Case, folder: Path) -> list[Any] | None:
+    types = {b.type for b in case.mesh.blocks if is_volume(b.type)}
+    if not types <= {"tetra", "hexahedron"}:
+        return None  # gmsh's untangler takes tets and hexahedra only
+    import gmsh
+
+    src, dst = folder / "in.msh", folder / "out.msh"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        hs.write(src, case.mesh, file_format="gmsh22")
+    with gm.gmsh_model("untangle"):
+        gmsh.open(str(src))
+        t0 = time.perf_counter()
+        gmsh.model.mesh.optimize("UntangleMeshGeometry")
+        seconds = time.perf_counter() - t0
+        gmsh.write(str(dst))
+    out = hs.read(dst)
+    return ["gmsh UntangleMeshGeometry", f"{invalid_by_reference(out)} / VTK "
+            f"{vtk_nonpositive(out)}", fmt(seconds, 3), "—", "—", ""]  # fmt: skip
+
+
+def mesquite_rows(case: Case, driver: Path, folder: Path) -> list[list[Any]]:
+    """Mesquite's UntangleWrapper with each objective (``benchmarks/mesquite/driver.cpp``;
+    its skin held, as hepsmooth's boundary): CPU time, our count of what it left invalid,
+    and its own inverse mean ratio over the valid cells after."""
+    types = {b.type for b in case.mesh.blocks if is_volume(b.type)}
+    if not types <= {"tetra", "pyramid", "wedge", "hexahedron"}:
+        return []  # Mesquite's VTK reader takes no polyhedra
+    src = folder / "in.vtk"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        hs.write(src, case.mesh, file_format="vtk", binary=False)
+    rows = []
+    for mode in MESQUITE_MODES:
+        dst = folder / f"{mode}.vtk"
+        dst.unlink(missing_ok=True)
+        try:
+            p = subprocess.run([str(driver), mode, str(src), str(dst)], capture_output=True,
+                               text=True, timeout=PEER_TIMEOUT, check=False)  # fmt: skip
+            r = json.loads(p.stdout.strip().splitlines()[-1])
+        except subprocess.TimeoutExpired:
+            rows.append([f"Mesquite {mode}", "—", f"> {PEER_TIMEOUT}", "—", "—", "timed out"])
+            continue
+        except (json.JSONDecodeError, IndexError):
+            rows.append([f"Mesquite {mode}", "—", "—", "—", "—", "no result"])
+            continue
+        left = invalid_by_reference(hs.read(dst)) if dst.exists() else "—"
+        note = f"its IMR avg/max {fmt(r.get('imr_after_valid_avg'), 3)}/" + fmt(
+            r.get("imr_after_valid_max"), 2
+        )
+        rows.append([f"Mesquite {mode}", f"{left}", fmt(r.get("cpu_seconds"), 3), "—", "—",
+                     note + (", Mesquite error" if r.get("error") else "")])  # fmt: skip
+    return rows
+
+
+def morph_lines(quick: bool) -> tuple[list[str], list[Goal]]:
+    """The largest shift (in units of the body's cell size) that ends with 0 invalid cells."""
+    h = 0.4 if quick else 0.25
+    mesh = gm.sphere_in_box(h=h)
+    b = mesh.boundary_nodes()
+    body = np.zeros(mesh.num_points, dtype=bool)
+    body[b[np.linalg.norm(mesh.points[b], axis=1) < 0.5]] = True
+    size = h / 2  # the ball's surface is meshed at h / 2
+    fixed = ~free_nodes(mesh)
+    A = mesh_arrays(mesh)
+    # the ball's gap to the box is 0.65: a shift past it cannot end valid
+    fractions = (0.1, 0.2, 0.4, 1.0, 2.0, 3.0, 4.0, 5.0) if not quick else (0.4, 2.0)
+    rows, largest = [], {"plain": 0.0, 1: 0.0, 10: 0.0}
+    for f in fractions:
+        a = np.radians(15.0)
+        R = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0, 0, 1.0]])
+        d = np.zeros_like(mesh.points)
+        d[body] = mesh.points[body] @ R.T - mesh.points[body] + [f * size, 0.0, 0.0]
+        from hepsmooth.mesh.morph import harmonic_extension
+
+        plain = mesh.with_points(mesh.points + harmonic_extension(A.neighbours, fixed | body, d))
+        row = [f"{f:g}", invalid_by_reference(plain)]
+        if row[1] == 0:
+            largest["plain"] = f
+        for steps in (1, 10):
+            t0 = time.perf_counter()
+            try:
+                out, info = smooth_mesh(mesh, "getme-simultaneous", displace=d, steps=steps,
+                                        return_info=True)  # fmt: skip
+                left = invalid_by_reference(out)
+                row += [left, fmt(info.after["all"].min, 3), fmt(time.perf_counter() - t0)]
+                if left == 0:
+                    largest[steps] = f
+            except TangledMeshError:
+                row += ["error", "—", fmt(time.perf_counter() - t0)]
+        rows.append(row)
+    lines = [
+        f"A ball (radius 0.35) in the box [-1, 1]³, gmsh tets ({mesh.num_cells} cells), the "
+        f"ball's surface moved by a fraction of its cell size ({size:g}) along x and turned "
+        '15° about z; the box held. "plain": the harmonic extension alone, no untangling '
+        "or smoothing; then `smooth_mesh(mesh, 'getme-simultaneous', displace=d, steps=K)`.",
+        "",
+        *table(
+            [
+                "shift / cell size",
+                "plain: invalid",
+                "K=1: invalid",
+                "K=1: min q",
+                "K=1: s",
+                "K=10: invalid",
+                "K=10: min q",
+                "K=10: s",
+            ],
+            rows,
+            "rrrrrrrr",
+        ),
+        "",
+        f"Largest shift ending with 0 invalid cells: plain {largest['plain']:g}, "
+        f"K = 1: {largest[1]:g}, K = 10: {largest[10]:g} cell sizes (of those tried).",
+    ]
+    goal = Goal("morphing: largest valid shift, K = 10, / plain extension's", largest[10] /
+                max(largest["plain"], 1e-9), ">=", 1.0)  # fmt: skip
+    return lines, [goal]
+
+
+def untangling_section(cfg: Any = None, mesquite: Path | None = None,
+                       mesquite_meshes: Path | None = None) -> Section:  # fmt: skip
+    """The suite, hepsmooth's default and the peers, and morphing."""
+    sec = Section("Untangling")
+    if not peers.have("gmsh"):
+        sec.lines.append("Not measured: needs gmsh (`pip install -e '.[test]'`).")
+        return sec
+    quick = bool(getattr(cfg, "quick", False))
+    mesquite = mesquite or _env_path("MESQUITE_DRIVER")
+    mesquite_meshes = mesquite_meshes or _env_path("MESQUITE_MESHES")
+    cases = suite(quick, mesquite_meshes)
+    header = ["mesh", "cells", "invalid before", "untangler", "invalid after (reference / VTK)",
+              "untangle s", "total s", "min q after", "note"]  # fmt: skip
+    rows, untangled = [], 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for case in cases:
+            before = invalid_by_reference(case.mesh)
+            mine = hepsmooth_row(case)
+            untangled += mine[1].startswith("0 /")
+            results = [mine, basic_getme_row(case)]
+            if not quick:
+                g = gmsh_row(case, Path(tmp))
+                results += [g] if g else []
+                if mesquite is not None and mesquite.exists():
+                    results += mesquite_rows(case, mesquite, Path(tmp))
+            for i, r in enumerate(results):
+                first = [case.name, case.types, before] if i == 0 else ["", "", ""]
+                rows.append(first + r)
+    sec.lines += [
+        "Tangled meshes (the suite in the module docstring); every output counted by the "
+        "NumPy corner/decomposition reference and VTK's scaled Jacobian (<= 0). hepsmooth: "
+        "`smooth_mesh(mesh)` with every default (untangling, then combined GETMe; boundary "
+        "and region interfaces held); its untangling time is the phase alone, the total the "
+        "whole call. Peers run on the same file; gmsh's untangler takes tets and hexahedra "
+        "only; Mesquite only where its driver is built (`benchmarks/mesquite/`).",
+        "",
+        *table(header, rows, "llrllrrrl"),
+        "",
+    ]
+    sec.goals.append(Goal("untangling: meshes of the suite left with 0 invalid cells (%)",
+                          100.0 * untangled / len(cases), ">=", 100.0))  # fmt: skip
+    lines, goals = morph_lines(quick)
+    sec.lines += ["### Morphing", "", *lines]
+    sec.goals += goals
+    return sec
+
+
+def _env_path(name: str) -> Path | None:
+    value = os.environ.get(name)
+    return Path(value) if value else None
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true")
+    p.add_argument("--mesquite", type=Path, help="Mesquite driver (benchmarks/mesquite)")
+    p.add_argument("--mesquite-meshes", type=Path, help="folder of Mesquite's tangled meshes")
+    p.add_argument("--threads", type=int, default=2)
+    args = p.parse_args(argv)
+    return section_main(lambda cfg: untangling_section(cfg, args.mesquite,
+                                                      args.mesquite_meshes),
+                        __doc__, ["--threads", str(args.threads)] + (["--quick"] if args.quick
+                                                                     else []))  # fmt: skip
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

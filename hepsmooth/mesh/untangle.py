@@ -1,0 +1,125 @@
+"""The untangling phase: a start mesh with invalid cells made valid (docs/spec.md §4.8).
+
+Every mesh method begins with it when the start mesh has invalid cells and
+``untangle="auto"``: free nodes near the invalid cells move, node by node, down the
+untangling energy of the cells around them (:mod:`hepsmooth.kernels.mesh.untangle`)
+until no cell is invalid; the method then runs on the valid mesh. Held nodes never move.
+
+Rounds of ``SWEEPS`` Gauss-Seidel sweeps over the free nodes of the invalid cells; when
+``PATIENCE`` rounds neither lower the number of invalid cells nor the energy by 1 %, the
+node set grows by one ring of cells (``MAX_RINGS`` at most), since a node whose
+neighbours are tangled too may have no valid position of its own.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..methods import DEFAULT_UNTANGLE, UNTANGLE_MODES  # noqa: F401  (re-exported)
+from . import passes
+from .arrays import KERNEL_TYPE_NAMES, MeshArrays
+from .loops import MeshState, start_phase
+from .results import MeshHistory, Progress, UntangleResult
+
+#: Threshold ``τ``: a determinant counts as untangled at ``τ`` times its cell's mean ``|d|``.
+TAU = 0.1
+SWEEPS = 4
+PATIENCE = 6
+MAX_RINGS = 3
+MAX_ROUNDS = 400
+
+
+class TangledMeshError(ValueError):
+    """The start mesh has invalid cells that untangling could not (or was not asked to)
+    make valid. ``result``: the :class:`UntangleResult` (None with ``untangle="off"``)."""
+
+    def __init__(self, message: str, result: UntangleResult | None = None) -> None:
+        super().__init__(message)
+        self.result = result
+
+
+def nodes_near(A: MeshArrays, cells: np.ndarray, free: np.ndarray, rings: int) -> np.ndarray:
+    """The free nodes of the cells ``cells (C,) bool`` and of ``rings`` rings of cells around
+    them, ascending."""
+    sizes = np.diff(A.cptr)
+    mask = np.zeros(A.num_points, dtype=bool)
+    mask[A.cnodes[np.repeat(cells, sizes)]] = True
+    for _ in range(rings):
+        grown = A.cells_touching(mask)
+        mask[A.cnodes[np.repeat(grown, sizes)]] = True
+    return np.flatnonzero(mask & free).astype(np.int64)
+
+
+def untangle(
+    state: MeshState, movable: np.ndarray, history: MeshHistory, progress: Progress | None
+) -> UntangleResult:
+    """Untangle ``state`` in place, moving only the nodes ``movable (P,) bool`` (module
+    docstring); the best state seen (fewest invalid cells) is left there. ``history`` gets
+    an ``"untangle"`` entry per round."""
+    t0 = time.perf_counter()
+    A = state.A
+    bad = ~state.valid
+    result = UntangleResult(invalid_before=int(bad.sum()))
+    if not result.invalid_before:
+        return result
+    start_phase(progress, "untangle")
+    sweeps = passes.untangle_passes(A).sweeps
+    start = state.P.copy()
+    best_P, best_n, best_f = state.P.copy(), result.invalid_before, np.inf
+    rings, stall = 0, 0
+    nodes = nodes_near(A, bad, movable, rings)
+    for rnd in range(1, MAX_ROUNDS + 1):
+        f = sweeps(state.P, movable, nodes, A.topo, A.neighbours, TAU, SWEEPS)
+        state.evaluate()
+        n = int((~state.valid).sum())
+        history.add("untangle", rnd, state.mean, state.min)
+        if progress is not None:
+            progress(rnd, state.mean, state.min)
+        result.rounds = rnd
+        if n < best_n or (n == best_n and f < 0.99 * best_f):
+            stall = 0
+            if n < best_n:
+                np.copyto(best_P, state.P)
+            best_n, best_f = min(n, best_n), min(f, best_f)
+        else:
+            stall += 1
+        if n == 0 or (stall >= PATIENCE and rings == MAX_RINGS):
+            break
+        if stall >= PATIENCE:
+            rings, stall, best_f = rings + 1, 0, np.inf
+        nodes = nodes_near(A, ~state.valid, movable, rings)
+    if int((~state.valid).sum()) > best_n:
+        np.copyto(state.P, best_P)
+        state.evaluate()
+    result.invalid_after = int((~state.valid).sum())
+    result.remaining = np.flatnonzero(~state.valid).astype(np.int64)
+    result.moved_nodes = int(np.any(state.P != start, axis=1).sum())
+    result.seconds = time.perf_counter() - t0
+    return result
+
+
+def describe_invalid(state: MeshState, cells: np.ndarray, shown: int = 5) -> str:
+    """``"12 (hexahedron, all 8 nodes held), 40 (tetra)"``: the first ``shown`` of the internal
+    cells ``cells`` by their index in the mesh, each with its type and, where none of its
+    nodes may move, why it cannot be untangled."""
+    A = state.A
+    parts = []
+    for c in cells[:shown]:
+        nodes = A.cnodes[A.cptr[c] : A.cptr[c + 1]]
+        why = "" if state.free[nodes].any() else f", all {len(nodes)} nodes held"
+        parts.append(f"{int(A.global_ids[c])} ({KERNEL_TYPE_NAMES[A.ctype[c]]}{why})")
+    return ", ".join(parts) + (", ..." if len(cells) > shown else "")
+
+
+def failure_message(state: MeshState, result: UntangleResult) -> str:
+    """The one-line error when untangling leaves invalid cells."""
+    left = result.invalid_after
+    return (
+        f"untangling left {left} of {result.invalid_before} invalid cell"
+        f"{'s' if result.invalid_before > 1 else ''} invalid (a decomposition tet or corner "
+        f"with volume <= 0) after {result.rounds} rounds: cells "
+        f"{describe_invalid(state, result.remaining)}; free more nodes (boundary='free', fewer "
+        "fixed nodes) or pass allow_invalid=True (--allow-invalid) to get the best mesh found"
+    )

@@ -1,0 +1,85 @@
+"""What a new user tripped over (issue 26): each a one-line error or a clean output now.
+
+In-process through ``main(argv)``; every case failed (hung, traced back, or printed a
+misleading line) before its fix.
+"""
+
+from __future__ import annotations
+
+import io
+
+import numpy as np
+import pytest
+
+import hepsmooth as hs
+from hepsmooth.cli.app import EXIT_USER_ERROR, main
+from hepsmooth.cli.text import ProgressLine
+
+from ..helpers import SAMPLE
+
+
+@pytest.mark.parametrize(
+    ("extra", "words"),
+    [
+        (["--parts", "0"], "--parts must be a whole number >= 1"),
+        (["--parts", "1000000"], "worker processes on this machine"),
+        (["--parts", "5000", "--scheduler", "tcp://127.0.0.1:1"], "only 1008 cells"),
+        (["--parts", "2", "--boundary", "slide"], "--boundary slide: sliding nodes"),
+        (["--parts", "2", "--free-interfaces"], "cannot go with --free-interfaces"),
+    ],
+)
+def test_parts_out_of_range_or_with_sliding_is_one_line(extra, words, tmp_path, capsys):
+    out = tmp_path / "o.vtu"
+    assert main(["smooth", str(SAMPLE), str(out), "--quiet", *extra]) == EXIT_USER_ERROR
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1 and not out.exists()
+
+
+def test_a_pvtu_in_pieces_with_sliding_is_one_line(tmp_path, capsys):
+    src = tmp_path / "in.pvtu"
+    hs.write(src, hs.read(SAMPLE), pieces=2)
+    code = main(["smooth", str(src), str(tmp_path / "o.pvtu"), "--parts", "2", "--boundary",
+                 "slide"])  # fmt: skip
+    assert code == EXIT_USER_ERROR and "sliding nodes" in capsys.readouterr().err
+
+
+def test_a_honeycomb_larger_than_memory_is_refused_before_allocating(tmp_path, capsys):
+    args = ["generate", "honeycomb", str(tmp_path / "h.vtu")]
+    code = main([*args, "--nx", "100000", "--ny", "100000", "--nz", "100000"])
+    err = capsys.readouterr().err
+    assert code == EXIT_USER_ERROR and "GiB of memory" in err and err.count("\n") == 1
+
+
+def test_smooth_batch_refuses_negative_iterations(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    src = tmp_path / "b.npy"
+    np.save(src, hs.elements.regular_pyramid()[None].repeat(4, axis=0))
+    code = main(["smooth-batch", str(src), str(tmp_path / "o.npy"), "--iterations", "-1"])
+    assert code == EXIT_USER_ERROR and "--iterations must be >= 0" in capsys.readouterr().err
+
+
+def test_no_negative_zero_in_the_table():
+    from hepsmooth.mesh.results import TypeStats, _cols
+
+    stats = TypeStats(count=1, invalid=1, min=-0.0, mean=-0.0, max=-0.0)
+    assert "-0" not in _cols(stats)
+
+
+def test_the_progress_line_leaves_no_stale_characters_on_a_terminal():
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    stream = Terminal()
+    line = ProgressLine("getme", stream, interval=0.0)
+    line(100000, 0.5, 0.25)
+    line(1, 0.5, -0.0)  # a shorter line redrawn over a longer one
+    last = stream.getvalue().split("\r")[-1]
+    first = stream.getvalue().split("\r")[1]
+    assert len(last) >= len(first) and "-0.0000" not in last
+
+
+def test_an_empty_mesh_says_it_has_no_cells():
+    empty = hs.Mesh(np.zeros((0, 3)), [])
+    with pytest.raises(ValueError, match=r"it has no cells at all$"):
+        hs.smooth_mesh(empty)
