@@ -51,7 +51,7 @@ MESQUITE_FILES = ("hex_5_tangled.vtk", "tet_4_tangled.vtk", "mixed-hex-pyr-tet.v
                   "pave1.e.vtk", "pave2.e.vtk", "pave3.e.vtk", "pave_cyl.e.vtk")  # fmt: skip
 MESQUITE_MODES = ("untangle-beta", "untangle-size", "untangle-shape-size")
 #: Seconds a peer may take on one mesh.
-PEER_TIMEOUT = 300
+PEER_TIMEOUT = 60
 
 
 def free_nodes(mesh: hs.Mesh) -> np.ndarray:
@@ -201,6 +201,25 @@ def gmsh_row(case: Case, folder: Path) -> list[Any] | None:
             f"{vtk_nonpositive(out)}", fmt(seconds, 3), "—", "—", ""]  # fmt: skip
 
 
+def write_legacy_vtk(path: Path, mesh: hs.Mesh) -> None:
+    """The volume cells of ``mesh`` as a legacy VTK 3.0 ASCII file (``CELLS``/``CELL_TYPES``),
+    the layout Mesquite's ``MeshImpl::read_vtk`` reads (VTK 9 writes 5.1's offsets and
+    connectivity arrays, which it does not)."""
+    blocks = [b for b in mesh.blocks if b.type in hs.elements.cells.CELL_TYPES]
+    n = sum(len(b) for b in blocks)
+    size = sum(len(b) * (b.cells.shape[1] + 1) for b in blocks)
+    lines = ["# vtk DataFile Version 3.0", "hepsmooth benchmark mesh", "ASCII",
+             "DATASET UNSTRUCTURED_GRID", f"POINTS {mesh.num_points} double"]  # fmt: skip
+    lines += [" ".join(repr(float(x)) for x in p) for p in mesh.points]
+    lines.append(f"CELLS {n} {size}")
+    for b in blocks:
+        lines += [f"{len(c)} " + " ".join(map(str, c)) for c in b.cells]
+    lines.append(f"CELL_TYPES {n}")
+    for b in blocks:
+        lines += [str(hs.elements.cells.CELL_TYPES[b.type].vtk_id)] * len(b)
+    path.write_text("\n".join(lines) + "\n", encoding="ascii")
+
+
 def mesquite_rows(case: Case, driver: Path, folder: Path) -> list[list[Any]]:
     """Mesquite's UntangleWrapper with each objective (``benchmarks/mesquite/driver.cpp``;
     its skin held, as hepsmooth's boundary): CPU time, our count of what it left invalid,
@@ -209,9 +228,7 @@ def mesquite_rows(case: Case, driver: Path, folder: Path) -> list[list[Any]]:
     if not types <= {"tetra", "pyramid", "wedge", "hexahedron"}:
         return []  # Mesquite's VTK reader takes no polyhedra
     src = folder / "in.vtk"
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        hs.write(src, case.mesh, file_format="vtk", binary=False)
+    write_legacy_vtk(src, case.mesh)
     rows = []
     for mode in MESQUITE_MODES:
         dst = folder / f"{mode}.vtk"
@@ -262,8 +279,7 @@ def morph_lines(quick: bool) -> tuple[list[str], list[Goal]]:
         for steps in (1, 10):
             t0 = time.perf_counter()
             try:
-                out, info = smooth_mesh(mesh, "getme-simultaneous", displace=d, steps=steps,
-                                        return_info=True)  # fmt: skip
+                out, info = smooth_mesh(mesh, displace=d, steps=steps, return_info=True)
                 left = invalid_by_reference(out)
                 row += [left, fmt(info.after["all"].min, 3), fmt(time.perf_counter() - t0)]
                 if left == 0:
@@ -275,7 +291,7 @@ def morph_lines(quick: bool) -> tuple[list[str], list[Goal]]:
         f"A ball (radius 0.35) in the box [-1, 1]³, gmsh tets ({mesh.num_cells} cells), the "
         f"ball's surface moved by a fraction of its cell size ({size:g}) along x and turned "
         '15° about z; the box held. "plain": the harmonic extension alone, no untangling '
-        "or smoothing; then `smooth_mesh(mesh, 'getme-simultaneous', displace=d, steps=K)`.",
+        "or smoothing; then `smooth_mesh(mesh, displace=d, steps=K)` (combined GETMe).",
         "",
         *table(
             [
@@ -313,18 +329,20 @@ def untangling_section(cfg: Any = None, mesquite: Path | None = None,
     cases = suite(quick, mesquite_meshes)
     header = ["mesh", "cells", "invalid before", "untangler", "invalid after (reference / VTK)",
               "untangle s", "total s", "min q after", "note"]  # fmt: skip
-    rows, untangled = [], 0
+    rows, untangled, ratios = [], 0, {"mesquite": [], "gmsh": [], "gmsh_only": 0}
     with tempfile.TemporaryDirectory() as tmp:
         for case in cases:
             before = invalid_by_reference(case.mesh)
             mine = hepsmooth_row(case)
-            untangled += mine[1].startswith("0 /")
+            ok = mine[1].startswith("0 /")
+            untangled += ok
             results = [mine, basic_getme_row(case)]
             if not quick:
                 g = gmsh_row(case, Path(tmp))
                 results += [g] if g else []
                 if mesquite is not None and mesquite.exists():
                     results += mesquite_rows(case, mesquite, Path(tmp))
+                _peer_ratios(ratios, mine, ok, results[2:])
             for i, r in enumerate(results):
                 first = [case.name, case.types, before] if i == 0 else ["", "", ""]
                 rows.append(first + r)
@@ -341,10 +359,33 @@ def untangling_section(cfg: Any = None, mesquite: Path | None = None,
     ]
     sec.goals.append(Goal("untangling: meshes of the suite left with 0 invalid cells (%)",
                           100.0 * untangled / len(cases), ">=", 100.0))  # fmt: skip
+    if ratios["mesquite"]:
+        sec.goals.append(Goal("untangling time / Mesquite's fastest objective that untangles "
+                              "the mesh (largest over meshes)", max(ratios["mesquite"]), "<=",
+                              1.0))  # fmt: skip
+    if ratios["gmsh"]:
+        sec.goals.append(Goal("untangling time / gmsh UntangleMeshGeometry's (largest over its "
+                              "tet and hex meshes)", max(ratios["gmsh"]), "<=", 0.1))  # fmt: skip
+        sec.goals.append(Goal("meshes gmsh untangles and hepsmooth does not",
+                              ratios["gmsh_only"], "<=", 0))  # fmt: skip
     lines, goals = morph_lines(quick)
     sec.lines += ["### Morphing", "", *lines]
     sec.goals += goals
     return sec
+
+
+def _peer_ratios(ratios: dict, mine: list, ok: bool, peers_rows: list[list[Any]]) -> None:
+    """hepsmooth's untangling time over each peer's: Mesquite's fastest objective that left
+    0 invalid cells (CPU seconds), gmsh's untangler (wall seconds)."""
+    t = float(mine[2]) if mine[2] not in ("—", "error") else float("nan")
+    fastest = [float(r[2]) for r in peers_rows
+               if r[0].startswith("Mesquite") and r[1] == "0" and r[2][0].isdigit()]  # fmt: skip
+    if fastest:
+        ratios["mesquite"].append(t / min(fastest))
+    for r in peers_rows:
+        if r[0].startswith("gmsh"):
+            ratios["gmsh"].append(t / float(r[2]))
+            ratios["gmsh_only"] += r[1].startswith("0 /") and not ok
 
 
 def _env_path(name: str) -> Path | None:

@@ -106,15 +106,21 @@ def stats_by_type(
 @dataclass
 class UntangleResult:
     """What the untangling phase did: ``invalid_before``/``invalid_after`` cells,
-    ``rounds`` of ``SWEEPS`` sweeps, ``moved_nodes``, ``seconds``, and ``remaining``: the
+    ``rounds`` of ``SWEEPS`` sweeps, ``kicks`` (basic-GETMe pushes out of a stall),
+    ``moved_nodes``, ``seconds``, ``cells``: the global ids (index in the file) of the cells
+    invalid at the start, ``invalid_by_type``: the cells of each type still invalid after
+    untangling, and ``remaining``: the
     internal indices of the cells still invalid (empty on success)."""
 
     invalid_before: int = 0
     invalid_after: int = 0
     rounds: int = 0
+    kicks: int = 0
     moved_nodes: int = 0
     seconds: float = 0.0
     remaining: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    cells: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    invalid_by_type: dict[str, int] = field(default_factory=dict)
 
     @property
     def ran(self) -> bool:

@@ -463,23 +463,51 @@ def prepare(
 ) -> Prepared:
     """Everything ``smooth_mesh`` does before its phases (``given``: its keyword options,
     :data:`OPTIONS`): argument checks, the kernels' arrays, held and sliding nodes, the
-    left-handed-block check, the start state (which must be valid). ``hepsmooth.dask``
+    left-handed-block and overlap checks, the start state and its untangling (docs/spec.md
+    §4.8). ``hepsmooth.dask``
     prepares its partitioned runs with it too; ``elsewhere``: for one piece of a mesh in
     pieces, its faces other pieces share (:func:`~hepsmooth.mesh.constraints.node_roles`)."""
     t0 = time.perf_counter()
     mesh, back = as_mesh(mesh)
     mesh = check_mesh(mesh)
-    params = {k: given[k] for k in PHASE_PARAMETERS_ALL}
-    settings = _settings(method, params)
-    progress, reorient = given["progress"], given["reorient"]
+    settings = _settings(method, {k: given[k] for k in PHASE_PARAMETERS_ALL})
+    _check_flags(given)
+    options = _node_options(given["boundary"], given["interfaces"], given["tagged"],
+                            given["feature_angle"])  # fmt: skip
+    mesh, A, roles, state, reoriented = _start(mesh, given, options, elsewhere)
+    _refuse_folds(mesh, given["allow_invalid"])
+    before = stats_by_type(state.q, state.valid, state.A.ranges_by_name)
+    history = MeshHistory()
+    history.add("start", 0, state.mean, state.min)
+    untangled = _untangled(state, given["untangle"], given["allow_invalid"], history,
+                           given["progress"])  # fmt: skip
+    if untangled.invalid_after and _only_polyhedra(state, untangled.remaining):
+        # Polyhedra still invalid (not star-shaped about their centroid) are held, as with
+        # untangle="off"; the rest of the mesh is valid and is smoothed.
+        mesh = mesh.with_points(state.P)
+        A = _without_invalid_polyhedra(mesh, A)
+        roles = _roles(mesh, A, given, options, elsewhere)
+        state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
+        untangled.invalid_after, untangled.remaining = 0, untangled.remaining[:0]
+    return Prepared(mesh, back, settings, options, roles, state, reoriented, t0, before,
+                    history, untangled)  # fmt: skip
+
+
+def _check_flags(given: dict[str, Any]) -> None:
+    """``progress``, ``reorient``, ``allow_invalid`` and ``untangle`` of ``smooth_mesh``."""
+    progress = given["progress"]
     if progress is not None and not callable(progress):
         raise TypeError(f"progress must be callable or None, got {type(progress).__name__}")
     for flag in ("reorient", "allow_invalid"):
         if not isinstance(given[flag], (bool, np.bool_)):
             raise TypeError(f"{flag} must be True or False, got {given[flag]!r}")
     v.as_choice(given["untangle"], "untangle", UNTANGLE_MODES)
-    options = _node_options(given["boundary"], given["interfaces"], given["tagged"],
-                            given["feature_angle"])  # fmt: skip
+
+
+def _start(mesh: Mesh, given: dict, options: dict, elsewhere) -> tuple:
+    """``(mesh, arrays, node roles, start state, cells reoriented)``: the kernels' arrays (general
+    polyhedra invalid at the start left out with ``untangle="off"``), held and sliding
+    nodes, the state, left-handed blocks flipped with ``reorient``."""
     A = mesh_arrays(mesh)
     if A.num_cells == 0:
         _no_cells(mesh, A)
@@ -491,25 +519,11 @@ def prepare(
     reoriented = 0
     if not state.valid.all():  # only blocks with invalid cells can be left-handed
         suspects = blocks_with_invalid_cells(mesh, state.valid, A.global_ids)
-        mesh, reoriented = _reoriented(mesh, reorient, suspects)
+        mesh, reoriented = _reoriented(mesh, given["reorient"], suspects)
         if reoriented:  # the flip keeps every cell's node set: boundary and fixed nodes too
             A = mesh_arrays(mesh, poly=A.poly)
             state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
-    _refuse_folds(mesh, given["allow_invalid"])
-    before = stats_by_type(state.q, state.valid, state.A.ranges_by_name)
-    history = MeshHistory()
-    history.add("start", 0, state.mean, state.min)
-    untangled = _untangled(state, given["untangle"], given["allow_invalid"], history, progress)
-    if untangled.invalid_after and _only_polyhedra(state, untangled.remaining):
-        # Polyhedra still invalid (not star-shaped about their centroid) are held, as with
-        # untangle="off"; the rest of the mesh is valid and is smoothed.
-        mesh = mesh.with_points(state.P)
-        A = _without_invalid_polyhedra(mesh, A)
-        roles = _roles(mesh, A, given, options, elsewhere)
-        state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
-        untangled.invalid_after, untangled.remaining = 0, untangled.remaining[:0]
-    return Prepared(mesh, back, settings, options, roles, state, reoriented, t0, before,
-                    history, untangled)  # fmt: skip
+    return mesh, A, roles, state, reoriented
 
 
 def _roles(mesh: Mesh, A: MeshArrays, given: dict, options: dict, elsewhere) -> NodeRoles:

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from ..methods import DEFAULT_UNTANGLE, UNTANGLE_MODES  # noqa: F401  (re-exported)
+from ..methods import DEFAULT_UNTANGLE, MESH_SIGMA, UNTANGLE_MODES  # noqa: F401
 from . import passes
 from .arrays import KERNEL_TYPE_NAMES, MeshArrays
 from .loops import MeshState, start_phase
@@ -29,6 +29,8 @@ SWEEPS = 4
 PATIENCE = 6
 MAX_RINGS = 3
 MAX_ROUNDS = 400
+#: Basic-GETMe iterations of a kick (``getme_kick``) when the descent is stuck.
+KICK_ITERATIONS = 10
 
 
 class TangledMeshError(ValueError):
@@ -50,6 +52,22 @@ def nodes_near(A: MeshArrays, cells: np.ndarray, free: np.ndarray, rings: int) -
         grown = A.cells_touching(mask)
         mask[A.cnodes[np.repeat(grown, sizes)]] = True
     return np.flatnonzero(mask & free).astype(np.int64)
+
+
+def getme_kick(state: MeshState, nodes: np.ndarray) -> None:
+    """``KICK_ITERATIONS`` GETMe simultaneous iterations without the invalid-cell reset
+    ("basic GETMe", docs/spec.md §4.8) that move only ``nodes``: every cell around them is
+    transformed toward its regular shape at once, which unfolds clusters of tangled nodes
+    that node-by-node descent leaves in a local minimum."""
+    free, slider = state.free, state.slider
+    local = np.zeros_like(free)
+    local[nodes] = True
+    state.free, state.slider = local, None  # sliding nodes are not in ``nodes``
+    try:
+        for _ in range(KICK_ITERATIONS):
+            state.getme_step(MESH_SIGMA, 1.0, 0.0, reset=False)
+    finally:
+        state.free, state.slider = free, slider
 
 
 def untangle(
@@ -87,14 +105,20 @@ def untangle(
             stall += 1
         if n == 0 or (stall >= PATIENCE and rings == MAX_RINGS):
             break
-        if stall >= PATIENCE:
+        if stall >= PATIENCE:  # stuck: more room, and a push out of the local minimum
             rings, stall, best_f = rings + 1, 0, np.inf
+            getme_kick(state, nodes_near(A, ~state.valid, movable, rings))
+            result.kicks += 1
         nodes = nodes_near(A, ~state.valid, movable, rings)
     if int((~state.valid).sum()) > best_n:
         np.copyto(state.P, best_P)
         state.evaluate()
     result.invalid_after = int((~state.valid).sum())
     result.remaining = np.flatnonzero(~state.valid).astype(np.int64)
+    result.cells = A.global_ids[bad].astype(np.int64)
+    result.invalid_by_type = {
+        name: int((~state.valid[c0:c1]).sum()) for name, (c0, c1) in A.ranges_by_name.items()
+    }
     result.moved_nodes = int(np.any(state.P != start, axis=1).sum())
     result.seconds = time.perf_counter() - t0
     return result

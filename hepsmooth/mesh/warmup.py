@@ -6,10 +6,11 @@ and every later one loads the kernels in about a second. :func:`warm_up` makes t
 call on tiny inputs, so that an install step (``hepsmooth warmup``) pays it instead of the
 user's first job: the mesh passes of every method, in float64 and float32, on the sample's
 cell types, on tet-only and hex-only meshes, on a mesh of every table type (what every
-mesh of three or more types runs) with and without a general polyhedron, and the element
-kernels in float64 and float32. The passes that visit cells of any type are compiled for
-the types of a one- or two-type mesh (``mesh.arrays.EXACT_TYPES``): another such mix
-still compiles those (a few seconds) on its first run.
+mesh of three or more types runs) with and without a general polyhedron, the untangling
+passes of those meshes (float64), and the element kernels in float64 and float32. The
+passes that visit cells of any type are compiled for the types of a one- or two-type mesh
+(``mesh.arrays.EXACT_TYPES``): another such mix still compiles those (a few seconds) on
+its first run.
 """
 
 from __future__ import annotations
@@ -44,6 +45,20 @@ def _every_type() -> Mesh:
     pf = PolyFaces.from_lists([[np.add(f, offset) for f in faces]])
     blocks.append(CellBlock("polyhedron8", np.arange(8)[None] + offset, pf))
     return Mesh(np.vstack(points), blocks)
+
+
+def _untangle_kernels(mesh: Mesh) -> None:
+    """The untangling passes of ``mesh``'s cell types (float64), compiled by a call on no
+    node: a tangled mesh of those types then only loads them."""
+    from . import passes
+    from .arrays import mesh_arrays
+
+    A = mesh_arrays(mesh)
+    kernels = passes.untangle_passes(A)
+    P = np.ascontiguousarray(mesh.points, dtype=np.float64)
+    none = np.zeros(0, dtype=np.int64)
+    kernels.sweeps(P, np.ones(len(P), dtype=np.bool_), none, A.topo, A.neighbours, 0.1, 1)
+    kernels.cell_energy(P, A.topo, 0.1, np.empty(A.num_cells))
 
 
 def warm_up(report: Callable[[str, float], None] | None = None) -> float:
@@ -85,6 +100,8 @@ def warm_up(report: Callable[[str, float], None] | None = None) -> float:
         step(f"mesh: {name}", lambda mesh=mesh: [smooth_mesh(mesh, m, boundary="free",
                                                              **short(m))
                                                  for m in MESH_METHODS])  # fmt: skip
+    for name, mesh in {"sample": sample, **free}.items():
+        step(f"untangling: {name}", lambda mesh=mesh: _untangle_kernels(mesh))
     step("mesh: quality", lambda: cell_quality(mixed))
     for dtype in (np.float64, np.float32):
         H = el.regular_pyramid() + 0.1 * np.random.default_rng(0).standard_normal((64, 7, 3))

@@ -133,6 +133,11 @@ def report_html(
         parts.append(_figure(png_bytes(image), "render after", _render_caption("after", pic2)))
     parts.append("</section>")
 
+    if info is not None and info.untangle.ran:
+        parts.append('<section id="untangling"><h2>Untangling</h2>')
+        parts.append(_untangling(mesh, info, after, worst))
+        parts.append("</section>")
+
     parts.append('<section id="worst"><h2>Worst cells</h2>')
     parts.append(_worst_tables(mesh, before, after, worst))
     parts.append("</section>")
@@ -275,6 +280,42 @@ def _worst_tables(
     if after is not None:
         out.append(table(worst_cells(after, n, k), f"The {k} worst cells after smoothing:"))
     return "\n".join(out)
+
+
+def _untangling(mesh: Mesh, info: MeshInfo, after: dict | None, k: int) -> str:
+    """Invalid cells per type before, after untangling and after smoothing, and the cells
+    that were invalid at the start (docs/spec.md §4.8)."""
+    u = info.untangle
+    rows = "".join(
+        f'<tr><th class="name">{escape(name)}</th><td>{info.before[name].invalid}</td>'
+        f"<td>{u.invalid_by_type.get(name, 0)}</td><td>{info.after[name].invalid}</td></tr>"
+        for name in info.before
+        if name != "all"
+    )
+    head = ('<tr><th class="name">cell type</th><th>invalid at the start</th>'
+            "<th>after untangling</th><th>after smoothing</th></tr>")  # fmt: skip
+    text = (
+        f"<p>{u.invalid_before} invalid cells at the start, {u.invalid_after} after "
+        f"untangling ({u.rounds} rounds, {u.kicks} GETMe kicks, {u.moved_nodes} nodes moved, "
+        f"{u.seconds:.2f} s).</p>"
+        f'<table class="untangling">{head}{rows}</table>'
+    )
+    if after is None or not len(u.cells):
+        return text
+    names = _cell_types(after, mesh.num_cells)
+    q, valid = _flat(after, mesh.num_cells)
+    shown = u.cells[:k]
+    cells = "".join(
+        f'<tr><td>{c}</td><td class="name">{escape(names[c])}</td><td>{_num(q[c])}</td>'
+        f"<td>{'yes' if valid[c] else '<b>no</b>'}</td></tr>"
+        for c in shown
+    )
+    more = f" (the first {len(shown)} of {len(u.cells)})" if len(u.cells) > len(shown) else ""
+    return text + (
+        f"<p>The cells that were invalid at the start{more}, after smoothing:</p>"
+        '<table class="worst"><tr><th>cell id</th><th class="name">type</th>'
+        f"<th>quality</th><th>valid</th></tr>{cells}</table>"
+    )
 
 
 def _held(info: MeshInfo) -> str:

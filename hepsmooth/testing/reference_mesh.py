@@ -221,12 +221,14 @@ def getme_iteration(
     sigma: float,
     relaxation: float = 1.0,
     eta: float = 0.0,
+    reset: bool = True,
 ) -> tuple[np.ndarray, int]:
     """One GETMe simultaneous iteration (docs/spec.md §4 steps 1-3): ``(new points, #nodes
     reset)``.
 
     ``free (P,)`` bool: nodes allowed to move. Weights ``w = (1 - q)^η``, ``q`` the
-    normalized quality at ``P`` (``η = 0``: 1).
+    normalized quality at ``P`` (``η = 0``: 1). ``reset=False``: without step 3 ("basic
+    GETMe", the untangling kick of §4.8).
     """
     P = np.asarray(P, dtype=np.float64)
     num = np.zeros_like(P)
@@ -240,7 +242,7 @@ def getme_iteration(
     move = free & (den > 0.0)
     new = P.copy()
     new[move] = num[move] / den[move, None]
-    return new, reset_invalid(new, P, cells, free)
+    return new, reset_invalid(new, P, cells, free) if reset else 0
 
 
 def laplace_iteration(

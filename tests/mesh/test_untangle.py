@@ -110,6 +110,29 @@ def test_sweeps_match_the_reference():
     assert not np.array_equal(P, mesh.points)
 
 
+def test_basic_getme_step_matches_the_reference():
+    """The untangling kick's GETMe step without the invalid-cell reset, on a tangled mesh."""
+    from hepsmooth.mesh.loops import MeshState
+
+    mesh = tangled(gmsh_meshes.hybrid_box(h=0.34), 3, seed=2)
+    A = mesh_arrays(mesh)
+    free = free_nodes(mesh)
+    state = MeshState(A, mesh.points, free)
+    assert not state.valid.all()
+    assert state.getme_step(0.5, 1.0, 0.0, reset=False) == 0
+    want, _ = rm.getme_iteration(mesh.points, rm.mesh_cells(mesh), free, 0.5, reset=False)
+    np.testing.assert_allclose(state.P, want, rtol=0, atol=1e-12)
+
+
+def test_a_cluster_of_tangled_nodes_needs_the_getme_kick():
+    """Twenty nodes pushed through their neighbours in a gmsh tet sphere: node-by-node
+    descent stalls with cells left inverted; the basic-GETMe kick unfolds them."""
+    mesh = tangled(gmsh_meshes.tet_sphere(h=0.15), 20, seed=1)
+    out, info = smooth_mesh(mesh, "laplace", max_iter=1, return_info=True)
+    assert info.untangle.invalid_before > 100 and info.untangle.kicks >= 1
+    assert_untangled(mesh, out, ~free_nodes(mesh))
+
+
 # --- tangled meshes made by gmsh ------------------------------------------------------------
 
 

@@ -225,3 +225,25 @@ def test_transform_report_of_a_batch(tmp_path):
     assert len(page.images) == 2 and not [u for u in page.urls if u.startswith("http")]
     after = hs.mean_ratio(np.load(tmp_path / "o.npy"))
     assert f"{after.mean():.4f}" in page.cells
+
+
+def test_the_report_of_a_tangled_mesh_shows_its_untangling(tmp_path):
+    """Invalid cells per type at the start, after untangling and after smoothing, and the
+    cells that were invalid, each with its quality after smoothing."""
+    mesh = hs.read(SAMPLE)
+    P = mesh.points.copy()
+    hep = mesh.cells("heptahedron")
+    P[hep[5, 6]] = P[hep[5, :6]].mean(axis=0) - [0.0, 0.0, 0.5]  # apex through the base
+    tangled = mesh.with_points(P)
+    smoothed, info = hs.smooth_mesh(tangled, "getme-simultaneous", return_info=True)
+    assert info.untangle.invalid_before > 0
+    path = tmp_path / "r.html"
+    write_report(path, tangled, smoothed=smoothed, info=info)
+    page = _parse(path)
+    assert "untangling" in page.sections and not page.errors
+    text = path.read_text()
+    assert f"{info.untangle.invalid_before} invalid cells at the start, 0 after" in text
+    for c in info.untangle.cells:
+        assert f"<tr><td>{c}</td>" in text
+    starts = sum(info.before[t].invalid for t in info.before if t != "all")
+    assert starts == info.untangle.invalid_before == len(info.untangle.cells)

@@ -57,6 +57,18 @@ def load_real(P, cptr, cnodes, c, ext):
 
 
 @njit(**JIT)
+def load_moved(P, cptr, cnodes, c, s, x, y, z, ext):
+    """Cell ``c``'s nodes into ``ext[0, :k]`` with the node of slot ``s`` at ``(x, y, z)``
+    (a trial move of one node); returns ``k``."""
+    k = load_real(P, cptr, cnodes, c, ext)
+    local = s - cptr[c]
+    ext[0, local, 0] = x
+    ext[0, local, 1] = y
+    ext[0, local, 2] = z
+    return k
+
+
+@njit(**JIT)
 def scale_and_relax(ext, out, k, edges, relaxation):
     """Scale ``out[0, :k]`` about its vertex centroid to ``ext``'s mean edge length, then relax.
 

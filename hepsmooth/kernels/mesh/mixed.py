@@ -15,7 +15,7 @@ from numba import njit, prange
 
 from .. import blocks
 from ..geometry import JIT, PJIT, named
-from .cell import ext_size, load_real
+from .cell import ext_size, load_moved
 from .dispatch import cell_quality, poly_sizes, quality_of
 
 
@@ -79,11 +79,7 @@ def moved_quality(P, i, cx, cy, cz, cells, POLY, q, ext, TABS):
     for r in range(ns_ptr[i], ns_ptr[i + 1]):
         s = ns_slot[r]
         c = slot_cell[s]
-        k = load_real(P, cptr, cnodes, c, ext)
-        local = s - cptr[c]
-        ext[0, local, 0] = cx
-        ext[0, local, 1] = cy
-        ext[0, local, 2] = cz
+        k = load_moved(P, cptr, cnodes, c, s, cx, cy, cz, ext)
         qc, vc = quality_of(ctype[c], c, k, ext, TABS, POLY)
         if not vc:
             return old, new, False

@@ -34,7 +34,7 @@ from numba.extending import overload
 
 from ..geometry import JIT, named, point, tet_volume6
 from . import polyhedra
-from .cell import _tet, add_virtual, ext_size, load_real
+from .cell import _tet, add_virtual, ext_size, load_moved, load_real
 from .dispatch import by_type, poly_sizes
 
 #: Descent steps per node visit, halvings of the line search before a visit gives up.
@@ -142,11 +142,7 @@ def node_energy(P, i, x, cells, POLY, ext, theta, TABS):
     for r in range(ns_ptr[i], ns_ptr[i + 1]):
         s = ns_slot[r]
         c = slot_cell[s]
-        k = load_real(P, cptr, cnodes, c, ext)
-        local = s - cptr[c]
-        ext[0, local, 0] = x[0]
-        ext[0, local, 1] = x[1]
-        ext[0, local, 2] = x[2]
+        k = load_moved(P, cptr, cnodes, c, s, x[0], x[1], x[2], ext)
         j = r - ns_ptr[i]
         f += untangle_of(ctype[c], c, k, ext, theta[j, 0], theta[j, 1], TABS, POLY)[0]
     return f
