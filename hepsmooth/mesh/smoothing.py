@@ -33,16 +33,14 @@ from .foreign import as_mesh
 from .loops import MeshState, run_iterations, run_sequential
 from .model import CellBlock, Mesh
 from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks
-from .results import MeshHistory, MeshInfo, Progress, stats_by_type
-from .topology import folded_faces, mirrored_cells
+from .results import MeshHistory, MeshInfo, Progress, UntangleResult, stats_by_type
 from .untangle import (
     DEFAULT_UNTANGLE,
     UNTANGLE_MODES,
     TangledMeshError,
-    UntangleResult,
-    describe_invalid,
-    failure_message,
-    untangle,
+    only_polyhedra,
+    refuse_folds,
+    untangle_start,
 )
 
 #: Relaxation ρ of the simultaneous and the sequential phase (docs/spec.md §4 defaults).
@@ -157,87 +155,6 @@ def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str) -> dic
         ok = np.isfinite(before)
         out["volume_change"] = float(after[ok].sum() / before[ok].sum() - 1.0)
     return out
-
-
-def _require_valid(state: MeshState) -> None:
-    """Refuse an invalid start mesh (``untangle="off"``)."""
-    bad = np.flatnonzero(~state.valid)
-    if not len(bad):
-        return
-    raise TangledMeshError(
-        f"the start mesh has {len(bad)} invalid cell{'s' if len(bad) > 1 else ''} (a "
-        f"decomposition tet or a corner with volume <= 0): cells {describe_invalid(state, bad)};"
-        " with untangle='off' (--untangle off) mesh smoothing needs a valid start mesh"
-    )
-
-
-def _refuse_folds(mesh: Mesh, allow_invalid: bool) -> None:
-    """Cells that overlap by their topology (``topology.folded_faces``, over the cells of table
-    types, whose faces are outward by construction) are no tangle node moves can undo: one
-    line naming them (a warning with ``allow_invalid``)."""
-    table = np.zeros(mesh.num_cells, dtype=bool)
-    off = mesh.block_offsets()
-    for i, b in enumerate(mesh.blocks):
-        table[off[i] : off[i + 1]] = b.type in CELL_TYPES
-    faces = {s: (n[table[c]], c[table[c]]) for s, (n, c) in mesh.faces().items()}
-    pairs = folded_faces(faces)
-    if not len(pairs):
-        return
-    mirrored = mirrored_cells(faces, pairs)
-    if len(mirrored):
-        shown = ", ".join(str(c) for c in mirrored[:5]) + (", ..." if len(mirrored) > 5 else "")
-        message = (
-            f"{len(mirrored)} cell{'s have' if len(mirrored) > 1 else ' has'} a mirrored node "
-            f"order (cells {shown}): every face shared with a neighbour is held the same way "
-            "by it; fix their node order (reorient=True, --reorient, flips whole left-handed "
-            "blocks)"
-        )
-    else:
-        shown = ", ".join(f"{a} and {b}" for a, b in pairs[:3]) + (
-            ", ..." if len(pairs) > 3 else ""
-        )
-        message = (
-            f"{len(pairs)} pair{'s' if len(pairs) > 1 else ''} of cells overlap (cells {shown}):"
-            " each pair holds a face with the same orientation, or with a third cell (a fold);"
-            " moving nodes cannot undo that, fix the connectivity"
-        )
-    if not allow_invalid:
-        raise TangledMeshError(message)
-    warnings.warn(f"smooth_mesh: {message}", RuntimeWarning, stacklevel=4)
-
-
-def _movable(state: MeshState) -> np.ndarray:
-    """The nodes untangling may move: the free ones, less the sliding ones (projecting them
-    back onto their surface would undo the untangling moves)."""
-    movable = state.free.copy()
-    if state.slider is not None:
-        movable[state.slider.nodes] = False
-    return movable
-
-
-def _untangled(state: MeshState, mode: str, allow_invalid: bool, history: MeshHistory,
-               progress: Progress | None) -> UntangleResult:  # fmt: skip
-    """The untangling phase (docs/spec.md §4.8) of an invalid start, or the refusal."""
-    if state.valid.all():
-        return UntangleResult()
-    if mode == "off":
-        _require_valid(state)
-    bad = np.flatnonzero(~state.valid)
-    A = state.A
-    movable = _movable(state)
-    stuck = [c for c in bad if not movable[A.cnodes[A.cptr[c] : A.cptr[c + 1]]].any()]
-    lenient = allow_invalid or _only_polyhedra(state, np.array(stuck, dtype=np.int64))
-    if stuck and not lenient:
-        raise TangledMeshError(
-            f"{len(stuck)} of the {len(bad)} invalid cells cannot be untangled, every node of "
-            f"them being held: cells {describe_invalid(state, np.array(stuck))}; free their "
-            "nodes (boundary='free', fewer fixed nodes) or pass allow_invalid=True "
-            "(--allow-invalid) to get the best mesh found"
-        )
-    result = untangle(state, movable, history, progress)
-    if result.invalid_after and not (allow_invalid or _only_polyhedra(state, result.remaining)):
-        raise TangledMeshError(failure_message(state, result), result)
-    return result
 
 
 def _reoriented(mesh: Mesh, reorient: bool, candidates: list[int]) -> tuple[Mesh, int]:
@@ -475,13 +392,13 @@ def prepare(
     options = _node_options(given["boundary"], given["interfaces"], given["tagged"],
                             given["feature_angle"])  # fmt: skip
     mesh, A, roles, state, reoriented = _start(mesh, given, options, elsewhere)
-    _refuse_folds(mesh, given["allow_invalid"])
+    refuse_folds(mesh, given["allow_invalid"])
     before = stats_by_type(state.q, state.valid, state.A.ranges_by_name)
     history = MeshHistory()
     history.add("start", 0, state.mean, state.min)
-    untangled = _untangled(state, given["untangle"], given["allow_invalid"], history,
-                           given["progress"])  # fmt: skip
-    if untangled.invalid_after and _only_polyhedra(state, untangled.remaining):
+    untangled = untangle_start(state, given["untangle"], given["allow_invalid"], history,
+                               given["progress"])  # fmt: skip
+    if untangled.invalid_after and only_polyhedra(state, untangled.remaining):
         # Polyhedra still invalid (not star-shaped about their centroid) are held, as with
         # untangle="off"; the rest of the mesh is valid and is smoothed.
         mesh = mesh.with_points(state.P)
@@ -529,16 +446,6 @@ def _start(mesh: Mesh, given: dict, options: dict, elsewhere) -> tuple:
 def _roles(mesh: Mesh, A: MeshArrays, given: dict, options: dict, elsewhere) -> NodeRoles:
     return node_roles(mesh, fixed=given["fixed"], regions=given["regions"],
                       measured=A.global_ids, elsewhere=elsewhere, **options)  # fmt: skip
-
-
-def _only_polyhedra(state: MeshState, cells: np.ndarray) -> bool:
-    """Whether the internal cells ``cells`` (not none) are all general polyhedra."""
-    span = state.A.type_ranges.get(POLY_TYPE)
-    return (
-        span is not None
-        and len(cells) > 0
-        and bool(((cells >= span[0]) & (cells < span[1])).all())
-    )
 
 
 def finish(run: Prepared, state: Any, outcome: tuple, history: MeshHistory, want: bool):

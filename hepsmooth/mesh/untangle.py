@@ -8,20 +8,29 @@ until no cell is invalid; the method then runs on the valid mesh. Held nodes nev
 Rounds of ``SWEEPS`` Gauss-Seidel sweeps over the free nodes of the invalid cells; when
 ``PATIENCE`` rounds neither lower the number of invalid cells nor the energy by 1 %, the
 node set grows by one ring of cells (``MAX_RINGS`` at most), since a node whose
-neighbours are tangled too may have no valid position of its own.
+neighbours are tangled too may have no valid position of its own, and a basic-GETMe
+kick (``getme_kick``) moves it out of the local minimum.
+
+:func:`untangle_start` is the phase as ``smooth_mesh``'s preparation runs it (or the
+refusal with ``untangle="off"``, or when cells cannot be untangled); :func:`refuse_folds`
+refuses cells that overlap by their connectivity, which no node move can undo.
 """
 
 from __future__ import annotations
 
 import time
+import warnings
 
 import numpy as np
 
+from ..elements.cells import CELL_TYPES
 from ..methods import DEFAULT_UNTANGLE, MESH_SIGMA, UNTANGLE_MODES  # noqa: F401
 from . import passes
-from .arrays import KERNEL_TYPE_NAMES, MeshArrays
+from .arrays import KERNEL_TYPE_NAMES, POLY_TYPE, MeshArrays
 from .loops import MeshState, start_phase
+from .model import Mesh
 from .results import MeshHistory, Progress, UntangleResult
+from .topology import folded_faces, mirrored_cells
 
 #: Threshold ``τ``: a determinant counts as untangled at ``τ`` times its cell's mean ``|d|``.
 TAU = 0.1
@@ -146,4 +155,98 @@ def failure_message(state: MeshState, result: UntangleResult) -> str:
         f"with volume <= 0) after {result.rounds} rounds: cells "
         f"{describe_invalid(state, result.remaining)}; free more nodes (boundary='free', fewer "
         "fixed nodes) or pass allow_invalid=True (--allow-invalid) to get the best mesh found"
+    )
+
+
+# --- the phase's start in smooth_mesh's preparation -----------------------------------------
+
+
+def require_valid(state: MeshState) -> None:
+    """Refuse an invalid start mesh (``untangle="off"``)."""
+    bad = np.flatnonzero(~state.valid)
+    if not len(bad):
+        return
+    raise TangledMeshError(
+        f"the start mesh has {len(bad)} invalid cell{'s' if len(bad) > 1 else ''} (a "
+        f"decomposition tet or a corner with volume <= 0): cells {describe_invalid(state, bad)};"
+        " with untangle='off' (--untangle off) mesh smoothing needs a valid start mesh"
+    )
+
+
+def refuse_folds(mesh: Mesh, allow_invalid: bool) -> None:
+    """Cells that overlap by their topology (``topology.folded_faces``, over the cells of table
+    types, whose faces are outward by construction) are no tangle node moves can undo: one
+    line naming them (a warning with ``allow_invalid``)."""
+    table = np.zeros(mesh.num_cells, dtype=bool)
+    off = mesh.block_offsets()
+    for i, b in enumerate(mesh.blocks):
+        table[off[i] : off[i + 1]] = b.type in CELL_TYPES
+    faces = {s: (n[table[c]], c[table[c]]) for s, (n, c) in mesh.faces().items()}
+    pairs = folded_faces(faces)
+    if not len(pairs):
+        return
+    mirrored = mirrored_cells(faces, pairs)
+    if len(mirrored):
+        shown = ", ".join(str(c) for c in mirrored[:5]) + (", ..." if len(mirrored) > 5 else "")
+        message = (
+            f"{len(mirrored)} cell{'s have' if len(mirrored) > 1 else ' has'} a mirrored node "
+            f"order (cells {shown}): every face shared with a neighbour is held the same way "
+            "by it; fix their node order (reorient=True, --reorient, flips whole left-handed "
+            "blocks)"
+        )
+    else:
+        shown = ", ".join(f"{a} and {b}" for a, b in pairs[:3]) + (
+            ", ..." if len(pairs) > 3 else ""
+        )
+        message = (
+            f"{len(pairs)} pair{'s' if len(pairs) > 1 else ''} of cells overlap (cells {shown}):"
+            " each pair holds a face with the same orientation, or with a third cell (a fold);"
+            " moving nodes cannot undo that, fix the connectivity"
+        )
+    if not allow_invalid:
+        raise TangledMeshError(message)
+    warnings.warn(f"smooth_mesh: {message}", RuntimeWarning, stacklevel=4)
+
+
+def movable_nodes(state: MeshState) -> np.ndarray:
+    """The nodes untangling may move: the free ones, less the sliding ones (projecting them
+    back onto their surface would undo the untangling moves)."""
+    movable = state.free.copy()
+    if state.slider is not None:
+        movable[state.slider.nodes] = False
+    return movable
+
+
+def untangle_start(state: MeshState, mode: str, allow_invalid: bool, history: MeshHistory,
+               progress: Progress | None) -> UntangleResult:  # fmt: skip
+    """The untangling phase (docs/spec.md §4.8) of an invalid start, or the refusal."""
+    if state.valid.all():
+        return UntangleResult()
+    if mode == "off":
+        require_valid(state)
+    bad = np.flatnonzero(~state.valid)
+    A = state.A
+    movable = movable_nodes(state)
+    stuck = [c for c in bad if not movable[A.cnodes[A.cptr[c] : A.cptr[c + 1]]].any()]
+    lenient = allow_invalid or only_polyhedra(state, np.array(stuck, dtype=np.int64))
+    if stuck and not lenient:
+        raise TangledMeshError(
+            f"{len(stuck)} of the {len(bad)} invalid cells cannot be untangled, every node of "
+            f"them being held: cells {describe_invalid(state, np.array(stuck))}; free their "
+            "nodes (boundary='free', fewer fixed nodes) or pass allow_invalid=True "
+            "(--allow-invalid) to get the best mesh found"
+        )
+    result = untangle(state, movable, history, progress)
+    if result.invalid_after and not (allow_invalid or only_polyhedra(state, result.remaining)):
+        raise TangledMeshError(failure_message(state, result), result)
+    return result
+
+
+def only_polyhedra(state: MeshState, cells: np.ndarray) -> bool:
+    """Whether the internal cells ``cells`` (not none) are all general polyhedra."""
+    span = state.A.type_ranges.get(POLY_TYPE)
+    return (
+        span is not None
+        and len(cells) > 0
+        and bool(((cells >= span[0]) & (cells < span[1])).all())
     )
