@@ -392,6 +392,7 @@ def prepare(
     options = _node_options(given["boundary"], given["interfaces"], given["tagged"],
                             given["feature_angle"])  # fmt: skip
     mesh, A, roles, state, reoriented = _start(mesh, given, options, elsewhere)
+    _warn_tagged_hold(options, roles)
     refuse_folds(mesh, given["allow_invalid"])
     before = stats_by_type(state.q, state.valid, state.A.ranges_by_name)
     history = MeshHistory()
@@ -408,6 +409,20 @@ def prepare(
         untangled.invalid_after, untangled.remaining = 0, untangled.remaining[:0]
     return Prepared(mesh, back, settings, options, roles, state, reoriented, t0, before,
                     history, untangled)  # fmt: skip
+
+
+def _warn_tagged_hold(options: dict[str, Any], roles: NodeRoles) -> None:
+    """``boundary="free"`` while the file's tagged surface cells still hold boundary nodes
+    (a gmsh ``.msh`` tags its whole surface): say so, and how to free them."""
+    tagged = roles.counts.get("tagged", 0)
+    if options["boundary"] == "free" and options["tagged"] == "hold" and tagged:
+        warnings.warn(
+            f"smooth_mesh: boundary='free', but {tagged} nodes of the file's tagged surface, "
+            "line and vertex cells stay held; pass tagged='free' (--tagged free) to free them "
+            "too",
+            RuntimeWarning,
+            stacklevel=4,
+        )
 
 
 def _check_flags(given: dict[str, Any]) -> None:

@@ -83,3 +83,17 @@ def test_an_empty_mesh_says_it_has_no_cells():
     empty = hs.Mesh(np.zeros((0, 3)), [])
     with pytest.raises(ValueError, match=r"it has no cells at all$"):
         hs.smooth_mesh(empty)
+
+
+def test_a_free_boundary_held_by_tagged_surfaces_says_so(tmp_path, capsys):
+    from hepsmooth.testing import gmsh_meshes
+
+    gmsh_meshes.tet_sphere(h=0.4, folder=tmp_path)  # gmsh writes its .msh with the surface
+    src = tmp_path / "tet_sphere.msh"
+    out = tmp_path / "o.vtu"
+    assert main(["smooth", str(src), str(out), "--boundary", "free", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert "tagged surface" in err and "--tagged free" in err and err.count("\n") == 1
+    assert main(["smooth", str(src), str(out), "--boundary", "free", "--tagged", "free",
+                 "--quiet"]) == 0  # fmt: skip
+    assert "tagged surface" not in capsys.readouterr().err
