@@ -124,9 +124,9 @@ def _target(
     """The output path, its format and the version a format name implies; errors for a
     directory, a missing or unwritable directory."""
     p = Path(path)
-    fmt, version = format_named(file_format) if file_format else (find_format(p, True), None)
-    if p.is_dir():
+    if p.is_dir():  # before the format: a folder's name has no extension to complain about
         raise MeshFileError(f"cannot write {p}: it is a directory")
+    fmt, version = format_named(file_format) if file_format else (find_format(p, True), None)
     directory = p.parent if str(p.parent) else Path(".")
     if not directory.is_dir():
         raise FileNotFoundError(f"cannot write {p}: directory {directory} does not exist")
@@ -139,10 +139,30 @@ def check_output(
     path: str | os.PathLike[str], mesh: Mesh | None = None, file_format: str | None = None
 ) -> None:
     """Raise the error :func:`write` would raise for ``path`` (extension, directory, and
-    with ``mesh`` whether the format can store its cells), before any work is done."""
+    with ``mesh`` whether the format can store its cells), before any work is done; a
+    temporary file created and removed in the output's folder proves it writable."""
     p, fmt, _ = _target(path, file_format)
     if mesh is not None and not fmt.batch:
         _check_storable(p, fmt, mesh)
+    _probe(p)
+
+
+def _probe(p: Path) -> None:
+    """Create and remove a temporary file beside ``p``, as the atomic writer will: the
+    permission bits pass folders such as ``/proc`` where no file can be created, and the
+    write would then fail only after all the work, naming the temporary file."""
+    import tempfile
+
+    directory = p.parent if str(p.parent) else Path(".")
+    try:
+        fd, name = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=directory)
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise MeshFileError(
+            f"cannot write {p}: cannot create a file in {directory} ({reason})"
+        ) from None
+    os.close(fd)
+    os.unlink(name)
 
 
 def write(

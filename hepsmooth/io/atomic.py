@@ -31,7 +31,12 @@ def atomic_output(path: Path) -> Iterator[Path]:
     if not directory.is_dir():
         raise FileNotFoundError(f"cannot write {path}: directory {directory} does not exist")
     suffix = "".join(path.suffixes[-2:]) if len(path.suffixes) > 1 else path.suffix
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{suffix}", dir=directory)
+    try:
+        fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{suffix}", dir=directory)
+    except OSError as exc:  # name the user's path, not the temporary file's
+        reason = exc.strerror or type(exc).__name__
+        message = f"cannot write {path}: cannot create a file in {directory} ({reason})"
+        raise type(exc)(message) from None
     os.close(fd)
     tmp = Path(name)
     try:

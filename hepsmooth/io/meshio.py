@@ -74,7 +74,8 @@ def read_meshio(path: Path, fmt: str) -> Mesh:
         reason = lines[0] if lines else "meshio could not parse it"
         raise MeshFileError(f"cannot read {path} as {fmt}: {reason}") from exc
     except Exception as exc:  # meshio's readers raise anything from ReadError to IndexError
-        raise MeshFileError(f"cannot read {path} as {fmt}: {_explain(exc)}") from exc
+        reason = _unknown_gmsh_type(exc, fmt) or _explain(exc)
+        raise MeshFileError(f"cannot read {path} as {fmt}: {reason}") from exc
     version, binary = _gmsh_header(path) if fmt == "gmsh" else (None, None)
     if fmt == "xdmf":
         binary = _xdmf_heavy_data(path)
@@ -271,6 +272,23 @@ def _python_scalars(a: Any) -> np.ndarray:
     out = np.empty(a.shape, dtype=object)
     out[...] = a.tolist() if a.ndim else a.item()
     return out
+
+
+def _unknown_gmsh_type(exc: Exception, fmt: str) -> str | None:
+    """The reason for meshio's gmsh readers' bare ``KeyError: 200``: an element type number
+    meshio has no cell type for (None for any other failure)."""
+    if fmt != "gmsh" or not isinstance(exc, KeyError) or len(exc.args) != 1:
+        return None
+    key = exc.args[0]
+    if isinstance(key, bool) or not isinstance(key, (int, np.integer)):
+        return None
+    try:
+        from meshio.gmsh.common import _gmsh_to_meshio_type as known
+    except ImportError:  # pragma: no cover - depends on the meshio version
+        known = {}
+    if int(key) in known:
+        return None
+    return f"unsupported gmsh element type {int(key)}"
 
 
 def _explain(exc: Exception, mesh: Mesh | None = None) -> str:

@@ -8,6 +8,7 @@ from pathlib import Path
 from ..mesh.model import Mesh
 from ..mesh.surface import boundary_surface
 from .atomic import atomic_output
+from .errors import MeshFileError
 
 #: Export formats offered by ``hepsmooth surface`` (trimesh writes them).
 SURFACE_EXTENSIONS = (".stl", ".ply", ".obj", ".glb", ".off")
@@ -18,8 +19,10 @@ def write_surface(path: str | os.PathLike[str], mesh: Mesh) -> None:
     .glb, .off); the file appears only when complete."""
     target = Path(path)
     ext = target.suffix.lower()
+    if target.is_dir():
+        raise MeshFileError(f"cannot write {target}: it is a directory")
     if ext not in SURFACE_EXTENSIONS:
-        raise ValueError(
+        raise MeshFileError(
             f"cannot write a surface to {target}: unsupported extension {ext or '(none)'}; "
             f"use one of {', '.join(SURFACE_EXTENSIONS)}"
         )

@@ -432,6 +432,11 @@ def read_grid(path: Path, legacy: bool) -> Any:
     if problem is None and reader.GetErrorCode() != 0:
         problem = _error_text(reader.GetErrorCode())
     kind = "legacy VTK" if legacy else "VTU"
+    if problem == "UnrecognizedFileTypeError":  # VTK's name for a file without the header
+        raise MeshFileError(
+            f"cannot read {path}: not a legacy VTK file (its first line is not"
+            " '# vtk DataFile Version ...')"
+        )
     if problem is not None:
         raise MeshFileError(f"cannot read {path} as a {kind} file: {problem}")
     grid = reader.GetOutput()

@@ -97,3 +97,74 @@ def test_a_free_boundary_held_by_tagged_surfaces_says_so(tmp_path, capsys):
     assert main(["smooth", str(src), str(out), "--boundary", "free", "--tagged", "free",
                  "--quiet"]) == 0  # fmt: skip
     assert "tagged surface" not in capsys.readouterr().err
+
+
+GMSH22_TYPE_200 = """$MeshFormat
+2.2 0 8
+$EndMeshFormat
+$Nodes
+4
+1 0 0 0
+2 1 0 0
+3 0 1 0
+4 0 0 1
+$EndNodes
+$Elements
+1
+1 200 2 0 1 1 2 3 4
+$EndElements
+"""
+
+
+def test_an_unknown_gmsh_element_type_is_named_as_such(tmp_path, capsys):
+    src = tmp_path / "m.msh"
+    src.write_text(GMSH22_TYPE_200)
+    assert main(["info", str(src)]) == EXIT_USER_ERROR
+    err = capsys.readouterr().err
+    assert "unsupported gmsh element type 200" in err and err.count("\n") == 1
+
+
+def test_random_bytes_as_legacy_vtk_say_it_is_not_a_vtk_file(tmp_path, capsys):
+    src = tmp_path / "noise.vtk"
+    src.write_bytes(np.random.default_rng(0).bytes(2000))
+    assert main(["info", str(src)]) == EXIT_USER_ERROR
+    err = capsys.readouterr().err
+    assert "not a legacy VTK file" in err and "UnrecognizedFileTypeError" not in err
+
+
+def test_a_directory_as_output_says_it_is_a_directory(tmp_path, capsys):
+    assert main(["smooth", str(SAMPLE), str(tmp_path), "--quiet"]) == EXIT_USER_ERROR
+    err = capsys.readouterr().err
+    assert f"cannot write {tmp_path}: it is a directory" in err and "extension" not in err
+
+
+def _unwritable_folder() -> str | None:
+    """A folder that passes ``os.access`` but where no file can be created (Linux ``/proc``)."""
+    import os
+    import tempfile
+
+    if not os.path.isdir("/proc") or not os.access("/proc", os.W_OK):
+        return None
+    try:
+        fd, name = tempfile.mkstemp(dir="/proc")
+    except OSError:
+        return "/proc"
+    os.close(fd)
+    os.unlink(name)
+    return None
+
+
+@pytest.mark.skipif(_unwritable_folder() is None, reason="needs a folder like Linux's /proc")
+def test_an_output_folder_where_no_file_can_be_created_fails_before_smoothing(
+    monkeypatch, capsys
+):
+    import hepsmooth.mesh.smoothing as smoothing
+
+    def never(*args, **kwargs):
+        raise AssertionError("smoothed before the output was checked")
+
+    monkeypatch.setattr(smoothing, "smooth_mesh", never)
+    out = f"{_unwritable_folder()}/o.vtu"
+    assert main(["smooth", str(SAMPLE), out, "--quiet"]) == EXIT_USER_ERROR
+    err = capsys.readouterr().err
+    assert f"cannot write {out}: cannot create a file in /proc" in err and ".tmp" not in err
