@@ -13,12 +13,16 @@ The suite (every mesh written and read back through a file, as a user's would be
 
 Every result is counted by the independent NumPy corner/decomposition reference
 (``hepsmooth.testing.reference_mesh``) and VTK's scaled Jacobian. Peers: gmsh's
-``UntangleMeshGeometry`` (tets and hexahedra only), and Mesquite's UntangleWrapper
-(beta, size, shape-size) when its driver is built (``benchmarks/mesquite/build.sh``;
-``--mesquite DRIVER`` or ``MESQUITE_DRIVER``). A candidate untangler is measured too:
-GETMe simultaneous without the invalid-cell reset ("basic GETMe", docs/decisions.md)::
+``UntangleMeshGeometry`` (tets and hexahedra only), alone and followed by gmsh's optimizers
+(``GMSH_OPTIMIZERS``), in a process of its own; Mesquite's UntangleWrapper (beta, size,
+shape-size) when its driver is built (``benchmarks/mesquite/build.sh``; ``--mesquite
+DRIVER`` or ``MESQUITE_DRIVER``); MFEM's TMOP (metric 313; not polyhedra) when a Python
+with PyMFEM is given (``benchmarks/tmop/README.md``; ``--tmop PYTHON`` or
+``TMOP_PYTHON``). A candidate untangler is measured too: GETMe simultaneous without the
+invalid-cell reset ("basic GETMe", docs/decisions.md)::
 
     python benchmarks/untangling.py [--quick] [--mesquite-meshes DIR] [--mesquite DRIVER]
+                                    [--tmop PYTHON]
 
 Also a section of ``compare.py`` (``--sections untangling``).
 """
@@ -28,6 +32,7 @@ from __future__ import annotations
 import json
 import os
 import subprocess
+import sys
 import tempfile
 import time
 import warnings
@@ -52,6 +57,30 @@ MESQUITE_FILES = ("hex_5_tangled.vtk", "tet_4_tangled.vtk", "mixed-hex-pyr-tet.v
 MESQUITE_MODES = ("untangle-beta", "untangle-size", "untangle-shape-size")
 #: Seconds a peer may take on one mesh.
 PEER_TIMEOUT = 60
+#: gmsh's optimizers run after its untangler, in order (``gmsh.model.mesh.optimize``):
+#: the default tet optimizer (it acts only on tets below ``Mesh.OptimizeThreshold``, 0.3),
+#: then the node relocation (tets, pyramids, wedges, hexahedra). "Netgen" is not among them:
+#: on a mesh read from a file it does nothing, or with ``force=True`` it crashes gmsh 4.15
+#: (segfault) or, after ``createTopology``, leaves a second overlapping mesh.
+GMSH_OPTIMIZERS = ("", "Relocate3D")
+#: The gmsh peer in its own process (a crash or a run past its limit cannot take the
+#: benchmark with it): the untangler, then GMSH_OPTIMIZERS; one JSON line of seconds and
+#: one mesh file after each stage.
+GMSH_WORKER = """
+import json, sys, time, gmsh
+from hepsmooth.testing import gmsh_meshes as gm
+src, dst, methods = sys.argv[1], sys.argv[2], sys.argv[3:]
+with gm.gmsh_model("untangle"):
+    gmsh.open(src)
+    for i, method in enumerate(["UntangleMeshGeometry", *methods]):
+        t0 = time.perf_counter()
+        gmsh.model.mesh.optimize(method)
+        seconds = time.perf_counter() - t0
+        gmsh.write(f"{dst}.{i}.msh")
+        print(json.dumps({"method": method, "seconds": seconds}), flush=True)
+"""
+#: The TMOP driver (run by the Python of a virtual environment with PyMFEM).
+TMOP_DRIVER = Path(__file__).resolve().parent / "tmop" / "driver.py"
 
 
 def free_nodes(mesh: hs.Mesh) -> np.ndarray:
@@ -99,6 +128,20 @@ def vtk_nonpositive(mesh: hs.Mesh) -> int | None:
     from hepsmooth.testing.vtk_oracle import vtk_scaled_jacobian
 
     return int(sum((sj <= 0).sum() for sj in vtk_scaled_jacobian(mesh).values()))
+
+
+def min_quality(mesh: hs.Mesh) -> tuple[float, float | None]:
+    """The smallest cell quality of ``mesh`` by two measures: hepsmooth's normalized quality
+    (``hs.cell_quality``, the "all" minimum that ``smooth_mesh``'s info reports) and VTK's
+    scaled Jacobian (of the fixed-node types; None when the mesh has none)."""
+    from hepsmooth.mesh.results import TypeStats
+    from hepsmooth.testing.vtk_oracle import vtk_scaled_jacobian
+
+    per_type = hs.cell_quality(mesh, energy=False).values()
+    q = TypeStats.of(np.concatenate([c.quality for c in per_type]),
+                     np.concatenate([c.valid for c in per_type])).min  # fmt: skip
+    sj = [v.min() for v in vtk_scaled_jacobian(mesh).values() if len(v)]
+    return q, (float(min(sj)) if sj else None)
 
 
 @dataclass
@@ -155,12 +198,14 @@ def hepsmooth_row(case: Case) -> list[Any]:
     try:
         out, info = smooth_mesh(mesh, return_info=True)
     except TangledMeshError as exc:
-        return ["hepsmooth getme", "error", fmt(time.perf_counter() - t0), "—", "—", str(exc)[:60]]
+        return ["hepsmooth getme", "error", fmt(time.perf_counter() - t0), "—", "—", "—",
+                str(exc)[:60]]  # fmt: skip
     total = time.perf_counter() - t0
     held_same = bool(np.array_equal(out.points[~free], mesh.points[~free]))
     left = invalid_by_reference(out)
+    q, sj = min_quality(out)
     return ["hepsmooth getme", f"{left} / VTK {vtk_nonpositive(out)}",
-            fmt(info.untangle.seconds, 3), fmt(total), fmt(info.after["all"].min, 3),
+            fmt(info.untangle.seconds, 3), fmt(total), fmt(q, 3), fmt(sj, 3),
             f"{info.untangle.rounds} rounds, held nodes identical: {held_same}"]  # fmt: skip
 
 
@@ -177,28 +222,100 @@ def basic_getme_row(case: Case, iterations: int = 200) -> list[Any]:
         it += 1
     left = int((~state.valid).sum())
     return ["basic GETMe (no reset)", f"{left}", fmt(time.perf_counter() - t0, 3), "—", "—",
-            f"{it} iterations"]  # fmt: skip
+            "—", f"{it} iterations"]  # fmt: skip
 
 
-def gmsh_row(case: Case, folder: Path) -> list[Any] | None:
+def gmsh_rows(case: Case, folder: Path) -> list[list[Any]]:
+    """gmsh's ``UntangleMeshGeometry``, then that mesh after gmsh's own optimizers
+    (GMSH_OPTIMIZERS), in a gmsh process of its own bounded by 3 PEER_TIMEOUT in all (its
+    untangler alone took 52 s on the 1024-hex sphere)."""
     types = {b.type for b in case.mesh.blocks if is_volume(b.type)}
     if not types <= {"tetra", "hexahedron"}:
-        return None  # gmsh's untangler takes tets and hexahedra only
-    import gmsh
-
-    src, dst = folder / "in.msh", folder / "out.msh"
+        return []  # gmsh's untangler takes tets and hexahedra only
+    src, dst = folder / "in.msh", folder / "gmsh"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         hs.write(src, case.mesh, file_format="gmsh22")
-    with gm.gmsh_model("untangle"):
-        gmsh.open(str(src))
-        t0 = time.perf_counter()
-        gmsh.model.mesh.optimize("UntangleMeshGeometry")
-        seconds = time.perf_counter() - t0
-        gmsh.write(str(dst))
-    out = hs.read(dst)
-    return ["gmsh UntangleMeshGeometry", f"{invalid_by_reference(out)} / VTK "
-            f"{vtk_nonpositive(out)}", fmt(seconds, 3), "—", "—", ""]  # fmt: skip
+    for old in folder.glob("gmsh.*.msh"):
+        old.unlink()
+    cmd = [sys.executable, "-c", GMSH_WORKER, str(src), str(dst), *GMSH_OPTIMIZERS]
+    note = ""
+    try:
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=3 * PEER_TIMEOUT,
+                           check=False)  # fmt: skip
+        stdout = p.stdout
+        if p.returncode:
+            note = f"gmsh exited with status {p.returncode}"
+    except subprocess.TimeoutExpired as exc:
+        stdout = exc.stdout.decode() if isinstance(exc.stdout, bytes) else exc.stdout or ""
+        note = f"timed out after {3 * PEER_TIMEOUT} s"
+    stages = [json.loads(line) for line in stdout.splitlines() if line.startswith("{")]
+    rows = []
+    for i, name in enumerate(("gmsh UntangleMeshGeometry", "gmsh untangle + optimize")):
+        done = stages[: 1 if i == 0 else len(stages)]
+        if i and len(stages) < 2:
+            break
+        if not done:
+            rows.append([name, "—", f"> {3 * PEER_TIMEOUT}", "—", "—", "—", note or "no result"])
+            break
+        out = hs.read(f"{dst}.{len(done) - 1}.msh")
+        q, sj = min_quality(out)
+        if i == 0:
+            t = [fmt(done[0]["seconds"], 3), "—"]
+            text = note if len(stages) == 1 else ""
+        else:
+            t = [fmt(done[0]["seconds"], 3), fmt(sum(r["seconds"] for r in done))]
+            ran = ", ".join(f"{r['method'] or 'default'} {r['seconds']:.2f} s" for r in done[1:])
+            b = case.mesh.boundary_nodes()
+            same = out.num_points == case.mesh.num_points and bool(
+                np.array_equal(out.points[b], case.mesh.points[b])
+            )
+            change = out.num_cells - case.mesh.num_cells
+            text = f"optimize: {ran}; {change:+d} cells, skin held: {same}"
+            text += f"; {note}" if note else ""
+        rows.append([name, f"{invalid_by_reference(out)} / VTK {vtk_nonpositive(out)}", *t,
+                     fmt(q, 3), fmt(sj, 3), text])  # fmt: skip
+    return rows
+
+
+def tmop_row(case: Case, python: Path, folder: Path) -> list[Any] | None:
+    """MFEM's TMOP untangler (``benchmarks/tmop/driver.py``, run by ``python``, a virtual
+    environment with PyMFEM): the mesh's skin held, metric 313, its iterations stopped after
+    PEER_TIMEOUT seconds (the process killed after 2 PEER_TIMEOUT)."""
+    types = {b.type for b in case.mesh.blocks if is_volume(b.type)}
+    if not types <= {"tetra", "pyramid", "wedge", "hexahedron"}:
+        return None  # no polyhedra in MFEM
+    name = "MFEM TMOP (metric 313)"
+    src, dst = folder / "tmop.vtk", folder / "tmop.npy"
+    write_legacy_vtk(src, case.mesh)
+    dst.unlink(missing_ok=True)
+    cmd = [str(python), str(TMOP_DRIVER), "--time-limit", str(PEER_TIMEOUT), str(src), str(dst)]
+    try:
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=2 * PEER_TIMEOUT,
+                           check=False)  # fmt: skip
+        r = json.loads(p.stdout.strip().splitlines()[-1])
+    except subprocess.TimeoutExpired:
+        return [name, "—", f"> {2 * PEER_TIMEOUT}", "—", "—", "—", "timed out (killed)"]
+    except (json.JSONDecodeError, IndexError):
+        err = (p.stderr.strip().splitlines() or ["no output"])[-1]
+        return [name, "—", "—", "—", "—", "—", f"no result: {err[:80]}"]
+    if r.get("error") or not dst.exists():
+        return [name, "—", "—", "—", "—", "—", f"no result: {str(r.get('error'))[:80]}"]
+    out = case.mesh.with_points(np.load(dst))
+    b = case.mesh.boundary_nodes()
+    held = bool(np.array_equal(out.points[b], case.mesh.points[b]))
+    q, sj = min_quality(out)
+    note = (f"{r['iterations']} Newton iterations, min det T {r['min_detT_before']:.2g} -> "
+            f"{r['min_detT_after']:.2g}, skin held: {held}")  # fmt: skip
+    if r.get("fd_retries"):
+        note += f", {r['fd_retries']} restarts with a smaller difference step"
+    if r.get("stopped_by_time_limit"):
+        note += f", stopped at the {PEER_TIMEOUT} s limit"
+    elif not r.get("converged"):
+        note += ", not converged"
+    return [name, f"{invalid_by_reference(out)} / VTK {vtk_nonpositive(out)}",
+            fmt(r["seconds"], 3), fmt(r["seconds"] + r["setup_seconds"]), fmt(q, 3),
+            fmt(sj, 3), note]  # fmt: skip
 
 
 def write_legacy_vtk(path: Path, mesh: hs.Mesh) -> None:
@@ -238,16 +355,19 @@ def mesquite_rows(case: Case, driver: Path, folder: Path) -> list[list[Any]]:
                                text=True, timeout=PEER_TIMEOUT, check=False)  # fmt: skip
             r = json.loads(p.stdout.strip().splitlines()[-1])
         except subprocess.TimeoutExpired:
-            rows.append([f"Mesquite {mode}", "—", f"> {PEER_TIMEOUT}", "—", "—", "timed out"])
+            rows.append([f"Mesquite {mode}", "—", f"> {PEER_TIMEOUT}", "—", "—", "—", "timed out"])
             continue
         except (json.JSONDecodeError, IndexError):
-            rows.append([f"Mesquite {mode}", "—", "—", "—", "—", "no result"])
+            rows.append([f"Mesquite {mode}", "—", "—", "—", "—", "—", "no result"])
             continue
-        left = invalid_by_reference(hs.read(dst)) if dst.exists() else "—"
+        out = hs.read(dst) if dst.exists() else None
+        left = invalid_by_reference(out) if out is not None else "—"
+        q, sj = min_quality(out) if out is not None else (None, None)
         note = f"its IMR avg/max {fmt(r.get('imr_after_valid_avg'), 3)}/" + fmt(
             r.get("imr_after_valid_max"), 2
         )
-        rows.append([f"Mesquite {mode}", f"{left}", fmt(r.get("cpu_seconds"), 3), "—", "—",
+        rows.append([f"Mesquite {mode}", f"{left}", fmt(r.get("cpu_seconds"), 3), "—",
+                     fmt(q, 3), fmt(sj, 3),
                      note + (", Mesquite error" if r.get("error") else "")])  # fmt: skip
     return rows
 
@@ -317,7 +437,8 @@ def morph_lines(quick: bool) -> tuple[list[str], list[Goal]]:
 
 
 def untangling_section(cfg: Any = None, mesquite: Path | None = None,
-                       mesquite_meshes: Path | None = None) -> Section:  # fmt: skip
+                       mesquite_meshes: Path | None = None,
+                       tmop: Path | None = None) -> Section:  # fmt: skip
     """The suite, hepsmooth's default and the peers, and morphing."""
     sec = Section("Untangling")
     if not peers.have("gmsh"):
@@ -326,10 +447,14 @@ def untangling_section(cfg: Any = None, mesquite: Path | None = None,
     quick = bool(getattr(cfg, "quick", False))
     mesquite = mesquite or _env_path("MESQUITE_DRIVER")
     mesquite_meshes = mesquite_meshes or _env_path("MESQUITE_MESHES")
+    tmop = tmop or _env_path("TMOP_PYTHON")
+    have_tmop = tmop is not None and tmop.exists()
     cases = suite(quick, mesquite_meshes)
     header = ["mesh", "cells", "invalid before", "untangler", "invalid after (reference / VTK)",
-              "untangle s", "total s", "min q after", "note"]  # fmt: skip
-    rows, untangled, ratios = [], 0, {"mesquite": [], "gmsh": [], "gmsh_only": 0}
+              "untangle s", "total s", "min q after", "min SJ after (VTK)", "note"]  # fmt: skip
+    rows, untangled = [], 0
+    ratios = {"mesquite": [], "gmsh": [], "gmsh_only": 0, "q_gmsh": [], "sj_gmsh": [],
+              "tmop_runs": 0, "tmop_only": 0}  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         for case in cases:
             before = invalid_by_reference(case.mesh)
@@ -337,24 +462,43 @@ def untangling_section(cfg: Any = None, mesquite: Path | None = None,
             ok = mine[1].startswith("0 /")
             untangled += ok
             results = [mine, basic_getme_row(case)]
-            if not quick:
-                g = gmsh_row(case, Path(tmp))
-                results += [g] if g else []
-                if mesquite is not None and mesquite.exists():
-                    results += mesquite_rows(case, mesquite, Path(tmp))
-                _peer_ratios(ratios, mine, ok, results[2:])
+            results += gmsh_rows(case, Path(tmp))
+            if have_tmop:
+                t = tmop_row(case, tmop, Path(tmp))
+                results += [t] if t else []
+            if not quick and mesquite is not None and mesquite.exists():
+                results += mesquite_rows(case, mesquite, Path(tmp))
+            _peer_ratios(ratios, mine, ok, results[2:])
             for i, r in enumerate(results):
                 first = [case.name, case.types, before] if i == 0 else ["", "", ""]
                 rows.append(first + r)
+    tmop_text = (
+        f"MFEM's TMOP (PyMFEM, `benchmarks/tmop/`, run by `{tmop}`): metric 313, ideal-shape "
+        "unit-size targets, Newton with MINRES and finite-difference derivatives, the skin "
+        f"held, its iterations stopped after {PEER_TIMEOUT} s; its untangling time is the "
+        "Newton solve, the total with MFEM's setup"
+        if have_tmop
+        else "MFEM's TMOP: skipped here, no PyMFEM interpreter given (`--tmop PYTHON` or "
+        "`TMOP_PYTHON`, `benchmarks/tmop/README.md`)"
+    )
     sec.lines += [
         "Tangled meshes (the suite in the module docstring); every output counted by the "
-        "NumPy corner/decomposition reference and VTK's scaled Jacobian (<= 0). hepsmooth: "
-        "`smooth_mesh(mesh)` with every default (untangling, then combined GETMe; boundary "
-        "and region interfaces held); its untangling time is the phase alone, the total the "
-        "whole call. Peers run on the same file; gmsh's untangler takes tets and hexahedra "
-        "only; Mesquite only where its driver is built (`benchmarks/mesquite/`).",
+        "NumPy corner/decomposition reference and VTK's scaled Jacobian (<= 0), and its "
+        "smallest cell quality by two measures: hepsmooth's normalized quality (`min q`, "
+        "`hs.cell_quality`) and VTK's scaled Jacobian (`min SJ`, fixed-node types). "
+        "hepsmooth: `smooth_mesh(mesh)` with every default (untangling, then combined GETMe; "
+        "boundary and region interfaces held); its untangling time is the phase alone, the "
+        "total the whole call. Peers run on the same file. gmsh (its own process): "
+        "`UntangleMeshGeometry` (tets and hexahedra only), then that mesh after gmsh's "
+        'optimizers: `optimize("")`, the default tet optimizer, which only acts on tets '
+        'below `Mesh.OptimizeThreshold` (0.3), and `optimize("Relocate3D")`, its node '
+        'relocation, the one that takes hexahedra ("Netgen" does nothing on a mesh read '
+        "from a file, and with `force=True` crashes gmsh); the untangle + optimize row's "
+        "untangling time is the untangler's, its total both. "
+        f"{tmop_text}. Mesquite only where its driver is built (`benchmarks/mesquite/`)"
+        + (", and not in a quick run." if quick else "."),
         "",
-        *table(header, rows, "llrllrrrl"),
+        *table(header, rows, "llrllrrrrl"),
         "",
     ]
     sec.goals.append(Goal("untangling: meshes of the suite left with 0 invalid cells (%)",
@@ -368,6 +512,18 @@ def untangling_section(cfg: Any = None, mesquite: Path | None = None,
                               "tet and hex meshes)", max(ratios["gmsh"]), "<=", 0.1))  # fmt: skip
         sec.goals.append(Goal("meshes gmsh untangles and hepsmooth does not",
                               ratios["gmsh_only"], "<=", 0))  # fmt: skip
+    if ratios["q_gmsh"]:
+        sec.goals.append(Goal("after smoothing a minimum quality at least as high as gmsh "
+                              "untangle + gmsh optimize: min q / gmsh's (smallest over the "
+                              "meshes both untangle)", min(ratios["q_gmsh"]), ">=",
+                              1.0))  # fmt: skip
+        sec.goals.append(Goal("after smoothing a minimum quality at least as high as gmsh "
+                              "untangle + gmsh optimize: VTK min scaled Jacobian / gmsh's "
+                              "(smallest over the meshes both untangle)",
+                              min(ratios["sj_gmsh"]), ">=", 1.0))  # fmt: skip
+    if ratios["tmop_runs"]:
+        sec.goals.append(Goal("meshes MFEM TMOP untangles and hepsmooth does not",
+                              ratios["tmop_only"], "<=", 0))  # fmt: skip
     lines, goals = morph_lines(quick)
     sec.lines += ["### Morphing", "", *lines]
     sec.goals += goals
@@ -376,16 +532,25 @@ def untangling_section(cfg: Any = None, mesquite: Path | None = None,
 
 def _peer_ratios(ratios: dict, mine: list, ok: bool, peers_rows: list[list[Any]]) -> None:
     """hepsmooth's untangling time over each peer's: Mesquite's fastest objective that left
-    0 invalid cells (CPU seconds), gmsh's untangler (wall seconds)."""
+    0 invalid cells (CPU seconds), gmsh's untangler (wall seconds); hepsmooth's minimum
+    qualities over gmsh untangle + optimize's where both leave 0 invalid cells."""
     t = float(mine[2]) if mine[2] not in ("—", "error") else float("nan")
     fastest = [float(r[2]) for r in peers_rows
                if r[0].startswith("Mesquite") and r[1] == "0" and r[2][0].isdigit()]  # fmt: skip
     if fastest:
         ratios["mesquite"].append(t / min(fastest))
-    for r in peers_rows:
-        if r[0].startswith("gmsh"):
+    gmsh = [r for r in peers_rows if r[0].startswith("gmsh")]
+    for r in gmsh:
+        if r[0] == "gmsh UntangleMeshGeometry" and r[2][0].isdigit():
             ratios["gmsh"].append(t / float(r[2]))
-            ratios["gmsh_only"] += r[1].startswith("0 /") and not ok
+        if r[0] == "gmsh untangle + optimize" and ok and r[1].startswith("0 /"):
+            ratios["q_gmsh"].append(float(mine[4]) / float(r[4]))
+            ratios["sj_gmsh"].append(float(mine[5]) / float(r[5]))
+    ratios["gmsh_only"] += not ok and any(r[1].startswith("0 /") for r in gmsh)
+    tmop = [r for r in peers_rows if r[0].startswith("MFEM TMOP")]
+    if tmop:
+        ratios["tmop_runs"] += 1
+        ratios["tmop_only"] += not ok and tmop[0][1].startswith("0 /")
 
 
 def _env_path(name: str) -> Path | None:
@@ -400,10 +565,11 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true")
     p.add_argument("--mesquite", type=Path, help="Mesquite driver (benchmarks/mesquite)")
     p.add_argument("--mesquite-meshes", type=Path, help="folder of Mesquite's tangled meshes")
+    p.add_argument("--tmop", type=Path, help="Python with PyMFEM (benchmarks/tmop)")
     p.add_argument("--threads", type=int, default=2)
     args = p.parse_args(argv)
     return section_main(lambda cfg: untangling_section(cfg, args.mesquite,
-                                                      args.mesquite_meshes),
+                                                      args.mesquite_meshes, args.tmop),
                         __doc__, ["--threads", str(args.threads)] + (["--quick"] if args.quick
                                                                      else []))  # fmt: skip
 
