@@ -34,3 +34,12 @@ def test_element_ratios_profile_runs_on_tiny_inputs(tmp_path, monkeypatch):
     element_ratios.main([*tiny, "--profile", "--output", str(output)])
     text = output.read_text(encoding="utf-8")
     assert "kernel call only" in text and "transform decomposition" in text
+
+
+def test_element_untangling_table_runs_on_tiny_inputs(tmp_path):
+    import element_untangling
+
+    output = tmp_path / "untangling.md"
+    assert element_untangling.main(["--quick", "--output", str(output)]) == 0
+    rows = output.read_text(encoding="utf-8").splitlines()
+    assert len(rows) == 2 + len(element_untangling.CASES) + 1

@@ -27,6 +27,7 @@ from .elements import (
     valid,
     volume,
 )
+from .errors import InputError
 from .io import MeshFileError, from_meshio, read, to_meshio, write
 from .mesh import (
     CellBlock,
@@ -47,6 +48,7 @@ __all__ = [
     "CellBlock",
     "CellQuality",
     "History",
+    "InputError",
     "Mesh",
     "MeshFileError",
     "MeshHistory",

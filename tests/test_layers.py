@@ -1,7 +1,7 @@
 """The package's layering, checked on the source: imports point one way, privacy is kept.
 
-Layers, lowest first: ``kernels`` and ``methods`` (import nothing of hepsmooth's
-above them), ``elements``, ``mesh``, ``io``, ``report`` (pictures and reports), then
+Layers, lowest first: ``kernels``, ``methods`` and ``errors`` (import nothing of
+hepsmooth's above them), ``elements``, ``mesh``, ``io``, ``report`` (pictures and reports), then
 ``cli`` and ``testing`` on top.
 A module may import its own layer and the layers below; a leading underscore is
 private to its subpackage.
@@ -18,6 +18,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "hepsmooth"
 RANK = {
     "kernels": 0,
     "methods": 0,
+    "errors": 0,
     "elements": 1,
     "mesh": 2,
     "io": 3,

@@ -117,7 +117,7 @@ def star(X: np.ndarray, cell: str) -> np.ndarray:
 
 def run_set(cell: str, n: int, name: str, H: np.ndarray) -> dict:
     """Smooth one set; what the document reports about it."""
-    S, info = hs.smooth(H, method="decomposition", return_info=True, cell=cell)
+    S, info = hs.smooth(H, method="decomposition", return_info=True, cell=cell, untangle="off")
     ok = info.converged
     sh = shape(S[ok], cell)
     med = {k: float(np.median(v)) if v.size else math.nan for k, v in sh.items()}
@@ -162,8 +162,10 @@ def end_state(X: np.ndarray, cell: str) -> str:
 def fixed_point(cell: str, n: int) -> dict:
     """Iterate an exactly regular element (apex heights :data:`FIXED_START`) to its limit."""
     H = regular(cell, n, *FIXED_START)[None]
-    S = hs.smooth(H, method="decomposition", tol=0.0, max_iter=FIXED_STEPS, cell=cell)
-    T = hs.smooth(S, method="decomposition", tol=0.0, max_iter=1, cell=cell)
+    S = hs.smooth(
+        H, method="decomposition", tol=0.0, max_iter=FIXED_STEPS, cell=cell, untangle="off"
+    )
+    T = hs.smooth(S, method="decomposition", tol=0.0, max_iter=1, cell=cell, untangle="off")
     sh = {k: float(v[0]) for k, v in shape(S, cell).items()}
     end = end_state(S, cell)
     tet = cell == "pyramid" and n == 3  # the tetrahedron: its own tet, limit the regular tet

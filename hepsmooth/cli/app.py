@@ -3,13 +3,19 @@
 Argument parsing only imports the standard library; numpy/numba (and VTK) are
 imported inside the sub-command that needs them, so ``hepsmooth --help`` is
 instant. User errors (bad arguments, missing/corrupt/unsupported files,
-invalid meshes) print one line to stderr and exit with status 2; outputs are
-written atomically, so a failed command never leaves a partial file.
+invalid meshes: :class:`UserError`, the library's :class:`~hepsmooth.errors.InputError`
+and its element checks, ``OSError``) print one line to stderr and exit with status 2;
+any other exception is a bug: one line saying so, exit status 1 (``--debug`` or
+``HEPSMOOTH_DEBUG=1``: with its traceback). Outputs are written atomically, so a failed
+command never leaves a partial file.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
+import os
+import re
 import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
@@ -29,6 +35,8 @@ from ..methods import (
 )
 
 EXIT_USER_ERROR = 2
+#: Any exception that is not an input error: a bug in hepsmooth.
+EXIT_INTERNAL_ERROR = 1
 #: ``smooth --allow-invalid`` wrote the best mesh untangling found, with cells still invalid.
 EXIT_STILL_INVALID = 3
 
@@ -59,6 +67,9 @@ def _check_output(src: str | None, dst: str, mesh=None, args=None) -> None:
 
     from ..io import check_output
 
+    pieces = getattr(args, "pieces", None)
+    if pieces is not None and pieces < 1:  # write() checks it too, but after the smoothing
+        raise UserError(f"--pieces must be a whole number >= 1, got {pieces}")
     check_output(dst, mesh, getattr(args, "output_format", None))
     if (
         src is not None
@@ -76,6 +87,7 @@ def _cmd_examples(args: argparse.Namespace) -> int:
     """Transform the paper's example heptahedra and print energy/quality before and after."""
     from . import text as report
 
+    _compile_notice(False)
     print(report.paper_examples_table(args.file, args.method, args.sigma, args.orientation))
     return 0
 
@@ -443,6 +455,38 @@ def _cmd_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _transform_steps(H, args: argparse.Namespace, sigma: float, history) -> object:
+    """``--iterations`` steps of ``--method``: normalized as ``smooth`` normalizes (each
+    element back to its centroid and mean edge length; docs/spec.md §3 step 2.2) unless
+    ``--no-normalize``; with the raw steps, elements that grow past float range are the
+    run's doing, and the error says so instead of blaming the input."""
+    import numpy as np
+
+    import hepsmooth as hs
+
+    kw = dict(sigma=sigma, orientation=args.orientation)
+    if args.normalize:  # tol 0: no element counts as regular, so every step is taken
+        T, info = hs.smooth(H, args.method, max_iter=args.iterations, tol=0.0,
+                            untangle="off", return_info=True, **kw)  # fmt: skip
+        h = info.history
+        for step in range(1, args.iterations + 1):
+            history.add("transform", step, h.mean_ratio_mean[step], h.mean_ratio_min[step])
+    else:
+        T = H
+        for step in range(1, args.iterations + 1):
+            T = hs.transform(T, args.method, **kw)
+            if not np.isfinite(T).all():
+                raise UserError(
+                    f"step {step} of {args.method!r} left coordinates beyond float range: the"
+                    " raw steps grow the elements geometrically; drop --no-normalize"
+                )
+            q = hs.mean_ratio(T)
+            history.add("transform", step, float(q.mean()), float(q.min()))
+    if args.iterations:
+        history.keep()  # every step's result replaces the last: the output is the last
+    return T
+
+
 def _cmd_transform(args: argparse.Namespace) -> int:
     """Apply an element transformation to a batch ``(N, n+1, 3)`` in .npy/.npz."""
     import numpy as np
@@ -462,15 +506,11 @@ def _cmd_transform(args: argparse.Namespace) -> int:
         raise UserError(f"--iterations must be >= 0, got {args.iterations}")
     sigma = hs.methods.default_sigma(args.method) if args.sigma is None else args.sigma
     _check_report(args, args.input, args.output)
+    _compile_notice(False)
     before = (hs.mean_ratio(H), hs.energy(H))
     history = MeshHistory()
     history.add("start", 0, float(before[0].mean()), float(before[0].min()))
-    T = H
-    for step in range(1, args.iterations + 1):
-        T = hs.transform(T, args.method, sigma=sigma, orientation=args.orientation)
-        if args.report:
-            q = hs.mean_ratio(T)
-            history.add("transform", step, float(q.mean()), float(q.min()))
+    T = _transform_steps(H, args, sigma, history)
     write(args.output, T)
     if args.report:
         from ..report.html import write_batch_report
@@ -557,7 +597,10 @@ def _command(sub, name: str, func) -> argparse.ArgumentParser:
     """A sub-command whose help is ``func``'s docstring (RST backticks dropped)."""
     text = (func.__doc__ or "").replace("``", "")
     p = sub.add_parser(name, help=text, description=text)
-    p.set_defaults(func=func)
+    p.set_defaults(func=func, subparser=p)
+    # Also after the command; SUPPRESS keeps ``hepsmooth --debug CMD`` from being reset.
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="on an internal error, show the traceback")  # fmt: skip
     return p
 
 
@@ -754,26 +797,43 @@ def _stage_printer(command: str):
 
 
 def _compile_notice(quiet: bool) -> None:
-    """One line on stderr when the mesh kernels are not in numba's cache yet (they compile
-    on first use: 22 s for the sample job on 2 cores; later runs load them in about a second)."""
-    if quiet or _kernels_cached():
-        return
-    print("hepsmooth: compiling kernels (first run only, up to a minute)...", file=sys.stderr)
-    sys.stderr.flush()
+    """From here to the command's end, one line on stderr when numba starts compiling a
+    kernel: a cache miss (the first run: 22 s for the sample job on 2 cores; a mesh with a
+    new cell-type mix: 17 s for an all-hex mesh after the sample), not a load from the
+    cache (about a second). Whether a cache file exists says nothing about the mix at hand,
+    so numba's own compile event decides."""
+    _compile_listener().armed = not quiet
 
 
-def _kernels_cached() -> bool:
-    """Whether numba's cache holds the per-type mesh passes, newer than their source."""
-    import os
-    from pathlib import Path
+@functools.cache
+def _compile_listener():
+    """The one listener on numba's ``numba:compile`` event (fired only when a dispatcher
+    compiles, never when it loads from its cache); it speaks once each time it is armed."""
+    from numba.core import event
 
-    source = Path(__file__).parents[1] / "kernels" / "mesh" / "cell.py"  # no numba import
-    cache_dir = os.environ.get("NUMBA_CACHE_DIR")
-    if cache_dir:
-        found = list(Path(cache_dir).rglob("cell.evaluate_*.nbi"))
-    else:
-        found = list((source.parent / "__pycache__").glob("cell.evaluate_*.nbi"))
-    return any(f.stat().st_mtime >= source.stat().st_mtime for f in found)
+    class Notice(event.Listener):
+        armed = False
+
+        def on_start(self, event) -> None:
+            if self.armed:
+                self.armed = False
+                print("hepsmooth: compiling kernels for this mesh's cell types (first use"
+                      " only, up to a minute; later runs load them from the cache)...",
+                      file=sys.stderr)  # fmt: skip
+                sys.stderr.flush()
+
+        def on_end(self, event) -> None:
+            pass
+
+    notice = Notice()
+    event.register("numba:compile", notice)
+    return notice
+
+
+def _disarm_compile_notice() -> None:
+    """No notice outside a command (without importing numba where no command armed it)."""
+    if _compile_listener.cache_info().currsize:
+        _compile_listener().armed = False
 
 
 def _json_option(p: argparse.ArgumentParser) -> None:
@@ -833,6 +893,14 @@ def _add_transform(sub) -> None:
         help="scaling factor σ (default: the method's, see 'hepsmooth methods')",
     )
     p.add_argument("--iterations", type=int, default=1, help="number of steps (default 1)")
+    p.add_argument(
+        "--normalize",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="after each step, move each element back to its centroid and mean edge length,"
+        " as smooth does (default); --no-normalize: the paper's raw steps, which grow or"
+        " shrink the elements",
+    )
     _orientation_option(p, "consistent")
     _report_option(p, "report of the batch")
 
@@ -857,6 +925,10 @@ def _add_smooth_batch(sub) -> None:
     p.add_argument("--max-iter", type=int, default=1000, help="smooth: most steps (default 1000)")
     p.add_argument("--cell", choices=("pyramid", "bipyramid"), default="pyramid",
                    help="element family (default pyramid)")  # fmt: skip
+    p.add_argument("--untangle", choices=UNTANGLE_MODES, default=DEFAULT_UNTANGLE,
+                   help="smooth: auto: first blend each tangled element (inverted, or its base"
+                   " wound twice) toward the regular element, then iterate; off: iterate it as"
+                   " it is (default auto)")  # fmt: skip
     p.add_argument("--chunk", type=int, default=None,
                    help="elements per chunk (default: the store's chunks, else 8192)")  # fmt: skip
     p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler")
@@ -915,6 +987,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Regularize and smooth finite elements with GETMe (heptahedra and more).",
     )
     parser.add_argument("--version", action="store_true", help="print the version and exit")
+    parser.add_argument(
+        "--debug",
+        action="store_true",
+        help="show the traceback of an error (also HEPSMOOTH_DEBUG=1); without it an"
+        " internal error is one line",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_smooth(sub)
     p = _command(sub, "quality", _cmd_quality)
@@ -997,20 +1075,86 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         # The reader went away (``hepsmooth info x | head``): not an error. Point stdout
         # at devnull so that Python's exit flush does not fail again.
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except (UserError, ValueError, TypeError, OSError) as exc:
-        message = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        print(f"hepsmooth {args.command}: error: {message}", file=sys.stderr)
-        return EXIT_USER_ERROR
     except KeyboardInterrupt:
         print(f"hepsmooth {args.command}: interrupted", file=sys.stderr)
         return 130
     except _Terminated:
         print(f"hepsmooth {args.command}: terminated", file=sys.stderr)
         return 143
+    except Exception as exc:
+        return _failed(args, exc)
+    finally:
+        _disarm_compile_notice()
+
+
+def _debug(args: argparse.Namespace) -> bool:
+    """``--debug`` (before or after the command) or ``HEPSMOOTH_DEBUG`` set and not 0."""
+    env = os.environ.get("HEPSMOOTH_DEBUG", "")
+    return bool(getattr(args, "debug", False)) or env not in ("", "0")
+
+
+def _is_input_error(exc: BaseException) -> bool:
+    """The CLI's own errors, the library's input errors and element checks (by where they
+    were raised), and the operating system's file errors; everything else is a bug."""
+    from ..errors import from_validation
+
+    return isinstance(exc, (UserError, OSError)) or from_validation(exc)
+
+
+def _failed(args: argparse.Namespace, exc: Exception) -> int:
+    """Report ``exc`` in one line: an input error (status 2) or an internal one (status 1);
+    with ``--debug`` its traceback first."""
+    debug = _debug(args)
+    if debug:
+        import traceback
+
+        traceback.print_exception(type(exc), exc, exc.__traceback__)
+    text = str(exc).strip()
+    message = text.splitlines()[0] if text else type(exc).__name__
+    if _is_input_error(exc):
+        if not isinstance(exc, UserError):  # the library names its keywords, not options
+            message = as_typed(message, _options(args.subparser))
+        print(f"hepsmooth {args.command}: error: {message}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    how = "" if debug else "; rerun with --debug (or HEPSMOOTH_DEBUG=1) for the traceback"
+    print(f"hepsmooth {args.command}: internal error (a bug in hepsmooth, please report it):"
+          f" {type(exc).__name__}: {message}{how}", file=sys.stderr)  # fmt: skip
+    return EXIT_INTERNAL_ERROR
+
+
+def _options(p: argparse.ArgumentParser) -> dict[str, str]:
+    """Keyword name -> option of the command's options named after their keyword
+    (``max_iter`` -> ``--max-iter``; not ``binary`` -> ``--ascii``)."""
+    out = {}
+    for action in p._actions:  # argparse has no public list of a parser's options
+        option = "--" + action.dest.replace("_", "-")
+        if option in action.option_strings:
+            out[action.dest] = option
+    return out
+
+
+_KEYWORD = re.compile(r"(?<![\w'\"-])[a-z]+(?:_[a-z]+)+(?![\w'\"(-])")
+_LEADING = re.compile(r"^([a-z]+(?:_[a-z]+)*)(=|\s)")
+_UNUSED = re.compile(r"(does not use )([a-z_]+(?:, [a-z_]+)*)")
+
+
+def as_typed(message: str, options: dict[str, str]) -> str:
+    """``message`` with the library's keyword names as the options the user typed: a name
+    with an underscore wherever it stands (``max_iter`` -> ``--max-iter``), a plain one
+    where it starts the message (``sigma must be``, ``regions='x' is``) or is listed as
+    unused (``does not use sigma``); words that are no option of the command stay."""
+
+    def typed(name: str) -> str:
+        return options.get(name, name)
+
+    message = _KEYWORD.sub(lambda m: typed(m[0]), message)
+    message = _UNUSED.sub(lambda m: m[1] + ", ".join(map(typed, m[2].split(", "))), message)
+    m = _LEADING.match(message)
+    if m and m[1] in options:  # "regions='x' is" -> "--regions 'x' is"
+        message = f"{options[m[1]]} {message[m.end() :]}"
+    return message
 
 
 if __name__ == "__main__":

@@ -15,6 +15,8 @@ import sys
 import time
 from pathlib import Path
 
+from ..errors import InputError
+
 
 def run_batch(args: argparse.Namespace, user_error: type[Exception]) -> int:
     """The command's body (``args`` from ``app._add_smooth_batch``)."""
@@ -36,16 +38,15 @@ def run_batch(args: argparse.Namespace, user_error: type[Exception]) -> int:
         raise user_error(f"--chunk must be >= 1 elements, got {args.chunk}")
     if args.iterations < 0:
         raise user_error(f"--iterations must be >= 0, got {args.iterations}")
-    try:
-        H = hd.open_batch(src, args.chunk, cell=args.cell)
-        out = _pipeline(hd, H, args)
-    except (ValueError, TypeError) as exc:
-        raise user_error(str(exc)) from None
+    # Bad files and arguments raise the library's input errors (the element checks that
+    # build the graph: recognised by where they are raised); main() reports them.
+    H = hd.open_batch(src, args.chunk, cell=args.cell)
+    out = _pipeline(hd, H, args)
     with _scheduler(args) as client:
         t0 = time.perf_counter()
         try:
             hd.save_batch(out, dst, client=client, progress=args.progress or sys.stderr.isatty())
-        except ValueError as exc:
+        except InputError as exc:  # a chunk's coordinates: name the input
             raise user_error(f"{src}: {exc}") from None
         seconds = time.perf_counter() - t0
     n = H.shape[0]
@@ -60,7 +61,7 @@ def _pipeline(hd, H, args: argparse.Namespace):
     """The lazy result: ``--iterations`` transformation steps, or ``smooth``."""
     kw = dict(method=args.method, sigma=args.sigma, cell=args.cell, threads=args.threads)
     if not args.iterations:
-        return hd.smooth(H, max_iter=args.max_iter, **kw)
+        return hd.smooth(H, max_iter=args.max_iter, untangle=args.untangle, **kw)
     out = H
     for _ in range(args.iterations):
         out = hd.transform(out, **kw)

@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InputError
+
 
 def paper_examples_table(path: str | None, method: str, sigma: float, orientation: str) -> str:
     """Energy and mean ratio of the paper's example heptahedra: input, one step, ``smooth``.
@@ -57,7 +59,7 @@ def paper_heptahedra(path: str | None = None) -> tuple[list[str], np.ndarray]:
     except FileNotFoundError:
         raise FileNotFoundError(f"{label}: no such file") from None
     except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"{label}: not a paper examples file ({exc})") from None
+        raise InputError(f"{label}: not a paper examples file ({exc})") from None
     return names, H
 
 

@@ -28,7 +28,9 @@ import hepsmooth.elements as el
 from ..elements.families import CELLS, node_range
 from ..elements.results import Regularity
 from ..elements.smoothing import DEFAULT_MAX_ITER, DEFAULT_TOL
-from ..methods import DEFAULT_TRANSFORMATION
+from ..errors import InputError, InputTypeError, from_validation
+from ..io import MeshFileError
+from ..methods import DEFAULT_TRANSFORMATION, DEFAULT_UNTANGLE
 
 #: Elements per chunk when the input has none of its own (~1.7 MB of float64 heptahedra).
 DEFAULT_CHUNK = 1 << 13
@@ -59,15 +61,15 @@ def as_batch(H: Any, chunk: int | None = None, name: str = "H", cell: str = "pyr
 
 def _check(H: da.Array, name: str, cell: str) -> None:
     if cell not in CELLS:
-        raise ValueError(f"cell must be one of {', '.join(map(repr, CELLS))}, got {cell!r}")
+        raise InputError(f"cell must be one of {', '.join(map(repr, CELLS))}, got {cell!r}")
     if H.dtype not in (np.float32, np.float64):
-        raise TypeError(
+        raise InputTypeError(
             f"{name} must be a float32 or float64 array, got dtype {H.dtype}; convert it "
             f"first, e.g. {name}.astype(np.float64)"
         )
     lo, hi = node_range(cell)
     if H.ndim != 3 or H.shape[2] != 3 or not lo <= H.shape[1] <= hi:
-        raise ValueError(
+        raise InputError(
             f"{name} must have shape (N, k, 3) with {lo} <= k <= {hi} nodes per {cell}, "
             f"got shape {H.shape}"
         )
@@ -94,11 +96,13 @@ def _in_chunk(fn, threads: int):
         try:
             return fn(np.ascontiguousarray(block))
         except ValueError as exc:
+            if not from_validation(exc):
+                raise  # a bug, not the chunk's coordinates: keep its traceback
             start = _offset(block_info)
             message = _FIRST_AT.sub(lambda m: f"(first at element {int(m[1]) + start})", str(exc))
             if message == str(exc) and start:
                 message = f"{exc} (in the chunk starting at element {start})"
-            raise ValueError(message) from None
+            raise InputError(message) from None
         finally:
             numba.set_num_threads(previous)
 
@@ -155,12 +159,14 @@ def smooth(
     scaling: str = "sqrt",
     cell: str = "pyramid",
     threads: int = 1,
+    untangle: str = DEFAULT_UNTANGLE,
 ) -> da.Array:
     """:func:`hepsmooth.smooth` on every chunk (each element is iterated on its own, so the
     chunks need no communication)."""
     H = as_batch(H, cell=cell)
     kw = dict(method=method, sigma=sigma, max_iter=max_iter, tol=tol, normalize=normalize)
     kw.update(relaxation=relaxation, orientation=orientation, scaling=scaling, cell=cell)
+    kw.update(untangle=untangle)
     _validated(el.smooth, H, **kw)
     return _elementwise(H, functools.partial(el.smooth, **kw), threads)
 
@@ -212,14 +218,18 @@ def open_batch(path: str | os.PathLike, chunk: int | None = None, cell: str = "p
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"no such batch: {path}")
-    if path.suffix.lower() == ".npy":
-        X = np.load(path, mmap_mode="r", allow_pickle=False)
-        return as_batch(da.from_array(X, chunks=(chunk or DEFAULT_CHUNK, -1, -1)), name=str(path),
-                        cell=cell)  # fmt: skip
-    if path.suffix.lower() == ".zarr" or path.is_dir():
-        X = da.from_zarr(str(path))
+    npy = path.suffix.lower() == ".npy"
+    if not npy and not (path.suffix.lower() == ".zarr" or path.is_dir()):
+        raise InputError(f"{path}: a batch on disk is a .npy file or a .zarr store")
+    try:  # NumPy's and zarr's readers raise ValueError, KeyError, ... for a corrupt file
+        X = np.load(path, mmap_mode="r", allow_pickle=False) if npy else da.from_zarr(str(path))
+    except (ValueError, KeyError, TypeError, EOFError) as exc:
+        raise MeshFileError(f"cannot read {path}: not a valid batch ({exc})") from exc
+    if not npy:
         return as_batch(X, chunk, name=str(path), cell=cell)
-    raise ValueError(f"{path}: a batch on disk is a .npy file or a .zarr store")
+    _check(X, str(path), cell)  # before chunking, which needs its three axes
+    return as_batch(da.from_array(X, chunks=(chunk or DEFAULT_CHUNK, -1, -1)), name=str(path),
+                    cell=cell)  # fmt: skip
 
 
 class _NpyTarget:
@@ -254,7 +264,7 @@ def save_batch(X: da.Array, path: str | os.PathLike, client=None, progress: bool
     elif path.suffix.lower() == ".zarr":
         job = X.to_zarr(str(tmp), overwrite=True, compute=False)
     else:
-        raise ValueError(f"cannot write {path}: a batch on disk is a .npy file or a .zarr store")
+        raise InputError(f"cannot write {path}: a batch on disk is a .npy file or a .zarr store")
     try:
         _run(job, client, progress)
     except BaseException:

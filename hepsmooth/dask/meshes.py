@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InputError
 from ..mesh import passes
 from ..mesh.arrays import MeshArrays
 from ..mesh.loops import MeshState, run_sequential, start_phase
@@ -257,10 +258,10 @@ def smooth_mesh(
 
         mesh = read(mesh)
     if isinstance(parts, bool) or not isinstance(parts, int) or parts < 1:
-        raise ValueError(f"parts must be a whole number >= 1, got {parts!r}")
+        raise InputError(f"parts must be a whole number >= 1, got {parts!r}")
     run = prepare(mesh, method, _given(method, options))
     if parts > run.state.A.num_cells:
-        raise ValueError(f"parts must be at most the {run.state.A.num_cells} cells, got {parts}")
+        raise InputError(f"parts must be at most the {run.state.A.num_cells} cells, got {parts}")
     if run.roles.slider is not None:
         raise NotImplementedError("sliding nodes are not partitioned; use hepsmooth.smooth_mesh")
     with _client(client, parts) as c:
@@ -456,6 +457,7 @@ def _iterate(actors, exchange: _Exchange, phase: str, s, history: MeshHistory, p
         if mean > best_mean:
             best_mean, best_is_current = mean, True
             _same(actors, "keep_best")
+            history.keep()
         if mean - prev <= s.tol:
             converged = True
             break
@@ -470,6 +472,7 @@ def _sequential(run, actors, cells, node_ids, shared_global, history, progress):
     s = run.settings
     steps = sum(_same(actors, "sequential", s.sigma, s.sequential_relaxation, s.max_steps,
                       s.sequential_tol))  # fmt: skip
+    history.kept = None  # the parts' cycles have no entries; the pass below may keep one
     A = run.state.A
     whole = _gather(A, run.state.P, actors, cells, node_ids)
     free = run.state.free.copy()

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InputTypeError
 from ..io.pvtu import piece_paths, read_piece
 from ..mesh.constraints import REGION_ARRAYS, cell_regions, single_faces
 from ..mesh.results import MeshHistory, MeshInfo, TypeStats
@@ -225,7 +226,7 @@ def smooth_pvtu(
     paths = piece_paths(src)
     given = _given(method, options)
     if isinstance(given["fixed"], np.ndarray) and given["fixed"].dtype == bool:
-        raise TypeError("smooth_pvtu takes fixed= as global node ids, not a mask")
+        raise InputTypeError("smooth_pvtu takes fixed= as global node ids, not a mask")
     settings = settings_for(method, given)
     if given["boundary"] == "slide" or "slide" in (given["interfaces"], given["tagged"]):
         raise NotImplementedError("sliding nodes are not partitioned; use hepsmooth.smooth_mesh")
@@ -270,6 +271,7 @@ def smooth_pvtu(
                 steps = sum(_same(actors, "sequential", settings.sigma,
                                   settings.sequential_relaxation, settings.max_steps,
                                   settings.sequential_tol))  # fmt: skip
+                history.kept = None  # the pieces' cycles have no entries
         after = _combine(_same(actors, "stats"))
         counts = _same(actors, "counts")
         _write(actors, dst, len(paths))

@@ -63,6 +63,11 @@ class SmoothInfo:
     ``converged``: regular (all measures < ``tol``) and positively oriented at
     the end; an inverted or tangled element is never counted as converged.
     ``valid_input`` / ``valid``: every BDAMe tet positive before / after.
+    ``tangled_input``: invalid, or a base winding other than 1 (docs/spec.md §3.1);
+    ``blend``: the step ``t`` toward the best-fit regular element that untangled it
+    (0: not moved); ``degenerate``: all nodes coincide (cannot be untangled);
+    ``restarted``: ended its first ``max_iter`` steps tangled and was iterated again;
+    ``winding``: how often the output's base winds round its axis (1 when regular).
     """
 
     iterations: np.ndarray
@@ -75,6 +80,39 @@ class SmoothInfo:
     sigma: float
     tol: float
     max_iter: int
+    tangled_input: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    blend: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    degenerate: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    untangle: str = "auto"
+    restarted: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    winding: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+    @property
+    def untangled(self) -> np.ndarray:
+        """True where the element was moved toward its regular element first, ``(N,)``."""
+        return self.blend > 0
+
+    def reasons(self) -> list[str]:
+        """Per element, why it is not regular (``""`` where it is), e.g. "all nodes coincide"."""
+        out = []
+        for i in range(self.iterations.size):
+            if self.converged[i]:
+                out.append("")
+            elif self.degenerate[i]:
+                out.append("all nodes coincide: no shape to untangle")
+            elif self.tangled_input[i] and self.untangle == "off":
+                out.append("tangled input, untangle='off'")
+            elif self.winding.size and self.winding[i] == 2:
+                out.append(
+                    "ends in the winding-2 star (base wound twice round its axis), a fixed "
+                    "point of the transformation that attracts every element for n >= 8"
+                )
+            else:
+                out.append(
+                    f"not regular after {self.iterations[i]} iterations (largest "
+                    f"regularity measure {self.regularity_max[i]:.3g}, tol {self.tol:g})"
+                )
+        return out
 
     def summary(self) -> str:
         n = self.iterations.size
@@ -83,8 +121,9 @@ class SmoothInfo:
         return (
             f"{int(self.converged.sum())}/{n} elements regular (tol {self.tol:g}) "
             f"with {self.method!r}, sigma {self.sigma:g}; median {med} iterations; "
-            f"{int((~self.valid_input).sum())} invalid on input, {int((~self.valid).sum())} "
-            "invalid on output"
+            f"{int((~self.valid_input).sum())} invalid on input"
+            + (f", {int(self.untangled.sum())} untangled" if self.untangled.any() else "")
+            + f", {int((~self.valid).sum())} invalid on output"
         )
 
     def plot(self, path=None):

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..methods import DEFAULT_TRANSFORMATION
+from ..methods import DEFAULT_TRANSFORMATION, DEFAULT_UNTANGLE, UNTANGLE_MODES
 from ..methods import METHODS as TABLE
 from . import validation as v
 from .families import family
@@ -21,6 +21,12 @@ from .pyramids import ORIENTATIONS, diagonal_ratio
 from .quality import reduce_measure, regularity_array, valid_array
 from .results import History, SmoothInfo
 from .transforms import METHODS, SCALINGS, check_method, kernel_tables
+from .untangle import (
+    base_winding,
+    restart_elements,
+    tangled_array,
+    untangle_elements,
+)
 
 #: Termination defaults (docs/decisions.md): with σ = 2 the noisy sets of the
 #: regularization study converge in at most ~80 iterations. σ: the method table's.
@@ -57,6 +63,7 @@ def smooth(
     out: np.ndarray | None = None,
     *,
     cell: str = "pyramid",
+    untangle: str = DEFAULT_UNTANGLE,
 ):
     """Regularize every element by iterating a transformation (docs/spec.md §3).
 
@@ -73,7 +80,8 @@ def smooth(
         the regularization study, ``docs/regularization.md``), the paper's 0.1
         otherwise.
     max_iter : int
-        Most steps any element takes.
+        Most steps any element takes (twice that for an element restarted, see
+        ``untangle``).
     tol : float
         An element is done once all six regularity measures (relative,
         dimensionless) are below ``tol`` and it is positively oriented; it is
@@ -95,6 +103,14 @@ def smooth(
     cell : ``"pyramid"`` (default) or ``"bipyramid"`` (base, top apex, bottom apex;
         docs/bipyramids.md). Bipyramids take ``method="decomposition"`` only; they are
         normalized with their ``3n`` edges and the centroid of all ``n + 2`` nodes.
+    untangle : ``"auto"`` (default) or ``"off"``
+        ``"auto"``: a tangled element (invalid, or a base that does not wind once around
+        the apex axis) is first moved the smallest step toward its best-fit regular
+        element that untangles it (docs/spec.md §3.1; ``SmoothInfo.blend``).
+        An element that ends its ``max_iter`` steps tangled (the winding-2 star, a fixed
+        point of GETMe for n >= 7) is moved 3/4 of the way to its regular element and
+        iterated once more (``SmoothInfo.restarted``). ``"off"``: iterate every element
+        as it is.
 
     Returns
     -------
@@ -109,6 +125,7 @@ def smooth(
     relaxation = v.as_fraction(relaxation, "relaxation")
     orientation = v.as_choice(orientation, "orientation", ORIENTATIONS)
     scaling = v.as_choice(scaling, "scaling", SCALINGS)
+    untangle = v.as_choice(untangle, "untangle", UNTANGLE_MODES)
     user_shape = X.shape[1:] if single else X.shape
     res = v.as_out(out, user_shape, X.dtype).reshape(X.shape)
     if res is not X and not np.shares_memory(res, X):
@@ -116,7 +133,7 @@ def smooth(
     elif res is not X:
         res[...] = X.copy()
     options = (method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling)
-    info = _iterate(res, *options, return_info, cell)
+    info = _iterate(res, *options, return_info, cell, untangle)
     result = out if out is not None else (res[0] if single else res)
     return (result, info) if return_info else result
 
@@ -148,61 +165,115 @@ def _warn_nonfinite(X: np.ndarray, normalize: bool) -> None:
         )
 
 
+def _tangled(X: np.ndarray, cell: str) -> np.ndarray:
+    """:func:`~.untangle.tangled_array` of a batch, ``(N,)``, in chunks."""
+    parts = [tangled_array(X[i : i + _CHUNK], cell) for i in range(0, len(X), _CHUNK)]
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=bool)
+
+
+def _winding(X: np.ndarray, cell: str) -> np.ndarray:
+    """:func:`~.untangle.base_winding` of a batch, ``(N,)``, in chunks."""
+    parts = [base_winding(X[i : i + _CHUNK], cell) for i in range(0, len(X), _CHUNK)]
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+
+
 def _iterate(
-    X, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, want, cell
-):
-    """The smoothing loop, in place on the validated ``(N, k, 3)`` batch ``X``."""
-    fam = family(cell, X.shape[1])
-    n_el, n = X.shape[0], fam.n
-    tables = kernel_tables(method, X.shape[1], orientation, cell)
+    X, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, want, cell,
+    untangle=DEFAULT_UNTANGLE,
+):  # fmt: skip
+    """The smoothing loop, in place on the validated ``(N, k, 3)`` batch ``X``.
+
+    With ``untangle="auto"``: tangled elements are untangled first, and an element that
+    ends its ``max_iter`` steps tangled (the winding-2 star, a fixed point) is moved
+    :data:`~.untangle.RESTART_BLEND` of the way to its regular element and iterated
+    once more (docs/spec.md §3.1).
+    """
+    n_el = X.shape[0]
     no_centers = np.zeros((0, 3), dtype=X.dtype)
-    regmax = _regularity_max(X, cell)
     valid_input = valid_array(X, cell=cell)
+    tangled = _tangled(X, cell) if untangle == "auto" or want else None
+    blend, degenerate = np.zeros(n_el), np.zeros(n_el, dtype=bool)
+    if untangle == "auto" and tangled.any():
+        blend, degenerate = untangle_elements(X, cell, tangled)
+    regmax = _regularity_max(X, cell)
     positive = reduce_measure(X, 0, no_centers, "VOLUME", cell) > 0.0
     active = np.flatnonzero(~((regmax < tol) & positive))
-    iterations = np.zeros(n_el if want else 0, dtype=np.int64)  # only reported with info
-    history = History()
-    if want:
-        q, f = _stats(X, 0, no_centers, cell)
-        _record(history, q, f, 0.0, regmax, active.size)
-    step_reg = np.empty(n_el)
-    step_done = np.empty(n_el, dtype=np.bool_)
-    step = step_kernel(method)
-    sigma_t, unit = X.dtype.type(sigma), scaling == "unit"
-    # With info, every iteration's regmax is exact (for the history); otherwise the
-    # kernel skips the costly plane measures of elements that already fail the test.
-    finish = (normalize, fam.edges, relaxation, n, diagonal_ratio(n), tol, want)
-    for it in range(1, max_iter + 1):
-        if active.size == 0:
-            break
-        m = active.size
-        step(X, active, tables, sigma_t, unit, finish, step_reg[:m], step_done[:m])
-        if want:
-            iterations[active] = it
-        regmax[active] = step_reg[:m]
-        if want:
-            q_new, f_new = _stats(X[active], 0, no_centers, cell)
-            df = float(np.abs(f_new - f[active]).sum() / n_el)
-            q[active], f[active] = q_new, f_new
-        active = active[~step_done[:m]]
-        if want:
-            _record(history, q, f, df, regmax, active.size)
+    run = _Run(X, method, sigma, tol, normalize, relaxation, orientation, scaling, want, cell)
+    run.regmax = regmax
+    active = run.steps(active, 1, max_iter)
+    stuck = active[tangled_array(X[active], cell)] if untangle == "auto" else active[:0]
+    stuck = stuck[~degenerate[stuck] & np.isfinite(X[stuck]).all(axis=(1, 2))]
+    if stuck.size:
+        X[stuck] = restart_elements(X[stuck], cell)
+        run.regmax[stuck] = _regularity_max(X[stuck], cell)
+        run.steps(stuck, max_iter + 1, 2 * max_iter)
     _warn_nonfinite(X, normalize)
     if not want:
         return None
     positive = reduce_measure(X, 0, no_centers, "VOLUME", cell) > 0.0
     return SmoothInfo(
-        iterations=iterations,
-        converged=(regmax < tol) & positive,
-        regularity_max=regmax,
+        iterations=run.iterations,
+        converged=(run.regmax < tol) & positive,
+        regularity_max=run.regmax,
         valid_input=valid_input,
         valid=valid_array(X, cell=cell),
-        history=history,
+        history=run.history,
         method=method,
         sigma=sigma,
         tol=tol,
         max_iter=max_iter,
+        tangled_input=tangled,
+        blend=blend,
+        degenerate=degenerate,
+        untangle=untangle,
+        restarted=np.isin(np.arange(n_el), stuck),
+        winding=_winding(X, cell),
     )
+
+
+class _Run:
+    """The fused steps of one ``smooth`` call over a batch, with its history and counts."""
+
+    def __init__(
+        self, X, method, sigma, tol, normalize, relaxation, orientation, scaling, want, cell
+    ):
+        fam = family(cell, X.shape[1])
+        self.X, self.want, self.cell, n_el = X, want, cell, X.shape[0]
+        self.tables = kernel_tables(method, X.shape[1], orientation, cell)
+        self.step = step_kernel(method)
+        self.sigma, self.unit = X.dtype.type(sigma), scaling == "unit"
+        # With info, every iteration's regmax is exact (for the history); otherwise the
+        # kernel skips the costly plane measures of elements that already fail the test.
+        n = fam.n
+        self.finish = (normalize, fam.edges, relaxation, n, diagonal_ratio(n), tol, want)
+        self.step_reg, self.step_done = np.empty(n_el), np.empty(n_el, dtype=np.bool_)
+        self.iterations = np.zeros(n_el if want else 0, dtype=np.int64)  # only with info
+        self.history = History()
+        self.regmax = np.zeros(n_el)
+        self.no_centers = np.zeros((0, 3), dtype=X.dtype)
+
+    def steps(self, active: np.ndarray, first: int, last: int) -> np.ndarray:
+        """Steps ``first .. last`` on the ``active`` elements; returns those not done."""
+        X, want, m0 = self.X, self.want, self.X.shape[0]
+        if want and first == 1:
+            self.q, self.f = _stats(X, 0, self.no_centers, self.cell)
+            _record(self.history, self.q, self.f, 0.0, self.regmax, active.size)
+        for it in range(first, last + 1):
+            if active.size == 0:
+                break
+            m = active.size
+            reg, done = self.step_reg[:m], self.step_done[:m]
+            self.step(X, active, self.tables, self.sigma, self.unit, self.finish, reg, done)
+            self.regmax[active] = reg
+            if want:
+                self.iterations[active] = it
+                q_new, f_new = _stats(X[active], 0, self.no_centers, self.cell)
+                df = float(np.abs(f_new - self.f[active]).sum() / m0)
+                self.q[active], self.f[active] = q_new, f_new
+            active = active[~done]
+            if want:
+                _record(self.history, self.q, self.f, df, self.regmax, active.size)
+        return active
 
 
 @functools.cache

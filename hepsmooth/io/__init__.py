@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..elements.cells import CELL_TYPES, is_polyhedron
+from ..errors import InputError, InputTypeError
 from ..mesh.model import HEPTAHEDRON, Mesh
 from .atomic import atomic_output
 from .errors import MeshFileError
@@ -96,7 +97,9 @@ def _as_mesh(obj: Any) -> Mesh:
     if isinstance(obj, np.ndarray):
         return Mesh.from_elements(obj)
     if not isinstance(obj, Mesh):
-        raise TypeError(f"write() needs a hepsmooth Mesh or an (N, k, 3) array, got {type(obj)}")
+        raise InputTypeError(
+            f"write() needs a hepsmooth Mesh or an (N, k, 3) array, got {type(obj)}"
+        )
     return obj
 
 
@@ -190,11 +193,11 @@ def write(
     :class:`MeshFileError` and leaves no file.
     """
     if points_dtype not in (None, "float32", "float64"):
-        raise ValueError(f"points_dtype must be 'float32' or 'float64', got {points_dtype!r}")
+        raise InputError(f"points_dtype must be 'float32' or 'float64', got {points_dtype!r}")
     if pieces is not None and (
         isinstance(pieces, bool) or not isinstance(pieces, int) or pieces < 1
     ):
-        raise ValueError(f"pieces must be a whole number >= 1, got {pieces!r}")
+        raise InputError(f"pieces must be a whole number >= 1, got {pieces!r}")
     p, fmt, version = _target(path, file_format)
     assert fmt.writer is not None
     options = WriteOptions(version, binary, points_dtype, pieces)

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from ..errors import InputError
 
-class MeshFileError(ValueError):
+
+class MeshFileError(InputError):
     """A mesh file is corrupt, of the wrong kind, or cannot hold the mesh.
 
-    A ``ValueError``, so callers that catch bad input generally also catch this.
+    An :class:`~hepsmooth.errors.InputError`, hence a ``ValueError``, so callers that
+    catch bad input generally also catch this.
     """

@@ -161,7 +161,7 @@ def _to_vtk(name: str, values: Any, count: int | None, what: str) -> Any:
     if a.ndim == 0:
         a = a.reshape(1)
     if count is not None and len(a) != count:
-        raise ValueError(f"{what} {name!r} has {len(a)} entries, expected {count}")
+        raise MeshFileError(f"{what} {name!r} has {len(a)} entries, expected {count}")
     if a.dtype.kind in "US":
         out = vtkStringArray()
         out.SetNumberOfValues(len(a.ravel()))
@@ -171,7 +171,9 @@ def _to_vtk(name: str, values: Any, count: int | None, what: str) -> Any:
         if a.dtype == np.bool_:
             a = a.astype(np.uint8)  # VTK has no numpy-compatible boolean array
         if a.dtype.kind not in "iuf":
-            raise ValueError(f"{what} {name!r} of dtype {a.dtype} cannot be stored in a VTK file")
+            raise MeshFileError(
+                f"{what} {name!r} of dtype {a.dtype} cannot be stored in a VTK file"
+            )
         a = np.ascontiguousarray(a.reshape(len(a), -1) if a.ndim > 2 else a)
         out = numpy_to_vtk(a, deep=True)
     out.SetName(name)

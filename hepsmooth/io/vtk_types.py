@@ -10,6 +10,7 @@ from __future__ import annotations
 from functools import cache
 
 from ..elements.cells import CELL_TYPES, VTK_POLYHEDRON, is_polyhedron
+from .errors import MeshFileError
 
 #: Fixed-node VTK cell type id -> name (the heptahedron is a polyhedron, not listed).
 VTK_TO_NAME: dict[int, str] = {
@@ -61,7 +62,8 @@ def name_of_vtk_id(vtk_id: int) -> str:
 
 
 def vtk_id_of(name: str) -> int:
-    """VTK cell type id of a block type name (raises ``ValueError`` if unknown)."""
+    """VTK cell type id of a block type name (raises :class:`MeshFileError`, a
+    ``ValueError``, if unknown: a VTK file cannot hold such cells)."""
     if name in CELL_TYPES:
         return CELL_TYPES[name].vtk_id
     if is_polyhedron(name):
@@ -71,7 +73,7 @@ def vtk_id_of(name: str) -> int:
             return k
     if name.startswith("vtk") and name[3:].isdigit():
         return int(name[3:])
-    raise ValueError(f"cell type {name!r} has no VTK cell type id")
+    raise MeshFileError(f"cell type {name!r} has no VTK cell type id")
 
 
 __all__ = ["VTK_TO_NAME", "name_of_vtk_id", "vtk_id_of"]

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..elements.cells import is_volume
+from ..errors import InputError, InputTypeError
 from .model import Mesh
 from .topology import singleton_rows, unique_rows_count
 
@@ -61,7 +62,7 @@ def region_array(mesh: Mesh, regions: Any) -> str | None:
     if regions is not None:
         if not isinstance(regions, str) or regions not in mesh.cell_data:
             known = ", ".join(sorted(mesh.cell_data)) or "none"
-            raise ValueError(f"regions={regions!r} is not a cell-data array; the mesh has {known}")
+            raise InputError(f"regions={regions!r} is not a cell-data array; the mesh has {known}")
         return regions
     for name in REGION_ARRAYS:
         if name in mesh.cell_data and len(np.unique(_volume_values(mesh, name))) > 1:
@@ -190,13 +191,13 @@ def user_mask(P: int, fixed: Any) -> np.ndarray:
     f = np.asarray(fixed)
     if f.dtype == bool:
         if f.shape != (P,):
-            raise ValueError(f"a boolean fixed mask must have shape ({P},), got {f.shape}")
+            raise InputError(f"a boolean fixed mask must have shape ({P},), got {f.shape}")
         return f.copy()
     if f.size and not np.issubdtype(f.dtype, np.integer):
-        raise TypeError(f"fixed must be node indices or a boolean mask, got {f.dtype}")
+        raise InputTypeError(f"fixed must be node indices or a boolean mask, got {f.dtype}")
     f = f.astype(np.int64).ravel()
     if f.size and (f.min() < 0 or f.max() >= P):
-        raise ValueError(f"fixed node indices must lie in 0..{P - 1}")
+        raise InputError(f"fixed node indices must lie in 0..{P - 1}")
     mask[f] = True
     return mask
 

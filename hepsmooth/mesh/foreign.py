@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
+from ..errors import InputTypeError
 from .model import Mesh
 
 
@@ -39,4 +40,4 @@ def as_mesh(obj: Any) -> tuple[Mesh, Callable[[Mesh], Any]]:
             return c.to_mesh(obj), lambda mesh, c=c: c.back(mesh, obj)
     kinds = ", ".join(["a hepsmooth Mesh", *(c.name for c in _CONVERTERS)])
     kind = f"{type(obj).__module__}.{type(obj).__name__}"
-    raise TypeError(f"mesh must be {kinds}; got {kind}")
+    raise InputTypeError(f"mesh must be {kinds}; got {kind}")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..elements.cells import CELL_TYPES
+from ..errors import InputError
 from .model import CellBlock, Mesh
 
 #: Default prism height / edge length: the height that maximises the heptahedron's
@@ -86,7 +87,7 @@ def _tiling(nx: int, ny: int, edge: float) -> tuple[np.ndarray, np.ndarray, np.n
 
 def _check_size(name: str, value: int) -> int:
     if isinstance(value, bool) or int(value) != value or value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        raise InputError(f"{name} must be a positive integer, got {value!r}")
     return int(value)
 
 
@@ -94,12 +95,12 @@ def _tiling_args(nx, ny, nz, distort, edge, height, default_height) -> tuple[int
     """Validated ``(nx, ny, nz, height)`` of a honeycomb generator; clear errors otherwise."""
     nx, ny, nz = (_check_size(n, v) for n, v in (("nx", nx), ("ny", ny), ("nz", nz)))
     if not edge > 0 or not np.isfinite(edge):
-        raise ValueError(f"edge must be a positive length, got {edge!r}")
+        raise InputError(f"edge must be a positive length, got {edge!r}")
     h = float(default_height) if height is None else float(height)
     if not h > 0 or not np.isfinite(h):
-        raise ValueError(f"height must be a positive length, got {height!r}")
+        raise InputError(f"height must be a positive length, got {height!r}")
     if not distort >= 0 or not np.isfinite(distort):
-        raise ValueError(f"distort must be >= 0 (a fraction of the edge length), got {distort!r}")
+        raise InputError(f"distort must be >= 0 (a fraction of the edge length), got {distort!r}")
     _check_memory(nx * ny * nz)
     return nx, ny, nz, h
 
@@ -119,7 +120,7 @@ def _check_memory(columns: int) -> None:
     except (ValueError, OSError, AttributeError):
         return
     if need > have:
-        raise ValueError(
+        raise InputError(
             f"a honeycomb of {columns:.3g} hexagonal columns needs about {need / 2**30:.3g} GiB"
             f" of memory; this machine has {have / 2**30:.3g} GiB (choose smaller --nx/--ny/--nz)"
         )

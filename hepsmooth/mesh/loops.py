@@ -144,6 +144,7 @@ def run_iterations(
         if mean > best_mean:
             best_mean = mean
             np.copyto(best_P, state.P)
+            history.keep()
         if mean - prev <= tol:
             converged = True
             break
@@ -227,12 +228,16 @@ def run_sequential(
     limits = (SEQ_CYCLE, SEQ_PATIENCE, max_steps, SEQ_CYCLES_PER_CALL, float(tol))
     run = passes.sequential_run(A)
     status = ks.RUNNING
+    best = start_min  # the kernel's rule: a cycle with a higher minimum is the new best
     while status == ks.RUNNING:
         status, n = run(state.P, free, slide, A.topo, state.q, sigma, relaxation, heaps,
                         scratch, undo, istate, fstate, limits, hist)  # fmt: skip
         steps, minima, means = hist
         for i in range(n):
             history.add("sequential", steps[i], means[i], minima[i])
+            if minima[i] > best:  # the rewind below returns to this cycle's mesh
+                best = minima[i]
+                history.keep()
         if progress is not None and n:
             progress(int(istate[ks.STEPS]), float(means[n - 1]), float(minima[n - 1]))
     ks.sequential_rewind(state.P, *undo, int(istate[ks.UNDO_LENGTH]))

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InputError
 from .arrays import mesh_arrays
 from .constraints import node_roles
 from .model import Mesh
@@ -32,16 +33,16 @@ def displacement_of(mesh: Mesh, displace: Any) -> np.ndarray:
     if isinstance(displace, str):
         if displace not in mesh.point_data:
             known = ", ".join(sorted(mesh.point_data)) or "none"
-            raise ValueError(f"displace: no point-data array {displace!r} (the mesh has {known})")
+            raise InputError(f"displace: no point-data array {displace!r} (the mesh has {known})")
         displace = mesh.point_data[displace]
     d = np.asarray(displace, dtype=np.float64)
     if d.shape != (mesh.num_points, 3):
-        raise ValueError(
+        raise InputError(
             f"displace must have shape ({mesh.num_points}, 3) (a vector per node), got {d.shape}"
         )
     d = np.where(np.isnan(d), 0.0, d)
     if not np.isfinite(d).all():
-        raise ValueError("displace holds infinite values")
+        raise InputError("displace holds infinite values")
     return d
 
 
@@ -85,7 +86,7 @@ def morph(mesh: Mesh, displace: Any, steps: int, given: dict[str, Any], smooth) 
                        tagged=given["tagged"], feature_angle=given["feature_angle"],
                        measured=A.global_ids)  # fmt: skip
     if roles.slider is not None:
-        raise ValueError(
+        raise InputError(
             "displace moves the boundary: sliding nodes would slide on the input's surface, "
             "not the displaced one; morph with boundary='fixed' (or 'free') and held interfaces"
         )

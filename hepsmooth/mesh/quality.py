@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from ..elements.cells import CELL_TYPES
+from ..errors import InputError
 from . import passes
 from .arrays import KERNEL_TYPE_NAMES, mesh_arrays
 from .foreign import as_mesh
@@ -22,7 +23,7 @@ def check_mesh(mesh: Any) -> Mesh:
     if not np.isfinite(mesh.points).all():
         bad = np.flatnonzero(~np.isfinite(mesh.points).all(axis=1))
         points = "1 point" if len(bad) == 1 else f"{len(bad)} points"
-        raise ValueError(f"mesh has {points} with non-finite coordinates (NaN or inf): {bad[:5]}")
+        raise InputError(f"mesh has {points} with non-finite coordinates (NaN or inf): {bad[:5]}")
     return mesh
 
 

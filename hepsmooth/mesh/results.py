@@ -20,19 +20,29 @@ class MeshHistory:
     """Quality after every iteration (simultaneous, Laplacian) or sequential cycle.
 
     Entry 0 is the start mesh (phase ``"start"``); ``step`` counts iterations
-    within the phase (sequential: steps, one cycle = 100 steps).
+    within the phase (sequential: steps, one cycle = 100 steps). ``kept``: the entry whose
+    mesh the run kept and returned, which need not be the last: every phase leaves its
+    best state (untangling: the fewest invalid cells; simultaneous and Laplacian: the best
+    mean; sequential: the best minimum), so combined GETMe ends at its best sequential
+    cycle, not its last. None when the kept state has no entry (a distributed run's
+    sequential phase inside the parts, which records none).
     """
 
     phase: list[str] = field(default_factory=list)
     step: list[int] = field(default_factory=list)
     mean: list[float] = field(default_factory=list)
     min: list[float] = field(default_factory=list)
+    kept: int | None = 0
 
     def add(self, phase: str, step: int, mean: float, minimum: float) -> None:
         self.phase.append(phase)
         self.step.append(int(step))
         self.mean.append(float(mean))
         self.min.append(float(minimum))
+
+    def keep(self) -> None:
+        """Mark the last entry as the state kept so far (the phase's new best)."""
+        self.kept = len(self.phase) - 1
 
 
 @dataclass(frozen=True)

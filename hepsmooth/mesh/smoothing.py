@@ -25,6 +25,7 @@ import numpy as np
 
 from ..elements import validation as v
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
+from ..errors import InputError, InputTypeError, input_checks
 from ..methods import DEFAULT_MESH_METHOD, MESH_METHODS, METHODS
 from . import passes
 from .arrays import POLY_TYPE, MeshArrays, mesh_arrays
@@ -97,6 +98,7 @@ def settings_for(method: str, given: dict[str, Any]) -> _Settings:
     return _settings(method, {k: given[k] for k in PHASE_PARAMETERS_ALL})
 
 
+@input_checks()  # the element layer's checks raise plain ValueError/TypeError
 def _settings(method: Any, given: dict[str, Any]) -> _Settings:
     """Validate the method and its parameters; refuse those the method would ignore."""
     method = v.as_choice(method, "method", MESH_METHODS)
@@ -105,7 +107,7 @@ def _settings(method: Any, given: dict[str, Any]) -> _Settings:
     unused = [n for n, val in given.items() if n not in used and val is not None and n != "tol"]
     unused = [n for n in unused if not (n == "eta" and given["eta"] == 0.0)]
     if unused:
-        raise ValueError(f"method {method!r} does not use {', '.join(unused)}")
+        raise InputError(f"method {method!r} does not use {', '.join(unused)}")
 
     def opt(name: str, default: Any, check) -> Any:
         return default if given[name] is None else check(given[name], name)
@@ -125,11 +127,12 @@ def _settings(method: Any, given: dict[str, Any]) -> _Settings:
     )
 
 
+@input_checks()
 def _node_options(boundary, interfaces, tagged, feature_angle) -> dict[str, Any]:
     """The validated node options of :func:`node_roles`."""
     angle = v.as_nonnegative(feature_angle, "feature_angle")
     if angle > 180.0:
-        raise ValueError(f"feature_angle must lie in [0, 180] degrees, got {feature_angle!r}")
+        raise InputError(f"feature_angle must lie in [0, 180] degrees, got {feature_angle!r}")
     return {
         "boundary": v.as_choice(boundary, "boundary", BOUNDARY_MODES),
         "interfaces": v.as_choice(interfaces, "interfaces", INTERFACE_MODES),
@@ -165,7 +168,7 @@ def _reoriented(mesh: Mesh, reorient: bool, candidates: list[int]) -> tuple[Mesh
         return mesh, 0
     if not reorient:
         b = mesh.blocks[left[0]]
-        raise ValueError(
+        raise InputError(
             f"{len(left)} cell block{'s are' if len(left) > 1 else ' is'} left-handed (every "
             f"cell inverted; the first: block {left[0]}, {len(b)} {b.type} cells): pass "
             "reorient=True (hepsmooth smooth --reorient) to flip their node order"
@@ -320,7 +323,7 @@ def smooth_mesh(
     if displace is not None:
         return _morphed(mesh, method, locals(), displace, steps, return_info)
     if steps != 1:
-        raise ValueError("steps applies to displace= only (morphing increments)")
+        raise InputError("steps applies to displace= only (morphing increments)")
     run = prepare(mesh, method, locals())
     outcome = (0, 0, False, 0)  # allow_invalid and still tangled: no smoothing
     if not run.untangled.invalid_after:
@@ -332,9 +335,10 @@ def _morphed(mesh: Any, method: str, given: dict, displace: Any, steps: Any, wan
     """``smooth_mesh`` with ``displace``: :func:`hepsmooth.mesh.morph.morph` over it."""
     from .morph import morph
 
-    steps = v.as_count(steps, "steps")
+    with input_checks():
+        steps = v.as_count(steps, "steps")
     if steps < 1:
-        raise ValueError(f"steps must be a whole number >= 1, got {steps!r}")
+        raise InputError(f"steps must be a whole number >= 1, got {steps!r}")
     mesh, back = as_mesh(mesh)
     options = {k: given[k] for k in OPTIONS if k != "fixed"}
 
@@ -425,14 +429,15 @@ def _warn_tagged_hold(options: dict[str, Any], roles: NodeRoles) -> None:
         )
 
 
+@input_checks()
 def _check_flags(given: dict[str, Any]) -> None:
     """``progress``, ``reorient``, ``allow_invalid`` and ``untangle`` of ``smooth_mesh``."""
     progress = given["progress"]
     if progress is not None and not callable(progress):
-        raise TypeError(f"progress must be callable or None, got {type(progress).__name__}")
+        raise InputTypeError(f"progress must be callable or None, got {type(progress).__name__}")
     for flag in ("reorient", "allow_invalid"):
         if not isinstance(given[flag], (bool, np.bool_)):
-            raise TypeError(f"{flag} must be True or False, got {given[flag]!r}")
+            raise InputTypeError(f"{flag} must be True or False, got {given[flag]!r}")
     v.as_choice(given["untangle"], "untangle", UNTANGLE_MODES)
 
 
@@ -504,7 +509,7 @@ def _no_cells(mesh: Mesh, A: MeshArrays) -> None:
         if len(A.poly.rejected)
         else ""
     )
-    raise ValueError(
+    raise InputError(
         f"the mesh has no cells to smooth (supported: {', '.join(TYPE_NAMES)} and closed"
         f" polyhedra); it has {shown}{hint}"
     )

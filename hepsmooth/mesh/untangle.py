@@ -24,6 +24,7 @@ import warnings
 import numpy as np
 
 from ..elements.cells import CELL_TYPES
+from ..errors import InputError
 from ..methods import DEFAULT_UNTANGLE, MESH_SIGMA, UNTANGLE_MODES  # noqa: F401
 from . import passes
 from .arrays import KERNEL_TYPE_NAMES, POLY_TYPE, MeshArrays
@@ -42,7 +43,7 @@ MAX_ROUNDS = 400
 KICK_ITERATIONS = 10
 
 
-class TangledMeshError(ValueError):
+class TangledMeshError(InputError):
     """The start mesh has invalid cells that untangling could not (or was not asked to)
     make valid. ``result``: the :class:`UntangleResult` (None with ``untangle="off"``)."""
 
@@ -95,6 +96,7 @@ def untangle(
     sweeps = passes.untangle_passes(A).sweeps
     start = state.P.copy()
     best_P, best_n, best_f = state.P.copy(), result.invalid_before, np.inf
+    kept = history.kept  # the entry of best_P
     rings, stall = 0, 0
     nodes = nodes_near(A, bad, movable, rings)
     for rnd in range(1, MAX_ROUNDS + 1):
@@ -109,6 +111,7 @@ def untangle(
             stall = 0
             if n < best_n:
                 np.copyto(best_P, state.P)
+                kept = len(history.phase) - 1
             best_n, best_f = min(n, best_n), min(f, best_f)
         else:
             stall += 1
@@ -122,6 +125,9 @@ def untangle(
     if int((~state.valid).sum()) > best_n:
         np.copyto(state.P, best_P)
         state.evaluate()
+        history.kept = kept
+    else:
+        history.keep()  # the last round's mesh stays
     result.invalid_after = int((~state.valid).sum())
     result.remaining = np.flatnonzero(~state.valid).astype(np.int64)
     result.cells = A.global_ids[bad].astype(np.int64)

@@ -18,6 +18,7 @@ BEFORE_COLOR = "#9aa9c9"
 AFTER_COLOR = "#e8702a"
 MIN_COLOR = "#c0392b"
 MEAN_COLOR = "#1f4e9c"
+KEPT_COLOR = "#111111"
 
 
 def _figure(width: float, height: float) -> Any:
@@ -94,12 +95,14 @@ def histograms(
 
 def convergence_figure(history: MeshHistory) -> Any:
     """Mean and minimum normalised quality after every history entry: the start, each
-    simultaneous (or Laplacian) iteration, each sequential cycle; phases are shaded."""
+    simultaneous (or Laplacian) iteration, each sequential cycle; phases are shaded, and
+    the entry whose mesh was kept (``history.kept``, written out) is starred."""
     fig = _figure(8.0, 3.4)
     ax = fig.subplots()
     x = np.arange(len(history.mean))
     ax.plot(x, history.mean, color=MEAN_COLOR, marker=".", label="mean quality")
     ax.plot(x, history.min, color=MIN_COLOR, marker=".", label="minimum quality")
+    _mark_kept(ax, history)
     phases = history.phase
     start = 0
     shade = ("#f2f2f2", "#e3ebf5")
@@ -121,6 +124,19 @@ def convergence_figure(history: MeshHistory) -> Any:
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
     return fig
+
+
+def _mark_kept(ax: Any, history: MeshHistory) -> None:
+    """Star the kept entry: a phase keeps its best state, not its last (combined GETMe
+    returns its best sequential cycle), so the curves' ends need not be the result."""
+    k = history.kept
+    if k is None or not 0 <= k < len(history.mean):
+        return
+    mean, low = history.mean[k], history.min[k]
+    ax.axvline(k, color=KEPT_COLOR, linestyle=":", linewidth=1.0, zorder=1)
+    label = f"kept (the result): entry {k}, mean {mean:.3f}, min {low:.3f}"
+    ax.plot([k, k], [mean, low], linestyle="none", marker="*", markersize=11, color=KEPT_COLOR,
+            zorder=3, label=label)  # fmt: skip
 
 
 def convergence(history: MeshHistory) -> bytes:

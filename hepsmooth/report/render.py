@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..elements.cells import is_volume
+from ..errors import InputError
 from ..mesh.model import Mesh
 from .extras import require
 
@@ -67,9 +68,9 @@ def parse_size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(p) for p in parts)
     except ValueError:
-        raise ValueError(f"size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 800x600") from None
+        raise InputError(f"size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 800x600") from None
     if not (16 <= w <= 8192 and 16 <= h <= 8192):
-        raise ValueError(f"size {text!r}: width and height must lie in 16..8192 pixels")
+        raise InputError(f"size {text!r}: width and height must lie in 16..8192 pixels")
     return w, h
 
 
@@ -78,13 +79,13 @@ def parse_clip(text: str) -> tuple[str, float | None]:
     axis, _, value = text.partition("=")
     axis = axis.strip().lower()
     if axis not in ("x", "y", "z"):
-        raise ValueError(f"clip {text!r}: expected x, y or z, optionally =VALUE (e.g. z=1.5)")
+        raise InputError(f"clip {text!r}: expected x, y or z, optionally =VALUE (e.g. z=1.5)")
     if not value:
         return axis, None
     try:
         return axis, float(value)
     except ValueError:
-        raise ValueError(f"clip {text!r}: {value!r} is not a number") from None
+        raise InputError(f"clip {text!r}: {value!r} is not a number") from None
 
 
 def render(
@@ -102,11 +103,12 @@ def render(
     """Draw ``mesh`` off screen into the PNG ``path`` (written atomically; None: none).
 
     Cells are coloured by normalised quality (:func:`hepsmooth.cell_quality`; 0 .. 1, a
-    colour bar on the right), invalid cells in :data:`INVALID_COLOR`, cells of unmeasured
-    types grey. ``scalars``: the name of a cell or point array of the mesh to colour by
-    instead (vectors by their magnitude). ``clip``: ``"x"``, ``"y"``, ``"z"`` (through the
-    middle) or ``"z=1.5"`` / ``("z", 1.5)``: keep the cells on the low side of that plane
-    and the cells it cuts, whole, so the interior shows. ``worst=K``: only the ``K`` worst
+    colour bar on the right), invalid cells in :data:`INVALID_COLOR` drawn on top of the
+    others (so that one inside the mesh shows), cells of unmeasured types grey.
+    ``scalars``: the name of a cell or point array of the mesh to colour by instead
+    (vectors by their magnitude). ``clip``: ``"x"``, ``"y"``, ``"z"`` (through the middle)
+    or ``"z=1.5"`` / ``("z", 1.5)``: keep the cells on the low side of that plane and the
+    cells it cuts, whole, so the interior shows. ``worst=K``: only the ``K`` worst
     cells by quality (invalid ones first) over a faint outline of the boundary.
     ``size``: ``(width, height)`` or ``"WxH"``; ``camera``: ``"iso"``, or along ``"x"``,
     ``"y"``, ``"z"``. ``title`` replaces the title line; ``label`` (a file name,
@@ -166,12 +168,12 @@ def render_image(
 
         mesh = read(mesh)
         if not isinstance(mesh, Mesh):
-            raise ValueError("render needs a mesh, not an element batch")
+            raise InputError("render needs a mesh, not an element batch")
     width, height = parse_size(size) if isinstance(size, str) else (int(size[0]), int(size[1]))
     if camera not in CAMERAS:
-        raise ValueError(f"camera {camera!r}: expected one of {', '.join(CAMERAS)}")
+        raise InputError(f"camera {camera!r}: expected one of {', '.join(CAMERAS)}")
     if worst is not None and worst < 1:
-        raise ValueError(f"worst must be a whole number >= 1, got {worst}")
+        raise InputError(f"worst must be a whole number >= 1, got {worst}")
     clip = parse_clip(clip) if isinstance(clip, str) else clip
 
     grid, name, point_values = _volume_grid(pv, mesh, scalars)
@@ -198,10 +200,7 @@ def render_image(
         plotter.set_background("white")
         edges = shown.n_cells <= EDGE_CELLS
         if worst is not None or shown.n_cells == 0:
-            plotter.add_mesh(boundary, color="#c8c8c8", opacity=0.12, lighting=False)
-            plotter.add_mesh(
-                boundary.extract_feature_edges(), color="#9a9a9a", line_width=1, lighting=False
-            )
+            _outline(plotter, boundary)
         good = shown.extract_cells(np.flatnonzero(~invalid)) if invalid.any() else shown
         if good.n_cells:
             plotter.add_mesh(
@@ -227,14 +226,15 @@ def render_image(
                 },
             )
         if invalid.any():
-            plotter.add_mesh(
+            actor = plotter.add_mesh(
                 shown.extract_cells(np.flatnonzero(invalid)),
                 color=INVALID_COLOR,
-                show_edges=edges,
+                show_edges=True,
                 edge_color="#303030",
                 line_width=0.5,
                 **LIGHTING,
             )
+            _on_top(plotter, actor)
         _place_camera(plotter, grid if worst is not None else shown, camera)
         plotter.add_text(
             title if title is not None else _title(grid, name, shown.n_cells, cut, worst, label),
@@ -264,6 +264,32 @@ def render_image(
         np.asarray(shown.cell_data["hepsmooth:cell"], dtype=np.int64),
     )
     return image, picture
+
+
+def _outline(plotter: Any, boundary: Any) -> None:
+    """A faint boundary surface and its feature edges (a smooth body, a sphere, has none:
+    pyvista refuses to draw an empty mesh)."""
+    plotter.add_mesh(boundary, color="#c8c8c8", opacity=0.12, lighting=False)
+    features = boundary.extract_feature_edges()
+    if features.n_cells:
+        plotter.add_mesh(features, color="#9a9a9a", line_width=1, lighting=False)
+
+
+def _on_top(plotter: Any, actor: Any) -> None:
+    """Move ``actor`` to a renderer layer drawn over the main one with the same camera:
+    invalid cells are mostly inside the mesh, where the cells around them hide them."""
+    from vtkmodules.vtkRenderingCore import vtkRenderer
+
+    main = plotter.renderer
+    top = vtkRenderer()
+    top.SetLayer(1)
+    top.SetActiveCamera(main.GetActiveCamera())
+    top.InteractiveOff()
+    window = plotter.render_window
+    window.SetNumberOfLayers(max(2, window.GetNumberOfLayers()))
+    window.AddRenderer(top)
+    main.RemoveActor(actor)
+    top.AddActor(actor)
 
 
 def _headless() -> None:
@@ -306,7 +332,7 @@ def _volume_grid(pv: Any, mesh: Mesh, scalars: str | None) -> tuple[Any, str, bo
             point_values = True
         else:
             known = sorted({*grid.cell_data.keys(), *grid.point_data.keys()})
-            raise ValueError(
+            raise InputError(
                 f"no cell or point array {scalars!r} (the mesh has "
                 f"{', '.join(known) or 'none'}; or 'quality')"
             )
@@ -324,7 +350,7 @@ def _volume_grid(pv: Any, mesh: Mesh, scalars: str | None) -> tuple[Any, str, bo
         [np.full(len(b), is_volume(b.type)) for b in mesh.blocks] or [np.zeros(0, dtype=bool)]
     )
     if not volume.any():
-        raise ValueError("the mesh has no volume cells to draw")
+        raise InputError("the mesh has no volume cells to draw")
     if not volume.all():
         grid = grid.extract_cells(np.flatnonzero(volume))
     return grid, name, point_values
@@ -347,7 +373,7 @@ def _clipped(grid: Any, clip: tuple[str, float | None] | None) -> tuple[Any, tup
     lo, hi = grid.bounds[2 * k], grid.bounds[2 * k + 1]
     value = 0.5 * (lo + hi) if value is None else float(value)
     if not lo <= value <= hi:
-        raise ValueError(f"clip plane {axis}={value:g} misses the mesh ({axis} in {lo:g}..{hi:g})")
+        raise InputError(f"clip plane {axis}={value:g} misses the mesh ({axis} in {lo:g}..{hi:g})")
     origin = list(grid.center)
     origin[k] = value
     shown = grid.clip(normal=axis, origin=origin, crinkle=True)
@@ -391,7 +417,8 @@ def _title(
 def _legend(invalid: int, grey: int, name: str) -> str:
     lines = []
     if invalid:
-        lines.append(f"magenta: {invalid} invalid cell{'s' if invalid != 1 else ''}")
+        lines.append(f"magenta: {invalid} invalid cell{'s' if invalid != 1 else ''}"
+                     " (drawn on top of the others)")  # fmt: skip
     if grey:
         what = "not measured" if name == QUALITY else "no value"
         lines.append(f"grey: {grey} cell{'s' if grey != 1 else ''} {what}")

@@ -44,7 +44,7 @@ def test_transform_batches(tmp_path):
     src, dst = tmp_path / "in.npy", tmp_path / "out.npy"
     np.save(src, H)
     proc = run("transform", str(src), str(dst), "--method", "decomposition", "--sigma", "0.5",
-               "--iterations", "3")  # fmt: skip
+               "--iterations", "3", "--no-normalize")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     import hepsmooth as hs
 
@@ -53,6 +53,39 @@ def test_transform_batches(tmp_path):
         expected = hs.transform(expected, "decomposition", sigma=0.5)
     np.testing.assert_array_equal(np.load(dst), expected)
     np.testing.assert_array_equal(np.load(src), H)  # input untouched
+
+
+def test_transform_normalizes_its_steps_by_default(tmp_path, capsys):
+    """Raw steps grew the batch to 9e8 after 20 steps and to inf at 1 000, and the error
+    then blamed the input (issue 26, item 9)."""
+    import hepsmooth as hs
+    from hepsmooth.cli.app import EXIT_USER_ERROR, main
+    from hepsmooth.elements import regular_pyramid
+
+    H = regular_pyramid() + 0.1 * np.random.default_rng(0).standard_normal((20, 7, 3))
+    src, dst = tmp_path / "in.npy", tmp_path / "out.npy"
+    np.save(src, H)
+    assert main(["transform", str(src), str(dst), "--method", "face-normal", "--iterations",
+                 "100"]) == 0  # fmt: skip
+    T = np.load(dst)
+
+    def mean_edge(X):  # the 2n edges of spec §3: base ring and laterals, per element
+        base = X[:, :6]
+        ring = np.linalg.norm(base - np.roll(base, 1, axis=1), axis=2)
+        return np.concatenate([ring, np.linalg.norm(base - X[:, 6:], axis=2)], 1).mean(1)
+
+    np.testing.assert_allclose(mean_edge(T), mean_edge(H), rtol=1e-9)  # not 1e8 times
+    np.testing.assert_allclose(T.mean(axis=1), H.mean(axis=1), atol=1e-12)  # centroids kept
+    E = H
+    for _ in range(100):  # independent: raw step, then back to centroid and mean edge
+        Y = hs.transform(E, "face-normal")
+        s = (mean_edge(E) / mean_edge(Y))[:, None, None]
+        E = E.mean(axis=1, keepdims=True) + (Y - Y.mean(axis=1, keepdims=True)) * s
+    np.testing.assert_allclose(T, E, rtol=0, atol=1e-9)
+    capsys.readouterr()
+    code = main(["transform", str(src), str(dst), "--iterations", "1000", "--no-normalize"])
+    err = capsys.readouterr().err
+    assert code == EXIT_USER_ERROR and "beyond float range" in err and "H contains" not in err
 
 
 def test_generate_and_surface(tmp_path):
@@ -178,7 +211,7 @@ def test_smooth_sequential_limits(tmp_path):
     assert "300 sequential steps" in proc.stdout and out.exists()
     proc = run("smooth", str(SAMPLE), str(tmp_path / "t.vtu"), "--method", "laplace",
                "--sequential-tol", "0.5")  # fmt: skip
-    assert_user_error(proc, "does not use sequential_tol")
+    assert_user_error(proc, "does not use --sequential-tol")
 
 
 def test_small_cli_errors_and_pipes(tmp_path):

@@ -155,9 +155,7 @@ def _unwritable_folder() -> str | None:
 
 
 @pytest.mark.skipif(_unwritable_folder() is None, reason="needs a folder like Linux's /proc")
-def test_an_output_folder_where_no_file_can_be_created_fails_before_smoothing(
-    monkeypatch, capsys
-):
+def test_an_output_folder_where_no_file_can_be_created_fails_before_smoothing(monkeypatch, capsys):
     import hepsmooth.mesh.smoothing as smoothing
 
     def never(*args, **kwargs):
@@ -168,3 +166,80 @@ def test_an_output_folder_where_no_file_can_be_created_fails_before_smoothing(
     assert main(["smooth", str(SAMPLE), out, "--quiet"]) == EXIT_USER_ERROR
     err = capsys.readouterr().err
     assert f"cannot write {out}: cannot create a file in /proc" in err and ".tmp" not in err
+
+
+def _a_bug(*args, **kwargs):
+    raise ValueError("operands could not be broadcast together with shapes (3,) (4,)")
+
+
+def test_a_bug_is_an_internal_error_not_bad_input(monkeypatch, capsys):
+    import hepsmooth.cli.records as records
+    from hepsmooth.cli.app import EXIT_INTERNAL_ERROR
+
+    monkeypatch.setattr(records, "quality_data", _a_bug)
+    monkeypatch.delenv("HEPSMOOTH_DEBUG", raising=False)
+    assert main(["quality", str(SAMPLE)]) == EXIT_INTERNAL_ERROR
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "internal error" in err and "--debug" in err
+    assert "ValueError: operands could not be broadcast" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("how", ["before", "after", "env"])
+def test_debug_shows_the_traceback_of_an_internal_error(how, monkeypatch, capsys):
+    import hepsmooth.cli.records as records
+
+    monkeypatch.setattr(records, "quality_data", _a_bug)
+    monkeypatch.delenv("HEPSMOOTH_DEBUG", raising=False)
+    argv = ["quality", str(SAMPLE)]
+    if how == "env":
+        monkeypatch.setenv("HEPSMOOTH_DEBUG", "1")
+    argv = (
+        ["--debug", *argv] if how == "before" else [*argv, "--debug"] if how == "after" else argv
+    )
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert "Traceback" in err and "_a_bug" in err and "internal error" in err
+
+
+def test_element_checks_and_file_errors_stay_input_errors(tmp_path, capsys):
+    batch = tmp_path / "b.npy"
+    np.save(batch, hs.elements.regular_pyramid()[None].repeat(3, axis=0))
+    code = main(["transform", str(batch), str(tmp_path / "o.npy"), "--sigma", "-1"])
+    err = capsys.readouterr().err
+    assert code == EXIT_USER_ERROR and "error: --sigma must be a finite number >= 0" in err
+    noise = tmp_path / "noise.npy"
+    noise.write_bytes(b"\x93NUMPY" + np.random.default_rng(1).bytes(300))
+    assert main(["transform", str(noise), str(tmp_path / "o.npy")]) == EXIT_USER_ERROR
+    assert main(["info", str(tmp_path / "missing.vtu")]) == EXIT_USER_ERROR
+    err = capsys.readouterr().err
+    assert err.count("\n") == 2 and "internal error" not in err
+
+
+@pytest.mark.parametrize(
+    ("extra", "words"),
+    [
+        (["--max-iter", "-1"], "error: --max-iter must be an integer >= 0, got -1"),
+        (["--sequential-tol", "-1"], "error: --sequential-tol must be a finite number >= 0"),
+        (["--feature-angle", "200"], "error: --feature-angle must lie in [0, 180] degrees"),
+        (["--method", "laplace", "--max-steps", "3"], "does not use --max-steps"),
+        (["--method", "laplace", "--sigma", "0.3"], "--method 'laplace' does not use --sigma"),
+        (["--regions", "foo"], "error: --regions 'foo' is not a cell-data array"),
+        (["--pieces", "0"], "error: --pieces must be a whole number >= 1"),  # before smoothing
+    ],
+)
+def test_errors_name_options_as_typed(extra, words, tmp_path, capsys):
+    out = tmp_path / "o.vtu"
+    assert main(["smooth", str(SAMPLE), str(out), "--quiet", *extra]) == EXIT_USER_ERROR
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1 and not out.exists()
+
+
+def test_the_json_history_says_which_entry_was_kept(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "o.vtu"
+    assert main(["smooth", str(SAMPLE), str(out), "--json", "--quiet"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    history, kept = record["history"], record["history"]["kept"]
+    assert history["phase"][kept] == "sequential" and kept < len(history["min"]) - 1
+    assert history["min"][kept] == pytest.approx(record["after"]["all"]["min"], abs=1e-12)

@@ -62,14 +62,26 @@ def test_progress_names_the_phase_and_counts_steps_in_the_sequential_one():
     assert "(sequential): iteration" not in text
 
 
-def test_the_compile_notice_appears_only_without_cached_kernels(monkeypatch, tmp_path, capsys):
-    assert app._kernels_cached()  # this test session has run the mesh kernels
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # an empty cache
-    assert not app._kernels_cached()
+def test_the_compile_notice_appears_whenever_numba_compiles(capsys):
+    """Not only without any cache file: a mesh with a new cell-type mix compiled for 17 s
+    without a word while the sample's kernels were cached (issue 26, item 11)."""
+    import numba
+
+    def fresh():  # never compiled before: a cache miss, like a new cell-type mix
+        return numba.njit(lambda x: x + 1)
+
     app._compile_notice(quiet=False)
-    assert "compiling kernels (first run only" in capsys.readouterr().err
+    first, second = fresh(), fresh()
+    assert first(1) == 2 and second(1) == 2
+    err = capsys.readouterr().err
+    assert err.count("compiling kernels") == 1  # once per command, however many compile
     app._compile_notice(quiet=True)
-    assert capsys.readouterr().err == ""
+    assert fresh()(1) == 2 and capsys.readouterr().err == ""
+    for _ in range(2):  # the second run loads every kernel from the cache: no notice
+        assert app.main(["quality", str(SAMPLE), "--no-conformity"]) == 0
+        err = capsys.readouterr().err
+    assert "compiling" not in err
+    app._disarm_compile_notice()
 
 
 def test_voxels_of_an_image_grid_are_smoothed_as_hexahedra():

@@ -145,3 +145,17 @@ def test_smooth_batch_errors(tmp_path):
     assert_user_error(proc, "out.vtu", ".npy or .zarr")
     proc = run("smooth-batch", str(tmp_path / "missing.npy"), str(tmp_path / "o.npy"))
     assert_user_error(proc, "no such batch")
+
+
+def test_smooth_batch_untangles_unless_told_off(tmp_path):
+    from hepsmooth.cli.text import paper_heptahedra
+
+    names, H = paper_heptahedra()
+    np.save(tmp_path / "in.npy", H)
+    for mode in ("auto", "off"):
+        out = tmp_path / f"{mode}.npy"
+        proc = run("smooth-batch", str(tmp_path / "in.npy"), str(out), "--untangle", mode)
+        assert proc.returncode == 0, proc.stderr
+        np.testing.assert_array_equal(np.load(out), hs.smooth(H, untangle=mode))
+    regular = hs.is_regular(np.load(tmp_path / "auto.npy"))
+    assert regular.all() and not hs.is_regular(np.load(tmp_path / "off.npy"))[names.index("E1")]

@@ -130,7 +130,9 @@ def test_smooth_steps_match_reference(n):
         Y = X.copy()
         for _ in range(3):
             Y = ref.smooth_step(Y, 2.0, **kwargs)
-        got = hs.smooth(X, max_iter=3, tol=0.0, **kwargs, **BI)
+        # untangle="off": the reference iterates the transformation only (the untangling
+        # of tangled inputs is checked in test_untangle.py)
+        got = hs.smooth(X, max_iter=3, tol=0.0, **kwargs, **BI, untangle="off")
         close(got, Y, 1e-10)
 
 
@@ -164,7 +166,7 @@ def test_float32(n):
     got = hs.transform(X, sigma=0.5, **BI)
     assert got.dtype == np.float32
     close(got, ref.decomposition_transform(X, 0.5), **F32)
-    Y = hs.smooth(X, max_iter=2, tol=0.0, **BI)
+    Y = hs.smooth(X, max_iter=2, tol=0.0, **BI, untangle="off")
     assert Y.dtype == np.float32
     close(Y, ref.smooth_step(ref.smooth_step(X, 2.0), 2.0), 1e-3)
 

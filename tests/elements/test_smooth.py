@@ -160,11 +160,13 @@ def test_inverted_input_is_reported_not_silently_converged():
     H = regular_pyramid(6)
     mirrored = H * np.array([1.0, 1.0, -1.0])  # negatively oriented, regular shape
     assert not hs.is_regular(mirrored)  # regular shape but inverted
-    S, info = hs.smooth(mirrored[None], return_info=True)
+    S, info = hs.smooth(mirrored[None], return_info=True, untangle="off")
     assert not info.valid_input[0]
     # bdame repairs it: reported as converged only because the result is regular and positive
     assert info.converged[0] == (hs.is_regular(S[0]) and hs.volume(S[0]) > 0)
     assert info.iterations[0] > 0
+    S, info = hs.smooth(mirrored[None], return_info=True)  # untangled first, then smoothed
+    assert info.untangled[0] and info.converged[0] and hs.is_regular(S[0])
 
 
 def test_history_and_info():

@@ -55,3 +55,19 @@ def test_smooth_info_plot(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
     with pytest.raises(ImportError, match=r"hepsmooth\[plot\]"):
         info.plot()
+
+
+def test_the_chart_stars_the_kept_mesh_not_the_last_cycle():
+    """Combined GETMe keeps its best sequential cycle (issue 26, item 7): the history says
+    which entry that is, it matches the result's table, and the chart marks it."""
+    _, info = hs.smooth_mesh(hs.read(SAMPLE), return_info=True)
+    h, after = info.history, info.after["all"]
+    k = h.kept
+    assert k is not None and h.phase[k] == "sequential" and k < len(h.min) - 1
+    assert h.min[k] == pytest.approx(after.min, abs=1e-12) and h.min[-1] < after.min
+    assert h.mean[k] == pytest.approx(after.mean, abs=1e-9)
+    (ax,) = convergence_figure(h).axes
+    (star,) = [line for line in ax.get_lines() if line.get_label().startswith("kept")]
+    np.testing.assert_array_equal(star.get_xdata(), [k, k])
+    np.testing.assert_array_equal(star.get_ydata(), [h.mean[k], h.min[k]])
+    assert f"entry {k}, mean {h.mean[k]:.3f}, min {h.min[k]:.3f}" in star.get_label()

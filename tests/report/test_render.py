@@ -121,6 +121,35 @@ def test_invalid_cells_have_their_own_colour(broken, sample, tmp_path):
     assert _magenta(_pixels(fine)) == 0
 
 
+DUAL_SPHERE = SAMPLE.parent / "dual_sphere.vtu"
+
+
+def test_worst_k_of_a_polyhedral_sphere(tmp_path, capsys):
+    """The shipped dual (VTK polyhedra): a sphere's boundary has no feature edges, and
+    drawing that empty outline failed for every K (issue 26, item 4)."""
+    dual = hs.read(DUAL_SPHERE)
+    out = tmp_path / "w.png"
+    assert main(["render", str(DUAL_SPHERE), str(out), "--worst", "3"]) == 0
+    assert "3 cells" in capsys.readouterr().out
+    pic = hs.render(dual, None, worst=4)
+    q, valid = np.full(dual.num_cells, np.nan), np.ones(dual.num_cells, dtype=bool)
+    for c in hs.cell_quality(dual).values():
+        q[c.cells], valid[c.cells] = c.quality, c.valid
+    worst = np.lexsort((q, valid))[:4]  # the invalid cell first, then by quality
+    assert pic.cells == 4 and pic.invalid == (~valid).sum() == 1
+    np.testing.assert_array_equal(np.sort(pic.ids), np.sort(worst))
+
+
+def test_an_interior_invalid_cell_is_drawn_on_top(tmp_path):
+    """The dual's one invalid cell lies inside the sphere: drawn with the rest it was hidden
+    (issue 26, item 8); now it shows, whole mesh or clipped."""
+    dual = hs.read(DUAL_SPHERE)
+    for clip in (None, "x"):
+        out = tmp_path / f"d{clip}.png"
+        pic = hs.render(dual, out, clip=clip, size=(400, 300))
+        assert pic.invalid == 1 and _magenta(_pixels(out)) > 300
+
+
 def test_scalars_colour_by_a_cell_or_point_array(sample, tmp_path):
     mesh = hs.read(SAMPLE)
     mesh.cell_data["layer"] = [np.arange(len(b)) % 4 for b in mesh.blocks]

@@ -12,7 +12,7 @@ import numpy as np
 import hepsmooth as hs
 from hepsmooth.elements import regular_pyramid
 
-from .data import DECOMPOSITION, DECOMPOSITION_MAX_ITER, F32_MAX_ITER, TOL
+from .data import DECOMPOSITION, DECOMPOSITION_MAX_ITER, F32_MAX_ITER, TOL, smooth
 from .geometry import base_frame, heights, mean_edges, shape
 from .runs import Case
 
@@ -22,7 +22,7 @@ def draft_claim(X: np.ndarray) -> dict[str, float]:
     lateral CV after 50 and 200 steps (tol 0): worst, median, p99, share below the bound."""
     out = {}
     for steps in (50, 200):
-        R = hs.smooth(X, method=DECOMPOSITION, sigma=0.5, max_iter=steps, tol=0.0)
+        R = smooth(X, method=DECOMPOSITION, sigma=0.5, max_iter=steps, tol=0.0)
         r = hs.regularity(R)
         both = np.maximum(r.base_edge_cv, r.lateral_edge_cv)
         out[f"base_{steps}"] = float(r.base_edge_cv.max())
@@ -40,7 +40,7 @@ def fixed_point(sigmas: Sequence[float]) -> list[tuple[float, float, float, floa
     start = np.stack([regular_pyramid(height=h) for h in (0.3, 1.0, 3.0)])
     rows = []
     for s in sigmas:
-        sh = shape(hs.smooth(start, method=DECOMPOSITION, sigma=s, max_iter=3000, tol=0.0))
+        sh = shape(smooth(start, method=DECOMPOSITION, sigma=s, max_iter=3000, tol=0.0))
         hr = sh.height_over_radius
         rows.append((s, float(hr.min()), float(hr.max()), float(sh.lateral_over_base.mean())))
     return rows
@@ -74,7 +74,7 @@ def _apex_steps(
     nu = np.sqrt(np.linalg.norm(hs.normals(X, orientation=orientation)[:, 6], axis=1))
     out = {}
     for k in (1, 10, steps):
-        R = hs.smooth(X, method="apex", sigma=sigma, normalize=False, max_iter=k, tol=0.0,
+        R = smooth(X, method="apex", sigma=sigma, normalize=False, max_iter=k, tol=0.0,
                       orientation=orientation)  # fmt: skip
         moved = np.linalg.norm(R[:, 6] - X[:, 6], axis=1)
         out[f"{orientation}_dev_{k}"] = float(np.max(np.abs(moved / (k * sigma * nu) - 1.0)))
@@ -105,7 +105,7 @@ def apex_regular_crossing(sigma: float = 0.1) -> dict:
     H = regular_pyramid()
     step = sigma * math.sqrt(np.linalg.norm(hs.normals(H, orientation="paper")[6]))
     k = math.floor(1.0 / step) + 1
-    R = hs.smooth(H, method="apex", sigma=sigma, normalize=False, max_iter=k, tol=0.0,
+    R = smooth(H, method="apex", sigma=sigma, normalize=False, max_iter=k, tol=0.0,
                   orientation="paper")  # fmt: skip
     return {"step": step, "k": k, "height": float(R[6, 2]), "volume": float(hs.volume(R))}
 
@@ -145,13 +145,13 @@ def without_normalization(X: np.ndarray, sigmas: Sequence[float]) -> list[dict]:
     base0, _ = mean_edges(X)
     kw = dict(method=DECOMPOSITION, tol=TOL, return_info=True)
     for s in sigmas:
-        _, info_n = hs.smooth(X, sigma=s, max_iter=DECOMPOSITION_MAX_ITER, **kw)
-        R, info = hs.smooth(X, sigma=s, normalize=False, max_iter=DECOMPOSITION_MAX_ITER, **kw)
+        _, info_n = smooth(X, sigma=s, max_iter=DECOMPOSITION_MAX_ITER, **kw)
+        R, info = smooth(X, sigma=s, normalize=False, max_iter=DECOMPOSITION_MAX_ITER, **kw)
         base, _ = mean_edges(R)
         growth = np.log10(base / base0)[info.converged] / info.iterations[info.converged]
         with warnings.catch_warnings():  # the overflow is what this measures
             warnings.simplefilter("ignore", RuntimeWarning)
-            R32, info32 = hs.smooth(X.astype(np.float32), sigma=s, normalize=False,
+            R32, info32 = smooth(X.astype(np.float32), sigma=s, normalize=False,
                                     max_iter=F32_MAX_ITER, **kw)  # fmt: skip
         rows.append({
             "sigma": s, "n": X.shape[0], "converged": float(info.converged.mean()),

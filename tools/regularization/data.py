@@ -7,6 +7,7 @@ Every random set is drawn from ``numpy.random.default_rng(seed)`` with the seeds
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +17,10 @@ import numpy as np
 import hepsmooth as hs
 from hepsmooth.methods import METHODS, PAPER_METHODS
 from hepsmooth.testing.samples import noisy_pyramids
+
+#: The study measures the transformations themselves: ``hepsmooth.smooth`` without its
+#: element untangling (docs/spec.md §3.1), as before that existed.
+smooth = functools.partial(hs.smooth, untangle="off")
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_OUT = ROOT / "docs"

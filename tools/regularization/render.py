@@ -121,7 +121,9 @@ def _section_header(r: dict) -> list[str]:
         + " (numpy `default_rng`).",
         f"* Versions: hepsmooth {hs.__version__}, numba {numba.__version__}, numpy "
         f"{np.__version__}, Python {platform.python_version()}; float64 throughout.",
-        f"* Smoothing: `hepsmooth.smooth(..., normalize=True, tol={TOL:g})` unless stated; "
+        f"* Smoothing: `hepsmooth.smooth(..., normalize=True, tol={TOL:g}, untangle='off')` "
+        "(the transformations alone, without the element untangling of docs/spec.md §3.1) "
+        "unless stated; "
         f"`decomposition` max_iter {DECOMPOSITION_MAX_ITER}; the paper's methods max_iter "
         f"{cfg.paper_max_iter} (enough to reach their limits or show they have none; see the "
         "end-state column).",

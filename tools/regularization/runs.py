@@ -19,6 +19,7 @@ from .data import (
     STAR_DIAGONAL,
     TOL,
     Config,
+    smooth,
 )
 from .geometry import mean_edges, regularity_matrix, shape
 
@@ -83,8 +84,8 @@ def _shape_change(A: np.ndarray, B: np.ndarray) -> float:
 
 def _more_steps(R: np.ndarray, kw: dict) -> tuple[float, float, float]:
     """Shape change after one and two further (un-frozen) steps, and node move in one."""
-    R1 = hs.smooth(R, **{**kw, "max_iter": 1, "tol": 0.0})
-    R2 = hs.smooth(R1, **{**kw, "max_iter": 1, "tol": 0.0})
+    R1 = smooth(R, **{**kw, "max_iter": 1, "tol": 0.0})
+    R2 = smooth(R1, **{**kw, "max_iter": 1, "tol": 0.0})
     base, lateral = mean_edges(R)
     d_node = np.linalg.norm(R1 - R, axis=2).max(axis=1) / (0.5 * (base + lateral))
     return _shape_change(R, R1), float(np.nanmedian(d_node)), _shape_change(R, R2)
@@ -94,7 +95,7 @@ def run_case(X: np.ndarray, set_name: str, method: str, orientation: str, sigma:
              max_iter: int, normalize: bool = True) -> Case:  # fmt: skip
     """Smooth ``X`` with one option set and summarize the outcome."""
     kw = dict(method=method, sigma=sigma, orientation=orientation, normalize=normalize)
-    R, info = hs.smooth(X, max_iter=max_iter, tol=TOL, return_info=True, **kw)
+    R, info = smooth(X, max_iter=max_iter, tol=TOL, return_info=True, **kw)
     q = hs.mean_ratio(R)
     med, p99 = percentiles(info.iterations[info.converged])
     reg = regularity_matrix(R)
@@ -167,7 +168,7 @@ def stress_runs(sets: dict[str, np.ndarray], sigmas: Sequence[float]) -> list[St
     rows = []
     for name, X in sets.items():
         for s in sigmas:
-            R, info = hs.smooth(X, method=DECOMPOSITION, sigma=s, max_iter=DECOMPOSITION_MAX_ITER,
+            R, info = smooth(X, method=DECOMPOSITION, sigma=s, max_iter=DECOMPOSITION_MAX_ITER,
                                 tol=TOL, return_info=True)  # fmt: skip
             bad = ~info.converged
             dr = hs.regularity(R[bad]).diagonal_ratio if bad.any() else np.zeros(0)
