@@ -16,6 +16,7 @@ import argparse
 import functools
 import os
 import re
+import signal
 import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
@@ -1035,15 +1036,57 @@ class _Terminated(BaseException):
     """SIGTERM, raised like KeyboardInterrupt so that partial outputs are removed."""
 
 
-def _terminate_like_interrupt() -> None:
-    """Turn SIGTERM into an exception: the atomic writers then delete their temporary file
-    (a plain SIGTERM left a hidden partial ``.out.vtu.*.tmp.vtu`` behind)."""
-    import signal
+#: The signal that stopped the command (set by its handler before it raises), or None.
+_stopped_by: int | None = None
+
+
+def _terminate_like_interrupt():
+    """Turn SIGTERM (and SIGINT) into exceptions: the atomic writers then delete their
+    temporary file (a plain SIGTERM left a hidden partial ``.out.vtu.*.tmp.vtu`` behind).
+
+    A signal can land anywhere, also inside a callback from C that cannot pass the
+    exception on (llvmlite's object cache while numba compiles, ``weakref.finalize`` at
+    exit): Python then prints "Exception ignored …" with a traceback and the C code fails
+    with an error of its own. So the handler first records the signal; while it is set,
+    those "ignored" reports are dropped and whatever the command raises is reported as
+    the signal (docs/decisions.md)."""
 
     def handler(signum, frame):
-        raise _Terminated
+        global _stopped_by
+        _stopped_by = signum
+        raise KeyboardInterrupt if signum == signal.SIGINT else _Terminated
 
+    default_hook = sys.unraisablehook
+
+    def unraisable(info) -> None:
+        if _stopped_by is None:
+            default_hook(info)
+
+    global _stopped_by
+    _stopped_by = None
+    previous = {n: signal.getsignal(n) for n in (signal.SIGTERM, signal.SIGINT)}
+    sys.unraisablehook = unraisable
     signal.signal(signal.SIGTERM, handler)
+    if previous[signal.SIGINT] is signal.default_int_handler:  # not if ignored
+        signal.signal(signal.SIGINT, handler)
+
+    def restore() -> None:
+        """After the command: a signal during the interpreter's exit takes the default
+        action (the output is complete by then)."""
+        sys.unraisablehook = default_hook
+        for n, h in previous.items():
+            signal.signal(n, h)
+
+    return restore
+
+
+def _stopped(command: str, signum: int) -> int:
+    """The one line and exit status of a command stopped by ``signum``."""
+    if signum == signal.SIGINT:
+        print(f"hepsmooth {command}: interrupted", file=sys.stderr)
+        return 130
+    print(f"hepsmooth {command}: terminated", file=sys.stderr)
+    return 143
 
 
 def _one_line_warnings(command: str) -> None:
@@ -1068,7 +1111,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_USER_ERROR
-    _terminate_like_interrupt()
+    restore_signals = _terminate_like_interrupt()
     _one_line_warnings(args.command)
     try:
         return args.func(args)
@@ -1078,15 +1121,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except KeyboardInterrupt:
-        print(f"hepsmooth {args.command}: interrupted", file=sys.stderr)
-        return 130
+        return _stopped(args.command, signal.SIGINT)
     except _Terminated:
-        print(f"hepsmooth {args.command}: terminated", file=sys.stderr)
-        return 143
+        return _stopped(args.command, signal.SIGTERM)
     except Exception as exc:
+        if _stopped_by is not None:  # the signal's exception was lost in a C callback
+            return _stopped(args.command, _stopped_by)
         return _failed(args, exc)
     finally:
         _disarm_compile_notice()
+        restore_signals()
 
 
 def _debug(args: argparse.Namespace) -> bool:

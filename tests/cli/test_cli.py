@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -281,3 +282,28 @@ def test_sigterm_leaves_no_partial_output(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143 and "terminated" in err and "Traceback" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["block.vtu"]
+
+
+@pytest.mark.parametrize(("name", "delays"), [("SIGTERM", (1.5, 3.0, 4.5)), ("SIGINT", (3.0,))])
+def test_a_signal_while_numba_compiles_ends_in_one_line(tmp_path, name, delays):
+    """With an empty kernel cache the first seconds of a run are numba compiling; a signal
+    that lands inside llvmlite's object-cache callback printed "Exception ignored …" with a
+    traceback and ended as an internal error, exit 1 (issue 29, item 2)."""
+    import signal
+    import time
+
+    signum = getattr(signal, name)
+    status, line = (130, "interrupted") if signum == signal.SIGINT else (143, "terminated")
+    for i, delay in enumerate(delays):
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / f"cache{i}")}
+        out = tmp_path / f"out{i}.vtu"
+        cmd = [sys.executable, "-m", "hepsmooth", "smooth", str(SAMPLE), str(out)]
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, env=env)  # fmt: skip
+        time.sleep(delay)
+        assert proc.poll() is None, "the run ended before the signal"
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == status, err
+        assert "Traceback" not in err and "Exception ignored" not in err, err
+        assert err.splitlines()[-1] == f"hepsmooth smooth: {line}" and not out.exists()
