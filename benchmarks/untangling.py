@@ -65,13 +65,20 @@ PEER_TIMEOUT = 60
 GMSH_OPTIMIZERS = ("", "Relocate3D")
 #: The gmsh peer in its own process (a crash or a run past its limit cannot take the
 #: benchmark with it): the untangler, then GMSH_OPTIMIZERS; one JSON line of seconds and
-#: one mesh file after each stage.
+#: one mesh file after each stage. A file with volume cells only (Mesquite's meshes) gives
+#: gmsh one volume entity holding every node, and then its untangler and optimizers move
+#: the skin too (up to 11 units on tet_4_tangled.vtk, 3 on pave2.e.vtk): there
+#: ``createTopology`` first makes the boundary surface, whose nodes gmsh then holds (to
+#: 6e-16, the file's round trip), as the other untanglers hold them.
 GMSH_WORKER = """
 import json, sys, time, gmsh
 from hepsmooth.testing import gmsh_meshes as gm
 src, dst, methods = sys.argv[1], sys.argv[2], sys.argv[3:]
 with gm.gmsh_model("untangle"):
     gmsh.open(src)
+    if not gmsh.model.getEntities(2):
+        gmsh.model.mesh.createTopology()
+        print(json.dumps({"topology": True}), flush=True)
     for i, method in enumerate(["UntangleMeshGeometry", *methods]):
         t0 = time.perf_counter()
         gmsh.model.mesh.optimize(method)
@@ -249,7 +256,9 @@ def gmsh_rows(case: Case, folder: Path) -> list[list[Any]]:
     except subprocess.TimeoutExpired as exc:
         stdout = exc.stdout.decode() if isinstance(exc.stdout, bytes) else exc.stdout or ""
         note = f"timed out after {3 * PEER_TIMEOUT} s"
-    stages = [json.loads(line) for line in stdout.splitlines() if line.startswith("{")]
+    lines = [json.loads(line) for line in stdout.splitlines() if line.startswith("{")]
+    stages = [r for r in lines if "method" in r]
+    topology = ", skin made by createTopology" if any("topology" in r for r in lines) else ""
     rows = []
     for i, name in enumerate(("gmsh UntangleMeshGeometry", "gmsh untangle + optimize")):
         done = stages[: 1 if i == 0 else len(stages)]
@@ -260,22 +269,38 @@ def gmsh_rows(case: Case, folder: Path) -> list[list[Any]]:
             break
         out = hs.read(f"{dst}.{len(done) - 1}.msh")
         q, sj = min_quality(out)
+        held = f"skin held: {skin_held(case.mesh, out)}{topology}"
         if i == 0:
             t = [fmt(done[0]["seconds"], 3), "—"]
-            text = note if len(stages) == 1 else ""
+            text = held + (f"; {note}" if note and len(stages) == 1 else "")
         else:
             t = [fmt(done[0]["seconds"], 3), fmt(sum(r["seconds"] for r in done))]
             ran = ", ".join(f"{r['method'] or 'default'} {r['seconds']:.2f} s" for r in done[1:])
-            b = case.mesh.boundary_nodes()
-            same = out.num_points == case.mesh.num_points and bool(
-                np.array_equal(out.points[b], case.mesh.points[b])
-            )
-            change = out.num_cells - case.mesh.num_cells
-            text = f"optimize: {ran}; {change:+d} cells, skin held: {same}"
+            change = volume_cells(out) - volume_cells(case.mesh)
+            text = f"optimize: {ran}; {change:+d} volume cells, {held}"
             text += f"; {note}" if note else ""
         rows.append([name, f"{invalid_by_reference(out)} / VTK {vtk_nonpositive(out)}", *t,
                      fmt(q, 3), fmt(sj, 3), text])  # fmt: skip
     return rows
+
+
+def volume_cells(mesh: hs.Mesh) -> int:
+    return sum(len(b.cells) for b in mesh.blocks if is_volume(b.type))
+
+
+def skin_held(before: hs.Mesh, after: hs.Mesh) -> bool:
+    """Whether ``after`` has as many nodes as ``before`` and a node where each skin
+    (boundary) node of ``before`` was, to 1e-12 of the bounding box's diagonal (a file's
+    round trip moves some by an ulp; gmsh may renumber the nodes it writes)."""
+    from scipy.spatial import cKDTree
+
+    if after.num_points != before.num_points:
+        return False
+    b = before.boundary_nodes()
+    tol = 1e-12 * float(np.linalg.norm(np.ptp(before.points, axis=0)))
+    if np.abs(after.points[b] - before.points[b]).max(initial=0.0) <= tol:
+        return True
+    return bool(cKDTree(after.points).query(before.points[b])[0].max(initial=0.0) <= tol)
 
 
 def tmop_row(case: Case, python: Path, folder: Path) -> list[Any] | None:
@@ -302,8 +327,7 @@ def tmop_row(case: Case, python: Path, folder: Path) -> list[Any] | None:
     if r.get("error") or not dst.exists():
         return [name, "—", "—", "—", "—", "—", f"no result: {str(r.get('error'))[:80]}"]
     out = case.mesh.with_points(np.load(dst))
-    b = case.mesh.boundary_nodes()
-    held = bool(np.array_equal(out.points[b], case.mesh.points[b]))
+    held = skin_held(case.mesh, out)
     q, sj = min_quality(out)
     note = (f"{r['iterations']} Newton iterations, min det T {r['min_detT_before']:.2g} -> "
             f"{r['min_detT_after']:.2g}, skin held: {held}")  # fmt: skip
@@ -488,8 +512,10 @@ def untangling_section(cfg: Any = None, mesquite: Path | None = None,
         "`hs.cell_quality`) and VTK's scaled Jacobian (`min SJ`, fixed-node types). "
         "hepsmooth: `smooth_mesh(mesh)` with every default (untangling, then combined GETMe; "
         "boundary and region interfaces held); its untangling time is the phase alone, the "
-        "total the whole call. Peers run on the same file. gmsh (its own process): "
-        "`UntangleMeshGeometry` (tets and hexahedra only), then that mesh after gmsh's "
+        "total the whole call. Peers run on the same file, the skin held. gmsh (its own "
+        "process; on a file of volume cells alone, Mesquite's, `createTopology` first, or "
+        "gmsh moves the skin too): `UntangleMeshGeometry` (tets and hexahedra only), then "
+        "that mesh after gmsh's "
         'optimizers: `optimize("")`, the default tet optimizer, which only acts on tets '
         'below `Mesh.OptimizeThreshold` (0.3), and `optimize("Relocate3D")`, its node '
         'relocation, the one that takes hexahedra ("Netgen" does nothing on a mesh read '
