@@ -52,8 +52,10 @@ def quality_data(
     mesh: Any, bins: int = 10, conformity: bool = True, stage: Any = None
 ) -> dict[str, Any]:
     """The numbers of ``hepsmooth quality``: per type stats and histogram, left-handed
-    blocks, unmeasured types and (unless ``conformity=False``) the conformity check.
+    blocks, unmeasured types, degenerate cells (``None`` when there are none) and (unless
+    ``conformity=False``) the conformity check.
     ``stage(text)``, if given, is called as each phase starts (the CLI prints it)."""
+    from ..mesh.collapsed import degenerate_cells, describe_degenerate
     from ..mesh.quality import cell_quality, left_handed_blocks
     from ..mesh.surface import conformity as check_conformity
 
@@ -78,8 +80,13 @@ def quality_data(
             for i in left_handed_blocks(mesh, suspects)
         ],
         "not_measured": sorted({b.type for b in mesh.blocks if b.type not in per_type}),
+        "degenerate": None,
         "conformity": None,
     }
+    degenerate = degenerate_cells(mesh)
+    if len(degenerate):  # collapsed cells that are no cell type: invalid, but not tangled
+        data["degenerate"] = {"count": len(degenerate), "cells": degenerate,
+                              "text": describe_degenerate(mesh, degenerate)}  # fmt: skip
     if conformity:
         if stage is not None:
             stage("checking the boundary surface and volumes (--no-conformity skips this)")

@@ -145,20 +145,22 @@ def quality_report(mesh: Any, bins: int = 10, conformity: bool = True) -> str:
 
 def quality_text(data: dict[str, Any]) -> str:
     """The text table of :func:`hepsmooth.cli.records.quality_data`."""
+    w = max(12, *(len(name) for name in data["types"]))
     head = (
-        f"{'cell type':<12} {'count':>8} {'invalid':>8} {'q min':>7} {'q mean':>7} {'q max':>7}"
-        f" {'e min':>7} {'e mean':>7} {'e max':>7}"
+        f"{'cell type':<{w}} {'count':>8} {'invalid':>8} {'q min':>7} {'q mean':>7}"
+        f" {'q max':>7} {'e min':>7} {'e mean':>7} {'e max':>7}"
     )
     lines = [head, "-" * len(head)]
     for name, s in data["types"].items():
         lines.append(
-            f"{name:<12} {s['count']:>8d} {s['invalid']:>8d} {s['min']:>7.4f} {s['mean']:>7.4f}"
-            f" {s['max']:>7.4f} {s['energy_min']:>7.4f} {s['energy_mean']:>7.4f}"
-            f" {s['energy_max']:>7.4f}"
+            f"{name:<{w}} {s['count']:>8d} {s['invalid']:>8d} {s['min']:>7.4f}"
+            f" {s['mean']:>7.4f} {s['max']:>7.4f} {s['energy_min']:>7.4f}"
+            f" {s['energy_mean']:>7.4f} {s['energy_max']:>7.4f}"
         )
     lines.append(
         "q: 1 = ideal; hexahedron, wedge, pyramid: corner mean ratios (harmonic mean),"
-        " tetra, heptahedron: mean ratio / best of its type; e: BDAMe / decomposition energy"
+        " tetra, penta_pyramid, heptahedron: mean ratio / best of its type; e: BDAMe /"
+        " decomposition energy"
     )
     for name, s in data["types"].items():
         lines += ["", f"normalized quality histogram, {name}:", _bars(s["histogram"])]
@@ -168,6 +170,9 @@ def quality_text(data: dict[str, Any]) -> str:
                   " 'hepsmooth smooth --reorient' flips its node order"]  # fmt: skip
     if data["not_measured"]:
         lines += ["", f"not measured (passed through): {', '.join(data['not_measured'])}"]
+    if data.get("degenerate"):
+        note = " (counted in the table above; a collapse, not a tangle: re-mesh or remove them)"
+        lines += ["", data["degenerate"]["text"] + note]
     c = data["conformity"]
     if c is not None:
         lines += [

@@ -11,12 +11,12 @@ Node orders are VTK's (and meshio's, which uses the same). Every face is a tuple
 of local node indices ordered so that, for a positively oriented cell, its
 right-hand normal points *out of* the cell.
 
-The pyramid family (``tetra`` n = 3, ``pyramid`` n = 4, ``heptahedron`` n = 6)
-takes its faces from :mod:`hepsmooth.elements.pyramids`: the base reversed (VTK
-writes a square pyramid's base as ``(0, 3, 2, 1)``, the heptahedron's as
+The pyramid family (``tetra`` n = 3, ``pyramid`` n = 4, ``penta_pyramid`` n = 5,
+``heptahedron`` n = 6) takes its faces from :mod:`hepsmooth.elements.pyramids`: the base
+reversed (VTK writes a square pyramid's base as ``(0, 3, 2, 1)``, the heptahedron's as
 ``(0, 5, 4, 3, 2, 1)``), then the lateral triangles ``(b_{k+1}, b_{k+2}, a)``.
-The heptahedron has no VTK cell type of its own; it is stored as a
-``VTK_POLYHEDRON`` (42) whose face stream is :attr:`CellType.faces`.
+The heptahedron and the pentagonal pyramid have no VTK cell type of their own; they are
+stored as a ``VTK_POLYHEDRON`` (42) whose face stream is :attr:`CellType.faces`.
 """
 
 from __future__ import annotations
@@ -259,6 +259,18 @@ def _best_heptahedron(edge: float) -> np.ndarray:
     return regular_pyramid(6, circumradius=edge, height=np.sqrt(5.0 / 6.0) * edge)
 
 
+#: Height / base circumradius of the best-shaped pentagonal pyramid (a regular one): the
+#: BDAMe mean ratio maximised over the height (``minimize_scalar``, bounded, xatol 1e-12);
+#: BFGS over all node coordinates from five perturbations found nothing better (2026-12-23).
+PENTA_PYRAMID_BEST_HEIGHT = 0.9470978487301958
+
+
+def _best_penta_pyramid(edge: float) -> np.ndarray:
+    """The regular pentagonal pyramid with base edge ``edge`` and the best height."""
+    r = edge / (2.0 * np.sin(np.pi / 5.0))
+    return regular_pyramid(5, circumradius=r, height=PENTA_PYRAMID_BEST_HEIGHT * r)
+
+
 def _best_wedge(edge: float) -> np.ndarray:
     t = 2.0 * np.pi * np.arange(3) / 3.0
     tri = np.column_stack([np.cos(t), np.sin(t), np.zeros(3)]) * (edge / np.sqrt(3.0))
@@ -348,6 +360,11 @@ CELL_TYPES: dict[str, CellType] = {
         # meshio's names for VTK_PENTAGONAL_PRISM (15) and VTK_HEXAGONAL_PRISM (16)
         _prism("penta_prism", 5, 15, 0.832404396876839),
         _prism("hexa_prism", 6, 16, 0.8224849507663347),
+        # The pentagonal pyramid has no VTK cell type either (a polyhedron, like the
+        # heptahedron); files hold it as a pentagonal prism with one base collapsed to a
+        # point (VTK's PentaHexa.vtk), recognised by hepsmooth.mesh.collapsed. Last, so
+        # the other types keep their kernel type index.
+        _pyramid("penta_pyramid", 5, VTK_POLYHEDRON, 0.8733664197543224, _best_penta_pyramid),
     )
 }
 

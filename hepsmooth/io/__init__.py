@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..elements.cells import CELL_TYPES, is_polyhedron
+from ..elements.cells import CELL_TYPES, VTK_POLYHEDRON, is_polyhedron
 from ..errors import InputError, InputTypeError
 from ..mesh.model import HEPTAHEDRON, Mesh
 from .atomic import atomic_output
@@ -105,7 +105,9 @@ def _as_mesh(obj: Any) -> Mesh:
 
 def _check_storable(path: Path, fmt: Format, mesh: Mesh) -> None:
     """``MeshFileError`` when ``fmt`` cannot store ``mesh``'s cells (before any file)."""
-    poly = [t for t in mesh.cell_types if t == HEPTAHEDRON or is_polyhedron(t)]
+    poly = [t for t in mesh.cell_types  # heptahedra and pentagonal pyramids are polyhedra
+            if t == HEPTAHEDRON or is_polyhedron(t)
+            or (t in CELL_TYPES and CELL_TYPES[t].vtk_id == VTK_POLYHEDRON)]  # fmt: skip
     if poly and not fmt.polyhedra:
         stores = [e for f in formats().values() if f.polyhedra for e in f.extensions]
         raise MeshFileError(

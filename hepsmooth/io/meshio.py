@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..elements.cells import CELL_TYPES, is_polyhedron, polyhedron_name
+from ..elements.cells import CELL_TYPES, VTK_POLYHEDRON, is_polyhedron, polyhedron_name
 from ..mesh.model import HEPTAHEDRON, CellBlock, FileInfo, Mesh, coordinates
 from ..mesh.polyfaces import PolyFaces
 from .errors import MeshFileError
@@ -361,6 +361,9 @@ def to_meshio(mesh: Mesh) -> Any:
     for b in mesh.blocks:
         if b.type == HEPTAHEDRON:
             cells.append((MESHIO_HEPTAHEDRON, _heptahedron_face_lists(b.cells)))
+        elif b.type in CELL_TYPES and CELL_TYPES[b.type].vtk_id == VTK_POLYHEDRON:
+            # another table type meshio has no name for (the pentagonal pyramid)
+            cells.append((polyhedron_name(b.cells.shape[1]), b.polyfaces().to_lists()))
         elif b.faces is not None:
             cells.append((b.type, b.faces.to_lists()))
         else:

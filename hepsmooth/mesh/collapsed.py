@@ -2,12 +2,16 @@
 
 Exporters (Tecplot, many FE pre-processors, VTK's own unstructured-grid writers fed by
 them) store a wedge as a hexahedron ``(0, 1, 2, 2, 4, 5, 6, 6)``, a pyramid as a hexahedron
-whose top face is one node, a tet as a wedge with a collapsed top, and so on. Judged as
-the cell type they are stored as, their collapsed corners have zero volume and every one
-of them would be invalid. This module finds the type they really are from the cell table
-alone: collapse the stored type's outward faces (repeated nodes merged, faces left with
-fewer than three distinct nodes dropped) and look for a table type whose outward faces are
-the same oriented cycles under some assignment of the distinct nodes (docs/spec.md §4.4).
+whose top face is one node, a tet as a wedge with a collapsed top, a pentagonal or
+hexagonal pyramid as a pentagonal or hexagonal prism with a collapsed base (VTK's
+``PentaHexa.vtk``), and so on. Judged as the cell type they are stored as, their collapsed
+corners have zero volume and every one of them would be invalid. This module finds the
+type they really are from the cell table alone: collapse the stored type's outward faces
+(repeated nodes merged, faces left with fewer than three distinct nodes dropped) and look
+for a table type whose outward faces are the same oriented cycles under some assignment
+of the distinct nodes (docs/spec.md §4.4). A collapsed cell that is no table type is
+*degenerate* (:func:`degenerate`): zero volume whatever its node positions, so it is
+reported as such, never as a tangle to undo.
 
 The mesh keeps the original node lists, so writers give them back unchanged; only the
 kernels' arrays (:mod:`hepsmooth.mesh.arrays`) see the recognised cell.
@@ -16,7 +20,6 @@ kernels' arrays (:mod:`hepsmooth.mesh.arrays`) see the recognised cell.
 from __future__ import annotations
 
 from functools import cache
-from itertools import permutations
 
 import numpy as np
 
@@ -63,20 +66,52 @@ def recognise(name: str, pattern: tuple[int, ...]) -> tuple[str, tuple[int, ...]
 
     ``slots[i]`` is the stored slot that becomes node ``i`` of the real type, whose outward
     faces are exactly the collapsed outward faces (so orientation is kept). None when the
-    collapsed cell is no table type (a flat or knife-shaped cell).
+    collapsed cell is no table type (a flat or knife-shaped cell: degenerate). The type is
+    found by the face walk of :func:`hepsmooth.mesh.polytypes.matches` (orientation kept);
+    of the type's symmetric assignments the smallest ``slots`` is returned, the first one a
+    search over the permutations of the distinct slots in order would find.
     """
+    from .polytypes import matches
+
     faces = _collapsed_faces(name, pattern)
     if faces is None:
         return None
     distinct = sorted(set(pattern))
-    for target, t in CELL_TYPES.items():
-        if t.num_nodes != len(distinct) or len(t.faces) != len(faces):
-            continue
-        for perm in permutations(distinct):
-            mapped = {_canonical(tuple(perm[i] for i in f)) for f in t.faces}
-            if mapped == faces:
-                return target, perm
-    return None
+    local = {slot: i for i, slot in enumerate(distinct)}
+    cycles = tuple(tuple(local[n] for n in f) for f in sorted(faces))
+    found = [(t, tuple(distinct[i] for i in order))
+             for t, order in matches(cycles, tuple(CELL_TYPES), directed=True)]  # fmt: skip
+    if not found:
+        return None
+    target, slots = min(found, key=lambda hit: hit[1])
+    assert {_canonical(tuple(slots[i] for i in f)) for f in CELL_TYPES[target].faces} == faces
+    return target, slots
+
+
+def degenerate(name: str, cells: np.ndarray) -> np.ndarray:
+    """``(M,)`` bool: the ``name`` cells with repeated node ids that are no table type
+    (:func:`recognise` is None). Their collapsed corners have zero volume whatever the node
+    positions, so no node move can make them valid (docs/spec.md §4.4)."""
+    out = np.zeros(len(cells), dtype=bool)
+    if name not in CELL_TYPES or not len(cells):
+        return out
+    s = np.sort(cells, axis=1)
+    collapsed = np.flatnonzero((s[:, 1:] == s[:, :-1]).any(axis=1))
+    if not len(collapsed):
+        return out
+    patterns, inverse = np.unique(first_equal(cells[collapsed]), axis=0, return_inverse=True)
+    for p, pattern in enumerate(patterns):
+        if recognise(name, tuple(int(i) for i in pattern)) is None:
+            out[collapsed[inverse.ravel() == p]] = True
+    return out
+
+
+def degenerate_cells(mesh) -> np.ndarray:
+    """Indices (in the mesh) of its degenerate cells (:func:`degenerate`), ascending."""
+    offsets = mesh.block_offsets()
+    parts = [offsets[i] + np.flatnonzero(degenerate(b.type, b.cells))
+             for i, b in enumerate(mesh.blocks) if b.type in CELL_TYPES]  # fmt: skip
+    return np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, dtype=np.int64)
 
 
 def split_collapsed(
@@ -106,3 +141,18 @@ def split_collapsed(
         acc[0].append(rows)
         acc[1].append(cells[rows][:, list(slots)])
     return keep, {t: (np.concatenate(r), np.concatenate(c)) for t, (r, c) in found.items()}
+
+
+def describe_degenerate(mesh, cells: np.ndarray, shown: int = 5) -> str:
+    """``"12 cells are degenerate (penta_prism cells 0, 1, ...): ..."``: the mesh's degenerate
+    ``cells`` (:func:`degenerate_cells`) in one sentence, the first ``shown`` named."""
+    offsets = mesh.block_offsets()
+    blocks = np.searchsorted(offsets, cells, side="right") - 1
+    types = sorted({mesh.blocks[b].type for b in blocks})
+    ids = ", ".join(str(int(c)) for c in cells[:shown]) + (", ..." if len(cells) > shown else "")
+    n = len(cells)
+    return (
+        f"{n} cell{'s are' if n > 1 else ' is'} degenerate ({'/'.join(types)} cell"
+        f"{'s' if n > 1 else ''} {ids}): {'their' if n > 1 else 'its'} repeated node ids form"
+        " no cell type, so the collapsed corners have zero volume wherever the nodes are"
+    )

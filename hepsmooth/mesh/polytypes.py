@@ -1,5 +1,6 @@
-"""Polyhedra that are really a table type (a tet, pyramid, wedge, hexahedron or prism stored
-as a VTK polyhedron), recognised from their faces (docs/spec.md §4.4).
+"""Polyhedra that are really a table type (a tet, pyramid, pentagonal pyramid, wedge,
+hexahedron or prism stored as a VTK polyhedron), recognised from their faces (docs/spec.md
+§4.4).
 
 A polyhedron matches a type when some assignment of its nodes to the type's nodes maps
 the type's faces onto its faces (as node cycles, either direction). The search is a face
@@ -19,19 +20,22 @@ import numpy as np
 
 from ..elements.cells import CELL_TYPES
 
-#: Types a polyhedron may turn out to be: fixed-node types, no polyhedron themselves.
-_CANDIDATES = tuple(n for n, t in CELL_TYPES.items() if t.vtk_id != 42)
+#: Types a polyhedron may turn out to be: every table type but the heptahedron, which the
+#: readers already turn into heptahedron blocks (``hepsmooth.io.polyhedra``).
+_CANDIDATES = tuple(n for n in CELL_TYPES if n != "heptahedron")
 
 
 def _edge(a: int, b: int) -> tuple[int, int]:
     return (a, b) if a < b else (b, a)
 
 
-def _align(f: tuple[int, ...], g: tuple[int, ...], m: dict[int, int]) -> dict[int, int] | None:
-    """The mapping ``m`` extended so that cycle ``f`` maps onto cycle ``g`` (either
-    direction, any rotation) consistently with ``m``; None if impossible."""
+def _align(
+    f: tuple[int, ...], g: tuple[int, ...], m: dict[int, int], directions: tuple[int, ...]
+) -> dict[int, int] | None:
+    """The mapping ``m`` extended so that cycle ``f`` maps onto cycle ``g`` (in one of
+    ``directions``, any rotation) consistently with ``m``; None if impossible."""
     s = len(f)
-    for direction in (1, -1):
+    for direction in directions:
         for r in range(s):
             trial = dict(m)
             ok = True
@@ -45,7 +49,7 @@ def _align(f: tuple[int, ...], g: tuple[int, ...], m: dict[int, int]) -> dict[in
     return None
 
 
-def _walk(tfaces, pfaces, by_edge, m: dict[int, int]) -> dict[int, int] | None:
+def _walk(tfaces, pfaces, by_edge, m: dict[int, int], directions) -> dict[int, int] | None:
     """Map every face of the type from the seed mapping ``m`` (faces sharing mapped edges)."""
     done = {0}
     progress = True
@@ -61,7 +65,7 @@ def _walk(tfaces, pfaces, by_edge, m: dict[int, int]) -> dict[int, int] | None:
             found = None
             for j in by_edge.get(_edge(m[a], m[b]), ()):
                 if len(pfaces[j]) == len(f):
-                    found = _align(f, pfaces[j], m)
+                    found = _align(f, pfaces[j], m, directions)
                     if found is not None:
                         break
             if found is None:
@@ -75,30 +79,39 @@ def _walk(tfaces, pfaces, by_edge, m: dict[int, int]) -> dict[int, int] | None:
 def recognise_polyhedron(faces: tuple[tuple[int, ...], ...]) -> tuple[str, tuple[int, ...]] | None:
     """``(type, order)`` of a polyhedron given by its faces over local nodes ``0 .. k-1``:
     local node ``order[i]`` plays node ``i`` of ``type``. None if it is no table type."""
+    return next(matches(faces, _CANDIDATES), None)
+
+
+def matches(faces: tuple[tuple[int, ...], ...], names: tuple[str, ...], directed: bool = False):
+    """Every ``(type, order)`` among the types ``names`` whose faces ``order`` maps onto
+    ``faces`` (over local nodes ``0 .. k-1``; local node ``order[i]`` plays node ``i``), as
+    cycles in either direction, or with ``directed`` in the same direction only (a match
+    that keeps the orientation). Each type's matches are its symmetries; the first type
+    with a match is the only one (no two table types have the same face sizes)."""
     k = len({n for f in faces for n in f})
     sizes = sorted(len(f) for f in faces)
+    directions = (1,) if directed else (1, -1)
     by_edge: dict[tuple[int, int], list[int]] = {}
     for j, g in enumerate(faces):
         for a, b in zip(g, g[1:] + g[:1], strict=True):
             by_edge.setdefault(_edge(a, b), []).append(j)
-    for name in _CANDIDATES:
+    for name in names:
         t = CELL_TYPES[name]
         if t.num_nodes != k or sorted(len(f) for f in t.faces) != sizes:
             continue
         for g in faces:
             if len(g) != len(t.faces[0]):
                 continue
-            for seed in _alignments(t.faces[0], g):
-                m = _walk(t.faces, faces, by_edge, seed)
+            for seed in _alignments(t.faces[0], g, directions):
+                m = _walk(t.faces, faces, by_edge, seed, directions)
                 if m is not None and len(m) == k:
-                    return name, tuple(m[i] for i in range(k))
-    return None
+                    yield name, tuple(m[i] for i in range(k))
 
 
-def _alignments(f: tuple[int, ...], g: tuple[int, ...]):
-    """Every way to lay cycle ``f`` on cycle ``g`` (rotations, both directions)."""
+def _alignments(f: tuple[int, ...], g: tuple[int, ...], directions: tuple[int, ...]):
+    """Every way to lay cycle ``f`` on cycle ``g`` (rotations, in ``directions``)."""
     s = len(f)
-    for direction in (1, -1):
+    for direction in directions:
         for r in range(s):
             yield {node: g[(r + direction * i) % s] for i, node in enumerate(f)}
 

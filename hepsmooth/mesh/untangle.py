@@ -13,7 +13,8 @@ kick (``getme_kick``) moves it out of the local minimum.
 
 :func:`untangle_start` is the phase as ``smooth_mesh``'s preparation runs it (or the
 refusal with ``untangle="off"``, or when cells cannot be untangled); :func:`refuse_folds`
-refuses cells that overlap by their connectivity, which no node move can undo.
+refuses cells that overlap by their connectivity, which no node move can undo, and
+:func:`refuse_degenerate` collapsed cells that are no cell type (zero volume, not tangled).
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from ..errors import InputError
 from ..methods import DEFAULT_UNTANGLE, MESH_SIGMA, UNTANGLE_MODES  # noqa: F401
 from . import passes
 from .arrays import KERNEL_TYPE_NAMES, POLY_TYPE, MeshArrays
+from .collapsed import degenerate_cells, describe_degenerate
 from .loops import MeshState, start_phase
 from .model import Mesh
 from .results import MeshHistory, Progress, UntangleResult
@@ -142,12 +144,14 @@ def untangle(
 def describe_invalid(state: MeshState, cells: np.ndarray, shown: int = 5) -> str:
     """``"12 (hexahedron, all 8 nodes held), 40 (tetra)"``: the first ``shown`` of the internal
     cells ``cells`` by their index in the mesh, each with its type and, where none of its
-    nodes may move, why it cannot be untangled."""
+    nodes may move or it is degenerate (repeated node ids), why it cannot be untangled."""
     A = state.A
     parts = []
     for c in cells[:shown]:
         nodes = A.cnodes[A.cptr[c] : A.cptr[c + 1]]
         why = "" if state.free[nodes].any() else f", all {len(nodes)} nodes held"
+        if len(np.unique(nodes)) < len(nodes):  # a collapse that is no table type
+            why += ", degenerate: repeated nodes"
         parts.append(f"{int(A.global_ids[c])} ({KERNEL_TYPE_NAMES[A.ctype[c]]}{why})")
     return ", ".join(parts) + (", ..." if len(cells) > shown else "")
 
@@ -179,14 +183,45 @@ def require_valid(state: MeshState) -> None:
     )
 
 
+class DegenerateCellError(InputError):
+    """The mesh has degenerate cells (repeated node ids that form no cell type,
+    :func:`hepsmooth.mesh.collapsed.degenerate`): zero volume wherever the nodes are, so
+    neither untangling nor smoothing can make them valid. ``cells``: their indices."""
+
+    def __init__(self, message: str, cells: np.ndarray) -> None:
+        super().__init__(message)
+        self.cells = cells
+
+
+def refuse_degenerate(mesh: Mesh, allow_invalid: bool) -> np.ndarray:
+    """Degenerate cells (docs/spec.md §4.4) are no tangle: one line naming them, as
+    :class:`DegenerateCellError` (a warning with ``allow_invalid``). Returns their indices."""
+    cells = degenerate_cells(mesh)
+    if not len(cells):
+        return cells
+    message = (
+        f"{describe_degenerate(mesh, cells)}; no node move can give "
+        f"{'them' if len(cells) > 1 else 'it'} volume (a collapse, not a tangle): re-mesh or "
+        f"remove {'them' if len(cells) > 1 else 'it'}"
+    )
+    if not allow_invalid:
+        raise DegenerateCellError(message, cells)
+    warnings.warn(f"smooth_mesh: {message}", RuntimeWarning, stacklevel=4)
+    return cells
+
+
 def refuse_folds(mesh: Mesh, allow_invalid: bool) -> None:
     """Cells that overlap by their topology (``topology.folded_faces``, over the cells of table
     types, whose faces are outward by construction) are no tangle node moves can undo: one
-    line naming them (a warning with ``allow_invalid``)."""
+    line naming them (a warning with ``allow_invalid``). Degenerate cells are refused first
+    (:func:`refuse_degenerate`), and their faces, which collapse onto each other, are left
+    out of the match."""
+    degenerate = refuse_degenerate(mesh, allow_invalid)
     table = np.zeros(mesh.num_cells, dtype=bool)
     off = mesh.block_offsets()
     for i, b in enumerate(mesh.blocks):
         table[off[i] : off[i + 1]] = b.type in CELL_TYPES
+    table[degenerate] = False
     faces = {s: (n[table[c]], c[table[c]]) for s, (n, c) in mesh.faces().items()}
     pairs = folded_faces(faces)
     if not len(pairs):

@@ -83,6 +83,12 @@ def test_vtk_finds_the_best_cell_positive(name, tmp_path):
     mesh = hs.Mesh(t.best(1.0), [hs.CellBlock(name, np.arange(t.num_nodes)[None])])
     assert volume == pytest.approx(mesh.cell_volumes()[0], rel=1e-9)
     back = hs.read(tmp_path / "best.vtu")  # recognised again on reading, same node order
+    if t.vtk_id == 42 and name != "heptahedron":
+        # read as a polyhedron block (faces kept) that the kernels see as the type (§4.4)
+        block = f"polyhedron{t.num_nodes}"
+        assert back.cell_types == [block] and list(hs.cell_quality(back)) == [name]
+        assert hs.cell_quality(back)[name].quality[0] == pytest.approx(1.0, abs=1e-12)
+        name = block
     assert back.cell_types == [name]
     np.testing.assert_array_equal(back.points[back.cells(name)[0]], t.best(1.0))
 

@@ -35,7 +35,7 @@ def test_faces_are_vtks_faces_in_vtks_orientation(name):
     assert all(outward(pts, ours))
 
 
-@pytest.mark.parametrize("name", ["tetra", "pyramid", "heptahedron"])
+@pytest.mark.parametrize("name", ["tetra", "pyramid", "penta_pyramid", "heptahedron"])
 def test_pyramid_family_faces_outward_on_positive_element(name):
     t = CELL_TYPES[name]
     X = regular_pyramid(t.pyramid_base, 1.0, 0.9)
@@ -47,7 +47,7 @@ def test_pyramid_family_faces_outward_on_positive_element(name):
 def test_table_ids_and_sizes():
     expect = {"tetra": (4, 10), "pyramid": (5, 14), "wedge": (6, 13), "hexahedron": (8, 12)}
     expect["heptahedron"] = (7, VTK_POLYHEDRON)
-    expect |= {"penta_prism": (10, 15), "hexa_prism": (12, 16)}
+    expect |= {"penta_prism": (10, 15), "hexa_prism": (12, 16), "penta_pyramid": (6, 42)}
     assert {k: (t.num_nodes, t.vtk_id) for k, t in CELL_TYPES.items()} == expect
     assert name_of_vtk_id(12) == "hexahedron" and vtk_id_of("heptahedron") == 42
     assert name_of_vtk_id(5) == "triangle" and vtk_id_of("triangle") == 5
@@ -67,6 +67,7 @@ def test_table_ids_and_sizes():
         ("wedge", 14, 4, 5, 9),
         ("hexahedron", 24, 7, 6, 12),
         ("heptahedron", 6, 1, None, 12),
+        ("penta_pyramid", 5, 1, None, 10),
         ("penta_prism", 30, 8, None, 15),  # 5 quads x 4 + 2 pentagons x 5; 7 faces + cell
         ("hexa_prism", 36, 9, None, 18),
     ],
@@ -89,6 +90,7 @@ def test_pyramid_family_uses_bdame():
 
     assert CELL_TYPES["pyramid"].decomposition is pyramid_decomposition(4)
     assert CELL_TYPES["heptahedron"].decomposition is pyramid_decomposition(6)
+    assert CELL_TYPES["penta_pyramid"].decomposition is pyramid_decomposition(5)
 
 
 def _q(name: str, X: np.ndarray) -> float:
@@ -103,6 +105,7 @@ def test_q_max_recomputed():
     families = {
         "pyramid": lambda h: regular_pyramid(4, circumradius=1.0, height=h),
         "heptahedron": lambda h: regular_pyramid(6, circumradius=1.0, height=h),
+        "penta_pyramid": lambda h: regular_pyramid(5, circumradius=1.0, height=h),
         "wedge": lambda h: CELL_TYPES["wedge"].best(1.0) * [1.0, 1.0, h / WEDGE_BEST_HEIGHT],
         "penta_prism": lambda h: CELL_TYPES["penta_prism"].ideal(1.0) * [1.0, 1.0, h],
         "hexa_prism": lambda h: CELL_TYPES["hexa_prism"].ideal(1.0) * [1.0, 1.0, h],
@@ -118,11 +121,17 @@ def test_q_max_recomputed():
     assert minimize_scalar(
         lambda h: -_q("pyramid", families["pyramid"](h)), bounds=(0.4, 1.6), method="bounded"
     ).x == pytest.approx(1.0, abs=1e-4)  # all eight edges equal
+    from hepsmooth.elements.cells import PENTA_PYRAMID_BEST_HEIGHT
+
+    assert minimize_scalar(
+        lambda h: -_q("penta_pyramid", families["penta_pyramid"](h)),
+        bounds=(0.4, 1.6),
+        method="bounded",
+        options={"xatol": 1e-10},
+    ).x == pytest.approx(PENTA_PYRAMID_BEST_HEIGHT, abs=1e-6)
 
 
-@pytest.mark.parametrize(
-    "name", ["pyramid", "wedge", "hexahedron", "heptahedron", "penta_prism", "hexa_prism"]
-)
+@pytest.mark.parametrize("name", [n for n in CELL_TYPES if n != "tetra"])
 def test_no_shape_beats_q_max(name):
     """Free optimisation over all node coordinates, from a perturbed best cell."""
     X0 = CELL_TYPES[name].best(1.0) + 0.05 * np.random.default_rng(1).standard_normal(
