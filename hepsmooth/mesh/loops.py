@@ -36,6 +36,13 @@ class MeshState:
         self.P = coordinates(points, copy=True)
         self.free = np.ascontiguousarray(free, dtype=np.bool_)
         self.slider = slider  # sliding nodes: free, projected back after every step
+        #: The sliding floor (docs/spec.md §4.3): the minimum quality at the start of the
+        #: phase; a projection may not take a cell below it. None: nothing slides.
+        self.floor: float | None = None
+        self._slide_cells: np.ndarray | None = None
+        #: ``(positions, minimum quality)`` where the run's first iterated phase started;
+        #: the sequential phase of combined GETMe falls back to it (:func:`run_sequential`).
+        self.origin: tuple[np.ndarray, float] | None = None
         C = arrays.num_cells
         self.q = np.empty(C)
         self.valid = np.empty(C, dtype=np.bool_)
@@ -61,6 +68,37 @@ class MeshState:
     def min(self) -> float:
         return float(self.q.min())
 
+    def start_floor(self) -> None:
+        """Set the sliding floor to the current minimum quality (a phase starts)."""
+        self.floor = self.min if self.slider is not None and len(self.q) else None
+
+    @property
+    def slide_cells(self) -> np.ndarray:
+        """``(C,)`` bool: the cells holding a sliding node."""
+        if self._slide_cells is None:
+            mask = np.zeros(len(self.P), dtype=bool)
+            if self.slider is not None:
+                mask[self.slider.nodes] = True
+            self._slide_cells = self.A.cells_touching(mask)
+        return self._slide_cells
+
+    def reset_below_floor(self, old: np.ndarray, cells: np.ndarray | None = None) -> int:
+        """The sliding floor (docs/spec.md §4.3): while a cell of ``cells (C,) bool`` (default:
+        those with a sliding node) is valid but below ``floor``, put its free nodes back to
+        ``old`` as the invalid-cell reset does (then re-evaluated). Ends: every cell is at
+        or above the floor at ``old``. Returns the nodes reset; 0 without a floor."""
+        if self.floor is None:
+            return 0
+        cells = self.slide_cells if cells is None else cells
+        reset_invalid = passes.mixed_passes(self.A).reset_invalid
+        n = 0
+        while True:
+            low = cells & self.valid & (self.q < self.floor)
+            if not low.any():
+                return n
+            self.valid[low] = False  # the reset kernel re-evaluates them
+            n += reset_invalid(self.P, old, self.A.topo, self.free, self.q, self.valid)
+
     # -- one simultaneous / Laplacian iteration -------------------------------------------
 
     def _buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -82,7 +120,8 @@ class MeshState:
         if not reset:
             return 0
         reset_invalid = passes.mixed_passes(self.A).reset_invalid
-        return reset_invalid(self.P, old, self.A.topo, self.free, self.q, self.valid)
+        n = reset_invalid(self.P, old, self.A.topo, self.free, self.q, self.valid)
+        return n + self.reset_below_floor(old)
 
     def getme_step(self, sigma: float, relaxation: float, eta: float, reset: bool = True) -> int:
         """One GETMe simultaneous iteration (docs/spec.md §4 steps 1-3); returns #nodes reset.
@@ -130,6 +169,9 @@ def run_iterations(
     the start included) in ``state``. Returns ``(iterations done, stopped by tol)``.
     """
     start_phase(progress, phase)
+    state.start_floor()
+    if state.origin is None:
+        state.origin = (state.P.copy(), state.min)
     best_P = state.P.copy()
     best_mean = prev = state.mean
     it = 0
@@ -184,11 +226,13 @@ def _tangent_constraints(state: MeshState) -> tuple[np.ndarray, np.ndarray]:
 
 def _back_onto_surface(state: MeshState, start: np.ndarray) -> None:
     """Project the sliding nodes after the sequential phase (its tangent moves leave a curved
-    surface by about d²/2R), then reset the nodes of any cell that inverted to ``start``."""
+    surface by about d²/2R), then reset the nodes of any cell that inverted, or of any cell
+    that fell below the sliding floor (the phase's start minimum), to ``start``."""
     state.slider.project(state.P)
     state.evaluate()
     reset = passes.mixed_passes(state.A).reset_invalid
     reset(state.P, start, state.A.topo, state.free, state.q, state.valid)
+    state.reset_below_floor(start, np.ones(len(state.q), dtype=bool))
 
 
 def run_sequential(
@@ -212,6 +256,7 @@ def run_sequential(
     A, C = state.A, state.A.num_cells
     free = state.free
     start = state.P.copy() if state.slider is not None else None
+    state.start_floor()
     slide = _tangent_constraints(state)
     heaps = _heaps(state)
     kmax = max(MAX_NODES, A.max_cell_nodes)
@@ -244,4 +289,17 @@ def run_sequential(
     if start is not None:
         _back_onto_surface(state, start)
     state.evaluate()
-    return int(istate[ks.STEPS]), status in (ks.STALLED, ks.NO_FREE_CELL)
+    steps, converged = int(istate[ks.STEPS]), status in (ks.STALLED, ks.NO_FREE_CELL)
+    origin, state.origin = state.origin, None
+    if origin is not None and state.min < origin[1]:
+        # Combined GETMe never hands back a lower minimum than its start (docs/spec.md
+        # §4.5): the sequential phase runs again from the start, with the steps left.
+        np.copyto(state.P, origin[0])
+        state.evaluate()
+        history.add("restart", 0, state.mean, state.min)
+        history.keep()
+        if steps < max_steps:
+            more, converged = run_sequential(state, sigma, relaxation, max_steps - steps, tol,
+                                             history, progress)  # fmt: skip
+            steps += more
+    return steps, converged
