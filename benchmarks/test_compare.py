@@ -43,3 +43,14 @@ def test_element_untangling_table_runs_on_tiny_inputs(tmp_path):
     assert element_untangling.main(["--quick", "--output", str(output)]) == 0
     rows = output.read_text(encoding="utf-8").splitlines()
     assert len(rows) == 2 + len(element_untangling.CASES) + 1
+
+
+def test_boundary_layer_table_runs_on_a_coarse_plate(tmp_path):
+    import layers
+
+    output = tmp_path / "layers.md"
+    assert layers.main(["--quick", "--output", str(output)]) == 0
+    rows = output.read_text(encoding="utf-8").splitlines()
+    assert len(rows) == 2 + 2 * 3  # per mesh: the input and two runs
+    default = next(r for r in rows if r.startswith("| undistorted: getme  |"))
+    assert "1.000 / 1.000 / 1.000" in default  # the layers come back as they were

@@ -129,6 +129,7 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
         interfaces="slide" if args.free_interfaces else "hold",
         tagged=args.tagged,
         feature_angle=args.feature_angle,
+        layers=args.layers,
         progress=progress,
         return_info=True,
     )
@@ -200,7 +201,8 @@ def _smooth_pieces(args: argparse.Namespace) -> int:
               sequential_tol=args.sequential_tol, reorient=args.reorient,
               boundary=args.boundary, interfaces="slide" if args.free_interfaces else "hold",
               regions=False if args.regions == "none" else args.regions, tagged=args.tagged,
-              feature_angle=args.feature_angle, progress=progress)  # fmt: skip
+              feature_angle=args.feature_angle, layers=args.layers,
+              progress=progress)  # fmt: skip
     if args.scheduler:
         with Client(args.scheduler) as client:
             info = hd.smooth_pvtu(args.input, args.output, client, **kw)
@@ -266,7 +268,8 @@ def _check_parts(args: argparse.Namespace, cells: int | None = None) -> None:
         )
     sliding = [flag for flag, on in (("--boundary slide", args.boundary == "slide"),
                ("--free-interfaces", args.free_interfaces),
-               ("--tagged slide", args.tagged == "slide")) if on]  # fmt: skip
+               ("--tagged slide", args.tagged == "slide"),
+               ("--layers slide", args.layers == "slide")) if on]  # fmt: skip
     if sliding:
         raise UserError(f"--parts cannot go with {', '.join(sliding)}: sliding nodes are not "
                         "partitioned; smooth without --parts")  # fmt: skip
@@ -874,6 +877,14 @@ def _node_options(p) -> None:
         choices=("hold", "slide", "free"),
         default="hold",
         help="nodes of the file's surface, line and vertex cells (default hold)",
+    )
+    p.add_argument(
+        "--layers",
+        choices=("auto", "slide", "hold", "free"),
+        default="auto",
+        help="boundary layers (columns of thin wedges or hexahedra on the boundary): auto"
+        " and slide: their nodes slide along their layer, keeping the layer heights and"
+        " growth (in --parts: held); hold; free: smoothed like any cell (default auto)",
     )
     p.add_argument(
         "--fixed", metavar="FILE", help="node ids to hold: one per line, or a .npy file"

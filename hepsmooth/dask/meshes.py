@@ -230,6 +230,8 @@ def _given(method: str, options: dict[str, Any]) -> dict[str, Any]:
         raise TypeError(f"smooth_mesh got unexpected options {', '.join(unknown)}")
     given = {k: params[k].default for k in OPTIONS}
     given.update(options)
+    if given["layers"] == "auto":  # the parts cannot slide nodes: boundary layers are held
+        given["layers"] = "hold"
     return given
 
 

@@ -228,7 +228,8 @@ def smooth_pvtu(
     if isinstance(given["fixed"], np.ndarray) and given["fixed"].dtype == bool:
         raise InputTypeError("smooth_pvtu takes fixed= as global node ids, not a mask")
     settings = settings_for(method, given)
-    if given["boundary"] == "slide" or "slide" in (given["interfaces"], given["tagged"]):
+    sliding = (given["interfaces"], given["tagged"], given["layers"])
+    if given["boundary"] == "slide" or "slide" in sliding:
         raise NotImplementedError("sliding nodes are not partitioned; use hepsmooth.smooth_mesh")
     progress, given["progress"] = given["progress"], None  # the client reports, not the pieces
     given["untangle"] = "off"  # a piece cannot move the nodes it shares: refuse a tangled one

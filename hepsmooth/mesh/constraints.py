@@ -3,8 +3,9 @@
 A node is *held* (never written) for one of these reasons, counted in this order:
 ``user`` (the caller's ``fixed``), ``unsupported`` (a node of a cell hepsmooth cannot
 evaluate), ``boundary``, ``interface`` (shared by cells of different regions),
-``tagged`` (a node of a 0D-2D cell of the file), ``corner`` (a feature corner of a sliding
-surface). A *sliding* node moves like a free node and is put back onto its constraint
+``tagged`` (a node of a 0D-2D cell of the file), ``layer`` (a node of a boundary layer,
+:mod:`~hepsmooth.mesh.layers`, with ``layers="hold"``), ``corner`` (a feature corner of a
+sliding surface). A *sliding* node moves like a free node and is put back onto its constraint
 after every step (:class:`~hepsmooth.mesh.sliding.Slider`).
 
 Regions are the values of one cell-data array over the volume cells: named by the
@@ -44,7 +45,7 @@ TAGGED_MODES = ("hold", "slide", "free")
 _SURFACE_TYPES = ("triangle", "quad", "polygon")
 _LOWER_PREFIXES = ("vertex", "line", "triangle", "quad", "polygon", "pixel")
 #: Reasons a node is held, in the order they are counted.
-REASONS = ("user", "unsupported", "boundary", "interface", "tagged", "corner")
+REASONS = ("user", "unsupported", "boundary", "interface", "tagged", "layer", "corner")
 
 
 def is_lower_dimensional(name: str) -> bool:
@@ -175,6 +176,7 @@ class NodeRoles:
     slider: Any = None
     region_array: str | None = None
     counts: dict[str, int] = field(default_factory=dict)
+    layers: Any = None  # the boundary layers kept (``Layers``), None when not looked for
 
 
 def _mask(P: int, ids: np.ndarray) -> np.ndarray:
@@ -225,8 +227,10 @@ def node_roles(
     interfaces: str = "hold",
     tagged: str = "hold",
     feature_angle: float = 30.0,
+    layers: str = "free",
     measured: np.ndarray | None = None,
     elsewhere: dict | None = None,
+    broken: np.ndarray | None = None,
 ) -> NodeRoles:
     """Held and sliding nodes of a smoothing run (module docstring; modes validated).
 
@@ -234,7 +238,9 @@ def node_roles(
     the nodes of every other volume cell are held as ``unsupported``. None: work them out.
     ``elsewhere``: for a piece of a larger mesh, which of its :func:`single_faces` another
     piece has too, ``{s: (shared (F_s,) bool, region on the other side (F_s,))}``: those are
-    no boundary, and an interface where the other side's region differs.
+    no boundary, and an interface where the other side's region differs. ``layers``:
+    ``"slide"`` (the nodes of boundary layers slide on their layer surfaces), ``"hold"``
+    or ``"free"`` (not looked for); ``broken (C,)``: cells whose layer columns are not kept.
     """
     from .sliding import Slider
 
@@ -265,6 +271,16 @@ def node_roles(
             masks["interface"] = _mask(P, _nodes_of(ifaces))
         else:
             surfaces += ifaces
+    found = None
+    masks["layer"] = _mask(P, [])
+    if layers != "free":
+        from .layers import find_layers
+
+        found = find_layers(mesh, _faces_list(bfaces), broken)
+        if layers == "hold":
+            masks["layer"] = _mask(P, found.nodes)
+        else:
+            surfaces += found.surfaces
     tag = tagged_cells(mesh)
     sliding_keys = _face_keys(surfaces)  # boundary and interfaces that slide
     on = [
@@ -300,7 +316,7 @@ def node_roles(
     for reason in REASONS:
         counts[reason] = int((masks[reason] & ~fixed_mask).sum())
         fixed_mask |= masks[reason]
-    return NodeRoles(fixed_mask, slider, name, counts)
+    return NodeRoles(fixed_mask, slider, name, counts, found)
 
 
 def _unsupported_nodes(mesh: Mesh, measured: np.ndarray | None) -> np.ndarray:

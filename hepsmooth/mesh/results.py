@@ -164,7 +164,9 @@ class MeshInfo:
     ``morph`` (with ``displace=``, §4.9): ``steps``, ``steps_done``, ``prescribed_nodes``,
     ``extended_nodes``, ``max_displacement`` and ``invalid_after_displacement`` (invalid
     cells after each increment, before its untangling); ``before``/``after`` are then the
-    last increment's.
+    last increment's. ``layers`` (docs/spec.md §4.10): ``mode`` and the boundary layers
+    ``before``/``after`` (``columns``, ``count``, ``first_height`` median/min/max, ``growth``
+    per level); None when they were not looked for (``layers="free"``).
     """
 
     method: str
@@ -190,6 +192,7 @@ class MeshInfo:
     setup_seconds: float = 0.0
     untangle: UntangleResult = field(default_factory=lambda: UntangleResult())
     morph: dict[str, Any] | None = None
+    layers: dict[str, Any] | None = None
 
     def table(self) -> str:
         """Before/after table of normalized quality per cell type (plain text)."""
@@ -229,6 +232,11 @@ class MeshInfo:
                 f"nodes prescribed, {m['extended_nodes']} extended); invalid cells after each"
                 f" displacement: {', '.join(map(str, m['invalid_after_displacement']))}"
             )
+        if self.layers is not None and self.layers["before"]["count"]:
+            from .layers import layer_line
+
+            lay = self.layers
+            lines.append(layer_line(lay["before"], lay["after"], lay["mode"]))
         lines += self._node_lines()
         return "\n".join(lines)
 

@@ -31,6 +31,7 @@ from . import passes
 from .arrays import POLY_TYPE, MeshArrays, mesh_arrays
 from .constraints import BOUNDARY_MODES, INTERFACE_MODES, TAGGED_MODES, NodeRoles, node_roles
 from .foreign import as_mesh
+from .layers import LAYER_MODES, restore_heights
 from .loops import MeshState, run_iterations, run_sequential
 from .model import CellBlock, Mesh
 from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks
@@ -128,8 +129,8 @@ def _settings(method: Any, given: dict[str, Any]) -> _Settings:
 
 
 @input_checks()
-def _node_options(boundary, interfaces, tagged, feature_angle) -> dict[str, Any]:
-    """The validated node options of :func:`node_roles`."""
+def _node_options(boundary, interfaces, tagged, feature_angle, layers) -> dict[str, Any]:
+    """The validated node options of :func:`node_roles` (``layers="auto"``: slide)."""
     angle = v.as_nonnegative(feature_angle, "feature_angle")
     if angle > 180.0:
         raise InputError(f"feature_angle must lie in [0, 180] degrees, got {feature_angle!r}")
@@ -138,6 +139,7 @@ def _node_options(boundary, interfaces, tagged, feature_angle) -> dict[str, Any]
         "interfaces": v.as_choice(interfaces, "interfaces", INTERFACE_MODES),
         "tagged": v.as_choice(tagged, "tagged", TAGGED_MODES),
         "feature_angle": angle,
+        "layers": {"auto": "slide"}.get(layers, v.as_choice(layers, "layers", LAYER_MODES)),
     }
 
 
@@ -195,6 +197,7 @@ def smooth_mesh(
     interfaces: str = "hold",
     tagged: str = "hold",
     feature_angle: float = 30.0,
+    layers: str = "auto",
     progress: Progress | None = None,
     sequential_relaxation: float | None = None,
     max_steps: int | None = None,
@@ -265,6 +268,14 @@ def smooth_mesh(
     feature_angle : float in [0, 180], default 30
         Degrees: sliding surfaces have a feature edge where neighbouring faces' normals
         differ by more than this.
+    layers : {"auto", "slide", "hold", "free"}, default "auto"
+        Boundary layers (columns of thin wedges or hexahedra grown from the boundary,
+        :func:`hepsmooth.mesh.layers.find_layers`, docs/spec.md §4.10): ``"auto"`` and
+        ``"slide"``: their nodes slide on their layer surfaces, so each keeps its distance
+        from the wall (the layer heights and growth of the design) while it moves along
+        its layer; ``"hold"``: their nodes are held; ``"free"``: not looked for, smoothed
+        like every other cell (pulled toward regular cells: a 0.001 first layer came back
+        2-7 times as high). ``MeshInfo.layers`` reports what was found.
     progress : callable ``(iteration, mean_quality, min_quality)``, optional
         Called after every simultaneous/Laplacian iteration and every 1000
         sequential steps (``iteration`` = steps of that phase so far).
@@ -352,7 +363,7 @@ def _morphed(mesh: Any, method: str, given: dict, displace: Any, steps: Any, wan
 #: ``smooth_mesh``'s keyword options that ``prepare`` reads from its ``given`` mapping.
 OPTIONS = ("sigma", "relaxation", "max_iter", "tol", "eta", "sequential_relaxation",
            "max_steps", "sequential_tol", "progress", "reorient", "boundary", "interfaces",
-           "tagged", "feature_angle", "fixed", "regions", "untangle",
+           "tagged", "feature_angle", "layers", "fixed", "regions", "untangle",
            "allow_invalid")  # fmt: skip
 
 
@@ -373,6 +384,7 @@ class Prepared:
     before: dict  # the start's stats per type (the phases then change ``state`` in place)
     history: MeshHistory
     untangled: UntangleResult
+    layers: dict[str, Any] | None = None  # the boundary layers at the start (_layers_start)
 
     @property
     def ranges(self) -> dict[str, tuple[int, int]]:
@@ -394,13 +406,18 @@ def prepare(
     settings = _settings(method, {k: given[k] for k in PHASE_PARAMETERS_ALL})
     _check_flags(given)
     options = _node_options(given["boundary"], given["interfaces"], given["tagged"],
-                            given["feature_angle"])  # fmt: skip
+                            given["feature_angle"], given["layers"])  # fmt: skip
     mesh, A, roles, state, reoriented = _start(mesh, given, options, elsewhere)
     _warn_tagged_hold(options, roles)
     refuse_folds(mesh, given["allow_invalid"])
     before = stats_by_type(state.q, state.valid, state.A.ranges_by_name)
     history = MeshHistory()
     history.add("start", 0, state.mean, state.min)
+    layers = _layers_start(roles, state, options)
+    if layers is not None and layers["moved"] > 0:  # the restored mesh's roles and state
+        mesh = mesh.with_points(layers.pop("points"))
+        roles = _roles(mesh, A, given, options, elsewhere)
+        state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
     untangled = untangle_start(state, given["untangle"], given["allow_invalid"], history,
                                given["progress"])  # fmt: skip
     if untangled.invalid_after and only_polyhedra(state, untangled.remaining):
@@ -412,7 +429,7 @@ def prepare(
         state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
         untangled.invalid_after, untangled.remaining = 0, untangled.remaining[:0]
     return Prepared(mesh, back, settings, options, roles, state, reoriented, t0, before,
-                    history, untangled)  # fmt: skip
+                    history, untangled, layers)  # fmt: skip
 
 
 def _warn_tagged_hold(options: dict[str, Any], roles: NodeRoles) -> None:
@@ -460,12 +477,21 @@ def _start(mesh: Mesh, given: dict, options: dict, elsewhere) -> tuple:
         if reoriented:  # the flip keeps every cell's node set: boundary and fixed nodes too
             A = mesh_arrays(mesh, poly=A.poly)
             state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
+    if roles.layers is not None and roles.layers.count and not state.valid.all():
+        # A column with an inverted cell is no layer to keep (a folded first layer): its
+        # nodes must move freely to untangle it.
+        broken = np.zeros(mesh.num_cells, dtype=bool)
+        broken[A.global_ids[~state.valid]] = True
+        roles = _roles(mesh, A, given, options, elsewhere, broken)
+        state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
     return mesh, A, roles, state, reoriented
 
 
-def _roles(mesh: Mesh, A: MeshArrays, given: dict, options: dict, elsewhere) -> NodeRoles:
+def _roles(mesh: Mesh, A: MeshArrays, given: dict, options: dict, elsewhere,
+           broken: np.ndarray | None = None) -> NodeRoles:  # fmt: skip
     return node_roles(mesh, fixed=given["fixed"], regions=given["regions"],
-                      measured=A.global_ids, elsewhere=elsewhere, **options)  # fmt: skip
+                      measured=A.global_ids, elsewhere=elsewhere, broken=broken,
+                      **options)  # fmt: skip
 
 
 def finish(run: Prepared, state: Any, outcome: tuple, history: MeshHistory, want: bool):
@@ -495,9 +521,52 @@ def finish(run: Prepared, state: Any, outcome: tuple, history: MeshHistory, want
         held=run.roles.counts,
         region_array=run.roles.region_array,
         untangle=run.untangled,
+        layers=_layers_report(run, state.P),
         **_movement(run.mesh, state.P, run.roles, run.options["boundary"]),
     )
     return smoothed, info
+
+
+#: Rounds in which the column-edge averaging gives back the nodes of cells it inverted.
+LAYER_REVERT_ROUNDS = 5
+
+
+def _layers_start(roles: NodeRoles, state: MeshState, options: dict) -> dict[str, Any] | None:
+    """The boundary layers found at the start (None: not looked for): their report at the
+    input's points and, when they slide, the points with their column edges averaged along
+    each layer (``restore_heights``, docs/spec.md §4.10) and how far a node moved. Cells
+    the averaging would invert (a held node above a moved one: the regions' interface on
+    top of a gmsh extrusion) get their nodes' input positions back."""
+    found, P = roles.layers, state.P
+    if found is None:
+        return None
+    out: dict[str, Any] = {"mode": options["layers"], "before": found.report(P), "moved": 0.0}
+    if options["layers"] != "slide" or not found.count:
+        return out
+    restored = restore_heights(P, found, roles.fixed)
+    A = state.A
+    for _ in range(LAYER_REVERT_ROUNDS):
+        check = MeshState(A, restored, ~roles.fixed)
+        worse = np.flatnonzero(~check.valid & state.valid)
+        if not len(worse):
+            break
+        nodes = np.concatenate([A.cnodes[A.cptr[c] : A.cptr[c + 1]] for c in worse])
+        restored[nodes] = P[nodes]
+    else:
+        restored = P.copy()  # still inverting: the layers are smoothed as they are
+    out["moved"] = float(np.abs(restored - P).max())
+    out["points"] = restored
+    return out
+
+
+def _layers_report(run: Prepared, P: np.ndarray) -> dict[str, Any] | None:
+    """``MeshInfo.layers``: the boundary layers before and after the run, and how far the
+    thickness averaging moved a node (length units)."""
+    if run.layers is None:
+        return None
+    found = run.roles.layers
+    after = found.report(P) if found.count else None
+    return {k: v for k, v in run.layers.items() if k != "points"} | {"after": after}
 
 
 def _no_cells(mesh: Mesh, A: MeshArrays) -> None:

@@ -32,6 +32,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..elements.cells import CELL_TYPES
 from ..mesh.generate import shortest_edges
 from ..mesh.model import Mesh
@@ -201,7 +203,11 @@ def _build_hybrid_box(gmsh: Any, h: float) -> None:
 
 
 def extruded_tet_wedge(
-    h: float = 0.15, layers: int = 3, thickness: float = 0.3, folder: Folder = None
+    h: float = 0.15,
+    layers: int = 3,
+    thickness: float = 0.3,
+    folder: Folder = None,
+    growth: float = 1.0,
 ) -> Mesh:
     """The unit cube: ``layers`` layers of wedges up to z = ``thickness``, tets above.
 
@@ -209,25 +215,45 @@ def extruded_tet_wedge(
     extruded by ``thickness`` with ``numElements=[layers]`` and ``recombine=True``
     (prisms), its top face again up to z = 1 without layers (tets). 3 layers: h = 0.25:
     126 wedges, 310 tets (209 nodes); 0.15: 360 + 1 253 (604 nodes); 0.1: 726 + 3 490
-    (1 306 nodes).
+    (1 306 nodes). ``growth`` != 1: a graded boundary layer, layer ``k`` (from 1 at
+    z = 0) ``growth`` times as high as layer ``k - 1`` (:func:`layer_heights`).
     """
-    with meshed("extruded_tet_wedge", h=h, layers=layers, thickness=thickness) as gmsh:
+    params = dict(h=h, layers=layers, thickness=thickness, growth=growth)
+    with meshed("extruded_tet_wedge", **params) as gmsh:
         return write_and_read(gmsh, "extruded_tet_wedge", folder)
 
 
+def layer_heights(layers: int, thickness: float, growth: float = 1.0) -> np.ndarray:
+    """The design heights of ``layers`` layers of total ``thickness``, each ``growth``
+    times the one below: ``first * growth**k``, ``first = thickness (g - 1) / (g^L - 1)``."""
+    if growth == 1.0:
+        return np.full(layers, thickness / layers)
+    first = thickness * (growth - 1.0) / (growth**layers - 1.0)
+    return first * growth ** np.arange(layers)
+
+
 def _build_extruded_tet_wedge(
-    gmsh: Any, h: float, layers: int = 3, thickness: float = 0.3
+    gmsh: Any, h: float, layers: int = 3, thickness: float = 0.3, growth: float = 1.0
 ) -> None:
     if isinstance(layers, bool) or int(layers) != layers or layers < 1:
         raise ValueError(f"layers must be a positive integer, got {layers!r}")
     if not 0 < thickness < 1:
         raise ValueError(f"thickness must lie in (0, 1), got {thickness!r}")
+    if not growth > 0:
+        raise ValueError(f"growth must be positive, got {growth!r}")
     _sizes(gmsh, h)
     g = gmsh.model.geo
     corners = [g.addPoint(x, y, 0.0, h) for x, y in ((0, 0), (1, 0), (1, 1), (0, 1))]
     lines = [g.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
     square = g.addPlaneSurface([g.addCurveLoop(lines)])
-    prisms = g.extrude([(2, square)], 0, 0, thickness, numElements=[int(layers)], recombine=True)
+    n = int(layers)
+    graded = {}
+    if growth != 1.0:  # one element per sub-layer, at the cumulative fractions
+        top = np.cumsum(layer_heights(n, thickness, growth)) / thickness
+        graded = dict(numElements=[1] * n, heights=[float(t) for t in top])
+    else:
+        graded = dict(numElements=[n])
+    prisms = g.extrude([(2, square)], 0, 0, thickness, recombine=True, **graded)
     g.extrude([prisms[0]], 0, 0, 1.0 - thickness)  # the top face of the layers
     g.synchronize()
     gmsh.model.mesh.generate(3)

@@ -45,8 +45,10 @@ def _meshes():
 @pytest.mark.parametrize("parts", [2, 3])
 def test_partitioned_smoothing_equals_one_process(client, case, parts, method):
     mesh = _meshes()[case]
-    single, si = hs.smooth_mesh(mesh, method, return_info=True)
-    split, pi = hd.smooth_mesh(mesh, parts, client, method, return_info=True)
+    # the thin block's wedge layer is a boundary layer: smoothed as cells here (the reset
+    # rounds run), held by a partitioned run's default (test below)
+    single, si = hs.smooth_mesh(mesh, method, return_info=True, layers="free")
+    split, pi = hd.smooth_mesh(mesh, parts, client, method, return_info=True, layers="free")
     scale = np.abs(mesh.points).max()
     assert np.abs(split.points - single.points).max() <= TOL * scale
     assert pi.iterations == si.iterations and pi.reset_nodes == si.reset_nodes
@@ -57,6 +59,16 @@ def test_partitioned_smoothing_equals_one_process(client, case, parts, method):
     held = ~np.isin(np.arange(mesh.num_points), np.flatnonzero(
         np.linalg.norm(single.points - mesh.points, axis=1) > 0))  # fmt: skip
     np.testing.assert_array_equal(split.points[held], mesh.points[held])
+
+
+def test_partitioned_runs_hold_boundary_layers_by_default(client):
+    mesh = thin_layer_block()
+    split, info = hd.smooth_mesh(mesh, 2, client, "getme-simultaneous", return_info=True)
+    single = hs.smooth_mesh(mesh, "getme-simultaneous", layers="hold")
+    assert info.layers["mode"] == "hold" and info.layers["before"]["count"] == 1
+    assert np.abs(split.points - single.points).max() <= TOL * np.abs(mesh.points).max()
+    with pytest.raises(NotImplementedError, match="sliding nodes"):
+        hd.smooth_mesh(mesh, 2, client, "getme-simultaneous", layers="slide")
 
 
 def test_partitioned_general_polyhedra(client):
