@@ -45,7 +45,8 @@ def smooth_record(info: Any, output: str) -> dict[str, Any]:
 
 def histogram_counts(values: np.ndarray, bins: int) -> dict[str, list]:
     counts, edges = np.histogram(np.clip(values, 0.0, 1.0), bins=bins, range=(0.0, 1.0))
-    return {"edges": edges.tolist(), "counts": counts.tolist()}
+    # rounded: the bin edges of [0, 1] print as 0.3, not 0.30000000000000004
+    return {"edges": np.round(edges, 12).tolist(), "counts": counts.tolist()}
 
 
 def quality_data(

@@ -17,6 +17,7 @@ import itertools
 import os
 import shutil
 import tempfile
+import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -49,9 +50,14 @@ def default_pieces(mesh: Mesh) -> int:
 def write_pvtu(tmp: Path, target: Path, mesh: Mesh, options: WriteOptions) -> None:
     """Write the pieces into a private folder, the summary into ``tmp``, then move the folder
     into place as ``<stem>/`` (the caller renames ``tmp`` to ``target`` last)."""
-    k = max(1, min(options.pieces or default_pieces(mesh), mesh.num_cells))
+    asked = options.pieces or default_pieces(mesh)
+    k = max(1, min(asked, mesh.num_cells))
+    if options.pieces and options.pieces > k:
+        warnings.warn(f"{target}: {options.pieces} pieces asked for, {k} written: the mesh has"
+                      f" {mesh.num_cells} cells", RuntimeWarning, stacklevel=3)  # fmt: skip
     part = rcb(cell_centroids(mesh), k)
     folder = Path(tempfile.mkdtemp(prefix=f".{target.stem}.", dir=target.parent))
+    folder.chmod(0o777 & ~_umask())  # mkdtemp's 0700, as a plain mkdir would make it
     try:
         described = [write_piece(folder / f"{target.stem}_{p}.vtu", target, piece(mesh, part, p),
                                  options) for p in range(k)]  # fmt: skip
@@ -60,6 +66,13 @@ def write_pvtu(tmp: Path, target: Path, mesh: Mesh, options: WriteOptions) -> No
     except BaseException:
         shutil.rmtree(folder, ignore_errors=True)
         raise
+
+
+def _umask() -> int:
+    """The process's umask (read by setting it, then putting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def move_folder(folder: Path, target: Path) -> None:

@@ -243,3 +243,34 @@ def test_the_json_history_says_which_entry_was_kept(tmp_path, capsys):
     history, kept = record["history"], record["history"]["kept"]
     assert history["phase"][kept] == "sequential" and kept < len(history["min"]) - 1
     assert history["min"][kept] == pytest.approx(record["after"]["all"]["min"], abs=1e-12)
+
+
+def test_small_paper_cuts_of_item_14(tmp_path, capsys):
+    """Issue 26, item 14: JSON histogram edges print as 0.3, not 0.30000000000000004; an
+    integer batch *file* is read as float64 (integer coordinates in a file lose nothing),
+    while ``hs.smooth`` refuses an integer array (convert explicitly); ``--pieces`` beyond
+    the cell count says so; a ``.pvtu`` pieces folder gets the umask's mode, not 0700."""
+    import json
+    import os
+    import stat
+    import warnings
+
+    assert main(["quality", str(SAMPLE), "--json", "--no-conformity"]) == 0
+    edges = json.loads(capsys.readouterr().out)["types"]["heptahedron"]["histogram"]["edges"]
+    assert edges == [round(0.1 * i, 1) for i in range(11)]
+    batch = tmp_path / "b.npy"
+    H = np.rint(10 * hs.elements.regular_pyramid())[None].repeat(3, axis=0)
+    np.save(batch, H.astype(np.int64))
+    assert main(["transform", str(batch), str(tmp_path / "o.npy"), "--no-normalize"]) == 0
+    np.testing.assert_array_equal(np.load(tmp_path / "o.npy"), hs.transform(H))
+    with pytest.raises(TypeError, match="float32 or float64"):
+        hs.smooth(np.zeros((3, 7, 3), dtype=np.int64))
+    mesh = hs.read(SAMPLE)
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        hs.write(tmp_path / "p.pvtu", mesh, pieces=mesh.num_cells + 5)
+    assert any(f"{mesh.num_cells} written" in str(w.message) for w in seen)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    mode = stat.S_IMODE((tmp_path / "p").stat().st_mode)
+    assert mode == 0o777 & ~mask
