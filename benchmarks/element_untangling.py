@@ -16,6 +16,7 @@ import argparse
 import time
 
 import numpy as np
+import sections
 
 import hepsmooth as hs
 
@@ -63,9 +64,7 @@ HEADER = ("elements", "tangled input", "regular (off)", "median it. (off)", "s (
 
 
 def table(n: int) -> str:
-    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows(n)]
-    return "\n".join(lines) + "\n"
+    return "\n".join(sections.table(HEADER, rows(n))) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,12 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="20 elements per case (a smoke run)")
     p.add_argument("--output", help="write the table here (default: stdout)")
     args = p.parse_args(argv)
-    text = table(20 if args.quick else args.n)
-    if args.output:
-        with open(args.output, "w", encoding="utf-8") as f:
-            f.write(text)
-    else:
-        print(text, end="")
+    sections.emit(table(20 if args.quick else args.n), args.output)
     return 0
 
 

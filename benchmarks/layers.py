@@ -14,9 +14,9 @@ median over the columns of height(k + 1) / height(k)::
 from __future__ import annotations
 
 import argparse
-import time
 
 import numpy as np
+import sections
 
 import hepsmooth as hs
 from hepsmooth.mesh.generate import distort_interior
@@ -73,17 +73,15 @@ def table(quick: bool = False) -> str:
                                   growth=GROWTH)  # fmt: skip
     design = gm.layer_heights(LAYERS, THICKNESS, GROWTH)
     levels = wedge_levels(plate, design)
-    lines = ["| " + " | ".join(HEADER) + " |", "|" + "---|" * len(HEADER)]
+    rows = []
     runs = RUNS[:2] if quick else RUNS
     for label, mesh in (("undistorted", plate), ("noisy", distort_interior(plate, 0.3, seed=3))):
-        lines.append("| " + " | ".join(row(f"{label}: input", mesh, design, levels)) + " |")
+        rows.append(row(f"{label}: input", mesh, design, levels))
         for method, kw in runs:
-            t0 = time.perf_counter()
-            out = hs.smooth_mesh(mesh, method, **kw)
-            seconds = time.perf_counter() - t0
+            out, seconds = sections.timed(lambda m=mesh, a=method, k=kw: hs.smooth_mesh(m, a, **k))
             name = f"{label}: {method} " + " ".join(f"{k}={v}" for k, v in kw.items())
-            lines.append("| " + " | ".join(row(name, out, design, levels, seconds)) + " |")
-    return "\n".join(lines) + "\n"
+            rows.append(row(name, out, design, levels, seconds))
+    return "\n".join(sections.table(HEADER, rows)) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -91,12 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="a coarse plate, two runs (smoke)")
     p.add_argument("--output", help="write the table here (default: stdout)")
     args = p.parse_args(argv)
-    text = table(args.quick)
-    if args.output:
-        with open(args.output, "w", encoding="utf-8") as f:
-            f.write(text)
-    else:
-        print(text, end="")
+    sections.emit(table(args.quick), args.output)
     return 0
 
 

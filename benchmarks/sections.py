@@ -59,6 +59,15 @@ def table(header: Sequence[str], rows: Sequence[Sequence[object]], align: str = 
     ]
 
 
+def emit(text: str, output: str | None) -> None:
+    """``text`` into the file ``output`` (UTF-8), or onto stdout when it is None."""
+    if output:
+        with open(output, "w", encoding="utf-8") as f:
+            f.write(text)
+    else:
+        print(text, end="")
+
+
 def fmt(x: float | None, digits: int = 2) -> str:
     """``x`` with ``digits`` decimals, ``—`` for None/NaN."""
     if x is None or (isinstance(x, float) and math.isnan(x)):
