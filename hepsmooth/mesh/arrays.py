@@ -25,8 +25,8 @@ _EMPTY = np.zeros(0, dtype=np.int64)
 #: Kernel type index of the general polyhedra (after the table types) and every index's name.
 POLY_TYPE = len(TYPE_NAMES)
 #: Most table types a mesh may have for the mixed passes to be compiled for its types only:
-#: for 2 types (the sample's) they compile in 7.8 s, for all 7 in 13 s, so a mesh of more
-#: types gets the all-type passes, which every such mesh then shares.
+#: for 2 types (the sample's) they compile in 7.8 s, for all 7 in 13 s (measured before the
+#: eighth, penta_pyramid), so a mesh of more types gets the all-type passes, shared by all.
 EXACT_TYPES = 2
 KERNEL_TYPE_NAMES = (*TYPE_NAMES, "polyhedron")
 
