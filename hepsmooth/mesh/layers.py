@@ -366,7 +366,6 @@ def restore_heights(
     degree = np.bincount(a, minlength=len(P)).astype(np.float64)
     move = np.zeros(len(P), dtype=bool)
     move[nodes] = ~held[nodes]
-    move[L.loose] = False  # an inverted cell's nodes: the untangling's to move
     for _ in range(passes):
         t = np.where(move, (t + np.bincount(a, t[b], len(P))) / (1.0 + degree), t)
         for d in range(3):

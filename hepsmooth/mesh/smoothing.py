@@ -478,13 +478,17 @@ def _start(mesh: Mesh, given: dict, options: dict, elsewhere) -> tuple:
             A = mesh_arrays(mesh, poly=A.poly)
             state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
     if roles.layers is not None and roles.layers.count and not state.valid.all():
-        # A column with an inverted cell is no layer to keep (a folded first layer): its
-        # nodes must move freely to untangle it.
-        broken = np.zeros(mesh.num_cells, dtype=bool)
-        broken[A.global_ids[~state.valid]] = True
-        roles = _roles(mesh, A, given, options, elsewhere, broken)
-        state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
+        roles, state = _untangleable_layers(mesh, A, given, options, elsewhere, state)
     return mesh, A, roles, state, reoriented
+
+
+def _untangleable_layers(mesh, A, given, options, elsewhere, state) -> tuple:
+    """``(roles, state)`` with the nodes of ``state``'s invalid cells off the layer
+    surfaces: a folded first layer's nodes must move freely to be untangled."""
+    broken = np.zeros(mesh.num_cells, dtype=bool)
+    broken[A.global_ids[~state.valid]] = True
+    roles = _roles(mesh, A, given, options, elsewhere, broken)
+    return roles, MeshState(A, mesh.points, ~roles.fixed, roles.slider)
 
 
 def _roles(mesh: Mesh, A: MeshArrays, given: dict, options: dict, elsewhere,
@@ -534,15 +538,16 @@ LAYER_REVERT_ROUNDS = 5
 def _layers_start(roles: NodeRoles, state: MeshState, options: dict) -> dict[str, Any] | None:
     """The boundary layers found at the start (None: not looked for): their report at the
     input's points and, when they slide, the points with their column edges averaged along
-    each layer (``restore_heights``, docs/spec.md §4.10) and how far a node moved. Cells
+    each layer (``restore_heights``, docs/spec.md §4.10; a valid start only) and how far a
+    node moved. Cells
     the averaging would invert (a held node above a moved one: the regions' interface on
     top of a gmsh extrusion) get their nodes' input positions back."""
     found, P = roles.layers, state.P
     if found is None:
         return None
     out: dict[str, Any] = {"mode": options["layers"], "before": found.report(P), "moved": 0.0}
-    if options["layers"] != "slide" or not found.count:
-        return out
+    if options["layers"] != "slide" or not found.count or not state.valid.all():
+        return out  # a tangled start: its columns' offsets are no design to average
     restored = restore_heights(P, found, roles.fixed)
     A = state.A
     for _ in range(LAYER_REVERT_ROUNDS):

@@ -138,3 +138,28 @@ def test_the_command_line_reports_and_takes_layers(plate, tmp_path, capsys):
     record = json.loads(capsys.readouterr().out)
     assert record["layers"]["before"]["count"] == LAYERS
     assert record["layers"]["after"]["first_height"][0] == pytest.approx(FIRST, rel=1e-3)
+
+
+def test_a_folded_first_layer_is_untangled_and_the_rest_kept(plate):
+    """First-layer nodes pushed through the wall invert their wedges; those nodes must leave
+    their layer surface to be untangled (they were held as sliding nodes: 78 of 84 invalid
+    wedges could not be untangled), while the other layers stay."""
+    from hepsmooth.testing.reference_mesh import quality
+
+    levels = z_levels(plate)
+    P = plate.points.copy()
+    first = np.flatnonzero(np.isclose(P[:, 2], levels[1]))
+    inner = first[np.all((P[first, :2] > 0.2) & (P[first, :2] < 0.8), axis=1)][:6]
+    P[inner, 2] = -0.5 * levels[1]
+    folded = plate.with_points(P)
+    assert not quality(P[folded.cells("wedge")], "wedge")[1].all()
+    out, info = hs.smooth_mesh(folded, return_info=True)
+    assert info.untangle.invalid_before > 0 and info.after["all"].invalid == 0
+    for t in ("wedge", "tetra"):
+        assert quality(out.points[out.cells(t)], t)[1].all()  # the NumPy reference
+    w = plate.cells("wedge")  # each wedge's height by its nodes' z, its level from the input
+    z0, z1 = plate.points[:, 2], out.points[:, 2]
+    level = np.searchsorted(levels, z0[w[:, :3]].mean(axis=1) + 1e-12) - 1
+    height = z1[w[:, 3:]].mean(axis=1) - z1[w[:, :3]].mean(axis=1)
+    kept = np.isclose(height, np.diff(levels)[level], rtol=1e-6)
+    assert kept.mean() > 0.95  # all but the wedges around the fold
