@@ -36,6 +36,7 @@ import compare_meshes
 import dask_scale
 import element_ratios
 import external_meshes
+import layers
 import memory
 import numba
 import numpy as np
@@ -305,6 +306,7 @@ def run_sections(cfg: Config) -> list[Section]:
         "sliding": lambda: boundary_sliding.sliding_section(cfg),
         "polyhedra": lambda: polyhedra.polyhedra_section(cfg),
         "untangling": lambda: untangling.untangling_section(cfg),
+        "layers": lambda: layers.layers_section(cfg),
         "dask": lambda: dask_scale.dask_section(cfg),
         "memory": lambda: memory.memory_section(cfg),
         "optimum": lambda: compare_meshes.optimum_section(cfg),
@@ -331,6 +333,7 @@ SECTIONS = (
     "sliding",
     "polyhedra",
     "untangling",
+    "layers",
     "dask",
     "memory",
     "optimum",

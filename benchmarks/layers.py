@@ -48,18 +48,25 @@ def wedge_heights(mesh: hs.Mesh, levels: np.ndarray) -> np.ndarray:
     return h[levels]
 
 
-def row(name: str, mesh: hs.Mesh, design: np.ndarray, levels: np.ndarray,
-        seconds: float | None = None) -> list[str]:  # fmt: skip
+def measure(mesh: hs.Mesh, design: np.ndarray, levels: np.ndarray) -> dict[str, float]:
+    """The row's numbers: first height / design (median, min, max), growth 1→2, the worst
+    growth error and height error of levels 1-10 (fractions), min quality, invalid cells."""
     H = wedge_heights(mesh, levels)
     first = H[:, 0] / design[0]
     growth = np.median(H[:, 1:] / H[:, :-1], axis=0)
-    err = np.abs(H / design - 1).max(axis=0)
     q = hs.cell_quality(mesh, energy=False)
-    qmin = min(float(c.quality.min()) for c in q.values())
-    invalid = sum(int((~c.valid).sum()) for c in q.values())
-    return [name, f"{np.median(first):.3f} / {first.min():.3f} / {first.max():.3f}",
-            f"{growth[0]:.3f}", f"{np.abs(growth - GROWTH).max() / GROWTH * 100:.1f} %",
-            f"{100 * err[:10].max():.1f} %", f"{qmin:.3f}", str(invalid),
+    return {"first": (float(np.median(first)), float(first.min()), float(first.max())),
+            "growth12": float(growth[0]),
+            "growth_error": float(np.abs(growth - GROWTH).max() / GROWTH),
+            "height_error": float(np.abs(H[:, :10] / design[:10] - 1).max()),
+            "min_q": min(float(c.quality.min()) for c in q.values()),
+            "invalid": sum(int((~c.valid).sum()) for c in q.values())}  # fmt: skip
+
+
+def row(name: str, m: dict[str, float], seconds: float | None = None) -> list[str]:
+    return [name, " / ".join(f"{x:.3f}" for x in m["first"]), f"{m['growth12']:.3f}",
+            f"{100 * m['growth_error']:.1f} %", f"{100 * m['height_error']:.1f} %",
+            f"{m['min_q']:.3f}", str(m["invalid"]),
             "—" if seconds is None else f"{seconds:.2f}"]  # fmt: skip
 
 
@@ -68,20 +75,49 @@ HEADER = ("mesh / method", "first height / design: median / min / max", "growth 
           "s")  # fmt: skip
 
 
-def table(quick: bool = False) -> str:
+def results(quick: bool = False) -> list[tuple[str, dict[str, float], float | None]]:
+    """``(row name, measure(), seconds)`` of the input and every run, undistorted and noisy."""
     plate = gm.extruded_tet_wedge(h=0.2 if quick else 0.1, layers=LAYERS, thickness=THICKNESS,
                                   growth=GROWTH)  # fmt: skip
     design = gm.layer_heights(LAYERS, THICKNESS, GROWTH)
     levels = wedge_levels(plate, design)
-    rows = []
+    out = []
     runs = RUNS[:2] if quick else RUNS
     for label, mesh in (("undistorted", plate), ("noisy", distort_interior(plate, 0.3, seed=3))):
-        rows.append(row(f"{label}: input", mesh, design, levels))
+        out.append((f"{label}: input", measure(mesh, design, levels), None))
         for method, kw in runs:
-            out, seconds = sections.timed(lambda m=mesh, a=method, k=kw: hs.smooth_mesh(m, a, **k))
+            smoothed, seconds = sections.timed(lambda m=mesh, a=method, k=kw:
+                                               hs.smooth_mesh(m, a, **k))  # fmt: skip
             name = f"{label}: {method} " + " ".join(f"{k}={v}" for k, v in kw.items())
-            rows.append(row(name, out, design, levels, seconds))
+            out.append((name, measure(smoothed, design, levels), seconds))
+    return out
+
+
+def table(quick: bool = False) -> str:
+    rows = [row(name, m, s) for name, m, s in results(quick)]
     return "\n".join(sections.table(HEADER, rows)) + "\n"
+
+
+def layers_section(cfg: object = None) -> sections.Section:
+    """The table and the goals of issue 25 that this mesh measures (``compare.py``)."""
+    found = results(bool(getattr(cfg, "quick", False)))
+    res = {name.strip(): m for name, m, _ in found}
+    sec = sections.Section("Boundary layers")
+    sec.lines += [__doc__.split("\n\n")[1].replace("\n", " "), ""]
+    sec.lines += sections.table(HEADER, [row(n.strip(), m, s) for n, m, s in found])
+    kept, noisy = res["undistorted: getme"], res["noisy: getme"]
+    start = res["noisy: input"]
+    sec.goals += [
+        sections.Goal("undistorted plate, getme: worst layer height change", kept["height_error"],
+                      "<=", 0.01),
+        sections.Goal("noisy plate, getme: worst first-layer height error",
+                      max(abs(x - 1) for x in noisy["first"]), "<=", 0.05),
+        sections.Goal("noisy plate, getme: worst growth error (median per level)",
+                      noisy["growth_error"], "<=", 0.02),
+        sections.Goal("noisy plate, getme: min q after / before", noisy["min_q"] / start["min_q"],
+                      ">=", 1.0),
+    ]  # fmt: skip
+    return sec
 
 
 def main(argv: list[str] | None = None) -> int:

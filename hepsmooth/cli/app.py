@@ -34,6 +34,7 @@ from ..methods import (
     TRANSFORMATIONS,
     UNTANGLE_MODES,
 )
+from . import signals
 
 EXIT_USER_ERROR = 2
 #: Any exception that is not an input error: a bug in hepsmooth.
@@ -135,6 +136,7 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
     )
     if progress is not None:
         progress.close()
+    signals.check()
     write(args.output, smoothed, **_encoding(args))
     _write_report(args, mesh, smoothed, rep)
     if args.json:
@@ -794,6 +796,7 @@ def _stage_printer(command: str):
     """A ``stage(text)`` callback printing ``hepsmooth CMD: text...`` lines on stderr."""
 
     def stage(text: str) -> None:
+        signals.check()
         print(f"hepsmooth {command}: {text}...", file=sys.stderr)
         sys.stderr.flush()
 
@@ -819,6 +822,7 @@ def _compile_listener():
         armed = False
 
         def on_start(self, event) -> None:
+            signals.check()  # a safe point while numba compiles for a minute
             if self.armed:
                 self.armed = False
                 print("hepsmooth: compiling kernels for this mesh's cell types (first use"
@@ -827,7 +831,7 @@ def _compile_listener():
                 sys.stderr.flush()
 
         def on_end(self, event) -> None:
-            pass
+            signals.check()
 
     notice = Notice()
     event.register("numba:compile", notice)
@@ -1043,63 +1047,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class _Terminated(BaseException):
-    """SIGTERM, raised like KeyboardInterrupt so that partial outputs are removed."""
-
-
-#: The signal that stopped the command (set by its handler before it raises), or None.
-_stopped_by: int | None = None
-
-
-def _terminate_like_interrupt():
-    """Turn SIGTERM (and SIGINT) into exceptions: the atomic writers then delete their
-    temporary file (a plain SIGTERM left a hidden partial ``.out.vtu.*.tmp.vtu`` behind).
-
-    A signal can land anywhere, also inside a callback from C that cannot pass the
-    exception on (llvmlite's object cache while numba compiles, ``weakref.finalize`` at
-    exit): Python then prints "Exception ignored …" with a traceback and the C code fails
-    with an error of its own. So the handler first records the signal; while it is set,
-    those "ignored" reports are dropped and whatever the command raises is reported as
-    the signal (docs/decisions.md)."""
-
-    def handler(signum, frame):
-        global _stopped_by
-        _stopped_by = signum
-        raise KeyboardInterrupt if signum == signal.SIGINT else _Terminated
-
-    default_hook = sys.unraisablehook
-
-    def unraisable(info) -> None:
-        if _stopped_by is None:
-            default_hook(info)
-
-    global _stopped_by
-    _stopped_by = None
-    previous = {n: signal.getsignal(n) for n in (signal.SIGTERM, signal.SIGINT)}
-    sys.unraisablehook = unraisable
-    signal.signal(signal.SIGTERM, handler)
-    if previous[signal.SIGINT] is signal.default_int_handler:  # not if ignored
-        signal.signal(signal.SIGINT, handler)
-
-    def restore() -> None:
-        """After the command: a signal during the interpreter's exit takes the default
-        action (the output is complete by then)."""
-        sys.unraisablehook = default_hook
-        for n, h in previous.items():
-            signal.signal(n, h)
-
-    return restore
-
-
-def _stopped(command: str, signum: int) -> int:
-    """The one line and exit status of a command stopped by ``signum``."""
-    if signum == signal.SIGINT:
-        print(f"hepsmooth {command}: interrupted", file=sys.stderr)
-        return 130
-    print(f"hepsmooth {command}: terminated", file=sys.stderr)
-    return 143
-
-
 def _one_line_warnings(command: str) -> None:
     """Show warnings as ``hepsmooth CMD: warning: ...`` lines (no source line, no class)."""
     import warnings
@@ -1122,22 +1069,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_USER_ERROR
-    restore_signals = _terminate_like_interrupt()
+    restore_signals = signals.install()
     _one_line_warnings(args.command)
     try:
-        return args.func(args)
+        code = args.func(args)
+        signals.check()  # a signal whose exception C code swallowed, and that went on
+        return code
     except BrokenPipeError:
         # The reader went away (``hepsmooth info x | head``): not an error. Point stdout
         # at devnull so that Python's exit flush does not fail again.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except KeyboardInterrupt:
-        return _stopped(args.command, signal.SIGINT)
-    except _Terminated:
-        return _stopped(args.command, signal.SIGTERM)
+        return signals.stopped(args.command, signal.SIGINT)
+    except signals.Terminated:
+        return signals.stopped(args.command, signal.SIGTERM)
     except Exception as exc:
-        if _stopped_by is not None:  # the signal's exception was lost in a C callback
-            return _stopped(args.command, _stopped_by)
+        if signals.stopped_by is not None:  # the signal's exception was lost in a C callback
+            return signals.stopped(args.command, signals.stopped_by)
         return _failed(args, exc)
     finally:
         _disarm_compile_notice()

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from . import signals
 
 
 def paper_examples_table(path: str | None, method: str, sigma: float, orientation: str) -> str:
@@ -115,6 +116,7 @@ class ProgressLine:
         self._phase = f" ({name})"
 
     def __call__(self, iteration: int, mean_quality: float, min_quality: float) -> None:
+        signals.check()  # the run's safe point for a signal that C code swallowed
         now = time.perf_counter()
         if now - self._last < self.interval:
             return
