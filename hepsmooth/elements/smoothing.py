@@ -165,16 +165,21 @@ def _warn_nonfinite(X: np.ndarray, normalize: bool) -> None:
         )
 
 
+def _chunked(measure, X: np.ndarray, cell: str, dtype) -> np.ndarray:
+    """``measure(chunk, cell)`` (an ``(n,)`` per-element NumPy measure) over a batch in
+    chunks of ``_CHUNK`` elements, so its temporaries stay small."""
+    parts = [measure(X[i : i + _CHUNK], cell) for i in range(0, len(X), _CHUNK)]
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=dtype)
+
+
 def _tangled(X: np.ndarray, cell: str) -> np.ndarray:
-    """:func:`~.untangle.tangled_array` of a batch, ``(N,)``, in chunks."""
-    parts = [tangled_array(X[i : i + _CHUNK], cell) for i in range(0, len(X), _CHUNK)]
-    return np.concatenate(parts) if parts else np.zeros(0, dtype=bool)
+    """:func:`~.untangle.tangled_array` of a batch, ``(N,)``."""
+    return _chunked(tangled_array, X, cell, bool)
 
 
 def _winding(X: np.ndarray, cell: str) -> np.ndarray:
-    """:func:`~.untangle.base_winding` of a batch, ``(N,)``, in chunks."""
-    parts = [base_winding(X[i : i + _CHUNK], cell) for i in range(0, len(X), _CHUNK)]
-    return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+    """:func:`~.untangle.base_winding` of a batch, ``(N,)``."""
+    return _chunked(base_winding, X, cell, np.int64)
 
 
 def _iterate(

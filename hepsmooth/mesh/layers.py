@@ -106,7 +106,7 @@ def wall_distance(P: np.ndarray, bottom: np.ndarray, top: np.ndarray) -> np.ndar
     distance of the top face's centroid from the bottom face's plane (its centroid and
     unit Newell normal), so that a layer node sliding along its layer leaves it as it is."""
     x = P[bottom]
-    normal = np.cross(x, np.roll(x, -1, axis=1)).sum(axis=1)
+    normal = _newell(P, bottom)
     length = np.linalg.norm(normal, axis=1, keepdims=True)
     unit = np.divide(normal, length, out=np.zeros_like(normal), where=length > 0)
     return np.abs(np.einsum("ij,ij->i", P[top].mean(axis=1) - x.mean(axis=1), unit))

@@ -131,6 +131,7 @@ def _settings(method: Any, given: dict[str, Any]) -> _Settings:
 @input_checks()
 def _node_options(boundary, interfaces, tagged, feature_angle, layers) -> dict[str, Any]:
     """The validated node options of :func:`node_roles` (``layers="auto"``: slide)."""
+    layers = v.as_choice(layers, "layers", LAYER_MODES)
     angle = v.as_nonnegative(feature_angle, "feature_angle")
     if angle > 180.0:
         raise InputError(f"feature_angle must lie in [0, 180] degrees, got {feature_angle!r}")
@@ -139,7 +140,7 @@ def _node_options(boundary, interfaces, tagged, feature_angle, layers) -> dict[s
         "interfaces": v.as_choice(interfaces, "interfaces", INTERFACE_MODES),
         "tagged": v.as_choice(tagged, "tagged", TAGGED_MODES),
         "feature_angle": angle,
-        "layers": {"auto": "slide"}.get(layers, v.as_choice(layers, "layers", LAYER_MODES)),
+        "layers": "slide" if layers == "auto" else layers,
     }
 
 
