@@ -10,6 +10,7 @@ private to its subpackage.
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -95,3 +96,56 @@ def test_the_checker_sees_relative_imports():
     assert "hepsmooth.elements.cells" in found and "hepsmooth.mesh.loops" in found
     kernels = {m for p in (PACKAGE / "kernels").rglob("*.py") for m, _, _ in _imports(p)}
     assert kernels and all(m.startswith("hepsmooth.kernels") for m in kernels)
+
+
+def _private_definitions(path: Path) -> set[str]:
+    """Private names a module defines: functions, classes, attributes set on ``self``."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+            out.add(node.name)
+        elif isinstance(node, ast.Attribute) and isinstance(node.ctx, ast.Store):
+            out.add(node.attr)
+        elif isinstance(node, ast.Name) and isinstance(node.ctx, ast.Store):
+            out.add(node.id)
+    return {n for n in out if n.startswith("_") and not n.startswith("__")}
+
+
+def _private_uses(path: Path) -> list[tuple[str, int]]:
+    """``obj._name`` read in ``path`` on anything but ``self``/``cls``."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if not isinstance(node, ast.Attribute) or not node.attr.startswith("_"):
+            continue
+        if node.attr.startswith("__") or (
+            isinstance(node.value, ast.Name) and node.value.id in ("self", "cls")
+        ):
+            continue
+        out.append((node.attr, node.lineno))
+    return out
+
+
+#: Public API that starts with an underscore (named tuples').
+_NAMEDTUPLE_API = {"_fields", "_replace", "_asdict", "_make", "_field_defaults"}
+
+
+@functools.cache
+def _private_by_layer() -> dict[str | None, set[str]]:
+    out: dict[str | None, set[str]] = {}
+    for p in _modules():
+        out.setdefault(_layer(_own(p)), set()).update(_private_definitions(p))
+    return out
+
+
+@pytest.mark.parametrize("path", _modules(), ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_no_private_attribute_crosses_a_layer(path):
+    """``state._buffers()`` from another layer reaches into an object's internals: a private
+    attribute defined only in other layers of hepsmooth may not be used here."""
+    own = _layer(_own(path))
+    layers = _private_by_layer()
+    mine = layers.get(own, set())
+    others = set().union(*(names for layer, names in layers.items() if layer != own))
+    for name, line in _private_uses(path):
+        if name in _NAMEDTUPLE_API:
+            continue
+        assert not (name in others and name not in mine), f"{path.name}:{line}: .{name}"

@@ -124,7 +124,7 @@ def _cmd_smooth(args: argparse.Namespace) -> int:
         untangle=args.untangle,
         allow_invalid=args.allow_invalid,
         **_morph_options(args, mesh),
-        fixed=_fixed_nodes(args, mesh),
+        hold=_fixed_nodes(args, mesh),
         boundary=args.boundary,
         regions=False if args.regions == "none" else args.regions,
         interfaces="slide" if args.free_interfaces else "hold",
@@ -692,7 +692,7 @@ def _add_smooth(sub) -> None:
     p.add_argument(
         "--tol",
         type=float,
-        default=1e-4,
+        default=None,
         help="stop when the mean quality improves less in one iteration (default 1e-4)",
     )
     p.add_argument(
@@ -854,9 +854,10 @@ def _node_options(p) -> None:
     """``smooth``'s options for the nodes to hold or slide (docs/spec.md §4.3)."""
     p.add_argument(
         "--boundary",
-        choices=("fixed", "slide", "free"),
-        default="fixed",
-        help="boundary nodes: held, sliding on the boundary surface, or free (default fixed)",
+        choices=("hold", "slide", "free", "fixed"),
+        default="hold",
+        help="boundary nodes: held, sliding on the boundary surface, or free (default hold;"
+        " 'fixed' is the old spelling of hold)",
     )
     p.add_argument(
         "--feature-angle",

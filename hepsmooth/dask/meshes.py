@@ -1,10 +1,12 @@
 """Partitioned mesh smoothing on Dask: GETMe with the mesh split into parts on the workers.
 
-The client prepares the run exactly as :func:`hepsmooth.smooth_mesh` does (the same
-checks, held nodes and start state), splits the kernels' cells into ``parts`` by recursive
-coordinate bisection and gives each part to a Dask actor (:class:`Part`) on a worker,
-which keeps its cells, nodes and quality between iterations. Per GETMe simultaneous
-iteration (docs/spec.md §4 steps 1-3):
+The client prepares the run exactly as :func:`hepsmooth.smooth_mesh` does
+(``smoothing.prepare``: the same checks, held nodes, start state and untangling), splits the
+kernels' cells into ``parts`` by recursive coordinate bisection and gives each part to a
+Dask actor (:class:`Part`) on a worker, which keeps its cells, nodes and quality between
+iterations. The method's phases then run on a :class:`PartitionedState`, the phases' step
+API over the actors (``phases.execute``, as in one process; docs/adding-a-phase.md). Per
+cell step (GETMe simultaneous: docs/spec.md §4 steps 1-3):
 
 1. every part transforms its cells and sums ``Σ w Y`` and ``Σ w`` at its nodes; only the
    sums of the nodes shared between parts travel: the client adds them, in part order,
@@ -13,8 +15,8 @@ iteration (docs/spec.md §4 steps 1-3):
 3. the invalid-cell reset runs in rounds: every part resets the free nodes of its invalid
    cells, the reset shared nodes are passed on, every part re-measures the cells touching
    any node reset in that round; until no part has an invalid cell;
-4. the mean and minimum quality are reductions, and the stop rule and the best-mesh rule
-   are ``smooth_mesh``'s.
+4. the mean and minimum quality are reductions; the stop rule and the best-mesh rule are
+   the phases' own (``phases.iterate``).
 
 Nodes inside one part are summed in the same order as in one process, so they agree bit
 for bit; a shared node's sum is the parts' partial sums added, which agrees to rounding.
@@ -29,21 +31,19 @@ once) and then the test's quality sums and validity of the shared nodes.
 from __future__ import annotations
 
 import contextlib
-import inspect
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from ..errors import InputError
-from ..mesh import passes
 from ..mesh.arrays import MeshArrays
-from ..mesh.loops import MeshState, run_sequential, start_phase
+from ..mesh.loops import MeshState
 from ..mesh.partition import rcb
+from ..mesh.phases import Log, PhaseResult, SequentialParameters, execute
 from ..mesh.results import MeshHistory
-from ..mesh.smoothing import OPTIONS, finish, prepare
-from ..mesh.smoothing import smooth_mesh as _single
-from ..methods import DEFAULT_MESH_METHOD, METHODS
+from ..mesh.smoothing import RunOptions, finish, prepare
+from ..methods import DEFAULT_MESH_METHOD
 
 
 class Part:
@@ -77,16 +77,11 @@ class Part:
 
     # -- one simultaneous iteration -----------------------------------------------------------
 
-    def node_sums(self, sigma: float, relaxation: float, eta: float) -> np.ndarray:
-        """Step 1: ``(Σ w Y, Σ w)`` at every node; returns the shared nodes' ``(S, 4)``."""
-        from ..kernels.mesh.mixed import node_sums
-
-        s, A = self.state, self.state.A
-        Y, w, _ = s._buffers()
-        for t, (c0, c1) in A.type_ranges.items():
-            passes.range_kernels(A, t).getme(s.P, c0, c1, A.cptr, A.cnodes, s.q, sigma,
-                                             relaxation, eta, Y, w)  # fmt: skip
-        node_sums(Y, w, A.topo, self.sums)
+    def node_sums(self, kernel: str, args: tuple) -> np.ndarray:
+        """Step 1: every cell transformed by ``kernel`` (``MeshState.transform_cells``),
+        ``(Σ w Y, Σ w)`` at every node; returns the shared nodes' ``(S, 4)``."""
+        self.state.transform_cells(kernel, args)
+        self.state.node_sums(self.sums)
         return self.sums[self.shared]
 
     def move(self, shared_totals: np.ndarray) -> bool:
@@ -132,8 +127,7 @@ class Part:
         count = self.sums[:, 3]
         self.cand = self.sums[:, :3] / np.maximum(count, 1)[:, None]
         self.test = np.empty((len(s.P), 3))
-        sums = passes.mixed_passes(s.A).laplace_sums
-        sums(s.P, self.cand, count, s.A.topo, s.free, s.q, self.test)
+        s.laplace_sums(self.cand, count, self.test)
         return self.test[self.shared]
 
     def laplace_move(self, shared_totals: np.ndarray) -> bool:
@@ -185,16 +179,15 @@ class Part:
         self.state.P[...] = self.best
         self.state.evaluate()
 
-    def sequential(self, sigma: float, relaxation: float, max_steps: int, tol: float) -> int:
-        """GETMe sequential on this part with its shared nodes held; returns the steps."""
+    def sequential(self, p: SequentialParameters) -> tuple[int, bool]:
+        """GETMe sequential on this part with its shared nodes held: ``(steps, converged)``."""
         s = self.state
         free = s.free.copy()
         s.free[self.shared] = False
         try:
-            steps, _ = run_sequential(s, sigma, relaxation, max_steps, tol, MeshHistory(), None)
+            return s.sequential(p, Log(MeshHistory()))
         finally:
             s.free = free
-        return steps
 
     def set_points(self, P: np.ndarray) -> None:
         self.state.P[...] = P
@@ -222,17 +215,23 @@ class _Gathered:
     valid: np.ndarray
 
 
-def _given(method: str, options: dict[str, Any]) -> dict[str, Any]:
-    """``smooth_mesh``'s keyword options with its defaults filled in (unknown ones refused)."""
-    params = inspect.signature(_single).parameters
-    unknown = sorted(set(options) - set(OPTIONS))
-    if unknown:
-        raise TypeError(f"smooth_mesh got unexpected options {', '.join(unknown)}")
-    given = {k: params[k].default for k in OPTIONS}
-    given.update(options)
-    if given["layers"] == "auto":  # the parts cannot slide nodes: boundary layers are held
-        given["layers"] = "hold"
-    return given
+def run_options(method: str, options: dict[str, Any]) -> RunOptions:
+    """``smooth_mesh``'s keyword ``options`` validated (unknown ones refused); boundary
+    layers ``"auto"`` are held (the parts cannot slide nodes)."""
+    run = RunOptions.of(method, **options)
+    if run.policy.layers == "auto":
+        run = replace(run, policy=replace(run.policy, layers="hold"))
+    return run
+
+
+def refuse_sliding(sliding: bool) -> None:
+    """The partitioned drivers cannot slide nodes (a node's projection needs the whole
+    surface): a one-line error naming what to do instead."""
+    if sliding:
+        raise InputError(
+            "sliding nodes (boundary, interfaces, tagged cells or boundary layers set to "
+            "'slide') are not partitioned: smooth without parts (--parts), or hold them"
+        )
 
 
 def smooth_mesh(
@@ -252,8 +251,8 @@ def smooth_mesh(
     worker processes, started and stopped here); ``threads``: numba threads per part;
     ``options``: ``smooth_mesh``'s. Returns what ``smooth_mesh`` returns; ``MeshInfo.parts``
     and ``MeshInfo.exchanged_bytes`` say how it was split and what travelled. Every method
-    (see the module docstring); sliding nodes (``boundary="slide"``, sliding interfaces or
-    tagged nodes) raise ``NotImplementedError``.
+    and phase (see the module docstring); sliding nodes (``boundary="slide"``, sliding
+    interfaces or tagged nodes) are refused (:func:`refuse_sliding`).
     """
     if isinstance(mesh, (str,)) or hasattr(mesh, "__fspath__"):
         from ..io import read
@@ -261,13 +260,12 @@ def smooth_mesh(
         mesh = read(mesh)
     if isinstance(parts, bool) or not isinstance(parts, int) or parts < 1:
         raise InputError(f"parts must be a whole number >= 1, got {parts!r}")
-    run = prepare(mesh, method, _given(method, options))
+    run = prepare(mesh, run_options(method, options))
     if parts > run.state.A.num_cells:
         raise InputError(f"parts must be at most the {run.state.A.num_cells} cells, got {parts}")
-    if run.roles.slider is not None:
-        raise NotImplementedError("sliding nodes are not partitioned; use hepsmooth.smooth_mesh")
+    refuse_sliding(run.roles.slider is not None)
     with _client(client, parts) as c:
-        return _smooth(run, parts, c, threads, options.get("progress"), return_info)
+        return _smooth(run, parts, c, threads, return_info)
 
 
 @contextlib.contextmanager
@@ -282,11 +280,11 @@ def _client(client: Any, parts: int):
         yield c
 
 
-def _smooth(run, parts: int, client: Any, threads: int, progress: Any, want: bool):
+def _smooth(run, parts: int, client: Any, threads: int, want: bool):
     import time
 
-    A, s = run.state.A, run.settings
-    cells, subs, node_ids, shared = _split(A, run.state.P, parts)
+    A = run.state.A
+    cells, subs, node_ids, shared = split(A, run.state.P, parts)
     owned = lowest_owner(node_ids)
     pairs = [ids[sub.edge_pairs] for sub, ids in zip(subs, node_ids, strict=True)]
     edges_owned = lowest_owner([edge_keys(e, A.num_points) for e in pairs])
@@ -307,27 +305,22 @@ def _smooth(run, parts: int, client: Any, threads: int, progress: Any, want: boo
     actors = client.gather(futures)
     setup = time.perf_counter() - run.t0  # the client's preparation, the split, the actors
     shared_global = [ids[sh] for ids, sh in zip(node_ids, shared, strict=True)]
-    exchange = _Exchange(shared_global)
-    history = run.history  # the start and the untangling rounds (done in this process)
-    iterations = steps = resets = 0
-    converged = True
-    phases = () if run.untangled.invalid_after else METHODS[s.method].phases
-    for phase in phases:
-        if phase in STEPS:
-            iterations, converged, more = _iterate(actors, exchange, phase, s, history, progress)
-            resets += more
-        else:
-            steps, converged = _sequential(run, actors, cells, node_ids, shared_global, history,
-                                           progress)  # fmt: skip
-    state = _gather(A, run.state.P, actors, cells, node_ids)
-    out = finish(run, state, (iterations, steps, converged, resets), history, want)
+
+    def sequential(st: PartitionedState, p: SequentialParameters, log: Log):
+        return _sequential(run, st, p, cells, node_ids, log)
+
+    state = PartitionedState(actors, _Exchange(shared_global), sequential)
+    outcome = PhaseResult()  # the start and the untangling rounds were done in this process
+    if not run.untangled.invalid_after:
+        outcome = execute(run.settings, state, Log(run.history, run.options.flags.progress))
+    out = finish(run, _gather(A, run.state.P, actors, cells, node_ids), outcome, want)
     if want:
-        out[1].parts, out[1].exchanged_bytes = parts, exchange.bytes_per_iteration
+        out[1].parts, out[1].exchanged_bytes = parts, state.exchange.bytes_per_iteration
         out[1].setup_seconds = setup
     return out
 
 
-def _split(A: MeshArrays, P: np.ndarray, parts: int):
+def split(A: MeshArrays, P: np.ndarray, parts: int):
     """Cells per part (internal ids), each part's nodes (global ids) and shared nodes (local)."""
     sizes = np.diff(A.cptr)
     centroids = (
@@ -425,66 +418,70 @@ def _resets(actors, exchange: _Exchange, invalid: bool) -> int:
     return resets
 
 
-def _getme_step(actors, exchange: _Exchange, s) -> int:
-    """One GETMe simultaneous iteration over the parts; returns the nodes reset."""
-    partial = _same(actors, "node_sums", s.sigma, s.relaxation, s.eta)
-    return _resets(actors, exchange, any(_each(actors, "move", exchange.totals(partial))))
+class PartitionedState:
+    """The phases' step API (:class:`hepsmooth.mesh.phases.SmoothingState`) over the parts
+    (module docstring): every phase runs on it as on one process's ``MeshState``.
+    ``sequential``: the driver's GETMe sequential, ``(state, parameters, log) -> (steps,
+    converged)``."""
+
+    def __init__(self, actors: list, exchange: _Exchange, sequential: Any) -> None:
+        self.actors, self.exchange = actors, exchange
+        self._sequential = sequential
+        self._quality: tuple[float, float] | None = None
+        self._best_is_current = False
+
+    def quality(self) -> tuple[float, float]:
+        if self._quality is None:
+            self._quality = _quality(self.actors)
+        return self._quality
+
+    def begin_phase(self, iterated: bool) -> None:
+        """Nothing to mark: the parts slide no nodes and keep no origin."""
+
+    def keep_best(self) -> None:
+        _same(self.actors, "keep_best")
+        self._best_is_current = True
+
+    def restore_best(self) -> None:
+        if not self._best_is_current:
+            _same(self.actors, "restore_best")
+            self.moved()
+        self._best_is_current = True
+
+    def cell_step(self, kernel: str, args: tuple) -> int:
+        self.moved()
+        partial = _same(self.actors, "node_sums", kernel, args)
+        moved = _each(self.actors, "move", self.exchange.totals(partial))
+        return _resets(self.actors, self.exchange, any(moved))
+
+    def laplace_step(self) -> int:
+        """The neighbours' sums, then the cells' test, both completed across parts."""
+        self.moved()
+        sums = self.exchange.totals(_same(self.actors, "neighbour_sums"))
+        tests = self.exchange.totals(_each(self.actors, "laplace_test", sums), valid_column=2)
+        return _resets(self.actors, self.exchange, any(_each(self.actors, "laplace_move", tests)))
+
+    def sequential(self, p: SequentialParameters, log: Log) -> tuple[int, bool]:
+        return self._sequential(self, p, log)
+
+    def moved(self) -> None:
+        """The parts' positions changed (after a step, or a pass outside the step API)."""
+        self._quality, self._best_is_current = None, False
 
 
-def _laplace_step(actors, exchange: _Exchange, s) -> int:
-    """One smart-Laplacian sweep over the parts: the neighbours' sums, then the cells'
-    test, both completed across parts; returns the nodes reset."""
-    sums = exchange.totals(_same(actors, "neighbour_sums"))
-    tests = exchange.totals(_each(actors, "laplace_test", sums), valid_column=2)
-    return _resets(actors, exchange, any(_each(actors, "laplace_move", tests)))
-
-
-STEPS = {"simultaneous": _getme_step, "laplace": _laplace_step}
-
-
-def _iterate(actors, exchange: _Exchange, phase: str, s, history: MeshHistory, progress):
-    """``run_iterations`` over the parts (its stop and best-mesh rules); ``(iterations,
-    converged, node resets)``."""
-    start_phase(progress, phase)
-    best_mean = prev = _quality(actors)[0]
-    best_is_current, it, converged, resets = True, 0, False, 0
-    while it < s.max_iter:
-        resets += STEPS[phase](actors, exchange, s)
-        it += 1
-        mean, minimum = _quality(actors)
-        history.add(phase, it, mean, minimum)
-        if progress is not None:
-            progress(it, mean, minimum)
-        best_is_current = False
-        if mean > best_mean:
-            best_mean, best_is_current = mean, True
-            _same(actors, "keep_best")
-            history.keep()
-        if mean - prev <= s.tol:
-            converged = True
-            break
-        prev = mean
-    if not best_is_current and it:
-        _same(actors, "restore_best")
-    return it, converged, resets
-
-
-def _sequential(run, actors, cells, node_ids, shared_global, history, progress):
+def _sequential(run, state: PartitionedState, p, cells, node_ids, log: Log):
     """GETMe sequential per part (shared nodes held), then once over the shared nodes."""
-    s = run.settings
-    steps = sum(_same(actors, "sequential", s.sigma, s.sequential_relaxation, s.max_steps,
-                      s.sequential_tol))  # fmt: skip
-    history.kept = None  # the parts' cycles have no entries; the pass below may keep one
+    steps = sum(n for n, _ in _same(state.actors, "sequential", p))
+    log.history.kept = None  # the parts' cycles have no entries; the pass below may keep one
     A = run.state.A
-    whole = _gather(A, run.state.P, actors, cells, node_ids)
-    free = run.state.free.copy()
+    whole = _gather(A, run.state.P, state.actors, cells, node_ids)
     interface = np.zeros(A.num_points, dtype=bool)
-    if shared_global:
-        interface[np.concatenate(shared_global)] = True
-    state = MeshState(A, whole.P, free & interface)
-    more, converged = run_sequential(state, s.sigma, s.sequential_relaxation, s.max_steps,
-                                     s.sequential_tol, history, progress)  # fmt: skip
-    _scatter(actors, state.P, node_ids)
+    keys = state.exchange.keys
+    interface[keys.astype(np.int64)] = True
+    client_state = MeshState(A, whole.P, run.state.free & interface)
+    more, converged = client_state.sequential(p, log)
+    _scatter(state.actors, client_state.P, node_ids)
+    state.moved()
     return steps + more, converged
 
 

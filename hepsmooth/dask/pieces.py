@@ -25,6 +25,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -33,19 +34,20 @@ import numpy as np
 from ..errors import InputTypeError
 from ..io.pvtu import piece_paths, read_piece
 from ..mesh.constraints import REGION_ARRAYS, cell_regions, single_faces
+from ..mesh.phases import Log, execute
 from ..mesh.results import MeshHistory, MeshInfo, TypeStats
-from ..mesh.smoothing import TangledMeshError, prepare, settings_for
-from ..methods import DEFAULT_MESH_METHOD, METHODS
+from ..mesh.smoothing import RunOptions, TangledMeshError, prepare, run_info
+from ..methods import DEFAULT_MESH_METHOD
 from .meshes import (
-    STEPS,
     Part,
+    PartitionedState,
     _client,
     _Exchange,
-    _given,
-    _iterate,
     _same,
     edge_keys,
     lowest_owner,
+    refuse_sliding,
+    run_options,
 )
 
 
@@ -78,20 +80,21 @@ class PieceRun(Part):
             out[s] = (keys, values[cell] if values is not None else np.zeros(len(cell)))
         return out
 
-    def prepare(self, method: str, given: dict[str, Any], elsewhere: dict) -> np.ndarray:
-        """``smooth_mesh``'s setup on this piece (``given["fixed"]``: global node ids);
-        returns its nodes' global ids."""
-        given = dict(given)
-        if given["fixed"] is not None:
-            given["fixed"] = np.isin(self.piece.node_ids, np.asarray(given["fixed"]).ravel())
+    def prepare(self, options: RunOptions, elsewhere: dict) -> tuple[np.ndarray, bool]:
+        """``smooth_mesh``'s setup on this piece (``options.policy.hold``: global node ids);
+        returns its nodes' global ids and whether it has sliding nodes."""
+        hold = options.policy.hold
+        if hold is not None:
+            hold = np.isin(self.piece.node_ids, np.asarray(hold).ravel())
+            options = replace(options, policy=replace(options.policy, hold=hold))
         try:
-            self.run = prepare(self.mesh, method, given, elsewhere)
+            self.run = prepare(self.mesh, options, elsewhere)
         except TangledMeshError as exc:
             raise TangledMeshError(
                 f"{exc}; a .pvtu is not untangled piece by piece (the pieces share nodes): "
                 "smooth it in one process (without --parts) first"
             ) from None
-        return self.piece.node_ids
+        return self.piece.node_ids, self.run.roles.slider is not None
 
     def before(self) -> dict[str, tuple]:
         return self.stats_before
@@ -224,23 +227,22 @@ def smooth_pvtu(
     t0 = time.perf_counter()
     src, dst = Path(src), Path(dst)
     paths = piece_paths(src)
-    given = _given(method, options)
-    if isinstance(given["fixed"], np.ndarray) and given["fixed"].dtype == bool:
-        raise InputTypeError("smooth_pvtu takes fixed= as global node ids, not a mask")
-    settings = settings_for(method, given)
-    sliding = (given["interfaces"], given["tagged"], given["layers"])
-    if given["boundary"] == "slide" or "slide" in sliding:
-        raise NotImplementedError("sliding nodes are not partitioned; use hepsmooth.smooth_mesh")
-    progress, given["progress"] = given["progress"], None  # the client reports, not the pieces
-    given["untangle"] = "off"  # a piece cannot move the nodes it shares: refuse a tangled one
+    options = run_options(method, options)
+    hold = options.policy.hold
+    if isinstance(hold, np.ndarray) and hold.dtype == bool:
+        raise InputTypeError("smooth_pvtu takes hold= as global node ids, not a mask")
+    progress = options.flags.progress  # the client reports, not the pieces
+    # A piece cannot move the nodes it shares: a tangled piece is refused.
+    options = replace(options, flags=replace(options.flags, progress=None, untangle="off"))
     with _client(client, len(paths)) as c:
         actors = c.gather([c.submit(PieceRun, str(p), threads, actor=True) for p in paths])
-        given["regions"] = _region_name(_same(actors, "region_values"), given["regions"])
-        borders = _same(actors, "border", given["regions"] or None)
+        regions = _region_name(_same(actors, "region_values"), options.policy.regions)
+        options = replace(options, policy=replace(options.policy, regions=regions))
+        borders = _same(actors, "border", regions or None)
         elsewhere = _match_borders(borders)
-        node_ids = [
-            a.prepare(method, given, e).result() for a, e in zip(actors, elsewhere, strict=True)
-        ]
+        prepared = [a.prepare(options, e).result() for a, e in zip(actors, elsewhere, strict=True)]
+        node_ids = [ids for ids, _ in prepared]
+        refuse_sliding(any(sliding for _, sliding in prepared))
         shared, owned, shared_global = _shared(node_ids)
         keys = np.unique(np.concatenate(shared_global)) if shared_global else np.zeros(0)
         held = np.zeros(len(keys), dtype=bool)
@@ -258,33 +260,29 @@ def smooth_pvtu(
         ):
             a.start(sh, ow, oe, held[np.searchsorted(keys, g)]).result()
         before = _combine(_same(actors, "before"))
-        exchange = _Exchange(shared_global)
+        state = PartitionedState(actors, _Exchange(shared_global), _sequential_pieces)
         history = MeshHistory()
         history.add("start", 0, before["all"].mean, before["all"].min)
-        iterations = steps = resets = 0
-        converged = True
-        for phase in METHODS[settings.method].phases:
-            if phase in STEPS:
-                iterations, converged, more = _iterate(actors, exchange, phase, settings,
-                                                       history, progress)  # fmt: skip
-                resets += more
-            else:
-                steps = sum(_same(actors, "sequential", settings.sigma,
-                                  settings.sequential_relaxation, settings.max_steps,
-                                  settings.sequential_tol))  # fmt: skip
-                history.kept = None  # the pieces' cycles have no entries
+        outcome = execute(options.settings, state, Log(history, progress))
         after = _combine(_same(actors, "stats"))
         counts = _same(actors, "counts")
         _write(actors, dst, len(paths))
-    held_by = {}
+    held_by: dict[str, int] = {}
     for _, by in counts:
         for k, v in by.items():
             held_by[k] = held_by.get(k, 0) + v
-    return MeshInfo(method=settings.method, iterations=iterations, sequential_steps=steps,
-                    converged=converged, before=before, after=after, history=history,
-                    seconds=time.perf_counter() - t0, fixed_nodes=sum(n for n, _ in counts),
-                    reset_nodes=resets, parameters=settings.used(), held=held_by,
-                    parts=len(paths), exchanged_bytes=exchange.bytes_per_iteration)  # fmt: skip
+    return run_info(options.settings, outcome, before, after, history, t0,
+                    fixed_nodes=sum(n for n, _ in counts), held=held_by, parts=len(paths),
+                    exchanged_bytes=state.exchange.bytes_per_iteration)  # fmt: skip
+
+
+def _sequential_pieces(state: PartitionedState, p, log: Log) -> tuple[int, bool]:
+    """GETMe sequential on every piece with its shared nodes held (no pass over the shared
+    nodes: it would need the whole mesh)."""
+    done = _same(state.actors, "sequential", p)
+    log.history.kept = None  # the pieces' cycles have no entries
+    state.moved()
+    return sum(steps for steps, _ in done), all(converged for _, converged in done)
 
 
 def _shared(node_ids: list[np.ndarray]):

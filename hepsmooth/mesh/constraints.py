@@ -37,10 +37,6 @@ REGION_ARRAYS = (
     "gmsh:geometrical",
 )
 
-BOUNDARY_MODES = ("fixed", "slide", "free")
-INTERFACE_MODES = ("hold", "slide")
-TAGGED_MODES = ("hold", "slide", "free")
-
 #: Cell types that tag surfaces, curves and points (first-order ones slide on).
 _SURFACE_TYPES = ("triangle", "quad", "polygon")
 _LOWER_PREFIXES = ("vertex", "line", "triangle", "quad", "polygon", "pixel")
@@ -186,20 +182,21 @@ def _mask(P: int, ids: np.ndarray) -> np.ndarray:
 
 
 def user_mask(P: int, fixed: Any) -> np.ndarray:
-    """The caller's ``fixed`` (node indices or a boolean mask ``(P,)``) as a mask."""
+    """The caller's held nodes (``smooth_mesh(hold=...)``: node indices or a boolean mask
+    ``(P,)``) as a mask."""
     mask = np.zeros(P, dtype=bool)
     if fixed is None:
         return mask
     f = np.asarray(fixed)
     if f.dtype == bool:
         if f.shape != (P,):
-            raise InputError(f"a boolean fixed mask must have shape ({P},), got {f.shape}")
+            raise InputError(f"a boolean hold= mask must have shape ({P},), got {f.shape}")
         return f.copy()
     if f.size and not np.issubdtype(f.dtype, np.integer):
-        raise InputTypeError(f"fixed must be node indices or a boolean mask, got {f.dtype}")
+        raise InputTypeError(f"hold= must be node indices or a boolean mask, got {f.dtype}")
     f = f.astype(np.int64).ravel()
     if f.size and (f.min() < 0 or f.max() >= P):
-        raise InputError(f"fixed node indices must lie in 0..{P - 1}")
+        raise InputError(f"hold= node indices must lie in 0..{P - 1}")
     mask[f] = True
     return mask
 
@@ -222,7 +219,7 @@ def node_roles(
     mesh: Mesh,
     *,
     fixed: Any = None,
-    boundary: str = "fixed",
+    boundary: str = "hold",
     regions: Any = None,
     interfaces: str = "hold",
     tagged: str = "hold",
@@ -255,7 +252,7 @@ def node_roles(
         inner = {s: np.asarray(elsewhere[s][0], dtype=bool) for s in single}
     bfaces = {s: n[~inner[s]] for s, (n, _) in single.items()}
     bnodes = _nodes_of(_faces_list(bfaces))
-    masks["boundary"] = _mask(P, bnodes) if boundary == "fixed" else _mask(P, [])
+    masks["boundary"] = _mask(P, bnodes) if boundary == "hold" else _mask(P, [])
     if boundary == "slide":
         surfaces += _faces_list(bfaces)
     name = region_array(mesh, regions)

@@ -40,7 +40,6 @@ FACE_PAIRS = {
         ((0, 3, 7, 4), (1, 2, 6, 5)),
     ),
 }
-LAYER_MODES = ("auto", "slide", "hold", "free")
 
 
 @dataclass(frozen=True)

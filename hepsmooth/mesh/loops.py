@@ -7,7 +7,6 @@ public API (``hepsmooth.meshsmooth``) validates arguments and builds the state.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -49,6 +48,7 @@ class MeshState:
         self._Y: np.ndarray | None = None
         self._w: np.ndarray | None = None
         self._next: np.ndarray | None = None
+        self._best: np.ndarray | None = None
         self.evaluate()
 
     # -- measures -----------------------------------------------------------------------
@@ -99,14 +99,91 @@ class MeshState:
             self.valid[low] = False  # the reset kernel re-evaluates them
             n += reset_invalid(self.P, old, self.A.topo, self.free, self.q, self.valid)
 
-    # -- one simultaneous / Laplacian iteration -------------------------------------------
+    # -- the step API of the phases (hepsmooth.mesh.phases.SmoothingState) ---------------
 
-    def _buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if self._Y is None:
-            self._Y = np.empty((len(self.A.cnodes), 3), dtype=self.P.dtype)
-            self._w = np.empty(self.A.num_cells)
+    def quality(self) -> tuple[float, float]:
+        """``(mean, min)`` normalized quality now."""
+        return self.mean, self.min
+
+    def begin_phase(self, iterated: bool) -> None:
+        """A phase starts: the sliding floor; an iterated phase (simultaneous, Laplacian)
+        that is the run's first also marks its start as the origin that combined GETMe's
+        sequential phase falls back to (:func:`run_sequential`)."""
+        self.start_floor()
+        if iterated and self.origin is None:
+            self.origin = (self.P.copy(), self.min)
+
+    def keep_best(self) -> None:
+        """Remember ``P`` as the best mesh."""
+        if self._best is None:
+            self._best = self.P.copy()
+        else:
+            np.copyto(self._best, self.P)
+
+    def restore_best(self) -> None:
+        """Go back to the best mesh remembered (re-evaluated if it differs)."""
+        if self._best is not None and not np.array_equal(self._best, self.P):
+            self.P[...] = self._best
+            self.evaluate()
+
+    def cell_step(self, kernel: str, args: tuple, reset: bool = True) -> int:
+        """One simultaneous iteration with the per-type cell kernel ``kernel``
+        (:func:`transform_cells`), nodes to the weighted mean of their images
+        (docs/spec.md §4 steps 1-3); returns #nodes reset. ``reset=False`` leaves step 3
+        out."""
+        from ..kernels.mesh.mixed import average_nodes
+
+        Y, w = self.transform_cells(kernel, args)
+        if self._next is None:
             self._next = np.empty_like(self.P)
-        return self._Y, self._w, self._next  # type: ignore[return-value]
+        average_nodes(self.P, Y, w, self.A.topo, self.free, self._next)
+        return self._accept(self._next, reset)
+
+    def transform_cells(self, kernel: str, args: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """``(Y (slots, 3), w (C,))``: every cell's images of its nodes and its weight, by the
+        per-type kernel ``kernel`` of :func:`hepsmooth.mesh.passes.range_kernels`, called as
+        ``kernel(P, c0, c1, cptr, cnodes, q, *args, Y, w)`` (buffers reused)."""
+        A = self.A
+        if self._Y is None:
+            self._Y = np.empty((len(A.cnodes), 3), dtype=self.P.dtype)
+            self._w = np.empty(A.num_cells)
+        for t, (c0, c1) in A.type_ranges.items():
+            f = getattr(passes.range_kernels(A, t), kernel)
+            f(self.P, c0, c1, A.cptr, A.cnodes, self.q, *args, self._Y, self._w)
+        return self._Y, self._w  # type: ignore[return-value]
+
+    def node_sums(self, out: np.ndarray) -> None:
+        """``out (P, 4)``: ``Σ w Y`` and ``Σ w`` at every node of the last
+        :meth:`transform_cells` (a part of a partitioned run adds other parts' sums)."""
+        from ..kernels.mesh.mixed import node_sums
+
+        node_sums(self._Y, self._w, self.A.topo, out)
+
+    def getme_step(self, sigma: float, relaxation: float, eta: float, reset: bool = True) -> int:
+        """One GETMe simultaneous iteration (:meth:`cell_step` with the ``getme`` kernel);
+        ``reset=False``: "basic GETMe simultaneous", which untangling uses."""
+        return self.cell_step("getme", (sigma, relaxation, eta), reset)
+
+    def laplace_step(self) -> int:
+        """One smart-Laplacian pass (docs/spec.md §4) plus the invalid-cell reset; returns
+        #resets."""
+        if self._next is None:
+            self._next = np.empty_like(self.P)
+        candidates = passes.mixed_passes(self.A).laplace_candidates
+        candidates(self.P, self.A.neighbours, self.A.topo, self.free, self.q, self._next)
+        return self._accept(self._next)
+
+    def laplace_sums(self, candidates: np.ndarray, count: np.ndarray, out: np.ndarray) -> None:
+        """``out (P, 3)``: each free node's summed quality of its cells now and with the node
+        at its candidate, and whether they stay valid (the smart Laplacian's test)."""
+        sums = passes.mixed_passes(self.A).laplace_sums
+        sums(self.P, candidates, count, self.A.topo, self.free, self.q, out)
+
+    def sequential(self, p: Any, log: Any) -> tuple[int, bool]:
+        """GETMe sequential (:func:`run_sequential`) with ``p``
+        (:class:`~hepsmooth.mesh.phases.SequentialParameters`)."""
+        return run_sequential(self, p.sigma, p.relaxation, p.max_steps, p.tol, log.history,
+                              log.progress, announce=False)  # fmt: skip
 
     def _accept(self, new: np.ndarray, reset: bool = True) -> int:
         """Make ``new`` the current positions after the invalid-cell reset (unless not
@@ -123,29 +200,6 @@ class MeshState:
         n = reset_invalid(self.P, old, self.A.topo, self.free, self.q, self.valid)
         return n + self.reset_below_floor(old)
 
-    def getme_step(self, sigma: float, relaxation: float, eta: float, reset: bool = True) -> int:
-        """One GETMe simultaneous iteration (docs/spec.md §4 steps 1-3); returns #nodes reset.
-        ``reset=False`` leaves step 3 out ("basic GETMe simultaneous", which the benchmarks
-        measure as a candidate untangler)."""
-        from ..kernels.mesh.mixed import average_nodes
-
-        A = self.A
-        Y, w, new = self._buffers()
-        for t, (c0, c1) in A.type_ranges.items():
-            passes.range_kernels(A, t).getme(
-                self.P, c0, c1, A.cptr, A.cnodes, self.q, sigma, relaxation, eta, Y, w
-            )
-        average_nodes(self.P, Y, w, A.topo, self.free, new)
-        return self._accept(new, reset)
-
-    def laplace_step(self) -> int:
-        """One smart-Laplacian pass (docs/spec.md §4) plus the invalid-cell reset; returns
-        #resets."""
-        _, _, new = self._buffers()
-        candidates = passes.mixed_passes(self.A).laplace_candidates
-        candidates(self.P, self.A.neighbours, self.A.topo, self.free, self.q, new)
-        return self._accept(new)
-
 
 def start_phase(progress: Progress | None, phase: str) -> None:
     """Tell a progress callback that has a ``phase(name)`` method which phase starts
@@ -153,48 +207,6 @@ def start_phase(progress: Progress | None, phase: str) -> None:
     hook = getattr(progress, "phase", None)
     if callable(hook):
         hook(phase)
-
-
-def run_iterations(
-    state: MeshState,
-    step: Callable[[], int],
-    phase: str,
-    max_iter: int,
-    tol: float,
-    history: MeshHistory,
-    progress: Progress | None,
-) -> tuple[int, bool]:
-    """Iterate ``step`` (docs/spec.md §4 termination): stop when the mean quality improves by
-    ``<= tol`` or after ``max_iter`` iterations; leave the best mesh (by mean quality,
-    the start included) in ``state``. Returns ``(iterations done, stopped by tol)``.
-    """
-    start_phase(progress, phase)
-    state.start_floor()
-    if state.origin is None:
-        state.origin = (state.P.copy(), state.min)
-    best_P = state.P.copy()
-    best_mean = prev = state.mean
-    it = 0
-    converged = False
-    while it < max_iter:
-        step()
-        it += 1
-        mean, minimum = state.mean, state.min
-        history.add(phase, it, mean, minimum)
-        if progress is not None:
-            progress(it, mean, minimum)
-        if mean > best_mean:
-            best_mean = mean
-            np.copyto(best_P, state.P)
-            history.keep()
-        if mean - prev <= tol:
-            converged = True
-            break
-        prev = mean
-    if not np.array_equal(best_P, state.P):
-        state.P[...] = best_P
-        state.evaluate()
-    return it, converged
 
 
 def _heaps(state: MeshState) -> tuple[np.ndarray, ...]:
@@ -243,6 +255,7 @@ def run_sequential(
     tol: float,
     history: MeshHistory,
     progress: Progress | None,
+    announce: bool = True,
 ) -> tuple[int, bool]:
     """GETMe sequential (docs/spec.md §4) on ``state``; leaves the best-minimum mesh there.
 
@@ -252,7 +265,8 @@ def run_sequential(
     """
     from ..kernels.mesh import sequential as ks
 
-    start_phase(progress, "sequential")
+    if announce:
+        start_phase(progress, "sequential")
     A, C = state.A, state.A.num_cells
     free = state.free
     start = state.P.copy() if state.slider is not None else None

@@ -22,6 +22,7 @@ from ..errors import InputError
 from .arrays import mesh_arrays
 from .constraints import node_roles
 from .model import Mesh
+from .options import NodePolicy
 
 #: Conjugate-gradient tolerance of the harmonic extension (relative residual).
 CG_RTOL = 1e-10
@@ -75,20 +76,18 @@ def harmonic_extension(neighbours: tuple, prescribed: np.ndarray, d: np.ndarray)
     return u
 
 
-def morph(mesh: Mesh, displace: Any, steps: int, given: dict[str, Any], smooth) -> tuple:
+def morph(mesh: Mesh, displace: Any, steps: int, policy: NodePolicy, smooth) -> tuple:
     """Apply ``displace`` in ``steps`` increments, each untangled and smoothed by
-    ``smooth(mesh, fixed=...)`` (``smooth_mesh`` with the caller's options). Returns the last
-    ``(mesh, MeshInfo)``, its ``morph`` entry filled in."""
+    ``smooth(mesh, hold=...)`` (``smooth_mesh`` with the caller's options; ``policy``: its
+    node policy). Returns the last ``(mesh, MeshInfo)``, its ``morph`` entry filled in."""
     d = displacement_of(mesh, displace)
     A = mesh_arrays(mesh)
-    roles = node_roles(mesh, fixed=given["fixed"], boundary=given["boundary"],
-                       regions=given["regions"], interfaces=given["interfaces"],
-                       tagged=given["tagged"], feature_angle=given["feature_angle"],
-                       measured=A.global_ids)  # fmt: skip
+    keywords = policy.roles_keywords() | {"layers": "free"}  # layers: found by each run
+    roles = node_roles(mesh, measured=A.global_ids, **keywords)
     if roles.slider is not None:
         raise InputError(
             "displace moves the boundary: sliding nodes would slide on the input's surface, "
-            "not the displaced one; morph with boundary='fixed' (or 'free') and held interfaces"
+            "not the displaced one; morph with boundary='hold' (or 'free') and held interfaces"
         )
     prescribed = roles.fixed | np.any(d != 0.0, axis=1)
     u = harmonic_extension(A.neighbours, prescribed, d)
@@ -98,7 +97,7 @@ def morph(mesh: Mesh, displace: Any, steps: int, given: dict[str, Any], smooth) 
         P = current.points.astype(np.float64) + u / steps
         P[prescribed] = x0[prescribed] + d[prescribed] * (k / steps)
         moved = current.with_points(P.astype(mesh.points.dtype))
-        current, info = smooth(moved, fixed=prescribed)
+        current, info = smooth(moved, hold=prescribed)
         invalid.append(info.untangle.invalid_before)
         if info.untangle.invalid_after:
             break

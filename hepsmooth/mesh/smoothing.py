@@ -25,123 +25,57 @@ import numpy as np
 
 from ..elements import validation as v
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
-from ..errors import InputError, InputTypeError, input_checks
-from ..methods import DEFAULT_MESH_METHOD, MESH_METHODS, METHODS
+from ..errors import InputError, input_checks
+from ..methods import DEFAULT_MESH_METHOD
 from . import passes
 from .arrays import POLY_TYPE, MeshArrays, mesh_arrays
-from .constraints import BOUNDARY_MODES, INTERFACE_MODES, TAGGED_MODES, NodeRoles, node_roles
+from .constraints import NodeRoles, node_roles
 from .foreign import as_mesh
-from .layers import LAYER_MODES, restore_heights
-from .loops import MeshState, run_iterations, run_sequential
+from .layers import restore_heights
+from .loops import MeshState
 from .model import CellBlock, Mesh
+from .options import NodePolicy, RunFlags, defaults, names
+from .phases import PHASE_KEYWORDS, PHASE_PARAMETERS, Log, PhaseResult, Settings, execute
+from .phases import settings as phase_settings
 from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks
 from .results import MeshHistory, MeshInfo, Progress, UntangleResult, stats_by_type
-from .untangle import (
-    DEFAULT_UNTANGLE,
-    UNTANGLE_MODES,
-    TangledMeshError,
-    only_polyhedra,
-    refuse_folds,
-    untangle_start,
-)
+from .untangle import TangledMeshError, only_polyhedra, refuse_folds, untangle_start
 
-#: Relaxation ρ of the simultaneous and the sequential phase (docs/spec.md §4 defaults).
-DEFAULT_RELAXATION = 1.0
-DEFAULT_SEQUENTIAL_RELAXATION = 0.01
-#: Iteration limits (docs/spec.md §4 reference defaults).
-DEFAULT_MAX_ITER = 10_000
-DEFAULT_MAX_STEPS = 1_000_000
-DEFAULT_TOL = 1e-4
-#: The sequential phase stops when its minimum quality has not risen by more than this in
-#: 20 cycles of 100 steps (measured: a distorted 12³ hexahedron block then stops after
-#: ~2 000 steps instead of running 10⁶; the shipped sample keeps its minimum).
-DEFAULT_SEQUENTIAL_TOL = 1e-3
-
-#: The parameters each phase uses; passing one that no phase of the method uses is an error.
-PHASE_PARAMETERS = {
-    "simultaneous": ("sigma", "relaxation", "max_iter", "tol", "eta"),
-    "sequential": ("sigma", "sequential_relaxation", "max_steps", "sequential_tol"),
-    "laplace": ("max_iter", "tol"),
-}
-PHASE_PARAMETERS_ALL = tuple(dict.fromkeys(p for ps in PHASE_PARAMETERS.values() for p in ps))
-_UNKNOWN_PHASES = {p for m in METHODS.values() for p in m.phases} - set(PHASE_PARAMETERS)
-if _UNKNOWN_PHASES:  # a method table entry naming a phase no driver runs: fail at import
-    raise ImportError(f"hepsmooth.methods names unknown phases {sorted(_UNKNOWN_PHASES)}")
+_POLICY, _FLAGS = defaults(NodePolicy), defaults(RunFlags)
 
 
 @dataclass(frozen=True)
-class _Settings:
-    """The validated parameters of one run (defaults filled in)."""
+class RunOptions:
+    """Everything a smoothing run is told: the method and its phases' parameters, the node
+    policy and the flags around the phases (validated, defaults filled in)."""
 
-    method: str
-    sigma: float
-    relaxation: float
-    sequential_relaxation: float
-    max_iter: int
-    max_steps: int
-    tol: float
-    eta: float
-    sequential_tol: float
+    settings: Settings
+    policy: NodePolicy
+    flags: RunFlags
 
-    def used(self) -> dict[str, Any]:
-        """The parameters the method's phases use (for the report), in phase order."""
-        return {name: getattr(self, name) for name in _parameters_of(self.method)}
+    @classmethod
+    def of(cls, method: Any = DEFAULT_MESH_METHOD, **keywords: Any) -> RunOptions:
+        """From :func:`smooth_mesh`'s keywords (unknown ones: ``TypeError``; ``fixed`` is
+        the policy's ``hold``)."""
+        if "fixed" in keywords:
+            keywords["hold"] = keywords.pop("fixed")
+        known = {*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags)}
+        unknown = sorted(set(keywords) - known)
+        if unknown:
+            raise TypeError(f"smooth_mesh got unexpected options {', '.join(unknown)}")
+        pick = lambda cls_: {k: keywords[k] for k in names(cls_) if k in keywords}  # noqa: E731
+        return cls(
+            phase_settings(method, {k: keywords.get(k) for k in PHASE_KEYWORDS}),
+            NodePolicy.of(**pick(NodePolicy)),
+            RunFlags.of(**pick(RunFlags)),
+        )
 
-
-def _parameters_of(method: str) -> tuple[str, ...]:
-    """The parameters the phases of ``method`` use, in phase order, each once."""
-    phases = METHODS[method].phases
-    return tuple(dict.fromkeys(p for phase in phases for p in PHASE_PARAMETERS[phase]))
-
-
-def settings_for(method: str, given: dict[str, Any]) -> _Settings:
-    """The validated settings of ``method`` from ``smooth_mesh``'s options ``given``."""
-    return _settings(method, {k: given[k] for k in PHASE_PARAMETERS_ALL})
-
-
-@input_checks()  # the element layer's checks raise plain ValueError/TypeError
-def _settings(method: Any, given: dict[str, Any]) -> _Settings:
-    """Validate the method and its parameters; refuse those the method would ignore."""
-    method = v.as_choice(method, "method", MESH_METHODS)
-    used = _parameters_of(method)
-    # tol and eta have non-None defaults: eta counts as given when it is not 0.
-    unused = [n for n, val in given.items() if n not in used and val is not None and n != "tol"]
-    unused = [n for n in unused if not (n == "eta" and given["eta"] == 0.0)]
-    if unused:
-        raise InputError(f"method {method!r} does not use {', '.join(unused)}")
-
-    def opt(name: str, default: Any, check) -> Any:
-        return default if given[name] is None else check(given[name], name)
-
-    return _Settings(
-        method=method,
-        sigma=opt("sigma", METHODS[method].sigma, v.as_nonnegative),
-        relaxation=opt("relaxation", DEFAULT_RELAXATION, v.as_fraction),
-        sequential_relaxation=opt(
-            "sequential_relaxation", DEFAULT_SEQUENTIAL_RELAXATION, v.as_fraction
-        ),
-        max_iter=opt("max_iter", DEFAULT_MAX_ITER, v.as_count),
-        max_steps=opt("max_steps", DEFAULT_MAX_STEPS, v.as_count),
-        tol=v.as_nonnegative(given["tol"], "tol"),
-        eta=v.as_nonnegative(given["eta"], "eta"),
-        sequential_tol=opt("sequential_tol", DEFAULT_SEQUENTIAL_TOL, v.as_nonnegative),
-    )
-
-
-@input_checks()
-def _node_options(boundary, interfaces, tagged, feature_angle, layers) -> dict[str, Any]:
-    """The validated node options of :func:`node_roles` (``layers="auto"``: slide)."""
-    layers = v.as_choice(layers, "layers", LAYER_MODES)
-    angle = v.as_nonnegative(feature_angle, "feature_angle")
-    if angle > 180.0:
-        raise InputError(f"feature_angle must lie in [0, 180] degrees, got {feature_angle!r}")
-    return {
-        "boundary": v.as_choice(boundary, "boundary", BOUNDARY_MODES),
-        "interfaces": v.as_choice(interfaces, "interfaces", INTERFACE_MODES),
-        "tagged": v.as_choice(tagged, "tagged", TAGGED_MODES),
-        "feature_angle": angle,
-        "layers": "slide" if layers == "auto" else layers,
-    }
+    def keywords(self) -> dict[str, Any]:
+        """The keywords of :func:`smooth_mesh` that give these options."""
+        out = dict(self.settings.used())
+        out.update({k: getattr(self.policy, k) for k in names(NodePolicy)})
+        out.update({k: getattr(self.flags, k) for k in names(RunFlags)})
+        return out
 
 
 def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str) -> dict[str, Any]:
@@ -152,7 +86,7 @@ def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str) -> dic
         n = roles.slider.nodes
         out["slid_nodes"] = len(n)
         out["max_slide"] = float(np.linalg.norm(P[n] - mesh.points[n], axis=1).max())
-    if boundary != "fixed":
+    if boundary != "hold":
         b = mesh.boundary_nodes()
         moved = np.linalg.norm(P[b] - mesh.points[b], axis=1)
         out["boundary_displacement"] = float(moved.max()) if len(b) else 0.0
@@ -190,25 +124,26 @@ def smooth_mesh(
     sigma: float | None = None,
     relaxation: float | None = None,
     max_iter: int | None = None,
-    tol: float = DEFAULT_TOL,
-    eta: float = 0.0,
-    fixed: Any = None,
-    boundary: str = "fixed",
-    regions: Any = None,
-    interfaces: str = "hold",
-    tagged: str = "hold",
-    feature_angle: float = 30.0,
-    layers: str = "auto",
+    tol: float | None = None,
+    eta: float | None = None,
+    hold: Any = _POLICY["hold"],
+    boundary: str = _POLICY["boundary"],
+    regions: Any = _POLICY["regions"],
+    interfaces: str = _POLICY["interfaces"],
+    tagged: str = _POLICY["tagged"],
+    feature_angle: float = _POLICY["feature_angle"],
+    layers: str = _POLICY["layers"],
     progress: Progress | None = None,
     sequential_relaxation: float | None = None,
     max_steps: int | None = None,
     sequential_tol: float | None = None,
-    reorient: bool = False,
-    untangle: str = DEFAULT_UNTANGLE,
-    allow_invalid: bool = False,
+    reorient: bool = _FLAGS["reorient"],
+    untangle: str = _FLAGS["untangle"],
+    allow_invalid: bool = _FLAGS["allow_invalid"],
     displace: Any = None,
     steps: int = 1,
     return_info: bool = False,
+    fixed: Any = None,
 ) -> Mesh | tuple[Mesh, MeshInfo]:
     """Smooth the node positions of a valid mixed volume mesh (docs/spec.md §4).
 
@@ -227,14 +162,10 @@ def smooth_mesh(
         See :data:`hepsmooth.methods.METHODS`.
     sigma : float >= 0, default 0.5
         GETMe step ``σ`` of both phases (dimensionless: normals are scaled
-        ``n / sqrt|n|``). Measured (simultaneous, ρ = 1): on distorted honeycombs and
-        on distorted tet-, wedge- and hex-only blocks every σ from 0.3 to 2 ends within
-        0.1 % of the same mean quality, larger σ in fewer iterations (0.3: 15-23,
-        0.5: 11-16, 0.78: 9-13); on a mixed hex/pyramid/tet/wedge block the final
-        mean drops with σ (0.8312 at 0.3, 0.8302 at 0.5, 0.8284 at 0.78 = GpuMesh's
-        tet value, 0.8235 at 1.5). Sequentially, σ = 0.5 also gave the best combined
-        minimum on the shipped sample. (Element smoothing, ``hepsmooth.smooth``, has
-        its own default σ = 2: no averaging damps its steps.)
+        ``n / sqrt|n|``). Every σ from 0.3 to 2 ends at about the same mean quality, larger σ
+        in fewer iterations; 0.5 gave the best combined minimum (the measurements:
+        docs/decisions.md, "Mesh smoothing"). (Element smoothing,
+        ``hepsmooth.smooth``, has its own default σ = 2: no averaging damps its steps.)
     relaxation : float in (0, 1], default 1
         ``ρ`` of the simultaneous phase, ``x'' = (1-ρ) x + ρ x'``.
     max_iter : int, default 10 000
@@ -244,10 +175,12 @@ def smooth_mesh(
         improves by ``<= tol`` in one iteration; the best mesh seen is returned.
     eta : float >= 0, default 0
         Simultaneous averaging weights ``w = (1 - q)^η`` (``η = 0``: plain mean).
-    fixed : node indices or boolean mask ``(P,)``, optional
-        Nodes to keep in place, whatever the other options say.
-    boundary : {"fixed", "slide", "free"}, default "fixed"
-        The nodes of faces that belong to exactly one volume cell: held; moving within
+    hold : node indices or boolean mask ``(P,)``, optional
+        Nodes to keep in place, whatever the other options say (``fixed=`` is its old
+        name, accepted until release 0.2).
+    boundary : {"hold", "slide", "free"}, default "hold"
+        The nodes of faces that belong to exactly one volume cell (``"fixed"`` is the old
+        spelling of ``"hold"``, until release 0.2): held; moving within
         the input's boundary surface (projected back after every step; feature edges,
         dihedral angle beyond ``feature_angle``, slide along their curve; feature corners
         are held; in the sequential phase they move within their tangent plane and are
@@ -260,8 +193,9 @@ def smooth_mesh(
         ``hepsmooth.mesh.constraints.REGION_ARRAYS`` (``gmsh:physical``,
         ``CellEntityIds``, ``medit:ref``, ``material``, ``MaterialIds``,
         ``gmsh:geometrical``) with more than one value on the volume cells. False: none.
-    interfaces : {"hold", "slide"}, default "hold"
-        Interface nodes are held, or slide within their interface (never off it).
+    interfaces : {"hold", "slide", "free"}, default "hold"
+        Interface nodes are held, slide within their interface (never off it), or move
+        like interior nodes (the regions are ignored, as with ``regions=False``).
     tagged : {"hold", "slide", "free"}, default "hold"
         Nodes of the file's 0D-2D cells (surface triangles and quads, lines, vertices):
         held; sliding on those triangles/quads and along those lines (vertices and
@@ -275,8 +209,8 @@ def smooth_mesh(
         ``"slide"``: their nodes slide on their layer surfaces, so each keeps its distance
         from the wall (the layer heights and growth of the design) while it moves along
         its layer; ``"hold"``: their nodes are held; ``"free"``: not looked for, smoothed
-        like every other cell (pulled toward regular cells: a 0.001 first layer came back
-        2-7 times as high). ``MeshInfo.layers`` reports what was found.
+        like every other cell (pulled toward regular cells). ``MeshInfo.layers`` reports
+        what was found.
     progress : callable ``(iteration, mean_quality, min_quality)``, optional
         Called after every simultaneous/Laplacian iteration and every 1000
         sequential steps (``iteration`` = steps of that phase so far).
@@ -327,23 +261,56 @@ def smooth_mesh(
 
     Notes
     -----
-    Nodes of cells hepsmooth cannot evaluate (polyhedra other than heptahedra,
-    quadratic or unknown volume cells) are fixed so that those cells keep their
-    shape; nodes of 0D-2D cells follow ``tagged`` (docs/spec.md §4.3). Passing a parameter that no
-    phase of the chosen method uses (``PHASE_PARAMETERS``) raises ``ValueError``.
+    Nodes of cells hepsmooth cannot evaluate (quadratic or unknown volume cells,
+    polyhedra whose faces do not close) are held so that those cells keep their shape;
+    nodes of 0D-2D cells follow ``tagged`` (docs/spec.md §4.3). Passing a parameter that
+    no phase of the chosen method uses (``PHASE_PARAMETERS``) raises ``ValueError``. The
+    options are validated into a :class:`RunOptions` (the phases' parameter dataclasses,
+    :class:`~hepsmooth.mesh.options.NodePolicy`, :class:`~hepsmooth.mesh.options.RunFlags`:
+    the one home of every default); the run is ``prepare`` → ``execute`` → ``finish``, as in
+    the Dask drivers (docs/spec.md §4.7).
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> mesh = hs.honeycomb(3, 3, 2, distort=0.2)
+    >>> out, info = hs.smooth_mesh(mesh, "getme-simultaneous", return_info=True)
+    >>> info.after["all"].mean > info.before["all"].mean
+    True
+    >>> bool((out.points[mesh.boundary_nodes()] == mesh.points[mesh.boundary_nodes()]).all())
+    True
     """
+    keywords = {k: val for k, val in locals().items() if k in _KEYWORDS}
+    if fixed is not None:  # the old name of ``hold`` (until release 0.2)
+        keywords["hold"] = _old_fixed(hold, fixed)
+    options = RunOptions.of(method, **keywords)
     if displace is not None:
-        return _morphed(mesh, method, locals(), displace, steps, return_info)
+        return _morphed(mesh, options, displace, steps, return_info)
     if steps != 1:
         raise InputError("steps applies to displace= only (morphing increments)")
-    run = prepare(mesh, method, locals())
-    outcome = (0, 0, False, 0)  # allow_invalid and still tangled: no smoothing
+    run = prepare(mesh, options)
+    outcome = PhaseResult()  # allow_invalid and still tangled: no smoothing
     if not run.untangled.invalid_after:
-        outcome = _run_phases(run.settings, run.state, run.history, progress)
-    return finish(run, run.state, outcome, run.history, return_info)
+        outcome = execute(options.settings, run.state, Log(run.history, options.flags.progress))
+    return finish(run, run.state, outcome, return_info)
 
 
-def _morphed(mesh: Any, method: str, given: dict, displace: Any, steps: Any, want: bool):
+#: ``smooth_mesh``'s keywords that :class:`RunOptions` reads.
+_KEYWORDS = (*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags))
+
+
+def _old_fixed(hold: Any, fixed: Any) -> Any:
+    if hold is not None:
+        raise InputError("pass hold= (the held nodes) only: fixed= is its old name")
+    warnings.warn(
+        "smooth_mesh(fixed=...) is now hold=... (the old name goes in release 0.2)",
+        DeprecationWarning,
+        stacklevel=3,
+    )
+    return fixed
+
+
+def _morphed(mesh: Any, options: RunOptions, displace: Any, steps: Any, want: bool):
     """``smooth_mesh`` with ``displace``: :func:`hepsmooth.mesh.morph.morph` over it."""
     from .morph import morph
 
@@ -352,32 +319,25 @@ def _morphed(mesh: Any, method: str, given: dict, displace: Any, steps: Any, wan
     if steps < 1:
         raise InputError(f"steps must be a whole number >= 1, got {steps!r}")
     mesh, back = as_mesh(mesh)
-    options = {k: given[k] for k in OPTIONS if k != "fixed"}
+    keywords = options.keywords()
+    keywords.pop("hold")
 
-    def smooth(m: Mesh, fixed: np.ndarray):
-        return smooth_mesh(m, method, **options, fixed=fixed, return_info=True)
+    def smooth(m: Mesh, hold: np.ndarray):
+        return smooth_mesh(m, options.settings.method, **keywords, hold=hold, return_info=True)
 
-    out, info = morph(check_mesh(mesh), displace, steps, given, smooth)
+    out, info = morph(check_mesh(mesh), displace, steps, options.policy, smooth)
     return (back(out), info) if want else back(out)
-
-
-#: ``smooth_mesh``'s keyword options that ``prepare`` reads from its ``given`` mapping.
-OPTIONS = ("sigma", "relaxation", "max_iter", "tol", "eta", "sequential_relaxation",
-           "max_steps", "sequential_tol", "progress", "reorient", "boundary", "interfaces",
-           "tagged", "feature_angle", "layers", "fixed", "regions", "untangle",
-           "allow_invalid")  # fmt: skip
 
 
 @dataclass
 class Prepared:
     """A validated smoothing run before its phases: the (reoriented) mesh, how to give the
-    result back in the input's kind, the settings, node roles, the evaluated (untangled)
+    result back in the input's kind, the options, node roles, the evaluated (untangled)
     state, the history so far and what untangling did."""
 
     mesh: Mesh
     back: Any
-    settings: _Settings
-    options: dict[str, Any]
+    options: RunOptions
     roles: NodeRoles
     state: MeshState
     reoriented: int
@@ -388,56 +348,54 @@ class Prepared:
     layers: dict[str, Any] | None = None  # the boundary layers at the start (_layers_start)
 
     @property
+    def settings(self) -> Settings:
+        return self.options.settings
+
+    @property
     def ranges(self) -> dict[str, tuple[int, int]]:
         return self.state.A.ranges_by_name
 
 
-def prepare(
-    mesh: Any, method: str, given: dict[str, Any], elsewhere: dict | None = None
-) -> Prepared:
-    """Everything ``smooth_mesh`` does before its phases (``given``: its keyword options,
-    :data:`OPTIONS`): argument checks, the kernels' arrays, held and sliding nodes, the
-    left-handed-block and overlap checks, the start state and its untangling (docs/spec.md
-    §4.8). ``hepsmooth.dask``
-    prepares its partitioned runs with it too; ``elsewhere``: for one piece of a mesh in
-    pieces, its faces other pieces share (:func:`~hepsmooth.mesh.constraints.node_roles`)."""
+def prepare(mesh: Any, options: RunOptions, elsewhere: dict | None = None) -> Prepared:
+    """Everything a smoothing run does before its phases, in every driver: the kernels'
+    arrays, held and sliding nodes, the left-handed-block and overlap checks, the boundary
+    layers, the start state and its untangling (docs/spec.md §4.8: on the whole mesh, before
+    any split). ``elsewhere``: for one piece of a mesh in pieces, its faces other pieces
+    share (:func:`~hepsmooth.mesh.constraints.node_roles`)."""
     t0 = time.perf_counter()
     mesh, back = as_mesh(mesh)
     mesh = check_mesh(mesh)
-    settings = _settings(method, {k: given[k] for k in PHASE_PARAMETERS_ALL})
-    _check_flags(given)
-    options = _node_options(given["boundary"], given["interfaces"], given["tagged"],
-                            given["feature_angle"], given["layers"])  # fmt: skip
-    mesh, A, roles, state, reoriented = _start(mesh, given, options, elsewhere)
-    _warn_tagged_hold(options, roles)
-    refuse_folds(mesh, given["allow_invalid"])
+    policy, flags = options.policy, options.flags
+    mesh, A, roles, state, reoriented = _start(mesh, options, elsewhere)
+    _warn_tagged_hold(policy, roles)
+    refuse_folds(mesh, flags.allow_invalid)
     before = stats_by_type(state.q, state.valid, state.A.ranges_by_name)
     history = MeshHistory()
     history.add("start", 0, state.mean, state.min)
-    layers = _layers_start(roles, state, options)
+    layers = _layers_start(roles, state, policy)
     if layers is not None and layers["moved"] > 0:  # the restored mesh's roles and state
         mesh = mesh.with_points(layers.pop("points"))
-        roles = _roles(mesh, A, given, options, elsewhere)
+        roles = _roles(mesh, A, policy, elsewhere)
         state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
-    untangled = untangle_start(state, given["untangle"], given["allow_invalid"], history,
-                               given["progress"])  # fmt: skip
+    untangled = untangle_start(state, flags.untangle, flags.allow_invalid, history,
+                               flags.progress)  # fmt: skip
     if untangled.invalid_after and only_polyhedra(state, untangled.remaining):
         # Polyhedra still invalid (not star-shaped about their centroid) are held, as with
         # untangle="off"; the rest of the mesh is valid and is smoothed.
         mesh = mesh.with_points(state.P)
         A = _without_invalid_polyhedra(mesh, A)
-        roles = _roles(mesh, A, given, options, elsewhere)
+        roles = _roles(mesh, A, policy, elsewhere)
         state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
         untangled.invalid_after, untangled.remaining = 0, untangled.remaining[:0]
-    return Prepared(mesh, back, settings, options, roles, state, reoriented, t0, before,
-                    history, untangled, layers)  # fmt: skip
+    return Prepared(mesh, back, options, roles, state, reoriented, t0, before, history,
+                    untangled, layers)  # fmt: skip
 
 
-def _warn_tagged_hold(options: dict[str, Any], roles: NodeRoles) -> None:
+def _warn_tagged_hold(policy: NodePolicy, roles: NodeRoles) -> None:
     """``boundary="free"`` while the file's tagged surface cells still hold boundary nodes
     (a gmsh ``.msh`` tags its whole surface): say so, and how to free them."""
     tagged = roles.counts.get("tagged", 0)
-    if options["boundary"] == "free" and options["tagged"] == "hold" and tagged:
+    if policy.boundary == "free" and policy.tagged == "hold" and tagged:
         warnings.warn(
             f"smooth_mesh: boundary='free', but {tagged} nodes of the file's tagged surface, "
             "line and vertex cells stay held; pass tagged='free' (--tagged free) to free them "
@@ -447,96 +405,96 @@ def _warn_tagged_hold(options: dict[str, Any], roles: NodeRoles) -> None:
         )
 
 
-@input_checks()
-def _check_flags(given: dict[str, Any]) -> None:
-    """``progress``, ``reorient``, ``allow_invalid`` and ``untangle`` of ``smooth_mesh``."""
-    progress = given["progress"]
-    if progress is not None and not callable(progress):
-        raise InputTypeError(f"progress must be callable or None, got {type(progress).__name__}")
-    for flag in ("reorient", "allow_invalid"):
-        if not isinstance(given[flag], (bool, np.bool_)):
-            raise InputTypeError(f"{flag} must be True or False, got {given[flag]!r}")
-    v.as_choice(given["untangle"], "untangle", UNTANGLE_MODES)
-
-
-def _start(mesh: Mesh, given: dict, options: dict, elsewhere) -> tuple:
+def _start(mesh: Mesh, options: RunOptions, elsewhere) -> tuple:
     """``(mesh, arrays, node roles, start state, cells reoriented)``: the kernels' arrays (general
     polyhedra invalid at the start left out with ``untangle="off"``), held and sliding
     nodes, the state, left-handed blocks flipped with ``reorient``."""
+    policy = options.policy
     A = mesh_arrays(mesh)
     if A.num_cells == 0:
         _no_cells(mesh, A)
     _warn_rejected(A.poly.rejected)
-    if given["untangle"] == "off":  # else untangling tries them first
+    if options.flags.untangle == "off":  # else untangling tries them first
         A = _without_invalid_polyhedra(mesh, A)
-    roles = _roles(mesh, A, given, options, elsewhere)
+    roles = _roles(mesh, A, policy, elsewhere)
     state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
     reoriented = 0
     if not state.valid.all():  # only blocks with invalid cells can be left-handed
         suspects = blocks_with_invalid_cells(mesh, state.valid, A.global_ids)
-        mesh, reoriented = _reoriented(mesh, given["reorient"], suspects)
+        mesh, reoriented = _reoriented(mesh, options.flags.reorient, suspects)
         if reoriented:  # the flip keeps every cell's node set: boundary and fixed nodes too
             A = mesh_arrays(mesh, poly=A.poly)
             state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
     if roles.layers is not None and roles.layers.count and not state.valid.all():
-        roles, state = _untangleable_layers(mesh, A, given, options, elsewhere, state)
+        roles, state = _untangleable_layers(mesh, A, policy, elsewhere, state)
     return mesh, A, roles, state, reoriented
 
 
-def _untangleable_layers(mesh, A, given, options, elsewhere, state) -> tuple:
+def _untangleable_layers(mesh, A, policy: NodePolicy, elsewhere, state) -> tuple:
     """``(roles, state)`` with the nodes of ``state``'s invalid cells off the layer
     surfaces: a folded first layer's nodes must move freely to be untangled."""
     broken = np.zeros(mesh.num_cells, dtype=bool)
     broken[A.global_ids[~state.valid]] = True
-    roles = _roles(mesh, A, given, options, elsewhere, broken)
+    roles = _roles(mesh, A, policy, elsewhere, broken)
     return roles, MeshState(A, mesh.points, ~roles.fixed, roles.slider)
 
 
-def _roles(mesh: Mesh, A: MeshArrays, given: dict, options: dict, elsewhere,
+def _roles(mesh: Mesh, A: MeshArrays, policy: NodePolicy, elsewhere,
            broken: np.ndarray | None = None) -> NodeRoles:  # fmt: skip
-    return node_roles(mesh, fixed=given["fixed"], regions=given["regions"],
-                      measured=A.global_ids, elsewhere=elsewhere, broken=broken,
-                      **options)  # fmt: skip
+    return node_roles(mesh, measured=A.global_ids, elsewhere=elsewhere, broken=broken,
+                      **policy.roles_keywords())  # fmt: skip
 
 
-def finish(run: Prepared, state: Any, outcome: tuple, history: MeshHistory, want: bool):
+def finish(run: Prepared, state: Any, outcome: PhaseResult, want: bool):
     """The smoothed mesh in the input's kind (and its :class:`MeshInfo` if ``want``).
 
     ``state``: the final positions ``P`` and per-cell ``q``/``valid`` (a ``MeshState`` or
-    an object with those arrays and ``A``); ``outcome``: ``(iterations, sequential steps,
-    converged, resets)``.
+    an object with those arrays and ``A``).
     """
     smoothed = run.back(run.mesh.with_points(state.P))
     if not want:
         return smoothed
-    iterations, steps, converged, resets = outcome
-    info = MeshInfo(
-        method=run.settings.method,
-        iterations=iterations,
-        sequential_steps=steps,
-        converged=converged,
-        before=run.before,
-        after=stats_by_type(state.q, state.valid, run.ranges),
-        history=history,
-        seconds=time.perf_counter() - run.t0,
+    info = run_info(
+        run.settings,
+        outcome,
+        run.before,
+        stats_by_type(state.q, state.valid, run.ranges),
+        run.history,
+        run.t0,
         fixed_nodes=int(run.roles.fixed.sum()),
-        reset_nodes=resets,
         reoriented_cells=run.reoriented,
-        parameters=run.settings.used(),
         held=run.roles.counts,
         region_array=run.roles.region_array,
         untangle=run.untangled,
         layers=_layers_report(run, state.P),
-        **_movement(run.mesh, state.P, run.roles, run.options["boundary"]),
+        **_movement(run.mesh, state.P, run.roles, run.options.policy.boundary),
     )
     return smoothed, info
+
+
+def run_info(settings: Settings, outcome: PhaseResult, before: dict, after: dict,
+             history: MeshHistory, t0: float, **more: Any) -> MeshInfo:  # fmt: skip
+    """The :class:`MeshInfo` of a run (``more``: the driver's other fields)."""
+    return MeshInfo(
+        method=settings.method,
+        iterations=outcome.iterations,
+        sequential_steps=outcome.steps,
+        converged=outcome.converged,
+        before=before,
+        after=after,
+        history=history,
+        seconds=time.perf_counter() - t0,
+        reset_nodes=outcome.resets,
+        parameters=settings.used(),
+        **more,
+    )
 
 
 #: Rounds in which the column-edge averaging gives back the nodes of cells it inverted.
 LAYER_REVERT_ROUNDS = 5
 
 
-def _layers_start(roles: NodeRoles, state: MeshState, options: dict) -> dict[str, Any] | None:
+def _layers_start(roles: NodeRoles, state: MeshState, policy: NodePolicy) -> dict[str, Any] | None:
     """The boundary layers found at the start (None: not looked for): their report at the
     input's points and, when they slide, the points with their column edges averaged along
     each layer (``restore_heights``, docs/spec.md §4.10; a valid start only) and how far a
@@ -546,8 +504,9 @@ def _layers_start(roles: NodeRoles, state: MeshState, options: dict) -> dict[str
     found, P = roles.layers, state.P
     if found is None:
         return None
-    out: dict[str, Any] = {"mode": options["layers"], "before": found.report(P), "moved": 0.0}
-    if options["layers"] != "slide" or not found.count or not state.valid.all():
+    mode = policy.roles_keywords()["layers"]
+    out: dict[str, Any] = {"mode": mode, "before": found.report(P), "moved": 0.0}
+    if mode != "slide" or not found.count or not state.valid.all():
         return out  # a tangled start: its columns' offsets are no design to average
     restored = restore_heights(P, found, roles.fixed)
     A = state.A
@@ -626,38 +585,4 @@ def _without_invalid_polyhedra(mesh: Mesh, A: MeshArrays) -> MeshArrays:
     return mesh_arrays(mesh, poly=A.poly.subset(ok[c0:c1]))
 
 
-def _run_phases(
-    s: _Settings, state: MeshState, history: MeshHistory, progress: Progress | None
-) -> tuple[int, int, bool, int]:
-    """Run the phases of ``s.method``: ``(iterations, sequential steps, converged, resets)``."""
-    resets = 0
-
-    def counted(step):
-        def run() -> int:
-            nonlocal resets
-            n = step()
-            resets += n
-            return n
-
-        return run
-
-    iterations = steps = 0
-    converged = True
-    for phase in METHODS[s.method].phases:
-        if phase == "sequential":
-            steps, converged = run_sequential(
-                state, s.sigma, s.sequential_relaxation, s.max_steps, s.sequential_tol,
-                history, progress,
-            )  # fmt: skip
-            continue
-        if phase == "simultaneous":
-            step = counted(lambda: state.getme_step(s.sigma, s.relaxation, s.eta))
-        else:
-            step = counted(state.laplace_step)
-        iterations, converged = run_iterations(
-            state, step, phase, s.max_iter, s.tol, history, progress
-        )
-    return iterations, steps, converged, resets
-
-
-__all__ = ["PHASE_PARAMETERS", "TangledMeshError", "smooth_mesh"]
+__all__ = ["PHASE_PARAMETERS", "RunOptions", "TangledMeshError", "smooth_mesh"]

@@ -67,7 +67,7 @@ def test_partitioned_runs_hold_boundary_layers_by_default(client):
     single = hs.smooth_mesh(mesh, "getme-simultaneous", layers="hold")
     assert info.layers["mode"] == "hold" and info.layers["before"]["count"] == 1
     assert np.abs(split.points - single.points).max() <= TOL * np.abs(mesh.points).max()
-    with pytest.raises(NotImplementedError, match="sliding nodes"):
+    with pytest.raises(hs.InputError, match="sliding nodes"):
         hd.smooth_mesh(mesh, 2, client, "getme-simultaneous", layers="slide")
 
 
@@ -108,7 +108,7 @@ def test_a_pvtu_in_and_out(client, tmp_path):
 
 def test_what_is_not_partitioned_says_so(client):
     mesh = hs.honeycomb(2, 2, 1, distort=0.2)
-    with pytest.raises(NotImplementedError, match="sliding"):
+    with pytest.raises(hs.InputError, match="sliding"):
         hd.smooth_mesh(mesh, 2, client, "getme-simultaneous", boundary="slide")
     with pytest.raises(ValueError, match="parts must be"):
         hd.smooth_mesh(mesh, 0, client)
@@ -179,3 +179,60 @@ def test_smooth_a_pvtu_in_its_pieces_from_the_command_line(tmp_path):
     assert np.abs(back.points - single.points).max() <= TOL * np.abs(mesh.points).max()
     proc = run("smooth", str(tmp_path / "in.pvtu"), str(tmp_path / "o.pvtu"), "--parts", "3")
     assert_user_error(proc, "has 2 pieces", "--parts 2")
+
+
+@pytest.fixture
+def toy_method(monkeypatch):
+    """A phase defined here, outside hepsmooth (half-relaxed GETMe simultaneous through the
+    step API), and a method running it: registered for this test only."""
+    from hepsmooth import methods
+    from hepsmooth.mesh import phases
+
+    class HalfSteps(phases.Phase):
+        name = "test-half-steps"
+        Parameters = phases.SimultaneousParameters
+
+        def run(self, state, p, log):
+            step = lambda: state.cell_step("getme", (p.sigma, 0.5, p.eta))  # noqa: E731
+            return phases.iterate(state, step, self.name, 5, 0.0, log)
+
+    method = methods.Method("test-half", methods.MESH, "toy", "tests", 0.5, "meshes",
+                            phases=("test-half-steps",))  # fmt: skip
+    monkeypatch.setitem(methods.METHODS, method.name, method)
+    monkeypatch.setattr(methods, "MESH_METHODS", (*methods.MESH_METHODS, method.name))
+    yield method.name
+    del phases.PHASES["test-half-steps"], phases.PHASE_PARAMETERS["test-half-steps"]
+
+
+def test_a_new_phase_runs_in_every_driver_unchanged(client, toy_method, tmp_path):
+    """Adding a phase is one class: the one-process run, the Dask parts and the .pvtu
+    pieces all run it through the same step API (docs/adding-a-phase.md)."""
+    mesh = hs.read(ROOT / "data" / "prisms_distorted.vtu")
+    single, si = hs.smooth_mesh(mesh, toy_method, return_info=True)
+    split, pi = hd.smooth_mesh(mesh, 2, client, toy_method, return_info=True)
+    hs.write(tmp_path / "in.pvtu", mesh, pieces=2)
+    info = hd.smooth_pvtu(tmp_path / "in.pvtu", tmp_path / "out.pvtu", client, toy_method)
+    pieces = hs.read(tmp_path / "out.pvtu")
+    assert si.iterations == pi.iterations == info.iterations == 5
+    assert si.after["all"].mean > si.before["all"].mean
+    scale = np.abs(mesh.points).max()
+    assert np.abs(split.points - single.points).max() <= TOL * scale
+    assert np.abs(pieces.points - single.points).max() <= TOL * scale
+    plain = hs.smooth_mesh(mesh, "getme-simultaneous", max_iter=5, tol=0.0)
+    assert not np.array_equal(plain.points, single.points)  # it really ran its own step
+
+
+@pytest.mark.parametrize("method", hs.methods.MESH_METHODS)
+def test_every_method_runs_in_every_driver(client, method, tmp_path):
+    """Every phase of every method, in one process, in Dask parts and in .pvtu pieces: the
+    partitioned GETMe sequential is not the one-process phase (compared by quality)."""
+    mesh = hs.read(ROOT / "data" / "prisms_distorted.vtu")
+    kw = {"max_steps": 2000} if "sequential" in hs.methods.METHODS[method].phases else {}
+    _, si = hs.smooth_mesh(mesh, method, return_info=True, **kw)
+    _, pi = hd.smooth_mesh(mesh, 2, client, method, return_info=True, **kw)
+    hs.write(tmp_path / "in.pvtu", mesh, pieces=2)
+    qi = hd.smooth_pvtu(tmp_path / "in.pvtu", tmp_path / "out.pvtu", client, method, **kw)
+    for info in (si, pi, qi):
+        assert info.method == method and info.after["all"].invalid == 0
+        assert info.after["all"].min > info.before["all"].min
+        assert info.parameters == si.parameters

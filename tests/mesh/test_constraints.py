@@ -83,7 +83,7 @@ def test_fixed_holds_exactly_the_nodes_named(two_boxes, tmp_path):
     hs.write(src, mesh)
     (tmp_path / "ids.txt").write_text("# held\n" + "\n".join(map(str, named)) + "\n")
     np.save(tmp_path / "ids.npy", named)
-    expected = hs.smooth_mesh(mesh, "getme-simultaneous", fixed=named)
+    expected = hs.smooth_mesh(mesh, "getme-simultaneous", hold=named)
     for option in (["--fixed", "ids.txt"], ["--fixed", "ids.npy"], ["--fixed-mask", "keep"]):
         proc = run("smooth", "in.vtu", "out.vtu", "--method", "getme-simultaneous", "--quiet",
                    *option, cwd=tmp_path)  # fmt: skip

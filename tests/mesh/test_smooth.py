@@ -67,13 +67,13 @@ def test_sample_report(sample_runs):
 def test_user_fixed_nodes_are_bit_identical(sample):
     free = np.flatnonzero(interior_free(sample))
     chosen = free[::3]
-    out, report = smooth_mesh(sample, "getme", fixed=chosen, max_steps=3000, return_info=True)
+    out, report = smooth_mesh(sample, "getme", hold=chosen, max_steps=3000, return_info=True)
     assert np.array_equal(out.points[chosen], sample.points[chosen])
     assert report.after["all"].invalid == 0
     assert report.fixed_nodes == len(sample.boundary_nodes()) + len(chosen)
     mask = np.zeros(sample.num_points, dtype=bool)
     mask[chosen] = True
-    out2 = smooth_mesh(sample, "getme", fixed=mask, max_steps=3000)
+    out2 = smooth_mesh(sample, "getme", hold=mask, max_steps=3000)
     assert np.array_equal(out.points, out2.points)
 
 
@@ -83,7 +83,7 @@ def test_free_boundary_with_explicit_boundary_is_the_default(sample):
         sample,
         "getme-simultaneous",
         boundary="free",
-        fixed=sample.boundary_nodes(),
+        hold=sample.boundary_nodes(),
     )
     assert np.array_equal(a.points, b.points)
     c = smooth_mesh(sample, "getme-simultaneous", boundary="free", max_iter=1)
@@ -187,9 +187,9 @@ def test_invalid_start_mesh_is_refused_without_untangling(sample):
         ({"relaxation": 0.0}, ValueError, "relaxation"),
         ({"max_iter": 1.5}, TypeError, "max_iter"),
         ({"eta": float("nan")}, ValueError, "eta"),
-        ({"fixed": np.zeros(3, dtype=bool)}, ValueError, "boolean fixed mask"),
-        ({"fixed": [10**9]}, ValueError, "fixed node indices"),
-        ({"fixed": [0.5]}, TypeError, "fixed must be"),
+        ({"hold": np.zeros(3, dtype=bool)}, ValueError, "boolean hold= mask"),
+        ({"hold": [10**9]}, ValueError, "hold= node indices"),
+        ({"hold": [0.5]}, TypeError, "hold= must be"),
         ({"boundary": "yes"}, ValueError, "boundary must be one of"),
         ({"tagged": "keep"}, ValueError, "tagged must be one of"),
         ({"interfaces": True}, ValueError, "interfaces must be one of"),

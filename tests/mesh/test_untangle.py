@@ -173,7 +173,7 @@ def test_float32_and_fixed_nodes_and_sliding_boundaries():
     out = smooth_mesh(m32, "getme-simultaneous")
     assert out.points.dtype == np.float32 and invalid_by_reference(out) == 0
     fixed = np.flatnonzero(interior_free(mesh))[:5]
-    out = smooth_mesh(mesh, "laplace", fixed=fixed)
+    out = smooth_mesh(mesh, "laplace", hold=fixed)
     assert_untangled(mesh, out, np.union1d(fixed, mesh.boundary_nodes()))
     out, info = smooth_mesh(mesh, "getme-simultaneous", boundary="slide", return_info=True)
     assert info.untangle.invalid_after == 0 and invalid_by_reference(out) == 0
@@ -202,9 +202,9 @@ def stuck() -> hs.Mesh:
 def test_a_cell_with_every_node_held_is_one_line_naming_it(stuck):
     held = stuck.point_data["held"] > 0
     with pytest.raises(TangledMeshError, match=r"cannot be untangled.*all 8 nodes held") as e:
-        smooth_mesh(stuck, fixed=held)
+        smooth_mesh(stuck, hold=held)
     assert "\n" not in str(e.value) and "allow_invalid" in str(e.value)
-    out, info = smooth_mesh(stuck, fixed=held, allow_invalid=True, return_info=True)
+    out, info = smooth_mesh(stuck, hold=held, allow_invalid=True, return_info=True)
     assert info.untangle.invalid_after >= 1 and info.iterations == 0
     assert info.after["all"].invalid < info.before["all"].invalid
     assert invalid_by_reference(out) == info.untangle.invalid_after

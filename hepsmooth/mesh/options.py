@@ -1,0 +1,197 @@
+"""The typed options of a mesh smoothing run, and the one home of every default.
+
+Two kinds (docs/spec.md §4): the *node policy* (:class:`NodePolicy`: which nodes are held,
+which slide, which move freely) and each phase's parameters (the frozen dataclasses of
+:mod:`hepsmooth.mesh.phases`). :func:`hepsmooth.smooth_mesh` takes them as flat keywords,
+the command line builds its flags, choices, defaults and help from the fields here
+(:func:`flags`), and the Dask drivers validate their keywords with :func:`run_options`.
+
+One vocabulary for modes: a node set is held (``"hold"``), slides within its surface
+(``"slide"``) or moves like an interior node (``"free"``). The old spelling
+``boundary="fixed"`` is read as ``"hold"`` until release 0.2 (with a
+``DeprecationWarning``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..elements import validation as v
+from ..errors import InputError, input_checks
+from ..methods import DEFAULT_UNTANGLE, UNTANGLE_MODES
+
+HOLD, SLIDE, FREE = "hold", "slide", "free"
+#: Modes of the boundary, the region interfaces and the file's tagged (0D-2D) cells.
+NODE_MODES = (HOLD, SLIDE, FREE)
+#: Modes of boundary layers: ``"auto"`` slides them (in Dask parts: holds them).
+LAYER_MODES = ("auto", SLIDE, HOLD, FREE)
+#: Old spellings of a mode, accepted until release 0.2: ``{old: new}``.
+OLD_MODES = {"fixed": HOLD}
+
+
+def option(default: Any, help: str, **cli: Any) -> Any:
+    """A dataclass field with its command-line help (``cli``: ``choices``, ``metavar``,
+    ``flag`` (default ``--name-with-dashes``), ``type``)."""
+    return field(default=default, metadata={"help": help, **cli})
+
+
+def _node_mode(value: Any, name: str, choices: tuple[str, ...]) -> str:
+    if isinstance(value, str) and value in OLD_MODES:
+        warnings.warn(
+            f"{name}={value!r} is now spelled {name}={OLD_MODES[value]!r} "
+            "(the old spelling goes in release 0.2)",
+            DeprecationWarning,
+            stacklevel=5,
+        )
+        value = OLD_MODES[value]
+    return v.as_choice(value, name, choices)
+
+
+@dataclass(frozen=True)
+class NodePolicy:
+    """Which nodes a smoothing run holds, slides or frees (docs/spec.md §4.3).
+
+    The held nodes of every reason are counted in :attr:`MeshInfo.held`
+    (:data:`hepsmooth.mesh.constraints.REASONS`).
+    """
+
+    boundary: str = option(
+        HOLD,
+        "boundary nodes (faces of one volume cell): held, sliding on the boundary surface, "
+        "or free (the domain changes)",
+        choices=NODE_MODES,
+    )
+    interfaces: str = option(
+        HOLD,
+        "nodes between regions: held, sliding within their interface, or free (the regions "
+        "are ignored)",
+        choices=NODE_MODES,
+    )
+    tagged: str = option(
+        HOLD,
+        "nodes of the file's surface, line and vertex cells: held, sliding on them, or free",
+        choices=NODE_MODES,
+    )
+    layers: str = option(
+        "auto",
+        "boundary layers (columns of thin wedges or hexahedra on the boundary): auto and "
+        "slide: their nodes slide along their layer, keeping the layer heights and growth "
+        "(in --parts: held); hold; free: smoothed like any cell",
+        choices=LAYER_MODES,
+    )
+    feature_angle: float = option(
+        30.0,
+        "degrees between face normals that make a feature edge when sliding",
+        type=float,
+    )
+    regions: str | bool | None = option(
+        None,
+        "cell-data array of region ids; 'none' for one region (default: detect "
+        "gmsh:physical, CellEntityIds, medit:ref, material, MaterialIds, gmsh:geometrical)",
+        metavar="NAME",
+    )
+    hold: Any = field(default=None, metadata={})  # node ids or a (P,) mask: the CLI's --hold
+
+    @classmethod
+    @input_checks()
+    def of(cls, **given: Any) -> NodePolicy:
+        """The validated policy of ``given`` (missing fields: their defaults)."""
+        p = cls(**given)
+        angle = v.as_nonnegative(p.feature_angle, "feature_angle")
+        if angle > 180.0:
+            raise InputError(f"feature_angle must lie in [0, 180] degrees, got {angle!r}")
+        return dataclasses.replace(
+            p,
+            boundary=_node_mode(p.boundary, "boundary", NODE_MODES),
+            interfaces=_node_mode(p.interfaces, "interfaces", NODE_MODES),
+            tagged=_node_mode(p.tagged, "tagged", NODE_MODES),
+            layers=v.as_choice(p.layers, "layers", LAYER_MODES),
+            feature_angle=angle,
+        )
+
+    @property
+    def slides(self) -> bool:
+        """Some nodes may slide (the partitioned drivers cannot slide nodes)."""
+        modes = (self.boundary, self.interfaces, self.tagged)
+        return SLIDE in modes or self.layers in (SLIDE, "auto")
+
+    def roles_keywords(self) -> dict[str, Any]:
+        """The keywords of :func:`hepsmooth.mesh.constraints.node_roles` (``"auto"``
+        layers slide; free interfaces: no regions)."""
+        free_interfaces = self.interfaces == FREE
+        return {
+            "fixed": self.hold,
+            "boundary": self.boundary,
+            "interfaces": HOLD if free_interfaces else self.interfaces,
+            "regions": False if free_interfaces else self.regions,
+            "tagged": self.tagged,
+            "feature_angle": self.feature_angle,
+            "layers": SLIDE if self.layers == "auto" else self.layers,
+        }
+
+
+@dataclass(frozen=True)
+class RunFlags:
+    """What a run does around its phases: the start's checks and repairs, and reporting."""
+
+    untangle: str = option(
+        DEFAULT_UNTANGLE,
+        "auto: move the free nodes near inverted cells until every cell is valid, then "
+        "smooth; off: refuse a mesh with inverted cells",
+        choices=UNTANGLE_MODES,
+    )
+    allow_invalid: bool = option(
+        False, "when untangling cannot make every cell valid, write the best it found"
+    )
+    reorient: bool = option(
+        False, "flip the node order of left-handed blocks (every cell inverted) first"
+    )
+    progress: Callable | None = field(default=None, metadata={})
+
+    @classmethod
+    @input_checks()
+    def of(cls, **given: Any) -> RunFlags:
+        f = cls(**given)
+        if f.progress is not None and not callable(f.progress):
+            raise TypeError(f"progress must be callable or None, got {type(f.progress).__name__}")
+        for flag in ("reorient", "allow_invalid"):
+            value = getattr(f, flag)
+            if not isinstance(value, bool) and type(value).__name__ != "bool_":
+                raise TypeError(f"{flag} must be True or False, got {value!r}")
+        v.as_choice(f.untangle, "untangle", UNTANGLE_MODES)
+        return f
+
+
+def names(cls: type) -> tuple[str, ...]:
+    """The field names of an options dataclass."""
+    return tuple(f.name for f in dataclasses.fields(cls))
+
+
+def defaults(cls: type) -> dict[str, Any]:
+    """``{field: default}`` of an options dataclass (the one home of those defaults)."""
+    return {f.name: f.default for f in dataclasses.fields(cls)}
+
+
+def flags(cls: type) -> list[tuple[str, dict[str, Any]]]:
+    """``[(flag, argparse keywords)]`` for the fields of ``cls`` that have command-line help:
+    choices, type, metavar and the help text with the default, from the field."""
+    out = []
+    for f in dataclasses.fields(cls):
+        meta = dict(f.metadata)
+        if "help" not in meta:
+            continue
+        flag = meta.pop("flag", "--" + f.name.replace("_", "-"))
+        text = meta.pop("help")
+        if isinstance(f.default, bool):
+            out.append((flag, {"action": "store_true", "help": text}))
+            continue
+        shown = f.default if f.default is not None else "detect"
+        out.append((flag, {"default": f.default, "help": f"{text} (default {shown})", **meta}))
+    return out
+
+
+__all__ = ["LAYER_MODES", "NODE_MODES", "NodePolicy", "RunFlags", "defaults", "flags", "names"]
