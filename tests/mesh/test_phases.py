@@ -81,7 +81,7 @@ def test_old_spellings_still_work_with_a_deprecation_warning(sample):
     with pytest.warns(DeprecationWarning) as seen:
         old = smooth_mesh(sample, "getme-simultaneous", fixed=held, boundary="fixed")
     assert len(seen) == 2 and np.array_equal(old.points, new.points)
-    with pytest.raises(hs.InputError, match="hold= .* only"):
+    with pytest.raises(hs.InputError, match=r"hold= .* only"):
         smooth_mesh(sample, hold=held, fixed=held)
 
 
