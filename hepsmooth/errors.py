@@ -16,7 +16,20 @@ from collections.abc import Iterator
 
 
 class InputError(ValueError):
-    """Bad input: an argument, a file or a mesh that hepsmooth cannot take."""
+    """Bad input: an argument, a file or a mesh that hepsmooth cannot take.
+
+    A ``ValueError``; the command line reports it as one line and exits with status 2.
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> issubclass(hs.InputError, ValueError)
+    True
+    >>> hs.honeycomb(2, 2, 1, edge=-1.0)
+    Traceback (most recent call last):
+        ...
+    hepsmooth.errors.InputError: edge must be a positive length, got -1.0
+    """
 
 
 class InputTypeError(InputError, TypeError):

@@ -8,6 +8,17 @@ one thing: ``getme`` is combined GETMe mesh smoothing, the paper's transformatio
 is ``face-normal``, and GETMe on a cell's decomposition tets is ``decomposition``.
 
 Pure data: no NumPy, no numba, importable by every layer.
+
+Examples
+--------
+>>> from hepsmooth import methods
+>>> methods.MESH_METHODS
+('getme', 'getme-simultaneous', 'getme-sequential', 'laplace')
+>>> m = methods.METHODS["face-normal"]
+>>> m.kind, m.defined_in, m.sigma, m.is_paper
+('transformation', 'paper eq. (1)', 0.1, True)
+>>> methods.default_sigma("decomposition"), methods.default_sigma("getme")
+(2.0, 0.5)
 """
 
 from __future__ import annotations
@@ -50,12 +61,12 @@ class Method:
 #: Default σ of the paper's transformations (the paper's own value).
 PAPER_SIGMA = 0.1
 #: Default σ of decomposition GETMe on independent elements (``smooth``): the fastest σ
-#: that regularized 100 % of both test sets of the regularization study
-#: (``docs/regularization.md``: median 68-74 iterations, 2.2x fewer than σ = 0.5).
+#: that regularized 100 % of both test sets of the regularization study (the figures:
+#: docs/decisions.md, "Measurements behind the API defaults").
 DECOMPOSITION_SIGMA = 2.0
-#: Default σ of GETMe mesh smoothing (both phases): every σ in 0.3-2 ends within 0.1 % of
-#: the same mean quality on distorted honeycombs and tet/wedge/hex blocks; 0.5 gave the
-#: best combined minimum on the shipped sample (``docs/decisions.md``).
+#: Default σ of GETMe mesh smoothing (both phases): the best combined minimum on the
+#: shipped sample among σ of equal mean quality (docs/decisions.md, "Measurements behind
+#: the API defaults").
 MESH_SIGMA = 0.5
 
 _PYRAMIDS = "n-gonal pyramids, n = 3..64"

@@ -124,6 +124,27 @@ def energy(H: Any, center: Any = "centroid", *, cell: str = "pyramid"):
     Returns
     -------
     ``(N,)`` array of ``H``'s dtype, or a float for one element.
+
+    Raises
+    ------
+    TypeError
+        ``H`` is an integer, bool, complex or object array (or not numbers at all).
+    ValueError
+        ``H`` has the wrong shape or a NaN/infinite coordinate; ``center`` or ``cell`` is
+        not one of the choices (or ``"diagonals"`` with odd n or a bipyramid).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid, regular_tetrahedron
+    >>> round(hs.energy(regular_tetrahedron()), 6)
+    0.333333
+    >>> H = regular_pyramid(6)  # hexagonal pyramid: circumradius 1, height 1
+    >>> round(hs.energy(H), 6)
+    0.654654
+    >>> hs.energy(np.stack([H, H])).shape  # a batch: one value per element
+    (2,)
     """
     _, single, out = _per_element("ENERGY", H, center, cell)
     return _scalar_or_array(out, single)
@@ -137,7 +158,29 @@ def mean_ratio(H: Any, center: Any = "centroid", *, cell: str = "pyramid"):
     ``[0, 1]``. A tet with ``det <= 0`` contributes 0: check :func:`valid`
     separately. Regular hexagonal pyramid (circumradius 1, height 1): 0.8585;
     regular octahedron (``cell="bipyramid"``): ``(4/3) 2^(-2/3) = 0.8399``.
-    ``H``, ``center``, ``cell`` and the result as in :func:`energy`.
+
+    Parameters
+    ----------
+    H, center, cell
+        As in :func:`energy`.
+
+    Returns
+    -------
+    ``(N,)`` array of ``H``'s dtype, or a float for one element.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Bad ``H``, ``center`` or ``cell``, as in :func:`energy`.
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_bipyramid, regular_pyramid
+    >>> round(hs.mean_ratio(regular_pyramid(6)), 4)
+    0.8585
+    >>> round(hs.mean_ratio(regular_bipyramid(4), cell="bipyramid"), 4)  # octahedron
+    0.8399
     """
     _, single, out = _per_element("MEAN_RATIO", H, center, cell)
     return _scalar_or_array(out, single)
@@ -149,7 +192,34 @@ def valid(H: Any, center: Any = "centroid", *, cell: str = "pyramid"):
     Valid: every BDAMe tet has positive volume and, for square pyramids (n = 4), so do
     the four base corners ``(b_i, b_{i+1}, b_{i-1}, a)`` (VTK/Verdict's corners; the
     same definition as the mesh's cells of type ``pyramid``). Bipyramids: the ``2n``
-    BDAMe tets only. ``H``, ``center``, ``cell`` as in :func:`energy`.
+    BDAMe tets only.
+
+    Parameters
+    ----------
+    H, center, cell
+        As in :func:`energy`.
+
+    Returns
+    -------
+    ``(N,)`` bool array, or a bool for one element.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Bad ``H``, ``center`` or ``cell``, as in :func:`energy`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid
+    >>> H = regular_pyramid(6)
+    >>> F = H.copy()
+    >>> F[-1, 2] = -1.0  # apex below the base: inverted
+    >>> hs.valid(H), hs.valid(F)
+    (True, False)
+    >>> hs.valid(np.stack([H, F]))
+    array([ True, False])
     """
     X, single = v.as_elements(H, cell=cell)
     mode, centers = _centers(X, center, single, cell)
@@ -176,7 +246,30 @@ def volume(H: Any, *, cell: str = "pyramid"):
     Pyramid: ``Σ_i det[b_{i+1}-b_i, c-b_i, a-b_i] / 6``; a bipyramid adds the bottom
     tets ``Σ_i det[b_i-b_{i+1}, c-b_{i+1}, a'-b_{i+1}] / 6``. Positive for a positively
     oriented element (docs/spec.md §1, docs/bipyramids.md). Regular octahedron of
-    circumradius R: ``4 R³ / 3``. ``H`` and ``cell`` as in :func:`energy`.
+    circumradius R: ``4 R³ / 3``.
+
+    Parameters
+    ----------
+    H, cell
+        As in :func:`energy`.
+
+    Returns
+    -------
+    ``(N,)`` array of ``H``'s dtype, or a float for one element (length³).
+
+    Raises
+    ------
+    TypeError, ValueError
+        Bad ``H`` or ``cell``, as in :func:`energy`.
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_bipyramid, regular_pyramid
+    >>> round(hs.volume(regular_pyramid(6)), 6)  # (3√3/2) / 3
+    0.866025
+    >>> round(hs.volume(regular_bipyramid(4), cell="bipyramid"), 6)  # 4/3
+    1.333333
     """
     X, single = v.as_elements(H, cell=cell)
     out = reduce_measure(X, 0, np.zeros((0, 3), X.dtype), "VOLUME", cell)
@@ -189,8 +282,30 @@ def decompose(H: Any, center: Any = "centroid", *, cell: str = "pyramid") -> np.
     Pyramids: ``m = n`` tets ``(b_i, b_{i+1}, c, a)``; a tetrahedron (n = 3) is its own
     decomposition, ``m = 1``. Bipyramids: ``m = 2n``, the top tets
     ``(b_i, b_{i+1}, c, a)`` (rows ``0 .. n-1``) then the bottom tets
-    ``(b_{i+1}, b_i, c, a')`` (rows ``n .. 2n-1``). ``H``, ``center``, ``cell`` as in
-    :func:`energy`.
+    ``(b_{i+1}, b_i, c, a')`` (rows ``n .. 2n-1``).
+
+    Parameters
+    ----------
+    H, center, cell
+        As in :func:`energy`.
+
+    Returns
+    -------
+    array ``(N, m, 4, 3)`` (``(m, 4, 3)`` for one element) of ``H``'s dtype.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Bad ``H``, ``center`` or ``cell``, as in :func:`energy`.
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid, regular_tetrahedron
+    >>> hs.decompose(regular_pyramid(6)).shape
+    (6, 4, 3)
+    >>> hs.decompose(regular_tetrahedron()).shape  # a tet is its own decomposition
+    (1, 4, 3)
     """
     X, single = v.as_elements(H, cell=cell)
     mode, centers = _centers(X, center, single, cell)
@@ -207,6 +322,33 @@ def tet_mean_ratio(T: Any):
 
     1 for the regular tet, 0 when ``det[p1-p0, p2-p0, p3-p0] <= 0`` (inverted or flat).
     Equals VTK/Verdict's tetrahedron ``shape`` metric for positive tets.
+
+    Parameters
+    ----------
+    T : array ``(M, 4, 3)`` or ``(4, 3)``, float32 or float64
+        Tetrahedra ``(p0, p1, p2, p3)``.
+
+    Returns
+    -------
+    ``(M,)`` array of ``T``'s dtype, or a float for one tet.
+
+    Raises
+    ------
+    TypeError
+        ``T`` is not a float32/float64 array (or nested lists of numbers).
+    ValueError
+        ``T`` has another shape, or a NaN/infinite coordinate.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid, regular_tetrahedron
+    >>> round(hs.tet_mean_ratio(regular_tetrahedron()), 6)
+    1.0
+    >>> H = regular_pyramid(6)  # the element mean ratio is the mean over its BDAMe tets
+    >>> bool(np.isclose(hs.tet_mean_ratio(hs.decompose(H)).mean(), hs.mean_ratio(H)))
+    True
     """
     X = v.as_float_array(T, "T")
     if X.ndim not in (2, 3) or X.shape[-2:] != (4, 3):
@@ -238,6 +380,33 @@ def regularity(H: Any, *, cell: str = "pyramid") -> Regularity:
     For bipyramids (``cell="bipyramid"``) the lateral-edge CV is over the ``2n``
     lateral edges of both apexes (so, with both apexes on the axis, equal heights) and
     the apex offset is the larger of the two apexes' (docs/bipyramids.md).
+
+    Parameters
+    ----------
+    H, cell
+        As in :func:`energy`.
+
+    Returns
+    -------
+    Regularity
+        Six ``(N,)`` float64 arrays, or six floats for one element.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Bad ``H`` or ``cell``, as in :func:`energy`.
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid
+    >>> H = regular_pyramid(6)
+    >>> bool(hs.regularity(H).largest() < 1e-12)
+    True
+    >>> H[0, 0] += 0.1  # move one base node outward
+    >>> r = hs.regularity(H)
+    >>> round(r.base_edge_cv, 4), r.planarity
+    (0.0248, 0.0)
     """
     X, single = v.as_elements(H, cell=cell)
     r = regularity_array(X, cell)
@@ -248,7 +417,36 @@ def regularity(H: Any, *, cell: str = "pyramid") -> Regularity:
 def is_regular(H: Any, tol: float = 1e-6, *, cell: str = "pyramid"):
     """True where all regularity measures are ``< tol`` and the element is positively oriented.
 
-    ``cell``: ``"pyramid"`` (default) or ``"bipyramid"``; bool per element.
+    Parameters
+    ----------
+    H
+        As in :func:`energy`.
+    tol : float >= 0
+        Bound on each of the six :func:`regularity` measures (dimensionless).
+    cell
+        As in :func:`energy`.
+
+    Returns
+    -------
+    ``(N,)`` bool array, or a bool for one element.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Bad ``H`` or ``cell`` (as in :func:`energy`), or ``tol`` negative or not a number.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid
+    >>> H = regular_pyramid(6)
+    >>> D = H.copy()
+    >>> D[0, 0] += 0.1
+    >>> hs.is_regular(np.stack([H, D]))
+    array([ True, False])
+    >>> hs.is_regular(D, tol=0.1)
+    True
     """
     tol = v.as_nonnegative(tol, "tol")
     X, single = v.as_elements(H, cell=cell)

@@ -16,7 +16,21 @@ import numpy as np
 class Regularity(NamedTuple):
     """docs/spec.md §2.4 regularity measures, each an ``(N,)`` array (dimensionless, 0 = regular).
 
-    CVs are population standard deviation / mean.
+    CVs are population standard deviation / mean. Returned by
+    :func:`hepsmooth.regularity` (floats for one element).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid
+    >>> H = np.stack([regular_pyramid(6), regular_pyramid(6, height=2.0)])
+    >>> H[1, 6, 0] += 0.5  # shift the second apex off the axis
+    >>> r = hs.regularity(H)
+    >>> r.apex_offset.round(6) + 0.0
+    array([0. , 0.5])
+    >>> len(r), r.largest().shape  # six measures, the largest per element
+    (6, (2,))
     """
 
     base_edge_cv: np.ndarray
@@ -42,7 +56,23 @@ class History:
     """Batch statistics per iteration; index 0 is the input, index i after step i.
 
     ``energy_change`` is the paper's "changing cost function" (§6),
-    ``|f(H_k) - f(H_{k+1})|``, averaged over the batch (0 at index 0).
+    ``|f(H_k) - f(H_{k+1})|``, averaged over the batch (0 at index 0). ``active``: the
+    elements still iterating. :attr:`SmoothInfo.history` of ``smooth(...,
+    return_info=True)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid
+    >>> rng = np.random.default_rng(0)
+    >>> X = regular_pyramid(6) + 0.1 * rng.standard_normal((3, 7, 3))
+    >>> _, info = hs.smooth(X, return_info=True)
+    >>> h = info.history
+    >>> len(h.active) == int(info.iterations.max()) + 1, h.active[0]
+    (True, 3)
+    >>> bool(h.mean_ratio_min[-1] > h.mean_ratio_min[0])
+    True
     """
 
     mean_ratio_mean: list[float] = field(default_factory=list)
@@ -68,6 +98,24 @@ class SmoothInfo:
     (0: not moved); ``degenerate``: all nodes coincide (cannot be untangled);
     ``restarted``: ended its first ``max_iter`` steps tangled and was iterated again;
     ``winding``: how often the output's base winds round its axis (1 when regular).
+    The other fields echo the run's ``method``, ``sigma``, ``tol``, ``max_iter`` and
+    ``untangle``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid
+    >>> rng = np.random.default_rng(0)
+    >>> X = regular_pyramid(6) + 0.1 * rng.standard_normal((3, 7, 3))
+    >>> _, info = hs.smooth(X, return_info=True)
+    >>> bool(info.converged.all()), bool(info.valid.all()), info.method, info.sigma
+    (True, True, 'decomposition', 2.0)
+    >>> info.reasons()  # why each element is not regular: all are
+    ['', '', '']
+    >>> _, info = hs.smooth(X, max_iter=3, return_info=True)
+    >>> print(info.reasons()[0])  # doctest: +ELLIPSIS
+    not regular after 3 iterations (largest regularity measure ..., tol 1e-06)
     """
 
     iterations: np.ndarray

@@ -28,8 +28,8 @@ from .untangle import (
     untangle_elements,
 )
 
-#: Termination defaults (docs/decisions.md): with σ = 2 the noisy sets of the
-#: regularization study converge in at most ~80 iterations. σ: the method table's.
+#: Termination defaults (docs/decisions.md, "Measurements behind the API defaults").
+#: σ: the method table's.
 DEFAULT_TOL = 1e-6
 DEFAULT_MAX_ITER = 1000
 
@@ -76,9 +76,9 @@ def smooth(
         regularizes, docs/spec.md §1.4) or one of the paper's five (see ``transform``).
     sigma : float, optional
         Scaling factor σ (dimensionless: ``ν = n / sqrt|n|``). Default 2 for
-        ``"decomposition"`` (the fastest value that regularized 100 % of the elements in
-        the regularization study, ``docs/regularization.md``), the paper's 0.1
-        otherwise.
+        ``"decomposition"`` (the fastest σ that regularizes every element of the
+        regularization study; docs/decisions.md, "Measurements behind the API
+        defaults"), the paper's 0.1 otherwise.
     max_iter : int
         Most steps any element takes (twice that for an element restarted, see
         ``untangle``).
@@ -96,8 +96,8 @@ def smooth(
         ``"decomposition"``).
     return_info : bool
         Also return a :class:`SmoothInfo` (iteration counts, convergence, and a
-        per-iteration :class:`History`; computing the history costs about as
-        much as the smoothing itself).
+        per-iteration :class:`History`; computing the history takes longer than the
+        smoothing itself: docs/decisions.md, "Measurements behind the API defaults").
     out : array, optional
         Where to write the result (same shape and dtype); may be ``H``.
     cell : ``"pyramid"`` (default) or ``"bipyramid"`` (base, top apex, bottom apex;
@@ -114,7 +114,32 @@ def smooth(
 
     Returns
     -------
-    array like ``H`` (and a :class:`SmoothInfo` if ``return_info``).
+    array like ``H`` (``out`` itself when given), and a :class:`SmoothInfo` if
+    ``return_info``.
+
+    Raises
+    ------
+    TypeError
+        ``H`` is not a float32/float64 array; ``sigma``, ``tol``, ``relaxation`` not
+        numbers, ``max_iter`` not an integer, ``out`` not an array.
+    ValueError
+        ``H`` has the wrong shape or a NaN/infinite coordinate; ``method``,
+        ``orientation``, ``scaling``, ``cell`` or ``untangle`` is not one of the choices,
+        or a paper method is asked of bipyramids; ``sigma``, ``tol`` or ``max_iter`` is
+        negative, ``relaxation`` outside ``(0, 1]``; ``out`` has another shape or dtype.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid
+    >>> rng = np.random.default_rng(0)
+    >>> X = regular_pyramid(6) + 0.1 * rng.standard_normal((3, 7, 3))  # noisy heptahedra
+    >>> hs.is_regular(X)
+    array([False, False, False])
+    >>> Y, info = hs.smooth(X, return_info=True)
+    >>> hs.is_regular(Y), info.converged
+    (array([ True,  True,  True]), array([ True,  True,  True]))
     """
     method = v.as_choice(method, "method", METHODS)
     check_method(method, cell)

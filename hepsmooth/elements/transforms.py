@@ -64,6 +64,25 @@ def normals(H: Any, orientation: str = "consistent", *, cell: str = "pyramid") -
     -------
     array of the same shape and dtype as ``H``; row ``k`` is ``n_k`` in units of
     length². A degenerate face gives a zero vector.
+
+    Raises
+    ------
+    TypeError
+        ``H`` is not a float32/float64 array (or nested lists of numbers).
+    ValueError
+        ``H`` has the wrong shape or a NaN/infinite coordinate, ``orientation`` is not
+        one of the choices, or ``cell`` is not ``"pyramid"``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid
+    >>> N = hs.normals(regular_pyramid(6))
+    >>> N.shape
+    (7, 3)
+    >>> np.round(N[6], 6) + 0.0  # the apex's: the base normal, into the element
+    array([0.      , 0.      , 0.866025])
     """
     pyramids_only("normals are", cell)
     X, single = v.as_elements(H)
@@ -81,6 +100,29 @@ def face_centroids(H: Any, *, cell: str = "pyramid") -> np.ndarray:
     ``c_k`` for ``k < n`` is the centroid of lateral face ``(b_{k+1}, b_{k+2}, a)``;
     ``c_n`` is the base vertex centroid. ``cell``: ``"pyramid"`` only (the paper's face
     assignment); ``"bipyramid"`` raises ``ValueError``.
+
+    Parameters
+    ----------
+    H : array ``(N, n+1, 3)`` or ``(n+1, 3)``, float32 or float64
+    cell : ``"pyramid"`` only.
+
+    Returns
+    -------
+    array of the same shape and dtype as ``H``; row ``k`` is ``c_k``.
+
+    Raises
+    ------
+    TypeError, ValueError
+        Bad ``H`` or ``cell``, as in :func:`normals`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid
+    >>> C = hs.face_centroids(regular_pyramid(6))
+    >>> np.round(C[6], 6) + 0.0  # the apex's face: the base, centroid at the origin
+    array([0., 0., 0.])
     """
     pyramids_only("face centroids are", cell)
     X, single = v.as_elements(H)
@@ -132,13 +174,36 @@ def transform(
 
     Returns
     -------
-    array of the same shape and dtype as ``H``.
+    array of the same shape and dtype as ``H`` (``out`` itself when given).
+
+    Raises
+    ------
+    TypeError
+        ``H`` is not a float32/float64 array, ``sigma`` not a number, ``out`` not an array.
+    ValueError
+        ``H`` has the wrong shape or a NaN/infinite coordinate (``out`` is then left as it
+        was if it is ``H``); ``method``, ``orientation``, ``scaling`` or ``cell`` is not one
+        of the choices, or a paper method is asked of bipyramids; ``sigma < 0``; ``out``
+        has another shape or dtype.
 
     Notes
     -----
     A degenerate face (zero normal) contributes no displacement: its node stays
     at its origin (itself or the face centroid). Use :func:`hepsmooth.valid` to
     find such elements.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid
+    >>> H = regular_pyramid(6)
+    >>> Y = hs.transform(H)  # one decomposition GETMe step; H is not modified
+    >>> Y.shape, Y.dtype, hs.is_regular(Y)  # a regular element stays regular
+    ((7, 3), dtype('float64'), True)
+    >>> X = np.stack([H, H]).astype(np.float32)
+    >>> hs.transform(X, "face-normal", out=X) is X  # in place, the paper's eq. (1)
+    True
     """
     method = v.as_choice(method, "method", METHODS)
     check_method(method, cell)

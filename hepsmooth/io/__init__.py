@@ -61,6 +61,37 @@ def read(path: str | os.PathLike[str]) -> Mesh | np.ndarray:
     heptahedra); ``.npz`` files must hold an array ``"elements"`` or exactly one array.
     Heptahedra in ``.vtu``/``.vtk`` polyhedra (and meshio ``polyhedron7`` cells) are
     recognised from their faces and returned canonical and positively oriented.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file; its extension picks the format (:func:`supported_extensions`).
+
+    Returns
+    -------
+    Mesh or numpy.ndarray
+        The mesh (``Mesh.file_info`` says how the file was written), or the batch of a
+        ``.npy``/``.npz`` file.
+
+    Raises
+    ------
+    FileNotFoundError
+        No file at ``path``.
+    MeshFileError
+        ``path`` is a directory or an empty file, its extension is unknown, or the file
+        is corrupt.
+
+    Examples
+    --------
+    >>> import os
+    >>> import tempfile
+    >>> import hepsmooth as hs
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = os.path.join(folder, "honeycomb.vtu")
+    ...     hs.write(path, hs.honeycomb(2, 2, 1))
+    ...     mesh = hs.read(path)
+    >>> mesh
+    <hepsmooth.Mesh: 36 points; cells heptahedron: 4, pyramid: 24>
     """
     p = Path(path)
     if not p.exists():
@@ -193,6 +224,54 @@ def write(
     coordinates. Formats other than ``.vtu``/``.vtk`` cannot store heptahedra or other
     polyhedra, and surface formats cannot store volume cells: writing them raises
     :class:`MeshFileError` and leaves no file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The output file (replaced atomically if it exists).
+    obj : Mesh or array ``(N, n+1, 3)``
+        What to write.
+    file_format : str, optional
+        A format name that overrides the extension.
+    binary : bool, optional
+        Binary (True) or ASCII (False) where the format has both; default: as the file
+        the mesh was read from if it had this format, else the format's default.
+    points_dtype : ``"float32"`` or ``"float64"``, optional
+        The coordinate type in the file; default: the file's the mesh was read from,
+        else the mesh's.
+    pieces : int >= 1, optional
+        The number of pieces of a ``.pvtu`` (default above).
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    FileNotFoundError
+        The output's directory does not exist.
+    MeshFileError
+        ``path`` is a directory, its directory is not writable, the extension or
+        ``file_format`` is unknown, or the format cannot store ``obj``'s cells.
+    InputError
+        ``points_dtype`` or ``pieces`` is not one of the values above, or ``obj`` is
+        neither a mesh nor an array (then also a ``TypeError``).
+
+    Examples
+    --------
+    >>> import os
+    >>> import tempfile
+    >>> import numpy as np
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.elements import regular_pyramid
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     hs.write(os.path.join(folder, "mesh.vtk"), hs.honeycomb(1, 1, 1), binary=False)
+    ...     batch = np.stack([regular_pyramid(6)] * 3)
+    ...     hs.write(os.path.join(folder, "batch.npy"), batch)
+    ...     print(sorted(os.listdir(folder)))
+    ...     print(hs.read(os.path.join(folder, "batch.npy")).shape)
+    ['batch.npy', 'mesh.vtk']
+    (3, 7, 3)
     """
     if points_dtype not in (None, "float32", "float64"):
         raise InputError(f"points_dtype must be 'float32' or 'float64', got {points_dtype!r}")
@@ -249,14 +328,57 @@ def _register_converters() -> None:
 
 
 def from_meshio(m: Any) -> Mesh:
-    """A :class:`~hepsmooth.Mesh` from a ``meshio.Mesh`` (see ``hepsmooth.io.meshio``)."""
+    """A :class:`~hepsmooth.Mesh` from a ``meshio.Mesh`` (see ``hepsmooth.io.meshio``).
+
+    Parameters
+    ----------
+    m : meshio.Mesh
+        Its ``polyhedron7`` cells that are hexagonal pyramids become heptahedra.
+
+    Returns
+    -------
+    Mesh
+
+    Raises
+    ------
+    ValueError
+        The cells refer to points that do not exist, or a cell block has the wrong
+        number of nodes for its type.
+
+    Examples
+    --------
+    >>> import meshio
+    >>> import hepsmooth as hs
+    >>> m = meshio.Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], [("tetra", [[0, 1, 2, 3]])])
+    >>> hs.from_meshio(m)
+    <hepsmooth.Mesh: 4 points; cells tetra: 1>
+    """
     from .meshio import from_meshio as convert
 
     return convert(m)
 
 
 def to_meshio(mesh: Mesh) -> Any:
-    """A ``meshio.Mesh`` from a :class:`~hepsmooth.Mesh` (heptahedra as ``polyhedron7``)."""
+    """A ``meshio.Mesh`` from a :class:`~hepsmooth.Mesh` (heptahedra as ``polyhedron7``).
+
+    Parameters
+    ----------
+    mesh : Mesh
+
+    Returns
+    -------
+    meshio.Mesh
+        The same points, cell blocks and data.
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> m = hs.to_meshio(hs.honeycomb(2, 2, 1))
+    >>> [(block.type, len(block.data)) for block in m.cells]
+    [('polyhedron7', 4), ('pyramid', 24)]
+    >>> hs.from_meshio(m)  # and back
+    <hepsmooth.Mesh: 36 points; cells heptahedron: 4, pyramid: 24>
+    """
     from .meshio import to_meshio as convert
 
     return convert(mesh)

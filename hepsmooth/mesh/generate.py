@@ -237,8 +237,39 @@ def honeycomb(
     ``distort > 0`` moves interior nodes randomly by up to ``distort × edge``
     (seeded by ``seed``) while keeping every cell valid (:func:`distort_interior`).
 
-    Returns a :class:`Mesh` with a ``"heptahedron"`` block (``nx·ny·nz`` cells,
-    prism order: layer-major) and a ``"pyramid"`` block (six per prism, same order).
+    Parameters
+    ----------
+    nx, ny, nz : int >= 1
+        Hexagons per row, rows, layers.
+    distort : float >= 0
+        Largest random displacement of an interior node, as a fraction of ``edge``.
+    seed : int
+        Seed of the displacements.
+    edge : float > 0
+        Hexagon edge length.
+    height : float > 0, optional
+        Layer height; default ``0.913 × edge``.
+
+    Returns
+    -------
+    Mesh
+        A ``"heptahedron"`` block (``nx·ny·nz`` cells, prism order: layer-major) and a
+        ``"pyramid"`` block (six per prism, same order).
+
+    Raises
+    ------
+    InputError
+        A size is not a positive integer, ``edge`` or ``height`` not a positive length,
+        ``distort`` negative, or the mesh would not fit in the machine's memory.
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> hs.honeycomb(2, 2, 1)
+    <hepsmooth.Mesh: 36 points; cells heptahedron: 4, pyramid: 24>
+    >>> mesh = hs.honeycomb(2, 2, 2, distort=0.3, seed=1)  # interior nodes moved
+    >>> all(bool(q.valid.all()) for q in hs.cell_quality(mesh).values())
+    True
     """
     nx, ny, nz, h = _tiling_args(nx, ny, nz, distort, edge, height, DEFAULT_HEIGHT * edge)
     mesh = _structure(nx, ny, nz, float(edge), h)

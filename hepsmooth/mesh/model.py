@@ -34,9 +34,36 @@ PYRAMID_FAMILY_BY_NODES = {4: "tetra", 5: "pyramid", 7: HEPTAHEDRON}
 class CellBlock:
     """A run of cells of one type.
 
-    ``cells``: ``(M, k)`` int64 point ids in VTK/meshio node order (for polyhedra:
-    their ``k`` distinct point ids). ``faces``: the face lists, only (and always)
-    for ``"polyhedron<k>"`` blocks.
+    Parameters
+    ----------
+    type : str
+        The cell type: a name of the cell table (``"tetra"``, ``"pyramid"``, ``"wedge"``,
+        ``"hexahedron"``, ``"heptahedron"``, ...), ``"polyhedron<k>"``, or any other name,
+        which passes through untouched.
+    cells : array_like ``(M, k)`` of integers
+        Point ids in VTK/meshio node order (for polyhedra: their ``k`` distinct point
+        ids); stored as C-contiguous int64.
+    faces : PolyFaces, optional
+        The face lists, only (and always) for ``"polyhedron<k>"`` blocks.
+
+    Raises
+    ------
+    TypeError
+        ``cells`` are not integers.
+    ValueError
+        ``cells`` is not 2-D, has the wrong number of nodes for a table type, or
+        ``faces`` is missing for a polyhedron block (or given for another).
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> block = hs.CellBlock("tetra", [[0, 1, 2, 3]])
+    >>> len(block), block.cells.dtype
+    (1, dtype('int64'))
+    >>> hs.CellBlock("tetra", [[0, 1, 2]])
+    Traceback (most recent call last):
+        ...
+    ValueError: a 'tetra' cell has 4 nodes, got cells of shape (1, 3)
     """
 
     type: str
@@ -113,14 +140,43 @@ def coordinates(points: Any, copy: bool = False) -> np.ndarray:
 class Mesh:
     """A volume mesh.
 
-    ``points``: ``(P, 3)`` coordinates, float64, or float32 when given float32 (a file's
-    float32 coordinates stay float32, and the mesh passes then compute in float32;
-    anything else becomes float64). ``blocks``: cell runs in file order.
-    ``point_data``: name -> ``(P, ...)``; ``cell_data``: name -> one array per block
-    (``(M_b, ...)``); ``field_data``: name -> array; ``point_sets``: name -> point
-    ids; ``cell_sets``: name -> one array of block-local cell ids per block (sets named
-    ``gmsh:*`` hold gmsh's entity information instead and pass through unchanged).
-    ``file_info``: how the file it was read from was written (:class:`FileInfo`), or None.
+    Parameters
+    ----------
+    points : array_like ``(P, 3)``
+        Coordinates, float64, or float32 when given float32 (a file's float32 coordinates
+        stay float32, and the mesh passes then compute in float32; anything else becomes
+        float64).
+    blocks : list of CellBlock
+        Cell runs in file order.
+    point_data : dict, optional
+        name -> ``(P, ...)`` array.
+    cell_data : dict, optional
+        name -> one array per block (``(M_b, ...)``).
+    field_data : dict, optional
+        name -> array.
+    point_sets : dict, optional
+        name -> point ids.
+    cell_sets : dict, optional
+        name -> one array of block-local cell ids per block (sets named ``gmsh:*`` hold
+        gmsh's entity information instead and pass through unchanged).
+    file_info : FileInfo, optional
+        How the file it was read from was written (:class:`FileInfo`), or None.
+
+    Raises
+    ------
+    ValueError
+        ``points`` is not ``(P, 3)``, a block refers to a point id outside ``0 .. P-1``,
+        or a ``cell_data`` entry does not have one array per block.
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> points = [[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]
+    >>> mesh = hs.Mesh(points, [hs.CellBlock("tetra", [[0, 1, 2, 3]])])
+    >>> mesh
+    <hepsmooth.Mesh: 4 points; cells tetra: 1>
+    >>> mesh.num_cells, mesh.points.dtype, mesh.cell_types
+    (1, dtype('float64'), ['tetra'])
     """
 
     points: np.ndarray

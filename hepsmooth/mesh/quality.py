@@ -35,6 +35,34 @@ def cell_quality(mesh: Mesh, energy: bool = True) -> dict[str, CellQuality]:
     follow the cells' order in the mesh (``mesh.cells(type)``'s order when no cell is
     collapsed). See :class:`CellQuality` for the measures; ``energy=False`` skips the
     energy.
+
+    Parameters
+    ----------
+    mesh : Mesh, meshio.Mesh or a pyvista/VTK unstructured grid
+    energy : bool
+        Also compute the mean tet energy (``CellQuality.energy``; default True).
+
+    Returns
+    -------
+    dict of str to CellQuality
+        One entry per measured cell type present.
+
+    Raises
+    ------
+    InputError
+        A point has a NaN or infinite coordinate, or ``mesh`` is none of the kinds above
+        (then also a ``TypeError``).
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> q = hs.cell_quality(hs.honeycomb(2, 2, 1))
+    >>> {name: round(float(c.quality.min()), 6) for name, c in q.items()}
+    {'pyramid': 0.861774, 'heptahedron': 1.0}
+    >>> bool(q["pyramid"].valid.all()), q["pyramid"].energy.shape
+    (True, (24,))
+    >>> hs.cell_quality(hs.honeycomb(1, 1, 1), energy=False)["pyramid"].energy is None
+    True
     """
     mesh = check_mesh(mesh)
     A = mesh_arrays(mesh)

@@ -25,7 +25,18 @@ class MeshHistory:
     best state (untangling: the fewest invalid cells; simultaneous and Laplacian: the best
     mean; sequential: the best minimum), so combined GETMe ends at its best sequential
     cycle, not its last. None when the kept state has no entry (a distributed run's
-    sequential phase inside the parts, which records none).
+    sequential phase inside the parts, which records none). :attr:`MeshInfo.history`.
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> mesh = hs.honeycomb(2, 2, 2, distort=0.3)
+    >>> _, info = hs.smooth_mesh(mesh, "getme-simultaneous", return_info=True)
+    >>> h = info.history
+    >>> h.phase[0], h.phase[-1], h.step[0], h.step[1]
+    ('start', 'simultaneous', 0, 1)
+    >>> bool(h.mean[h.kept] > h.mean[0])  # the kept state is better than the start
+    True
     """
 
     phase: list[str] = field(default_factory=list)
@@ -51,7 +62,14 @@ class TypeStats:
 
     ``min``/``mean``/``max``: normalized quality; ``energy_*``: mean tet energy
     (only from :meth:`CellQuality.stats` with energies). NaN where not available
-    or for an empty type.
+    or for an empty type. :attr:`MeshInfo.before` and ``after`` hold one per type.
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> s = hs.cell_quality(hs.honeycomb(2, 2, 1))["pyramid"].stats()
+    >>> s.count, s.invalid, round(s.mean, 4), round(s.energy_mean, 4)
+    (24, 0, 0.8618, 0.7227)
     """
 
     count: int
@@ -93,6 +111,18 @@ class CellQuality:
     each cell's index among all the mesh's cells. These are the cells of the blocks of this
     type, plus the collapsed cells of other blocks that really are of this type (a
     hexahedron with repeated nodes that forms a wedge counts as a wedge, §4.4).
+    :func:`hepsmooth.cell_quality` returns one per type.
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> q = hs.cell_quality(hs.honeycomb(2, 2, 2, distort=0.3))["heptahedron"]
+    >>> q.cells  # the heptahedra are the mesh's first eight cells
+    array([0, 1, 2, 3, 4, 5, 6, 7])
+    >>> bool(q.valid.all()), bool((q.quality > 0.95).all())
+    (True, True)
+    >>> q.stats().count
+    8
     """
 
     quality: np.ndarray
@@ -167,6 +197,24 @@ class MeshInfo:
     last increment's. ``layers`` (docs/spec.md §4.10): ``mode`` and the boundary layers
     ``before``/``after`` (``columns``, ``count``, ``first_height`` median/min/max, ``growth``
     per level); None when they were not looked for (``layers="free"``).
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> mesh = hs.honeycomb(2, 2, 2, distort=0.3)
+    >>> smoothed, info = hs.smooth_mesh(mesh, return_info=True)
+    >>> info.method, info.converged, info.fixed_nodes, info.held["boundary"]
+    ('getme', True, 46, 46)
+    >>> b, a = info.before["all"], info.after["all"]
+    >>> round(b.min, 3), bool(a.min > b.min), bool(a.mean > b.mean)
+    (0.636, True, True)
+    >>> print(info.table())  # doctest: +ELLIPSIS
+                         |            before            |            after
+    cell type      count | invalid    min   mean    max | invalid    min   mean    max
+    ...
+    all               56 |       0  0.636 0.8564  0.997 |       0 ...
+    getme: ... iterations, ... sequential steps, ... s, 46 fixed nodes
+    held nodes: 46 boundary
     """
 
     method: str

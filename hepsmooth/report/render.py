@@ -113,6 +113,43 @@ def render(
     ``size``: ``(width, height)`` or ``"WxH"``; ``camera``: ``"iso"``, or along ``"x"``,
     ``"y"``, ``"z"``. ``title`` replaces the title line; ``label`` (a file name,
     ``"before"``) is put before it. Needs pyvista (the ``[plot]`` extra).
+
+    Parameters
+    ----------
+    mesh : Mesh, or the path of a mesh file
+    path : str or os.PathLike or None
+        The PNG to write; None draws without writing.
+    scalars, clip, worst, size, camera, title, label
+        As above.
+
+    Returns
+    -------
+    Picture
+        What was drawn: ``path``, ``width``, ``height``, ``scalars``, cell counts
+        (``cells``, ``coloured``, ``invalid``, ``grey``), ``boundary_faces``, ``clip``,
+        the colour bar's ``range`` and the drawn cells' ``ids``.
+
+    Raises
+    ------
+    InputError
+        ``size``, ``clip``, ``camera`` or ``worst`` is out of range, ``scalars`` names no
+        array of the mesh, or ``mesh`` is a file of an element batch.
+    MissingExtraError
+        pyvista is not installed (an ``ImportError``).
+
+    Examples
+    --------
+    >>> import os
+    >>> import tempfile
+    >>> import hepsmooth as hs
+    >>> mesh = hs.honeycomb(2, 2, 1)
+    >>> p = hs.render(mesh, None, size=(64, 48), clip="z")  # nothing written
+    >>> p.width, p.height, p.cells, p.invalid, p.range
+    (64, 48, 28, 0, (0.0, 1.0))
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     p = hs.render(mesh, os.path.join(folder, "worst.png"), size="64x48", worst=3)
+    ...     print(p.path.name, p.cells, p.path.stat().st_size > 0)
+    worst.png 3 True
     """
     image, picture = render_image(
         mesh, scalars=scalars, clip=clip, worst=worst, size=size, camera=camera, title=title,
