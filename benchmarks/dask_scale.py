@@ -125,11 +125,11 @@ def _copy_seconds(src: Path, dst: Path) -> float:
     """Seconds of copying the store with no computation (the same threads): the I/O floor."""
     import dask.array as da
 
-    from hepsmooth.dask.batches import _run
+    from hepsmooth.dask.batches import run_job
 
     _drop_caches()
     t0 = time.perf_counter()
-    _run(da.from_zarr(str(src)).to_zarr(str(dst), overwrite=True, compute=False), None, False)
+    run_job(da.from_zarr(str(src)).to_zarr(str(dst), overwrite=True, compute=False), None, False)
     return time.perf_counter() - t0
 
 
@@ -241,14 +241,14 @@ BANDWIDTH = 1.25e9
 def model_part(measured: dict[int, int], t_cell: float, quick: bool) -> list[str]:
     """Shared nodes of RCB partitions of a cube of honeycomb vs parts, fitted to
     ``S = c · k^a · n^(2/3)``, and what that predicts for 10^9 cells."""
-    from hepsmooth.dask.meshes import _split
+    from hepsmooth.dask.meshes import split
     from hepsmooth.mesh.arrays import mesh_arrays
 
     side = 12 if quick else 52  # about 7 side^3 cells: 10^6 at 52
     cube = hs.honeycomb(side, side, side)
     A = mesh_arrays(cube)
     ks = np.array([2, 4, 8, 16, 32, 64])
-    shared = np.array([sum(len(s) for s in _split(A, cube.points, int(k))[3]) for k in ks])
+    shared = np.array([sum(len(s) for s in split(A, cube.points, int(k))[3]) for k in ks])
     n = cube.num_points
     a, log_c = np.polyfit(np.log(ks), np.log(shared / n ** (2 / 3)), 1)
     c = float(np.exp(log_c))

@@ -266,9 +266,9 @@ def save_batch(X: da.Array, path: str | os.PathLike, client=None, progress: bool
     else:
         raise InputError(f"cannot write {path}: a batch on disk is a .npy file or a .zarr store")
     try:
-        _run(job, client, progress)
+        run_job(job, client, progress)
     except BaseException:
-        _remove(tmp)  # _run returns only once no task can still write
+        _remove(tmp)  # run_job returns only once no task can still write
         raise
     if path.is_dir():
         import shutil
@@ -277,7 +277,7 @@ def save_batch(X: da.Array, path: str | os.PathLike, client=None, progress: bool
     os.replace(tmp, path)
 
 
-def _run(job, client, progress: bool) -> None:
+def run_job(job, client, progress: bool) -> None:
     """Compute ``job``; on failure, return only after every task that could still write has
     stopped (a thread pool of our own, shut down; a cluster's tasks cancelled)."""
     import contextlib

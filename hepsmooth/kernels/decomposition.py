@@ -1,6 +1,6 @@
 """Table-driven access to a cell's decomposition tets (real + virtual nodes).
 
-A decomposition (``hepsmooth.elements.Decomposition``) lists virtual nodes as
+A decomposition (``hepsmooth.elements.pyramids.Decomposition``) lists virtual nodes as
 centroids of real-node subsets and tets over real + virtual nodes. The same
 helpers serve every n-gonal pyramid (BDAMe: one virtual node, the base
 center). A decomposition has at most one virtual node, computed once per

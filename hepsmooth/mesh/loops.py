@@ -1,8 +1,10 @@
-"""The iteration loops of mesh smoothing (docs/spec.md §4), over validated inputs.
+"""The one-process smoothing state and GETMe sequential's loop (docs/spec.md §4).
 
-``MeshState`` owns the node positions and per-cell quality of one smoothing run
-and the kernel buffers; the loop functions drive it and record a history. The
-public API (``hepsmooth.meshsmooth``) validates arguments and builds the state.
+``MeshState`` owns the node positions and per-cell quality of one smoothing run and the
+kernel buffers, and offers the step API that the phases drive
+(:class:`hepsmooth.mesh.phases.SmoothingState`); :func:`run_sequential` is the sequential
+phase's loop around its compiled kernel. :func:`hepsmooth.smooth_mesh` validates the
+arguments and builds the state (``smoothing.prepare``).
 """
 
 from __future__ import annotations

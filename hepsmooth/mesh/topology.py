@@ -135,3 +135,18 @@ def mirrored_cells(faces: dict, pairs: np.ndarray) -> np.ndarray:
     folded = np.bincount(pairs.ravel(), minlength=n)
     mirrored = (folded > 0) & (folded == count(shared)) & (count(crowded) == 0)
     return np.flatnonzero(mirrored).astype(np.int64)
+
+
+def distinct_polygons(polygons: list[np.ndarray]) -> list[np.ndarray]:
+    """``polygons`` without repeats (the same node set once, first cycle kept), by size."""
+    by_size: dict[int, list[np.ndarray]] = {}
+    for p in polygons:
+        if len(p):
+            by_size.setdefault(p.shape[1], []).append(np.asarray(p, dtype=np.int64))
+    out = []
+    for parts in by_size.values():
+        faces = np.concatenate(parts)
+        _, inverse, _ = unique_rows_count(np.sort(faces, axis=1))
+        _, first = np.unique(inverse, return_index=True)
+        out.append(faces[np.sort(first)])
+    return out
