@@ -10,11 +10,12 @@ mesh of three or more types runs) with and without a general polyhedron, the unt
 passes of those meshes (float64), and the element kernels in float64 and float32. The
 passes that visit cells of any type are compiled for the types of a one- or two-type mesh
 (``mesh.arrays.EXACT_TYPES``): another such mix still compiles those (a few seconds) on
-its first run.
+its first run. :func:`watch_compiles` tells when a run compiles instead of loading.
 """
 
 from __future__ import annotations
 
+import functools
 import time
 import warnings
 from collections.abc import Callable
@@ -110,3 +111,31 @@ def warm_up(report: Callable[[str, float], None] | None = None) -> float:
             [el.transform(H, m) for m in TRANSFORMATIONS], el.smooth(H), el.energy(H),
             el.mean_ratio(H), el.regularity(H), el.valid(H)))  # fmt: skip
     return time.perf_counter() - t0
+
+
+def watch_compiles(
+    on_start: Callable[[], None], on_end: Callable[[], None] | None = None
+) -> Callable[[], None]:
+    """Call ``on_start()`` each time numba starts compiling a kernel and ``on_end()`` when
+    it is done, until the returned function is called (it stops the watch).
+
+    A compilation is a cache miss: the first run on a machine, or a mesh with a new mix
+    of cell types (17 s for an all-hex mesh after the sample's kernels were cached); a
+    kernel loaded from numba's cache (about a second for a whole job) calls neither.
+    Whether a cache file exists says nothing about the cell-type mix at hand, so numba's
+    own ``numba:compile`` event decides. An exception ``on_start`` raises is raised inside
+    numba's compiler (``hepsmooth`` uses that as a safe point for a signal).
+    """
+    from numba.core import event
+
+    class Listener(event.Listener):
+        def on_start(self, event) -> None:
+            on_start()
+
+        def on_end(self, event) -> None:
+            if on_end is not None:
+                on_end()
+
+    listener = Listener()
+    event.register("numba:compile", listener)
+    return functools.partial(event.unregister, "numba:compile", listener)
