@@ -53,7 +53,7 @@ def _case(name: str, n: int) -> dict[str, Any]:
             call = lambda: hs.transform(H, "face-normal", out=H)  # noqa: E731
         output = H.nbytes
     else:  # a honeycomb mesh of about n cells: smooth_mesh vs the quality report
-        from hepsmooth.cli.records import quality_data
+        from hepsmooth.mesh.summary import quality_summary
 
         side = max(2, round((n / 7) ** (1 / 3)))  # 7 cells per prism and layer
         mesh = hs.honeycomb(side, side, side)
@@ -62,8 +62,8 @@ def _case(name: str, n: int) -> dict[str, Any]:
             hs.smooth_mesh(small, "getme-simultaneous", max_iter=2)
             call = lambda: hs.smooth_mesh(mesh, "getme-simultaneous", max_iter=3)  # noqa: E731
         else:
-            quality_data(small)
-            call = lambda: quality_data(mesh)  # noqa: E731
+            quality_summary(small)
+            call = lambda: quality_summary(mesh)  # noqa: E731
         output = mesh.points.nbytes
         n = mesh.num_cells
     import gc
@@ -102,7 +102,7 @@ def memory_section(cfg: Any = None) -> Section:
         "`/proc/self/clear_refs` just before, minus `VmRSS` then; what `/usr/bin/time -v` "
         "reports as the peak): NumPy, numba's allocator and Python together. `smooth` runs 3 "
         "iterations (its buffers are all allocated in the first). The quality report is "
-        "`hepsmooth quality`'s numbers (`cli.records.quality_data`: cell quality, histograms, "
+        "`hepsmooth quality`'s numbers (`mesh.summary.quality_summary`: cell quality, histograms, "
         "conformity), `smooth_mesh` is GETMe simultaneous, 3 iterations, on the same "
         "honeycomb.",
         "",

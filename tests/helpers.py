@@ -239,6 +239,23 @@ def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
     )
 
 
+def cli(*args: str) -> subprocess.CompletedProcess:
+    """``hepsmooth ARGS`` in this process, through :func:`hepsmooth.cli.main`: its exit
+    status and what it printed, as :func:`run` returns them from a subprocess."""
+    import contextlib
+    import io
+
+    from hepsmooth.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(args))
+        except SystemExit as exc:  # argparse's usage errors and --help
+            code = exc.code if isinstance(exc.code, int) else 0 if exc.code is None else 1
+    return subprocess.CompletedProcess(["hepsmooth", *args], code, out.getvalue(), err.getvalue())
+
+
 def assert_user_error(proc: subprocess.CompletedProcess, *words: str) -> None:
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()

@@ -43,65 +43,9 @@ def smooth_record(info: Any, output: str) -> dict[str, Any]:
     return record
 
 
-def histogram_counts(values: np.ndarray, bins: int) -> dict[str, list]:
-    counts, edges = np.histogram(np.clip(values, 0.0, 1.0), bins=bins, range=(0.0, 1.0))
-    # rounded: the bin edges of [0, 1] print as 0.3, not 0.30000000000000004
-    return {"edges": np.round(edges, 12).tolist(), "counts": counts.tolist()}
-
-
-def quality_data(
-    mesh: Any, bins: int = 10, conformity: bool = True, stage: Any = None
-) -> dict[str, Any]:
-    """The numbers of ``hepsmooth quality``: per type stats and histogram, left-handed
-    blocks, unmeasured types, degenerate cells (``None`` when there are none) and (unless
-    ``conformity=False``) the conformity check.
-    ``stage(text)``, if given, is called as each phase starts (the CLI prints it)."""
-    from ..mesh.collapsed import degenerate_cells, describe_degenerate
-    from ..mesh.quality import cell_quality, left_handed_blocks
-    from ..mesh.surface import conformity as check_conformity
-
-    if stage is not None:
-        stage(f"measuring {mesh.num_cells} cells")
-    per_type = cell_quality(mesh)
-    suspects = [  # only blocks of a type with invalid cells can be left-handed
-        i
-        for i, b in enumerate(mesh.blocks)
-        if b.type in per_type and not per_type[b.type].valid.all()
-    ]
-    data: dict[str, Any] = {
-        "types": {
-            name: {
-                **dataclasses.asdict(cq.stats()),
-                "histogram": histogram_counts(cq.quality, bins),
-            }
-            for name, cq in per_type.items()
-        },
-        "left_handed_blocks": [
-            {"block": i, "type": mesh.blocks[i].type, "cells": len(mesh.blocks[i])}
-            for i in left_handed_blocks(mesh, suspects)
-        ],
-        "not_measured": sorted({b.type for b in mesh.blocks if b.type not in per_type}),
-        "degenerate": None,
-        "conformity": None,
-    }
-    degenerate = degenerate_cells(mesh)
-    if len(degenerate):  # collapsed cells that are no cell type: invalid, but not tangled
-        data["degenerate"] = {"count": len(degenerate), "cells": degenerate,
-                              "text": describe_degenerate(mesh, degenerate)}  # fmt: skip
-    if conformity:
-        if stage is not None:
-            stage("checking the boundary surface and volumes (--no-conformity skips this)")
-        c = check_conformity(mesh)
-        data["conformity"] = {
-            **dataclasses.asdict(c),
-            "relative_difference": c.relative_difference,
-            "conforming": c.ok(),
-        }
-    return data
-
-
 def quality_record(data: dict[str, Any], path: str) -> dict[str, Any]:
-    """``hepsmooth quality --json``: the :func:`quality_data` numbers."""
+    """``hepsmooth quality --json``: the numbers of
+    :func:`~hepsmooth.mesh.summary.quality_summary` and the file's name."""
     return {"file": path, **data}
 
 

@@ -138,15 +138,8 @@ class ProgressLine:
             self.stream.flush()
 
 
-def quality_report(mesh: Any, bins: int = 10, conformity: bool = True) -> str:
-    """Per cell type: count, invalid, normalized quality and energy; histograms; conformity."""
-    from .records import quality_data
-
-    return quality_text(quality_data(mesh, bins, conformity))
-
-
 def quality_text(data: dict[str, Any]) -> str:
-    """The text table of :func:`hepsmooth.cli.records.quality_data`."""
+    """The text table of :func:`hepsmooth.mesh.summary.quality_summary`."""
     w = max(12, *(len(name) for name in data["types"]))
     head = (
         f"{'cell type':<{w}} {'count':>8} {'invalid':>8} {'q min':>7} {'q mean':>7}"

@@ -1,4 +1,9 @@
-"""The hepsmooth command end to end, through subprocess (exit codes, messages, files)."""
+"""The hepsmooth command end to end: exit codes, messages, files.
+
+In-process through ``hepsmooth.cli.main`` (:func:`tests.helpers.cli`), except the smoke
+tests at the end, which start ``hepsmooth`` as a process: the entry points, a closed
+pipe, an input error's status, and the signals (:mod:`hepsmooth.cli.signals`).
+"""
 
 from __future__ import annotations
 
@@ -9,31 +14,21 @@ import sys
 import numpy as np
 import pytest
 
-from ..helpers import ROOT, SAMPLE, assert_user_error, run
+from ..helpers import ROOT, SAMPLE, assert_user_error, cli, run
 
 
-def test_help_does_not_import_numba():
-    code = (
-        "import sys; from hepsmooth.cli import main; main(['--version']); "
-        "print('numba' in sys.modules)"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.split() == ["0.1.0", "False"]
-    proc = run("--help")
-    assert proc.returncode == 0 and "smooth" in proc.stdout
-
-
-def test_examples_command_from_any_directory(tmp_path):
-    proc = run("examples", cwd=tmp_path)  # the examples ship as package data
+def test_examples_command_from_any_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    proc = cli("examples")  # the examples ship as package data
     assert proc.returncode == 0, proc.stderr
     assert "E11" in proc.stdout and "elements regular" in proc.stdout
     assert list(tmp_path.iterdir()) == []
-    explicit = run("examples", str(ROOT / "hepsmooth" / "data" / "paper_examples.json"))
+    explicit = cli("examples", str(ROOT / "hepsmooth" / "data" / "paper_examples.json"))
     assert explicit.stdout == proc.stdout
 
 
 def test_info(tmp_path):
-    proc = run("info", str(SAMPLE))
+    proc = cli("info", str(SAMPLE))
     assert proc.returncode == 0, proc.stderr
     assert "heptahedron" in proc.stdout and "pyramid" in proc.stdout
 
@@ -44,7 +39,7 @@ def test_transform_batches(tmp_path):
     H = regular_pyramid() + 0.1 * np.random.default_rng(0).standard_normal((20, 7, 3))
     src, dst = tmp_path / "in.npy", tmp_path / "out.npy"
     np.save(src, H)
-    proc = run("transform", str(src), str(dst), "--method", "decomposition", "--sigma", "0.5",
+    proc = cli("transform", str(src), str(dst), "--method", "decomposition", "--sigma", "0.5",
                "--iterations", "3", "--no-normalize")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     import hepsmooth as hs
@@ -60,7 +55,7 @@ def test_transform_normalizes_its_steps_by_default(tmp_path, capsys):
     """Raw steps grew the batch to 9e8 after 20 steps and to inf at 1 000, and the error
     then blamed the input (issue 26, item 9)."""
     import hepsmooth as hs
-    from hepsmooth.cli.app import EXIT_USER_ERROR, main
+    from hepsmooth.cli import EXIT_USER_ERROR, main
     from hepsmooth.elements import regular_pyramid
 
     H = regular_pyramid() + 0.1 * np.random.default_rng(0).standard_normal((20, 7, 3))
@@ -91,10 +86,10 @@ def test_transform_normalizes_its_steps_by_default(tmp_path, capsys):
 
 def test_generate_and_surface(tmp_path):
     mesh, surf = tmp_path / "h.vtu", tmp_path / "h.stl"
-    proc = run("generate", "honeycomb", str(mesh), "--nx", "2", "--ny", "2", "--nz", "2",
+    proc = cli("generate", "honeycomb", str(mesh), "--nx", "2", "--ny", "2", "--nz", "2",
                "--distort", "0.2", "--seed", "3")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    proc = run("surface", str(mesh), str(surf))
+    proc = cli("surface", str(mesh), str(surf))
     assert proc.returncode == 0, proc.stderr
     assert "watertight True" in proc.stdout
     import trimesh
@@ -107,7 +102,7 @@ def test_missing_file(tmp_path, command):
     extra = [str(tmp_path / "out.vtu")] if command in ("smooth", "surface") else []
     if command == "surface":
         extra = [str(tmp_path / "out.stl")]
-    proc = run(command, str(tmp_path / "missing.vtu"), *extra)
+    proc = cli(command, str(tmp_path / "missing.vtu"), *extra)
     assert_user_error(proc, "missing.vtu")
     assert not list(tmp_path.glob("out*"))
 
@@ -115,30 +110,30 @@ def test_missing_file(tmp_path, command):
 def test_corrupt_file(tmp_path):
     bad = tmp_path / "bad.vtu"
     bad.write_text("<VTKFile>this is not a mesh")
-    proc = run("smooth", str(bad), str(tmp_path / "out.vtu"))
+    proc = cli("smooth", str(bad), str(tmp_path / "out.vtu"))
     assert_user_error(proc, "bad.vtu")
     assert not (tmp_path / "out.vtu").exists()
 
 
 def test_unsupported_extension(tmp_path):
-    proc = run("smooth", str(SAMPLE), str(tmp_path / "out.xyz"))
+    proc = cli("smooth", str(SAMPLE), str(tmp_path / "out.xyz"))
     assert_user_error(proc)
     assert not list(tmp_path.iterdir())
 
 
 def test_surface_bad_extension(tmp_path):
-    proc = run("surface", str(SAMPLE), str(tmp_path / "s.docx"))
+    proc = cli("surface", str(SAMPLE), str(tmp_path / "s.docx"))
     assert_user_error(proc, ".stl")
     assert not list(tmp_path.iterdir())
 
 
 def test_transform_rejects_a_mesh(tmp_path):
-    proc = run("transform", str(SAMPLE), str(tmp_path / "o.npy"))
+    proc = cli("transform", str(SAMPLE), str(tmp_path / "o.npy"))
     assert_user_error(proc, "mesh")
 
 
 def test_no_command_prints_help():
-    proc = run()
+    proc = cli()
     assert proc.returncode == 2 and "usage" in proc.stdout
 
 
@@ -146,7 +141,7 @@ def test_output_equal_to_input_is_refused(tmp_path):
     copy = tmp_path / "m.vtu"
     copy.write_bytes(SAMPLE.read_bytes())
     before = copy.read_bytes()
-    proc = run("smooth", str(copy), str(copy))
+    proc = cli("smooth", str(copy), str(copy))
     assert_user_error(proc, "input")
     assert copy.read_bytes() == before
 
@@ -154,7 +149,7 @@ def test_output_equal_to_input_is_refused(tmp_path):
 def test_smooth_end_to_end(tmp_path):
     out = tmp_path / "smoothed.vtu"
     before = SAMPLE.read_bytes()
-    proc = run("smooth", str(SAMPLE), str(out), "--quiet")
+    proc = cli("smooth", str(SAMPLE), str(out), "--quiet")
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""  # --quiet: no progress
     assert "before" in proc.stdout and "after" in proc.stdout and "heptahedron" in proc.stdout
@@ -171,20 +166,20 @@ def test_smooth_end_to_end(tmp_path):
 
 def test_smooth_laplace_with_free_boundary(tmp_path):
     out = tmp_path / "s.vtk"
-    proc = run("smooth", str(SAMPLE), str(out), "--method", "laplace", "--boundary", "free",
+    proc = cli("smooth", str(SAMPLE), str(out), "--method", "laplace", "--boundary", "free",
                "--max-iter", "3", "--quiet")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert out.exists()
 
 
 def test_smooth_bad_option_value(tmp_path):
-    proc = run("smooth", str(SAMPLE), str(tmp_path / "o.vtu"), "--relaxation", "2")
+    proc = cli("smooth", str(SAMPLE), str(tmp_path / "o.vtu"), "--relaxation", "2")
     assert_user_error(proc, "relaxation")
     assert not list(tmp_path.iterdir())
 
 
 def test_quality_report():
-    proc = run("quality", str(SAMPLE))
+    proc = cli("quality", str(SAMPLE))
     assert proc.returncode == 0, proc.stderr
     assert "heptahedron" in proc.stdout and "histogram" in proc.stdout
     assert "watertight: True" in proc.stdout and "conforming" in proc.stdout
@@ -199,24 +194,24 @@ def test_tangled_mesh_is_rejected_without_untangling(tmp_path):
     points[interior[0]] += 5.0  # one node far through its neighbours: cells invert
     bad = tmp_path / "tangled.vtu"
     hs.write(bad, mesh.with_points(points))
-    proc = run("smooth", str(bad), str(tmp_path / "out.vtu"), "--untangle", "off")
+    proc = cli("smooth", str(bad), str(tmp_path / "out.vtu"), "--untangle", "off")
     assert_user_error(proc, "invalid", "--untangle off")
     assert not (tmp_path / "out.vtu").exists()
 
 
 def test_smooth_sequential_limits(tmp_path):
     out = tmp_path / "s.vtu"
-    proc = run("smooth", str(SAMPLE), str(out), "--method", "getme-sequential", "--max-steps",
+    proc = cli("smooth", str(SAMPLE), str(out), "--method", "getme-sequential", "--max-steps",
                "300", "--sequential-tol", "0.5", "--quiet")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "300 sequential steps" in proc.stdout and out.exists()
-    proc = run("smooth", str(SAMPLE), str(tmp_path / "t.vtu"), "--method", "laplace",
+    proc = cli("smooth", str(SAMPLE), str(tmp_path / "t.vtu"), "--method", "laplace",
                "--sequential-tol", "0.5")  # fmt: skip
     assert_user_error(proc, "does not use --sequential-tol")
 
 
-def test_small_cli_errors_and_pipes(tmp_path):
-    assert_user_error(run("quality", str(SAMPLE), "--bins", "0"), "--bins", ">= 1")
+def test_small_cli_errors(tmp_path):
+    assert_user_error(cli("quality", str(SAMPLE), "--bins", "0"), "--bins", ">= 1")
     single = tmp_path / "one.vtu"
     import hepsmooth as hs
 
@@ -224,12 +219,7 @@ def test_small_cli_errors_and_pipes(tmp_path):
         single,
         hs.Mesh(hs.elements.regular_pyramid(4), [hs.CellBlock("pyramid", [[0, 1, 2, 3, 4]])]),
     )
-    assert "5 points, 1 cell\n" in run("info", str(single)).stdout
-    pipe = subprocess.run(
-        f"{sys.executable} -m hepsmooth quality {SAMPLE} --bins 3000 | head -n 1",
-        shell=True, capture_output=True, text=True, check=True,
-    )  # fmt: skip
-    assert pipe.stdout.strip() and "Broken pipe" not in pipe.stderr and pipe.stderr == ""
+    assert "5 points, 1 cell\n" in cli("info", str(single)).stdout
 
 
 def test_surface_only_meshes_are_refused_by_quality_and_surface(tmp_path):
@@ -238,7 +228,7 @@ def test_surface_only_meshes_are_refused_by_quality_and_surface(tmp_path):
     tri = tmp_path / "tri.vtu"
     hs.write(tri, hs.Mesh(np.eye(3), [hs.CellBlock("triangle", [[0, 1, 2]])]))
     for args in (("quality", str(tri)), ("surface", str(tri), str(tmp_path / "s.stl"))):
-        assert_user_error(run(*args), "no volume cells", "triangle")
+        assert_user_error(cli(*args), "no volume cells", "triangle")
     assert not (tmp_path / "s.stl").exists()
 
 
@@ -254,6 +244,36 @@ def test_every_option_has_help_and_no_markup():
         assert "``" not in text, name
         for action in command._actions:
             assert action.help, f"{name} {action.option_strings or action.dest} has no help"
+
+
+# --- smoke tests: hepsmooth as a process ----------------------------------------------
+
+
+def test_help_does_not_import_numba():
+    code = (
+        "import sys; from hepsmooth.cli import main; main(['--version']); "
+        "print('numba' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["0.1.0", "False"]
+    proc = run("--help")
+    assert proc.returncode == 0 and "smooth" in proc.stdout
+
+
+def test_the_console_script_and_an_input_error_s_status(tmp_path):
+    script = os.path.join(os.path.dirname(sys.executable), "hepsmooth")
+    proc = subprocess.run([script, "info", str(tmp_path / "missing.vtu")], capture_output=True,
+                          text=True, timeout=600)  # fmt: skip
+    assert_user_error(proc, "missing.vtu")
+    assert proc.stderr.startswith("hepsmooth info: error: ")
+
+
+def test_a_closed_pipe_is_not_an_error():
+    pipe = subprocess.run(
+        f"{sys.executable} -m hepsmooth quality {SAMPLE} --bins 3000 | head -n 1",
+        shell=True, capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    assert pipe.stdout.strip() and "Broken pipe" not in pipe.stderr and pipe.stderr == ""
 
 
 def test_sigterm_leaves_no_partial_output(tmp_path):

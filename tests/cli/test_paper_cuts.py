@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import hepsmooth as hs
-from hepsmooth.cli.app import EXIT_USER_ERROR, main
+from hepsmooth.cli import EXIT_USER_ERROR, main
 from hepsmooth.cli.text import ProgressLine
 
 from ..helpers import SAMPLE
@@ -173,10 +173,10 @@ def _a_bug(*args, **kwargs):
 
 
 def test_a_bug_is_an_internal_error_not_bad_input(monkeypatch, capsys):
-    import hepsmooth.cli.records as records
-    from hepsmooth.cli.app import EXIT_INTERNAL_ERROR
+    import hepsmooth.mesh.summary as summary
+    from hepsmooth.cli import EXIT_INTERNAL_ERROR
 
-    monkeypatch.setattr(records, "quality_data", _a_bug)
+    monkeypatch.setattr(summary, "quality_summary", _a_bug)
     monkeypatch.delenv("HEPSMOOTH_DEBUG", raising=False)
     assert main(["quality", str(SAMPLE)]) == EXIT_INTERNAL_ERROR
     err = capsys.readouterr().err
@@ -186,9 +186,9 @@ def test_a_bug_is_an_internal_error_not_bad_input(monkeypatch, capsys):
 
 @pytest.mark.parametrize("how", ["before", "after", "env"])
 def test_debug_shows_the_traceback_of_an_internal_error(how, monkeypatch, capsys):
-    import hepsmooth.cli.records as records
+    import hepsmooth.mesh.summary as summary
 
-    monkeypatch.setattr(records, "quality_data", _a_bug)
+    monkeypatch.setattr(summary, "quality_summary", _a_bug)
     monkeypatch.delenv("HEPSMOOTH_DEBUG", raising=False)
     argv = ["quality", str(SAMPLE)]
     if how == "env":

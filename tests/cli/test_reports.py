@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 import hepsmooth as hs
-from hepsmooth.cli import app
+from hepsmooth.cli import common, main
 from hepsmooth.cli.text import ProgressLine
 
-from ..helpers import SAMPLE, run, vtk_scaled_jacobian
+from ..helpers import SAMPLE, cli, vtk_scaled_jacobian
 
 
 def test_smooth_json_has_the_numbers_of_the_table(tmp_path):
-    proc = run("smooth", str(SAMPLE), str(tmp_path / "o.vtu"), "--json", "--max-steps", "500")
+    proc = cli("smooth", str(SAMPLE), str(tmp_path / "o.vtu"), "--json", "--max-steps", "500")
     assert proc.returncode == 0, proc.stderr
     record = json.loads(proc.stdout)
     _, info = hs.smooth_mesh(hs.read(SAMPLE), max_steps=500, return_info=True)
@@ -28,7 +28,7 @@ def test_smooth_json_has_the_numbers_of_the_table(tmp_path):
 
 
 def test_quality_json_and_no_conformity():
-    proc = run("quality", str(SAMPLE), "--json", "--bins", "4")
+    proc = cli("quality", str(SAMPLE), "--json", "--bins", "4")
     assert proc.returncode == 0, proc.stderr
     record = json.loads(proc.stdout)
     cq = hs.cell_quality(hs.read(SAMPLE))
@@ -38,14 +38,14 @@ def test_quality_json_and_no_conformity():
         assert sum(t["histogram"]["counts"]) == len(q.quality)
         assert len(t["histogram"]["counts"]) == 4
     assert record["conformity"]["conforming"] is True
-    fast = run("quality", str(SAMPLE), "--no-conformity")
+    fast = cli("quality", str(SAMPLE), "--no-conformity")
     assert fast.returncode == 0 and "watertight" not in fast.stdout
-    fast = json.loads(run("quality", str(SAMPLE), "--no-conformity", "--json").stdout)
+    fast = json.loads(cli("quality", str(SAMPLE), "--no-conformity", "--json").stdout)
     assert fast["conformity"] is None
 
 
 def test_info_json():
-    record = json.loads(run("info", str(SAMPLE), "--json").stdout)
+    record = json.loads(cli("info", str(SAMPLE), "--json").stdout)
     mesh = hs.read(SAMPLE)
     assert record["points"] == mesh.num_points and record["cells"] == mesh.num_cells
     assert [b["type"] for b in record["blocks"]] == [b.type for b in mesh.blocks]
@@ -70,18 +70,21 @@ def test_the_compile_notice_appears_whenever_numba_compiles(capsys):
     def fresh():  # never compiled before: a cache miss, like a new cell-type mix
         return numba.njit(lambda x: x + 1)
 
-    app._compile_notice(quiet=False)
+    common.compile_notice(quiet=False)
     first, second = fresh(), fresh()
     assert first(1) == 2 and second(1) == 2
     err = capsys.readouterr().err
     assert err.count("compiling kernels") == 1  # once per command, however many compile
-    app._compile_notice(quiet=True)
+    common.compile_notice(quiet=True)
+    assert fresh()(1) == 2 and capsys.readouterr().err == ""
+    common.end_compile_notice()  # the command's end: no notice after it
+    common.compile_notice(quiet=False)
+    common.end_compile_notice()
     assert fresh()(1) == 2 and capsys.readouterr().err == ""
     for _ in range(2):  # the second run loads every kernel from the cache: no notice
-        assert app.main(["quality", str(SAMPLE), "--no-conformity"]) == 0
+        assert main(["quality", str(SAMPLE), "--no-conformity"]) == 0
         err = capsys.readouterr().err
     assert "compiling" not in err
-    app._disarm_compile_notice()
 
 
 def test_voxels_of_an_image_grid_are_smoothed_as_hexahedra():
@@ -104,12 +107,15 @@ def test_voxels_of_an_image_grid_are_smoothed_as_hexahedra():
     assert (vtk_scaled_jacobian(grid_to_mesh(out))["hexahedron"] > 0).all()
 
 
-def test_quality_names_its_stages():
-    from hepsmooth.cli.records import quality_data
+def test_quality_names_its_stages_on_a_large_mesh(monkeypatch, capsys):
+    import hepsmooth.cli.commands.quality as quality
 
-    seen = []
-    quality_data(hs.read(SAMPLE), stage=seen.append)
-    assert seen[0] == "measuring 1008 cells" and "boundary surface" in seen[1]
-    seen.clear()
-    quality_data(hs.read(SAMPLE), conformity=False, stage=seen.append)
-    assert len(seen) == 1
+    monkeypatch.setattr(quality, "STAGE_CELLS", 1000)  # the sample: 1008 cells
+    assert main(["quality", str(SAMPLE)]) == 0
+    assert capsys.readouterr().err.splitlines() == [
+        "hepsmooth quality: measuring 1008 cells...",
+        "hepsmooth quality: checking the boundary surface and volumes (--no-conformity skips"
+        " this)...",
+    ]
+    assert main(["quality", str(SAMPLE), "--json"]) == 0
+    assert capsys.readouterr().err == ""

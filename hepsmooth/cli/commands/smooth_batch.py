@@ -1,4 +1,4 @@
-"""``hepsmooth smooth-batch``: element batches larger than memory, streamed through Dask.
+"""``hepsmooth smooth-batch IN OUT``: element batches larger than memory, through Dask.
 
 The batch is read chunk by chunk from a ``.npy`` file (memory-mapped) or a ``.zarr``
 store, transformed or smoothed by :mod:`hepsmooth.dask`, and written chunk by chunk to
@@ -15,29 +15,60 @@ import sys
 import time
 from pathlib import Path
 
-from ..errors import InputError
+from ...errors import InputError
+from ...methods import DEFAULT_TRANSFORMATION, DEFAULT_UNTANGLE, TRANSFORMATIONS, UNTANGLE_MODES
+from ..common import UserError
+from ..options import method_option
+
+NAME = "smooth-batch"
+HELP = "Transform or smooth an element batch larger than memory (.npy / .zarr) on Dask."
 
 
-def run_batch(args: argparse.Namespace, user_error: type[Exception]) -> int:
-    """The command's body (``args`` from ``app._add_smooth_batch``)."""
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("input", help="batch (N, k, 3): a .npy file or a .zarr store")
+    p.add_argument("output", help="result: a .npy file or a .zarr store")
+    method_option(p, TRANSFORMATIONS, DEFAULT_TRANSFORMATION)
+    p.add_argument(
+        "--sigma", type=float, default=None, help="scaling factor σ (default: the method's)"
+    )
+    p.add_argument("--iterations", type=int, default=0,
+                   help="transformation steps; 0 (default): smooth until regular")  # fmt: skip
+    p.add_argument("--max-iter", type=int, default=1000, help="smooth: most steps (default 1000)")
+    p.add_argument("--cell", choices=("pyramid", "bipyramid"), default="pyramid",
+                   help="element family (default pyramid)")  # fmt: skip
+    p.add_argument("--untangle", choices=UNTANGLE_MODES, default=DEFAULT_UNTANGLE,
+                   help="smooth: auto: first blend each tangled element (inverted, or its base"
+                   " wound twice) toward the regular element, then iterate; off: iterate it as"
+                   " it is (default auto)")  # fmt: skip
+    p.add_argument("--chunk", type=int, default=None,
+                   help="elements per chunk (default: the store's chunks, else 8192)")  # fmt: skip
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler")
+    p.add_argument("--workers", type=int, default=0,
+                   help="start a LocalCluster of this many worker processes")  # fmt: skip
+    p.add_argument("--threads", type=int, default=1, help="numba threads per task (default 1)")
+    p.add_argument("--progress", action="store_true",
+                   help="progress bar on stderr even when it is no terminal")  # fmt: skip
+
+
+def run(args: argparse.Namespace) -> int:
     try:
         import hepsmooth.dask as hd
     except ImportError as exc:  # the optional extra is not installed
-        raise user_error(
+        raise UserError(
             f"smooth-batch needs Dask ({exc.name} is missing): pip install 'hepsmooth[dask]'"
         ) from None
     src, dst = Path(args.input), Path(args.output)
     for path, what in ((src, "input"), (dst, "output")):
         if path.suffix.lower() not in (".npy", ".zarr"):
-            raise user_error(f"{what} {path}: smooth-batch reads and writes .npy or .zarr")
+            raise UserError(f"{what} {path}: smooth-batch reads and writes .npy or .zarr")
     if src.resolve() == dst.resolve():
-        raise user_error(f"output {dst} is the input; choose another output path")
+        raise UserError(f"output {dst} is the input; choose another output path")
     if not src.exists():
-        raise user_error(f"no such batch: {src}")
+        raise UserError(f"no such batch: {src}")
     if args.chunk is not None and args.chunk < 1:
-        raise user_error(f"--chunk must be >= 1 elements, got {args.chunk}")
+        raise UserError(f"--chunk must be >= 1 elements, got {args.chunk}")
     if args.iterations < 0:
-        raise user_error(f"--iterations must be >= 0, got {args.iterations}")
+        raise UserError(f"--iterations must be >= 0, got {args.iterations}")
     # Bad files and arguments raise the library's input errors (the element checks that
     # build the graph: recognised by where they are raised); main() reports them.
     H = hd.open_batch(src, args.chunk, cell=args.cell)
@@ -47,7 +78,7 @@ def run_batch(args: argparse.Namespace, user_error: type[Exception]) -> int:
         try:
             hd.save_batch(out, dst, client=client, progress=args.progress or sys.stderr.isatty())
         except InputError as exc:  # a chunk's coordinates: name the input
-            raise user_error(f"{src}: {exc}") from None
+            raise UserError(f"{src}: {exc}") from None
         seconds = time.perf_counter() - t0
     n = H.shape[0]
     what = f"{args.iterations} step(s) of" if args.iterations else "smooth with"

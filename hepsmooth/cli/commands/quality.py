@@ -1,0 +1,58 @@
+"""``hepsmooth quality FILE``: the quality summary of a mesh, as tables or JSON."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..common import (
+    STAGE_CELLS,
+    UserError,
+    check_report,
+    compile_notice,
+    read_mesh,
+    stage_printer,
+    write_report,
+)
+from ..options import json_option, report_option
+
+NAME = "quality"
+HELP = "Per cell type: count, invalid cells, normalized quality and energy, histogram."
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", help="mesh file")
+    p.add_argument("--bins", type=int, default=10, help="histogram bins (default 10)")
+    p.add_argument(
+        "--no-conformity",
+        action="store_true",
+        help="skip the boundary-surface and volume check (the slow, memory-hungry part)",
+    )
+    json_option(p)
+    report_option(p, "quality report")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ...mesh import summary
+    from .. import text
+
+    if args.bins < 1:
+        raise UserError(f"--bins must be a whole number >= 1, got {args.bins}")
+    check_report(args.report, args.file)
+    mesh = read_mesh(args.file, volume=True)
+    compile_notice(args.json)
+    stage = None
+    if mesh.num_cells >= STAGE_CELLS and not args.json:
+        skip = {summary.CONFORMITY_STAGE: " (--no-conformity skips this)"}
+        stage = stage_printer("quality", skip)
+    data = summary.quality_summary(mesh, bins=args.bins, conformity=not args.no_conformity,
+                                   stage=stage)  # fmt: skip
+    if args.json:
+        from ..records import dumps, quality_record
+
+        print(dumps(quality_record(data, args.file)))
+    else:
+        print(text.quality_text(data))
+    write_report(args.report, mesh, source=args.file)
+    if args.report and not args.json:
+        print(f"wrote {args.report}")
+    return 0

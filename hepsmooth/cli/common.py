@@ -1,0 +1,168 @@
+"""What the sub-commands share at run time: the user-error type, exit statuses, reading
+the input, checking the outputs before any work, the HTML report, stderr notices.
+
+Only the standard library is imported here (numpy, numba and VTK inside the functions),
+so that ``hepsmooth --help`` stays instant.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+
+from . import signals
+
+#: Bad arguments, missing/corrupt/unsupported files, invalid meshes.
+EXIT_USER_ERROR = 2
+#: Any exception that is not an input error: a bug in hepsmooth.
+EXIT_INTERNAL_ERROR = 1
+#: ``smooth --allow-invalid`` wrote the best mesh untangling found, with cells still invalid.
+EXIT_STILL_INVALID = 3
+
+#: Meshes from this size on take over a second to measure: ``quality`` says what it does.
+STAGE_CELLS = 100_000
+
+
+class UserError(Exception):
+    """An error in the user's input found by the command line's own checks: printed as
+    one line, exit status 2. Its message names options as typed (``--bins``)."""
+
+
+def read_mesh(path: str, volume: bool = False):
+    """The mesh in ``path``; with ``volume``, an error if it has no volume cells."""
+    from ..elements.cells import is_volume
+    from ..io import read
+    from ..mesh.model import Mesh
+
+    obj = read(path)
+    if not isinstance(obj, Mesh):
+        raise UserError(f"{path}: holds an element batch, not a mesh (use 'hepsmooth transform')")
+    if volume and not any(is_volume(t) for t in obj.cell_types):
+        has = ", ".join(obj.cell_types) or "no cells"
+        raise UserError(f"{path}: has no volume cells (it has {has}); this needs a volume mesh")
+    return obj
+
+
+def check_output(
+    src: str | None,
+    dst: str,
+    mesh=None,
+    *,
+    file_format: str | None = None,
+    pieces: int | None = None,
+) -> None:
+    """Fail before any work: a ``--pieces`` below 1, an unwritable output path, output =
+    input, and with ``mesh`` a format that cannot store its cells (``file_format``: the
+    ``--output-format`` option)."""
+    from ..io import check_output as check_writable
+
+    if pieces is not None and pieces < 1:  # write() checks it too, but after the smoothing
+        raise UserError(f"--pieces must be a whole number >= 1, got {pieces}")
+    check_writable(dst, mesh, file_format)
+    if (
+        src is not None
+        and os.path.exists(dst)
+        and os.path.exists(src)
+        and os.path.samefile(src, dst)
+    ):
+        raise UserError(f"output {dst} is the input file; choose another output path")
+
+
+def encoding(args) -> dict:
+    """``write``'s encoding arguments from ``--output-format``, ``--ascii/--binary``,
+    ``--float32/--float64`` and ``--pieces`` (None: as the input file, else the format's
+    default)."""
+    return {
+        "file_format": args.output_format,
+        "binary": args.binary,
+        "points_dtype": args.points_dtype,
+        "pieces": args.pieces,
+    }
+
+
+def check_report(report: str | None, *inputs: str) -> None:
+    """Fail before any work when ``--report`` cannot be written: the ``[plot]`` extra is
+    missing, its directory does not exist, or it is one of the command's files."""
+    if not report:
+        return
+    from ..report import MissingExtraError
+    from ..report.extras import require_plot
+
+    try:
+        require_plot("--report")
+    except MissingExtraError as e:
+        raise UserError(str(e)) from None
+    directory = os.path.dirname(report) or "."
+    if not os.path.isdir(directory):
+        raise UserError(f"--report {report}: directory {directory} does not exist")
+    for path in inputs:
+        if os.path.abspath(path) == os.path.abspath(report):
+            raise UserError(f"--report {report} is also the mesh file; choose another path")
+
+
+def write_report(
+    report: str | None, mesh, smoothed=None, info=None, *, source: str, output: str | None = None
+) -> None:
+    """The HTML report of ``--report`` (the mesh alone, or before/after a smoothing run)."""
+    if not report:
+        return
+    from ..report import write_report as write_html
+
+    write_html(report, mesh, smoothed, info, source=source, output=output)
+
+
+def stage_printer(command: str, notes: dict[str, str] | None = None) -> Callable[[str], None]:
+    """A ``stage(text)`` callback printing ``hepsmooth CMD: text...`` lines on stderr
+    (``notes``: text added to a stage's line, such as how to skip it)."""
+    notes = notes or {}
+
+    def stage(text: str) -> None:
+        signals.check()
+        print(f"hepsmooth {command}: {text}{notes.get(text, '')}...", file=sys.stderr)
+        sys.stderr.flush()
+
+    return stage
+
+
+class _CompileNotice:
+    """The one ``numba:compile`` watch of a command (:func:`compile_notice`)."""
+
+    armed = False
+    stop: Callable[[], None] | None = None
+
+    def on_start(self) -> None:
+        signals.check()  # a safe point while numba compiles for a minute
+        if self.armed:
+            self.armed = False
+            print("hepsmooth: compiling kernels for this mesh's cell types (first use"
+                  " only, up to a minute; later runs load them from the cache)...",
+                  file=sys.stderr)  # fmt: skip
+            sys.stderr.flush()
+
+    def on_end(self) -> None:
+        signals.check()
+
+
+_notice = _CompileNotice()
+
+
+def compile_notice(quiet: bool) -> None:
+    """From here to the command's end (:func:`end_compile_notice`), one line on stderr when
+    numba starts compiling a kernel: a cache miss (the first run: 22 s for the sample job
+    on 2 cores; a mesh with a new cell-type mix), not a load from the cache (about a
+    second); see :func:`hepsmooth.mesh.warmup.watch_compiles`. With ``quiet`` no line,
+    but the compile events stay safe points for a signal."""
+    from ..mesh.warmup import watch_compiles
+
+    if _notice.stop is None:
+        _notice.stop = watch_compiles(_notice.on_start, _notice.on_end)
+    _notice.armed = not quiet
+
+
+def end_compile_notice() -> None:
+    """Stop watching numba's compilations (the command ended)."""
+    _notice.armed = False
+    if _notice.stop is not None:
+        stop, _notice.stop = _notice.stop, None
+        stop()
