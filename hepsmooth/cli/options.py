@@ -1,6 +1,8 @@
 """The options several sub-commands share, added to a command's parser.
 
-Standard library and the method table only: building the parser imports no numpy.
+Building the parser imports no numba: the smoothing options come from the library's option
+dataclasses (:mod:`hepsmooth.mesh.options`, :mod:`hepsmooth.mesh.phases`), which are pure
+Python, so their flags, choices, defaults and help have one home.
 """
 
 from __future__ import annotations
@@ -83,3 +85,9 @@ def json_option(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--json", action="store_true", help="print the report as JSON (the same numbers)"
     )
+
+
+def add_flags(p: argparse.ArgumentParser, flags: list[tuple[str, dict]]) -> None:
+    """Add ``[(flag, argparse keywords)]`` (``hepsmooth.mesh.options.flags``, ...)."""
+    for flag, kw in flags:
+        p.add_argument(flag, **kw)

@@ -62,8 +62,8 @@ class NodePolicy:
     boundary: str = option(
         HOLD,
         "boundary nodes (faces of one volume cell): held, sliding on the boundary surface, "
-        "or free (the domain changes)",
-        choices=NODE_MODES,
+        "or free (the domain changes); 'fixed' is the old spelling of hold",
+        choices=(*NODE_MODES, *OLD_MODES),
     )
     interfaces: str = option(
         HOLD,
@@ -90,11 +90,13 @@ class NodePolicy:
     )
     regions: str | bool | None = option(
         None,
-        "cell-data array of region ids; 'none' for one region (default: detect "
-        "gmsh:physical, CellEntityIds, medit:ref, material, MaterialIds, gmsh:geometrical)",
+        "cell-data array of region ids; 'none' for one region; by default the first of "
+        "gmsh:physical, CellEntityIds, medit:ref, material, MaterialIds, gmsh:geometrical "
+        "with more than one value",
         metavar="NAME",
     )
-    hold: Any = field(default=None, metadata={})  # node ids or a (P,) mask: the CLI's --hold
+    #: Node ids or a ``(P,)`` mask (the CLI's ``--hold FILE`` and ``--hold-mask NAME``).
+    hold: Any = field(default=None, metadata={})
 
     @classmethod
     @input_checks()
@@ -113,11 +115,11 @@ class NodePolicy:
             feature_angle=angle,
         )
 
-    @property
-    def slides(self) -> bool:
-        """Some nodes may slide (the partitioned drivers cannot slide nodes)."""
-        modes = (self.boundary, self.interfaces, self.tagged)
-        return SLIDE in modes or self.layers in (SLIDE, "auto")
+    def sliding(self) -> tuple[str, ...]:
+        """The node sets set to ``"slide"`` (``"auto"`` layers not counted: the partitioned
+        drivers hold them)."""
+        names = ("boundary", "interfaces", "tagged", "layers")
+        return tuple(n for n in names if getattr(self, n) == SLIDE)
 
     def roles_keywords(self) -> dict[str, Any]:
         """The keywords of :func:`hepsmooth.mesh.constraints.node_roles` (``"auto"``
@@ -145,7 +147,9 @@ class RunFlags:
         choices=UNTANGLE_MODES,
     )
     allow_invalid: bool = option(
-        False, "when untangling cannot make every cell valid, write the best it found"
+        False,
+        "when untangling cannot make every cell valid, write the best mesh it found (not "
+        "smoothed; the command then exits with status 3) instead of refusing",
     )
     reorient: bool = option(
         False, "flip the node order of left-handed blocks (every cell inverted) first"
@@ -189,9 +193,19 @@ def flags(cls: type) -> list[tuple[str, dict[str, Any]]]:
         if isinstance(f.default, bool):
             out.append((flag, {"action": "store_true", "help": text}))
             continue
-        shown = f.default if f.default is not None else "detect"
-        out.append((flag, {"default": f.default, "help": f"{text} (default {shown})", **meta}))
+        if f.default is not None:
+            text = f"{text} (default {shown_default(f.default)})"
+        out.append((flag, {"default": f.default, "help": text, **meta}))
     return out
+
+
+def shown_default(value: Any) -> str:
+    """A default as the help shows it: ``10 000``, ``0.0001``, ``30``, ``hold``."""
+    if isinstance(value, bool) or isinstance(value, str):
+        return str(value)
+    if isinstance(value, int):
+        return f"{value:_}".replace("_", " ")
+    return f"{value:g}"
 
 
 __all__ = ["LAYER_MODES", "NODE_MODES", "NodePolicy", "RunFlags", "defaults", "flags", "names"]

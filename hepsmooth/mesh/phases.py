@@ -19,6 +19,7 @@ from ..elements import validation as v
 from ..errors import InputError, input_checks
 from ..methods import MESH_SIGMA, METHODS
 from .loops import start_phase
+from .options import shown_default
 from .results import MeshHistory, Progress
 
 
@@ -284,6 +285,23 @@ def execute(s: Settings, state: SmoothingState, log: Log) -> PhaseResult:
     out = PhaseResult()
     for name, parameters in s.phases.items():
         out.add(PHASES[name].run(state, parameters, log))
+    return out
+
+
+def phase_flags() -> list[tuple[str, dict[str, Any]]]:
+    """``[(flag, argparse keywords)]`` of every phase keyword (``--max-iter``, ...): default
+    None (the phase's default, shown in the help), the type and help from its field."""
+    out, seen = [], set()
+    for phase in PHASES.values():
+        for f in dataclasses.fields(phase.Parameters):
+            k = keyword_of(f)
+            if k in seen:
+                continue
+            seen.add(k)
+            flag = f.metadata["flag"] or "--" + k.replace("_", "-")
+            kind = int if isinstance(f.default, int) else float
+            help = f"{f.metadata['help']} (default {shown_default(f.default)})"
+            out.append((flag, {"type": kind, "default": None, "dest": k, "help": help}))
     return out
 
 

@@ -25,7 +25,7 @@ from ..helpers import SAMPLE
         (["--parts", "1000000"], "worker processes on this machine"),
         (["--parts", "5000", "--scheduler", "tcp://127.0.0.1:1"], "only 1008 cells"),
         (["--parts", "2", "--boundary", "slide"], "--boundary slide: sliding nodes"),
-        (["--parts", "2", "--free-interfaces"], "cannot go with --free-interfaces"),
+        (["--parts", "2", "--free-interfaces"], "cannot go with --interfaces slide"),
     ],
 )
 def test_parts_out_of_range_or_with_sliding_is_one_line(extra, words, tmp_path, capsys):

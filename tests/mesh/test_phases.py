@@ -53,7 +53,7 @@ def test_settings_fill_defaults_and_refuse_keywords_the_method_ignores():
 
 def test_run_options_validate_once_with_one_vocabulary():
     opts = RunOptions.of("laplace", boundary="slide", interfaces="free", tagged="free")
-    assert opts.policy.boundary == "slide" and opts.policy.slides
+    assert opts.policy.boundary == "slide" and opts.policy.sliding() == ("boundary",)
     assert opts.policy.roles_keywords()["regions"] is False  # free interfaces: no regions
     assert set(NODE_MODES) == {"hold", "slide", "free"}
     assert RunOptions.of().policy == NodePolicy() and RunOptions.of().flags == RunFlags()

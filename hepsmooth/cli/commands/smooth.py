@@ -11,7 +11,7 @@ import os
 import sys
 from typing import TYPE_CHECKING
 
-from ...methods import DEFAULT_MESH_METHOD, DEFAULT_UNTANGLE, MESH_METHODS, METHODS, UNTANGLE_MODES
+from ...methods import DEFAULT_MESH_METHOD, MESH_METHODS
 from .. import signals
 from ..common import (
     EXIT_STILL_INVALID,
@@ -23,7 +23,14 @@ from ..common import (
     read_mesh,
     write_report,
 )
-from ..options import encoding_options, io_arguments, json_option, method_option, report_option
+from ..options import (
+    add_flags,
+    encoding_options,
+    io_arguments,
+    json_option,
+    method_option,
+    report_option,
+)
 
 if TYPE_CHECKING:  # numpy is imported where it is used: --help stays fast
     import numpy as np
@@ -36,64 +43,25 @@ LOCAL_PARTS_PER_CORE = 8
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from ...mesh.options import NodePolicy, RunFlags, flags
+    from ...mesh.phases import phase_flags
+
     io_arguments(p, "mesh (.vtu, .vtk, or any format meshio reads)")
     encoding_options(p)
     method_option(p, MESH_METHODS, DEFAULT_MESH_METHOD)
-    sigma = METHODS[DEFAULT_MESH_METHOD].sigma
-    p.add_argument(
-        "--sigma", type=float, default=None, help=f"GETMe scaling factor σ (default {sigma:g})"
-    )
-    p.add_argument(
-        "--relaxation", type=float, default=None, help="relaxation ρ in (0, 1] (default 1)"
-    )
-    p.add_argument(
-        "--max-iter",
-        type=int,
-        default=None,
-        help="iteration limit of the simultaneous (or Laplacian) phase (default 10 000);"
-        " the sequential phase has --max-steps",
-    )
-    p.add_argument(
-        "--tol",
-        type=float,
-        default=1e-4,
-        help="stop when the mean quality improves less in one iteration (default 1e-4)",
-    )
-    p.add_argument(
-        "--max-steps",
-        type=int,
-        default=None,
-        help="step limit of the GETMe sequential phase (default 10⁶)",
-    )
-    p.add_argument(
-        "--sequential-tol",
-        type=float,
-        default=None,
-        help="GETMe sequential stops when its minimum rises less in 2000 steps (1e-3)",
-    )
+    add_flags(p, phase_flags())
     p.add_argument("--parts", type=int, default=None,
                    help="split the mesh into this many parts smoothed on Dask workers (a"
                    " LocalCluster unless --scheduler; needs hepsmooth[dask])")  # fmt: skip
     p.add_argument("--scheduler", metavar="ADDRESS", help="--parts: a running Dask scheduler")
-    node_options(p)
-    p.add_argument(
-        "--reorient",
-        action="store_true",
-        help="flip the node order of blocks whose every cell is inverted (left-handed)",
-    )
-    p.add_argument(
-        "--untangle",
-        choices=UNTANGLE_MODES,
-        default=DEFAULT_UNTANGLE,
-        help="auto: first move the free nodes of a start mesh with invalid cells until none is"
-        " invalid, then smooth; off: refuse such a mesh (default auto)",
-    )
-    p.add_argument(
-        "--allow-invalid",
-        action="store_true",
-        help="when untangling leaves invalid cells, write the best mesh found (not smoothed)"
-        f" and exit with status {EXIT_STILL_INVALID} instead of refusing",
-    )
+    add_flags(p, flags(NodePolicy))
+    p.add_argument("--free-interfaces", dest="interfaces", action="store_const", const="slide",
+                   help=argparse.SUPPRESS)  # the old spelling of --interfaces slide  # fmt: skip
+    p.add_argument("--hold", "--fixed", dest="hold", metavar="FILE",
+                   help="node ids to hold: one per line, or a .npy file")  # fmt: skip
+    p.add_argument("--hold-mask", "--fixed-mask", dest="hold_mask", metavar="NAME",
+                   help="point-data array: non-zero nodes are held")  # fmt: skip
+    add_flags(p, flags(RunFlags))
     p.add_argument(
         "--displace",
         metavar="NAME",
@@ -113,52 +81,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     report_option(p, "before/after report")
 
 
-def node_options(p: argparse.ArgumentParser) -> None:
-    """``smooth``'s options for the nodes to hold or slide (docs/spec.md §4.3)."""
-    p.add_argument(
-        "--boundary",
-        choices=("fixed", "slide", "free"),
-        default="fixed",
-        help="boundary nodes: held, sliding on the boundary surface, or free (default fixed)",
-    )
-    p.add_argument(
-        "--feature-angle",
-        type=float,
-        default=30.0,
-        help="degrees between face normals that make a feature edge when sliding (default 30)",
-    )
-    p.add_argument(
-        "--regions",
-        default=None,
-        metavar="NAME",
-        help="cell-data array of region ids; 'none' for one region (default: detect"
-        " gmsh:physical, CellEntityIds, medit:ref, material, MaterialIds, gmsh:geometrical)",
-    )
-    p.add_argument(
-        "--free-interfaces",
-        action="store_true",
-        help="let nodes between regions slide within their interface (default: held)",
-    )
-    p.add_argument(
-        "--tagged",
-        choices=("hold", "slide", "free"),
-        default="hold",
-        help="nodes of the file's surface, line and vertex cells (default hold)",
-    )
-    p.add_argument(
-        "--layers",
-        choices=("auto", "slide", "hold", "free"),
-        default="auto",
-        help="boundary layers (columns of thin wedges or hexahedra on the boundary): auto"
-        " and slide: their nodes slide along their layer, keeping the layer heights and"
-        " growth (in --parts: held); hold; free: smoothed like any cell (default auto)",
-    )
-    p.add_argument(
-        "--fixed", metavar="FILE", help="node ids to hold: one per line, or a .npy file"
-    )
-    p.add_argument(
-        "--fixed-mask", metavar="NAME", help="point-data array: non-zero nodes are held"
-    )
+def smooth_keywords(args: argparse.Namespace, mesh=None) -> dict:
+    """``smooth_mesh``'s keywords from the parsed flags (the flags were built from the same
+    option dataclasses: ``tests/cli`` checks that their defaults are the library's)."""
+    from ...mesh.options import NodePolicy, RunFlags, names
+    from ...mesh.phases import PHASE_KEYWORDS
+
+    kw = {k: getattr(args, k) for k in (*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags))
+          if hasattr(args, k)}  # fmt: skip
+    if kw.get("regions") == "none":
+        kw["regions"] = False
+    kw["hold"] = None if mesh is None else _held_nodes(args, mesh)
+    return kw
 
 
 def run(args: argparse.Namespace) -> int:
@@ -180,23 +114,8 @@ def run(args: argparse.Namespace) -> int:
     smoothed, rep = _smoother(args)(
         mesh,
         method=args.method,
-        sigma=args.sigma,
-        relaxation=args.relaxation,
-        max_iter=args.max_iter,
-        tol=args.tol,
-        max_steps=args.max_steps,
-        sequential_tol=args.sequential_tol,
-        reorient=args.reorient,
-        untangle=args.untangle,
-        allow_invalid=args.allow_invalid,
+        **smooth_keywords(args, mesh),
         **_morph_options(args, mesh),
-        fixed=_fixed_nodes(args, mesh),
-        boundary=args.boundary,
-        regions=False if args.regions == "none" else args.regions,
-        interfaces="slide" if args.free_interfaces else "hold",
-        tagged=args.tagged,
-        feature_angle=args.feature_angle,
-        layers=args.layers,
         progress=progress,
         return_info=True,
     )
@@ -269,13 +188,8 @@ def _smooth_pieces(args: argparse.Namespace) -> int:
         )
     hd, Client = _dask()
     progress = None if args.quiet else report.ProgressLine(args.method)
-    kw = dict(method=args.method, sigma=args.sigma, relaxation=args.relaxation,
-              max_iter=args.max_iter, tol=args.tol, max_steps=args.max_steps,
-              sequential_tol=args.sequential_tol, reorient=args.reorient,
-              boundary=args.boundary, interfaces="slide" if args.free_interfaces else "hold",
-              regions=False if args.regions == "none" else args.regions, tagged=args.tagged,
-              feature_angle=args.feature_angle, layers=args.layers,
-              progress=progress)  # fmt: skip
+    kw = dict(method=args.method, **smooth_keywords(args), progress=progress)
+    kw.pop("hold")  # a .pvtu's pieces take no --hold (their node ids are global)
     if args.scheduler:
         with Client(args.scheduler) as client:
             info = hd.smooth_pvtu(args.input, args.output, client, **kw)
@@ -322,6 +236,8 @@ def _smoother(args: argparse.Namespace):
 def _check_parts(args: argparse.Namespace, cells: int | None = None) -> None:
     """``--parts``: a whole number >= 1, at most the cells, a LocalCluster of a sane size,
     and only with the node policies the partitioned driver runs (no sliding)."""
+    from ...mesh.options import NodePolicy
+
     if args.parts < 1:
         raise UserError(f"--parts must be a whole number >= 1, got {args.parts}")
     if cells is not None and args.parts > cells:
@@ -333,10 +249,9 @@ def _check_parts(args: argparse.Namespace, cells: int | None = None) -> None:
             f"(at most {most}, {LOCAL_PARTS_PER_CORE} per core); use --scheduler ADDRESS for a "
             "larger cluster"
         )
-    sliding = [flag for flag, on in (("--boundary slide", args.boundary == "slide"),
-               ("--free-interfaces", args.free_interfaces),
-               ("--tagged slide", args.tagged == "slide"),
-               ("--layers slide", args.layers == "slide")) if on]  # fmt: skip
+    policy = NodePolicy(boundary=args.boundary, interfaces=args.interfaces,
+                        tagged=args.tagged, layers=args.layers)  # fmt: skip
+    sliding = [f"--{name} slide" for name in policy.sliding()]
     if sliding:
         raise UserError(f"--parts cannot go with {', '.join(sliding)}: sliding nodes are not "
                         "partitioned; smooth without --parts")  # fmt: skip
@@ -352,31 +267,31 @@ def _in_precision(mesh, points_dtype: str | None):
     return mesh.with_points(mesh.points.astype(points_dtype))
 
 
-def _fixed_nodes(args: argparse.Namespace, mesh) -> np.ndarray | None:
-    """The nodes ``--fixed FILE`` and ``--fixed-mask NAME`` name, as a mask (None: none)."""
+def _held_nodes(args: argparse.Namespace, mesh) -> np.ndarray | None:
+    """The nodes ``--hold FILE`` and ``--hold-mask NAME`` name, as a mask (None: none)."""
     import numpy as np
 
     from ...mesh.foreign import as_mesh
 
-    if args.fixed is None and args.fixed_mask is None:
+    if args.hold is None and args.hold_mask is None:
         return None
     m, _ = as_mesh(mesh)
     mask = np.zeros(m.num_points, dtype=bool)
-    if args.fixed is not None:
-        ids = _read_node_ids(args.fixed)
+    if args.hold is not None:
+        ids = _read_node_ids(args.hold)
         if ids.size and (ids.min() < 0 or ids.max() >= m.num_points):
             raise UserError(
-                f"--fixed {args.fixed}: node ids must lie in 0..{m.num_points - 1}, "
+                f"--hold {args.hold}: node ids must lie in 0..{m.num_points - 1}, "
                 f"found {ids.min()}..{ids.max()}"
             )
         mask[ids] = True
-    if args.fixed_mask is not None:
-        if args.fixed_mask not in m.point_data:
+    if args.hold_mask is not None:
+        if args.hold_mask not in m.point_data:
             known = ", ".join(sorted(m.point_data)) or "none"
             raise UserError(
-                f"--fixed-mask {args.fixed_mask}: no such point-data array (the mesh has {known})"
+                f"--hold-mask {args.hold_mask}: no such point-data array (the mesh has {known})"
             )
-        values = np.asarray(m.point_data[args.fixed_mask])
+        values = np.asarray(m.point_data[args.hold_mask])
         mask |= values.reshape(m.num_points, -1).any(axis=1) if values.size else False
     return mask
 
@@ -391,8 +306,8 @@ def _read_node_ids(path: str) -> np.ndarray:
         else:
             ids = np.loadtxt(path, dtype=np.float64, comments="#", ndmin=1)
     except (OSError, ValueError) as e:
-        raise UserError(f"--fixed {path}: cannot read node ids ({e})") from None
+        raise UserError(f"--hold {path}: cannot read node ids ({e})") from None
     ids = np.asarray(ids).ravel()
     if ids.size and (not np.issubdtype(ids.dtype, np.number) or (ids != np.round(ids)).any()):
-        raise UserError(f"--fixed {path}: expected whole-number node ids, one per line or .npy")
+        raise UserError(f"--hold {path}: expected whole-number node ids, one per line or .npy")
     return ids.astype(np.int64)
