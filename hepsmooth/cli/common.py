@@ -102,14 +102,16 @@ def check_report(report: str | None, *inputs: str) -> None:
 
 
 def write_report(
-    report: str | None, mesh, smoothed=None, info=None, *, source: str, output: str | None = None
-) -> None:
-    """The HTML report of ``--report`` (the mesh alone, or before/after a smoothing run)."""
+    report: str | None, mesh, smoothed=None, info=None, *, source: str, output: str | None = None,
+    summary: dict | None = None,
+) -> None:  # fmt: skip
+    """The HTML report of ``--report`` (the mesh alone, or before/after a smoothing run;
+    ``summary``: ``quality``'s numbers, for the energy and the volume check)."""
     if not report:
         return
     from ..report import write_report as write_html
 
-    write_html(report, mesh, smoothed, info, source=source, output=output)
+    write_html(report, mesh, smoothed, info, source=source, output=output, summary=summary)
 
 
 def stage_printer(command: str, notes: dict[str, str] | None = None) -> Callable[[str], None]:

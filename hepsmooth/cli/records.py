@@ -49,9 +49,16 @@ def quality_record(data: dict[str, Any], path: str) -> dict[str, Any]:
     return {"file": path, **data}
 
 
+def _totals(mesh: Any) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for b in mesh.blocks:
+        out[b.type] = out.get(b.type, 0) + len(b)
+    return out
+
+
 def info_record(obj: Any, path: str) -> dict[str, Any]:
     """``hepsmooth info --json``: sizes, blocks, data arrays (names, shapes, dtypes)."""
-    if isinstance(obj, np.ndarray):
+    if not hasattr(obj, "points"):  # a batch (NumPy, or dask for a .zarr)
         return {"file": path, "batch": {"shape": list(obj.shape), "dtype": str(obj.dtype)}}
 
     def arrays(data: dict[str, Any]) -> dict[str, Any]:
@@ -68,6 +75,7 @@ def info_record(obj: Any, path: str) -> dict[str, Any]:
         if obj.num_points
         else None,
         "blocks": [{"type": b.type, "cells": len(b)} for b in obj.blocks],
+        "cell_types": _totals(obj),
         "point_data": arrays(obj.point_data),
         "cell_data": {k: [list(np.asarray(a).shape) for a in v] for k, v in obj.cell_data.items()},
         "field_data": arrays(obj.field_data),

@@ -71,15 +71,23 @@ def _count(n: int, noun: str) -> str:
 
 def info(obj: Any, path: str) -> str:
     """Points, cell blocks and data arrays of a mesh, or the shape of an element batch."""
-    if isinstance(obj, np.ndarray):
-        return f"{path}: element batch, shape {obj.shape}, dtype {obj.dtype}"
+    if not hasattr(obj, "points"):  # a batch: a NumPy array, or a dask array of a .zarr
+        chunks = getattr(obj, "chunksize", None)
+        stored = f", chunks {tuple(chunks)}" if chunks is not None else ""
+        return f"{path}: element batch, shape {tuple(obj.shape)}, dtype {obj.dtype}{stored}"
     lo, hi = obj.points.min(axis=0), obj.points.max(axis=0)
+    totals: dict[str, int] = {}
+    for b in obj.blocks:
+        totals[b.type] = totals.get(b.type, 0) + len(b)
+    runs = f" (in {len(obj.blocks)} blocks)" if len(obj.blocks) > len(totals) else ""
     lines = [
         f"{path}: {_count(obj.num_points, 'point')}, {_count(obj.num_cells, 'cell')}",
         f"  bounding box {np.array2string(lo, precision=4)} .. {np.array2string(hi, precision=4)}",
-        "  cell blocks:",
     ]
-    lines += [f"    {b.type:<14} {len(b):>10d}" for b in obj.blocks]
+    if obj.file_info is not None:
+        lines.append(f"  written as {written_as(obj.file_info)}")
+    lines.append(f"  cell types{runs}:")
+    lines += [f"    {name:<14} {n:>10d}" for name, n in totals.items()]
     for kind, data in (("point_data", obj.point_data), ("field_data", obj.field_data)):
         for name, arr in data.items():
             a = np.asarray(arr)
@@ -88,6 +96,19 @@ def info(obj: Any, path: str) -> str:
         shapes = ", ".join(str(np.asarray(a).shape) for a in arrs)
         lines.append(f"  cell_data {name!r}: per block {shapes}")
     return "\n".join(lines)
+
+
+def written_as(info: Any) -> str:
+    """How a file was written (``FileInfo``): format, version, encoding, coordinate type."""
+    parts = [info.format + (f" {info.version}" if info.version else "")]
+    if info.binary is not None:
+        parts.append("binary" if info.binary else "ASCII")
+    parts.append(f"{info.points_dtype} points")
+    if info.pieces:
+        parts.append(f"{info.pieces} pieces")
+    if info.voxel_blocks:
+        parts.append(f"{len(info.voxel_blocks)} voxel blocks")
+    return ", ".join(parts)
 
 
 class ProgressLine:

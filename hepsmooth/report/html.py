@@ -48,13 +48,16 @@ def write_report(
     clip: str = "x",
     size: tuple[int, int] = (560, 420),
     bins: int = 20,
+    summary: dict | None = None,
 ) -> Path:
     """Write the HTML report of ``mesh`` (before) and, with ``smoothed`` and ``info`` (from
     ``smooth_mesh(..., return_info=True)``), of the smoothing run, atomically to ``path``.
 
     ``source`` / ``output``: file names shown in the report; ``worst``: how many of the
     worst cells to list; ``clip``: the axis of the renders' cut through the middle of the
-    mesh; ``size``: render size in pixels; ``bins``: histogram bins over 0..1. Needs the
+    mesh; ``size``: render size in pixels; ``bins``: histogram bins over 0..1;
+    ``summary``: the mesh's :func:`~hepsmooth.mesh.summary.quality_summary`, whose energy
+    columns and watertight/volume check the report then shows too. Needs the
     ``[plot]`` extra (matplotlib and pyvista). Returns the path.
     """
     from ..io.atomic import atomic_output
@@ -64,7 +67,7 @@ def write_report(
     require_plot("the HTML report")
     text = report_html(
         mesh, smoothed, info, source=source, output=output, worst=worst, clip=clip, size=size,
-        bins=bins,
+        bins=bins, summary=summary,
     )  # fmt: skip
     path = Path(path)
     with atomic_output(path) as tmp:
@@ -83,8 +86,11 @@ def report_html(
     clip: str = "x",
     size: tuple[int, int] = (560, 420),
     bins: int = 20,
+    summary: dict | None = None,
 ) -> str:
-    """:func:`write_report`'s HTML as a string."""
+    """:func:`write_report`'s HTML as a string (``summary``: the mesh's
+    :func:`~hepsmooth.mesh.summary.quality_summary`, for its energy columns and the
+    watertight/volume check, as ``hepsmooth quality`` prints them)."""
     from ..mesh.quality import cell_quality
     from . import plots
     from .render import parse_clip, png_bytes, render_image
@@ -106,6 +112,8 @@ def report_html(
     ]
     if info is not None:
         parts.append(f"<pre>{escape(info.table())}</pre>")
+    if summary is not None:
+        parts.append(_energy_and_conformity(summary))
     parts.append("</section>")
 
     parts.append('<section id="histograms"><h2>Quality histograms</h2>')
@@ -148,6 +156,27 @@ def report_html(
         parts.append("</section>")
     parts.append(f"<p><small>{escape(_version())}</small></p></body></html>")
     return "\n".join(parts) + "\n"
+
+
+def _energy_and_conformity(summary: dict) -> str:
+    """The energy per cell type and the watertight/volume check of a quality summary."""
+    rows = "".join(
+        f'<tr><td class="name">{escape(name)}</td><td>{_num(t["energy_min"])}</td>'
+        f"<td>{_num(t['energy_mean'])}</td><td>{_num(t['energy_max'])}</td></tr>"
+        for name, t in summary["types"].items()
+    )
+    out = ('<h3>Energy</h3><table><tr><th class="name">cell type</th><th>e min</th>'
+           f"<th>e mean</th><th>e max</th></tr>{rows}</table>"
+           "<p>e: BDAMe / decomposition energy (0 = ideal).</p>")  # fmt: skip
+    c = summary.get("conformity")
+    if c is not None:
+        verdict = "conforming" if c["conforming"] else "GAPS OR OVERLAPS"
+        out += (
+            f"<p>Boundary surface watertight: {c['watertight']}; enclosed volume "
+            f"{c['surface_volume']:.6g}, sum of cell volumes {c['cell_volume']:.6g} "
+            f"(relative difference {c['relative_difference']:.1e}: {verdict}).</p>"
+        )
+    return out
 
 
 def _version() -> str:

@@ -274,3 +274,26 @@ def test_small_paper_cuts_of_item_14(tmp_path, capsys):
     os.umask(mask)
     mode = stat.S_IMODE((tmp_path / "p").stat().st_mode)
     assert mode == 0o777 & ~mask
+
+
+def test_info_totals_per_type_says_how_written_and_reads_zarr(tmp_path):
+    """Issue 26 item 14: alternating blocks are totals per type, the encoding is shown, and
+    the .zarr that smooth-batch writes is described (shape, dtype, chunks) without loading."""
+    from ..helpers import cli
+
+    mesh = hs.read(SAMPLE)
+    half = len(mesh.blocks[0]) // 2
+    b = mesh.blocks[0]
+    split = hs.Mesh(mesh.points, [hs.CellBlock(b.type, b.cells[:half]),
+                                  hs.CellBlock(b.type, b.cells[half:])])  # fmt: skip
+    from hepsmooth.cli.text import info
+
+    assert f"cell types (in 2 blocks):\n    {b.type:<14} {len(b):>10d}" in info(split, "x")
+    out = cli("info", str(SAMPLE)).stdout
+    assert "written as vtu" in out and "float64 points" in out
+    pytest.importorskip("zarr")
+    da = pytest.importorskip("dask.array")
+    da.from_array(np.zeros((12, 7, 3)), chunks=(5, 7, 3)).to_zarr(str(tmp_path / "b.zarr"))
+    done = cli("info", str(tmp_path / "b.zarr"))
+    assert done.returncode == 0, done.stderr
+    assert "element batch, shape (12, 7, 3), dtype float64, chunks (5, 7, 3)" in done.stdout

@@ -175,6 +175,21 @@ def test_quality_report_is_the_before_half(tmp_path, capsys):
     assert "also the mesh file" in capsys.readouterr().err
 
 
+def test_quality_report_has_the_energy_and_the_volume_check_the_text_prints(tmp_path, capsys):
+    """Issue 26 item 14: the HTML quality report lacked the text's energy columns and its
+    watertight/volume line."""
+    out = tmp_path / "q.html"
+    assert main(["quality", str(SAMPLE), "--json"]) == 0
+    import json
+
+    data = json.loads(capsys.readouterr().out)
+    assert main(["quality", str(SAMPLE), "--report", str(out)]) == 0
+    page = out.read_text(encoding="utf-8")
+    e = data["types"]["heptahedron"]
+    assert f"<td>{e['energy_min']:.4f}</td><td>{e['energy_mean']:.4f}</td>" in page
+    assert "Boundary surface watertight: True" in page and "conforming" in page
+
+
 def test_library_report_needs_both_halves_of_a_run(tmp_path):
     mesh = hs.read(SAMPLE)
     with pytest.raises(ValueError, match="both smoothed and info"):

@@ -52,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
         print(dumps(quality_record(data, args.file)))
     else:
         print(text.quality_text(data))
-    write_report(args.report, mesh, source=args.file)
+    write_report(args.report, mesh, source=args.file, summary=data)
     if args.report and not args.json:
         print(f"wrote {args.report}")
     return 0
