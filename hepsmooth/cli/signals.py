@@ -62,7 +62,8 @@ def install() -> Callable[[], None]:
         signal.signal(signal.SIGINT, handler)
 
     def restore() -> None:
-        sys.unraisablehook = default_hook
+        if stopped_by is None:  # stopped: exit-time reports (atexit, finalizers) stay dropped
+            sys.unraisablehook = default_hook
         for n, h in previous.items():
             signal.signal(n, h)
 

@@ -30,7 +30,6 @@ once) and then the test's quality sums and validity of the shared nodes.
 
 from __future__ import annotations
 
-import contextlib
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -44,6 +43,7 @@ from ..mesh.phases import Log, PhaseResult, SequentialParameters, execute
 from ..mesh.results import MeshHistory
 from ..mesh.smoothing import RunOptions, finish, prepare
 from ..methods import DEFAULT_MESH_METHOD
+from .cluster import local_client
 
 
 class Part:
@@ -264,20 +264,8 @@ def smooth_mesh(
     if parts > run.state.A.num_cells:
         raise InputError(f"parts must be at most the {run.state.A.num_cells} cells, got {parts}")
     refuse_sliding(run.roles.slider is not None)
-    with _client(client, parts) as c:
+    with local_client(client, parts) as c:
         return _smooth(run, parts, c, threads, return_info)
-
-
-@contextlib.contextmanager
-def _client(client: Any, parts: int):
-    if client is not None:
-        yield client
-        return
-    from distributed import Client, LocalCluster
-
-    with LocalCluster(n_workers=parts, threads_per_worker=1, processes=True,
-                      dashboard_address=":0") as cluster, Client(cluster) as c:  # fmt: skip
-        yield c
 
 
 def _smooth(run, parts: int, client: Any, threads: int, want: bool):
@@ -288,15 +276,12 @@ def _smooth(run, parts: int, client: Any, threads: int, want: bool):
     owned = lowest_owner(node_ids)
     pairs = [ids[sub.edge_pairs] for sub, ids in zip(subs, node_ids, strict=True)]
     edges_owned = lowest_owner([edge_keys(e, A.num_points) for e in pairs])
-    futures = [
+    futures = [  # the parts' arrays scattered first: no large task graph to send
         client.submit(
             Part,
-            sub,
-            run.state.P[ids],
-            run.state.free[ids],
-            sh,
-            owned[p],
-            edges_owned[p],
+            *client.scatter(
+                [sub, run.state.P[ids], run.state.free[ids], sh, owned[p], edges_owned[p]]
+            ),
             threads,
             actor=True,
         )

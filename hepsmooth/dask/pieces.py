@@ -38,10 +38,10 @@ from ..mesh.phases import Log, execute
 from ..mesh.results import MeshHistory, MeshInfo, TypeStats
 from ..mesh.smoothing import RunOptions, TangledMeshError, prepare, run_info
 from ..methods import DEFAULT_MESH_METHOD
+from .cluster import local_client
 from .meshes import (
     Part,
     PartitionedState,
-    _client,
     _Exchange,
     _same,
     edge_keys,
@@ -234,7 +234,7 @@ def smooth_pvtu(
     progress = options.flags.progress  # the client reports, not the pieces
     # A piece cannot move the nodes it shares: a tangled piece is refused.
     options = replace(options, flags=replace(options.flags, progress=None, untangle="off"))
-    with _client(client, len(paths)) as c:
+    with local_client(client, len(paths)) as c:
         actors = c.gather([c.submit(PieceRun, str(p), threads, actor=True) for p in paths])
         regions = _region_name(_same(actors, "region_values"), options.policy.regions)
         options = replace(options, policy=replace(options.policy, regions=regions))
