@@ -238,7 +238,7 @@ def tet_mesh(points: np.ndarray, tets: np.ndarray) -> hs.Mesh:
 def peer_results(h: float, points: np.ndarray, tets: np.ndarray) -> list[MeshResult]:
     """gmsh's optimizers and Mmg (optimization only) on the distorted box; missing ones noted."""
     runs = {
-        f"gmsh optimize {m!r}": lambda m=m: peers.gmsh_optimize(h, points, m)
+        peers.gmsh_label(m): lambda m=m: peers.gmsh_optimize(h, points, m)
         for m in peers.GMSH_METHODS
     }
     runs["Mmg -optim -noinsert -noswap"] = lambda: peers.mmg_optimize(points, tets, swaps=False)

@@ -199,7 +199,7 @@ def gmsh_result(name: str, params: dict, start: hs.Mesh, distorted: hs.Mesh, met
     same order: the file lists them in tag order); the nodes ``distorted`` moved get its
     coordinates; only ``optimize`` is timed; the result is written by gmsh and read back.
     """
-    tool = f"gmsh optimize {method!r}"
+    tool = peers.gmsh_label(method)
     moved = np.flatnonzero(np.any(distorted.points != start.points, axis=1))
     with gm.meshed(name, **params) as gmsh:
         xyz = _gmsh_nodes(gmsh)

@@ -5,13 +5,14 @@ Every function writes one file into ``directory`` and returns its path.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 DPI = 110
 
@@ -29,21 +30,31 @@ def kernel_ratios(directory: Path, rows) -> Path:
     """Bars: kernel / ``np.copyto`` and NumPy / kernel per kernel (``element_ratios.Row``)."""
     names = [r.kernel for r in rows]
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 0.32 * len(rows) + 1.6), sharey=True)
-    a.barh(names, [r.ratio("kernel / baseline") for r in rows], color="tab:blue")
+    left = [r.ratio("kernel / baseline") for r in rows]
+    right = [r.ratio("numpy / kernel") or 0 for r in rows]
+    a.barh(names, left, color="tab:blue")
     a.axvline(2.0, color="k", ls="--", lw=1, label="goal for transforms: 2")
     a.set_xscale("log")
     a.set_xlabel("kernel time / np.copyto time (lower is better)")
     a.legend(loc="lower right", fontsize=8)
-    b.barh(names, [r.ratio("numpy / kernel") or 0 for r in rows], color="tab:green")
+    b.barh(names, right, color="tab:green")
     b.axvline(25.0, color="k", ls="--", lw=1, label="goal: 25 (transforms), 30 (measures)")
     b.axvline(30.0, color="k", ls=":", lw=1)
     b.set_xscale("log")
     b.set_xlabel("NumPy reference time / kernel time (higher is better)")
     b.legend(loc="lower right", fontsize=8)
-    for ax in (a, b):  # plain numbers at 1-2-5 steps, no crowded minor labels
-        ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-        ax.xaxis.set_major_formatter(ScalarFormatter())
+    a.set_title("time against a plain copy of the array", fontsize=10)
+    b.set_title("speed-up over the NumPy reference", fontsize=10)
+    for ax, values in ((a, left), (b, right)):  # short labels, 1-2-5 steps on short axes
+        shown = [v for v in values if v and v > 0] or [1.0]
+        decades = math.log10(max(shown) / min(shown)) + 1.0
+        steps = (1.0, 2.0, 5.0) if decades <= 3 else (1.0,)
+        ax.xaxis.set_major_locator(LogLocator(base=10, subs=steps))
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         ax.xaxis.set_minor_formatter(NullFormatter())
+        for i, v in enumerate(values):
+            if v:
+                ax.text(v, i, f" {v:.3g}", va="center", fontsize=7)
     a.invert_yaxis()
     return _save(fig, directory, "bench_kernels.png")
 
@@ -98,5 +109,6 @@ def mesh_quality(directory: Path, name: str, title: str, results: list) -> Path:
     ax.set_xlim(0, 1)
     ax.set_xlabel("normalized quality (mean ratio for tets; same code for every tool)")
     ax.set_title(title, fontsize=10)
-    ax.legend(loc="lower left", fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16 - 0.5 / len(results)), ncol=2,
+              fontsize=8, frameon=False)  # below the axes: it covers no bar  # fmt: skip
     return _save(fig, directory, name)

@@ -276,12 +276,12 @@ def render_image(
         plotter.add_text(
             title if title is not None else _title(grid, name, shown.n_cells, cut, worst, label),
             position="upper_left",
-            font_size=10,
+            font_size=14,
             color="black",
         )
         legend = _legend(int(invalid.sum()), int(np.count_nonzero(grey)), name)
         if legend:
-            plotter.add_text(legend, position="lower_left", font_size=9, color="black")
+            plotter.add_text(legend, position="lower_left", font_size=12, color="black")
         image = plotter.screenshot(None, return_img=True)
     finally:
         plotter.close()
@@ -430,9 +430,12 @@ def _place_camera(plotter: Any, grid: Any, camera: str) -> None:
     {"iso": plotter.view_isometric, "x": plotter.view_yz, "y": plotter.view_xz,
      "z": plotter.view_xy}[camera]()  # fmt: skip
     plotter.reset_camera(bounds=grid.bounds)
+    if camera != "iso":  # along an axis the bounding sphere leaves the mesh small: fit it
+        view = {"x": "yz", "y": "xz", "z": "xy"}[camera]
+        plotter.camera.tight(padding=0.12, adjust_render_window=False, view=view)
     # Leave the right-hand side to the colour bar: shift the picture left a little.
     plotter.camera.SetWindowCenter(0.12, 0.0)
-    plotter.camera.zoom(0.92)
+    plotter.camera.zoom(0.92 if camera == "iso" else 0.8)
 
 
 def _bar_title(name: str) -> str:
