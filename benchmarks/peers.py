@@ -49,11 +49,11 @@ GMSH_TET = 4
 FACE_TOL = 1e-12
 
 
-
 def gmsh_label(method: str) -> str:
     """The report's name of a gmsh optimizer run: ``gmsh optimize Relocate3D``, and gmsh's
     default tet optimizer (``""``) as ``gmsh optimize (default)``."""
     return f"gmsh optimize {method or '(default)'}"
+
 
 def have(module: str) -> bool:
     """Whether ``module`` (``"gmsh"``, ``"mmgpy"``, ``"scipy"``) can be imported."""
