@@ -15,6 +15,7 @@ from functools import cached_property
 import numpy as np
 
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
+from ..kernels.mesh import Topology  # a plain NamedTuple: imports no numba
 from .collapsed import split_collapsed
 from .model import Mesh
 from .polycells import PolyCells, poly_cells
@@ -77,23 +78,23 @@ class MeshArrays:
         return (*table, POLY_TYPE) if POLY_TYPE in self.type_ranges else tuple(table)
 
     @cached_property
-    def topo(self) -> tuple:
-        """The kernels' ``topo`` tuple: ``(cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell,
-        POLY)``. Its ``ctype`` numbers the types present (``kernel_types``) from 0 (the
-        general polyhedra last); ``POLY``: the polyhedra's tables
-        (``kernels.mesh.polyhedra``), ``None`` without polyhedra."""
+    def topo(self) -> Topology:
+        """The kernels' ``topo`` record (``kernels.mesh.Topology``). Its ``ctype`` numbers the
+        types present (``kernel_types``) from 0 (the general polyhedra last); ``poly``: the
+        polyhedra's tables (``kernels.mesh.polyhedra.PolyTables``), ``None`` without
+        polyhedra."""
         local = np.searchsorted(np.array(self.kernel_types, dtype=np.int64), self.ctype)
         poly = None
         if POLY_TYPE in self.type_ranges:
             poly = self.poly.kernel_tuple(self.type_ranges[POLY_TYPE][0])
-        return (
-            self.cptr,
-            self.cnodes,
-            local,
-            self.ns_ptr,
-            self.ns_slot,
-            self.slot_cell,
-            poly,
+        return Topology(
+            cptr=self.cptr,
+            cnodes=self.cnodes,
+            ctype=local,
+            ns_ptr=self.ns_ptr,
+            ns_slot=self.ns_slot,
+            slot_cell=self.slot_cell,
+            poly=poly,
         )
 
     @property

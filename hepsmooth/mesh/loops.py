@@ -197,13 +197,13 @@ def run_iterations(
     return it, converged
 
 
-def _heaps(state: MeshState) -> tuple[np.ndarray, ...]:
-    """``(penalty, key1, heap1, where1, key2, heap2, where2)`` of GETMe sequential.
+def _heaps(state: MeshState):
+    """The heaps of GETMe sequential (``kernels.mesh.sequential.Heaps``).
 
     ``key1 = q + penalty`` picks the next cell, ``key2 = q`` keeps the minimum at
     ``heap2[0]``; cells without a free node get ``inf`` in both.
     """
-    from ..kernels.mesh.sequential import heap_build
+    from ..kernels.mesh.sequential import Heaps, heap_build
 
     C = state.A.num_cells
     key1 = np.where(state.A.cells_touching(state.free), state.q, np.inf)
@@ -212,16 +212,20 @@ def _heaps(state: MeshState) -> tuple[np.ndarray, ...]:
     heap2, where2 = np.empty(C, np.int64), np.empty(C, np.int64)
     heap_build(heap1, where1, key1)
     heap_build(heap2, where2, key2)
-    return np.zeros(C), key1, heap1, where1, key2, heap2, where2
+    return Heaps(penalty=np.zeros(C), key1=key1, heap1=heap1, where1=where1, key2=key2,
+                 heap2=heap2, where2=where2)  # fmt: skip
 
 
-def _tangent_constraints(state: MeshState) -> tuple[np.ndarray, np.ndarray]:
-    """``(kind (P,), axis (P, 3))`` of the sequential kernel: sliding nodes move in their
-    tangent plane (kind 1, axis = normal) or along their curve (kind 2, axis = tangent)."""
+def _tangent_constraints(state: MeshState):
+    """The sequential kernel's ``Sliding`` record: sliding nodes move in their tangent plane
+    (kind 1, axis = normal) or along their curve (kind 2, axis = tangent)."""
+    from ..kernels.mesh.sequential import Sliding
+
     P = len(state.P)
     if state.slider is None:
-        return np.zeros(P, dtype=np.int64), np.zeros((1, 3))
-    return state.slider.tangent_constraints(P)
+        return Sliding(kind=np.zeros(P, dtype=np.int64), axis=np.zeros((1, 3)))
+    kind, axis = state.slider.tangent_constraints(P)
+    return Sliding(kind=kind, axis=axis)
 
 
 def _back_onto_surface(state: MeshState, start: np.ndarray) -> None:
@@ -261,35 +265,37 @@ def run_sequential(
     heaps = _heaps(state)
     kmax = max(MAX_NODES, A.max_cell_nodes)
     touched = np.empty(kmax * max(A.max_node_cells, 1), dtype=np.int64)
-    scratch = (np.zeros(C, dtype=np.int64), touched, np.empty(len(touched)))
+    scratch = ks.Scratch(stamp=np.zeros(C, dtype=np.int64), touched=touched,
+                         touched_q=np.empty(len(touched)))  # fmt: skip
     # The log holds the moves since the best mesh: at most SEQ_PATIENCE + 1 cycles.
     cap = (SEQ_PATIENCE + 1) * SEQ_CYCLE * kmax
-    undo = (np.empty(cap, np.int64), np.empty((cap, 3), dtype=state.P.dtype))
-    istate = np.array([-1, 0, 0, 0, 0], dtype=np.int64)
-    key2, heap2 = heaps[4], heaps[5]
-    start_min = float(key2[heap2[0]]) if C else np.inf
-    fstate = np.array([start_min, float(state.q.sum()), start_min])
-    hist = (np.empty(SEQ_CYCLES_PER_CALL, np.int64), *np.empty((2, SEQ_CYCLES_PER_CALL)))
-    limits = (SEQ_CYCLE, SEQ_PATIENCE, max_steps, SEQ_CYCLES_PER_CALL, float(tol))
+    undo = ks.UndoLog(node=np.empty(cap, np.int64),
+                      position=np.empty((cap, 3), dtype=state.P.dtype))  # fmt: skip
+    start_min = float(heaps.key2[heaps.heap2[0]]) if C else np.inf
+    seq = ks.sequential_state(start_min, float(state.q.sum()))
+    rows = SEQ_CYCLES_PER_CALL
+    hist = ks.History(steps=np.empty(rows, np.int64), minima=np.empty(rows), means=np.empty(rows))
+    limits = ks.Limits(cycle=SEQ_CYCLE, patience=SEQ_PATIENCE, max_steps=max_steps,
+                       max_cycles=SEQ_CYCLES_PER_CALL, tol=float(tol))  # fmt: skip
     run = passes.sequential_run(A)
     status = ks.RUNNING
     best = start_min  # the kernel's rule: a cycle with a higher minimum is the new best
     while status == ks.RUNNING:
         status, n = run(state.P, free, slide, A.topo, state.q, sigma, relaxation, heaps,
-                        scratch, undo, istate, fstate, limits, hist)  # fmt: skip
-        steps, minima, means = hist
+                        scratch, undo, seq, limits, hist)  # fmt: skip
+        steps, minima, means = hist.steps, hist.minima, hist.means
         for i in range(n):
             history.add("sequential", steps[i], means[i], minima[i])
             if minima[i] > best:  # the rewind below returns to this cycle's mesh
                 best = minima[i]
                 history.keep()
         if progress is not None and n:
-            progress(int(istate[ks.STEPS]), float(means[n - 1]), float(minima[n - 1]))
-    ks.sequential_rewind(state.P, *undo, int(istate[ks.UNDO_LENGTH]))
+            progress(int(seq["steps"][0]), float(means[n - 1]), float(minima[n - 1]))
+    ks.sequential_rewind(state.P, undo.node, undo.position, int(seq["undo_length"][0]))
     if start is not None:
         _back_onto_surface(state, start)
     state.evaluate()
-    steps, converged = int(istate[ks.STEPS]), status in (ks.STALLED, ks.NO_FREE_CELL)
+    steps, converged = int(seq["steps"][0]), status in (ks.STALLED, ks.NO_FREE_CELL)
     origin, state.origin = state.origin, None
     if origin is not None and state.min < origin[1]:
         # Combined GETMe never hands back a lower minimum than its start (docs/spec.md

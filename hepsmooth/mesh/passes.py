@@ -1,9 +1,9 @@
 """The compiled mesh passes, built from the cell type table (docs/spec.md §4).
 
-The kernels (:mod:`hepsmooth.kernels.mesh`) receive each type's tables as a tuple
-and never import the definitions; this module makes those tuples from
-:data:`hepsmooth.elements.cells.CELL_TYPES` and builds (compiles on first call,
-then loads from numba's cache) the passes for every type of the table.
+The kernels (:mod:`hepsmooth.kernels.mesh`) receive each type's tables as a record
+(``kernels.mesh.cell.CellTables``) and never import the definitions; this module makes
+those records from :data:`hepsmooth.elements.cells.CELL_TYPES` and builds (compiles on
+first call, then loads from numba's cache) the passes for every type of the table.
 """
 
 from __future__ import annotations
@@ -23,8 +23,10 @@ def _table(a, dtype) -> np.ndarray:
     return a
 
 
-def cell_tables(cell: CellType) -> tuple:
-    """The kernel tables ``TAB`` of a cell type (layout: ``kernels.mesh.cell``)."""
+def cell_tables(cell: CellType):
+    """The kernel tables ``TAB`` of a cell type (``kernels.mesh.cell.CellTables``)."""
+    from ..kernels.mesh.cell import CellTables
+
     d = cell.decomposition
     nv = cell.num_virtual
     nc = len(cell.jacobian_corners)
@@ -33,21 +35,21 @@ def cell_tables(cell: CellType) -> tuple:
     virt = d.virtual[:nv] if nv else np.zeros((1, 1))
     vsize = d.virtual_sizes[:nv] if nv else np.ones(1)
     i8, f8 = np.int64, np.float64
-    return (
-        cell.num_nodes,
-        nv,
-        _table(virt, i8),
-        _table(vsize, i8),
-        _table(d.tets, i8),
-        float(cell.q_max),
-        _table(d.images, i8),
-        _table(cell.edges, i8),
-        _table(np.full((1, 1), -1), i8),
-        _table(np.zeros(1), i8),
-        nc,
-        _table(corners, i8),
-        _table(targets, f8),
-        _table(np.linalg.det(targets), f8),
+    return CellTables(
+        num_nodes=cell.num_nodes,
+        num_virtual=nv,
+        virtual=_table(virt, i8),
+        virtual_sizes=_table(vsize, i8),
+        tets=_table(d.tets, i8),
+        q_max=float(cell.q_max),
+        images=_table(d.images, i8),
+        edges=_table(cell.edges, i8),
+        no_virtual=_table(np.full((1, 1), -1), i8),
+        no_virtual_sizes=_table(np.zeros(1), i8),
+        num_corners=nc,
+        corners=_table(corners, i8),
+        corner_targets=_table(targets, f8),
+        corner_target_dets=_table(np.linalg.det(targets), f8),
     )
 
 
@@ -111,7 +113,7 @@ def range_kernels(A, t: int):
     from ..kernels.mesh import polyhedra as kp
     from ..kernels.mesh.cell import CellKernels
 
-    POLY = A.topo[6]  # not None: A has general polyhedra
+    POLY = A.topo.poly  # not None: A has general polyhedra
     return CellKernels(
         lambda *args: kp.evaluate(*args, POLY),
         lambda *args: kp.evaluate_energy(*args, POLY),

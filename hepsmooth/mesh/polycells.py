@@ -40,8 +40,9 @@ class PolyCells:
 
     ``nodes`` (CSR ``node_ptr (M+1,)``, ``nodes``): each cell's distinct point ids in its
     block's node order; ``global_ids (M,)``: the cells' indices among all the mesh's cells;
-    ``tables``: the kernels' ``POLY`` tuple without its first entry (``kernel_tuple`` adds
-    it); ``rejected``: global ids of the polyhedra whose faces do not close.
+    ``tables``: the kernels' ``POLY`` tables in ``PolyTables`` order, without the first cell
+    and with the two sizes as one pair (``kernel_tuple`` makes the record); ``rejected``:
+    global ids of the polyhedra whose faces do not close.
     """
 
     node_ptr: np.ndarray
@@ -54,11 +55,31 @@ class PolyCells:
     def num_cells(self) -> int:
         return len(self.global_ids)
 
-    def kernel_tuple(self, first_cell: int) -> tuple:
-        """The kernels' ``POLY`` tuple, its cells starting at internal cell ``first_cell``."""
-        ext, kmax = self.tables[0]
-        info = np.array([first_cell, ext, kmax], dtype=_I)
-        return (info, *self.tables[1:], Q_REF)
+    def kernel_tuple(self, first_cell: int):
+        """The kernels' ``POLY`` record (``kernels.mesh.polyhedra.PolyTables``), its cells
+        starting at internal cell ``first_cell``."""
+        from ..kernels.mesh.polyhedra import PolyTables
+
+        (ext, kmax), cface, fptr, floc, fvirt, cg, cptr, corners, eptr, edges, iptr, images = (
+            self.tables
+        )
+        return PolyTables(
+            first_cell=int(first_cell),
+            ext_size=int(ext),
+            max_nodes=int(kmax),
+            cell_faces=cface,
+            face_ptr=fptr,
+            face_nodes=floc,
+            face_virtual=fvirt,
+            centroid=cg,
+            corner_ptr=cptr,
+            corners=corners,
+            edge_ptr=eptr,
+            edges=edges,
+            image_ptr=iptr,
+            images=images,
+            q_ref=Q_REF,
+        )
 
     def subset(self, keep: np.ndarray) -> PolyCells:
         """The cells where ``keep (M,)`` is true, their tables cut out (nothing recomputed)."""

@@ -100,3 +100,28 @@ def test_results_do_not_depend_on_which_types_the_passes_are_compiled_for(sample
     assert len(mesh_arrays(sample).kernel_types) == len(arrays.TYPE_NAMES)
     every = hs.smooth_mesh(sample, "getme", max_steps=500)
     np.testing.assert_array_equal(exact.points, every.points)
+
+
+def test_kernel_records_are_built_by_name(sample):
+    """The cell tables, ``topo`` and the polyhedra's tables reach the kernels as records whose
+    fields are what their names say (an added field cannot shift the others)."""
+    from hepsmooth.elements.cells import CELL_TYPES, TYPE_NAMES
+    from hepsmooth.kernels.mesh import Topology
+    from hepsmooth.kernels.mesh.cell import CellTables
+    from hepsmooth.kernels.mesh.polyhedra import PolyTables
+    from hepsmooth.mesh import passes
+    from hepsmooth.mesh.warmup import _every_type
+
+    for name, tab in zip(TYPE_NAMES, passes.all_tables(), strict=True):
+        cell = CELL_TYPES[name]
+        assert isinstance(tab, CellTables) and tab.num_nodes == cell.num_nodes
+        np.testing.assert_array_equal(tab.tets, cell.decomposition.tets)
+        np.testing.assert_array_equal(tab.edges, cell.edges)
+        assert tab.num_corners == len(cell.jacobian_corners) and tab.q_max == cell.q_max
+    A = mesh_arrays(sample)
+    assert isinstance(A.topo, Topology) and A.topo.poly is None
+    assert A.topo.cptr is A.cptr and A.topo.slot_cell is A.slot_cell
+    A = mesh_arrays(_every_type())
+    poly = A.topo.poly
+    assert isinstance(poly, PolyTables) and poly.first_cell == A.num_cells - 1
+    assert poly.max_nodes == 8 and len(poly.cell_faces) == 2

@@ -167,7 +167,7 @@ def test_cells_not_star_shaped_about_their_centroid_are_held(tmp_path):
 def test_no_polyhedra_gives_no_tables(sample):
     A = mesh_arrays(sample)
     assert POLY_TYPE not in A.type_ranges and A.poly.num_cells == 0
-    assert A.topo[6] is None  # the passes leave the polyhedron branch out
+    assert A.topo.poly is None  # the passes leave the polyhedron branch out
 
 
 def test_smooth_a_dual_mesh_from_the_command_line(tmp_path):

@@ -188,25 +188,61 @@ def store(Y, s, p):
 # variables. A captured *dispatcher* pickles with a random uuid, so such a closure
 # never hits the cache (and same-named closures compiled in different processes
 # were seen to resolve to each other's code). The closures below therefore capture
-# only integers, floats and arrays (the cell tables, as one tuple ``TAB``), call
+# only integers, floats and arrays (the cell tables, as one ``CellTables`` record ``TAB``), call
 # module-level helpers by global name, and get a unique ``__qualname__`` per type.
 #
-# ``TAB = (K, NV, VIRT, VSIZE, TETS, QMAX, IMAGES, EDGES, NO_VIRT, NO_VSIZE, NC, CORNERS,
-# WINV, DETWINV)``, built by
-# ``hepsmooth.mesh.passes.cell_tables`` from the cell type table: ``K`` real nodes,
-# ``NV`` virtual nodes (node ``K + v`` is the centroid of the real nodes
-# ``VIRT[v, :VSIZE[v]]``), ``TETS (T, 4)`` over real and virtual nodes, ``QMAX``,
-# ``IMAGES (K,)`` tets per real node, ``EDGES (E, 2)``; ``NO_VIRT``/``NO_VSIZE`` are
-# ``getme_rule``'s "no virtual node" tables; ``CORNERS[:NC]`` the corner tets ``(c, a, b, d)``
-# that must be positive too (the cell type's ``jacobian_corners``), ``WINV (C, 3, 3)`` their
-# ``W^{-1}`` (``corner_targets``) and ``DETWINV (C,)`` its determinants. A type with corners
-# (``NC > 0``) takes its quality from them, the others from their decomposition.
+# ``TAB``: a type's tables, a ``CellTables`` record (built by
+# ``hepsmooth.mesh.passes.cell_tables`` from the cell type table). A type with corners
+# (``num_corners > 0``) takes its quality from them, the others from their decomposition.
+
+
+class CellTables(NamedTuple):
+    """The kernel tables of one cell type, read by name (``TAB.tets``). Integer arrays are
+    int64, float arrays float64, all read-only and C-contiguous, so that every type's record
+    has the same numba type and one compiled block pass serves all types."""
+
+    num_nodes: int
+    """``K``: real nodes of the type (its VTK node count)."""
+    num_virtual: int
+    """``NV``: virtual nodes of the decomposition (face and cell centroids); node ``K + v``
+    of the extended element is virtual node ``v``."""
+    virtual: np.ndarray
+    """``(max(NV, 1), m)`` int64: virtual node ``v`` is the centroid of the real nodes
+    ``virtual[v, :virtual_sizes[v]]`` (one unused row without virtual nodes)."""
+    virtual_sizes: np.ndarray
+    """``(max(NV, 1),)`` int64: real nodes averaged into each virtual node."""
+    tets: np.ndarray
+    """``(T, 4)`` int64: the decomposition tets, indices into the extended element (real
+    nodes, then virtual ones)."""
+    q_max: float
+    """The mean ratio of the type's best-shaped cell (dimensionless, ``CellType.q_max``):
+    normalized quality is ``q / q_max`` for the types without corners."""
+    images: np.ndarray
+    """``(K,)`` int64: decomposition tets per real node (GETMe averages that many images)."""
+    edges: np.ndarray
+    """``(E, 2)`` int64: the cell's edges, local real-node pairs (mean edge length)."""
+    no_virtual: np.ndarray
+    """``(1, 1)`` int64 ``[[-1]]``: ``getme_rule``'s "no virtual node" table (the virtual
+    nodes are already in ``ext``)."""
+    no_virtual_sizes: np.ndarray
+    """``(1,)`` int64 ``[0]``: ``getme_rule``'s "no virtual node" sizes."""
+    num_corners: int
+    """``NC``: Jacobian corners of the type (``jacobian_corners``), 0 for none."""
+    corners: np.ndarray
+    """``(max(NC, 1), 4)`` int64: corner tets ``(c, a, b, d)``, local real nodes; each must
+    be positive too (one unused row without corners)."""
+    corner_targets: np.ndarray
+    """``(max(NC, 1), 3, 3)`` float64: ``W^{-1}`` of each corner (``CellType.corner_targets``:
+    ``W``'s columns are the corner's edge vectors in the regular cell; the corner quality is
+    scale-free, so their length unit does not matter; the identity without corners)."""
+    corner_target_dets: np.ndarray
+    """``(max(NC, 1),)`` float64: ``det(W^{-1})`` of each corner."""
 
 
 @njit(**JIT)
 def add_virtual(ext, TAB):
     """Append the virtual nodes (centroids of real-node subsets) after the ``K`` real ones."""
-    K, NV, VIRT, VSIZE = TAB[0], TAB[1], TAB[2], TAB[3]
+    K, NV, VIRT, VSIZE = TAB.num_nodes, TAB.num_virtual, TAB.virtual, TAB.virtual_sizes
     for v in range(NV):
         m = VSIZE[v]
         a = VIRT[v, 0]
@@ -252,7 +288,8 @@ def corner_quality(ext, TAB):
     soon as one ``det J_k <= 0``. The harmonic mean (Knupp's shape metric) lies between the
     worst corner (Verdict's hexahedron shape) and the mean, and falls to 0 with any corner.
     """
-    NC, CORNERS, WINV, DETWINV = TAB[10], TAB[11], TAB[12], TAB[13]
+    NC, CORNERS = TAB.num_corners, TAB.corners
+    WINV, DETWINV = TAB.corner_targets, TAB.corner_target_dets
     inverse_sum = 0.0
     for i in range(NC):
         pc = point(ext, 0, CORNERS[i, 0])
@@ -279,7 +316,7 @@ def quality(ext, TAB):
     wedge, square pyramid), else the mean decomposition-tet mean ratio over ``QMAX``.
     """
     add_virtual(ext, TAB)
-    TETS = TAB[4]
+    TETS = TAB.tets
     acc = 0.0
     worst = math.inf
     for i in range(TETS.shape[0]):
@@ -287,17 +324,17 @@ def quality(ext, TAB):
         m = tet_mean_ratio(p0, p1, p2, p3)
         acc += m
         worst = min(worst, m)
-    if TAB[10] > 0:
+    if TAB.num_corners > 0:
         q = corner_quality(ext, TAB)
         return q, worst > 0.0 and q > 0.0
-    return acc / TETS.shape[0] / TAB[5], worst > 0.0
+    return acc / TETS.shape[0] / TAB.q_max, worst > 0.0
 
 
 @njit(**JIT)
 def energy(ext, TAB):
     """Mean tet energy (docs/spec.md §2.2) of the extended element (real nodes loaded)."""
     add_virtual(ext, TAB)
-    TETS = TAB[4]
+    TETS = TAB.tets
     acc = 0.0
     for i in range(TETS.shape[0]):
         p0, p1, p2, p3 = _tet(ext, TETS, i)
@@ -314,9 +351,9 @@ def transform(ext, sigma, relaxation, out, TAB):
     edge length about the new vertex centroid, relaxation.
     """
     add_virtual(ext, TAB)
-    rule = (TAB[8], TAB[9], TAB[4], TAB[6])
+    rule = (TAB.no_virtual, TAB.no_virtual_sizes, TAB.tets, TAB.images)
     getme_rule(ext, 0, rule, sigma, False, out, 0)
-    scale_and_relax(ext, out, TAB[0], TAB[7], relaxation)
+    scale_and_relax(ext, out, TAB.num_nodes, TAB.edges, relaxation)
 
 
 # --- blocks of cells (kernels.blocks): SIMD across the cells of one type ------------------
@@ -329,7 +366,7 @@ def transform(ext, sigma, relaxation, out, TAB):
 def quality_rows(rows, TAB, tmp, m):
     """Normalized quality of every lane into ``tmp[0]``, its validity (1.0 / 0.0) into
     ``tmp[1]`` (``quality`` per lane; virtual nodes already in ``rows``)."""
-    TETS = TAB[4]
+    TETS = TAB.tets
     for i in range(m):
         tmp[0, i] = 0.0
         tmp[1, i] = math.inf
@@ -340,13 +377,13 @@ def quality_rows(rows, TAB, tmp, m):
             v = tet_mean_ratio(p0, p1, p2, p3)
             tmp[0, i] += v
             tmp[1, i] = min(tmp[1, i], v)
-    if TAB[10] > 0:
+    if TAB.num_corners > 0:
         corner_rows(rows, TAB, tmp, m)
         for i in range(m):
             tmp[1, i] = 1.0 if tmp[1, i] > 0.0 and tmp[2, i] > 0.0 else 0.0
             tmp[0, i] = tmp[2, i]
         return
-    n_tets, q_max = like(tmp[0, 0], TETS.shape[0]), like(tmp[0, 0], TAB[5])
+    n_tets, q_max = like(tmp[0, 0], TETS.shape[0]), like(tmp[0, 0], TAB.q_max)
     for i in range(m):
         tmp[0, i] = tmp[0, i] / n_tets / q_max
         tmp[1, i] = 1.0 if tmp[1, i] > 0.0 else 0.0
@@ -356,7 +393,8 @@ def quality_rows(rows, TAB, tmp, m):
 def corner_rows(rows, TAB, tmp, m):
     """``corner_quality`` of every lane into ``tmp[2]`` (rows 3, 4: scratch). A lane's
     first corner with ``det <= 0`` decides, as the scalar early return does."""
-    NC, CORNERS, WINV, DETWINV = TAB[10], TAB[11], TAB[12], TAB[13]
+    NC, CORNERS = TAB.num_corners, TAB.corners
+    WINV, DETWINV = TAB.corner_targets, TAB.corner_target_dets
     x = tmp[0, 0]  # the data type: the tables' float64 targets are cast to it
     three = like(x, 3.0)
     for i in range(m):
@@ -388,8 +426,9 @@ def corner_rows(rows, TAB, tmp, m):
 @njit(**JIT)
 def transform_rows(rows, sigma, relaxation, new, TAB, tmp, m):
     """``transform`` of every lane (virtual nodes already in ``rows``) into ``new``."""
-    K, EDGES = TAB[0], TAB[7]
-    getme_block(rows, (TAB[8], TAB[9], TAB[4], TAB[6]), sigma, new, m)
+    K, EDGES = TAB.num_nodes, TAB.edges
+    rule = (TAB.no_virtual, TAB.no_virtual_sizes, TAB.tets, TAB.images)
+    getme_block(rows, rule, sigma, new, m)
     blocks.size_ratio(rows, new, K, EDGES, tmp, m)  # tmp[3]: the scale, tmp[4:7]: new centroid
     a, rel = like(tmp[0, 0], 1.0 - relaxation), like(tmp[0, 0], relaxation)
     for j in range(K):
@@ -418,13 +457,13 @@ TMP_ROWS = 8
 def evaluate_blocks(P, c0, c1, cptr, cnodes, q, valid, TAB):
     """Normalized quality ``q[c]`` and validity ``valid[c]`` of the cells ``c0 .. c1-1`` of
     the type whose tables are ``TAB``, SIMD across blocks of cells."""
-    n, K, NV = c1 - c0, TAB[0], TAB[1]
+    n, K, NV = c1 - c0, TAB.num_nodes, TAB.num_virtual
     for b in prange(blocks.n_blocks(n)):
         start, m = blocks.block_span(b, n)
         rows = blocks.node_rows(K + NV, P.dtype)  # per block, not per cell
         tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=P.dtype)
         blocks.gather_cells(P, cptr, cnodes, c0 + start, m, K, rows)
-        blocks.add_virtual(rows, K, NV, TAB[2], TAB[3], m)
+        blocks.add_virtual(rows, K, NV, TAB.virtual, TAB.virtual_sizes, m)
         quality_rows(rows, TAB, tmp, m)
         for i in range(m):
             q[c0 + start + i] = tmp[0, i]
@@ -435,14 +474,14 @@ def evaluate_blocks(P, c0, c1, cptr, cnodes, q, valid, TAB):
 def getme_blocks(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, TAB):
     """docs/spec.md §4 step 1 for the cells ``c0 .. c1-1`` of the type whose tables are
     ``TAB``: new node positions into ``Y[slot]``, weights ``(1 - q)^η`` into ``w[c]``."""
-    n, K, NV = c1 - c0, TAB[0], TAB[1]
+    n, K, NV = c1 - c0, TAB.num_nodes, TAB.num_virtual
     for b in prange(blocks.n_blocks(n)):
         start, m = blocks.block_span(b, n)
         rows = blocks.node_rows(K + NV, P.dtype)  # per block, not per cell
         new = blocks.node_rows(K + NV, P.dtype)
         tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=P.dtype)
         blocks.gather_cells(P, cptr, cnodes, c0 + start, m, K, rows)
-        blocks.add_virtual(rows, K, NV, TAB[2], TAB[3], m)
+        blocks.add_virtual(rows, K, NV, TAB.virtual, TAB.virtual_sizes, m)
         transform_rows(rows, sigma, relaxation, new, TAB, tmp, m)
         blocks.store_slots(new, K, Y, cptr, c0 + start, m)
         for i in range(m):
@@ -453,7 +492,7 @@ def getme_blocks(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, TAB):
 def energy_cells(P, c0, c1, cptr, cnodes, out, TAB):
     """Mean tet energy over the decomposition tets of the cells ``c0 .. c1-1`` of the type
     whose tables are ``TAB``, into ``out[c]``."""
-    n, EXT = c1 - c0, TAB[0] + TAB[1]
+    n, EXT = c1 - c0, TAB.num_nodes + TAB.num_virtual
     for b in prange(blocks.n_blocks(n)):
         start, m = blocks.block_span(b, n)
         ext = np.empty((1, EXT, 3), dtype=P.dtype)  # per block, not per cell
@@ -472,13 +511,14 @@ class CellKernels(NamedTuple):
 
 def ext_size(TABS) -> int:
     """Real + virtual nodes of the largest extended element of the tables ``TABS``."""
-    return max(int(tab[0]) + int(tab[1]) for tab in TABS)
+    return max(int(tab.num_nodes) + int(tab.num_virtual) for tab in TABS)
 
 
 def is_plain_tet(TAB) -> bool:
     """A type that is one tet with no virtual node (the register passes apply)."""
-    edges = tuple(tuple(int(i) for i in e) for e in TAB[7])
-    one_tet = TAB[0] == 4 and TAB[1] == 0 and TAB[4].shape[0] == 1 and TAB[10] == 0
+    edges = tuple(tuple(int(i) for i in e) for e in TAB.edges)
+    one_tet = TAB.num_nodes == 4 and TAB.num_virtual == 0 and TAB.tets.shape[0] == 1
+    one_tet = one_tet and TAB.num_corners == 0
     return one_tet and edges == TET_EDGES
 
 
@@ -517,7 +557,7 @@ def _tet_kernels(TAB, name: str) -> CellKernels:
         for c in prange(c0, c1):
             p0, p1, p2, p3 = load_tet(P, cnodes, cptr[c])
             m = tet_mean_ratio(p0, p1, p2, p3)
-            q[c] = (0.0 + m) / 1 / TAB[5]  # the general pass's arithmetic, bit for bit
+            q[c] = (0.0 + m) / 1 / TAB.q_max  # the general pass's arithmetic, bit for bit
             valid[c] = m > 0.0
 
     def getme_tets(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w):

@@ -73,7 +73,7 @@ def poly_sizes(POLY):
 def _poly_sizes(POLY):
     if isinstance(POLY, types.NoneType):
         return lambda POLY: (0, 0)
-    return lambda POLY: (POLY[0][1], POLY[0][2])
+    return lambda POLY: (POLY.ext_size, POLY.max_nodes)
 
 
 def quality_of(t, c, k, ext, TABS, POLY):
@@ -90,7 +90,7 @@ def _quality_of(t, c, k, ext, TABS, POLY):
 
     def impl(t, c, k, ext, TABS, POLY):
         if t == len(TABS):
-            return polyhedra.quality(ext, c - POLY[0][0], k, POLY)
+            return polyhedra.quality(ext, c - POLY.first_cell, k, POLY)
         return quality_any(t, ext, TABS)
 
     return impl
@@ -113,7 +113,7 @@ def _transform_of(t, c, k, ext, sigma, relaxation, out, TABS, POLY):
 
     def impl(t, c, k, ext, sigma, relaxation, out, TABS, POLY):
         if t == len(TABS):
-            polyhedra.transform(ext, c - POLY[0][0], k, sigma, relaxation, out, POLY)
+            polyhedra.transform(ext, c - POLY.first_cell, k, sigma, relaxation, out, POLY)
         else:
             transform_any(t, ext, sigma, relaxation, out, TABS)
 

@@ -41,7 +41,7 @@ def average_nodes(P, Y, w, topo, free, out):
 
     Fixed nodes, nodes without cells and nodes whose weights sum to 0 keep ``P[i]``.
     """
-    ns_ptr, ns_slot, slot_cell = topo[3], topo[4], topo[5]
+    ns_ptr, ns_slot, slot_cell = topo.ns_ptr, topo.ns_slot, topo.slot_cell
     for i in prange(P.shape[0]):
         sx = sy = sz = sw = 0.0
         if free[i]:
@@ -61,7 +61,7 @@ def node_sums(Y, w, topo, out):
     """``out[i] = (Σ w_E Y_E,i, Σ w_E)`` over node ``i``'s cells, ``(P, 4)``: the numerator and
     denominator of ``average_nodes``, summed in the same order, for a mesh in parts (a node
     shared by parts adds the parts' sums)."""
-    ns_ptr, ns_slot, slot_cell = topo[3], topo[4], topo[5]
+    ns_ptr, ns_slot, slot_cell = topo.ns_ptr, topo.ns_slot, topo.slot_cell
     for i in prange(out.shape[0]):
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = weighted_sums(Y, w, ns_ptr, ns_slot,
                                                                     slot_cell, i)  # fmt: skip
@@ -71,8 +71,8 @@ def node_sums(Y, w, topo, out):
 def moved_quality(P, i, cx, cy, cz, cells, POLY, q, ext, TABS):
     """``(Σ q before, Σ q with node i at (cx, cy, cz), all valid)`` over node ``i``'s cells
     (the smart Laplacian's test; the sums stop at the first invalid cell). ``cells``: the
-    first six arrays of ``topo`` (unpacked by the caller outside its parallel loop, which
-    cannot take ``topo`` whole)."""
+    arrays of ``topo`` but ``poly``, in field order (unpacked by the caller outside its
+    parallel loop, which cannot take ``topo`` whole)."""
     cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell = cells
     old = 0.0
     new = 0.0
@@ -113,7 +113,8 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
         touch few cells. ``topo``: the mesh arrays (see the package docstring). Returns
         the number of nodes reset.
         """
-        cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell, POLY = topo
+        cptr, cnodes, ctype, POLY = topo.cptr, topo.cnodes, topo.ctype, topo.poly
+        ns_ptr, ns_slot, slot_cell = topo.ns_ptr, topo.ns_slot, topo.slot_cell
         C = ctype.shape[0]
         ext = np.empty((1, max(EXT, poly_sizes(POLY)[0]), 3), dtype=P.dtype)
         bad = np.empty(C, dtype=np.int64)
@@ -158,7 +159,12 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
             rnd += 1
         return n_reset
 
-    def laplace_candidates(P, neighbours, topo, free, q, out):
+    # The parallel passes take ``POLY = topo.poly`` as an argument of its own (their Python
+    # wrappers below pass it): numba's parfors rebuild a record used inside a parallel loop
+    # only from an argument or a constructor call, and failed on ``topo.poly`` ("'str' object
+    # has no attribute 'loc'", numba 0.68).
+
+    def laplace_candidates(P, neighbours, topo, POLY, free, q, out):
         """Smart Laplacian candidates (docs/spec.md §4) into ``out (P, 3)``.
 
         Free node ``i`` moves to the mean of its edge neighbours ``nn_idx[nn_ptr[i]:
@@ -168,8 +174,8 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
         fixed nodes) ``out[i] = P[i]``. ``q``: current normalized quality per cell.
         """
         nn_ptr, nn_idx = neighbours
-        cells = (topo[0], topo[1], topo[2], topo[3], topo[4], topo[5])
-        ns_ptr, POLY = topo[3], topo[6]
+        cells = (topo.cptr, topo.cnodes, topo.ctype, topo.ns_ptr, topo.ns_slot, topo.slot_cell)
+        ns_ptr = topo.ns_ptr
         N = P.shape[0]
         for b in prange(blocks.n_blocks(N)):
             start, m = blocks.block_span(b, N)
@@ -197,12 +203,12 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
                     out[i, 1] = cy
                     out[i, 2] = cz
 
-    def laplace_sums(P, cand, count, topo, free, q, out):
+    def laplace_sums(P, cand, count, topo, POLY, free, q, out):
         """The smart Laplacian's test for a mesh in parts: ``out[i] = (Σ q before, Σ q with
         node i at cand[i], 1 if all valid else 0)`` over node ``i``'s cells here (``(0, 0,
         1)`` for held nodes and nodes without neighbours, ``count[i] == 0``, or cells)."""
-        cells = (topo[0], topo[1], topo[2], topo[3], topo[4], topo[5])
-        ns_ptr, POLY = topo[3], topo[6]
+        cells = (topo.cptr, topo.cnodes, topo.ctype, topo.ns_ptr, topo.ns_slot, topo.slot_cell)
+        ns_ptr = topo.ns_ptr
         N = P.shape[0]
         for b in prange(blocks.n_blocks(N)):
             start, m = blocks.block_span(b, N)
@@ -220,8 +226,17 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
                 out[i, 1] = new
                 out[i, 2] = 1.0 if ok else 0.0
 
+    candidates = njit(**PJIT)(named(laplace_candidates, f"laplace_candidates_{name}"))
+    sums = njit(**PJIT)(named(laplace_sums, f"laplace_sums_{name}"))
+
+    def run_candidates(P, neighbours, topo, free, q, out):
+        """``laplace_candidates`` of the mesh arrays ``topo``."""
+        candidates(P, neighbours, topo, topo.poly, free, q, out)
+
+    def run_sums(P, cand, count, topo, free, q, out):
+        """``laplace_sums`` of the mesh arrays ``topo``."""
+        sums(P, cand, count, topo, topo.poly, free, q, out)
+
     return MixedPasses(
-        njit(**JIT)(named(reset_invalid, f"reset_invalid_{name}")),
-        njit(**PJIT)(named(laplace_candidates, f"laplace_candidates_{name}")),
-        njit(**PJIT)(named(laplace_sums, f"laplace_sums_{name}")),
+        njit(**JIT)(named(reset_invalid, f"reset_invalid_{name}")), run_candidates, run_sums
     )

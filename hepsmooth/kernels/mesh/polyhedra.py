@@ -1,23 +1,17 @@
 """General polyhedra in the mesh passes (docs/spec.md §4.6): tables read at run time.
 
 A cell type's tables are compile-time constants (``cell``); general polyhedra each have
-their own faces, so their tables travel as one run-time tuple ``POLY`` (built by
-``hepsmooth.mesh.polycells``), the last entry of ``topo``. Polyhedron ``p`` is internal
-cell ``c = INFO[0] + p``; its ``k`` real nodes are loaded into ``ext[0, :k]`` as for any
-cell, its virtual nodes (face centroids, then the cell centroid) after them.
-
-``POLY = (INFO, CFACE, FPTR, FLOC, FVIRT, CG, CPTR, CORNERS, EPTR, EDGES, IPTR, IMAGES,
-QREF)``: ``INFO = [first cell, ext size, most real nodes]``; faces ``CFACE[p] ..
-CFACE[p+1]-1``, face ``f`` the local node cycle ``FLOC[FPTR[f]:FPTR[f+1]]`` (outward),
-its centroid at ext index ``FVIRT[f]`` (``-1`` for a triangle, which has none); the cell
-centroid at ``CG[p]``; corner tets ``CORNERS[CPTR[p]:CPTR[p+1]]`` (local ``(v, a, b, d)``),
-edges ``EDGES[EPTR[p]:EPTR[p+1]]``, tets per real node ``IMAGES[IPTR[p] + j]``; ``QREF``
-the quality normalisation (the cube's mean decomposition-tet mean ratio).
+their own faces, so their tables travel as one run-time ``PolyTables`` record ``POLY``
+(built by ``hepsmooth.mesh.polycells``), the ``poly`` field of ``topo``. Polyhedron ``p``
+is internal cell ``c = POLY.first_cell + p``; its ``k`` real nodes are loaded into
+``ext[0, :k]`` as for any cell, its virtual nodes (face centroids, then the cell centroid)
+after them.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -28,11 +22,54 @@ from ..transforms import add_tet_moves
 from .cell import load_real, scale_and_relax, store_cell, weight
 
 
+class PolyTables(NamedTuple):
+    """The run-time tables of a mesh's general polyhedra, read by name (``POLY.face_nodes``).
+    Arrays are int64 and C-contiguous; ``p`` numbers the polyhedra from 0, ``f`` their
+    faces, local node indices ``0 .. k-1`` are positions in the cell's node list."""
+
+    first_cell: int
+    """Internal cell index of polyhedron 0 (the polyhedra come last, ``POLY_TYPE``)."""
+    ext_size: int
+    """Largest extended element (real + virtual nodes) of any polyhedron: scratch size."""
+    max_nodes: int
+    """Most real nodes of any polyhedron: scratch size."""
+    cell_faces: np.ndarray
+    """``(M + 1,)`` CSR: the faces of polyhedron ``p`` are ``cell_faces[p] ..
+    cell_faces[p + 1] - 1``."""
+    face_ptr: np.ndarray
+    """``(F + 1,)`` CSR into ``face_nodes``: face ``f``'s nodes are
+    ``face_nodes[face_ptr[f] : face_ptr[f + 1]]``."""
+    face_nodes: np.ndarray
+    """Each face's local node cycle, oriented outward."""
+    face_virtual: np.ndarray
+    """``(F,)``: the extended-element index of face ``f``'s centroid, ``-1`` for a triangle
+    (which has none)."""
+    centroid: np.ndarray
+    """``(M,)``: the extended-element index of polyhedron ``p``'s vertex centroid."""
+    corner_ptr: np.ndarray
+    """``(M + 1,)`` CSR into ``corners``."""
+    corners: np.ndarray
+    """``(Nc, 4)``: corner tets, local ``(v, a, b, d)`` (vertices on exactly three faces)."""
+    edge_ptr: np.ndarray
+    """``(M + 1,)`` CSR into ``edges``."""
+    edges: np.ndarray
+    """``(E, 2)``: each polyhedron's edges, local node pairs (mean edge length)."""
+    image_ptr: np.ndarray
+    """``(M + 1,)`` CSR into ``images``: polyhedron ``p``'s entries start at
+    ``image_ptr[p]``, one per real node."""
+    images: np.ndarray
+    """Decomposition tets per real node (GETMe averages that many images)."""
+    q_ref: float
+    """The quality normalization (dimensionless): the cube's mean decomposition-tet mean
+    ratio, so a cube scores 1."""
+
+
 @njit(**JIT)
 def add_virtual(ext, p, k, POLY):
     """Face centroids of the polygons and the vertex centroid of polyhedron ``p``, after its
     ``k`` real nodes in ``ext``."""
-    CFACE, FPTR, FLOC, FVIRT, CG = POLY[1], POLY[2], POLY[3], POLY[4], POLY[5]
+    CFACE, FPTR, FLOC = POLY.cell_faces, POLY.face_ptr, POLY.face_nodes
+    FVIRT, CG = POLY.face_virtual, POLY.centroid
     for f in range(CFACE[p], CFACE[p + 1]):
         v = FVIRT[f]
         if v < 0:
@@ -83,8 +120,9 @@ def quality(ext, p, k, POLY):
     decomposition tet and every corner tet positive (docs/spec.md §4.6).
     """
     add_virtual(ext, p, k, POLY)
-    CFACE, FPTR, FLOC, FVIRT, CG = POLY[1], POLY[2], POLY[3], POLY[4], POLY[5]
-    CPTR, CORNERS = POLY[6], POLY[7]
+    CFACE, FPTR, FLOC = POLY.cell_faces, POLY.face_ptr, POLY.face_nodes
+    FVIRT, CG = POLY.face_virtual, POLY.centroid
+    CPTR, CORNERS = POLY.corner_ptr, POLY.corners
     acc = 0.0
     worst = math.inf
     n = 0
@@ -100,14 +138,15 @@ def quality(ext, p, k, POLY):
         p0, p1, p2, p3 = _points(ext, c)
         if not tet_volume6(p0, p1, p2, p3) > 0.0:
             worst = 0.0
-    return acc / n / POLY[12], worst > 0.0
+    return acc / n / POLY.q_ref, worst > 0.0
 
 
 @njit(**JIT)
 def energy(ext, p, k, POLY):
     """Mean tet energy (docs/spec.md §2.2) over polyhedron ``p``'s decomposition tets."""
     add_virtual(ext, p, k, POLY)
-    CFACE, FPTR, FLOC, FVIRT, CG = POLY[1], POLY[2], POLY[3], POLY[4], POLY[5]
+    CFACE, FPTR, FLOC = POLY.cell_faces, POLY.face_ptr, POLY.face_nodes
+    FVIRT, CG = POLY.face_virtual, POLY.centroid
     acc = 0.0
     n = 0
     for f in range(CFACE[p], CFACE[p + 1]):
@@ -124,8 +163,9 @@ def transform(ext, p, k, sigma, relaxation, out, POLY):
     (each real node to the mean of its tet images), scaling to the old mean edge length,
     relaxation."""
     add_virtual(ext, p, k, POLY)
-    CFACE, FPTR, FLOC, FVIRT, CG = POLY[1], POLY[2], POLY[3], POLY[4], POLY[5]
-    EPTR, EDGES, IPTR, IMAGES = POLY[8], POLY[9], POLY[10], POLY[11]
+    CFACE, FPTR, FLOC = POLY.cell_faces, POLY.face_ptr, POLY.face_nodes
+    FVIRT, CG = POLY.face_virtual, POLY.centroid
+    EPTR, EDGES, IPTR, IMAGES = POLY.edge_ptr, POLY.edges, POLY.image_ptr, POLY.images
     for j in range(k):
         out[0, j, 0] = 0.0
         out[0, j, 1] = 0.0
@@ -153,11 +193,11 @@ def evaluate(P, c0, c1, cptr, cnodes, q, valid, POLY):
     for b in prange(blocks.n_blocks(n)):
         start, m = blocks.block_span(b, n)
         stop = start + m
-        ext = np.empty((1, POLY[0][1], 3), dtype=P.dtype)  # per block, not per cell
+        ext = np.empty((1, POLY.ext_size, 3), dtype=P.dtype)  # per block, not per cell
         for i in range(start, stop):
             c = c0 + i
             k = load_real(P, cptr, cnodes, c, ext)
-            q[c], valid[c] = quality(ext, c - POLY[0][0], k, POLY)
+            q[c], valid[c] = quality(ext, c - POLY.first_cell, k, POLY)
 
 
 @njit(**PJIT)
@@ -167,11 +207,11 @@ def evaluate_energy(P, c0, c1, cptr, cnodes, out, POLY):
     for b in prange(blocks.n_blocks(n)):
         start, m = blocks.block_span(b, n)
         stop = start + m
-        ext = np.empty((1, POLY[0][1], 3), dtype=P.dtype)
+        ext = np.empty((1, POLY.ext_size, 3), dtype=P.dtype)
         for i in range(start, stop):
             c = c0 + i
             k = load_real(P, cptr, cnodes, c, ext)
-            out[c] = energy(ext, c - POLY[0][0], k, POLY)
+            out[c] = energy(ext, c - POLY.first_cell, k, POLY)
 
 
 @njit(**PJIT)
@@ -182,11 +222,11 @@ def getme(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, POLY):
     for b in prange(blocks.n_blocks(n)):
         start, m = blocks.block_span(b, n)
         stop = start + m
-        ext = np.empty((1, POLY[0][1], 3), dtype=P.dtype)
-        out = np.empty((1, POLY[0][2], 3), dtype=P.dtype)
+        ext = np.empty((1, POLY.ext_size, 3), dtype=P.dtype)
+        out = np.empty((1, POLY.max_nodes, 3), dtype=P.dtype)
         for i in range(start, stop):
             c = c0 + i
             k = load_real(P, cptr, cnodes, c, ext)
-            transform(ext, c - POLY[0][0], k, sigma, relaxation, out, POLY)
+            transform(ext, c - POLY.first_cell, k, sigma, relaxation, out, POLY)
             store_cell(Y, cptr[c], out, k)
             w[c] = weight(q[c], eta)

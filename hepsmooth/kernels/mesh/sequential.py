@@ -1,22 +1,17 @@
 """GETMe sequential (docs/spec.md §4): the worst cell first, one cell per step.
 
 ``make_sequential(TABS, name)`` compiles the resumable stepping loop with the
-tables of a mesh's cell types frozen in. Its state lives in small arrays so that the caller
-(``hepsmooth.mesh.loops.run_sequential``) can report progress between calls:
-
-* ``istate``: ``[LAST_CELL, STEPS, STALLED_CYCLES, UNDO_LENGTH, STAMP]``
-* ``fstate``: ``[BEST_MIN, Q_SUM, REFERENCE_MIN]``
-
-The arrays travel as tuples: ``topo`` (the mesh arrays, see the package docstring),
-``slide = (kind, axis)`` (tangent constraints of sliding nodes),
-``heaps = (penalty, key1, heap1, where1, key2, heap2, where2)``, ``scratch = (stamp,
-touched, tq)``, ``undo = (undo_node, undo_pos)``, ``history = (hist_step, hist_min,
-hist_mean)`` and ``limits = (cycle, patience, max_steps, max_cycles, tol)``.
+tables of a mesh's cell types frozen in. Its state lives in arrays so that the caller
+(``hepsmooth.mesh.loops.run_sequential``) can report progress between calls: the counters
+and running values in one ``SEQUENTIAL_STATE`` record (``sequential_state``), the rest in
+the records below, each read by name: ``topo`` (``Topology``, see the package docstring),
+``Sliding``, ``Heaps``, ``Scratch``, ``UndoLog``, ``History`` and ``Limits``.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -36,9 +31,110 @@ STALLED = 1
 MAX_STEPS = 2
 NO_FREE_CELL = 3
 
-#: Slots of ``istate`` and ``fstate``.
-LAST_CELL, STEPS, STALLED_CYCLES, UNDO_LENGTH, STAMP = 0, 1, 2, 3, 4
-BEST_MIN, Q_SUM, REFERENCE_MIN = 0, 1, 2
+#: The stepping loop's counters and running values, ``(name, type, meaning)``: the fields
+#: of the record ``SEQUENTIAL_STATE``, which the loop updates in place between calls.
+STATE_FIELDS = (
+    ("last_cell", np.int64, "the cell of the previous step, -1 before the first"),
+    ("steps", np.int64, "steps done, over every call"),
+    ("stalled_cycles", np.int64, "cycles since the minimum last rose > tol over the reference"),
+    ("undo_length", np.int64, "node moves in the undo log (since the best minimum)"),
+    ("stamp", np.int64, "the step's mark in Scratch.stamp (cells measured once a step)"),
+    ("best_min", np.float64, "the best minimum quality recorded at a cycle end"),
+    ("q_sum", np.float64, "the sum of the normalized qualities q of every cell"),
+    ("reference_min", np.float64, "the minimum the stop rule compares with (+ tol)"),
+)
+SEQUENTIAL_STATE = np.dtype([(name, t) for name, t, _ in STATE_FIELDS], align=True)
+
+
+def sequential_state(start_min: float, q_sum: float) -> np.ndarray:
+    """A fresh ``SEQUENTIAL_STATE`` record in a 1-element array (the loop reads and updates
+    ``state[0]``): no step done, best and reference minimum ``start_min``, quality sum
+    ``q_sum``."""
+    state = np.zeros(1, dtype=SEQUENTIAL_STATE)
+    state["last_cell"] = -1
+    state["best_min"] = start_min
+    state["q_sum"] = q_sum
+    state["reference_min"] = start_min
+    return state
+
+
+class Sliding(NamedTuple):
+    """Tangent constraints of sliding nodes (docs/spec.md §4.3, ``_move_free_nodes``)."""
+
+    kind: np.ndarray
+    """``(P,)`` int64: 0 a node moves freely, 1 within the plane normal to its axis, 2 only
+    along its axis."""
+    axis: np.ndarray
+    """``(P, 3)`` float64 unit vectors (the plane's normal, the curve's tangent); ``(1, 3)``
+    when nothing slides (every kind 0)."""
+
+
+class Heaps(NamedTuple):
+    """The cell choice: two indexed min-heaps over all ``C`` cells (``heap_build``). Cells
+    without a free node have key ``inf`` in both."""
+
+    penalty: np.ndarray
+    """``(C,)`` float64: each cell's penalty (``PENALTY_*``, ``BONUS_SUCCESS``), >= 0."""
+    key1: np.ndarray
+    """``(C,)`` float64: ``q + penalty``, the key of the next cell to move."""
+    heap1: np.ndarray
+    """``(C,)`` int64: the cells as a heap by ``key1`` (the next cell at ``heap1[0]``)."""
+    where1: np.ndarray
+    """``(C,)`` int64: each cell's position in ``heap1``."""
+    key2: np.ndarray
+    """``(C,)`` float64: ``q``, the key of the minimum quality over cells with a free node."""
+    heap2: np.ndarray
+    """``(C,)`` int64: the cells as a heap by ``key2`` (the minimum at ``heap2[0]``)."""
+    where2: np.ndarray
+    """``(C,)`` int64: each cell's position in ``heap2``."""
+
+
+class Scratch(NamedTuple):
+    """The cells one step measures (``_evaluate_touched``)."""
+
+    stamp: np.ndarray
+    """``(C,)`` int64: the step that last measured each cell (``state.stamp``), 0 at first."""
+    touched: np.ndarray
+    """``(T,)`` int64: the cells measured this step, ``T`` at least the most cells around
+    the nodes of one cell."""
+    touched_q: np.ndarray
+    """``(T,)`` float64: their normalized qualities with the move."""
+
+
+class UndoLog(NamedTuple):
+    """The node moves since the best minimum, oldest first (``sequential_rewind``)."""
+
+    node: np.ndarray
+    """``(U,)`` int64: the node of each move."""
+    position: np.ndarray
+    """``(U, 3)``, the points' type: its position before the move."""
+
+
+class History(NamedTuple):
+    """One row per cycle recorded by one call (``H`` rows, ``Limits.max_cycles``)."""
+
+    steps: np.ndarray
+    """``(H,)`` int64: ``state.steps`` at the cycle's end."""
+    minima: np.ndarray
+    """``(H,)`` float64: the minimum quality over cells with a free node."""
+    means: np.ndarray
+    """``(H,)`` float64: the mean quality of every cell."""
+
+
+class Limits(NamedTuple):
+    """When a call returns (``sequential_run``)."""
+
+    cycle: int
+    """Steps per cycle: the stop rule looks at the minimum every ``cycle`` steps."""
+    patience: int
+    """Cycles without a rise of the minimum by more than ``tol`` before the loop stops."""
+    max_steps: int
+    """Steps in all (``state.steps``), over every call."""
+    max_cycles: int
+    """Cycles one call records before it returns (the length of ``History``)."""
+    tol: float
+    """The rise of the minimum quality (dimensionless) that restarts the patience."""
+
 
 INLINE = dict(JIT, inline="always")
 
@@ -119,10 +215,10 @@ def sequential_rewind(P, undo_node, undo_pos, n):
 def _move_free_nodes(P, free, slide, cnodes, start, k, new, old):
     """Write the free nodes of the cell at slots ``start .. start+k-1``; keep their old place.
 
-    ``slide = (kind (P,), axis (P, 3))``: a node of kind 1 moves only within the plane
-    normal to its axis, kind 2 only along its axis, kind 0 freely (docs/spec.md §4.3).
+    ``slide`` (``Sliding``): a node of kind 1 moves only within the plane normal to its
+    axis, kind 2 only along its axis, kind 0 freely (docs/spec.md §4.3).
     """
-    kind, axis = slide
+    kind, axis = slide.kind, slide.axis
     for j in range(k):
         node = cnodes[start + j]
         if free[node]:
@@ -144,8 +240,9 @@ def _move_free_nodes(P, free, slide, cnodes, start, k, new, old):
 @njit(**INLINE)
 def _evaluate_touched(P, free, topo, start, k, ext, scratch, stamp_value, TABS):
     """Measure every cell touching a moved node once; ``(all valid, cells measured)``."""
-    cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell, POLY = topo
-    stamp, touched, tq = scratch
+    cptr, cnodes, ctype, POLY = topo.cptr, topo.cnodes, topo.ctype, topo.poly
+    ns_ptr, ns_slot, slot_cell = topo.ns_ptr, topo.ns_slot, topo.slot_cell
+    stamp, touched, tq = scratch.stamp, scratch.touched, scratch.touched_q
     nt = 0
     for j in range(k):
         node = cnodes[start + j]
@@ -166,22 +263,24 @@ def _evaluate_touched(P, free, topo, start, k, ext, scratch, stamp_value, TABS):
 
 
 @njit(**JIT)
-def _commit(P, free, cnodes, start, k, old, q, heaps, scratch, nt, undo, istate, fstate, c):
-    """Keep the move: log the old positions, take the new qualities, update both heaps."""
-    penalty, key1, heap1, where1, key2, heap2, where2 = heaps
-    touched, tq = scratch[1], scratch[2]
-    undo_node, undo_pos = undo
+def _commit(P, free, cnodes, start, k, old, q, heaps, scratch, nt, undo, st, c):
+    """Keep the move: log the old positions, take the new qualities, update both heaps
+    (``st``: the ``SEQUENTIAL_STATE`` record)."""
+    penalty, key1, heap1, where1 = heaps.penalty, heaps.key1, heaps.heap1, heaps.where1
+    key2, heap2, where2 = heaps.key2, heaps.heap2, heaps.where2
+    touched, tq = scratch.touched, scratch.touched_q
+    undo_node, undo_pos = undo.node, undo.position
     for j in range(k):
         node = cnodes[start + j]
         if free[node]:
-            u = istate[UNDO_LENGTH]
+            u = st.undo_length
             undo_node[u] = node
             for d in range(3):
                 undo_pos[u, d] = old[j, d]
-            istate[UNDO_LENGTH] += 1
+            st.undo_length += 1
     for i in range(nt):
         e = touched[i]
-        fstate[Q_SUM] += tq[i] - q[e]
+        st.q_sum += tq[i] - q[e]
         q[e] = tq[i]
         if key1[e] != math.inf:
             key1[e] = q[e] + penalty[e]
@@ -202,39 +301,37 @@ def _revert(P, free, cnodes, start, k, old):
 
 
 @njit(**JIT)
-def _end_of_cycle(heaps, history, recorded, istate, fstate, num_cells, patience, tol):
+def _end_of_cycle(heaps, history, recorded, st, num_cells, patience, tol):
     """Record the cycle; ``True`` when the minimum has not risen by more than ``tol`` above
     its reference for ``patience`` cycles (the stop rule, docs/spec.md §4).
 
     Every new best minimum clears the undo log, so a rewind returns to the best mesh; only
     a rise of more than ``tol`` moves the reference and restarts the window.
     """
-    key2, heap2 = heaps[4], heaps[5]
-    hist_step, hist_min, hist_mean = history
-    current = key2[heap2[0]]
-    hist_step[recorded] = istate[STEPS]
-    hist_min[recorded] = current
-    hist_mean[recorded] = fstate[Q_SUM] / num_cells
-    if current > fstate[BEST_MIN]:
-        fstate[BEST_MIN] = current
-        istate[UNDO_LENGTH] = 0
-        if current > fstate[REFERENCE_MIN] + tol:
-            fstate[REFERENCE_MIN] = current
-            istate[STALLED_CYCLES] = 0
+    current = heaps.key2[heaps.heap2[0]]
+    history.steps[recorded] = st.steps
+    history.minima[recorded] = current
+    history.means[recorded] = st.q_sum / num_cells
+    if current > st.best_min:
+        st.best_min = current
+        st.undo_length = 0
+        if current > st.reference_min + tol:
+            st.reference_min = current
+            st.stalled_cycles = 0
             return False
     # Cycles since the last new best all count here, so the undo log (cleared at every
     # new best) never holds more than ``patience`` cycles of moves.
-    istate[STALLED_CYCLES] += 1
-    return istate[STALLED_CYCLES] >= patience
+    st.stalled_cycles += 1
+    return st.stalled_cycles >= patience
 
 
 def make_sequential(TABS, name: str):
     """The resumable GETMe-sequential loop with the cell types' tables ``TABS`` compiled in."""
     EXT = ext_size(TABS)
-    KMAX = max(int(tab[0]) for tab in TABS)
+    KMAX = max(int(tab.num_nodes) for tab in TABS)
 
     def sequential_run(P, free, slide, topo, q, sigma, relaxation, heaps, scratch, undo,
-                       istate, fstate, limits, history):  # fmt: skip
+                       state, limits, history):  # fmt: skip
         """GETMe sequential, resumable: runs at most ``max_cycles`` cycles of ``cycle`` steps.
 
         Each step picks the cell with the smallest ``key1 = q + penalty`` (``inf`` for
@@ -245,46 +342,48 @@ def make_sequential(TABS, name: str):
         their tangent plane or line (``slide``, ``_move_free_nodes``). ``key2 = q`` (``inf``
         without a free node) keeps the minimum over cells with a free node at
         ``heap2[0]``; every ``cycle`` steps it is compared with the best so far
-        (``_end_of_cycle``). Fills ``history`` per cycle; returns ``(status, cycles
-        recorded)``.
+        (``_end_of_cycle``). Counters and running values in ``state[0]`` (a
+        ``SEQUENTIAL_STATE`` record, updated in place). Fills ``history`` per cycle; returns
+        ``(status, cycles recorded)``.
         """
-        cptr, cnodes, ctype, POLY = topo[0], topo[1], topo[2], topo[6]
-        penalty, key1, heap1, where1 = heaps[0], heaps[1], heaps[2], heaps[3]
-        cycle, patience, max_steps, max_cycles, tol = limits
+        cptr, cnodes, ctype, POLY = topo.cptr, topo.cnodes, topo.ctype, topo.poly
+        penalty, key1, heap1, where1 = heaps.penalty, heaps.key1, heaps.heap1, heaps.where1
+        cycle, patience, max_steps = limits.cycle, limits.patience, limits.max_steps
+        max_cycles, tol = limits.max_cycles, limits.tol
+        st = state[0]
         poly_ext, poly_k = poly_sizes(POLY)
         ext = np.empty((1, max(EXT, poly_ext), 3), dtype=P.dtype)
         new = np.empty((1, max(KMAX, poly_k), 3), dtype=P.dtype)
         old = np.empty((max(KMAX, poly_k), 3), dtype=P.dtype)
         recorded = 0
         while True:
-            if istate[STEPS] >= max_steps:
+            if st.steps >= max_steps:
                 return MAX_STEPS, recorded
             c = heap1[0]
             if key1[c] == math.inf:
                 return NO_FREE_CELL, recorded
-            if c == istate[LAST_CELL]:
+            if c == st.last_cell:
                 penalty[c] += PENALTY_REPEAT
-            istate[LAST_CELL] = c
+            st.last_cell = c
             k = load_real(P, cptr, cnodes, c, ext)
             transform_of(ctype[c], c, k, ext, sigma, relaxation, new, TABS, POLY)
             start = cptr[c]
             _move_free_nodes(P, free, slide, cnodes, start, k, new, old)
-            istate[STAMP] += 1
-            ok, nt = _evaluate_touched(P, free, topo, start, k, ext, scratch, istate[STAMP], TABS)
-            if ok and istate[UNDO_LENGTH] + k > undo[0].shape[0]:
+            st.stamp += 1
+            ok, nt = _evaluate_touched(P, free, topo, start, k, ext, scratch, st.stamp, TABS)
+            if ok and st.undo_length + k > undo.node.shape[0]:
                 ok = False  # undo log full (cannot happen with its sizing): refuse the move
             if ok:
-                _commit(P, free, cnodes, start, k, old, q, heaps, scratch, nt, undo, istate,
-                        fstate, c)  # fmt: skip
+                _commit(P, free, cnodes, start, k, old, q, heaps, scratch, nt, undo, st, c)
             else:
                 _revert(P, free, cnodes, start, k, old)
                 penalty[c] += PENALTY_INVALID
             key1[c] = q[c] + penalty[c]
             heap_update(heap1, where1, key1, c)
-            istate[STEPS] += 1
-            if istate[STEPS] % cycle == 0 or istate[STEPS] >= max_steps:
-                stalled = _end_of_cycle(heaps, history, recorded, istate, fstate,
-                                        ctype.shape[0], patience, tol)  # fmt: skip
+            st.steps += 1
+            if st.steps % cycle == 0 or st.steps >= max_steps:
+                stalled = _end_of_cycle(heaps, history, recorded, st, ctype.shape[0], patience,
+                                        tol)  # fmt: skip
                 recorded += 1
                 if stalled:
                     return STALLED, recorded

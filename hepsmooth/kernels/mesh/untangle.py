@@ -58,7 +58,7 @@ def untangle_terms(ext, theta_tet, theta_corner, TAB):
     """``(F, mean |d| of the decomposition tets, mean |d| of the corners)`` of one cell of a
     table type (real nodes loaded in ``ext``; ``F`` with thresholds ``θ``)."""
     add_virtual(ext, TAB)
-    TETS = TAB[4]
+    TETS = TAB.tets
     f = 0.0
     st = 0.0
     for i in range(TETS.shape[0]):
@@ -66,7 +66,7 @@ def untangle_terms(ext, theta_tet, theta_corner, TAB):
         d = tet_volume6(p0, p1, p2, p3)
         st += abs(d)
         f += hinge(d, theta_tet)
-    NC, CORNERS = TAB[10], TAB[11]
+    NC, CORNERS = TAB.num_corners, TAB.corners
     sc = 0.0
     for i in range(NC):
         pc = point(ext, 0, CORNERS[i, 0])
@@ -83,8 +83,9 @@ def untangle_terms(ext, theta_tet, theta_corner, TAB):
 def poly_untangle_terms(ext, p, k, theta_tet, theta_corner, POLY):
     """``untangle_terms`` of general polyhedron ``p`` (docs/spec.md §4.6 decomposition)."""
     polyhedra.add_virtual(ext, p, k, POLY)
-    CFACE, FPTR, FLOC, FVIRT, CG = POLY[1], POLY[2], POLY[3], POLY[4], POLY[5]
-    CPTR, CORNERS = POLY[6], POLY[7]
+    CFACE, FPTR, FLOC = POLY.cell_faces, POLY.face_ptr, POLY.face_nodes
+    FVIRT, CG = POLY.face_virtual, POLY.centroid
+    CPTR, CORNERS = POLY.corner_ptr, POLY.corners
     f = 0.0
     st = 0.0
     n = 0
@@ -125,7 +126,7 @@ def _untangle_of(t, c, k, ext, theta_tet, theta_corner, TABS, POLY):
 
     def impl(t, c, k, ext, theta_tet, theta_corner, TABS, POLY):
         if t == len(TABS):
-            return poly_untangle_terms(ext, c - POLY[0][0], k, theta_tet, theta_corner, POLY)
+            return poly_untangle_terms(ext, c - POLY.first_cell, k, theta_tet, theta_corner, POLY)
         return untangle_any(t, ext, theta_tet, theta_corner, TABS)
 
     return impl
@@ -226,8 +227,8 @@ def make_untangle_passes(TABS, name: str) -> UntanglePasses:
     def sweeps(P, free, nodes, topo, neighbours, tau, count):
         """``count`` Gauss-Seidel sweeps over ``nodes`` (free ones moved); returns the sum of
         the visited nodes' ``F`` in the last sweep (0: every threshold met around them)."""
-        cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell, POLY = topo
-        cells = (cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell)
+        ns_ptr, POLY = topo.ns_ptr, topo.poly
+        cells = (topo.cptr, topo.cnodes, topo.ctype, topo.ns_ptr, topo.ns_slot, topo.slot_cell)
         nn_ptr, nn_idx = neighbours
         most = 1
         for j in range(nodes.shape[0]):
@@ -250,7 +251,7 @@ def make_untangle_passes(TABS, name: str) -> UntanglePasses:
     def cell_energy(P, topo, tau, out):
         """``F`` of every cell with its own thresholds (``τ`` times its mean ``|d|``), ``(C,)``:
         0 for a cell whose determinants all reach them."""
-        cptr, cnodes, ctype, POLY = topo[0], topo[1], topo[2], topo[6]
+        cptr, cnodes, ctype, POLY = topo.cptr, topo.cnodes, topo.ctype, topo.poly
         ext = np.empty((1, max(EXT, poly_sizes(POLY)[0]), 3))
         for c in range(ctype.shape[0]):
             k = load_real(P, cptr, cnodes, c, ext)
