@@ -22,7 +22,8 @@ numba 0.68 (one of them missing and the loop stays scalar):
 * a GETMe tet pass reads 12 rows and updates 12: 288 run-time alias checks, beyond
   LLVM's limits (8 and 128: ``--runtime-memory-check-threshold``,
   ``--vectorize-memory-check-threshold``), which leave the loop scalar ("too many
-  memory checks needed"); :data:`ALIAS_CHECKS` raises both for this process.
+  memory checks needed"); ``jit.ALIAS_CHECKS`` raises both, for the process, when numba
+  first compiles a hepsmooth kernel (not at import: ``jit.raise_alias_checks``).
 
 The block size is the trade-off between the per-block overhead (transposition, table
 lookups, the row views) and the scratch staying in L1: 64 elements was fastest of
@@ -33,7 +34,6 @@ from __future__ import annotations
 
 import math
 
-import llvmlite.binding as llvm
 import numpy as np
 from numba import njit
 
@@ -49,11 +49,6 @@ BLOCK = 64
 #: transposition back 1.5x slower (measured; likely 4K aliasing between the rows' loads
 #: and the output's stores).
 PAD = 8
-
-#: Run-time pointer-overlap checks LLVM may emit to vectorize one loop (default 8).
-ALIAS_CHECKS = 1024
-llvm.set_option("hepsmooth", f"--runtime-memory-check-threshold={ALIAS_CHECKS}")
-llvm.set_option("hepsmooth", f"--vectorize-memory-check-threshold={ALIAS_CHECKS}")
 
 
 @njit(**JIT)

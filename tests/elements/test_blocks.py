@@ -6,6 +6,8 @@ smallest element families go through the rows, that float32 is computed in float
 float32 accuracy, and the vectorizable cube roots against NumPy's.
 """
 
+import os
+
 import mpmath
 import numpy as np
 import pytest
@@ -119,3 +121,26 @@ def test_huge_float32_elements_give_nan_not_a_silent_zero_move():
     X = (noisy_pyramids(2, seed=16) * 1e10).astype(np.float32)
     assert np.isnan(hs.transform(X, "decomposition")).all(axis=(1, 2)).any()
     assert np.isfinite(hs.transform(X.astype(np.float64), "decomposition")).all()
+
+
+def test_llvm_alias_limits_are_raised_by_a_compile_not_by_an_import(tmp_path):
+    """``jit.ALIAS_CHECKS`` is set when numba compiles a hepsmooth kernel, not when the
+    kernels are imported, not for another library's kernel, not on a cache load."""
+    import subprocess
+    import sys
+
+    script = (
+        "from numba import njit\n"
+        "import hepsmooth.kernels.mesh.sequential, hepsmooth.kernels.jit as j\n"
+        "assert not j._alias_checks_set\n"
+        "njit(lambda x: x + 1)(1)\n"
+        "assert not j._alias_checks_set\n"
+        "from hepsmooth.kernels.mesh.sequential import heap_build\n"
+        "import numpy as np\n"
+        "heap_build(np.empty(3, np.int64), np.empty(3, np.int64), np.ones(3))\n"
+        "print(j._alias_checks_set)\n"
+    )
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    runs = [subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                           text=True, check=True).stdout.strip() for _ in range(2)]  # fmt: skip
+    assert runs == ["True", "False"]  # compiled, then loaded from the cache
