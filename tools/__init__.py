@@ -4,7 +4,7 @@
   (``python -m tools.paper``).
 * :mod:`tools.regularization`: the σ / regularization study, ``docs/regularization.md``
   and ``docs/figures/regularization_*.png`` (``python -m tools.regularization``).
-* :mod:`tools.bipyramids`: the bipyramid study (``cell="bipyramid"``: which n regularize,
+* :mod:`tools.bipyramids`: the bipyramid study (``family="bipyramid"``: which n regularize,
   the limit shape, the Theorem 2.1 bound), ``docs/bipyramids.md``
   (``python -m tools.bipyramids``).
 * :mod:`tools.tables`: the Markdown table and number formatting both use.

@@ -12,7 +12,7 @@ base circumradius, top and bottom apex separately; lateral over base edge; mean 
 the others end as, and the energy range of every input and output (the paper's Theorem 2.1
 bound 0 < f < 1). The fixed point is computed precisely from exactly regular starts with
 unequal apex heights. Writes ``docs/bipyramids.md``: the design decisions of
-``cell="bipyramid"`` and the measured findings. Deterministic apart from one marked
+``family="bipyramid"`` and the measured findings. Deterministic apart from one marked
 run-time line; about a minute with the default N.
 """
 
@@ -31,7 +31,7 @@ import numpy as np
 
 import hepsmooth as hs
 from hepsmooth.elements import regular_bipyramid, regular_pyramid
-from hepsmooth.elements.families import family
+from hepsmooth.elements.families import family_tables
 from hepsmooth.methods import DECOMPOSITION_SIGMA
 from hepsmooth.testing.samples import random_valid
 
@@ -72,7 +72,7 @@ def noise_set(cell: str, n: int, size: int) -> np.ndarray:
 
 def valid_set(cell: str, n: int, size: int) -> np.ndarray:
     return random_valid(
-        size, n=n, cell=cell, seed=1000 * SEEDS["random valid"] + 10 * n + len(cell)
+        size, n=n, family=cell, seed=1000 * SEEDS["random valid"] + 10 * n + len(cell)
     )
 
 
@@ -84,7 +84,7 @@ def shape(X: np.ndarray, cell: str) -> dict[str, np.ndarray]:
     the bottom apex is measured downwards) over the base circumradius (mean distance of
     the base nodes from their centroid); ``lateral``: mean lateral over mean base edge.
     """
-    n = family(cell, X.shape[1]).n
+    n = family_tables(cell, X.shape[1]).n
     b = X[:, :n]
     c = b.mean(axis=1)
     d = b - c[:, None]
@@ -105,8 +105,8 @@ def shape(X: np.ndarray, cell: str) -> dict[str, np.ndarray]:
 def star(X: np.ndarray, cell: str) -> np.ndarray:
     """True where the base is the winding-2 star {n/2} (docs/spec.md §1.4): equal edges and
     lateral edges, diagonal-ratio measure ``1 - cos(2π/n)/cos(π/n)``."""
-    n = family(cell, X.shape[1]).n
-    r = hs.regularity(X, cell=cell)
+    n = family_tables(cell, X.shape[1]).n
+    r = hs.regularity(X, family=cell)
     target = abs(1.0 - math.cos(2.0 * math.pi / n) / math.cos(math.pi / n))
     return (
         (r.base_edge_cv < TOL)
@@ -117,13 +117,14 @@ def star(X: np.ndarray, cell: str) -> np.ndarray:
 
 def run_set(cell: str, n: int, name: str, H: np.ndarray) -> dict:
     """Smooth one set; what the document reports about it."""
-    S, info = hs.smooth(H, method="decomposition", return_info=True, cell=cell, untangle="off")
+    S, info = hs.smooth(H, method="decomposition", return_info=True, family=cell, untangle="off")
     ok = info.converged
     sh = shape(S[ok], cell)
     med = {k: float(np.median(v)) if v.size else math.nan for k, v in sh.items()}
     spread = {k: (float(v.min()), float(v.max())) if v.size else None for k, v in sh.items()}
-    energies = np.concatenate([hs.energy(H, cell=cell), hs.energy(S, cell=cell)])
-    q = hs.mean_ratio(S[ok], cell=cell)
+    energy_out = hs.energy(S, family=cell)
+    energies = np.concatenate([hs.energy(H, family=cell), energy_out])
+    q = hs.mean_ratio(S[ok], family=cell)
     stars = S[~ok][star(S[~ok], cell)] if (~ok).any() else S[:0]
     star_h = shape(stars, cell)["top"] if len(stars) else np.zeros(0)
     return {
@@ -142,7 +143,7 @@ def run_set(cell: str, n: int, name: str, H: np.ndarray) -> dict:
         "spread": spread,
         "mean_ratio": float(np.median(q)) if q.size else math.nan,
         "energy": (float(energies.min()), float(energies.max())),
-        "energy_out": (float(hs.energy(S, cell=cell).min()), float(hs.energy(S, cell=cell).max())),
+        "energy_out": (float(energy_out.min()), float(energy_out.max())),
     }
 
 
@@ -154,7 +155,7 @@ def predicted(n: int, winding: int = 1) -> float:
 
 
 def end_state(X: np.ndarray, cell: str) -> str:
-    if hs.is_regular(X, tol=TOL, cell=cell).all():
+    if hs.is_regular(X, tol=TOL, family=cell).all():
         return "regular"
     return "star" if star(X, cell).all() else "other"
 
@@ -163,9 +164,9 @@ def fixed_point(cell: str, n: int) -> dict:
     """Iterate an exactly regular element (apex heights :data:`FIXED_START`) to its limit."""
     H = regular(cell, n, *FIXED_START)[None]
     S = hs.smooth(
-        H, method="decomposition", tol=0.0, max_iter=FIXED_STEPS, cell=cell, untangle="off"
+        H, method="decomposition", tol=0.0, max_iter=FIXED_STEPS, family=cell, untangle="off"
     )
-    T = hs.smooth(S, method="decomposition", tol=0.0, max_iter=1, cell=cell, untangle="off")
+    T = hs.smooth(S, method="decomposition", tol=0.0, max_iter=1, family=cell, untangle="off")
     sh = {k: float(v[0]) for k, v in shape(S, cell).items()}
     end = end_state(S, cell)
     tet = cell == "pyramid" and n == 3  # the tetrahedron: its own tet, limit the regular tet
@@ -176,8 +177,8 @@ def fixed_point(cell: str, n: int) -> dict:
         "shape": sh,
         "end": end,
         "predicted": closed,
-        "mean_ratio": float(hs.mean_ratio(S, cell=cell)[0]),
-        "energy": float(hs.energy(S, cell=cell)[0]),
+        "mean_ratio": float(hs.mean_ratio(S, family=cell)[0]),
+        "energy": float(hs.energy(S, family=cell)[0]),
         "step": float(np.abs(T - S).max() / np.abs(S).max()),
     }
 
@@ -200,7 +201,7 @@ def compute(size: int) -> dict:
 # --- the document ------------------------------------------------------------------------------
 
 DESIGN = """\
-## Design of `cell="bipyramid"`
+## Design of `family="bipyramid"`
 
 * **Node order** (`(N, n+2, 3)` arrays): base `b_0 … b_{n-1}` in cyclic order,
   counter-clockwise seen from the top apex `a` (index n), then the bottom apex `a'`
@@ -225,16 +226,16 @@ DESIGN = """\
   heights) and the apex offset the larger of the two apexes'. `is_regular` as for
   pyramids: all six < tol and positive volume (an element with both apexes on the same
   side has volume ≤ 0). As for pyramids, the height itself is free.
-* **Smoothing**: `smooth(..., cell="bipyramid")` normalizes with the 3n edges (base,
+* **Smoothing**: `smooth(..., family="bipyramid")` normalizes with the 3n edges (base,
   top lateral, bottom lateral) and the centroid of all n + 2 nodes (docs/spec.md §3).
 * **Pyramids only**: the paper's five transformations, `normals`, `face_centroids`
-  and `center="diagonals"` are defined for pyramids; with `cell="bipyramid"` they
+  and `center="diagonals"` are defined for pyramids; with `family="bipyramid"` they
   raise `ValueError` (bipyramids take `method="decomposition"`, the default, and
   `center="centroid"` or an array of centres).
 * **Kernels**: the same kernels as for pyramids; the regularity and volume kernels take
   the base size n and treat nodes n … k−1 as apexes. Pyramid results are bit for bit
   those of before. The tables: `hepsmooth.elements.pyramids.bipyramid_decomposition`,
-  `bipyramid_edges`; `hepsmooth.elements.families.family(cell, nodes)`.
+  `bipyramid_edges`; `hepsmooth.elements.families.family_tables(family, nodes)`.
 * **Reference**: `hepsmooth.testing.reference_bipyramid` (NumPy, written from this
   text); tests in `tests/elements/test_bipyramids.py`."""
 
@@ -399,7 +400,7 @@ def render(res: dict, seconds: float, command: str) -> str:
     lines = [
         f"Generated by `{COMMAND}` — do not edit by hand.",
         "",
-        '# Bipyramids (`cell="bipyramid"`)',
+        '# Bipyramids (`family="bipyramid"`)',
         "",
         "n-gonal bipyramids at element level: the seed paper's octahedron (n = 4) and "
         "decahedron (n = 5) and their relatives, regularized with decomposition GETMe.",
@@ -409,8 +410,8 @@ def render(res: dict, seconds: float, command: str) -> str:
         f"1) plus Gaussian node noise {NOISE} × circumradius (seed {SEEDS['noise']}), and random "
         f"valid star-shaped elements (`hepsmooth.testing.samples.random_valid`, the model of "
         f"docs/regularization.md, seed {SEEDS['random valid']}); `numpy.random.default_rng`.",
-        f'* Smoothing: `hepsmooth.smooth(H, method="decomposition", cell=...)` with the defaults '
-        f"σ = {DECOMPOSITION_SIGMA:g}, tol = {TOL:g}, max_iter = {MAX_ITER}; float64.",
+        f'* Smoothing: `hepsmooth.smooth(H, method="decomposition", family=...)` with the '
+        f"defaults σ = {DECOMPOSITION_SIGMA:g}, tol = {TOL:g}, max_iter = {MAX_ITER}; float64.",
         f"* Versions: hepsmooth {hs.__version__}, numba {numba.__version__}, numpy "
         f"{np.__version__}, Python {platform.python_version()}.",
         f"* Run time (the only non-deterministic line): {seconds:.0f} s with "
@@ -490,7 +491,7 @@ def render(res: dict, seconds: float, command: str) -> str:
         "## Regenerating",
         "",
         f"`{COMMAND}` from the repository root rewrites this file (`--n` sets the elements per "
-        'set, `--out` the path). The tests of `cell="bipyramid"` are '
+        'set, `--out` the path). The tests of `family="bipyramid"` are '
         "`tests/elements/test_bipyramids.py`; a smoke test of this tool is "
         "`tools/tests/test_bipyramids.py`.",
         "",

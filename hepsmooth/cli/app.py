@@ -939,8 +939,9 @@ def _add_smooth_batch(sub) -> None:
     p.add_argument("--iterations", type=int, default=0,
                    help="transformation steps; 0 (default): smooth until regular")  # fmt: skip
     p.add_argument("--max-iter", type=int, default=1000, help="smooth: most steps (default 1000)")
-    p.add_argument("--cell", choices=("pyramid", "bipyramid"), default="pyramid",
-                   help="element family (default pyramid)")  # fmt: skip
+    p.add_argument("--family", "--cell", dest="family", choices=("pyramid", "bipyramid"),
+                   default="pyramid",
+                   help="element family (default pyramid; --cell: its old name)")  # fmt: skip
     p.add_argument("--untangle", choices=UNTANGLE_MODES, default=DEFAULT_UNTANGLE,
                    help="smooth: auto: first blend each tangled element (inverted, or its base"
                    " wound twice) toward the regular element, then iterate; off: iterate it as"

@@ -40,7 +40,7 @@ def run_batch(args: argparse.Namespace, user_error: type[Exception]) -> int:
         raise user_error(f"--iterations must be >= 0, got {args.iterations}")
     # Bad files and arguments raise the library's input errors (the element checks that
     # build the graph: recognised by where they are raised); main() reports them.
-    H = hd.open_batch(src, args.chunk, cell=args.cell)
+    H = hd.open_batch(src, args.chunk, family=args.family)
     out = _pipeline(hd, H, args)
     with _scheduler(args) as client:
         t0 = time.perf_counter()
@@ -59,7 +59,7 @@ def run_batch(args: argparse.Namespace, user_error: type[Exception]) -> int:
 
 def _pipeline(hd, H, args: argparse.Namespace):
     """The lazy result: ``--iterations`` transformation steps, or ``smooth``."""
-    kw = dict(method=args.method, sigma=args.sigma, cell=args.cell, threads=args.threads)
+    kw = dict(method=args.method, sigma=args.sigma, family=args.family, threads=args.threads)
     if not args.iterations:
         return hd.smooth(H, max_iter=args.max_iter, untangle=args.untangle, **kw)
     out = H

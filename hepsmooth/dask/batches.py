@@ -25,7 +25,7 @@ import numpy as np
 
 import hepsmooth.elements as el
 
-from ..elements.families import CELLS, node_range
+from ..elements.families import FAMILIES, family_keyword, node_range
 from ..elements.results import Regularity
 from ..elements.smoothing import DEFAULT_MAX_ITER, DEFAULT_TOL
 from ..errors import InputError, InputTypeError, from_validation
@@ -37,7 +37,10 @@ DEFAULT_CHUNK = 1 << 13
 _FIRST_AT = re.compile(r"\(first at element (\d+)\)")
 
 
-def as_batch(H: Any, chunk: int | None = None, name: str = "H", cell: str = "pyramid") -> da.Array:
+@family_keyword
+def as_batch(
+    H: Any, chunk: int | None = None, name: str = "H", family: str = "pyramid"
+) -> da.Array:
     """``H`` as an ``(N, k, 3)`` float dask array whose chunks never split an element.
 
     ``H``: a dask array, a NumPy array (a ``.npy`` memory map too), a zarr array, or the
@@ -46,31 +49,31 @@ def as_batch(H: Any, chunk: int | None = None, name: str = "H", cell: str = "pyr
     or coordinates are merged (rechunked), since an element must stay in one chunk.
     """
     if isinstance(H, (str, os.PathLike)):
-        return open_batch(H, chunk, cell=cell)
+        return open_batch(H, chunk, family=family)
     if not isinstance(H, da.Array):
         if not hasattr(H, "shape") or not hasattr(H, "dtype"):
             H = np.asarray(H, dtype=np.float64)
         H = da.from_array(H, chunks=(chunk or DEFAULT_CHUNK, -1, -1))
     elif chunk is not None:
         H = H.rechunk({0: chunk})
-    _check(H, name, cell)
+    _check(H, name, family)
     if len(H.chunks[1]) > 1 or len(H.chunks[2]) > 1:
         H = H.rechunk({1: -1, 2: -1})
     return H
 
 
-def _check(H: da.Array, name: str, cell: str) -> None:
-    if cell not in CELLS:
-        raise InputError(f"cell must be one of {', '.join(map(repr, CELLS))}, got {cell!r}")
+def _check(H: da.Array, name: str, family: str) -> None:
+    if family not in FAMILIES:
+        raise InputError(f"family must be one of {', '.join(map(repr, FAMILIES))}, got {family!r}")
     if H.dtype not in (np.float32, np.float64):
         raise InputTypeError(
             f"{name} must be a float32 or float64 array, got dtype {H.dtype}; convert it "
             f"first, e.g. {name}.astype(np.float64)"
         )
-    lo, hi = node_range(cell)
+    lo, hi = node_range(family)
     if H.ndim != 3 or H.shape[2] != 3 or not lo <= H.shape[1] <= hi:
         raise InputError(
-            f"{name} must have shape (N, k, 3) with {lo} <= k <= {hi} nodes per {cell}, "
+            f"{name} must have shape (N, k, 3) with {lo} <= k <= {hi} nodes per {family}, "
             f"got shape {H.shape}"
         )
 
@@ -128,25 +131,27 @@ def _validated(fn, H: da.Array, **kw) -> None:
     fn(np.empty((0, *H.shape[1:]), dtype=H.dtype), **kw)
 
 
+@family_keyword
 def transform(
     H: Any,
     method: str = DEFAULT_TRANSFORMATION,
     sigma: float | None = None,
     orientation: str = "consistent",
     scaling: str = "sqrt",
-    cell: str = "pyramid",
+    family: str = "pyramid",
     threads: int = 1,
 ) -> da.Array:
     """:func:`hepsmooth.transform` on every chunk: one step of a transformation, lazily.
 
     Returns a dask array like ``H`` (compute it, or store it with :func:`save_batch`).
     """
-    H = as_batch(H, cell=cell)
-    kw = dict(method=method, sigma=sigma, orientation=orientation, scaling=scaling, cell=cell)
+    H = as_batch(H, family=family)
+    kw = dict(method=method, sigma=sigma, orientation=orientation, scaling=scaling, family=family)
     _validated(el.transform, H, **kw)
     return _elementwise(H, functools.partial(el.transform, **kw), threads)
 
 
+@family_keyword
 def smooth(
     H: Any,
     method: str = DEFAULT_TRANSFORMATION,
@@ -157,54 +162,60 @@ def smooth(
     relaxation: float = 1.0,
     orientation: str = "consistent",
     scaling: str = "sqrt",
-    cell: str = "pyramid",
+    family: str = "pyramid",
     threads: int = 1,
     untangle: str = DEFAULT_UNTANGLE,
 ) -> da.Array:
     """:func:`hepsmooth.smooth` on every chunk (each element is iterated on its own, so the
     chunks need no communication)."""
-    H = as_batch(H, cell=cell)
+    H = as_batch(H, family=family)
     kw = dict(method=method, sigma=sigma, max_iter=max_iter, tol=tol, normalize=normalize)
-    kw.update(relaxation=relaxation, orientation=orientation, scaling=scaling, cell=cell)
+    kw.update(relaxation=relaxation, orientation=orientation, scaling=scaling, family=family)
     kw.update(untangle=untangle)
     _validated(el.smooth, H, **kw)
     return _elementwise(H, functools.partial(el.smooth, **kw), threads)
 
 
-def energy(H: Any, center: str = "centroid", cell: str = "pyramid", threads: int = 1) -> da.Array:
+@family_keyword
+def energy(
+    H: Any, center: str = "centroid", family: str = "pyramid", threads: int = 1
+) -> da.Array:
     """:func:`hepsmooth.energy` per element, ``(N,)`` (``center``: ``"centroid"`` or
     ``"diagonals"``)."""
-    H = as_batch(H, cell=cell)
-    _validated(el.energy, H, center=center, cell=cell)
-    fn = functools.partial(el.energy, center=center, cell=cell)
+    H = as_batch(H, family=family)
+    _validated(el.energy, H, center=center, family=family)
+    fn = functools.partial(el.energy, center=center, family=family)
     return _per_element(H, fn, threads, H.dtype)
 
 
+@family_keyword
 def mean_ratio(
-    H: Any, center: str = "centroid", cell: str = "pyramid", threads: int = 1
+    H: Any, center: str = "centroid", family: str = "pyramid", threads: int = 1
 ) -> da.Array:
     """:func:`hepsmooth.mean_ratio` per element, ``(N,)``."""
-    H = as_batch(H, cell=cell)
-    _validated(el.mean_ratio, H, center=center, cell=cell)
-    fn = functools.partial(el.mean_ratio, center=center, cell=cell)
+    H = as_batch(H, family=family)
+    _validated(el.mean_ratio, H, center=center, family=family)
+    fn = functools.partial(el.mean_ratio, center=center, family=family)
     return _per_element(H, fn, threads, H.dtype)
 
 
-def valid(H: Any, cell: str = "pyramid", threads: int = 1) -> da.Array:
+@family_keyword
+def valid(H: Any, family: str = "pyramid", threads: int = 1) -> da.Array:
     """:func:`hepsmooth.valid` per element, ``(N,)`` bool."""
-    H = as_batch(H, cell=cell)
-    return _per_element(H, functools.partial(el.valid, cell=cell), threads, np.bool_)
+    H = as_batch(H, family=family)
+    return _per_element(H, functools.partial(el.valid, family=family), threads, np.bool_)
 
 
-def _regularity_columns(X: np.ndarray, cell: str) -> np.ndarray:
-    return np.stack(el.regularity(X, cell=cell), axis=1)
+def _regularity_columns(X: np.ndarray, family: str) -> np.ndarray:
+    return np.stack(el.regularity(X, family=family), axis=1)
 
 
-def regularity(H: Any, cell: str = "pyramid", threads: int = 1) -> Regularity:
+@family_keyword
+def regularity(H: Any, family: str = "pyramid", threads: int = 1) -> Regularity:
     """:func:`hepsmooth.regularity`: a :class:`Regularity` of six ``(N,)`` float64 dask arrays
     (one pass over the batch computes all six)."""
-    H = as_batch(H, cell=cell)
-    fn = functools.partial(_regularity_columns, cell=cell)
+    H = as_batch(H, family=family)
+    fn = functools.partial(_regularity_columns, family=family)
     table = _per_element(H, fn, threads, np.float64, width=len(Regularity._fields))
     return Regularity(*(table[:, j] for j in range(len(Regularity._fields))))
 
@@ -212,7 +223,8 @@ def regularity(H: Any, cell: str = "pyramid", threads: int = 1) -> Regularity:
 # --- batches on disk: .npy memory maps and zarr stores --------------------------------------
 
 
-def open_batch(path: str | os.PathLike, chunk: int | None = None, cell: str = "pyramid"):
+@family_keyword
+def open_batch(path: str | os.PathLike, chunk: int | None = None, family: str = "pyramid"):
     """A batch on disk as a dask array, read lazily: a ``.npy`` file (memory-mapped) or a
     ``.zarr`` store (its own chunks along ``N`` unless ``chunk`` is given)."""
     path = Path(path)
@@ -226,10 +238,10 @@ def open_batch(path: str | os.PathLike, chunk: int | None = None, cell: str = "p
     except (ValueError, KeyError, TypeError, EOFError) as exc:
         raise MeshFileError(f"cannot read {path}: not a valid batch ({exc})") from exc
     if not npy:
-        return as_batch(X, chunk, name=str(path), cell=cell)
-    _check(X, str(path), cell)  # before chunking, which needs its three axes
+        return as_batch(X, chunk, name=str(path), family=family)
+    _check(X, str(path), family)  # before chunking, which needs its three axes
     return as_batch(da.from_array(X, chunks=(chunk or DEFAULT_CHUNK, -1, -1)), name=str(path),
-                    cell=cell)  # fmt: skip
+                    family=family)  # fmt: skip
 
 
 class _NpyTarget:

@@ -1,15 +1,21 @@
 """The element families of the element-level API: n-gonal pyramids and bipyramids.
 
-Every element-level function takes ``cell="pyramid"`` (default) or
-``cell="bipyramid"`` and looks up the family's tables with :func:`family`, so that
+Every element-level function takes ``family="pyramid"`` (default) or
+``family="bipyramid"`` and looks up the family's tables with :func:`family_tables`, so that
 the kernels, which only read tables and the base size ``n``, serve both families
-(docs/spec.md §1, docs/bipyramids.md). Tables only: no numba.
+(docs/spec.md §1, docs/bipyramids.md). The keyword was ``cell=`` before: that name is
+the mesh's word for its cell types, where ``"pyramid"`` is the square pyramid only, so
+the element API calls a family a family (:func:`family_keyword` keeps ``cell=`` working,
+deprecated). Tables only: no numba.
 """
 
 from __future__ import annotations
 
+import functools
+import warnings
+from collections.abc import Callable
 from functools import cache
-from typing import NamedTuple
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -24,8 +30,11 @@ from .pyramids import (
     pyramid_edges,
 )
 
-#: The element families, by the name ``cell`` takes.
-CELLS = ("pyramid", "bipyramid")
+#: The element families, by the name ``family`` takes.
+FAMILIES = ("pyramid", "bipyramid")
+
+#: The old name of :data:`FAMILIES` (when the keyword was ``cell=``).
+CELLS = FAMILIES
 
 #: Apexes per family: nodes ``n .. n + apexes - 1`` follow the ``n`` base nodes.
 APEXES = {"pyramid": 1, "bipyramid": 2}
@@ -40,7 +49,7 @@ class Family(NamedTuple):
     (VTK's four for the square pyramid, none otherwise and none for bipyramids).
     """
 
-    cell: str
+    name: str
     n: int
     apexes: int
     decomposition: Decomposition
@@ -53,24 +62,50 @@ class Family(NamedTuple):
         return self.n + self.apexes
 
 
-def node_range(cell: str) -> tuple[int, int]:
-    """Smallest and largest node count of a ``cell`` element (pyramid 4..65, bipyramid 5..66)."""
-    return MIN_BASE + APEXES[cell], MAX_BASE + APEXES[cell]
+def node_range(family: str) -> tuple[int, int]:
+    """Smallest and largest node count of a ``family`` element (pyramid 4..65, bipyramid 5..66)."""
+    return MIN_BASE + APEXES[family], MAX_BASE + APEXES[family]
 
 
 @cache
-def family(cell: str, nodes: int) -> Family:
-    """The tables of the ``cell`` family member with ``nodes`` nodes (validated input).
+def family_tables(family: str, nodes: int) -> Family:
+    """The tables of the member of ``family`` with ``nodes`` nodes (validated input).
 
-    ``cell`` must be one of :data:`CELLS` and ``nodes`` in :func:`node_range` (the API
+    ``family`` must be one of :data:`FAMILIES` and ``nodes`` in :func:`node_range` (the API
     checks both first, ``validation.as_elements``).
     """
-    apexes = APEXES[cell]
+    apexes = APEXES[family]
     n = nodes - apexes
-    if cell == "pyramid":
+    if family == "pyramid":
         return Family(
-            cell, n, apexes, pyramid_decomposition(n), pyramid_edges(n), pyramid_corners(n)
+            family, n, apexes, pyramid_decomposition(n), pyramid_edges(n), pyramid_corners(n)
         )
     corners = np.zeros((0, 4), dtype=np.int64)
     corners.setflags(write=False)
-    return Family(cell, n, apexes, bipyramid_decomposition(n), bipyramid_edges(n), corners)
+    return Family(family, n, apexes, bipyramid_decomposition(n), bipyramid_edges(n), corners)
+
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def family_keyword(fn: F) -> F:
+    """Let ``fn`` take its keyword ``family=`` under its old name ``cell=`` too, with a
+    ``DeprecationWarning`` (for one release; docs/decisions.md). Both at once: ``TypeError``."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        if "cell" in kwargs:
+            if "family" in kwargs:
+                raise TypeError(
+                    f"{fn.__name__}() got family= and its old name cell=; pass family="
+                )
+            warnings.warn(
+                f"{fn.__name__}(cell=...) is deprecated: the keyword is family= now "
+                '(family="pyramid" or "bipyramid")',
+                DeprecationWarning,
+                stacklevel=2,
+            )
+            kwargs["family"] = kwargs.pop("cell")
+        return fn(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]

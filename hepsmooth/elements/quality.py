@@ -3,7 +3,7 @@ regularity.
 
 All functions take ``(N, k, 3)`` batches or one ``(k, 3)`` element and return one
 value per element (a Python float for a single element): ``k = n + 1`` for
-``cell="pyramid"`` (default), ``k = n + 2`` for ``cell="bipyramid"``
+``family="pyramid"`` (default), ``k = n + 2`` for ``family="bipyramid"``
 (docs/bipyramids.md).
 """
 
@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from . import validation as v
-from .families import family
+from .families import family_keyword, family_tables
 from .pyramids import Decomposition, diagonal_ratio, make_decomposition
 from .results import Regularity
 
@@ -27,7 +27,7 @@ def _scalar_or_array(out: np.ndarray, single: bool):
 
 
 def _centers(
-    X: np.ndarray, center: Any, single: bool, cell: str = "pyramid"
+    X: np.ndarray, center: Any, single: bool, family: str = "pyramid"
 ) -> tuple[int, np.ndarray]:
     """Kernel arguments ``(mode, centers)`` for the BDAMe center option (docs/spec.md §2.1)."""
     from ..kernels import decomposition as kp
@@ -37,12 +37,12 @@ def _centers(
         v.as_choice(center, "center", CENTERS)
         if center == "centroid":
             return kp.CENTER_CENTROID, kp.empty_centers(X.dtype)
-        if cell != "pyramid":
+        if family != "pyramid":
             raise ValueError(
-                f'center="diagonals" is defined for pyramids only, not for cell={cell!r}; '
+                f'center="diagonals" is defined for pyramids only, not for family={family!r}; '
                 'use center="centroid" (the default) or an array of centres'
             )
-        n = family(cell, X.shape[1]).n
+        n = family_tables(family, X.shape[1]).n
         if n % 2:
             raise ValueError(
                 f'center="diagonals" needs an even number of base nodes (long diagonals '
@@ -67,14 +67,14 @@ def reduce_measure(
     mode: int,
     centers: np.ndarray,
     measure: str,
-    cell: str = "pyramid",
+    family: str = "pyramid",
     decomposition: Decomposition | None = None,
 ) -> np.ndarray:
     """Per-element reduction of a tet measure over the BDAMe tets (kernel call), or over
     the tets of another ``decomposition`` of the same nodes."""
     from ..kernels import quality as kq
 
-    d = family(cell, X.shape[1]).decomposition if decomposition is None else decomposition
+    d = family_tables(family, X.shape[1]).decomposition if decomposition is None else decomposition
     out = np.empty(X.shape[0], dtype=X.dtype)
     kq.REDUCERS[measure](X, d.virtual, d.virtual_sizes, d.tets, mode, centers, out)
     return out
@@ -86,22 +86,23 @@ def _tets_only(tets: np.ndarray) -> Decomposition:
 
 
 @functools.cache
-def _corner_decomposition(cell: str, nodes: int) -> Decomposition:
+def _corner_decomposition(family: str, nodes: int) -> Decomposition:
     """The family member's extra corner tets (``Family.corners``) as a decomposition."""
-    return _tets_only(family(cell, nodes).corners)
+    return _tets_only(family_tables(family, nodes).corners)
 
 
 #: A tet as the decomposition of itself (``tet_mean_ratio``'s table).
 ONE_TET = _tets_only(np.array([[0, 1, 2, 3]]))
 
 
-def _per_element(measure: str, H: Any, center: Any, cell: str):
-    X, single = v.as_elements(H, cell=cell)
-    mode, centers = _centers(X, center, single, cell)
-    return X, single, reduce_measure(X, mode, centers, measure, cell)
+def _per_element(measure: str, H: Any, center: Any, family: str):
+    X, single = v.as_elements(H, family=family)
+    mode, centers = _centers(X, center, single, family)
+    return X, single, reduce_measure(X, mode, centers, measure, family)
 
 
-def energy(H: Any, center: Any = "centroid", *, cell: str = "pyramid"):
+@family_keyword
+def energy(H: Any, center: Any = "centroid", *, family: str = "pyramid"):
     """BDAMe energy ``f(H) = (1/m) Σ_i max_v |h(v, T_i)| / R(T_i)`` (paper Theorem 2.1).
 
     ``T_i`` are the ``m`` BDAMe tets: ``(b_i, b_{i+1}, c, a)`` of a pyramid (``m = n``;
@@ -119,84 +120,88 @@ def energy(H: Any, center: Any = "centroid", *, cell: str = "pyramid"):
     center : ``"centroid"`` (base vertex centroid, default), ``"diagonals"``
         (least-squares intersection of the long base diagonals; pyramids with even n
         only) or an array ``(N, 3)`` (``(3,)`` for one element).
-    cell : ``"pyramid"`` (default) or ``"bipyramid"``.
+    family : ``"pyramid"`` (default) or ``"bipyramid"``.
 
     Returns
     -------
     ``(N,)`` array of ``H``'s dtype, or a float for one element.
     """
-    _, single, out = _per_element("ENERGY", H, center, cell)
+    _, single, out = _per_element("ENERGY", H, center, family)
     return _scalar_or_array(out, single)
 
 
-def mean_ratio(H: Any, center: Any = "centroid", *, cell: str = "pyramid"):
+@family_keyword
+def mean_ratio(H: Any, center: Any = "centroid", *, family: str = "pyramid"):
     """Element mean ratio ``q(H) = (1/m) Σ_i q(T_i)`` over the ``m`` BDAMe tets (paper §4.3).
 
     ``q(T) = 3 det(S)^(2/3) / ||S||_F²`` with ``S = A W^{-1}`` (the standard mean
     ratio; the paper prints ``||S||_F`` unsquared, docs/spec.md §2.3). Dimensionless in
     ``[0, 1]``. A tet with ``det <= 0`` contributes 0: check :func:`valid`
     separately. Regular hexagonal pyramid (circumradius 1, height 1): 0.8585;
-    regular octahedron (``cell="bipyramid"``): ``(4/3) 2^(-2/3) = 0.8399``.
-    ``H``, ``center``, ``cell`` and the result as in :func:`energy`.
+    regular octahedron (``family="bipyramid"``): ``(4/3) 2^(-2/3) = 0.8399``.
+    ``H``, ``center``, ``family`` and the result as in :func:`energy`.
     """
-    _, single, out = _per_element("MEAN_RATIO", H, center, cell)
+    _, single, out = _per_element("MEAN_RATIO", H, center, family)
     return _scalar_or_array(out, single)
 
 
-def valid(H: Any, center: Any = "centroid", *, cell: str = "pyramid"):
+@family_keyword
+def valid(H: Any, center: Any = "centroid", *, family: str = "pyramid"):
     """True where the element is valid (bool per element; docs/spec.md §4).
 
     Valid: every BDAMe tet has positive volume and, for square pyramids (n = 4), so do
     the four base corners ``(b_i, b_{i+1}, b_{i-1}, a)`` (VTK/Verdict's corners; the
     same definition as the mesh's cells of type ``pyramid``). Bipyramids: the ``2n``
-    BDAMe tets only. ``H``, ``center``, ``cell`` as in :func:`energy`.
+    BDAMe tets only. ``H``, ``center``, ``family`` as in :func:`energy`.
     """
-    X, single = v.as_elements(H, cell=cell)
-    mode, centers = _centers(X, center, single, cell)
-    ok = valid_array(X, mode, centers, cell)
+    X, single = v.as_elements(H, family=family)
+    mode, centers = _centers(X, center, single, family)
+    ok = valid_array(X, mode, centers, family)
     return bool(ok[0]) if single else ok
 
 
 def valid_array(
-    X: np.ndarray, mode: int = 0, centers: np.ndarray | None = None, cell: str = "pyramid"
+    X: np.ndarray, mode: int = 0, centers: np.ndarray | None = None, family: str = "pyramid"
 ) -> np.ndarray:
     """:func:`valid` of a validated ``(N, k, 3)`` batch, ``(N,)`` bool."""
     centers = np.zeros((0, 3), X.dtype) if centers is None else centers
-    ok = reduce_measure(X, mode, centers, "MIN_VOLUME6", cell) > 0.0
-    corners = family(cell, X.shape[1]).corners
+    ok = reduce_measure(X, mode, centers, "MIN_VOLUME6", family) > 0.0
+    corners = family_tables(family, X.shape[1]).corners
     if len(corners):
-        corner_tets = _corner_decomposition(cell, X.shape[1])
+        corner_tets = _corner_decomposition(family, X.shape[1])
         ok &= reduce_measure(X, 0, centers, "MIN_VOLUME6", decomposition=corner_tets) > 0
     return ok
 
 
-def volume(H: Any, *, cell: str = "pyramid"):
+@family_keyword
+def volume(H: Any, *, family: str = "pyramid"):
     """Signed volume: the sum of the BDAMe tet volumes, ``c`` = base centroid (length³).
 
     Pyramid: ``Σ_i det[b_{i+1}-b_i, c-b_i, a-b_i] / 6``; a bipyramid adds the bottom
     tets ``Σ_i det[b_i-b_{i+1}, c-b_{i+1}, a'-b_{i+1}] / 6``. Positive for a positively
     oriented element (docs/spec.md §1, docs/bipyramids.md). Regular octahedron of
-    circumradius R: ``4 R³ / 3``. ``H`` and ``cell`` as in :func:`energy`.
+    circumradius R: ``4 R³ / 3``. ``H`` and ``family`` as in :func:`energy`.
     """
-    X, single = v.as_elements(H, cell=cell)
-    out = reduce_measure(X, 0, np.zeros((0, 3), X.dtype), "VOLUME", cell)
+    X, single = v.as_elements(H, family=family)
+    out = reduce_measure(X, 0, np.zeros((0, 3), X.dtype), "VOLUME", family)
     return _scalar_or_array(out, single)
 
 
-def decompose(H: Any, center: Any = "centroid", *, cell: str = "pyramid") -> np.ndarray:
+@family_keyword
+def decompose(H: Any, center: Any = "centroid", *, family: str = "pyramid") -> np.ndarray:
     """BDAMe tetrahedra as coordinates: shape ``(N, m, 4, 3)``, ``(m, 4, 3)`` for one.
 
     Pyramids: ``m = n`` tets ``(b_i, b_{i+1}, c, a)``; a tetrahedron (n = 3) is its own
     decomposition, ``m = 1``. Bipyramids: ``m = 2n``, the top tets
     ``(b_i, b_{i+1}, c, a)`` (rows ``0 .. n-1``) then the bottom tets
-    ``(b_{i+1}, b_i, c, a')`` (rows ``n .. 2n-1``). ``H``, ``center``, ``cell`` as in
+    ``(b_{i+1}, b_i, c, a')`` (rows ``n .. 2n-1``). ``H``, ``center``, ``family`` as in
     :func:`energy`.
     """
-    X, single = v.as_elements(H, cell=cell)
-    mode, centers = _centers(X, center, single, cell)
+    X, single = v.as_elements(H, family=family)
+    mode, centers = _centers(X, center, single, family)
     from ..kernels import quality as kq
 
-    d = family(cell, X.shape[1]).decomposition
+    d = family_tables(family, X.shape[1]).decomposition
     out = np.empty((X.shape[0], d.tets.shape[0], 4, 3), dtype=X.dtype)
     kq.decompose(X, d.virtual, d.virtual_sizes, d.tets, mode, centers, out)
     return out[0] if single else out
@@ -218,39 +223,41 @@ def tet_mean_ratio(T: Any):
     return _scalar_or_array(out, single)
 
 
-def regularity_array(X: np.ndarray, cell: str = "pyramid") -> np.ndarray:
+def regularity_array(X: np.ndarray, family: str = "pyramid") -> np.ndarray:
     """The six §2.4 measures of a validated ``(N, k, 3)`` batch, ``(N, 6)`` float64."""
     from ..kernels import quality as kq
 
-    n = family(cell, X.shape[1]).n
+    n = family_tables(family, X.shape[1]).n
     out = np.empty((X.shape[0], 6), dtype=np.float64)
     kq.regularity(X, n, diagonal_ratio(n), out)
     return out
 
 
-def regularity(H: Any, *, cell: str = "pyramid") -> Regularity:
+@family_keyword
+def regularity(H: Any, *, family: str = "pyramid") -> Regularity:
     """Per-element regularity measures of docs/spec.md §2.4 (paper §5: regular base, equal lateral
     edges).
 
     Returns a :class:`Regularity` of ``(N,)`` float64 arrays (floats for one
     element). Equal edges alone are not enough: the measures also check equal
     short diagonals, their ratio to the edges, base planarity and the apex position.
-    For bipyramids (``cell="bipyramid"``) the lateral-edge CV is over the ``2n``
+    For bipyramids (``family="bipyramid"``) the lateral-edge CV is over the ``2n``
     lateral edges of both apexes (so, with both apexes on the axis, equal heights) and
     the apex offset is the larger of the two apexes' (docs/bipyramids.md).
     """
-    X, single = v.as_elements(H, cell=cell)
-    r = regularity_array(X, cell)
+    X, single = v.as_elements(H, family=family)
+    r = regularity_array(X, family)
     cols = [r[0, j].item() if single else r[:, j] for j in range(6)]
     return Regularity(*cols)
 
 
-def is_regular(H: Any, tol: float = 1e-6, *, cell: str = "pyramid"):
+@family_keyword
+def is_regular(H: Any, tol: float = 1e-6, *, family: str = "pyramid"):
     """True where all regularity measures are ``< tol`` and the element is positively oriented.
 
-    ``cell``: ``"pyramid"`` (default) or ``"bipyramid"``; bool per element.
+    ``family``: ``"pyramid"`` (default) or ``"bipyramid"``; bool per element.
     """
     tol = v.as_nonnegative(tol, "tol")
-    X, single = v.as_elements(H, cell=cell)
-    ok = (regularity_array(X, cell).max(axis=1) < tol) & (volume(X, cell=cell) > 0.0)
+    X, single = v.as_elements(H, family=family)
+    ok = (regularity_array(X, family).max(axis=1) < tol) & (volume(X, family=family) > 0.0)
     return bool(ok[0]) if single else ok

@@ -16,7 +16,7 @@ import numpy as np
 from ..methods import DEFAULT_TRANSFORMATION, DEFAULT_UNTANGLE, UNTANGLE_MODES
 from ..methods import METHODS as TABLE
 from . import validation as v
-from .families import family
+from .families import family_keyword, family_tables
 from .pyramids import ORIENTATIONS, diagonal_ratio
 from .quality import reduce_measure, regularity_array, valid_array
 from .results import History, SmoothInfo
@@ -43,12 +43,13 @@ def _record(history: History, q: np.ndarray, f: np.ndarray, df: float, reg, acti
     history.active.append(active)
 
 
-def _stats(X: np.ndarray, center_mode: int, centers: np.ndarray, cell: str = "pyramid"):
-    return reduce_measure(X, center_mode, centers, "MEAN_RATIO", cell), reduce_measure(
-        X, center_mode, centers, "ENERGY", cell
+def _stats(X: np.ndarray, center_mode: int, centers: np.ndarray, family: str = "pyramid"):
+    return reduce_measure(X, center_mode, centers, "MEAN_RATIO", family), reduce_measure(
+        X, center_mode, centers, "ENERGY", family
     )
 
 
+@family_keyword
 def smooth(
     H: Any,
     method: str = DEFAULT_TRANSFORMATION,
@@ -62,7 +63,7 @@ def smooth(
     return_info: bool = False,
     out: np.ndarray | None = None,
     *,
-    cell: str = "pyramid",
+    family: str = "pyramid",
     untangle: str = DEFAULT_UNTANGLE,
 ):
     """Regularize every element by iterating a transformation (docs/spec.md §3).
@@ -71,7 +72,7 @@ def smooth(
     ----------
     H : array ``(N, n+1, 3)`` or ``(n+1, 3)``, float32 or float64
         n-gonal pyramids (n = 6: heptahedra); ``(N, n+2, 3)`` / ``(n+2, 3)``
-        bipyramids with ``cell="bipyramid"``. Not modified (unless ``out is H``).
+        bipyramids with ``family="bipyramid"``. Not modified (unless ``out is H``).
     method : ``"decomposition"`` (default; decomposition GETMe, the one that
         regularizes, docs/spec.md §1.4) or one of the paper's five (see ``transform``).
     sigma : float, optional
@@ -100,7 +101,7 @@ def smooth(
         much as the smoothing itself).
     out : array, optional
         Where to write the result (same shape and dtype); may be ``H``.
-    cell : ``"pyramid"`` (default) or ``"bipyramid"`` (base, top apex, bottom apex;
+    family : ``"pyramid"`` (default) or ``"bipyramid"`` (base, top apex, bottom apex;
         docs/bipyramids.md). Bipyramids take ``method="decomposition"`` only; they are
         normalized with their ``3n`` edges and the centroid of all ``n + 2`` nodes.
     untangle : ``"auto"`` (default) or ``"off"``
@@ -117,8 +118,8 @@ def smooth(
     array like ``H`` (and a :class:`SmoothInfo` if ``return_info``).
     """
     method = v.as_choice(method, "method", METHODS)
-    check_method(method, cell)
-    X, single = v.as_elements(H, cell=cell)
+    check_method(method, family)
+    X, single = v.as_elements(H, family=family)
     sigma = v.as_nonnegative(TABLE[method].sigma if sigma is None else sigma, "sigma")
     tol = v.as_nonnegative(tol, "tol")
     max_iter = v.as_count(max_iter, "max_iter")
@@ -133,7 +134,7 @@ def smooth(
     elif res is not X:
         res[...] = X.copy()
     options = (method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling)
-    info = _iterate(res, *options, return_info, cell, untangle)
+    info = _iterate(res, *options, return_info, family, untangle)
     result = out if out is not None else (res[0] if single else res)
     return (result, info) if return_info else result
 
@@ -143,10 +144,10 @@ def smooth(
 _CHUNK = 1 << 16
 
 
-def _regularity_max(X: np.ndarray, cell: str = "pyramid") -> np.ndarray:
+def _regularity_max(X: np.ndarray, family: str = "pyramid") -> np.ndarray:
     """The largest regularity measure of every element, ``(N,)``, in chunks."""
     parts = [
-        regularity_array(X[i : i + _CHUNK], cell).max(axis=1) for i in range(0, len(X), _CHUNK)
+        regularity_array(X[i : i + _CHUNK], family).max(axis=1) for i in range(0, len(X), _CHUNK)
     ]
     return np.concatenate(parts) if parts else np.zeros(0)
 
@@ -165,25 +166,25 @@ def _warn_nonfinite(X: np.ndarray, normalize: bool) -> None:
         )
 
 
-def _chunked(measure, X: np.ndarray, cell: str, dtype) -> np.ndarray:
-    """``measure(chunk, cell)`` (an ``(n,)`` per-element NumPy measure) over a batch in
+def _chunked(measure, X: np.ndarray, family: str, dtype) -> np.ndarray:
+    """``measure(chunk, family)`` (an ``(n,)`` per-element NumPy measure) over a batch in
     chunks of ``_CHUNK`` elements, so its temporaries stay small."""
-    parts = [measure(X[i : i + _CHUNK], cell) for i in range(0, len(X), _CHUNK)]
+    parts = [measure(X[i : i + _CHUNK], family) for i in range(0, len(X), _CHUNK)]
     return np.concatenate(parts) if parts else np.zeros(0, dtype=dtype)
 
 
-def _tangled(X: np.ndarray, cell: str) -> np.ndarray:
+def _tangled(X: np.ndarray, family: str) -> np.ndarray:
     """:func:`~.untangle.tangled_array` of a batch, ``(N,)``."""
-    return _chunked(tangled_array, X, cell, bool)
+    return _chunked(tangled_array, X, family, bool)
 
 
-def _winding(X: np.ndarray, cell: str) -> np.ndarray:
+def _winding(X: np.ndarray, family: str) -> np.ndarray:
     """:func:`~.untangle.base_winding` of a batch, ``(N,)``."""
-    return _chunked(base_winding, X, cell, np.int64)
+    return _chunked(base_winding, X, family, np.int64)
 
 
 def _iterate(
-    X, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, want, cell,
+    X, method, sigma, max_iter, tol, normalize, relaxation, orientation, scaling, want, family,
     untangle=DEFAULT_UNTANGLE,
 ):  # fmt: skip
     """The smoothing loop, in place on the validated ``(N, k, 3)`` batch ``X``.
@@ -195,33 +196,33 @@ def _iterate(
     """
     n_el = X.shape[0]
     no_centers = np.zeros((0, 3), dtype=X.dtype)
-    valid_input = valid_array(X, cell=cell)
-    tangled = _tangled(X, cell) if untangle == "auto" or want else None
+    valid_input = valid_array(X, family=family)
+    tangled = _tangled(X, family) if untangle == "auto" or want else None
     blend, degenerate = np.zeros(n_el), np.zeros(n_el, dtype=bool)
     if untangle == "auto" and tangled.any():
-        blend, degenerate = untangle_elements(X, cell, tangled)
-    regmax = _regularity_max(X, cell)
-    positive = reduce_measure(X, 0, no_centers, "VOLUME", cell) > 0.0
+        blend, degenerate = untangle_elements(X, family, tangled)
+    regmax = _regularity_max(X, family)
+    positive = reduce_measure(X, 0, no_centers, "VOLUME", family) > 0.0
     active = np.flatnonzero(~((regmax < tol) & positive))
-    run = _Run(X, method, sigma, tol, normalize, relaxation, orientation, scaling, want, cell)
+    run = _Run(X, method, sigma, tol, normalize, relaxation, orientation, scaling, want, family)
     run.regmax = regmax
     active = run.steps(active, 1, max_iter)
-    stuck = active[tangled_array(X[active], cell)] if untangle == "auto" else active[:0]
+    stuck = active[tangled_array(X[active], family)] if untangle == "auto" else active[:0]
     stuck = stuck[~degenerate[stuck] & np.isfinite(X[stuck]).all(axis=(1, 2))]
     if stuck.size:
-        X[stuck] = restart_elements(X[stuck], cell)
-        run.regmax[stuck] = _regularity_max(X[stuck], cell)
+        X[stuck] = restart_elements(X[stuck], family)
+        run.regmax[stuck] = _regularity_max(X[stuck], family)
         run.steps(stuck, max_iter + 1, 2 * max_iter)
     _warn_nonfinite(X, normalize)
     if not want:
         return None
-    positive = reduce_measure(X, 0, no_centers, "VOLUME", cell) > 0.0
+    positive = reduce_measure(X, 0, no_centers, "VOLUME", family) > 0.0
     return SmoothInfo(
         iterations=run.iterations,
         converged=(run.regmax < tol) & positive,
         regularity_max=run.regmax,
         valid_input=valid_input,
-        valid=valid_array(X, cell=cell),
+        valid=valid_array(X, family=family),
         history=run.history,
         method=method,
         sigma=sigma,
@@ -232,7 +233,7 @@ def _iterate(
         degenerate=degenerate,
         untangle=untangle,
         restarted=np.isin(np.arange(n_el), stuck),
-        winding=_winding(X, cell),
+        winding=_winding(X, family),
     )
 
 
@@ -240,11 +241,11 @@ class _Run:
     """The fused steps of one ``smooth`` call over a batch, with its history and counts."""
 
     def __init__(
-        self, X, method, sigma, tol, normalize, relaxation, orientation, scaling, want, cell
+        self, X, method, sigma, tol, normalize, relaxation, orientation, scaling, want, family
     ):
-        fam = family(cell, X.shape[1])
-        self.X, self.want, self.cell, n_el = X, want, cell, X.shape[0]
-        self.tables = kernel_tables(method, X.shape[1], orientation, cell)
+        fam = family_tables(family, X.shape[1])
+        self.X, self.want, self.family, n_el = X, want, family, X.shape[0]
+        self.tables = kernel_tables(method, X.shape[1], orientation, family)
         self.step = step_kernel(method)
         self.sigma, self.unit = X.dtype.type(sigma), scaling == "unit"
         # With info, every iteration's regmax is exact (for the history); otherwise the
@@ -261,7 +262,7 @@ class _Run:
         """Steps ``first .. last`` on the ``active`` elements; returns those not done."""
         X, want, m0 = self.X, self.want, self.X.shape[0]
         if want and first == 1:
-            self.q, self.f = _stats(X, 0, self.no_centers, self.cell)
+            self.q, self.f = _stats(X, 0, self.no_centers, self.family)
             _record(self.history, self.q, self.f, 0.0, self.regmax, active.size)
         for it in range(first, last + 1):
             if active.size == 0:
@@ -272,7 +273,7 @@ class _Run:
             self.regmax[active] = reg
             if want:
                 self.iterations[active] = it
-                q_new, f_new = _stats(X[active], 0, self.no_centers, self.cell)
+                q_new, f_new = _stats(X[active], 0, self.no_centers, self.family)
                 df = float(np.abs(f_new - self.f[active]).sum() / m0)
                 self.q[active], self.f[active] = q_new, f_new
             active = active[~done]

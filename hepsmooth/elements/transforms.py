@@ -4,7 +4,7 @@ The methods and their defaults come from the method table, :mod:`hepsmooth.metho
 
 Arrays have shape ``(N, n+1, 3)`` (a batch of n-gonal pyramids: base nodes
 ``b_0 .. b_{n-1}`` in cyclic order, apex last) or ``(n+1, 3)`` for one element;
-with ``cell="bipyramid"`` ``(N, n+2, 3)`` / ``(n+2, 3)`` (base, top apex, bottom
+with ``family="bipyramid"`` ``(N, n+2, 3)`` / ``(n+2, 3)`` (base, top apex, bottom
 apex; docs/bipyramids.md), which only decomposition GETMe transforms.
 Coordinates are in any length unit; results are in the same unit.
 """
@@ -19,7 +19,7 @@ import numpy as np
 from ..methods import DEFAULT_TRANSFORMATION, TRANSFORMATIONS
 from ..methods import METHODS as TABLE
 from . import validation as v
-from .families import CELLS, family
+from .families import FAMILIES, family_keyword, family_tables
 from .pyramids import ORIENTATIONS, face_table, normal_table
 
 #: The transformations ``transform`` and ``smooth`` accept (the method table's).
@@ -31,13 +31,13 @@ def _result(out: np.ndarray, single: bool) -> np.ndarray:
     return out[0] if single else out
 
 
-def pyramids_only(what: str, cell: str) -> None:
-    """Raise ``ValueError`` unless ``cell`` is ``"pyramid"``: ``what`` is defined for pyramids
+def pyramids_only(what: str, family: str) -> None:
+    """Raise ``ValueError`` unless ``family`` is ``"pyramid"``: ``what`` is defined for pyramids
     only (the paper's transformations, their normals and face centroids)."""
-    v.as_choice(cell, "cell", CELLS)
-    if cell != "pyramid":
+    v.as_choice(family, "family", FAMILIES)
+    if family != "pyramid":
         raise ValueError(
-            f"{what} defined for n-gonal pyramids only, not for cell={cell!r}; bipyramids "
+            f"{what} defined for n-gonal pyramids only, not for family={family!r}; bipyramids "
             'take method="decomposition" (the default)'
         )
 
@@ -49,7 +49,8 @@ def _output(out: Any, X: np.ndarray, single: bool) -> np.ndarray:
     return res.reshape(X.shape)
 
 
-def normals(H: Any, orientation: str = "consistent", *, cell: str = "pyramid") -> np.ndarray:
+@family_keyword
+def normals(H: Any, orientation: str = "consistent", *, family: str = "pyramid") -> np.ndarray:
     """Face normal ``n_k`` assigned to each node (unscaled; paper §3.1, docs/spec.md §1.1).
 
     Parameters
@@ -57,7 +58,7 @@ def normals(H: Any, orientation: str = "consistent", *, cell: str = "pyramid") -
     H : array ``(N, n+1, 3)`` or ``(n+1, 3)``
     orientation : ``"consistent"`` (all normals point into a positively oriented
         convex element) or ``"paper"`` (the printed formulas; heptahedra only).
-    cell : ``"pyramid"`` only: the paper's normal assignment is defined for pyramids;
+    family : ``"pyramid"`` only: the paper's normal assignment is defined for pyramids;
         ``"bipyramid"`` raises ``ValueError``.
 
     Returns
@@ -65,7 +66,7 @@ def normals(H: Any, orientation: str = "consistent", *, cell: str = "pyramid") -
     array of the same shape and dtype as ``H``; row ``k`` is ``n_k`` in units of
     length². A degenerate face gives a zero vector.
     """
-    pyramids_only("normals are", cell)
+    pyramids_only("normals are", family)
     X, single = v.as_elements(H)
     orientation = v.as_choice(orientation, "orientation", ORIENTATIONS)
     from ..kernels import transforms as kt
@@ -75,14 +76,15 @@ def normals(H: Any, orientation: str = "consistent", *, cell: str = "pyramid") -
     return _result(out, single)
 
 
-def face_centroids(H: Any, *, cell: str = "pyramid") -> np.ndarray:
+@family_keyword
+def face_centroids(H: Any, *, family: str = "pyramid") -> np.ndarray:
     """Centroid ``c_k`` of the face assigned to node ``k`` (paper (3)), same shape as ``H``.
 
     ``c_k`` for ``k < n`` is the centroid of lateral face ``(b_{k+1}, b_{k+2}, a)``;
-    ``c_n`` is the base vertex centroid. ``cell``: ``"pyramid"`` only (the paper's face
+    ``c_n`` is the base vertex centroid. ``family``: ``"pyramid"`` only (the paper's face
     assignment); ``"bipyramid"`` raises ``ValueError``.
     """
-    pyramids_only("face centroids are", cell)
+    pyramids_only("face centroids are", family)
     X, single = v.as_elements(H)
     from ..kernels import transforms as kt
 
@@ -92,6 +94,7 @@ def face_centroids(H: Any, *, cell: str = "pyramid") -> np.ndarray:
     return _result(out, single)
 
 
+@family_keyword
 def transform(
     H: Any,
     method: str = DEFAULT_TRANSFORMATION,
@@ -100,7 +103,7 @@ def transform(
     scaling: str = "sqrt",
     out: np.ndarray | None = None,
     *,
-    cell: str = "pyramid",
+    family: str = "pyramid",
 ) -> np.ndarray:
     """Apply one step of a geometric element transformation to every element.
 
@@ -108,7 +111,7 @@ def transform(
     ----------
     H : array ``(N, n+1, 3)`` or ``(n+1, 3)``, float32 or float64
         n-gonal pyramids (n = 6: heptahedra); ``(N, n+2, 3)`` / ``(n+2, 3)``
-        bipyramids with ``cell="bipyramid"``. Never modified unless ``out is H``.
+        bipyramids with ``family="bipyramid"``. Never modified unless ``out is H``.
     method : str
         ``"decomposition"`` (default; decomposition GETMe, docs/spec.md §1.4: the one that
         regularizes), or one of the paper's: ``"face-normal"`` (paper eq. 1),
@@ -126,7 +129,7 @@ def transform(
         ignored by ``"decomposition"``, which always uses ``"sqrt"``).
     out : array, optional
         Preallocated result of the same shape and dtype; may be ``H`` itself.
-    cell : ``"pyramid"`` (default) or ``"bipyramid"`` (docs/bipyramids.md; only
+    family : ``"pyramid"`` (default) or ``"bipyramid"`` (docs/bipyramids.md; only
         ``method="decomposition"``: the paper's five are defined for pyramids only and
         raise ``ValueError``).
 
@@ -141,33 +144,33 @@ def transform(
     find such elements.
     """
     method = v.as_choice(method, "method", METHODS)
-    check_method(method, cell)
-    X, single = v.as_elements(H, finite=False, cell=cell)  # the kernel checks finiteness
+    check_method(method, family)
+    X, single = v.as_elements(H, finite=False, family=family)  # the kernel checks finiteness
     sigma = v.as_nonnegative(TABLE[method].sigma if sigma is None else sigma, "sigma")
     orientation = v.as_choice(orientation, "orientation", ORIENTATIONS)
     scaling = v.as_choice(scaling, "scaling", SCALINGS)
     res = _output(out, X, single)
-    apply_transform(X, method, sigma, orientation, scaling, res, cell)
+    apply_transform(X, method, sigma, orientation, scaling, res, family)
     return out if out is not None else _result(res, single)
 
 
-def check_method(method: str, cell: str) -> None:
-    """Raise ``ValueError`` if ``method`` is one of the paper's and ``cell`` not a pyramid."""
+def check_method(method: str, family: str) -> None:
+    """Raise ``ValueError`` if ``method`` is one of the paper's and ``family`` not a pyramid."""
     if TABLE[method].is_paper:
         pyramids_only(
-            f"the paper's transformation {method!r} ({TABLE[method].defined_in}) is", cell
+            f"the paper's transformation {method!r} ({TABLE[method].defined_in}) is", family
         )
 
 
 def kernel_tables(
-    method: str, nodes: int, orientation: str = "consistent", cell: str = "pyramid"
+    method: str, nodes: int, orientation: str = "consistent", family: str = "pyramid"
 ) -> tuple:
     """The table arguments of ``method``'s kernel (:func:`transform_kernel`) for elements of
-    ``nodes`` nodes of the family ``cell``."""
+    ``nodes`` nodes of the family ``family``."""
     if not TABLE[method].is_paper:  # decomposition GETMe: orientation does not apply
-        d = family(cell, nodes).decomposition
+        d = family_tables(family, nodes).decomposition
         return (d.virtual, d.virtual_sizes, d.tets, d.images)
-    n = family(cell, nodes).n
+    n = family_tables(family, nodes).n
     faces, sizes = face_table(n)
     return (normal_table(n, orientation), faces, sizes)
 
@@ -179,7 +182,7 @@ def apply_transform(
     orientation: str,
     scaling: str,
     out: np.ndarray,
-    cell: str = "pyramid",
+    family: str = "pyramid",
 ) -> None:
     """Kernel call for a validated ``(N, k, 3)`` batch; ``out`` may be ``X``.
 
@@ -188,7 +191,7 @@ def apply_transform(
     (the same memory, element for element) runs the in-place kernel: no copy of the batch,
     a read-only finiteness pass first. Other overlaps copy the input.
     """
-    tables = kernel_tables(method, X.shape[1], orientation, cell)
+    tables = kernel_tables(method, X.shape[1], orientation, family)
     s, unit = X.dtype.type(sigma), scaling == "unit"
     if _same_memory(X, out):
         from ..kernels import transforms as kt

@@ -16,7 +16,7 @@ from functools import cache
 
 import numpy as np
 
-from .families import family
+from .families import family_tables
 from .pyramids import regular_bipyramid, regular_pyramid
 from .quality import valid_array
 
@@ -30,21 +30,21 @@ RESTART_BLEND = 0.75
 
 
 @cache
-def regular_template(cell: str, nodes: int) -> np.ndarray:
+def regular_template(family: str, nodes: int) -> np.ndarray:
     """The regular element of the family, centred at its vertex centroid, unit RMS radius.
 
     Pyramids: height = circumradius (``regular_pyramid``); bipyramids: both apexes at
     ±circumradius. Shape ``(nodes, 3)`` float64, read-only.
     """
-    n = family(cell, nodes).n
-    T = regular_pyramid(n) if cell == "pyramid" else regular_bipyramid(n)
+    n = family_tables(family, nodes).n
+    T = regular_pyramid(n) if family == "pyramid" else regular_bipyramid(n)
     T = T - T.mean(axis=0)
     T /= np.sqrt((T**2).sum(axis=1).mean())
     T.setflags(write=False)
     return T
 
 
-def base_winding(X: np.ndarray, cell: str = "pyramid") -> np.ndarray:
+def base_winding(X: np.ndarray, family: str = "pyramid") -> np.ndarray:
     """How often the base polygon turns around the element's axis, ``(N,)`` int64.
 
     Axis: from the base centroid ``c`` to the apex (bipyramids: bottom to top apex).
@@ -54,11 +54,11 @@ def base_winding(X: np.ndarray, cell: str = "pyramid") -> np.ndarray:
     not finite. Triangular
     pyramids (tetrahedra) are 1 when positive and -1 when inverted.
     """
-    n = family(cell, X.shape[1]).n
+    n = family_tables(family, X.shape[1]).n
     base = X[:, :n].astype(np.float64)
     c = base.mean(axis=1, keepdims=True)
     top = X[:, n].astype(np.float64)
-    axis = top - (c[:, 0] if cell == "pyramid" else X[:, n + 1])
+    axis = top - (c[:, 0] if family == "pyramid" else X[:, n + 1])
     length = np.linalg.norm(axis, axis=1, keepdims=True)
     u = np.divide(axis, length, out=np.zeros_like(axis), where=length > 0)
     p = base - c
@@ -72,13 +72,13 @@ def base_winding(X: np.ndarray, cell: str = "pyramid") -> np.ndarray:
     return winding
 
 
-def tangled_array(X: np.ndarray, cell: str = "pyramid") -> np.ndarray:
+def tangled_array(X: np.ndarray, family: str = "pyramid") -> np.ndarray:
     """True where an element is tangled, ``(N,)`` bool: invalid (a BDAMe tet or, for square
     pyramids, a base corner not positive) or a base winding other than 1."""
-    return ~valid_array(X, cell=cell) | (base_winding(X, cell) != 1)
+    return ~valid_array(X, family=family) | (base_winding(X, family) != 1)
 
 
-def regular_fit(X: np.ndarray, cell: str = "pyramid") -> np.ndarray:
+def regular_fit(X: np.ndarray, family: str = "pyramid") -> np.ndarray:
     """The regular element nearest each element, ``(N, k, 3)`` in ``X``'s dtype.
 
     The family's template (:func:`regular_template`) turned by the proper rotation that
@@ -87,7 +87,7 @@ def regular_fit(X: np.ndarray, cell: str = "pyramid") -> np.ndarray:
     result is never mirrored), scaled to the element's RMS distance from its vertex
     centroid and placed at that centroid.
     """
-    T = regular_template(cell, X.shape[1])
+    T = regular_template(family, X.shape[1])
     Y = X.astype(np.float64)
     centroid = Y.mean(axis=1, keepdims=True)
     Y0 = Y - centroid
@@ -101,7 +101,7 @@ def regular_fit(X: np.ndarray, cell: str = "pyramid") -> np.ndarray:
 
 
 def untangle_elements(
-    X: np.ndarray, cell: str = "pyramid", tangled: np.ndarray | None = None
+    X: np.ndarray, family: str = "pyramid", tangled: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Untangle the tangled elements of ``X`` (``(N, k, 3)``) in place.
 
@@ -114,17 +114,17 @@ def untangle_elements(
     as they are. ``tangled``: :func:`tangled_array` of ``X`` when the caller has it.
     """
     blend = np.zeros(len(X))
-    idx = np.flatnonzero(tangled_array(X, cell) if tangled is None else tangled)
+    idx = np.flatnonzero(tangled_array(X, family) if tangled is None else tangled)
     Y = X[idx]
     spread = np.ptp(Y, axis=1).max(axis=1, initial=0.0)
     degenerate = np.zeros(len(X), dtype=bool)
     degenerate[idx[spread == 0]] = True
     idx, Y = idx[spread > 0], Y[spread > 0]
-    R = regular_fit(Y, cell)
+    R = regular_fit(Y, family)
     lo, hi = np.zeros(len(idx)), np.ones(len(idx))
     for _ in range(STEPS):
         mid = 0.5 * (lo + hi)
-        ok = ~tangled_array(_blend(Y, R, mid), cell)
+        ok = ~tangled_array(_blend(Y, R, mid), family)
         hi, lo = np.where(ok, mid, hi), np.where(ok, lo, mid)
     X[idx] = _blend(Y, R, hi)
     blend[idx] = hi
@@ -137,6 +137,6 @@ def _blend(Y: np.ndarray, R: np.ndarray, t: np.ndarray) -> np.ndarray:
     return np.where(tt == 1, R, Y + tt * (R - Y))
 
 
-def restart_elements(X: np.ndarray, cell: str = "pyramid") -> np.ndarray:
+def restart_elements(X: np.ndarray, family: str = "pyramid") -> np.ndarray:
     """``X`` moved :data:`RESTART_BLEND` of the way to :func:`regular_fit`, ``(N, k, 3)``."""
-    return _blend(X, regular_fit(X, cell), np.full(len(X), RESTART_BLEND))
+    return _blend(X, regular_fit(X, family), np.full(len(X), RESTART_BLEND))

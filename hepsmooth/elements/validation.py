@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from .families import CELLS, node_range
+from .families import FAMILIES, node_range
 
 #: How the error messages describe an element of each family.
 SHAPES = {"pyramid": "n+1", "bipyramid": "n+2"}
@@ -67,18 +67,18 @@ def as_elements(
     name: str = "H",
     nodes: int | None = None,
     finite: bool = True,
-    cell: str = "pyramid",
+    family: str = "pyramid",
 ) -> tuple[np.ndarray, bool]:
-    """Validate a batch of elements of the family ``cell`` (docs/spec.md §1).
+    """Validate a batch of elements of the family ``family`` (docs/spec.md §1).
 
     Returns ``(X, single)``: ``X`` is C-contiguous with shape ``(N, k, 3)``
     (a view of the input when possible, never modified), ``single`` tells
     whether the input was one element of shape ``(k, 3)``. ``k = n + 1`` for
-    ``cell="pyramid"`` (4 .. 65 nodes), ``k = n + 2`` for ``cell="bipyramid"``
+    ``family="pyramid"`` (4 .. 65 nodes), ``k = n + 2`` for ``family="bipyramid"``
     (5 .. 66 nodes).
     """
-    as_choice(cell, "cell", CELLS)
-    shape = SHAPES[cell]
+    as_choice(family, "family", FAMILIES)
+    shape = SHAPES[family]
     X = as_float_array(H, name)
     if X.ndim not in (2, 3) or X.shape[-1] != 3:
         expected = (
@@ -91,11 +91,11 @@ def as_elements(
     m = X.shape[1]
     if nodes is not None and m != nodes:
         raise ValueError(f"{name} must have {nodes} nodes per element, got {m} (shape {X.shape})")
-    lo, hi = node_range(cell)
+    lo, hi = node_range(family)
     if not lo <= m <= hi:
         raise ValueError(
             f"{name} must have between {lo} and {hi} nodes per element "
-            f"({DESCRIPTIONS[cell]}; cell={cell!r}: shape (N, {shape}, 3)), "
+            f"({DESCRIPTIONS[family]}; family={family!r}: shape (N, {shape}, 3)), "
             f"got {m} (shape {X.shape})"
         )
     X = np.ascontiguousarray(X)

@@ -1,4 +1,4 @@
-"""Plain-NumPy reference for n-gonal bipyramids (the tests' oracle for ``cell="bipyramid"``).
+"""Plain-NumPy reference for n-gonal bipyramids (the tests' oracle for ``family="bipyramid"``).
 
 Written from the text of docs/bipyramids.md (and docs/spec.md §2-§3) only, independently of
 the numba kernels and of the element tables (no ``hepsmooth.elements`` import): index
@@ -158,7 +158,7 @@ def normalize(X_new, X_old) -> np.ndarray:
 
 
 def smooth_step(X, sigma: float, normalize: bool = True, relaxation: float = 1.0) -> np.ndarray:
-    """One iteration of ``smooth(cell="bipyramid")``: decomposition GETMe, optionally
+    """One iteration of ``smooth(family="bipyramid")``: decomposition GETMe, optionally
     normalize, then relax ``(1 - ρ) X + ρ T``."""
     X = _f64(X)
     T = decomposition_transform(X, sigma)

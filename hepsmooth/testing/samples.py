@@ -2,7 +2,7 @@
 
 Every generator is seeded (``numpy.random.default_rng``) and returns float64 unless
 asked otherwise. Element batches are ``(N, n+1, 3)`` n-gonal pyramids (``(N, n+2, 3)``
-bipyramids where a generator takes ``cell="bipyramid"``); meshes are
+bipyramids where a generator takes ``family="bipyramid"``); meshes are
 :class:`hepsmooth.Mesh` objects (see also :func:`hepsmooth.honeycomb` and
 :func:`hepsmooth.mesh.generate.distort_interior`).
 """
@@ -14,6 +14,7 @@ import itertools
 import numpy as np
 
 from ..elements.cells import CELL_TYPES
+from ..elements.families import family_keyword
 from ..elements.pyramids import regular_bipyramid, regular_pyramid
 from ..elements.quality import valid
 from ..mesh.model import CellBlock, Mesh
@@ -64,24 +65,25 @@ def random_convex(n_elements: int, n: int = 6, seed: int = 0) -> np.ndarray:
     return out
 
 
-def _regular(n: int, cell: str) -> np.ndarray:
-    if cell not in ("pyramid", "bipyramid"):
-        raise ValueError(f'cell must be "pyramid" or "bipyramid", got {cell!r}')
-    return regular_pyramid(n) if cell == "pyramid" else regular_bipyramid(n)
+def _regular(n: int, family: str) -> np.ndarray:
+    if family not in ("pyramid", "bipyramid"):
+        raise ValueError(f'family must be "pyramid" or "bipyramid", got {family!r}')
+    return regular_pyramid(n) if family == "pyramid" else regular_bipyramid(n)
 
 
+@family_keyword
 def mixed_elements(
-    n: int, N: int, seed: int, dtype=np.float64, cell: str = "pyramid"
+    n: int, N: int, seed: int, dtype=np.float64, family: str = "pyramid"
 ) -> np.ndarray:
     """``N`` elements: 3/4 a perturbed regular pyramid (noise 0.2), 1/4 fully random.
 
     Moved off the origin and scaled so that translation/scale handling is exercised.
-    ``cell="bipyramid"``: the same for bipyramids (``regular_bipyramid(n)``, ``n + 2``
+    ``family="bipyramid"``: the same for bipyramids (``regular_bipyramid(n)``, ``n + 2``
     nodes).
     """
     rng = np.random.default_rng(seed)
     m = N - N // 4
-    regular = _regular(n, cell)
+    regular = _regular(n, family)
     pert = regular + 0.2 * rng.standard_normal((m, *regular.shape))
     wild = rng.uniform(-1.0, 1.0, (N - m, *regular.shape))
     X = np.concatenate([pert, wild]) * 2.5 + np.array([3.0, -1.0, 2.0])
@@ -98,16 +100,19 @@ def noisy_bipyramids(
     return X.astype(dtype)
 
 
-def random_valid(n_elements: int, n: int = 6, cell: str = "pyramid", seed: int = 0) -> np.ndarray:
+@family_keyword
+def random_valid(
+    n_elements: int, n: int = 6, family: str = "pyramid", seed: int = 0
+) -> np.ndarray:
     """Random valid elements (every BDAMe tet positive), star-shaped, often badly shaped.
 
     The regularization study's model (docs/regularization.md): base nodes at sorted uniform
     random angles, radii U(0.5, 1.5), z ~ N(0, 0.05); the apex at xy ~ N(0, 0.3), height
     U(0.3, 2); a bipyramid's bottom apex likewise at depth U(0.3, 2) below. Draws are
-    kept only if :func:`hepsmooth.valid` (``cell``); shape ``(N, n+1, 3)`` or
+    kept only if :func:`hepsmooth.valid` (``family``); shape ``(N, n+1, 3)`` or
     ``(N, n+2, 3)``.
     """
-    apexes = _regular(n, cell).shape[0] - n
+    apexes = _regular(n, family).shape[0] - n
     rng = np.random.default_rng(seed)
     parts, found = [], 0
     while found < n_elements:
@@ -120,7 +125,7 @@ def random_valid(n_elements: int, n: int = 6, cell: str = "pyramid", seed: int =
         for j, side in zip(range(n, n + apexes), (1.0, -1.0), strict=False):
             X[:, j, :2] = rng.normal(0.0, 0.3, (m, 2))
             X[:, j, 2] = side * rng.uniform(0.3, 2.0, m)
-        X = X[valid(X, cell=cell)]
+        X = X[valid(X, family=family)]
         parts.append(X)
         found += len(X)
     return np.concatenate(parts)[:n_elements]

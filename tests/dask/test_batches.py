@@ -56,9 +56,9 @@ def test_every_function_equals_the_in_memory_api_on_the_cluster(client, dtype):
 def test_bipyramids_and_chunks_across_nodes_are_merged(client):
     X = _batch(800, nodes=6)
     D = da.from_array(X, chunks=(300, 2, 3))  # splits elements: rechunked to whole elements
-    out = hd.smooth(D, cell="bipyramid")
+    out = hd.smooth(D, family="bipyramid")
     assert out.chunks[1] == (6,) and out.chunks[2] == (3,)
-    np.testing.assert_array_equal(client.compute(out).result(), hs.smooth(X, cell="bipyramid"))
+    np.testing.assert_array_equal(client.compute(out).result(), hs.smooth(X, family="bipyramid"))
 
 
 def test_a_killed_worker_s_chunks_are_recomputed(client, tmp_path):
@@ -98,7 +98,9 @@ def test_arguments_are_checked_when_the_graph_is_built():
     with pytest.raises(TypeError, match="float32 or float64"):
         hd.as_batch(np.zeros((10, 7, 3), dtype=np.int64))
     with pytest.raises(ValueError, match="defined for n-gonal pyramids only"):
-        hd.transform(hd.as_batch(_batch(10, nodes=6), cell="bipyramid"), "apex", cell="bipyramid")
+        hd.transform(
+            hd.as_batch(_batch(10, nodes=6), family="bipyramid"), "apex", family="bipyramid"
+        )
 
 
 @pytest.mark.parametrize("suffix", [".npy", ".zarr"])

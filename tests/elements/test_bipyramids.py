@@ -1,4 +1,4 @@
-"""Bipyramids at element level (``cell="bipyramid"``, docs/bipyramids.md).
+"""Bipyramids at element level (``family="bipyramid"``, docs/bipyramids.md).
 
 The NumPy reference (hepsmooth.testing.reference_bipyramid) is pinned to values derived by
 hand first; then the API is compared with it on random batches, the errors for bad input
@@ -8,12 +8,14 @@ shown to regularize noisy bipyramids (n = 3..7) to the measured limits.
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import pytest
 
 import hepsmooth as hs
-from hepsmooth.elements import CELLS, regular_bipyramid, regular_pyramid
-from hepsmooth.elements.families import family
+from hepsmooth.elements import FAMILIES, regular_bipyramid, regular_pyramid
+from hepsmooth.elements.families import family_tables
 from hepsmooth.elements.pyramids import bipyramid_decomposition, bipyramid_edges
 from hepsmooth.methods import PAPER_METHODS
 from hepsmooth.testing import reference_bipyramid as ref
@@ -25,7 +27,7 @@ NS = (3, 4, 5, 6, 7, 8)
 SIZES = (0, 1, 37)
 F64 = {"rtol": 1e-12, "atol": 1e-12}
 F32 = {"rtol": 1e-4, "atol": 1e-4}
-BI = {"cell": "bipyramid"}
+BI = {"family": "bipyramid"}
 
 
 def regularity_array(X):
@@ -33,7 +35,7 @@ def regularity_array(X):
 
 
 def mixed(n, N, seed, dtype=np.float64):
-    return mixed_elements(n, N, seed, dtype, cell="bipyramid")
+    return mixed_elements(n, N, seed, dtype, family="bipyramid")
 
 
 # --- tables and the reference against values derived by hand ---------------------------------
@@ -48,10 +50,10 @@ def test_tables(n):
     edges = bipyramid_edges(n)
     assert edges.shape == (3 * n, 2)
     assert len({tuple(sorted(e)) for e in edges.tolist()}) == 3 * n
-    fam = family("bipyramid", n + 2)
+    fam = family_tables("bipyramid", n + 2)
     assert (fam.n, fam.apexes, fam.nodes, fam.corners.shape) == (n, 2, n + 2, (0, 4))
-    assert family("pyramid", n + 1).n == n
-    assert CELLS == ("pyramid", "bipyramid")
+    assert family_tables("pyramid", n + 1).n == n
+    assert FAMILIES == ("pyramid", "bipyramid")
 
 
 def test_reference_regular_octahedron():
@@ -195,9 +197,9 @@ def test_wrong_node_count_names_the_family(nodes):
         hs.energy(np.zeros((2, 66, 3)))  # the pyramid range is unchanged
 
 
-def test_unknown_cell():
-    with pytest.raises(ValueError, match="cell must be one of"):
-        hs.energy(regular_bipyramid(4), cell="octahedron")
+def test_unknown_family():
+    with pytest.raises(ValueError, match="family must be one of"):
+        hs.energy(regular_bipyramid(4), family="octahedron")
 
 
 @pytest.mark.parametrize("method", PAPER_METHODS)
@@ -220,26 +222,44 @@ def test_pyramid_only_options():
 
 def test_pyramids_are_the_default():
     X = mixed_elements(6, 20, 9)
-    np.testing.assert_array_equal(hs.energy(X), hs.energy(X, cell="pyramid"))
-    np.testing.assert_array_equal(hs.smooth(X), hs.smooth(X, cell="pyramid"))
-    np.testing.assert_array_equal(hs.transform(X), hs.transform(X, cell="pyramid"))
+    np.testing.assert_array_equal(hs.energy(X), hs.energy(X, family="pyramid"))
+    np.testing.assert_array_equal(hs.smooth(X), hs.smooth(X, family="pyramid"))
+    np.testing.assert_array_equal(hs.transform(X), hs.transform(X, family="pyramid"))
+
+
+PUBLIC = (hs.transform, hs.smooth, hs.energy, hs.mean_ratio, hs.valid, hs.volume, hs.decompose,
+          hs.regularity, hs.is_regular, hs.normals, hs.face_centroids)  # fmt: skip
+
+
+@pytest.mark.parametrize("fn", PUBLIC, ids=lambda f: f.__name__)
+def test_cell_is_the_deprecated_old_name_of_family(fn):
+    """``cell=`` was the keyword until issue 23: the same result, with a DeprecationWarning."""
+    assert "family" in inspect.signature(fn).parameters
+    bipyramids = fn not in (hs.normals, hs.face_centroids)  # defined for pyramids only
+    X = mixed_elements(5, 8, 3, family="bipyramid") if bipyramids else mixed_elements(5, 8, 3)
+    name = "bipyramid" if bipyramids else "pyramid"
+    with pytest.warns(DeprecationWarning, match=r"cell=.*deprecated.*family="):
+        old = fn(X, cell=name)
+    np.testing.assert_array_equal(np.asarray(old), np.asarray(fn(X, family=name)))
+    with pytest.raises(TypeError, match="old name cell="):
+        fn(X, cell=name, family=name)
 
 
 # --- paper Theorem 2.1: 0 < f < 1, for every family ----------------------------------------------
 
 
-@pytest.mark.parametrize("cell", CELLS)
+@pytest.mark.parametrize("family", FAMILIES)
 @pytest.mark.parametrize("n", NS)
-def test_energy_bound_of_theorem_2_1(cell, n):
-    X = random_valid(300, n=n, cell=cell, seed=n)
-    assert hs.valid(X, cell=cell).all()
-    f = hs.energy(X, cell=cell)
+def test_energy_bound_of_theorem_2_1(family, n):
+    X = random_valid(300, n=n, family=family, seed=n)
+    assert hs.valid(X, family=family).all()
+    f = hs.energy(X, family=family)
     assert (f > 0.0).all() and (f < 1.0).all()
-    S = hs.smooth(X[:50], max_iter=50, cell=cell)
-    f = hs.energy(S, cell=cell)
+    S = hs.smooth(X[:50], max_iter=50, family=family)
+    f = hs.energy(S, family=family)
     assert (f > 0.0).all() and (f < 1.0).all()
-    regular = regular_pyramid(n) if cell == "pyramid" else regular_bipyramid(n)
-    assert 0.0 < hs.energy(regular, cell=cell) < 1.0
+    regular = regular_pyramid(n) if family == "pyramid" else regular_bipyramid(n)
+    assert 0.0 < hs.energy(regular, family=family) < 1.0
 
 
 # --- smooth regularizes -------------------------------------------------------------------------

@@ -17,12 +17,12 @@ from hepsmooth.testing import reference as ref
 from hepsmooth.testing import reference_bipyramid as refb
 
 
-def winding_by_loop(H: np.ndarray, cell: str) -> int:
+def winding_by_loop(H: np.ndarray, family: str) -> int:
     """The base winding of one element with scalar arithmetic (an independent oracle)."""
-    n = len(H) - (1 if cell == "pyramid" else 2)
+    n = len(H) - (1 if family == "pyramid" else 2)
     c = [sum(H[i][k] for i in range(n)) / n for k in range(3)]
     top = H[n]
-    bottom = c if cell == "pyramid" else H[n + 1]
+    bottom = c if family == "pyramid" else H[n + 1]
     ax = [top[k] - bottom[k] for k in range(3)]
     norm = math.sqrt(sum(a * a for a in ax))
     ax = [a / norm for a in ax]
@@ -61,30 +61,30 @@ def test_untangle_off_keeps_the_fixed_point_and_says_why():
     assert info.reasons()[e1] == "tangled input, untangle='off'"
 
 
-@pytest.mark.parametrize(("cell", "n"), [("pyramid", 3), ("pyramid", 4), ("pyramid", 5),
+@pytest.mark.parametrize(("family", "n"), [("pyramid", 3), ("pyramid", 4), ("pyramid", 5),
                                          ("pyramid", 6), ("pyramid", 7), ("bipyramid", 4),
                                          ("bipyramid", 6)])  # fmt: skip
-def test_random_tangled_elements_become_regular(cell, n):
-    rng = np.random.default_rng(n + 10 * (cell == "bipyramid"))
+def test_random_tangled_elements_become_regular(family, n):
+    rng = np.random.default_rng(n + 10 * (family == "bipyramid"))
     size = 400 if n == 7 else 1500  # heptagons take up to ~1000 steps
-    H = rng.normal(size=(size, n + (1 if cell == "pyramid" else 2), 3))
-    S, info = hs.smooth(H, return_info=True, cell=cell, max_iter=1000 if n == 7 else 300)
+    H = rng.normal(size=(size, n + (1 if family == "pyramid" else 2), 3))
+    S, info = hs.smooth(H, return_info=True, family=family, max_iter=1000 if n == 7 else 300)
     assert info.tangled_input.mean() > 0.4  # most random node sets are tangled
     assert info.converged.all(), {r for r in info.reasons() if r}
-    assert hs.is_regular(S, cell=cell).all()
-    oracle = ref.valid if cell == "pyramid" else refb.valid
-    if cell == "pyramid" and n != 6:
+    assert hs.is_regular(S, family=family).all()
+    oracle = ref.valid if family == "pyramid" else refb.valid
+    if family == "pyramid" and n != 6:
         oracle = hs.valid
     assert oracle(S).all()
-    assert {winding_by_loop(s, cell) for s in S[:50]} == {1}
+    assert {winding_by_loop(s, family) for s in S[:50]} == {1}
 
 
 def test_winding_matches_the_scalar_oracle():
     rng = np.random.default_rng(3)
-    for cell, k in (("pyramid", 7), ("bipyramid", 6)):
+    for family, k in (("pyramid", 7), ("bipyramid", 6)):
         H = rng.normal(size=(300, k, 3))
         np.testing.assert_array_equal(
-            u.base_winding(H, cell), [winding_by_loop(h, cell) for h in H]
+            u.base_winding(H, family), [winding_by_loop(h, family) for h in H]
         )
     doubled = regular_pyramid(3)[[0, 1, 2, 0, 1, 2, 3]].copy()
     doubled[:6] += 1e-3 * rng.normal(size=(6, 3)) * [1, 1, 0]
@@ -93,13 +93,13 @@ def test_winding_matches_the_scalar_oracle():
     assert u.base_winding((regular_pyramid(6) * [1, 1, -1])[None])[0] == -1
 
 
-@pytest.mark.parametrize("cell", ["pyramid", "bipyramid"])
-def test_regular_fit_recovers_a_moved_regular_element(cell):
+@pytest.mark.parametrize("family", ["pyramid", "bipyramid"])
+def test_regular_fit_recovers_a_moved_regular_element(family):
     rng = np.random.default_rng(4)
-    T = u.regular_template(cell, 7 if cell == "pyramid" else 8)
+    T = u.regular_template(family, 7 if family == "pyramid" else 8)
     Q = Rotation.random(20, random_state=5).as_matrix()
     X = 2.5 * np.einsum("ki,nji->nkj", T, Q) + rng.normal(size=(20, 1, 3))
-    np.testing.assert_allclose(u.regular_fit(X, cell), X, atol=1e-12)
+    np.testing.assert_allclose(u.regular_fit(X, family), X, atol=1e-12)
 
 
 def test_regular_fit_rotation_agrees_with_scipy():
@@ -158,7 +158,7 @@ def test_float32_and_input_untouched():
     rng = np.random.default_rng(11)
     H = rng.normal(size=(200, 6, 3)).astype(np.float32)
     keep = H.copy()
-    S, info = hs.smooth(H, return_info=True, cell="bipyramid")
+    S, info = hs.smooth(H, return_info=True, family="bipyramid")
     np.testing.assert_array_equal(H, keep)
     assert S.dtype == np.float32 and info.converged.mean() > 0.99
 
