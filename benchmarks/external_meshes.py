@@ -31,6 +31,7 @@ from sections import Goal, Section, fmt, section_main, table
 
 import hepsmooth as hs
 from hepsmooth.elements.cells import CELL_TYPES
+from hepsmooth.io.vtk_types import vtk_id_of
 from hepsmooth.mesh.generate import distort_interior
 from hepsmooth.methods import MESH_METHODS, METHODS
 from hepsmooth.testing import gmsh_meshes as gm
@@ -96,7 +97,7 @@ def vtk_scaled_jacobian(mesh: hs.Mesh) -> float:
     for t in volume_types(mesh):
         cells = mesh.cells(t)
         conn = np.hstack([np.full((len(cells), 1), cells.shape[1]), cells]).ravel()
-        types = np.full(len(cells), CELL_TYPES[t].vtk_id, dtype=np.uint8)
+        types = np.full(len(cells), vtk_id_of(t), dtype=np.uint8)
         f = vtkMeshQuality()
         f.SetInputData(pv.UnstructuredGrid(conn, types, mesh.points))
         getattr(f, setters[t])()

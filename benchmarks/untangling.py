@@ -46,6 +46,7 @@ from sections import Goal, Section, fmt, section_main, table
 
 import hepsmooth as hs
 from hepsmooth.elements.cells import is_volume
+from hepsmooth.io.vtk_types import vtk_id_of
 from hepsmooth.mesh.arrays import mesh_arrays
 from hepsmooth.mesh.constraints import node_roles
 from hepsmooth.mesh.smoothing import TangledMeshError, smooth_mesh
@@ -357,7 +358,7 @@ def write_legacy_vtk(path: Path, mesh: hs.Mesh) -> None:
         lines += [f"{len(c)} " + " ".join(map(str, c)) for c in b.cells]
     lines.append(f"CELL_TYPES {n}")
     for b in blocks:
-        lines += [str(hs.elements.cells.CELL_TYPES[b.type].vtk_id)] * len(b)
+        lines += [str(vtk_id_of(b.type))] * len(b)
     path.write_text("\n".join(lines) + "\n", encoding="ascii")
 
 

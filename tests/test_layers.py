@@ -95,3 +95,50 @@ def test_the_checker_sees_relative_imports():
     assert "hepsmooth.elements.cells" in found and "hepsmooth.mesh.loops" in found
     kernels = {m for p in (PACKAGE / "kernels").rglob("*.py") for m, _, _ in _imports(p)}
     assert kernels and all(m.startswith("hepsmooth.kernels") for m in kernels)
+
+
+def _module_of(path: Path) -> str:
+    """``hepsmooth/io/vtk.py`` -> ``hepsmooth.io.vtk``; a package's ``__init__`` is the package."""
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _import_graph() -> dict[str, set[str]]:
+    """Module -> the hepsmooth modules it imports, at the top or inside a function (a lazy
+    import closes a circle as well). ``from pkg import sub`` is an edge to ``pkg.sub`` when
+    that is a module; the parent packages Python imports along the way are no edges."""
+    modules = {_module_of(p): p for p in _modules()}
+    graph: dict[str, set[str]] = {m: set() for m in modules}
+    for own, path in modules.items():
+        for module, names, _ in _imports(path):
+            for target in [f"{module}.{n}" for n in names if f"{module}.{n}" in modules] or [
+                module
+            ]:
+                while target not in modules and "." in target:
+                    target = target.rsplit(".", 1)[0]
+                if target in modules and target != own:
+                    graph[own].add(target)
+    return graph
+
+
+def test_the_import_graph_has_no_cycles():
+    """No module imports itself through others (issue 23: the io registry and the format
+    modules did, over ``WriteOptions``)."""
+    graph = _import_graph()
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+    cycles = []
+
+    def visit(m: str, path: list[str]) -> None:
+        state[m] = 1
+        for t in sorted(graph[m]):
+            if state.get(t) == 1:
+                cycles.append(" -> ".join([*path[path.index(t) :], t]))
+            elif t not in state:
+                visit(t, [*path, t])
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+    assert not cycles, "import cycles:\n" + "\n".join(cycles)
+    assert "hepsmooth.io.vtk" in graph["hepsmooth.io.registry"]  # the checker sees lazy imports

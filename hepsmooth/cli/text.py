@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from ..elements.cells import CORNER_QUALITY_TYPES, DECOMPOSITION_QUALITY_TYPES
 from ..errors import InputError
 from . import signals
 
@@ -160,9 +161,9 @@ def quality_text(data: dict[str, Any]) -> str:
             f" {s['energy_mean']:>7.4f} {s['energy_max']:>7.4f}"
         )
     lines.append(
-        "q: 1 = ideal; hexahedron, wedge, pyramid: corner mean ratios (harmonic mean),"
-        " tetra, penta_pyramid, heptahedron: mean ratio / best of its type; e: BDAMe /"
-        " decomposition energy"
+        f"q: 1 = ideal; {', '.join(CORNER_QUALITY_TYPES)}: corner mean ratios (harmonic"
+        f" mean), {', '.join(DECOMPOSITION_QUALITY_TYPES)}: mean ratio / best of its type;"
+        " e: BDAMe / decomposition energy"
     )
     for name, s in data["types"].items():
         lines += ["", f"normalized quality histogram, {name}:", _bars(s["histogram"])]

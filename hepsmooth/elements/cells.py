@@ -1,11 +1,12 @@
 """The table of volume cell types: one :class:`CellType` entry per type (docs/spec.md §4, §7).
 
 Tables only: no numba, no I/O. Everything hepsmooth knows about a cell type is in
-its entry or derived from it: node count, VTK id, outward faces, edges, corners,
-the regularizing decomposition into tets, the best-shaped cell and its mean ratio
-(the quality normalisation). The mesh kernels, the mesh arrays, the readers and
-writers and the NumPy reference all read this table, so a new cell type is one
-new entry (``docs/adding-a-cell-type.md``).
+its entry or derived from it: node count, outward faces, edges, corners, the
+regularizing decomposition into tets, the best-shaped cell and its mean ratio (the
+quality normalisation), whether files hold it as a polyhedron. The mesh kernels, the
+mesh arrays, the readers and writers and the NumPy reference all read this table, so a
+new cell type is one new entry (``docs/adding-a-cell-type.md``). File formats' own
+names and ids for the types (VTK's cell type ids) are in :mod:`hepsmooth.io`.
 
 Node orders are VTK's (and meshio's, which uses the same). Every face is a tuple
 of local node indices ordered so that, for a positively oriented cell, its
@@ -15,13 +16,14 @@ The pyramid family (``tetra`` n = 3, ``pyramid`` n = 4, ``penta_pyramid`` n = 5,
 ``heptahedron`` n = 6) takes its faces from :mod:`hepsmooth.elements.pyramids`: the base
 reversed (VTK writes a square pyramid's base as ``(0, 3, 2, 1)``, the heptahedron's as
 ``(0, 5, 4, 3, 2, 1)``), then the lateral triangles ``(b_{k+1}, b_{k+2}, a)``.
-The heptahedron and the pentagonal pyramid have no VTK cell type of their own; they are
-stored as a ``VTK_POLYHEDRON`` (42) whose face stream is :attr:`CellType.faces`.
+The heptahedron and the pentagonal pyramid have no fixed-node cell type in VTK (or any
+other format); they are :attr:`CellType.polyhedral`: files store them as polyhedra
+whose face stream is :attr:`CellType.faces`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -37,9 +39,6 @@ from .pyramids import (
     regular_pyramid,
     regular_tetrahedron,
 )
-
-#: VTK's cell type id for general polyhedra (face-stream cells).
-VTK_POLYHEDRON = 42
 
 #: meshio block type prefix for polyhedra (``"polyhedron7"`` = 7 nodes).
 POLYHEDRON_PREFIX = "polyhedron"
@@ -63,18 +62,21 @@ class CellType:
     family (node order ``b_0 .. b_{n-1}, a``; BDAMe decomposition), ``None`` for
     the others (face-centroid + cell-centroid decomposition). ``regular(edge)``: the
     cell whose corners the corner quality measures against (:attr:`corner_targets`),
-    all edges ``edge`` long; ``None``: ``best``.
+    all edges ``edge`` long; ``None``: ``best``. ``polyhedral``: no file format has a
+    fixed-node cell for the type, so files store it as a polyhedron (its face stream,
+    :attr:`face_stream`). ``plural``: the type's name in prose (:func:`describe`).
     """
 
     name: str
     num_nodes: int
-    vtk_id: int
     faces: tuple[tuple[int, ...], ...]
     q_max: float
     best: Callable[[float], np.ndarray]
     pyramid_base: int | None = None
     mirror_order: tuple[int, ...] | None = None
     regular: Callable[[float], np.ndarray] | None = None
+    polyhedral: bool = False
+    plural: str = ""
 
     @cached_property
     def mirror(self) -> np.ndarray:
@@ -90,6 +92,16 @@ class CellType:
             assert self.mirror_order is not None, f"{self.name}: no mirror_order"
             order = list(self.mirror_order)
         return _readonly(np.array(order, dtype=np.int64))
+
+    def mirrored(self, cells: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """``cells (M, k)`` with the rows ``rows`` (a bool mask or indices; default all) in
+        the mirrored node order (:attr:`mirror`): the one way hepsmooth turns left-handed
+        cells of this type right-handed. A new array; ``cells`` is not modified."""
+        if rows is None:
+            return cells[:, self.mirror]
+        out = cells.copy()
+        out[rows] = cells[rows][:, self.mirror]
+        return out
 
     @cached_property
     def face_groups(self) -> dict[int, np.ndarray]:
@@ -154,6 +166,12 @@ class CellType:
         if self.pyramid_base is not None:
             return pyramid_corners(self.pyramid_base)
         return self.corners
+
+    @property
+    def corner_quality(self) -> bool:
+        """Whether the type's quality is the corner quality (it has :attr:`jacobian_corners`;
+        docs/spec.md §4.2), else the decomposition mean ratio / ``q_max``."""
+        return len(self.jacobian_corners) > 0
 
     def ideal(self, edge: float) -> np.ndarray:
         """The cell of normalized quality 1 (docs/spec.md §4.2), ``(k, 3)``: :attr:`regular`
@@ -230,8 +248,19 @@ def _pyramid_faces(n: int) -> tuple[tuple[int, ...], ...]:
     return (outward_base, *lateral)
 
 
-def _pyramid(name: str, n: int, vtk_id: int, q_max: float, best) -> CellType:
-    return CellType(name, n + 1, vtk_id, _pyramid_faces(n), q_max, best, pyramid_base=n)
+def _pyramid(
+    name: str, n: int, q_max: float, best, plural: str, polyhedral: bool = False
+) -> CellType:
+    return CellType(
+        name,
+        n + 1,
+        _pyramid_faces(n),
+        q_max,
+        best,
+        pyramid_base=n,
+        polyhedral=polyhedral,
+        plural=plural,
+    )
 
 
 # --- the best-shaped cells (their mean ratio is the type's q_max) --------------------------
@@ -307,19 +336,19 @@ def _right_prism(n: int, height: float, edge: float) -> np.ndarray:
     return np.vstack([base, base + np.array([0.0, 0.0, height * edge])])
 
 
-def _prism(name: str, n: int, vtk_id: int, q_max: float) -> CellType:
+def _prism(name: str, n: int, q_max: float, plural: str) -> CellType:
     """An n-gonal prism (n = 5, 6): best cell at :data:`PRISM_BEST_HEIGHT`, regular cell (all
     edges equal, the corner quality's reference) at height = edge."""
     mirror = (0, *range(n - 1, 0, -1), n, *range(2 * n - 1, n, -1))
     return CellType(
         name,
         2 * n,
-        vtk_id,
         _prism_faces(n),
         q_max,
         lambda edge: _right_prism(n, PRISM_BEST_HEIGHT[n], edge),
         mirror_order=mirror,
         regular=lambda edge: _right_prism(n, 1.0, edge),
+        plural=plural,
     )
 
 
@@ -333,38 +362,47 @@ def _best_hexahedron(edge: float) -> np.ndarray:
 CELL_TYPES: dict[str, CellType] = {
     t.name: t
     for t in (
-        _pyramid("tetra", 3, 10, 1.0, lambda edge: regular_tetrahedron() * edge),
-        _pyramid("pyramid", 4, 14, 0.839947366596582, _best_square_pyramid),
+        _pyramid("tetra", 3, 1.0, lambda edge: regular_tetrahedron() * edge, "tetrahedra"),
+        _pyramid("pyramid", 4, 0.839947366596582, _best_square_pyramid, "square pyramids"),
         # Positive wedge (VTK's parametric cell, positive vtkMeshQuality volume):
         # (0, 1, 2) is counter-clockwise seen from (3, 4, 5). Faces as vtkWedge::GetFace.
         CellType(
             "wedge",
             6,
-            13,
             ((0, 2, 1), (3, 4, 5), (0, 1, 4, 3), (1, 2, 5, 4), (2, 0, 3, 5)),
             0.6884567008362525,
             _best_wedge,
             mirror_order=(0, 2, 1, 3, 5, 4),
             regular=_regular_wedge,
+            plural="wedges",
         ),
         CellType(
             "hexahedron",
             8,
-            12,
             ((0, 4, 7, 3), (1, 2, 6, 5), (0, 1, 5, 4), (3, 7, 6, 2), (0, 3, 2, 1), (4, 5, 6, 7)),
             0.8,
             _best_hexahedron,
             mirror_order=(0, 3, 2, 1, 4, 7, 6, 5),
+            plural="hexahedra",
         ),
-        _pyramid("heptahedron", 6, VTK_POLYHEDRON, 0.8617738760127535, _best_heptahedron),
-        # meshio's names for VTK_PENTAGONAL_PRISM (15) and VTK_HEXAGONAL_PRISM (16)
-        _prism("penta_prism", 5, 15, 0.832404396876839),
-        _prism("hexa_prism", 6, 16, 0.8224849507663347),
+        _pyramid(
+            "heptahedron", 6, 0.8617738760127535, _best_heptahedron, "heptahedra", polyhedral=True
+        ),
+        # meshio's names for VTK's pentagonal and hexagonal prisms
+        _prism("penta_prism", 5, 0.832404396876839, "pentagonal prisms"),
+        _prism("hexa_prism", 6, 0.8224849507663347, "hexagonal prisms"),
         # The pentagonal pyramid has no VTK cell type either (a polyhedron, like the
         # heptahedron); files hold it as a pentagonal prism with one base collapsed to a
         # point (VTK's PentaHexa.vtk), recognised by hepsmooth.mesh.collapsed. Last, so
         # the other types keep their kernel type index.
-        _pyramid("penta_pyramid", 5, VTK_POLYHEDRON, 0.8733664197543224, _best_penta_pyramid),
+        _pyramid(
+            "penta_pyramid",
+            5,
+            0.8733664197543224,
+            _best_penta_pyramid,
+            "pentagonal pyramids",
+            polyhedral=True,
+        ),
     )
 }
 
@@ -391,9 +429,16 @@ def is_volume(name: str) -> bool:
     return name in CELL_TYPES or is_polyhedron(name)
 
 
-def cell_type(name: str) -> CellType:
-    """The table entry of ``name``; ``ValueError`` naming the known types otherwise."""
-    try:
-        return CELL_TYPES[name]
-    except KeyError:
-        raise ValueError(f"unknown cell type {name!r}; known: {', '.join(TYPE_NAMES)}") from None
+def describe(names: Iterable[str]) -> str:
+    """Table types in prose, in table order: ``"hexahedra, wedges and square pyramids"``."""
+    words = [CELL_TYPES[n].plural for n in TYPE_NAMES if n in set(names)]
+    return " and ".join(words) if len(words) < 3 else ", ".join(words[:-1]) + " and " + words[-1]
+
+
+#: The types whose mesh quality is the corner quality (:attr:`CellType.corner_quality`).
+CORNER_QUALITY_TYPES: tuple[str, ...] = tuple(n for n, t in CELL_TYPES.items() if t.corner_quality)
+
+#: The types whose mesh quality is the decomposition mean ratio / ``q_max``.
+DECOMPOSITION_QUALITY_TYPES: tuple[str, ...] = tuple(
+    n for n in TYPE_NAMES if n not in CORNER_QUALITY_TYPES
+)

@@ -24,14 +24,14 @@ from typing import Any
 
 import numpy as np
 
-from ..elements.cells import CELL_TYPES, VTK_POLYHEDRON, is_polyhedron
+from ..elements.cells import CELL_TYPES, is_polyhedron
 from ..errors import InputError, InputTypeError
-from ..mesh.model import HEPTAHEDRON, Mesh
+from ..mesh.model import Mesh
 from .atomic import atomic_output
 from .errors import MeshFileError
+from .options import FileInfo, WriteOptions
 from .registry import (
     Format,
-    WriteOptions,
     find_format,
     format_named,
     formats,
@@ -40,6 +40,7 @@ from .registry import (
 )
 
 __all__ = [
+    "FileInfo",
     "Format",
     "MeshFileError",
     "WriteOptions",
@@ -105,9 +106,8 @@ def _as_mesh(obj: Any) -> Mesh:
 
 def _check_storable(path: Path, fmt: Format, mesh: Mesh) -> None:
     """``MeshFileError`` when ``fmt`` cannot store ``mesh``'s cells (before any file)."""
-    poly = [t for t in mesh.cell_types  # heptahedra and pentagonal pyramids are polyhedra
-            if t == HEPTAHEDRON or is_polyhedron(t)
-            or (t in CELL_TYPES and CELL_TYPES[t].vtk_id == VTK_POLYHEDRON)]  # fmt: skip
+    poly = [t for t in mesh.cell_types
+            if is_polyhedron(t) or (t in CELL_TYPES and CELL_TYPES[t].polyhedral)]  # fmt: skip
     if poly and not fmt.polyhedra:
         stores = [e for f in formats().values() if f.polyhedra for e in f.extensions]
         raise MeshFileError(

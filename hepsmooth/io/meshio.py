@@ -12,15 +12,12 @@ from typing import Any
 
 import numpy as np
 
-from ..elements.cells import CELL_TYPES, VTK_POLYHEDRON, is_polyhedron, polyhedron_name
-from ..mesh.model import HEPTAHEDRON, CellBlock, FileInfo, Mesh, coordinates
+from ..elements.cells import CELL_TYPES, is_polyhedron, polyhedron_name
+from ..mesh.model import CellBlock, Mesh, coordinates
 from ..mesh.polyfaces import PolyFaces
 from .errors import MeshFileError
+from .options import FileInfo, WriteOptions
 from .polyhedra import polyhedron_blocks
-from .registry import WriteOptions
-
-#: meshio's block type of heptahedra: 7-node polyhedra.
-MESHIO_HEPTAHEDRON = polyhedron_name(7)
 
 #: Extensions that VTK's own reader and writer handle (``hepsmooth.io.vtk``), never meshio.
 VTK_EXTENSIONS = (".vtu", ".vtk")
@@ -353,16 +350,16 @@ def from_meshio(m: Any, file_info: FileInfo | None = None) -> Mesh:
 
 
 def to_meshio(mesh: Mesh) -> Any:
-    """A ``meshio.Mesh``; heptahedra become ``polyhedron7`` cells (hexagon + six
-    triangles, oriented outward), other polyhedra their stored face lists."""
+    """A ``meshio.Mesh``; the polyhedral table types become ``polyhedron<k>`` cells with
+    the table's outward faces (a heptahedron: ``polyhedron7``, the hexagon and six
+    triangles), other polyhedra their stored face lists."""
     import meshio
 
     cells = []
     for b in mesh.blocks:
-        if b.type == HEPTAHEDRON:
-            cells.append((MESHIO_HEPTAHEDRON, _heptahedron_face_lists(b.cells)))
-        elif b.type in CELL_TYPES and CELL_TYPES[b.type].vtk_id == VTK_POLYHEDRON:
-            # another table type meshio has no name for (the pentagonal pyramid)
+        if b.type in CELL_TYPES and CELL_TYPES[b.type].polyhedral:
+            # a table type with no fixed-node cell (heptahedron, pentagonal pyramid): its
+            # outward faces from the table, as meshio's polyhedron<k> cells
             cells.append((polyhedron_name(b.cells.shape[1]), b.polyfaces().to_lists()))
         elif b.faces is not None:
             cells.append((b.type, b.faces.to_lists()))
@@ -390,12 +387,3 @@ def _local_set(ids: Any, start: int, stop: int) -> Any:
         return None
     ids = np.asarray(ids)
     return ids[(ids >= start) & (ids < stop)] - start
-
-
-def _heptahedron_face_lists(cells: np.ndarray) -> list[list[np.ndarray]]:
-    """meshio face lists of canonical heptahedra ``(M, 7)``: the hexagon first, outward."""
-    # meshio holds polyhedra as per-cell Python lists, so a loop over cells is unavoidable.
-    stream, sizes = CELL_TYPES[HEPTAHEDRON].face_stream
-    faces = cells[:, stream]  # (M, 24)
-    cuts = np.cumsum(sizes)[:-1]
-    return [np.split(row, cuts) for row in faces]

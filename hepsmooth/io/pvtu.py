@@ -26,7 +26,7 @@ import numpy as np
 from ..mesh.model import Mesh
 from ..mesh.partition import Piece, cell_centroids, merge, piece, rcb
 from .errors import MeshFileError
-from .registry import WriteOptions
+from .options import WriteOptions
 
 NODE_IDS, CELL_IDS = "GlobalNodeIds", "GlobalCellIds"
 

@@ -16,40 +16,12 @@ from pathlib import Path
 from typing import Any
 
 from .errors import MeshFileError
+from .options import WriteOptions
 
 #: ``reader(path) -> Mesh | ndarray``; ``writer(tmp, target, obj, options)`` writes ``obj``
 #: into the temporary file ``tmp`` that becomes ``target`` (named in errors) when complete.
 Reader = Callable[[Path], Any]
-Writer = Callable[[Path, Path, Any, "WriteOptions"], None]
-
-
-@dataclass(frozen=True)
-class WriteOptions:
-    """How to encode an output, each None = as the input file had it (``Mesh.file_info``,
-    when the output has the input's format), else the format's default.
-
-    ``version``: the format version (gmsh ``"2.2"``/``"4.1"``, legacy VTK ``"4.2"``/``"5.1"``);
-    ``binary``: binary (True) or ASCII (False); ``points_dtype``: ``"float32"``/``"float64"``;
-    ``pieces``: the pieces of a ``.pvtu`` (None: as the input, else one per core).
-    """
-
-    version: str | None = None
-    binary: bool | None = None
-    points_dtype: str | None = None
-    pieces: int | None = None
-
-    def resolved(self, fmt_name: str, info: Any) -> WriteOptions:
-        """These options with the gaps filled from ``info`` (a ``FileInfo``) when the file
-        was of format ``fmt_name``; the dtype is kept across formats too."""
-        same = info is not None and info.format == fmt_name
-        return WriteOptions(
-            self.version if self.version is not None else (info.version if same else None),
-            self.binary if self.binary is not None else (info.binary if same else None),
-            self.points_dtype
-            if self.points_dtype is not None
-            else (info.points_dtype if info is not None else None),
-            self.pieces,
-        )
+Writer = Callable[[Path, Path, Any, WriteOptions], None]
 
 
 @dataclass(frozen=True)

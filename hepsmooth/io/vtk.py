@@ -21,15 +21,14 @@ from typing import Any
 
 import numpy as np
 
-from ..elements.cells import CELL_TYPES, VTK_POLYHEDRON
-from ..mesh.model import CellBlock, FileInfo, Mesh, coordinates
+from ..mesh.model import CellBlock, Mesh, coordinates
 from ..mesh.polyfaces import PolyFaces, offsets_from_sizes, ragged_take
-from ..mesh.quality import left_handed_blocks
+from ..mesh.quality import left_handed_blocks, mirror_blocks
 from ..mesh.topology import runs
 from .errors import MeshFileError
+from .options import FileInfo, WriteOptions
 from .polyhedra import polyhedron_blocks
-from .registry import WriteOptions
-from .vtk_types import name_of_vtk_id, vtk_id_of
+from .vtk_types import VTK_POLYHEDRON, name_of_vtk_id, vtk_id_of
 
 _KEY_SHIFT = np.int64(1) << 32  # key = type * 2^32 + nodes per cell
 
@@ -518,11 +517,8 @@ def _unmirror(mesh: Mesh, path: Path, writer: tuple[str, tuple[str, ...]]) -> Me
     """
     name, types = writer
     candidates = [i for i, b in enumerate(mesh.blocks) if b.type in types]
-    blocks, flipped = list(mesh.blocks), 0
-    for i in left_handed_blocks(mesh, candidates):
-        b = blocks[i]
-        blocks[i] = CellBlock(b.type, b.cells[:, CELL_TYPES[b.type].mirror])
-        flipped += len(b)
+    left = left_handed_blocks(mesh, candidates)
+    flipped = sum(len(mesh.blocks[i]) for i in left)
     if not flipped:
         return mesh
     warnings.warn(
@@ -530,7 +526,7 @@ def _unmirror(mesh: Mesh, path: Path, writer: tuple[str, tuple[str, ...]]) -> Me
         "in VTK's order",
         stacklevel=4,
     )
-    return mesh.with_blocks(blocks)
+    return mirror_blocks(mesh, left)
 
 
 def write_grid(

@@ -1,21 +1,38 @@
-"""VTK cell type ids <-> hepsmooth block type names (the volume types' ids are in the table).
+"""VTK cell type ids <-> hepsmooth block type names.
 
-The volume cell types carry their VTK id in :data:`hepsmooth.elements.cells.CELL_TYPES`;
-every other VTK cell (surface, edge and quadratic cells) passes through a file by name,
-with meshio's names.
+The table types have their VTK ids here (:data:`VTK_IDS`); the polyhedral ones
+(:attr:`CellType.polyhedral <hepsmooth.elements.cells.CellType.polyhedral>`) are stored
+as :data:`VTK_POLYHEDRON` cells. Every other VTK cell (surface, edge and quadratic cells)
+passes through a file by name, with meshio's names.
 """
 
 from __future__ import annotations
 
 from functools import cache
 
-from ..elements.cells import CELL_TYPES, VTK_POLYHEDRON, is_polyhedron
+from ..elements.cells import CELL_TYPES, is_polyhedron
 from .errors import MeshFileError
 
-#: Fixed-node VTK cell type id -> name (the heptahedron is a polyhedron, not listed).
-VTK_TO_NAME: dict[int, str] = {
-    t.vtk_id: t.name for t in CELL_TYPES.values() if t.vtk_id != VTK_POLYHEDRON
+#: VTK's cell type id for general polyhedra (``VTK_POLYHEDRON``: cells given by a face
+#: stream), which hold the polyhedral table types and the passthrough polyhedra.
+VTK_POLYHEDRON = 42
+
+#: VTK cell type id of every table type with a fixed-node VTK cell (the others are
+#: :attr:`~hepsmooth.elements.cells.CellType.polyhedral`). Node orders are VTK's.
+VTK_IDS: dict[str, int] = {
+    "tetra": 10,  # VTK_TETRA
+    "pyramid": 14,  # VTK_PYRAMID
+    "wedge": 13,  # VTK_WEDGE
+    "hexahedron": 12,  # VTK_HEXAHEDRON
+    "penta_prism": 15,  # VTK_PENTAGONAL_PRISM
+    "hexa_prism": 16,  # VTK_HEXAGONAL_PRISM
 }
+assert set(VTK_IDS) == {n for n, t in CELL_TYPES.items() if not t.polyhedral}, (
+    "every table type is either polyhedral or has a VTK id here"
+)
+
+#: Fixed-node VTK cell type id -> name (the polyhedral types are not listed).
+VTK_TO_NAME: dict[int, str] = {i: name for name, i in VTK_IDS.items()}
 
 # Common non-volume VTK cells, so surface/edge cells of a mixed file pass through
 # by name even if meshio's private table moves. Names are meshio's.
@@ -54,7 +71,8 @@ def _other_vtk_types() -> dict[int, str]:
 
 
 def name_of_vtk_id(vtk_id: int) -> str:
-    """Block type name for a fixed-node VTK cell type id (not 42: polyhedra have faces)."""
+    """Block type name for a fixed-node VTK cell type id (not :data:`VTK_POLYHEDRON`:
+    polyhedra have faces)."""
     if vtk_id in VTK_TO_NAME:
         return VTK_TO_NAME[vtk_id]
     # Unknown ids keep a name that maps back to the same id on write.
@@ -64,9 +82,9 @@ def name_of_vtk_id(vtk_id: int) -> str:
 def vtk_id_of(name: str) -> int:
     """VTK cell type id of a block type name (raises :class:`MeshFileError`, a
     ``ValueError``, if unknown: a VTK file cannot hold such cells)."""
-    if name in CELL_TYPES:
-        return CELL_TYPES[name].vtk_id
-    if is_polyhedron(name):
+    if name in VTK_IDS:
+        return VTK_IDS[name]
+    if is_polyhedron(name) or (name in CELL_TYPES and CELL_TYPES[name].polyhedral):
         return VTK_POLYHEDRON
     for k, v in _other_vtk_types().items():
         if v == name:
@@ -76,4 +94,4 @@ def vtk_id_of(name: str) -> int:
     raise MeshFileError(f"cell type {name!r} has no VTK cell type id")
 
 
-__all__ = ["VTK_TO_NAME", "name_of_vtk_id", "vtk_id_of"]
+__all__ = ["VTK_IDS", "VTK_POLYHEDRON", "VTK_TO_NAME", "name_of_vtk_id", "vtk_id_of"]

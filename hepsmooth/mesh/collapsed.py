@@ -24,6 +24,7 @@ from functools import cache
 import numpy as np
 
 from ..elements.cells import CELL_TYPES
+from .polytypes import matches
 
 
 def first_equal(cells: np.ndarray) -> np.ndarray:
@@ -71,8 +72,6 @@ def recognise(name: str, pattern: tuple[int, ...]) -> tuple[str, tuple[int, ...]
     of the type's symmetric assignments the smallest ``slots`` is returned, the first one a
     search over the permutations of the distinct slots in order would find.
     """
-    from .polytypes import matches
-
     faces = _collapsed_faces(name, pattern)
     if faces is None:
         return None

@@ -339,18 +339,3 @@ def _unsupported_nodes(mesh: Mesh, measured: np.ndarray | None) -> np.ndarray:
 def _nodes_of(polygons: list[np.ndarray]) -> np.ndarray:
     parts = [p.ravel() for p in polygons]
     return np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=np.int64)
-
-
-def distinct_polygons(polygons: list[np.ndarray]) -> list[np.ndarray]:
-    """``polygons`` without repeats (the same node set once, first cycle kept), by size."""
-    by_size: dict[int, list[np.ndarray]] = {}
-    for p in polygons:
-        if len(p):
-            by_size.setdefault(p.shape[1], []).append(np.asarray(p, dtype=np.int64))
-    out = []
-    for parts in by_size.values():
-        faces = np.concatenate(parts)
-        _, inverse, _ = unique_rows_count(np.sort(faces, axis=1))
-        _, first = np.unique(inverse, return_index=True)
-        out.append(faces[np.sort(first)])
-    return out

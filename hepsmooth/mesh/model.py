@@ -22,7 +22,7 @@ import numpy as np
 from ..elements.cells import CELL_TYPES, is_polyhedron, is_volume
 from .collapsed import split_collapsed
 from .polyfaces import PolyFaces
-from .topology import polyhedron_volumes, singleton_rows, unique_rows_count
+from .topology import fixed_volumes, singleton_rows, unique_rows_count
 
 HEPTAHEDRON = "heptahedron"
 
@@ -78,29 +78,6 @@ class CellBlock:
         return None if t is None else PolyFaces.from_fixed(self.cells, t.faces)
 
 
-#: Cells per chunk of :meth:`Mesh.block_volumes` (bounds its temporaries to a few MB).
-VOLUME_CHUNK = 1 << 12
-
-
-@dataclass(frozen=True)
-class FileInfo:
-    """How the file a mesh was read from was written, so that writing the same format
-    keeps it (``hepsmooth.io.write``). ``format``: the registry's format name (``"vtu"``,
-    ``"vtk"``, ``"meshio:gmsh"``, ...); ``version``: the format's version as written in the
-    file (``"2.2"``, ``"4.1"``, ``"4.2"``, ``"5.1"``, ``"0.1"``, ...), None if unknown;
-    ``binary``: ASCII (False) or binary (True), None if unknown; ``points_dtype``: the
-    file's coordinate type (``"float32"``, ``"float64"``); ``voxel_blocks``: the blocks that
-    were VTK voxels (read as hexahedra; written back as voxels while still axis-aligned);
-    ``pieces``: how many ``.vtu`` pieces a ``.pvtu`` had."""
-
-    format: str
-    version: str | None = None
-    binary: bool | None = None
-    points_dtype: str = "float64"
-    voxel_blocks: tuple[int, ...] = ()  # blocks read from VTK voxels (now hexahedra)
-    pieces: int = 0  # a .pvtu's number of pieces (0: not a partitioned file)
-
-
 def coordinates(points: Any, copy: bool = False) -> np.ndarray:
     """``points`` as a float32 array if they are float32, else float64: the types a
     :class:`Mesh` holds (and smoothing computes in). ``copy``: always a new C array."""
@@ -120,7 +97,8 @@ class Mesh:
     (``(M_b, ...)``); ``field_data``: name -> array; ``point_sets``: name -> point
     ids; ``cell_sets``: name -> one array of block-local cell ids per block (sets named
     ``gmsh:*`` hold gmsh's entity information instead and pass through unchanged).
-    ``file_info``: how the file it was read from was written (:class:`FileInfo`), or None.
+    ``file_info``: how the file it was read from was written
+    (:class:`hepsmooth.io.FileInfo`, which only ``hepsmooth.io`` reads), or None.
     """
 
     points: np.ndarray
@@ -130,7 +108,7 @@ class Mesh:
     field_data: dict[str, Any] = field(default_factory=dict)
     point_sets: dict[str, np.ndarray] = field(default_factory=dict)
     cell_sets: dict[str, list[Any]] = field(default_factory=dict)
-    file_info: FileInfo | None = None
+    file_info: Any = None
 
     def __post_init__(self) -> None:
         pts = coordinates(self.points)
@@ -252,16 +230,8 @@ class Mesh:
         b = self.blocks[i]
         if not is_volume(b.type):
             return np.full(len(b), np.nan)
-        out = np.empty(len(b))
-        # In chunks of cells: the fan arrays are ~7 (S, 3) floats per face slot, which for a
-        # whole block made the conformity check need 8x the memory of smoothing.
-        for a in range(0, len(b), VOLUME_CHUNK):
-            z = min(a + VOLUME_CHUNK, len(b))
-            t = CELL_TYPES.get(b.type)
-            pf = PolyFaces.from_fixed(b.cells[a:z], t.faces) if t else b.faces.slice(a, z)
-            ref = self.points[b.cells[a:z]].mean(axis=1)  # any point works; a near one is stable
-            out[a:z] = polyhedron_volumes(self.points, pf, ref)
-        return out
+        t = CELL_TYPES.get(b.type)
+        return fixed_volumes(self.points, b.cells, t.faces if t else b.faces)
 
     def cell_volumes(self) -> np.ndarray:
         """Signed volume of every cell, ``(num_cells,)`` float64 (length³; see
@@ -347,4 +317,4 @@ class Mesh:
         return cls(X.reshape(-1, 3), [CellBlock(PYRAMID_FAMILY_BY_NODES[k], cells)])
 
 
-__all__ = ["HEPTAHEDRON", "CellBlock", "FileInfo", "Mesh"]
+__all__ = ["HEPTAHEDRON", "CellBlock", "Mesh"]

@@ -12,7 +12,7 @@ from ..errors import InputError
 from . import passes
 from .arrays import KERNEL_TYPE_NAMES, mesh_arrays
 from .foreign import as_mesh
-from .model import Mesh
+from .model import CellBlock, Mesh
 from .results import CellQuality
 
 
@@ -70,6 +70,18 @@ def left_handed_blocks(mesh: Mesh, candidates: Iterable[int] | None = None) -> l
         and len(mesh.blocks[i])
         and (mesh.block_volumes(i) < 0).all()
     ]
+
+
+def mirror_blocks(mesh: Mesh, blocks: Iterable[int]) -> Mesh:
+    """``mesh`` with the cells of the table-type blocks ``blocks`` in the mirrored node order
+    (:meth:`CellType.mirrored <hepsmooth.elements.cells.CellType.mirrored>`): how
+    left-handed blocks (:func:`left_handed_blocks`) are flipped, by ``smooth_mesh(reorient=True)``
+    and by the VTK reader for writers known to mirror."""
+    out = list(mesh.blocks)
+    for i in blocks:
+        b = out[i]
+        out[i] = CellBlock(b.type, CELL_TYPES[b.type].mirrored(b.cells))
+    return mesh.with_blocks(out)
 
 
 def blocks_with_invalid_cells(mesh: Mesh, valid: np.ndarray, global_ids: np.ndarray) -> list[int]:

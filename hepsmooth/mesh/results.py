@@ -83,9 +83,10 @@ class CellQuality:
     """Per-cell measures of the cells of one type, in the order of their index in the mesh.
 
     ``quality (M,)``: normalized quality (docs/spec.md §4.2; dimensionless, 1 = the type's
-    ideal cell): for hexahedra, wedges and square pyramids the corner quality (harmonic
-    mean over the corners of the mean ratio against the regular cell's corner; 0 when a
-    corner is folded), for tetra and heptahedra the mean ratio over the decomposition
+    ideal cell): for square pyramids, wedges, hexahedra, pentagonal prisms and hexagonal
+    prisms (``CORNER_QUALITY_TYPES``) the corner quality (harmonic mean over the corners of
+    the mean ratio against the regular cell's corner; 0 when a corner is folded), for
+    tetrahedra, heptahedra and pentagonal pyramids the mean ratio over the decomposition
     tets / ``q_max``. ``valid (M,)`` bool: every corner and every decomposition tet
     positive (§4.1). ``energy (M,)``: mean tet energy over the decomposition tets
     (§2.2; for tetra, pyramid and heptahedron the BDAMe energy of :func:`hepsmooth.energy`;

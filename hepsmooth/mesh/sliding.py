@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .constraints import distinct_polygons
+from .topology import distinct_polygons
 
 
 def _labels(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:

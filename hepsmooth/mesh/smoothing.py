@@ -4,11 +4,11 @@ docs/spec.md §4. Every volume cell type of a mixed mesh (the types of
 :data:`hepsmooth.elements.cells.CELL_TYPES`) is transformed with its regularizing
 decomposition GETMe (the cell split into tets, each tet takes a classic GETMe
 step, each node moves to the mean of its images) and measured by its *normalized*
-quality (docs/spec.md §4.2), 1 for the ideal cell of every type: hexahedra, wedges and
-square pyramids at their corners (harmonic mean of the corners' mean ratios against the
-regular cell), tetra and heptahedra by their decomposition tets' mean ratio over
-``CellType.q_max``. A cell is invalid when one of its corners or decomposition tets has
-non-positive volume (§4.1).
+quality (docs/spec.md §4.2), 1 for the ideal cell of every type: square pyramids, wedges,
+hexahedra, pentagonal prisms and hexagonal prisms at their corners (harmonic mean of the
+corners' mean ratios against the regular cell), tetrahedra, heptahedra and pentagonal
+pyramids by their decomposition tets' mean ratio over ``CellType.q_max``. A cell is
+invalid when one of its corners or decomposition tets has non-positive volume (§4.1).
 
 The methods and the phases each one runs come from the method table
 (:mod:`hepsmooth.methods`); this module is the one driver over them.
@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..elements import validation as v
-from ..elements.cells import CELL_TYPES, TYPE_NAMES
+from ..elements.cells import TYPE_NAMES
 from ..errors import InputError, InputTypeError, input_checks
 from ..methods import DEFAULT_MESH_METHOD, MESH_METHODS, METHODS
 from . import passes
@@ -33,8 +33,8 @@ from .constraints import BOUNDARY_MODES, INTERFACE_MODES, TAGGED_MODES, NodeRole
 from .foreign import as_mesh
 from .layers import LAYER_MODES, restore_heights
 from .loops import MeshState, run_iterations, run_sequential
-from .model import CellBlock, Mesh
-from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks
+from .model import Mesh
+from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks, mirror_blocks
 from .results import MeshHistory, MeshInfo, Progress, UntangleResult, stats_by_type
 from .untangle import (
     DEFAULT_UNTANGLE,
@@ -176,11 +176,7 @@ def _reoriented(mesh: Mesh, reorient: bool, candidates: list[int]) -> tuple[Mesh
             f"cell inverted; the first: block {left[0]}, {len(b)} {b.type} cells): pass "
             "reorient=True (hepsmooth smooth --reorient) to flip their node order"
         )
-    blocks = list(mesh.blocks)
-    for i in left:
-        b = blocks[i]
-        blocks[i] = CellBlock(b.type, b.cells[:, CELL_TYPES[b.type].mirror])
-    return mesh.with_blocks(blocks), sum(len(mesh.blocks[i]) for i in left)
+    return mirror_blocks(mesh, left), sum(len(mesh.blocks[i]) for i in left)
 
 
 def smooth_mesh(

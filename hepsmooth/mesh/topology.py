@@ -77,6 +77,53 @@ def polyhedron_volumes(points: np.ndarray, pf: PolyFaces, ref: np.ndarray) -> np
     return np.bincount(fcell, weights=per_face, minlength=pf.num_cells) / 6.0
 
 
+def pyramid_volumes(X: np.ndarray) -> np.ndarray:
+    """Signed volumes ``(N,)`` of n-gonal pyramids ``X (N, n+1, 3)``: the sum of the BDAMe
+    tets ``(b_i, b_{i+1}, c, a)``, ``c`` the base vertex centroid (docs/spec.md §2.1).
+
+    ``Σ_i det[b_i - c, b_{i+1} - c, a - c] = (Σ_i u_i × u_{i+1}) · (a - c)`` with
+    ``u_i = b_i - c``, accumulated one base edge at a time over contiguous ``(N,)``
+    columns (5x faster than ``np.cross`` on the ``(N, n, 3)`` array, measured).
+    """
+    n = X.shape[1] - 1
+    c = X[:, :n].mean(axis=1)
+    u = [np.ascontiguousarray(X[:, i] - c) for i in range(n)]
+    area = np.zeros_like(c)  # Σ u_i × u_{i+1}
+    for i in range(n):
+        p, q = u[i], u[(i + 1) % n]
+        area[:, 0] += p[:, 1] * q[:, 2] - p[:, 2] * q[:, 1]
+        area[:, 1] += p[:, 2] * q[:, 0] - p[:, 0] * q[:, 2]
+        area[:, 2] += p[:, 0] * q[:, 1] - p[:, 1] * q[:, 0]
+    return np.einsum("ij,ij->i", area, X[:, n] - c) / 6.0
+
+
+#: Cells per chunk of :func:`fixed_volumes` (bounds its temporaries to a few MB).
+VOLUME_CHUNK = 1 << 12
+
+
+def fixed_volumes(
+    points: np.ndarray, cells: np.ndarray, faces: tuple[tuple[int, ...], ...] | PolyFaces
+) -> np.ndarray:
+    """Signed volumes ``(M,)`` float64 of cells ``(M, k)`` of one type (``faces``: its
+    outward local faces) or of polyhedra (``faces``: their :class:`PolyFaces`).
+
+    Divergence theorem over the outward faces, each face fanned from its node centroid
+    (:func:`polyhedron_volumes`), in chunks of :data:`VOLUME_CHUNK` cells: the fan arrays
+    are ~7 ``(S, 3)`` floats per face slot, which for a whole block made the conformity
+    check need 8x the memory of smoothing.
+    """
+    out = np.empty(len(cells))
+    for a in range(0, len(cells), VOLUME_CHUNK):
+        z = min(a + VOLUME_CHUNK, len(cells))
+        if isinstance(faces, PolyFaces):
+            pf = faces.slice(a, z)
+        else:
+            pf = PolyFaces.from_fixed(cells[a:z], faces)
+        ref = points[cells[a:z]].mean(axis=1)  # any point works; a near one is stable
+        out[a:z] = polyhedron_volumes(points, pf, ref)
+    return out
+
+
 def _rotated_to_min(cycles: np.ndarray) -> np.ndarray:
     """Each cycle of ``cycles (F, s)`` rotated to start at its smallest node id."""
     start = np.argmin(cycles, axis=1)
@@ -135,3 +182,18 @@ def mirrored_cells(faces: dict, pairs: np.ndarray) -> np.ndarray:
     folded = np.bincount(pairs.ravel(), minlength=n)
     mirrored = (folded > 0) & (folded == count(shared)) & (count(crowded) == 0)
     return np.flatnonzero(mirrored).astype(np.int64)
+
+
+def distinct_polygons(polygons: list[np.ndarray]) -> list[np.ndarray]:
+    """``polygons`` without repeats (the same node set once, first cycle kept), by size."""
+    by_size: dict[int, list[np.ndarray]] = {}
+    for p in polygons:
+        if len(p):
+            by_size.setdefault(p.shape[1], []).append(np.asarray(p, dtype=np.int64))
+    out = []
+    for parts in by_size.values():
+        faces = np.concatenate(parts)
+        _, inverse, _ = unique_rows_count(np.sort(faces, axis=1))
+        _, first = np.unique(inverse, return_index=True)
+        out.append(faces[np.sort(first)])
+    return out

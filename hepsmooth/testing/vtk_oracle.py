@@ -56,7 +56,7 @@ def vtk_quality(mesh, measure: str) -> dict[str, np.ndarray]:
     from vtkmodules.util.numpy_support import vtk_to_numpy
     from vtkmodules.vtkFiltersVerdict import vtkMeshQuality
 
-    from ..elements.cells import CELL_TYPES
+    from ..io.vtk_types import vtk_id_of
 
     out = {}
     for name, prefix in VTK_MEASURE_PREFIX.items():
@@ -65,7 +65,7 @@ def vtk_quality(mesh, measure: str) -> dict[str, np.ndarray]:
         cells = mesh.cells(name)
         k = cells.shape[1]
         conn = np.hstack([np.full((len(cells), 1), k), cells]).ravel()
-        types = np.full(len(cells), CELL_TYPES[name].vtk_id, dtype=np.uint8)
+        types = np.full(len(cells), vtk_id_of(name), dtype=np.uint8)
         grid = pv.UnstructuredGrid(conn, types, mesh.points)
         quality = vtkMeshQuality()
         quality.SetInputData(grid)

@@ -8,11 +8,19 @@ NumPy reference of the mesh quality.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 import hepsmooth as hs
-from hepsmooth.elements.cells import CELL_TYPES
+from hepsmooth.elements.cells import (
+    CELL_TYPES,
+    CORNER_QUALITY_TYPES,
+    DECOMPOSITION_QUALITY_TYPES,
+    describe,
+)
+from hepsmooth.io.vtk_types import VTK_IDS, VTK_POLYHEDRON, vtk_id_of
 from hepsmooth.testing import reference_mesh as rm
 
 NAMES = list(CELL_TYPES)
@@ -75,7 +83,7 @@ def test_vtk_finds_the_best_cell_positive(name, tmp_path):
     reader.SetFileName(str(tmp_path / "best.vtu"))
     reader.Update()
     grid = reader.GetOutput()
-    assert grid.GetCellType(0) == t.vtk_id
+    assert grid.GetCellType(0) == vtk_id_of(name)
     sizes = vtkCellSizeFilter()
     sizes.SetInputData(grid)
     sizes.Update()
@@ -83,7 +91,7 @@ def test_vtk_finds_the_best_cell_positive(name, tmp_path):
     mesh = hs.Mesh(t.best(1.0), [hs.CellBlock(name, np.arange(t.num_nodes)[None])])
     assert volume == pytest.approx(mesh.cell_volumes()[0], rel=1e-9)
     back = hs.read(tmp_path / "best.vtu")  # recognised again on reading, same node order
-    if t.vtk_id == 42 and name != "heptahedron":
+    if t.polyhedral and name != "heptahedron":
         # read as a polyhedron block (faces kept) that the kernels see as the type (§4.4)
         block = f"polyhedron{t.num_nodes}"
         assert back.cell_types == [block] and list(hs.cell_quality(back)) == [name]
@@ -174,3 +182,37 @@ def test_mirror_reverses_the_orientation_and_keeps_the_cell(name):
     # as a node relabelling it maps edges to edges: the same cell, walked the other way
     edges = {tuple(e) for e in t.edges}
     assert {tuple(sorted((int(order[a]), int(order[b])))) for a, b in edges} == edges
+
+
+# --- what the table says about the types, in words and in files ----------------------------
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: Where the prose says which types the mesh measures at their corners.
+PROSE = ("README.md", "docs/spec.md", "hepsmooth/mesh/results.py",
+         "hepsmooth/mesh/smoothing.py", "hepsmooth/kernels/mesh/cell.py")  # fmt: skip
+
+
+def test_the_corner_quality_types_are_the_types_with_corners():
+    assert CORNER_QUALITY_TYPES == tuple(
+        n for n, t in CELL_TYPES.items() if len(t.jacobian_corners)
+    )
+    assert set(CORNER_QUALITY_TYPES) | set(DECOMPOSITION_QUALITY_TYPES) == set(NAMES)
+    assert all(t.plural for t in CELL_TYPES.values())
+
+
+@pytest.mark.parametrize("path", PROSE)
+def test_the_prose_names_the_types_as_the_table_does(path):
+    """Each text lists the corner-quality and decomposition-quality types of the table
+    (issue 23: the prisms' corner quality had been left out)."""
+    text = " ".join((ROOT / path).read_text(encoding="utf-8").replace("**", "").split()).lower()
+    assert describe(CORNER_QUALITY_TYPES) in text
+    assert describe(DECOMPOSITION_QUALITY_TYPES) in text
+
+
+def test_every_type_is_polyhedral_or_has_a_vtk_id():
+    """Format knowledge lives in hepsmooth.io: a new table type needs a VTK id there, or the
+    ``polyhedral`` flag (stored as a VTK polyhedron)."""
+    assert set(VTK_IDS) | {n for n, t in CELL_TYPES.items() if t.polyhedral} == set(NAMES)
+    assert not set(VTK_IDS) & {n for n, t in CELL_TYPES.items() if t.polyhedral}
+    assert {vtk_id_of(n) for n, t in CELL_TYPES.items() if t.polyhedral} == {VTK_POLYHEDRON}

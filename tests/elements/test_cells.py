@@ -11,8 +11,8 @@ from scipy.optimize import minimize, minimize_scalar
 
 import hepsmooth as hs
 from hepsmooth.elements import regular_pyramid
-from hepsmooth.elements.cells import CELL_TYPES, TYPE_NAMES, VTK_POLYHEDRON, WEDGE_BEST_HEIGHT
-from hepsmooth.io.vtk_types import name_of_vtk_id, vtk_id_of
+from hepsmooth.elements.cells import CELL_TYPES, TYPE_NAMES, WEDGE_BEST_HEIGHT
+from hepsmooth.io.vtk_types import VTK_POLYHEDRON, name_of_vtk_id, vtk_id_of
 from hepsmooth.mesh import cell_quality
 from hepsmooth.testing import reference_mesh as rm
 
@@ -48,7 +48,9 @@ def test_table_ids_and_sizes():
     expect = {"tetra": (4, 10), "pyramid": (5, 14), "wedge": (6, 13), "hexahedron": (8, 12)}
     expect["heptahedron"] = (7, VTK_POLYHEDRON)
     expect |= {"penta_prism": (10, 15), "hexa_prism": (12, 16), "penta_pyramid": (6, 42)}
-    assert {k: (t.num_nodes, t.vtk_id) for k, t in CELL_TYPES.items()} == expect
+    assert {k: (t.num_nodes, vtk_id_of(k)) for k, t in CELL_TYPES.items()} == expect
+    polyhedral = {k for k, t in CELL_TYPES.items() if t.polyhedral}
+    assert polyhedral == {k for k, (_, i) in expect.items() if i == VTK_POLYHEDRON}
     assert name_of_vtk_id(12) == "hexahedron" and vtk_id_of("heptahedron") == 42
     assert name_of_vtk_id(5) == "triangle" and vtk_id_of("triangle") == 5
     assert vtk_id_of(name_of_vtk_id(200)) == 200  # unknown ids round-trip

@@ -1,4 +1,5 @@
-"""Heptahedron recognition from face lists (hepsmooth.mesh.polyfaces)."""
+"""Polyhedron recognition from face lists (hepsmooth.mesh.polytypes): the readers' heptahedra
+and the vectorised face walk against the one-cell walk."""
 
 from __future__ import annotations
 
@@ -7,7 +8,9 @@ import pytest
 
 import hepsmooth as hs
 from hepsmooth.elements import regular_pyramid
-from hepsmooth.mesh.polyfaces import PolyFaces, canonical_heptahedra
+from hepsmooth.elements.cells import CELL_TYPES
+from hepsmooth.mesh.polyfaces import PolyFaces
+from hepsmooth.mesh.polytypes import matches, recognise_polyhedra
 
 from ..helpers import (
     heptahedron_faces,
@@ -15,6 +18,16 @@ from ..helpers import (
     rotation_canonical,
     shuffled_face_lists,
 )
+
+
+def canonical_heptahedra(points, faces):
+    """``(is_heptahedron (M,), nodes (M, 7))`` from the recogniser, ``-1`` rows elsewhere."""
+    ok = np.zeros(faces.num_cells, dtype=bool)
+    nodes = np.full((faces.num_cells, 7), -1, dtype=np.int64)
+    for name, (rows, found) in recognise_polyhedra(points, faces, ("heptahedron",)).items():
+        assert name == "heptahedron"
+        ok[rows], nodes[rows] = True, found
+    return ok, nodes
 
 
 @pytest.mark.parametrize("mirror", [False, True])
@@ -70,3 +83,46 @@ def test_written_layout_fast_path_agrees_with_the_general_search():
     assert ok_fast.all() and ok_slow.all()
     np.testing.assert_array_equal(fast, slow)
     np.testing.assert_array_equal(fast, nodes)  # positive input comes back as it was
+
+
+@pytest.mark.parametrize("name", list(CELL_TYPES))
+def test_the_vectorised_walk_is_the_face_walk(name):
+    """recognise_polyhedra gives, cell by cell, the first match of the one-cell face walk
+    (``matches``), mirrored where left-handed: faces shuffled, rotated, reversed, cells
+    mirrored, and polyhedra that are not the type (a face swapped for a neighbour's)."""
+    t = CELL_TYPES[name]
+    rng = np.random.default_rng(len(name))
+    n = 64
+    X = t.best(1.0) + 0.2 * rng.standard_normal((n, t.num_nodes, 3))
+    X[::3, :, 0] *= -1  # left-handed in the table's node order
+    points = X.reshape(-1, 3)
+    nodes = np.arange(t.num_nodes * n).reshape(n, -1)
+    lists = []
+    for i in range(n):
+        faces = [nodes[i][list(f)] for f in t.faces]
+        if i % 4:  # every fourth cell as hepsmooth writes it (the fast path)
+            faces = [np.roll(f, rng.integers(len(f))) for f in faces]
+            faces = [f[::-1] if rng.random() < 0.5 else f for f in faces]
+            faces = [faces[j] for j in rng.permutation(len(faces))]
+        if i % 7 == 5:  # no longer the type: one face's node replaced by another cell's
+            faces[0] = faces[0].copy()
+            faces[0][0] = nodes[(i + 1) % n][0]
+        lists.append(faces)
+    pf = PolyFaces.from_lists(lists)
+    found = recognise_polyhedra(points, pf, (name,))
+    rows, got = found.get(name, (np.zeros(0, dtype=np.int64), None))
+    expect_rows, expect = [], []
+    for c in range(n):
+        ids = np.unique(np.concatenate(lists[c]))
+        local = tuple(tuple(int(np.searchsorted(ids, v)) for v in f) for f in lists[c])
+        hit = next(matches(local, (name,)), None)
+        if hit is not None:
+            expect_rows.append(c)
+            expect.append(ids[list(hit[1])])
+    assert list(rows) == expect_rows and len(expect_rows) >= n // 2
+    expect = np.array(expect)
+    mesh = hs.Mesh(points, [hs.CellBlock(name, expect)])
+    left = mesh.block_volumes(0) < 0
+    expect[left] = expect[left][:, CELL_TYPES[name].mirror]
+    np.testing.assert_array_equal(got, expect)
+    assert (hs.Mesh(points, [hs.CellBlock(name, got)]).block_volumes(0) > 0).all()

@@ -275,8 +275,9 @@ def quality(ext, TAB):
     """``(normalized quality, valid)`` of the extended element (real nodes loaded).
 
     Valid: every decomposition tet and every corner of ``TAB`` positive (docs/spec.md §4.1).
-    Quality (§4.2): the corner quality for types with corners (``NC > 0``: hexahedron,
-    wedge, square pyramid), else the mean decomposition-tet mean ratio over ``QMAX``.
+    Quality (§4.2): the corner quality for types with corners (``NC > 0``: square pyramids,
+    wedges, hexahedra, pentagonal prisms and hexagonal prisms), else (tetrahedra, heptahedra
+    and pentagonal pyramids) the mean decomposition-tet mean ratio over ``QMAX``.
     """
     add_virtual(ext, TAB)
     TETS = TAB[4]
