@@ -99,10 +99,10 @@ def test_fixed_holds_exactly_the_nodes_named(two_boxes, tmp_path):
 @pytest.mark.parametrize(
     ("option", "words"),
     [
-        (["--fixed", "missing.txt"], ("--fixed", "missing.txt")),
-        (["--fixed", "bad.txt"], ("--fixed", "whole-number")),
-        (["--fixed", "big.txt"], ("--fixed", "node ids must lie")),
-        (["--fixed-mask", "nope"], ("--fixed-mask", "nope", "point-data")),
+        (["--hold", "missing.txt"], ("--hold", "missing.txt")),
+        (["--hold", "bad.txt"], ("--hold", "whole-number")),
+        (["--hold", "big.txt"], ("--hold", "node ids must lie")),
+        (["--hold-mask", "nope"], ("--hold-mask", "nope", "point-data")),
         (["--regions", "nope"], ("regions", "nope", "cell-data")),
     ],
 )

@@ -34,8 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--iterations", type=int, default=0,
                    help="transformation steps; 0 (default): smooth until regular")  # fmt: skip
     p.add_argument("--max-iter", type=int, default=1000, help="smooth: most steps (default 1000)")
-    p.add_argument("--cell", choices=("pyramid", "bipyramid"), default="pyramid",
-                   help="element family (default pyramid)")  # fmt: skip
+    p.add_argument("--family", "--cell", dest="family", choices=("pyramid", "bipyramid"),
+                   default="pyramid",
+                   help="element family (default pyramid; --cell: its old name)")  # fmt: skip
     p.add_argument("--untangle", choices=UNTANGLE_MODES, default=DEFAULT_UNTANGLE,
                    help="smooth: auto: first blend each tangled element (inverted, or its base"
                    " wound twice) toward the regular element, then iterate; off: iterate it as"
@@ -71,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--iterations must be >= 0, got {args.iterations}")
     # Bad files and arguments raise the library's input errors (the element checks that
     # build the graph: recognised by where they are raised); main() reports them.
-    H = hd.open_batch(src, args.chunk, cell=args.cell)
+    H = hd.open_batch(src, args.chunk, family=args.family)
     out = _pipeline(hd, H, args)
     with _scheduler(args) as client:
         t0 = time.perf_counter()
@@ -90,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _pipeline(hd, H, args: argparse.Namespace):
     """The lazy result: ``--iterations`` transformation steps, or ``smooth``."""
-    kw = dict(method=args.method, sigma=args.sigma, cell=args.cell, threads=args.threads)
+    kw = dict(method=args.method, sigma=args.sigma, family=args.family, threads=args.threads)
     if not args.iterations:
         return hd.smooth(H, max_iter=args.max_iter, untangle=args.untangle, **kw)
     out = H
