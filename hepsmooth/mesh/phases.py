@@ -91,12 +91,14 @@ def keyword_of(f: dataclasses.Field) -> str:
 @dataclass
 class PhaseResult:
     """What a phase did: iterations (simultaneous, Laplacian), sequential steps, whether
-    its stop rule ended it (not its limit), and the nodes the invalid-cell reset put back."""
+    its stop rule ended it (not its limit), the nodes the invalid-cell reset put back, and
+    the phase's own report (``detail``: the untangling phase's ``UntangleResult``)."""
 
     iterations: int = 0
     steps: int = 0
     converged: bool = True
     resets: int = 0
+    detail: Any = None
 
     def add(self, other: PhaseResult) -> None:
         self.iterations += other.iterations
@@ -143,14 +145,20 @@ class SmoothingState(Protocol):
 class Phase:
     """One phase of mesh smoothing: ``name``, its ``Parameters`` dataclass, and :meth:`run`.
 
-    Subclasses register themselves in :data:`PHASES` under ``name``.
+    Subclasses register themselves in :data:`PHASES` under ``name``; a *start phase*
+    (``start = True``: untangling) in :data:`START_PHASES` instead: ``prepare`` runs it on
+    the whole mesh before any driver splits it, and no method names it.
     """
 
     name: ClassVar[str]
     Parameters: ClassVar[type]
+    start: ClassVar[bool] = False
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
+        if cls.start:
+            START_PHASES[cls.name] = cls()
+            return
         PHASES[cls.name] = cls()
         PHASE_PARAMETERS[cls.name] = tuple(
             keyword_of(f) for f in dataclasses.fields(cls.Parameters)
@@ -163,6 +171,7 @@ class Phase:
 #: The registered phases, ``{name: phase}``, and the ``smooth_mesh`` keywords each reads.
 PHASES: dict[str, Phase] = {}
 PHASE_PARAMETERS: dict[str, tuple[str, ...]] = {}
+START_PHASES: dict[str, Phase] = {}
 
 
 def iterate(state: SmoothingState, step, phase: str, max_iter: int, tol: float,

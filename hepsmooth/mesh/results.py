@@ -147,11 +147,11 @@ def stats_by_type(
 @dataclass
 class UntangleResult:
     """What the untangling phase did: ``invalid_before``/``invalid_after`` cells,
-    ``rounds`` of ``SWEEPS`` sweeps, ``kicks`` (basic-GETMe pushes out of a stall),
-    ``moved_nodes``, ``seconds``, ``cells``: the global ids (index in the file) of the cells
-    invalid at the start, ``invalid_by_type``: the cells of each type still invalid after
-    untangling, and ``remaining``: the
-    internal indices of the cells still invalid (empty on success)."""
+    ``rounds`` of ``UntangleParameters.sweeps`` sweeps, ``kicks`` (basic-GETMe pushes out
+    of a stall), ``moved_nodes``, ``seconds``, ``cells``: the global ids (index in the
+    file) of the cells invalid at the start, ``invalid_by_type``: the cells of each type
+    still invalid after untangling, and ``remaining``: the internal indices of the cells
+    still invalid (empty on success)."""
 
     invalid_before: int = 0
     invalid_after: int = 0

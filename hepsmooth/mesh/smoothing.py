@@ -35,11 +35,19 @@ from .layers import restore_heights
 from .loops import MeshState
 from .model import Mesh
 from .options import NodePolicy, RunFlags, defaults, names
-from .phases import PHASE_KEYWORDS, PHASE_PARAMETERS, Log, PhaseResult, Settings, execute
+from .phases import (
+    PHASE_KEYWORDS,
+    PHASE_PARAMETERS,
+    START_PHASES,
+    Log,
+    PhaseResult,
+    Settings,
+    execute,
+)
 from .phases import settings as phase_settings
 from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks, mirror_blocks
 from .results import MeshHistory, MeshInfo, Progress, UntangleResult, stats_by_type
-from .untangle import TangledMeshError, only_polyhedra, refuse_folds, untangle_start
+from .untangle import TangledMeshError, UntangleParameters, only_polyhedra, refuse_folds
 
 _POLICY, _FLAGS = defaults(NodePolicy), defaults(RunFlags)
 
@@ -373,8 +381,9 @@ def prepare(mesh: Any, options: RunOptions, elsewhere: dict | None = None) -> Pr
         mesh = mesh.with_points(layers.pop("points"))
         roles = _roles(mesh, A, policy, elsewhere)
         state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
-    untangled = untangle_start(state, flags.untangle, flags.allow_invalid, history,
-                               flags.progress)  # fmt: skip
+    untangling = UntangleParameters(mode=flags.untangle, allow_invalid=flags.allow_invalid)
+    untangled = START_PHASES["untangle"].run(state, untangling, Log(history, flags.progress))
+    untangled = untangled.detail
     if untangled.invalid_after and only_polyhedra(state, untangled.remaining):
         # Polyhedra still invalid (not star-shaped about their centroid) are held, as with
         # untangle="off"; the rest of the mesh is valid and is smoothed.

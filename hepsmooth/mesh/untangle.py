@@ -5,13 +5,15 @@ Every mesh method begins with it when the start mesh has invalid cells and
 untangling energy of the cells around them (:mod:`hepsmooth.kernels.mesh.untangle`)
 until no cell is invalid; the method then runs on the valid mesh. Held nodes never move.
 
-Rounds of ``SWEEPS`` Gauss-Seidel sweeps over the free nodes of the invalid cells; when
-``PATIENCE`` rounds neither lower the number of invalid cells nor the energy by 1 %, the
-node set grows by one ring of cells (``MAX_RINGS`` at most), since a node whose
+Rounds of ``sweeps`` Gauss-Seidel sweeps over the free nodes of the invalid cells; when
+``patience`` rounds neither lower the number of invalid cells nor the energy by 1 %, the
+node set grows by one ring of cells (``max_rings`` at most; :class:`UntangleParameters`
+holds these defaults), since a node whose
 neighbours are tangled too may have no valid position of its own, and a basic-GETMe
 kick (``getme_kick``) moves it out of the local minimum.
 
-:func:`untangle_start` is the phase as ``smooth_mesh``'s preparation runs it (or the
+:class:`Untangle` is the phase (a start phase of :mod:`hepsmooth.mesh.phases`) and
+:func:`untangle_start` its body as every driver's preparation runs it (or the
 refusal with ``untangle="off"``, or when cells cannot be untangled); :func:`refuse_folds`
 refuses cells that overlap by their connectivity, which no node move can undo, and
 :func:`refuse_degenerate` collapsed cells that are no cell type (zero volume, not tangled).
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -32,17 +35,41 @@ from .arrays import KERNEL_TYPE_NAMES, POLY_TYPE, MeshArrays
 from .collapsed import degenerate_cells, describe_degenerate
 from .loops import MeshState, start_phase
 from .model import Mesh
+from .phases import Log, Phase, PhaseResult
 from .results import MeshHistory, Progress, UntangleResult
 from .topology import folded_faces, mirrored_cells
 
-#: Threshold ``τ``: a determinant counts as untangled at ``τ`` times its cell's mean ``|d|``.
-TAU = 0.1
-SWEEPS = 4
-PATIENCE = 6
-MAX_RINGS = 3
-MAX_ROUNDS = 400
 #: Basic-GETMe iterations of a kick (``getme_kick``) when the descent is stuck.
 KICK_ITERATIONS = 10
+
+
+@dataclass(frozen=True)
+class UntangleParameters:
+    """The untangling phase (docs/spec.md §4.8): what to do with an invalid start, and the
+    descent's rounds (module docstring)."""
+
+    mode: str = DEFAULT_UNTANGLE
+    allow_invalid: bool = False
+    #: A determinant counts as untangled at ``tau`` times its cell's mean ``|d|``.
+    tau: float = 0.1
+    sweeps: int = 4
+    patience: int = 6
+    max_rings: int = 3
+    max_rounds: int = 400
+
+
+class Untangle(Phase):
+    """The untangling phase: a start phase, run by ``prepare`` on the whole mesh (the one
+    in-process ``MeshState``) in every driver; ``detail``: the :class:`UntangleResult`."""
+
+    name = "untangle"
+    Parameters = UntangleParameters
+    start = True
+
+    def run(self, state: MeshState, p: UntangleParameters, log: Log) -> PhaseResult:
+        result = untangle_start(state, p, log.history, log.progress)
+        return PhaseResult(iterations=result.rounds, converged=not result.invalid_after,
+                           detail=result)  # fmt: skip
 
 
 class TangledMeshError(InputError):
@@ -83,7 +110,11 @@ def getme_kick(state: MeshState, nodes: np.ndarray) -> None:
 
 
 def untangle(
-    state: MeshState, movable: np.ndarray, history: MeshHistory, progress: Progress | None
+    state: MeshState,
+    movable: np.ndarray,
+    history: MeshHistory,
+    progress: Progress | None,
+    p: UntangleParameters = UntangleParameters(),
 ) -> UntangleResult:
     """Untangle ``state`` in place, moving only the nodes ``movable (P,) bool`` (module
     docstring); the best state seen (fewest invalid cells) is left there. ``history`` gets
@@ -101,8 +132,8 @@ def untangle(
     kept = history.kept  # the entry of best_P
     rings, stall = 0, 0
     nodes = nodes_near(A, bad, movable, rings)
-    for rnd in range(1, MAX_ROUNDS + 1):
-        f = sweeps(state.P, movable, nodes, A.topo, A.neighbours, TAU, SWEEPS)
+    for rnd in range(1, p.max_rounds + 1):
+        f = sweeps(state.P, movable, nodes, A.topo, A.neighbours, p.tau, p.sweeps)
         state.evaluate()
         n = int((~state.valid).sum())
         history.add("untangle", rnd, state.mean, state.min)
@@ -117,9 +148,9 @@ def untangle(
             best_n, best_f = min(n, best_n), min(f, best_f)
         else:
             stall += 1
-        if n == 0 or (stall >= PATIENCE and rings == MAX_RINGS):
+        if n == 0 or (stall >= p.patience and rings == p.max_rings):
             break
-        if stall >= PATIENCE:  # stuck: more room, and a push out of the local minimum
+        if stall >= p.patience:  # stuck: more room, and a push out of the local minimum
             rings, stall, best_f = rings + 1, 0, np.inf
             getme_kick(state, nodes_near(A, ~state.valid, movable, rings))
             result.kicks += 1
@@ -258,12 +289,13 @@ def movable_nodes(state: MeshState) -> np.ndarray:
     return movable
 
 
-def untangle_start(state: MeshState, mode: str, allow_invalid: bool, history: MeshHistory,
-               progress: Progress | None) -> UntangleResult:  # fmt: skip
+def untangle_start(state: MeshState, p: UntangleParameters, history: MeshHistory,
+                   progress: Progress | None) -> UntangleResult:  # fmt: skip
     """The untangling phase (docs/spec.md §4.8) of an invalid start, or the refusal."""
+    allow_invalid = p.allow_invalid
     if state.valid.all():
         return UntangleResult()
-    if mode == "off":
+    if p.mode == "off":
         require_valid(state)
     bad = np.flatnonzero(~state.valid)
     A = state.A
@@ -277,7 +309,7 @@ def untangle_start(state: MeshState, mode: str, allow_invalid: bool, history: Me
             "nodes (boundary='free', fewer fixed nodes) or pass allow_invalid=True "
             "(--allow-invalid) to get the best mesh found"
         )
-    result = untangle(state, movable, history, progress)
+    result = untangle(state, movable, history, progress, p)
     if result.invalid_after and not (allow_invalid or only_polyhedra(state, result.remaining)):
         raise TangledMeshError(failure_message(state, result), result)
     return result

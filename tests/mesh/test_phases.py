@@ -96,3 +96,21 @@ def test_free_interfaces_smooth_as_if_there_were_one_region():
         _, hi = smooth_mesh(mesh, "laplace", return_info=True)
     assert np.array_equal(free.points, none.points)
     assert hi.held.get("interface", 0) > 0 and fi.held.get("interface", 0) == 0
+
+
+def test_untangling_is_a_start_phase_that_prepare_runs():
+    """Untangling is a phase class with frozen parameters (docs/adding-a-phase.md), run by
+    every driver's preparation on the whole mesh; no method names it and it adds no flag."""
+    from hepsmooth.mesh.untangle import Untangle, UntangleParameters
+
+    assert isinstance(phases.START_PHASES["untangle"], Untangle)
+    assert "untangle" not in phases.PHASES and "untangle" not in phases.PHASE_PARAMETERS
+    assert UntangleParameters.__dataclass_params__.frozen
+    assert not any("tau" in flag for flag, _ in phases.phase_flags())
+    mesh = hs.honeycomb(3, 3, 2, distort=0.2)
+    P = mesh.points.copy()
+    inner = np.setdiff1d(np.arange(len(P)), mesh.boundary_nodes())
+    P[inner[0]] += 3.0 * (P[inner[1]] - P[inner[0]])  # one node pushed through its cells
+    _, info = smooth_mesh(mesh.with_points(P), "laplace", return_info=True)
+    assert info.untangle.invalid_before > 0 and info.untangle.invalid_after == 0
+    assert info.history.phase[1] == "untangle"
