@@ -18,11 +18,13 @@ from hepsmooth.mesh import passes
 from hepsmooth.mesh.arrays import mesh_arrays
 from hepsmooth.mesh.constraints import node_roles
 from hepsmooth.mesh.smoothing import TangledMeshError, smooth_mesh
-from hepsmooth.mesh.untangle import TAU, nodes_near
+from hepsmooth.mesh.untangle import UntangleParameters, nodes_near
 from hepsmooth.testing import gmsh_meshes
 from hepsmooth.testing import reference_mesh as rm
 
 from ..helpers import DATA, interior_free, vtk_scaled_jacobian
+
+TAU = UntangleParameters().tau
 
 
 def tangled(mesh: hs.Mesh, count: int, seed: int, push: float = 1.6) -> hs.Mesh:
