@@ -57,30 +57,23 @@ def _align(
     return None
 
 
-def _walk(tfaces, pfaces, by_edge, m: dict[int, int], directions) -> dict[int, int] | None:
-    """Map every face of the type from the seed mapping ``m`` (faces sharing mapped edges)."""
-    done = {0}
-    progress = True
-    while progress and len(done) < len(tfaces):
-        progress = False
-        for i, f in enumerate(tfaces):
-            if i in done:
-                continue
-            pairs = [(a, b) for a, b in zip(f, f[1:] + f[:1], strict=True) if a in m and b in m]
-            if not pairs:
-                continue
-            a, b = pairs[0]
-            found = None
-            for j in by_edge.get(_edge(m[a], m[b]), ()):
-                if len(pfaces[j]) == len(f):
-                    found = _align(f, pfaces[j], m, directions)
-                    if found is not None:
-                        break
-            if found is None:
-                return None
-            m, progress = found, True
-            done.add(i)
-    return m if len(done) == len(tfaces) else None
+def _walk(name: str, pfaces, by_edge, m: dict[int, int], directions) -> dict[int, int] | None:
+    """Map every face of type ``name`` from the seed mapping ``m`` of its first face, in the
+    order of :func:`_walk_plan` (each next face shares a mapped edge)."""
+    tfaces = CELL_TYPES[name].faces
+    for i, ia in _walk_plan(name):
+        f = tfaces[i]
+        a, b = f[ia], f[(ia + 1) % len(f)]
+        found = None
+        for j in by_edge.get(_edge(m[a], m[b]), ()):
+            if len(pfaces[j]) == len(f):
+                found = _align(f, pfaces[j], m, directions)
+                if found is not None:
+                    break
+        if found is None:
+            return None
+        m = found
+    return m
 
 
 @cache
@@ -111,7 +104,7 @@ def matches(faces: tuple[tuple[int, ...], ...], names: tuple[str, ...], directed
             if len(g) != len(t.faces[0]):
                 continue
             for seed in _alignments(t.faces[0], g, directions):
-                m = _walk(t.faces, faces, by_edge, seed, directions)
+                m = _walk(name, faces, by_edge, seed, directions)
                 if m is not None and len(m) == k:
                     yield name, tuple(m[i] for i in range(k))
 
