@@ -2,6 +2,8 @@
 
 The public API (``hepsmooth.transform``, ``hepsmooth.mean_ratio``, ``hepsmooth.energy``)
 validates input and calls these. Every kernel is ``cache=True``; set ``NUMBA_CACHE_DIR`` when the
-package is installed read-only. Importing this package imports numba, so the
-API layer imports it lazily (``hepsmooth --help`` must stay fast).
+package is installed read-only. This package and ``kernels.mesh`` import no numba (the
+latter defines the plain ``Topology`` record that ``hepsmooth.mesh.arrays`` builds); every
+module below them does, so the API layer imports those lazily (``hepsmooth --help`` must
+stay fast).
 """

@@ -85,7 +85,9 @@ def test_reading_and_writing_compile_no_kernel(tmp_path):
         f"hs.read({str(tmp_path)!r} + '/out.vtk');"
         f"t = hs.Mesh(m.points, [b for b in m.blocks if b.type == 'pyramid']);"
         f"hs.write({str(tmp_path)!r} + '/out.msh', t); hs.read({str(tmp_path)!r} + '/out.msh');"
-        "bad = [k for k in sys.modules if k.startswith(('numba', 'hepsmooth.kernels'))];"
+        "light = ('hepsmooth.kernels', 'hepsmooth.kernels.mesh');"  # records only, no numba
+        "bad = [k for k in sys.modules if k.startswith(('numba', 'hepsmooth.kernels'))"
+        " and k not in light];"
         "assert not bad, bad"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
