@@ -12,7 +12,8 @@ tet shape; one GETMe mesh iteration vs NumPy; VTU I/O vs VTK/pyvista/meshio;
 mesh smoothing vs gmsh's optimizers, Mmg and the smart Laplacian; the same on
 external gmsh meshes of every cell type (``external_meshes.py``); boundary
 sliding vs the fixed boundary and Mmg (``boundary_sliding.py``); every mesh method on a
-distorted median dual and prism honeycomb (``polyhedra.py``); a batch streamed from zarr
+distorted median dual and prism honeycomb (``polyhedra.py``); Mesquite's smoothing wrappers
+side by side (``mesquite_smoothing.py``, where its driver is built); a batch streamed from zarr
 and a mesh smoothed in parts on Dask (``dask_scale.py``); peak memory of the big
 calls (``memory.py``); the quality
 ceiling of a global L-BFGS optimization; scaling in N and threads; start-up.
@@ -38,6 +39,7 @@ import element_ratios
 import external_meshes
 import layers
 import memory
+import mesquite_smoothing
 import numba
 import numpy as np
 import peers
@@ -306,6 +308,7 @@ def run_sections(cfg: Config) -> list[Section]:
         "sliding": lambda: boundary_sliding.sliding_section(cfg),
         "polyhedra": lambda: polyhedra.polyhedra_section(cfg),
         "untangling": lambda: untangling.untangling_section(cfg),
+        "mesquite": lambda: mesquite_smoothing.mesquite_section(cfg),
         "layers": lambda: layers.layers_section(cfg),
         "dask": lambda: dask_scale.dask_section(cfg),
         "memory": lambda: memory.memory_section(cfg),
@@ -333,6 +336,7 @@ SECTIONS = (
     "sliding",
     "polyhedra",
     "untangling",
+    "mesquite",
     "layers",
     "dask",
     "memory",
