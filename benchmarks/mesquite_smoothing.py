@@ -269,11 +269,12 @@ def hepsmooth_rows(case: Case, folder: Path, cli_methods: tuple[str, ...], repea
                "iterations": info.iterations}  # fmt: skip
         if method in cli_methods:
             dst = folder / f"hs-{method}.vtk"
-            row["wall"], inner = cli_wall(case, method, dst, repeat, warmed)
+            row["wall"], row["inner"] = cli_wall(case, method, dst, repeat, warmed)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 diff = float(np.abs(hs.read(dst).points - out.points).max())
-            note += f"; CLI: smooth_mesh {fmt(inner, 2)} s of it, output vs in-process {diff:.0e}"
+            note += f"; CLI: smooth_mesh {fmt(row['inner'], 2)} s of it, output vs in-process "
+            note += f"{diff:.0e}"
         case.rows.append({**row, "note": note})
         if two_threads and method == "getme":
             with workloads.numba_threads(2):
@@ -347,6 +348,7 @@ def run_suite(quick: bool, sizes: tuple[int, ...], driver: Path | None,
             case = Case(*item)
             case.path = folder / "in.vtk"
             write_legacy_vtk(case.path, case.mesh)
+            case.mesh = _read(case.path)  # as both tools read it: float64 (some files are float32)
             cli = METHODS[:1] if quick or case.cells > 500_000 else METHODS
             repeat = 1 if quick or case.cells > 50_000 else 3
             print(f"[mesquite] {case.name}: {case.cells} cells", file=sys.stderr, flush=True)
@@ -409,11 +411,14 @@ def goals(cases: list[Case]) -> list[Goal]:
         mine, mq = _row(c, "hepsmooth getme"), _row(c, "Mesquite shape")
         label = f"{c.name} ({c.cells} tets)"
         if mine and mine["wall"] is not None:
+            why = (f"smooth_mesh: {mine['seconds']:.3f} s warm in process, "
+                   f"{fmt(mine.get('inner'), 2)} s inside the CLI")  # fmt: skip
             out.append(Goal(f"{label}: `hepsmooth smooth` wall, warm cache [s]", mine["wall"],
-                            "<=", 1.0))  # fmt: skip
+                            "<=", 1.0, why))  # fmt: skip
         if mine and mq and mq.get("seconds") and mine["wall"] is not None:
             out.append(Goal(f"{label}: `hepsmooth smooth` wall / Mesquite shape optimisation",
-                            mine["wall"] / mq["seconds"], "<=", 2.0))  # fmt: skip
+                            mine["wall"] / mq["seconds"], "<=", 2.0,
+                            _in_process(mine, mq)))  # fmt: skip
             out.append(Goal(f"{label}: getme minimum quality (1 / IMR max) / Mesquite shape's",
                             mq["imr"]["max"] / mine["imr"]["max"], ">=", 1.0))  # fmt: skip
     spheres = [c for c in cases if c.group == "tet sphere"]
@@ -422,8 +427,8 @@ def goals(cases: list[Case]) -> list[Goal]:
         mine, mq = _row(big, "hepsmooth getme"), _row(big, "Mesquite shape")
         if mine and mq and mq.get("seconds") and mine["wall"] is not None:
             out.append(Goal(f"{big.name} ({big.cells} tets): `hepsmooth smooth` wall / Mesquite "
-                            "shape optimisation", mine["wall"] / mq["seconds"], "<=",
-                            1.0))  # fmt: skip
+                            "shape optimisation", mine["wall"] / mq["seconds"], "<=", 1.0,
+                            _in_process(mine, mq)))  # fmt: skip
     per = per_iteration(cases)
     if len(per) >= 2:
         n0 = min(per)
@@ -431,6 +436,11 @@ def goals(cases: list[Case]) -> list[Goal]:
                         f"bigger tet spheres / {n0} tets'",
                         max(per[n] for n in per if n != n0) / per[n0], "<=", 1.5))  # fmt: skip
     return out
+
+
+def _in_process(mine: dict[str, Any], mq: dict[str, Any]) -> str:
+    return (f"in process (warm smooth_mesh): {mine['seconds'] / mq['seconds']:.2f}×; "
+            f"Mesquite's process wall {mq['wall']:.2f} s")  # fmt: skip
 
 
 def imr_agreement(cases: list[Case]) -> float | None:
@@ -507,9 +517,9 @@ def mesquite_section(cfg: Any = None, driver: Path | None = None, meshes: Path |
             "",
         ]
     sec.lines += ["Goals of this section:", "",
-                  *table(["goal", "bound", "measured", "verdict"],
-                         [[g.name, f"{g.op} {g.bound:g}", fmt(g.measured, 3), g.verdict]
-                          for g in sec.goals], "lrrl")]  # fmt: skip
+                  *table(["goal", "bound", "measured", "verdict", "note"],
+                         [[g.name, f"{g.op} {g.bound:g}", fmt(g.measured, 3), g.verdict,
+                           g.detail] for g in sec.goals], "lrrll")]  # fmt: skip
     return sec
 
 
