@@ -255,10 +255,12 @@ def cli_wall(case: Case, method: str, dst: Path, repeat: int, warmed: set | None
 
 def hepsmooth_rows(case: Case, folder: Path, cli_methods: tuple[str, ...], repeat: int,
                    warmed: set | None, two_threads: bool = False) -> None:  # fmt: skip
-    """Each method in process (warm, best of ``repeat``) and, for ``cli_methods``,
-    ``hepsmooth smooth`` end to end (:func:`cli_wall`); ``two_threads``: getme in process
-    with 2 numba threads too."""
+    """The input's row, then each method in process (warm, best of ``repeat``) and, for
+    ``cli_methods``, ``hepsmooth smooth`` end to end (:func:`cli_wall`); ``two_threads``:
+    getme in process with 2 numba threads too."""
     mesh, free = case.mesh, free_nodes(case.mesh)
+    case.rows.append({"tool": "input", **measure(case, mesh, free),
+                      "note": f"{int(free.sum())} free nodes"})  # fmt: skip
     for method in METHODS:
         seconds, out, info = _smooth(mesh, method, repeat)
         note = f"{info.iterations} iterations"
@@ -477,7 +479,14 @@ def mesquite_section(cfg: Any = None, driver: Path | None = None, meshes: Path |
           "not run (no driver: `benchmarks/mesquite/README.md`, `--mesquite` or "
           "`MESQUITE_DRIVER`)")  # fmt: skip
     sec.lines += [
-        __doc__.split("\n\n")[1].replace("\n", " "),
+        "Meshes, each written as one legacy VTK file that both tools read: Mesquite's "
+        "public `meshFiles/3D/vtk` (" + ", ".join(f"`{n}`" for n in MESQUITE_FILES) + "; "
+        "its untangled tet and hex volume files with free nodes, and its one mixed file, which "
+        "is tangled) and gmsh spheres (`tet_sphere`, `hex_sphere`), their interior nodes moved "
+        f"by up to {DISTORT:g} × their shortest edge (`distort_interior`, seed {SEED}, every "
+        "cell still valid). The boundary (skin) is held by both tools. Mesquite runs "
+        "`ShapeImprovementWrapper` (`shape`) and `LaplaceWrapper` (`laplace`), with "
+        "`UntangleWrapper` (beta) before each on a tangled mesh.",
         "",
         f"Mesquite: {mq}. hepsmooth: every default but the method (boundary and region "
         f"interfaces held, `layers=\"auto\"`), {numba.get_num_threads()} numba thread(s), "

@@ -69,7 +69,7 @@ def test_section_runs_on_tiny_meshes(tmp_path):
     text = output.read_text(encoding="utf-8")
     rows = [r for r in text.splitlines() if r.startswith("| ")]
     tools = [r.split(" | ")[2] for r in rows[2:] if r.count(" | ") > 5]
-    per_mesh = len(ms.METHODS) + (2 if have else 0)
+    per_mesh = 1 + len(ms.METHODS) + (2 if have else 0)  # the input, the runs
     assert len(tools) == len(ms.QUICK_GMSH) * per_mesh, tools
     assert ("Mesquite shape" in tools) == have
     assert "Per-iteration overhead" in text
