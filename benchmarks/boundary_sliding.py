@@ -252,7 +252,7 @@ def hepsmooth_rows(geo: Geometry) -> list[Row]:
     rows = []
     for method in METHODS:
         fixed = None
-        for boundary in ("fixed", "slide"):
+        for boundary in ("hold", "slide"):
             t0 = time.perf_counter()
             out, info = hs.smooth_mesh(geo.mesh, method, boundary=boundary, return_info=True)
             seconds = time.perf_counter() - t0
@@ -332,7 +332,7 @@ def warm_up() -> None:
     for name, params in (("tet_sphere", {"h": 0.5}), ("hex_sphere", {"h": 0.9})):
         mesh = gm.GENERATORS[name](**params)
         for method in METHODS:
-            for boundary in ("fixed", "slide"):
+            for boundary in ("hold", "slide"):
                 limits = {"max_steps": 100} if method == "getme" else {}
                 hs.smooth_mesh(mesh, method, boundary=boundary, max_iter=2, **limits)
         hs.cell_quality(mesh)

@@ -28,7 +28,7 @@ CASES = (("pyramid", 3, 300), ("pyramid", 4, 300), ("pyramid", 5, 300), ("pyrami
 
 def _run(H: np.ndarray, cell: str, max_iter: int, untangle: str) -> tuple[object, float]:
     t0 = time.perf_counter()
-    _, info = hs.smooth(H, return_info=True, cell=cell, max_iter=max_iter, untangle=untangle)
+    _, info = hs.smooth(H, return_info=True, family=cell, max_iter=max_iter, untangle=untangle)
     return info, time.perf_counter() - t0
 
 
