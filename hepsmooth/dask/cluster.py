@@ -61,7 +61,7 @@ def local_client(client: Any, workers: int) -> Iterator[Any]:
 def _worker_environment(env: dict[str, str]) -> Iterator[None]:
     """``env`` set while the worker processes start (they inherit it), then restored."""
     saved = {k: os.environ.get(k) for k in env}
-    os.environ.update({k: v for k, v in env.items() if k not in os.environ or saved[k] is None})
+    os.environ.update({k: v for k, v in env.items() if saved[k] is None})  # the caller's win
     try:
         yield
     finally:

@@ -314,16 +314,6 @@ def phase_flags() -> list[tuple[str, dict[str, Any]]]:
     return out
 
 
-def parameter_defaults() -> dict[str, Any]:
-    """``{smooth_mesh keyword: default}`` of every phase parameter (the first phase's
-    default where two phases share a keyword: they agree, tested)."""
-    out: dict[str, Any] = {}
-    for phase in PHASES.values():
-        for f in dataclasses.fields(phase.Parameters):
-            out.setdefault(keyword_of(f), f.default)
-    return out
-
-
 __all__ = [
     "PHASES",
     "LaplaceParameters",

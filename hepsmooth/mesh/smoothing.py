@@ -382,8 +382,8 @@ def prepare(mesh: Any, options: RunOptions, elsewhere: dict | None = None) -> Pr
         roles = _roles(mesh, A, policy, elsewhere)
         state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
     untangling = UntangleParameters(mode=flags.untangle, allow_invalid=flags.allow_invalid)
-    untangled = START_PHASES["untangle"].run(state, untangling, Log(history, flags.progress))
-    untangled = untangled.detail
+    log = Log(history, flags.progress)
+    untangled = START_PHASES["untangle"].run(state, untangling, log).detail
     if untangled.invalid_after and only_polyhedra(state, untangled.remaining):
         # Polyhedra still invalid (not star-shaped about their centroid) are held, as with
         # untangle="off"; the rest of the mesh is valid and is smoothed.
