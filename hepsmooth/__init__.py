@@ -32,11 +32,13 @@ from .io import MeshFileError, from_meshio, read, to_meshio, write
 from .mesh import (
     CellBlock,
     CellQuality,
+    CellTargets,
     Mesh,
     MeshHistory,
     MeshInfo,
     TypeStats,
     cell_quality,
+    cell_targets,
     honeycomb,
     smooth_mesh,
 )
@@ -47,6 +49,7 @@ __version__ = "0.1.0"
 __all__ = [
     "CellBlock",
     "CellQuality",
+    "CellTargets",
     "History",
     "InputError",
     "Mesh",
@@ -58,6 +61,7 @@ __all__ = [
     "TypeStats",
     "__version__",
     "cell_quality",
+    "cell_targets",
     "decompose",
     "energy",
     "face_centroids",

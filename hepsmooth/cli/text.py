@@ -179,6 +179,8 @@ def quality_text(data: dict[str, Any]) -> str:
         f" mean), {', '.join(DECOMPOSITION_QUALITY_TYPES)}: mean ratio / best of its type;"
         " e: BDAMe / decomposition energy"
     )
+    if data.get("target", "regular") != "regular":
+        lines.append(f"q measured against the {data['target']} target of each cell")
     for name, s in data["types"].items():
         lines += ["", f"normalized quality histogram, {name}:", _bars(s["histogram"])]
     for lh in data["left_handed_blocks"]:

@@ -9,13 +9,13 @@ becomes the wedge ``(0, 1, 2, 4, 5, 6)`` here, while the mesh keeps its node lis
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
 
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
-from ..kernels.mesh import Topology  # a plain NamedTuple: imports no numba
+from ..kernels.mesh import NO_FRAMES, Frames, Topology  # plain NamedTuples: no numba
 from .collapsed import split_collapsed
 from .model import Mesh
 from .polycells import PolyCells, poly_cells
@@ -46,7 +46,9 @@ class MeshArrays:
 
     ``type_ranges[t] = (c0, c1)``: internal cells of type index ``t`` (``POLY_TYPE``: the
     general polyhedra, last); ``global_ids (C,)``: each internal cell's index among all the
-    mesh's cells; ``poly``: the general polyhedra's tables (``mesh.polycells``).
+    mesh's cells; ``poly``: the general polyhedra's tables (``mesh.polycells``); ``frames``:
+    the cells' target maps (``kernels.mesh.Frames``, :mod:`hepsmooth.mesh.targets`; none for
+    the regular target).
     """
 
     num_points: int
@@ -59,6 +61,16 @@ class MeshArrays:
     type_ranges: dict[int, tuple[int, int]]
     global_ids: np.ndarray
     poly: PolyCells
+    frames: Frames = NO_FRAMES
+
+    def with_frames(self, frames: Frames) -> MeshArrays:
+        """The same arrays with the target maps ``frames`` (the derived neighbour tables
+        shared, not rebuilt)."""
+        out = replace(self, frames=frames)
+        for name in ("edge_pairs", "neighbours"):
+            if name in self.__dict__:
+                out.__dict__[name] = self.__dict__[name]
+        return out
 
     @property
     def num_cells(self) -> int:
@@ -95,6 +107,7 @@ class MeshArrays:
             ns_slot=self.ns_slot,
             slot_cell=self.slot_cell,
             poly=poly,
+            frames=self.frames,
         )
 
     @property
@@ -166,8 +179,13 @@ class MeshArrays:
                              poly.tables, poly.rejected)  # fmt: skip
         ns_ptr, ns_slot = _csr(cnodes, len(node_ids))
         slot_cell = np.repeat(np.arange(len(cells), dtype=np.int64), sizes)
+        F = self.frames
+        if len(F.forward):  # each cell keeps its target (its map is about its own first node)
+            F = Frames(
+                np.ascontiguousarray(F.forward[cells]), np.ascontiguousarray(F.inverse[cells])
+            )
         sub = MeshArrays(len(node_ids), cptr, cnodes, ctype, slot_cell, ns_ptr, ns_slot, ranges,
-                         self.global_ids[cells], poly)  # fmt: skip
+                         self.global_ids[cells], poly, F)  # fmt: skip
         return sub, node_ids
 
     def cells_touching(self, nodes: np.ndarray) -> np.ndarray:

@@ -55,6 +55,12 @@ class MeshState:
 
     # -- measures -----------------------------------------------------------------------
 
+    def set_frames(self, frames: Any) -> None:
+        """Measure and transform every cell in its target frame from now on
+        (``kernels.mesh.Frames``, docs/spec.md §4.11); re-evaluated."""
+        self.A = self.A.with_frames(frames)
+        self.evaluate()
+
     def evaluate(self) -> None:
         """Recompute ``q`` and ``valid`` of every cell at ``P``."""
         for t, (c0, c1) in self.A.type_ranges.items():

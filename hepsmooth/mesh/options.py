@@ -29,6 +29,8 @@ HOLD, SLIDE, FREE = "hold", "slide", "free"
 NODE_MODES = (HOLD, SLIDE, FREE)
 #: Modes of boundary layers: ``"auto"`` slides them (in Dask parts: holds them).
 LAYER_MODES = ("auto", SLIDE, HOLD, FREE)
+#: Target kinds (docs/spec.md §4.11, :mod:`hepsmooth.mesh.targets`).
+TARGETS = ("regular", "initial-size", "initial", "field")
 #: Old spellings of a mode, accepted until release 0.2: ``{old: new}``.
 OLD_MODES = {"fixed": HOLD}
 
@@ -137,6 +139,34 @@ class NodePolicy:
 
 
 @dataclass(frozen=True)
+class TargetChoice:
+    """What each cell is measured against and moved toward (docs/spec.md §4.11)."""
+
+    target: str = option(
+        "regular",
+        "what quality 1 means per cell: regular (the type's ideal cell at the cell's own "
+        "size), initial-size (the ideal shape at the start's size), initial (the start's own "
+        "shape and size, averaged over the neighbourhood: keeps stretch and grading), field "
+        "(sizes or metric tensors of --target-field)",
+        choices=TARGETS,
+    )
+    target_field: str | None = option(
+        None,
+        "point- or cell-data array of the field target: sizes (1 value) or metric tensors (6 "
+        "or 9 values); implies --target field",
+        metavar="NAME",
+    )
+
+    @classmethod
+    @input_checks()
+    def of(cls, **given: Any) -> TargetChoice:
+        from .targets import check_kind
+
+        c = cls(**given)
+        return dataclasses.replace(c, target=check_kind(c.target, c.target_field))
+
+
+@dataclass(frozen=True)
 class RunFlags:
     """What a run does around its phases: the start's checks and repairs, and reporting."""
 
@@ -208,4 +238,14 @@ def shown_default(value: Any) -> str:
     return f"{value:g}"
 
 
-__all__ = ["LAYER_MODES", "NODE_MODES", "NodePolicy", "RunFlags", "defaults", "flags", "names"]
+__all__ = [
+    "LAYER_MODES",
+    "NODE_MODES",
+    "TARGETS",
+    "NodePolicy",
+    "RunFlags",
+    "TargetChoice",
+    "defaults",
+    "flags",
+    "names",
+]

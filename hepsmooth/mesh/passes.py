@@ -104,20 +104,27 @@ def _sequential_run(types: tuple[int, ...]):
 
 
 def range_kernels(A, t: int):
-    """The passes over the cells of type index ``t`` of the mesh arrays ``A``: the type's
-    compiled passes, or for ``POLY_TYPE`` the polyhedron passes with ``A``'s tables bound."""
+    """The passes over the cells of type index ``t`` of the mesh arrays ``A``, with ``A``'s
+    target maps (``A.frames``) bound: the type's compiled passes, or for ``POLY_TYPE`` the
+    polyhedron passes with ``A``'s tables bound too."""
+    from ..kernels.mesh.cell import CellKernels
     from .arrays import POLY_TYPE
 
+    FR = A.frames
     if t != POLY_TYPE:
-        return cell_kernels(t)
+        k = cell_kernels(t)
+        return CellKernels(
+            lambda *args: k.evaluate(*args, FR),
+            k.evaluate_energy,
+            lambda *args: k.getme(*args, FR),
+        )
     from ..kernels.mesh import polyhedra as kp
-    from ..kernels.mesh.cell import CellKernels
 
     POLY = A.topo.poly  # not None: A has general polyhedra
     return CellKernels(
-        lambda *args: kp.evaluate(*args, POLY),
+        lambda *args: kp.evaluate(*args, FR, POLY),
         lambda *args: kp.evaluate_energy(*args, POLY),
-        lambda *args: kp.getme(*args, POLY),
+        lambda *args: kp.getme(*args, FR, POLY),
     )
 
 

@@ -27,7 +27,9 @@ def check_mesh(mesh: Any) -> Mesh:
     return mesh
 
 
-def cell_quality(mesh: Mesh, energy: bool = True) -> dict[str, CellQuality]:
+def cell_quality(
+    mesh: Mesh, energy: bool = True, target: Any = None, target_field: str | None = None
+) -> dict[str, CellQuality]:
     """Normalized quality, validity and (optionally) energy of every volume cell, by type.
 
     Returns ``{type: CellQuality}`` for the types of the cell table present (other
@@ -41,6 +43,15 @@ def cell_quality(mesh: Mesh, energy: bool = True) -> dict[str, CellQuality]:
     mesh : Mesh, meshio.Mesh or a pyvista/VTK unstructured grid
     energy : bool
         Also compute the mean tet energy (``CellQuality.energy``; default True).
+    target : str or CellTargets, optional
+        What the quality is measured against (docs/spec.md §4.11): None or ``"regular"``,
+        each type's ideal cell; a target kind (``"initial-size"``, ``"initial"``,
+        ``"field"`` with ``target_field``) made from ``mesh`` itself; or the
+        :class:`~hepsmooth.mesh.targets.CellTargets` of another mesh with the same cells
+        (:func:`hepsmooth.cell_targets`: measure a smoothed mesh against its input's
+        targets). Validity and energy do not depend on it.
+    target_field : str, optional
+        The point- or cell-data array of ``target="field"``.
 
     Returns
     -------
@@ -66,6 +77,12 @@ def cell_quality(mesh: Mesh, energy: bool = True) -> dict[str, CellQuality]:
     """
     mesh = check_mesh(mesh)
     A = mesh_arrays(mesh)
+    if target is not None or target_field is not None:
+        from .targets import CellTargets, cell_targets
+
+        if not isinstance(target, CellTargets):
+            target = cell_targets(mesh, target, target_field)
+        A = A.with_frames(target.frames_for(A))
     q = np.empty(A.num_cells)
     ok = np.empty(A.num_cells, dtype=bool)
     e = np.empty(A.num_cells) if energy else None

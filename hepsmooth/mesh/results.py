@@ -197,7 +197,9 @@ class MeshInfo:
     cells after each increment, before its untangling); ``before``/``after`` are then the
     last increment's. ``layers`` (docs/spec.md §4.10): ``mode`` and the boundary layers
     ``before``/``after`` (``columns``, ``count``, ``first_height`` median/min/max, ``growth``
-    per level); None when they were not looked for (``layers="free"``).
+    per level); None when they were not looked for (``layers="free"``). ``target``: what the
+    qualities are measured against (docs/spec.md §4.11: ``"regular"``, ``"initial-size"``,
+    ``"initial"`` or ``"field"``).
 
     Examples
     --------
@@ -242,6 +244,7 @@ class MeshInfo:
     untangle: UntangleResult = field(default_factory=lambda: UntangleResult())
     morph: dict[str, Any] | None = None
     layers: dict[str, Any] | None = None
+    target: str = "regular"
 
     def table(self) -> str:
         """Before/after table of normalized quality per cell type (plain text)."""
@@ -262,6 +265,8 @@ class MeshInfo:
             f"{self.method}: {steps}, {self.seconds:.2f} s, {self.fixed_nodes} fixed nodes"
             + ("" if self.converged else " (stopped at the iteration limit)")
         )
+        if self.target != "regular":
+            lines.append(f"quality measured against the {self.target} target of each cell")
         if self.reoriented_cells:
             lines.append(f"reoriented {self.reoriented_cells} cells of left-handed blocks")
         if self.untangle.ran:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -34,7 +34,7 @@ from .foreign import as_mesh
 from .layers import restore_heights
 from .loops import MeshState
 from .model import Mesh
-from .options import NodePolicy, RunFlags, defaults, names
+from .options import NodePolicy, RunFlags, TargetChoice, defaults, names
 from .phases import (
     PHASE_KEYWORDS,
     PHASE_PARAMETERS,
@@ -49,17 +49,19 @@ from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks, 
 from .results import MeshHistory, MeshInfo, Progress, UntangleResult, stats_by_type
 from .untangle import TangledMeshError, UntangleParameters, only_polyhedra, refuse_folds
 
-_POLICY, _FLAGS = defaults(NodePolicy), defaults(RunFlags)
+_POLICY, _FLAGS, _TARGET = defaults(NodePolicy), defaults(RunFlags), defaults(TargetChoice)
 
 
 @dataclass(frozen=True)
 class RunOptions:
     """Everything a smoothing run is told: the method and its phases' parameters, the node
-    policy and the flags around the phases (validated, defaults filled in)."""
+    policy, the flags around the phases and the cells' target (validated, defaults filled
+    in)."""
 
     settings: Settings
     policy: NodePolicy
     flags: RunFlags
+    target: TargetChoice = field(default_factory=TargetChoice)
 
     @classmethod
     def of(cls, method: Any = DEFAULT_MESH_METHOD, **keywords: Any) -> RunOptions:
@@ -67,7 +69,7 @@ class RunOptions:
         the policy's ``hold``)."""
         if "fixed" in keywords:
             keywords["hold"] = keywords.pop("fixed")
-        known = {*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags)}
+        known = {*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags), *names(TargetChoice)}
         unknown = sorted(set(keywords) - known)
         if unknown:
             raise TypeError(f"smooth_mesh got unexpected options {', '.join(unknown)}")
@@ -76,6 +78,7 @@ class RunOptions:
             phase_settings(method, {k: keywords.get(k) for k in PHASE_KEYWORDS}),
             NodePolicy.of(**pick(NodePolicy)),
             RunFlags.of(**pick(RunFlags)),
+            TargetChoice.of(**pick(TargetChoice)),
         )
 
     def keywords(self) -> dict[str, Any]:
@@ -83,6 +86,7 @@ class RunOptions:
         out = dict(self.settings.used())
         out.update({k: getattr(self.policy, k) for k in names(NodePolicy)})
         out.update({k: getattr(self.flags, k) for k in names(RunFlags)})
+        out.update({k: getattr(self.target, k) for k in names(TargetChoice)})
         return out
 
 
@@ -137,6 +141,8 @@ def smooth_mesh(
     tagged: str = _POLICY["tagged"],
     feature_angle: float = _POLICY["feature_angle"],
     layers: str = _POLICY["layers"],
+    target: str = _TARGET["target"],
+    target_field: str | None = _TARGET["target_field"],
     progress: Progress | None = None,
     sequential_relaxation: float | None = None,
     max_steps: int | None = None,
@@ -215,6 +221,18 @@ def smooth_mesh(
         its layer; ``"hold"``: their nodes are held; ``"free"``: not looked for, smoothed
         like every other cell (pulled toward regular cells). ``MeshInfo.layers`` reports
         what was found.
+    target : {"regular", "initial-size", "initial", "field"}, default "regular"
+        What each cell is measured against and moved toward (docs/spec.md §4.11,
+        :mod:`hepsmooth.mesh.targets`): ``"regular"``, its type's ideal cell at its own
+        size; ``"initial-size"``, the ideal shape at the start mesh's local size;
+        ``"initial"``, the start mesh's own shape and size with the noise averaged out
+        (keeps anisotropy and grading built on purpose); ``"field"``, the sizes or metric
+        tensors of ``target_field``. The qualities of ``MeshInfo`` are measured against it
+        (``MeshInfo.target`` names it).
+    target_field : str, optional
+        Point- or cell-data array of the field target: a size per point or cell, or a
+        metric tensor (6 values ``xx, yy, zz, xy, yz, xz`` or 9); given alone it implies
+        ``target="field"``.
     progress : callable ``(iteration, mean_quality, min_quality)``, optional
         Called after every simultaneous/Laplacian iteration and every 1000
         sequential steps (``iteration`` = steps of that phase so far).
@@ -300,7 +318,7 @@ def smooth_mesh(
 
 
 #: ``smooth_mesh``'s keywords that :class:`RunOptions` reads.
-_KEYWORDS = (*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags))
+_KEYWORDS = (*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags), *names(TargetChoice))
 
 
 def _old_fixed(hold: Any, fixed: Any) -> Any:
@@ -392,8 +410,23 @@ def prepare(mesh: Any, options: RunOptions, elsewhere: dict | None = None) -> Pr
         roles = _roles(mesh, A, policy, elsewhere)
         state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
         untangled.invalid_after, untangled.remaining = 0, untangled.remaining[:0]
+    if options.target.target != "regular":
+        before = _aim(mesh, state, options.target, history)
     return Prepared(mesh, back, options, roles, state, reoriented, t0, before, history,
                     untangled, layers)  # fmt: skip
+
+
+def _aim(mesh: Mesh, state: MeshState, choice: TargetChoice, history: MeshHistory) -> dict:
+    """Give ``state`` the cells' targets (made from its valid start, docs/spec.md §4.11) and
+    measure the input (``mesh.points``) against them: the start's stats per type, and the
+    history's start entry. Untangling, before, works on validity alone (no target)."""
+    from .targets import frames, target_maps
+
+    W = target_maps(mesh.with_points(state.P), state.A, choice.target, choice.target_field)
+    state.set_frames(frames(W))
+    start = MeshState(state.A, mesh.points, state.free)
+    history.mean[0], history.min[0] = start.mean, start.min
+    return stats_by_type(start.q, start.valid, start.A.ranges_by_name)
 
 
 def _warn_tagged_hold(policy: NodePolicy, roles: NodeRoles) -> None:
@@ -472,6 +505,7 @@ def finish(run: Prepared, state: Any, outcome: PhaseResult, want: bool):
         region_array=run.roles.region_array,
         untangle=run.untangled,
         layers=_layers_report(run, state.P),
+        target=run.options.target.target,
         **_movement(run.mesh, state.P, run.roles, run.options.policy.boundary),
     )
     return smoothed, info

@@ -36,6 +36,8 @@ def quality_summary(
     bins: int = 10,
     conformity: bool = True,
     stage: Callable[[str], None] | None = None,
+    target: str = "regular",
+    target_field: str | None = None,
 ) -> dict[str, Any]:
     """The quality summary of the :class:`~hepsmooth.mesh.model.Mesh` ``mesh``: what
     ``hepsmooth quality`` reports.
@@ -53,6 +55,9 @@ def quality_summary(
       else the fields of :func:`~hepsmooth.mesh.surface.conformity`'s result with
       ``"relative_difference"`` and ``"conforming"``.
 
+    * ``"target"``: what the quality is measured against (``target``/``target_field`` as in
+      :func:`~hepsmooth.mesh.quality.cell_quality`, made from ``mesh`` itself).
+
     ``stage(text)``, if given, is called as each phase starts (the command line prints it
     for large meshes).
     """
@@ -60,7 +65,11 @@ def quality_summary(
         raise InputError(f"bins must be a whole number >= 1, got {bins!r}")
     if stage is not None:
         stage(f"measuring {mesh.num_cells} cells")
-    per_type = cell_quality(mesh)
+    from .targets import check_kind
+
+    target = check_kind(target, target_field)
+    regular = target == "regular"
+    per_type = cell_quality(mesh, target=None if regular else target, target_field=target_field)
     suspects = [  # only blocks of a type with invalid cells can be left-handed
         i
         for i, b in enumerate(mesh.blocks)
@@ -81,6 +90,7 @@ def quality_summary(
         "not_measured": sorted({b.type for b in mesh.blocks if b.type not in per_type}),
         "degenerate": None,
         "conformity": None,
+        "target": target,
     }
     degenerate = degenerate_cells(mesh)
     if len(degenerate):  # collapsed cells that are no cell type: invalid, but not tangled

@@ -7,7 +7,9 @@ re-evaluate only the touched cells). Float64 throughout; clarity over speed.
 
 ``cells`` arguments are ``{type: (M, k) int array}`` of the supported types; a general
 polyhedron is its own type, a :class:`PolyType` key with its one cell ``(1, k)``
-(:func:`polyhedron_cells`).
+(:func:`polyhedron_cells`). ``targets`` arguments are ``{type: (M, 3, 3)}``, the cells'
+target maps ``W`` (docs/spec.md §4.11; None: the regular target): a cell is measured and
+transformed at ``W^{-1} (x - x_0)`` (:func:`to_frame`), aiming at mean edge 1 there.
 """
 
 from __future__ import annotations
@@ -168,13 +170,41 @@ def energy(X: np.ndarray, name: str) -> np.ndarray:
     return ref.tet_energy(T.reshape(-1, 4, 3)).reshape(T.shape[:2]).mean(axis=1)
 
 
-def getme_transform(X: np.ndarray, name: str, sigma: float, relaxation: float) -> np.ndarray:
+def to_frame(X: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """Cells ``X (M, k, 3)`` in their target frames: ``W^{-1} (x_j - x_0)`` (§4.11)."""
+    return np.einsum("mij,mkj->mki", np.linalg.inv(W), X - X[:, :1])
+
+
+def from_frame(Y: np.ndarray, W: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Cells ``Y`` back from the frames of the cells ``X``: ``x_0 + W y``."""
+    return X[:, :1] + np.einsum("mij,mkj->mki", W, Y)
+
+
+def target_quality(X: np.ndarray, name: str, W: np.ndarray | None) -> tuple:
+    """:func:`quality` against the targets ``W (M, 3, 3)`` (None: regular)."""
+    return quality(X if W is None else to_frame(X, W), name)
+
+
+def getme_transform(
+    X: np.ndarray, name: str, sigma: float, relaxation: float, W: np.ndarray | None = None
+) -> np.ndarray:
     """docs/spec.md §4 step 1 for cells ``X (M, k, 3)``: decomposition GETMe, scaling, relaxation.
 
     Every decomposition tet takes a classic GETMe step; a real node moves to the
     mean of its images; the result is scaled about its vertex centroid to the
-    old mean edge length, then ``(1 - ρ) X + ρ X'``.
+    old mean edge length, then ``(1 - ρ) X + ρ X'``. With targets ``W``: all of it in the
+    cells' frames (:func:`to_frame`), scaled to mean edge 1 there, mapped back.
     """
+    if W is not None:
+        Y = getme_transform_at(to_frame(X, W), name, sigma, relaxation, goal=1.0)
+        return from_frame(Y, W, X)
+    return getme_transform_at(X, name, sigma, relaxation)
+
+
+def getme_transform_at(
+    X: np.ndarray, name: str, sigma: float, relaxation: float, goal: float | None = None
+) -> np.ndarray:
+    """:func:`getme_transform` in one frame, scaled to mean edge ``goal`` (None: the old)."""
     d = _type(name).decomposition
     M, k = X.shape[:2]
     moved = ref.tet_getme(extended(X, name)[:, d.tets], sigma)  # (M, nt, 4, 3)
@@ -189,7 +219,8 @@ def getme_transform(X: np.ndarray, name: str, sigma: float, relaxation: float) -
     def mean_edge(Y):
         return np.linalg.norm(Y[:, e[:, 0]] - Y[:, e[:, 1]], axis=-1).mean(axis=1)
 
-    old_len, new_len = mean_edge(X), mean_edge(new)
+    old_len = mean_edge(X) if goal is None else np.full(M, goal)
+    new_len = mean_edge(new)
     s = np.where(new_len > 0.0, old_len / np.where(new_len > 0.0, new_len, 1.0), 1.0)
     c = new.mean(axis=1, keepdims=True)
     scaled = c + s[:, None, None] * (new - c)
@@ -197,7 +228,11 @@ def getme_transform(X: np.ndarray, name: str, sigma: float, relaxation: float) -
 
 
 def reset_invalid(
-    P: np.ndarray, P_old: np.ndarray, cells: dict[str, np.ndarray], free: np.ndarray
+    P: np.ndarray,
+    P_old: np.ndarray,
+    cells: dict[str, np.ndarray],
+    free: np.ndarray,
+    targets: dict | None = None,
 ) -> int:
     """docs/spec.md §4 step 3 in place on ``P``: reset the (free) nodes of invalid cells until
     every cell is valid; returns the number of nodes reset."""
@@ -205,7 +240,7 @@ def reset_invalid(
     while True:
         bad = np.zeros(len(P), dtype=bool)
         for t, c in cells.items():
-            _, ok = quality(P[c], t)
+            _, ok = target_quality(P[c], t, (targets or {}).get(t))
             bad[c[~ok].ravel()] = True
         if not bad.any():
             return int(reset.sum())
@@ -222,6 +257,7 @@ def getme_iteration(
     relaxation: float = 1.0,
     eta: float = 0.0,
     reset: bool = True,
+    targets: dict | None = None,
 ) -> tuple[np.ndarray, int]:
     """One GETMe simultaneous iteration (docs/spec.md §4 steps 1-3): ``(new points, #nodes
     reset)``.
@@ -233,20 +269,21 @@ def getme_iteration(
     P = np.asarray(P, dtype=np.float64)
     num = np.zeros_like(P)
     den = np.zeros(len(P))
+    targets = targets or {}
     for t, c in cells.items():
-        q, _ = quality(P[c], t)
+        q, _ = target_quality(P[c], t, targets.get(t))
         w = np.ones(len(c)) if eta == 0.0 else np.maximum(1.0 - q, 0.0) ** eta
-        Y = getme_transform(P[c], t, sigma, relaxation)
+        Y = getme_transform(P[c], t, sigma, relaxation, targets.get(t))
         np.add.at(num, c.ravel(), (w[:, None, None] * Y).reshape(-1, 3))
         np.add.at(den, c.ravel(), np.repeat(w, c.shape[1]))
     move = free & (den > 0.0)
     new = P.copy()
     new[move] = num[move] / den[move, None]
-    return new, reset_invalid(new, P, cells, free) if reset else 0
+    return new, reset_invalid(new, P, cells, free, targets) if reset else 0
 
 
 def laplace_iteration(
-    P: np.ndarray, cells: dict[str, np.ndarray], free: np.ndarray
+    P: np.ndarray, cells: dict[str, np.ndarray], free: np.ndarray, targets: dict | None = None
 ) -> tuple[np.ndarray, int]:
     """One smart-Laplacian pass (docs/spec.md §4): ``(new points, #nodes reset)``.
 
@@ -267,20 +304,21 @@ def laplace_iteration(
     old_sum, new_sum = np.zeros(n), np.zeros(n)
     all_valid = np.ones(n, dtype=bool)
     in_cells = np.zeros(n, dtype=bool)
+    targets = targets or {}
     for t, c in cells.items():
-        q, _ = quality(P[c], t)
+        q, _ = target_quality(P[c], t, targets.get(t))
         in_cells[c.ravel()] = True
         for j in range(c.shape[1]):
             X = P[c].copy()
             X[:, j] = cand[c[:, j]]
-            qj, ok = quality(X, t)
+            qj, ok = target_quality(X, t, targets.get(t))
             np.add.at(old_sum, c[:, j], q)
             np.add.at(new_sum, c[:, j], qj)
             np.logical_and.at(all_valid, c[:, j], ok)
     accept = free & (count > 0) & in_cells & all_valid & (new_sum > old_sum)
     new = P.copy()
     new[accept] = cand[accept]
-    return new, reset_invalid(new, P, cells, free)
+    return new, reset_invalid(new, P, cells, free, targets)
 
 
 # --- untangling (docs/spec.md §4.8) -----------------------------------------------------------

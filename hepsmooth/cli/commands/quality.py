@@ -13,7 +13,7 @@ from ..common import (
     stage_printer,
     write_report,
 )
-from ..options import json_option, report_option
+from ..options import add_flags, json_option, report_option
 
 NAME = "quality"
 HELP = "Per cell type: count, invalid cells, normalized quality and energy, histogram."
@@ -27,6 +27,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="skip the boundary-surface and volume check (the slow, memory-hungry part)",
     )
+    from ...mesh.options import TargetChoice, flags
+
+    add_flags(p, flags(TargetChoice))
     json_option(p)
     report_option(p, "quality report")
 
@@ -45,7 +48,8 @@ def run(args: argparse.Namespace) -> int:
         skip = {summary.CONFORMITY_STAGE: " (--no-conformity skips this)"}
         stage = stage_printer("quality", skip)
     data = summary.quality_summary(mesh, bins=args.bins, conformity=not args.no_conformity,
-                                   stage=stage)  # fmt: skip
+                                   stage=stage, target=args.target,
+                                   target_field=args.target_field)  # fmt: skip
     if args.json:
         from ..records import dumps, quality_record
 

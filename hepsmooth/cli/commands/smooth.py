@@ -43,7 +43,7 @@ LOCAL_PARTS_PER_CORE = 8
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from ...mesh.options import NodePolicy, RunFlags, flags
+    from ...mesh.options import NodePolicy, RunFlags, TargetChoice, flags
     from ...mesh.phases import phase_flags
 
     io_arguments(p, "mesh (.vtu, .vtk, or any format meshio reads)")
@@ -61,6 +61,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="node ids to hold: one per line, or a .npy file")  # fmt: skip
     p.add_argument("--hold-mask", "--fixed-mask", dest="hold_mask", metavar="NAME",
                    help="point-data array: non-zero nodes are held")  # fmt: skip
+    add_flags(p, flags(TargetChoice))
     add_flags(p, flags(RunFlags))
     p.add_argument(
         "--displace",
@@ -84,11 +85,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def smooth_keywords(args: argparse.Namespace, mesh=None) -> dict:
     """``smooth_mesh``'s keywords from the parsed flags (the flags were built from the same
     option dataclasses: ``tests/cli`` checks that their defaults are the library's)."""
-    from ...mesh.options import NodePolicy, RunFlags, names
+    from ...mesh.options import NodePolicy, RunFlags, TargetChoice, names
     from ...mesh.phases import PHASE_KEYWORDS
 
-    kw = {k: getattr(args, k) for k in (*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags))
-          if hasattr(args, k)}  # fmt: skip
+    known = (*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags), *names(TargetChoice))
+    kw = {k: getattr(args, k) for k in known if hasattr(args, k)}
     if kw.get("regions") == "none":
         kw["regions"] = False
     kw["hold"] = None if mesh is None else _held_nodes(args, mesh)

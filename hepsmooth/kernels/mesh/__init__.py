@@ -14,12 +14,15 @@ slot_cell, poly``, read by name):
   their slots (no ``out[idx] += v`` scatter, which races in ``prange``), always
   in the same order, so results are bit-identical for any thread count.
 * ``free (P,)`` bool: nodes that may move. Fixed nodes are never written.
+* ``frames``: the cells' target maps (``Frames``, docs/spec.md §4.11): every pass that
+  loads a cell maps it into its target's frame first (``kernels.mesh.frames``); without
+  targets (``NO_FRAMES``, no rows) the passes run exactly as before.
 
-Modules: ``cell`` (per-type passes, tables as arguments), ``dispatch`` (run-time type
-dispatch generated from the number of tables), ``mixed`` (node averaging, the
-invalid-cell reset, the smart Laplacian), ``sequential`` (GETMe sequential). The
-kernels receive the cell tables as ``cell.CellTables`` records (``hepsmooth.mesh.passes``
-builds them from the cell type table) and never import the definitions.
+Modules: ``frames`` (the target maps), ``cell`` (per-type passes, tables as arguments),
+``dispatch`` (run-time type dispatch generated from the number of tables), ``mixed``
+(node averaging, the invalid-cell reset, the smart Laplacian), ``sequential`` (GETMe
+sequential). The kernels receive the cell tables as ``cell.CellTables`` records
+(``hepsmooth.mesh.passes`` builds them from the cell type table) and never import the definitions.
 
 This module imports no numba (``Topology`` is a plain ``NamedTuple``), so
 ``hepsmooth.mesh.arrays`` builds ``topo`` without loading the kernels.
@@ -30,6 +33,28 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+
+
+class Frames(NamedTuple):
+    """Per-cell target maps (docs/spec.md §4.11): cell ``c`` is measured and transformed in
+    the frame ``y = W_c^{-1} (x - x_0)`` (``x_0``: its first node), in which its target is
+    the type's reference cell with mean edge length 1. No rows: the regular target (every
+    cell measured as it is, its own size kept), the passes' original arithmetic."""
+
+    forward: np.ndarray
+    """``(C, 3, 3)`` float64 ``W_c`` (``det > 0``), or ``(0, 3, 3)``."""
+    inverse: np.ndarray
+    """``(C, 3, 3)`` float64 ``W_c^{-1}``, or ``(0, 3, 3)``."""
+
+
+def _no_rows() -> np.ndarray:
+    a = np.zeros((0, 3, 3))
+    a.flags.writeable = False
+    return a
+
+
+#: The regular target: no map (``Frames`` without rows).
+NO_FRAMES = Frames(_no_rows(), _no_rows())
 
 
 class Topology(NamedTuple):
@@ -52,3 +77,5 @@ class Topology(NamedTuple):
     poly: object
     """The general polyhedra's tables (``polyhedra.PolyTables``), ``None`` without
     polyhedra (the passes then leave the polyhedron branch out)."""
+    frames: Frames
+    """The cells' target maps (``Frames``); ``NO_FRAMES`` for the regular target."""

@@ -29,6 +29,7 @@ from ..floatmath import cbrt, like
 from ..geometry import (
     JIT,
     PJIT,
+    add,
     dot,
     named,
     norm,
@@ -39,6 +40,8 @@ from ..geometry import (
     triple,
 )
 from ..transforms import getme_block, getme_rule, tet_step
+from . import NO_FRAMES
+from .frames import rows_from_frame, rows_to_frame, size_goal
 
 # --- shared per-cell helpers -------------------------------------------------------------
 
@@ -69,13 +72,14 @@ def load_moved(P, cptr, cnodes, c, s, x, y, z, ext):
 
 
 @njit(**JIT)
-def scale_and_relax(ext, out, k, edges, relaxation):
-    """Scale ``out[0, :k]`` about its vertex centroid to ``ext``'s mean edge length, then relax.
+def scale_and_relax(ext, out, k, edges, relaxation, goal):
+    """Scale ``out[0, :k]`` about its vertex centroid to the mean edge length ``goal`` (``0``:
+    ``ext``'s own), then relax.
 
     docs/spec.md §4 step 1: ``x'' = (1 - ρ) x + ρ x'`` with ``x`` the old nodes ``ext[0, :k]``.
-    A collapsed transform (mean edge 0) is not scaled.
+    A collapsed transform (mean edge 0) is not scaled. ``goal``: ``frames.size_goal``.
     """
-    l_old = mean_edge(ext, 0, edges)
+    l_old = goal if goal > 0.0 else mean_edge(ext, 0, edges)
     l_new = mean_edge(out, 0, edges)
     s = l_old / l_new if l_new > 0.0 else 1.0
     c = node_centroid(out, 0, k)
@@ -148,11 +152,13 @@ def relaxed(x, y, c, s, relaxation):
 
 
 @njit(**JIT)
-def tet_transform(t, sigma, relaxation):
-    """docs/spec.md §4 step 1 of the tet ``t`` (four points): GETMe, scaling, relaxation."""
+def tet_transform(t, sigma, relaxation, goal):
+    """docs/spec.md §4 step 1 of the tet ``t`` (four points): GETMe, scaling (to the mean edge
+    length ``goal``, ``0``: the tet's own), relaxation."""
     q = tet_step(t[0], t[1], t[2], t[3], sigma)
     l_new = tet_mean_edge(q)
-    s = tet_mean_edge(t) / l_new if l_new > 0.0 else 1.0
+    l_old = goal if goal > 0.0 else tet_mean_edge(t)
+    s = l_old / l_new if l_new > 0.0 else 1.0
     c = (
         (0.0 + q[0][0] + q[1][0] + q[2][0] + q[3][0]) / 4,
         (0.0 + q[0][1] + q[1][1] + q[2][1] + q[3][1]) / 4,
@@ -163,6 +169,38 @@ def tet_transform(t, sigma, relaxation):
         relaxed(t[1], q[1], c, s, relaxation),
         relaxed(t[2], q[2], c, s, relaxation),
         relaxed(t[3], q[3], c, s, relaxation),
+    )
+
+
+@njit(**JIT)
+def tet_to_frame(t, FR, c):
+    """The tet ``t`` (four points) of cell ``c`` in its target frame (``frames.to_frame``)."""
+    if FR.inverse.shape[0] == 0:
+        return t
+    W, o = FR.inverse, t[0]
+    return (_mapped(W, c, sub(t[0], o), o), _mapped(W, c, sub(t[1], o), o),
+            _mapped(W, c, sub(t[2], o), o), _mapped(W, c, sub(t[3], o), o))  # fmt: skip
+
+
+@njit(**JIT)
+def tet_from_frame(t, FR, c, o):
+    """The tet ``t`` back from cell ``c``'s frame, about its first node ``o`` (physical)."""
+    if FR.inverse.shape[0] == 0:
+        return t
+    W = FR.forward
+    x = t[0]  # the type of the transformed points (float64 for float32 nodes)
+    return (add(o, _mapped(W, c, t[0], x)), add(o, _mapped(W, c, t[1], x)),
+            add(o, _mapped(W, c, t[2], x)), add(o, _mapped(W, c, t[3], x)))  # fmt: skip
+
+
+@njit(**JIT)
+def _mapped(M, c, v, like_point):
+    """``M[c] v`` in the float type of ``like_point``."""
+    x = like_point[0]
+    return (
+        like(x, M[c, 0, 0] * v[0] + M[c, 0, 1] * v[1] + M[c, 0, 2] * v[2]),
+        like(x, M[c, 1, 0] * v[0] + M[c, 1, 1] * v[1] + M[c, 1, 2] * v[2]),
+        like(x, M[c, 2, 0] * v[0] + M[c, 2, 1] * v[1] + M[c, 2, 2] * v[2]),
     )
 
 
@@ -344,17 +382,17 @@ def energy(ext, TAB):
 
 
 @njit(**JIT)
-def transform(ext, sigma, relaxation, out, TAB):
+def transform(ext, sigma, relaxation, goal, out, TAB):
     """docs/spec.md §4 step 1 of the extended element (real nodes loaded) into ``out[0, :K]``.
 
     Decomposition GETMe (``getme_rule``: its tables get no virtual node of their
-    own, ``vsize[0] = 0``, as ours are already in ``ext``), scaling to the old mean
-    edge length about the new vertex centroid, relaxation.
+    own, ``vsize[0] = 0``, as ours are already in ``ext``), scaling to the mean edge length
+    ``goal`` (``0``: the old one) about the new vertex centroid, relaxation.
     """
     add_virtual(ext, TAB)
     rule = (TAB.no_virtual, TAB.no_virtual_sizes, TAB.tets, TAB.images)
     getme_rule(ext, 0, rule, sigma, False, out, 0)
-    scale_and_relax(ext, out, TAB.num_nodes, TAB.edges, relaxation)
+    scale_and_relax(ext, out, TAB.num_nodes, TAB.edges, relaxation, goal)
 
 
 # --- blocks of cells (kernels.blocks): SIMD across the cells of one type ------------------
@@ -425,12 +463,16 @@ def corner_rows(rows, TAB, tmp, m):
 
 
 @njit(**JIT)
-def transform_rows(rows, sigma, relaxation, new, TAB, tmp, m):
+def transform_rows(rows, sigma, relaxation, goal, new, TAB, tmp, m):
     """``transform`` of every lane (virtual nodes already in ``rows``) into ``new``."""
     K, EDGES = TAB.num_nodes, TAB.edges
     rule = (TAB.no_virtual, TAB.no_virtual_sizes, TAB.tets, TAB.images)
     getme_block(rows, rule, sigma, new, m)
     blocks.size_ratio(rows, new, K, EDGES, tmp, m)  # tmp[3]: the scale, tmp[4:7]: new centroid
+    if goal > 0.0:  # aim at the target's size (frames.size_goal), not the cell's own
+        g = like(tmp[0, 0], goal)
+        for i in range(m):
+            tmp[3, i] = g / tmp[7, i] if tmp[7, i] > 0.0 else 1.0
     a, rel = like(tmp[0, 0], 1.0 - relaxation), like(tmp[0, 0], relaxation)
     for j in range(K):
         for d in range(3):
@@ -455,15 +497,17 @@ TMP_ROWS = 8
 
 
 @njit(**PJIT)
-def evaluate_blocks(P, c0, c1, cptr, cnodes, q, valid, TAB):
+def evaluate_blocks(P, c0, c1, cptr, cnodes, q, valid, FR, TAB):
     """Normalized quality ``q[c]`` and validity ``valid[c]`` of the cells ``c0 .. c1-1`` of
-    the type whose tables are ``TAB``, SIMD across blocks of cells."""
+    the type whose tables are ``TAB``, SIMD across blocks of cells, each in its target frame
+    (``FR``, ``kernels.mesh.frames``)."""
     n, K, NV = c1 - c0, TAB.num_nodes, TAB.num_virtual
     for b in prange(blocks.n_blocks(n)):
         start, m = blocks.block_span(b, n)
         rows = blocks.node_rows(K + NV, P.dtype)  # per block, not per cell
         tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=P.dtype)
         blocks.gather_cells(P, cptr, cnodes, c0 + start, m, K, rows)
+        rows_to_frame(rows, K, FR, c0 + start, m)
         blocks.add_virtual(rows, K, NV, TAB.virtual, TAB.virtual_sizes, m)
         quality_rows(rows, TAB, tmp, m)
         for i in range(m):
@@ -472,18 +516,22 @@ def evaluate_blocks(P, c0, c1, cptr, cnodes, q, valid, TAB):
 
 
 @njit(**PJIT)
-def getme_blocks(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, TAB):
+def getme_blocks(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, FR, TAB):
     """docs/spec.md §4 step 1 for the cells ``c0 .. c1-1`` of the type whose tables are
-    ``TAB``: new node positions into ``Y[slot]``, weights ``(1 - q)^η`` into ``w[c]``."""
+    ``TAB``, each in its target frame (``FR``): new node positions into ``Y[slot]``, weights
+    ``(1 - q)^η`` into ``w[c]``."""
     n, K, NV = c1 - c0, TAB.num_nodes, TAB.num_virtual
+    goal = size_goal(FR)
     for b in prange(blocks.n_blocks(n)):
         start, m = blocks.block_span(b, n)
         rows = blocks.node_rows(K + NV, P.dtype)  # per block, not per cell
         new = blocks.node_rows(K + NV, P.dtype)
         tmp = np.empty((TMP_ROWS, blocks.BLOCK), dtype=P.dtype)
         blocks.gather_cells(P, cptr, cnodes, c0 + start, m, K, rows)
+        rows_to_frame(rows, K, FR, c0 + start, m)
         blocks.add_virtual(rows, K, NV, TAB.virtual, TAB.virtual_sizes, m)
-        transform_rows(rows, sigma, relaxation, new, TAB, tmp, m)
+        transform_rows(rows, sigma, relaxation, goal, new, TAB, tmp, m)
+        rows_from_frame(new, K, FR, c0 + start, m, P, cptr, cnodes)
         blocks.store_slots(new, K, Y, cptr, c0 + start, m)
         for i in range(m):
             w[c0 + start + i] = weight(q[c0 + start + i], eta)
@@ -534,18 +582,20 @@ def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
     if registers and is_plain_tet(TAB):
         return _tet_kernels(TAB, name)
 
-    def evaluate(P, c0, c1, cptr, cnodes, q, valid):
-        """Normalized quality ``q[c]`` and validity ``valid[c]`` of cells ``c0 .. c1-1``."""
-        evaluate_blocks(P, c0, c1, cptr, cnodes, q, valid, TAB)
+    def evaluate(P, c0, c1, cptr, cnodes, q, valid, frames=NO_FRAMES):
+        """Normalized quality ``q[c]`` and validity ``valid[c]`` of cells ``c0 .. c1-1``, each
+        against its target (``frames``, ``kernels.mesh.Frames``)."""
+        evaluate_blocks(P, c0, c1, cptr, cnodes, q, valid, frames, TAB)
 
     def evaluate_energy(P, c0, c1, cptr, cnodes, out):
         """Mean tet energy over the decomposition tets of cells ``c0 .. c1-1``."""
         energy_cells(P, c0, c1, cptr, cnodes, out, TAB)
 
-    def getme(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w):
-        """docs/spec.md §4 step 1 for cells ``c0 .. c1-1``: new node positions into ``Y[slot]``,
-        averaging weights ``(1 - q)^η`` into ``w[c]``."""
-        getme_blocks(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, TAB)
+    def getme(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, frames=NO_FRAMES):
+        """docs/spec.md §4 step 1 for cells ``c0 .. c1-1``, each in its target frame
+        (``frames``): new node positions into ``Y[slot]``, averaging weights ``(1 - q)^η``
+        into ``w[c]``."""
+        getme_blocks(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, frames, TAB)
 
     return CellKernels(evaluate, evaluate_energy, getme)
 
@@ -553,19 +603,22 @@ def make_cell_kernels(TAB, name: str, registers: bool = True) -> CellKernels:
 def _tet_kernels(TAB, name: str) -> CellKernels:
     """The register passes of a plain tet type (``make_cell_kernels``)."""
 
-    def evaluate_tets(P, c0, c1, cptr, cnodes, q, valid):
+    def evaluate_tets(P, c0, c1, cptr, cnodes, q, valid, FR):
         """``evaluate`` for tets, nodes in registers."""
         for c in prange(c0, c1):
-            p0, p1, p2, p3 = load_tet(P, cnodes, cptr[c])
+            p0, p1, p2, p3 = tet_to_frame(load_tet(P, cnodes, cptr[c]), FR, c)
             m = tet_mean_ratio(p0, p1, p2, p3)
             q[c] = (0.0 + m) / 1 / TAB.q_max  # the general pass's arithmetic, bit for bit
             valid[c] = m > 0.0
 
-    def getme_tets(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w):
+    def getme_tets(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, FR):
         """``getme`` for tets, nodes in registers."""
+        goal = size_goal(FR)
         for c in prange(c0, c1):
             s0 = cptr[c]
-            y0, y1, y2, y3 = tet_transform(load_tet(P, cnodes, s0), sigma, relaxation)
+            t = load_tet(P, cnodes, s0)
+            y = tet_transform(tet_to_frame(t, FR, c), sigma, relaxation, goal)
+            y0, y1, y2, y3 = tet_from_frame(y, FR, c, t[0])
             store(Y, s0, y0)
             store(Y, s0 + 1, y1)
             store(Y, s0 + 2, y2)
@@ -576,8 +629,14 @@ def _tet_kernels(TAB, name: str) -> CellKernels:
         """Mean tet energy of cells ``c0 .. c1-1``."""
         energy_cells(P, c0, c1, cptr, cnodes, out, TAB)
 
+    evaluate = njit(**PJIT)(named(evaluate_tets, f"evaluate_tets_{name}"))
+    getme = njit(**PJIT)(named(getme_tets, f"getme_tets_{name}"))
     return CellKernels(
-        njit(**PJIT)(named(evaluate_tets, f"evaluate_tets_{name}")),
+        lambda P, c0, c1, cptr, cnodes, q, valid, frames=NO_FRAMES: evaluate(
+            P, c0, c1, cptr, cnodes, q, valid, frames
+        ),
         evaluate_energy,
-        njit(**PJIT)(named(getme_tets, f"getme_tets_{name}")),
+        lambda P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, frames=NO_FRAMES: getme(
+            P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, frames
+        ),
     )

@@ -18,6 +18,7 @@ from numba.extending import overload
 from ..geometry import JIT
 from . import polyhedra
 from .cell import load_real, quality, transform
+from .frames import to_frame
 
 
 def _chain(helper, n: int, args: str):
@@ -53,8 +54,8 @@ def by_type(helper, args: str, name: str):
 
 #: ``quality(ext, TABS[t])``: ``(normalized quality, valid)`` of an extended element.
 quality_any = by_type(quality, "ext", "quality_any")
-#: ``transform(ext, sigma, relaxation, out, TABS[t])`` (docs/spec.md §4 step 1).
-transform_any = by_type(transform, "ext, sigma, relaxation, out", "transform_any")
+#: ``transform(ext, sigma, relaxation, goal, out, TABS[t])`` (docs/spec.md §4 step 1).
+transform_any = by_type(transform, "ext, sigma, relaxation, goal, out", "transform_any")
 
 
 INLINE = dict(JIT, inline="always")
@@ -96,32 +97,36 @@ def _quality_of(t, c, k, ext, TABS, POLY):
     return impl
 
 
-def transform_of(t, c, k, ext, sigma, relaxation, out, TABS, POLY):
-    """docs/spec.md §4 step 1 of cell ``c`` (as ``quality_of``) into ``out[0, :k]``. Callable
-    only inside numba kernels."""
+def transform_of(t, c, k, ext, sigma, relaxation, goal, out, TABS, POLY):
+    """docs/spec.md §4 step 1 of cell ``c`` (as ``quality_of``) into ``out[0, :k]``, scaled to
+    the mean edge length ``goal`` (``frames.size_goal``). Callable only inside numba
+    kernels."""
     raise NotImplementedError("only callable inside numba kernels")
 
 
 @overload(transform_of, inline="always")
-def _transform_of(t, c, k, ext, sigma, relaxation, out, TABS, POLY):
+def _transform_of(t, c, k, ext, sigma, relaxation, goal, out, TABS, POLY):
     if isinstance(POLY, types.NoneType):
 
-        def tables_only(t, c, k, ext, sigma, relaxation, out, TABS, POLY):
-            transform_any(t, ext, sigma, relaxation, out, TABS)
+        def tables_only(t, c, k, ext, sigma, relaxation, goal, out, TABS, POLY):
+            transform_any(t, ext, sigma, relaxation, goal, out, TABS)
 
         return tables_only
 
-    def impl(t, c, k, ext, sigma, relaxation, out, TABS, POLY):
+    def impl(t, c, k, ext, sigma, relaxation, goal, out, TABS, POLY):
         if t == len(TABS):
-            polyhedra.transform(ext, c - POLY.first_cell, k, sigma, relaxation, out, POLY)
+            p = c - POLY.first_cell
+            polyhedra.transform(ext, p, k, sigma, relaxation, goal, out, POLY)
         else:
-            transform_any(t, ext, sigma, relaxation, out, TABS)
+            transform_any(t, ext, sigma, relaxation, goal, out, TABS)
 
     return impl
 
 
 @njit(**INLINE)
-def cell_quality(P, cptr, cnodes, ctype, c, ext, TABS, POLY):
-    """``(normalized quality, valid)`` of cell ``c`` at node positions ``P``."""
+def cell_quality(P, cptr, cnodes, ctype, c, ext, FR, TABS, POLY):
+    """``(normalized quality, valid)`` of cell ``c`` at node positions ``P``, against its
+    target (``FR``, ``kernels.mesh.frames``)."""
     k = load_real(P, cptr, cnodes, c, ext)
+    to_frame(ext, k, FR, c)
     return quality_of(ctype[c], c, k, ext, TABS, POLY)

@@ -17,6 +17,7 @@ from .. import blocks
 from ..geometry import JIT, PJIT, named
 from .cell import ext_size, load_moved
 from .dispatch import cell_quality, poly_sizes, quality_of
+from .frames import to_frame
 
 
 @njit(**dict(JIT, inline="always"))
@@ -68,11 +69,12 @@ def node_sums(Y, w, topo, out):
 
 
 @njit(**dict(JIT, inline="always"))
-def moved_quality(P, i, cx, cy, cz, cells, POLY, q, ext, TABS):
+def moved_quality(P, i, cx, cy, cz, cells, POLY, FR, q, ext, TABS):
     """``(Σ q before, Σ q with node i at (cx, cy, cz), all valid)`` over node ``i``'s cells
-    (the smart Laplacian's test; the sums stop at the first invalid cell). ``cells``: the
-    arrays of ``topo`` but ``poly``, in field order (unpacked by the caller outside its
-    parallel loop, which cannot take ``topo`` whole)."""
+    (the smart Laplacian's test, each cell against its target ``FR``; the sums stop at the
+    first invalid cell). ``cells``: the arrays of ``topo`` but ``poly`` and ``frames``, in
+    field order (unpacked by the caller outside its parallel loop, which cannot take
+    ``topo`` whole)."""
     cptr, cnodes, ctype, ns_ptr, ns_slot, slot_cell = cells
     old = 0.0
     new = 0.0
@@ -80,6 +82,7 @@ def moved_quality(P, i, cx, cy, cz, cells, POLY, q, ext, TABS):
         s = ns_slot[r]
         c = slot_cell[s]
         k = load_moved(P, cptr, cnodes, c, s, cx, cy, cz, ext)
+        to_frame(ext, k, FR, c)
         qc, vc = quality_of(ctype[c], c, k, ext, TABS, POLY)
         if not vc:
             return old, new, False
@@ -114,7 +117,7 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
         the number of nodes reset.
         """
         cptr, cnodes, ctype, POLY = topo.cptr, topo.cnodes, topo.ctype, topo.poly
-        ns_ptr, ns_slot, slot_cell = topo.ns_ptr, topo.ns_slot, topo.slot_cell
+        ns_ptr, ns_slot, slot_cell, FR = topo.ns_ptr, topo.ns_slot, topo.slot_cell, topo.frames
         C = ctype.shape[0]
         ext = np.empty((1, max(EXT, poly_sizes(POLY)[0]), 3), dtype=P.dtype)
         bad = np.empty(C, dtype=np.int64)
@@ -152,19 +155,19 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
             nbad = 0
             for j in range(nq):
                 c = queue[j]
-                q[c], valid[c] = cell_quality(P, cptr, cnodes, ctype, c, ext, TABS, POLY)
+                q[c], valid[c] = cell_quality(P, cptr, cnodes, ctype, c, ext, FR, TABS, POLY)
                 if not valid[c]:
                     bad[nbad] = c
                     nbad += 1
             rnd += 1
         return n_reset
 
-    # The parallel passes take ``POLY = topo.poly`` as an argument of its own (their Python
-    # wrappers below pass it): numba's parfors rebuild a record used inside a parallel loop
-    # only from an argument or a constructor call, and failed on ``topo.poly`` ("'str' object
-    # has no attribute 'loc'", numba 0.68).
+    # The parallel passes take ``POLY = topo.poly`` and ``FR = topo.frames`` as arguments of
+    # their own (their Python wrappers below pass them): numba's parfors rebuild a record
+    # used inside a parallel loop only from an argument or a constructor call, and failed on
+    # ``topo.poly`` ("'str' object has no attribute 'loc'", numba 0.68).
 
-    def laplace_candidates(P, neighbours, topo, POLY, free, q, out):
+    def laplace_candidates(P, neighbours, topo, POLY, FR, free, q, out):
         """Smart Laplacian candidates (docs/spec.md §4) into ``out (P, 3)``.
 
         Free node ``i`` moves to the mean of its edge neighbours ``nn_idx[nn_ptr[i]:
@@ -197,13 +200,13 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
                 cx /= m
                 cy /= m
                 cz /= m
-                old, new, ok = moved_quality(P, i, cx, cy, cz, cells, POLY, q, ext, TABS)
+                old, new, ok = moved_quality(P, i, cx, cy, cz, cells, POLY, FR, q, ext, TABS)
                 if ok and new > old:
                     out[i, 0] = cx
                     out[i, 1] = cy
                     out[i, 2] = cz
 
-    def laplace_sums(P, cand, count, topo, POLY, free, q, out):
+    def laplace_sums(P, cand, count, topo, POLY, FR, free, q, out):
         """The smart Laplacian's test for a mesh in parts: ``out[i] = (Σ q before, Σ q with
         node i at cand[i], 1 if all valid else 0)`` over node ``i``'s cells here (``(0, 0,
         1)`` for held nodes and nodes without neighbours, ``count[i] == 0``, or cells)."""
@@ -221,7 +224,7 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
                 if not free[i] or count[i] == 0 or ns_ptr[i + 1] == ns_ptr[i]:
                     continue
                 old, new, ok = moved_quality(P, i, cand[i, 0], cand[i, 1], cand[i, 2], cells,
-                                             POLY, q, ext, TABS)  # fmt: skip
+                                             POLY, FR, q, ext, TABS)  # fmt: skip
                 out[i, 0] = old
                 out[i, 1] = new
                 out[i, 2] = 1.0 if ok else 0.0
@@ -231,11 +234,11 @@ def make_mixed_passes(TABS, name: str) -> MixedPasses:
 
     def run_candidates(P, neighbours, topo, free, q, out):
         """``laplace_candidates`` of the mesh arrays ``topo``."""
-        candidates(P, neighbours, topo, topo.poly, free, q, out)
+        candidates(P, neighbours, topo, topo.poly, topo.frames, free, q, out)
 
     def run_sums(P, cand, count, topo, free, q, out):
         """``laplace_sums`` of the mesh arrays ``topo``."""
-        sums(P, cand, count, topo, topo.poly, free, q, out)
+        sums(P, cand, count, topo, topo.poly, topo.frames, free, q, out)
 
     return MixedPasses(
         njit(**JIT)(named(reset_invalid, f"reset_invalid_{name}")), run_candidates, run_sums

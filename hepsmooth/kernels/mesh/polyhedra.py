@@ -20,6 +20,7 @@ from .. import blocks
 from ..geometry import JIT, PJIT, point, tet_energy, tet_mean_ratio, tet_volume6
 from ..transforms import add_tet_moves
 from .cell import load_real, scale_and_relax, store_cell, weight
+from .frames import from_frame, size_goal, to_frame
 
 
 class PolyTables(NamedTuple):
@@ -158,10 +159,10 @@ def energy(ext, p, k, POLY):
 
 
 @njit(**JIT)
-def transform(ext, p, k, sigma, relaxation, out, POLY):
+def transform(ext, p, k, sigma, relaxation, goal, out, POLY):
     """docs/spec.md §4 step 1 of polyhedron ``p`` into ``out[0, :k]``: decomposition GETMe
-    (each real node to the mean of its tet images), scaling to the old mean edge length,
-    relaxation."""
+    (each real node to the mean of its tet images), scaling to the mean edge length ``goal``
+    (``0``: the old one), relaxation."""
     add_virtual(ext, p, k, POLY)
     CFACE, FPTR, FLOC = POLY.cell_faces, POLY.face_ptr, POLY.face_nodes
     FVIRT, CG = POLY.face_virtual, POLY.centroid
@@ -180,15 +181,16 @@ def transform(ext, p, k, sigma, relaxation, out, POLY):
         s = sigma / IMAGES[i0 + j]
         for d in range(3):
             out[0, j, d] = ext[0, j, d] + s * out[0, j, d]
-    scale_and_relax(ext, out, k, EDGES[EPTR[p] : EPTR[p + 1]], relaxation)
+    scale_and_relax(ext, out, k, EDGES[EPTR[p] : EPTR[p + 1]], relaxation, goal)
 
 
 # --- passes over the polyhedra c0 .. c1-1 (the same arguments as the cell passes + POLY) ----
 
 
 @njit(**PJIT)
-def evaluate(P, c0, c1, cptr, cnodes, q, valid, POLY):
-    """Normalized quality ``q[c]`` and validity ``valid[c]`` of polyhedra ``c0 .. c1-1``."""
+def evaluate(P, c0, c1, cptr, cnodes, q, valid, FR, POLY):
+    """Normalized quality ``q[c]`` and validity ``valid[c]`` of polyhedra ``c0 .. c1-1``, each
+    against its target (``FR``, ``kernels.mesh.frames``)."""
     n = c1 - c0
     for b in prange(blocks.n_blocks(n)):
         start, m = blocks.block_span(b, n)
@@ -197,6 +199,7 @@ def evaluate(P, c0, c1, cptr, cnodes, q, valid, POLY):
         for i in range(start, stop):
             c = c0 + i
             k = load_real(P, cptr, cnodes, c, ext)
+            to_frame(ext, k, FR, c)
             q[c], valid[c] = quality(ext, c - POLY.first_cell, k, POLY)
 
 
@@ -215,10 +218,11 @@ def evaluate_energy(P, c0, c1, cptr, cnodes, out, POLY):
 
 
 @njit(**PJIT)
-def getme(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, POLY):
-    """docs/spec.md §4 step 1 for polyhedra ``c0 .. c1-1``: new node positions into
-    ``Y[slot]``, averaging weights ``(1 - q)^η`` into ``w[c]``."""
+def getme(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, FR, POLY):
+    """docs/spec.md §4 step 1 for polyhedra ``c0 .. c1-1``, each in its target frame (``FR``):
+    new node positions into ``Y[slot]``, averaging weights ``(1 - q)^η`` into ``w[c]``."""
     n = c1 - c0
+    goal = size_goal(FR)
     for b in prange(blocks.n_blocks(n)):
         start, m = blocks.block_span(b, n)
         stop = start + m
@@ -227,6 +231,8 @@ def getme(P, c0, c1, cptr, cnodes, q, sigma, relaxation, eta, Y, w, POLY):
         for i in range(start, stop):
             c = c0 + i
             k = load_real(P, cptr, cnodes, c, ext)
-            transform(ext, c - POLY.first_cell, k, sigma, relaxation, out, POLY)
+            to_frame(ext, k, FR, c)
+            transform(ext, c - POLY.first_cell, k, sigma, relaxation, goal, out, POLY)
+            from_frame(out, k, FR, c, P, cnodes[cptr[c]])
             store_cell(Y, cptr[c], out, k)
             w[c] = weight(q[c], eta)

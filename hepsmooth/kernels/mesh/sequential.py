@@ -19,6 +19,7 @@ from numba import njit
 from ..geometry import JIT, named
 from .cell import ext_size, load_real
 from .dispatch import cell_quality, poly_sizes, transform_of
+from .frames import from_frame, size_goal, to_frame
 
 #: Penalties of the cell choice (docs/spec.md §4).
 PENALTY_INVALID = 1e-4
@@ -253,7 +254,7 @@ def _evaluate_touched(P, free, topo, start, k, ext, scratch, stamp_value, TABS):
             if stamp[e] == stamp_value:
                 continue
             stamp[e] = stamp_value
-            qe, ve = cell_quality(P, cptr, cnodes, ctype, e, ext, TABS, POLY)
+            qe, ve = cell_quality(P, cptr, cnodes, ctype, e, ext, topo.frames, TABS, POLY)
             touched[nt] = e
             tq[nt] = qe
             nt += 1
@@ -351,6 +352,8 @@ def make_sequential(TABS, name: str):
         cycle, patience, max_steps = limits.cycle, limits.patience, limits.max_steps
         max_cycles, tol = limits.max_cycles, limits.tol
         st = state[0]
+        FR = topo.frames
+        goal = size_goal(FR)
         poly_ext, poly_k = poly_sizes(POLY)
         ext = np.empty((1, max(EXT, poly_ext), 3), dtype=P.dtype)
         new = np.empty((1, max(KMAX, poly_k), 3), dtype=P.dtype)
@@ -366,8 +369,10 @@ def make_sequential(TABS, name: str):
                 penalty[c] += PENALTY_REPEAT
             st.last_cell = c
             k = load_real(P, cptr, cnodes, c, ext)
-            transform_of(ctype[c], c, k, ext, sigma, relaxation, new, TABS, POLY)
+            to_frame(ext, k, FR, c)
+            transform_of(ctype[c], c, k, ext, sigma, relaxation, goal, new, TABS, POLY)
             start = cptr[c]
+            from_frame(new, k, FR, c, P, cnodes[start])
             _move_free_nodes(P, free, slide, cnodes, start, k, new, old)
             st.stamp += 1
             ok, nt = _evaluate_touched(P, free, topo, start, k, ext, scratch, st.stamp, TABS)

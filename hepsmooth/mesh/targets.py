@@ -1,0 +1,377 @@
+"""Target shapes and sizes of the cells (docs/spec.md §4.11): what "quality 1" means per cell.
+
+Every method measures a cell against a *target* and moves it toward that target. A target
+is an affine map per cell, ``W_c`` (3 × 3, symmetric positive definite), that carries the
+type's *reference cell* — its ideal cell (``CellType.ideal``) scaled to mean edge length 1
+— to the target cell; the kernels measure and transform ``W_c^{-1} (x - x_0)``
+(:mod:`hepsmooth.kernels.mesh.frames`). The kinds (:data:`TARGETS`):
+
+* ``"regular"``: no map; every cell is pulled toward its type's ideal cell at its own size
+  (the seed paper's GETMe, and hepsmooth before targets).
+* ``"initial-size"``: the ideal shape at the size of the start mesh: ``W_c = h_c I``,
+  ``h_c`` the cell's mean edge length, averaged (geometric mean) over its neighbourhood.
+* ``"initial"``: the start mesh's own shape and size, the noise averaged out. The cell's
+  least-squares affine fit to the reference, ``A_c = D_c^T R (R^T R)^{-1}`` (``D_c``,
+  ``R``: the cell's and the reference's nodes about their centroids, ``(k, 3)``), gives
+  ``W_c = (A_c A_c^T)^{1/2}`` (its stretch: the rotation of the polar decomposition does
+  not change a mean ratio or a GETMe step); a general polyhedron, which has no reference
+  cell, takes the stretch of its node cloud, ``(Cov_c)^{1/2}`` scaled so that the cell has
+  mean edge 1 in its frame. A cell whose fit is not positive (inverted, flat) takes
+  ``h_c I``. The maps are then averaged log-Euclidean over the cell's neighbourhood
+  (:func:`neighbourhood_mean`), so that the design (boundary-layer stretch, a grading) is
+  kept and the noise of a single cell is not.
+* ``"field"``: a point- or cell-data array of the mesh: a size ``h`` (one value per point
+  or cell: ``W = h I``) or a metric tensor ``M`` (9 values, or 6 in VTK's order ``xx, yy,
+  zz, xy, yz, xz``; the unit ball of the metric is the target: ``W = M^{-1/2}``, as gmsh's
+  and Mmg's anisotropic size fields mean it). Point values are averaged over each cell's
+  nodes (log-Euclidean).
+
+The averaging (:func:`smoothed_maps`): the value at the cell's centroid of the affine
+least-squares fit of ``W`` over the cell's neighbourhood, the cells sharing a node with it
+(:func:`neighbourhood_fit`; weights: first each node averages over its cells, then each
+cell over its nodes). A field linear in space comes back exactly — the layer heights of a
+geometric boundary layer are (``h_k = h_1 + (g - 1) z_k``), at the wall too — while the
+noise of single cells is averaged over some twenty neighbours. Where the fit is not safely
+positive definite, the log-Euclidean mean of the neighbourhood is taken.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+
+from ..elements.cells import CELL_TYPES, TYPE_NAMES
+from ..errors import InputError
+from ..kernels.mesh import NO_FRAMES, Frames
+from .arrays import POLY_TYPE, MeshArrays
+from .model import Mesh
+from .options import TARGETS
+
+REGULAR, INITIAL_SIZE, INITIAL, FIELD = TARGETS
+
+
+@dataclass(frozen=True, eq=False)
+class CellTargets:
+    """The targets of a mesh's cells (:func:`cell_targets`): ``kind`` (:data:`TARGETS`),
+    ``forward (C, 3, 3)`` the maps ``W_c`` of its measured cells, ``global_ids (C,)`` each
+    one's index among the mesh's cells (the order of ``MeshArrays``)."""
+
+    kind: str
+    forward: np.ndarray
+    global_ids: np.ndarray
+
+    def frames_for(self, A: MeshArrays) -> Frames:
+        """The kernels' ``Frames`` for the cells of ``A`` (the same mesh's cells, any subset
+        of those measured here); the regular target: ``NO_FRAMES``."""
+        if self.kind == REGULAR:
+            return NO_FRAMES
+        top = max(self.global_ids.max(initial=-1), A.global_ids.max(initial=-1))
+        where = np.full(int(top) + 1, -1, dtype=np.int64)
+        where[self.global_ids] = np.arange(len(self.global_ids))
+        rows = where[A.global_ids]
+        if (rows < 0).any():
+            raise InputError(
+                f"the targets were made for other cells ({int((rows < 0).sum())} of this mesh's "
+                "cells have none): make them from the mesh that is measured"
+            )
+        return frames(self.forward[rows])
+
+
+def frames(W: np.ndarray) -> Frames:
+    """The kernels' record of the maps ``W (C, 3, 3)`` and their inverses (float64,
+    C-contiguous, read-only)."""
+    W = np.ascontiguousarray(W, dtype=np.float64)
+    inverse = np.ascontiguousarray(np.linalg.inv(W)) if len(W) else W.copy()
+    W.flags.writeable = False
+    inverse.flags.writeable = False
+    return Frames(W, inverse)
+
+
+def check_kind(target: object, field: object) -> str:
+    """``target`` as one of :data:`TARGETS` (``"field"`` when ``field`` is given with the
+    default ``"regular"`` or None); a clear error for an unknown kind, a field target without
+    a field, or a field with another kind."""
+    if target is None or (target == REGULAR and field is not None):
+        target = FIELD if field is not None else REGULAR
+    if not isinstance(target, str) or target not in TARGETS:
+        raise InputError(f"target must be one of {', '.join(TARGETS)}, got {target!r}")
+    if (target == FIELD) != (field is not None):
+        raise InputError(
+            "target='field' needs target_field=NAME (--target-field NAME), a point- or "
+            "cell-data array of sizes or metric tensors"
+            if target == FIELD
+            else f"target_field names the field of target='field', not of target={target!r}"
+        )
+    if field is not None and not isinstance(field, str):
+        raise InputError(f"target_field must be a point- or cell-data name, got {field!r}")
+    return target
+
+
+def cell_targets(mesh: Mesh, target: str = INITIAL, field: str | None = None) -> CellTargets:
+    """The targets of the cells of ``mesh`` (docs/spec.md §4.11), made from its points.
+
+    Parameters
+    ----------
+    mesh : Mesh, meshio.Mesh or a pyvista/VTK unstructured grid
+        The mesh the targets describe: for ``"initial"`` and ``"initial-size"``, the start
+        of a smoothing run (the input, before smoothing).
+    target : {"regular", "initial-size", "initial", "field"}, default "initial"
+        The kind (module docstring).
+    field : str, optional
+        The point- or cell-data array of ``target="field"``.
+
+    Returns
+    -------
+    CellTargets
+        Pass it as ``target=`` to :func:`hepsmooth.cell_quality` to measure another mesh of
+        the same cells (the smoothed one) against these targets.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import hepsmooth as hs
+    >>> flat = hs.honeycomb(2, 2, 1)
+    >>> flat = flat.with_points(flat.points * [1.0, 1.0, 0.25])  # a stretched design
+    >>> q = hs.cell_quality(flat, energy=False)["heptahedron"].quality
+    >>> t = hs.cell_targets(flat, "initial")
+    >>> qt = hs.cell_quality(flat, energy=False, target=t)["heptahedron"].quality
+    >>> bool(q.max() < 0.8), bool(np.allclose(qt, 1.0))
+    (True, True)
+    """
+    from .arrays import mesh_arrays
+    from .quality import check_mesh
+
+    mesh = check_mesh(mesh)
+    kind = check_kind(target, field)
+    A = mesh_arrays(mesh)
+    return CellTargets(kind, target_maps(mesh, A, kind, field), A.global_ids)
+
+
+def target_maps(mesh: Mesh, A: MeshArrays, kind: str, field: str | None = None) -> np.ndarray:
+    """``W (C, 3, 3)`` of the cells of ``A`` at the points of ``mesh`` (``(0, 3, 3)`` for the
+    regular target)."""
+    P = np.asarray(mesh.points, dtype=np.float64)
+    if kind == REGULAR or A.num_cells == 0:
+        return np.zeros((0, 3, 3))
+    if kind == FIELD:
+        return _field_maps(mesh, A, field)
+    h = mean_edges(A, P)
+    if kind == INITIAL_SIZE:
+        return smoothed_maps(A, P, h[:, None, None] * np.eye(3))
+    return smoothed_maps(A, P, _fits(A, P, h))
+
+
+def smoothed_maps(A: MeshArrays, P: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """The cells' maps ``W (C, 3, 3)`` (SPD) with the noise averaged out: the affine fit over
+    each cell's neighbourhood (:func:`neighbourhood_fit`), which keeps a linear grading
+    exactly; where that fit is not safely positive definite (its smallest eigenvalue below
+    a tenth of the log-Euclidean mean's), the log-Euclidean mean."""
+    fit = neighbourhood_fit(A, P, W.reshape(-1, 9)).reshape(-1, 3, 3)
+    fit = 0.5 * (fit + np.swapaxes(fit, -1, -2))
+    mean = spd_exp(neighbourhood_mean(A, spd_log(W).reshape(-1, 9)))
+    lam_fit = np.linalg.eigvalsh(fit)[:, 0]
+    lam_mean = np.linalg.eigvalsh(mean)[:, 0]
+    return np.where((lam_fit > 0.1 * lam_mean)[:, None, None], fit, mean)
+
+
+@cache
+def reference_cell(name: str) -> np.ndarray:
+    """The type's ideal cell (``CellType.ideal``) scaled to mean edge length 1, ``(k, 3)``."""
+    t = CELL_TYPES[name]
+    X = t.ideal(1.0)
+    e = t.edges
+    X = X / np.linalg.norm(X[e[:, 0]] - X[e[:, 1]], axis=1).mean()
+    X.flags.writeable = False
+    return X
+
+
+def mean_edges(A: MeshArrays, P: np.ndarray) -> np.ndarray:
+    """``(C,)`` each cell's mean edge length (its type's edges; a polyhedron's own)."""
+    h = np.empty(A.num_cells)
+    for t, (c0, c1) in A.type_ranges.items():
+        if t == POLY_TYPE:
+            edges, ptr = A.poly.edges(), A.poly.tables[8]
+            lengths = np.linalg.norm(P[edges[:, 0]] - P[edges[:, 1]], axis=1)
+            h[c0:c1] = np.add.reduceat(lengths, ptr[:-1]) / np.diff(ptr)
+            continue
+        X = _cells(A, P, t)
+        e = CELL_TYPES[TYPE_NAMES[t]].edges
+        h[c0:c1] = np.linalg.norm(X[:, e[:, 0]] - X[:, e[:, 1]], axis=-1).mean(axis=1)
+    return h
+
+
+def _cells(A: MeshArrays, P: np.ndarray, t: int) -> np.ndarray:
+    """``(n, k, 3)`` the nodes of the cells of table type ``t``."""
+    c0, c1 = A.type_ranges[t]
+    k = CELL_TYPES[TYPE_NAMES[t]].num_nodes
+    return P[A.cnodes[A.cptr[c0] : A.cptr[c1]].reshape(c1 - c0, k)]
+
+
+def _fits(A: MeshArrays, P: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """``(C, 3, 3)``: the stretch of each cell's affine fit to its reference (SPD), or
+    ``h_c I`` where the fit is not positive."""
+    W = np.empty((A.num_cells, 3, 3))
+    for t, (c0, c1) in A.type_ranges.items():
+        if t == POLY_TYPE:
+            W[c0:c1] = _poly_stretch(A, P)
+            continue
+        R = reference_cell(TYPE_NAMES[t])
+        R = R - R.mean(axis=0)
+        G = R @ np.linalg.inv(R.T @ R)  # (k, 3): A_c = D_c^T G
+        X = _cells(A, P, t)
+        W[c0:c1] = np.einsum("nkd,ke->nde", X - X.mean(axis=1, keepdims=True), G)
+    det = np.linalg.det(W)
+    good = np.isfinite(det) & (det > 1e-300)
+    stretch = spd_sqrt(W @ np.swapaxes(W, -1, -2))
+    return np.where(good[:, None, None], stretch, h[:, None, None] * np.eye(3))
+
+
+def _poly_stretch(A: MeshArrays, P: np.ndarray) -> np.ndarray:
+    """The general polyhedra's ``(Cov_c)^{1/2}``, scaled to mean edge 1 in the frame."""
+    ptr, nodes = A.poly.node_ptr, A.poly.nodes
+    k = np.diff(ptr)
+    X = P[nodes]
+    centre = np.add.reduceat(X, ptr[:-1]) / k[:, None]
+    D = X - np.repeat(centre, k, axis=0)
+    cov = np.add.reduceat(D[:, :, None] * D[:, None, :], ptr[:-1]) / k[:, None, None]
+    S = spd_sqrt(cov)
+    S_inv = np.linalg.inv(S)
+    edges, eptr = A.poly.edges(), A.poly.tables[8]
+    owner = np.repeat(np.arange(len(k)), np.diff(eptr))
+    v = np.einsum("nde,ne->nd", S_inv[owner], P[edges[:, 0]] - P[edges[:, 1]])
+    scale = np.add.reduceat(np.linalg.norm(v, axis=1), eptr[:-1]) / np.diff(eptr)
+    return scale[:, None, None] * S
+
+
+def neighbourhood_mean(A: MeshArrays, values: np.ndarray) -> np.ndarray:
+    """``(C, m)``: per cell the mean over its nodes of each node's mean over its cells of
+    ``values (C, m)`` (the neighbourhood averaging of the initial targets)."""
+    per_slot = values[A.slot_cell]  # (S, m)
+    count = np.bincount(A.cnodes, minlength=A.num_points).astype(np.float64)
+    node = np.zeros((A.num_points, values.shape[1]))
+    np.add.at(node, A.cnodes, per_slot)
+    node /= np.maximum(count, 1.0)[:, None]
+    sizes = np.diff(A.cptr)
+    return np.add.reduceat(node[A.cnodes], A.cptr[:-1]) / sizes[:, None]
+
+
+def centroids(A: MeshArrays, P: np.ndarray) -> np.ndarray:
+    """``(C, 3)`` each cell's vertex centroid."""
+    return np.add.reduceat(P[A.cnodes], A.cptr[:-1]) / np.diff(A.cptr)[:, None]
+
+
+def neighbourhood_fit(A: MeshArrays, P: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``(C, m)``: per cell the value at its centroid of the affine least-squares fit of
+    ``values (C, m)`` over its neighbourhood, the neighbours weighted as in
+    :func:`neighbourhood_mean` (so that a field linear in space comes back exactly).
+
+    The weighted moments of the neighbours' centroid offsets are gathered in the same two
+    steps as the mean (cells to nodes, nodes to cells), each about the point it is gathered
+    at (offsets stay at the cells' scale); a neighbourhood whose centroids do not span
+    space gets the least-norm fit (``pinv``) in the directions they span.
+    """
+    x = centroids(A, P)
+    cell, node = A.slot_cell, A.cnodes
+    count = np.maximum(np.bincount(node, minlength=A.num_points), 1).astype(np.float64)
+    sizes = np.diff(A.cptr).astype(np.float64)
+
+    def to_nodes(col):
+        return np.bincount(node, weights=col, minlength=A.num_points) / count
+
+    def to_cells(col):
+        return np.add.reduceat(col, A.cptr[:-1]) / sizes
+
+    d = x[cell] - P[node]  # (S, 3) offsets of a slot's cell from its node
+    e = -d  # the node's offset from the cell, in step 2
+    m1 = np.stack([to_nodes(d[:, i]) for i in range(3)], axis=1)[node]  # (S, 3)
+    m2 = np.stack([to_nodes(d[:, i] * d[:, j]) for i in range(3) for j in range(3)],
+                  axis=1).reshape(-1, 3, 3)[node]  # fmt: skip
+    M1 = np.stack([to_cells(m1[:, i] + e[:, i]) for i in range(3)], axis=1)
+    shifted = m2 + e[:, :, None] * m1[:, None, :] + m1[:, :, None] * e[:, None, :]
+    shifted += e[:, :, None] * e[:, None, :]
+    M2 = np.stack([to_cells(shifted[:, i, j]) for i in range(3) for j in range(3)], axis=1)
+    cov = M2.reshape(-1, 3, 3) - M1[:, :, None] * M1[:, None, :]
+    inverse = np.linalg.pinv(cov, rcond=1e-10, hermitian=True)
+    out = np.empty_like(values, dtype=np.float64)
+    for k in range(values.shape[1]):
+        f = values[cell, k]
+        f0 = to_nodes(f)[node]
+        f1 = np.stack([to_nodes(d[:, i] * f) for i in range(3)], axis=1)[node]
+        F0 = to_cells(f0)
+        F1 = np.stack([to_cells(f1[:, i] + e[:, i] * f0) for i in range(3)], axis=1)
+        cross = F1 - M1 * F0[:, None]
+        b = np.einsum("nij,nj->ni", inverse, cross)
+        out[:, k] = F0 - np.einsum("ni,ni->n", b, M1)
+    return out
+
+
+def _spd_apply(M: np.ndarray, f) -> np.ndarray:
+    """``U f(λ) U^T`` of symmetric ``M (n, 3, 3)`` (``eigh``)."""
+    lam, U = np.linalg.eigh(0.5 * (M + np.swapaxes(M, -1, -2)))
+    return (U * f(lam)[:, None, :]) @ np.swapaxes(U, -1, -2)
+
+
+def spd_sqrt(M: np.ndarray) -> np.ndarray:
+    """The SPD square root of symmetric positive semi-definite ``M (n, 3, 3)``."""
+    return _spd_apply(M, lambda lam: np.sqrt(np.maximum(lam, 0.0)))
+
+
+def spd_log(M: np.ndarray) -> np.ndarray:
+    """The matrix logarithm of SPD ``M (n, 3, 3)``."""
+    return _spd_apply(M, np.log)
+
+
+def spd_exp(L: np.ndarray) -> np.ndarray:
+    """The matrix exponential of symmetric ``L (n, 9)`` or ``(n, 3, 3)``: SPD."""
+    return _spd_apply(L.reshape(-1, 3, 3), np.exp)
+
+
+def _field_maps(mesh: Mesh, A: MeshArrays, name: str) -> np.ndarray:
+    """``W`` per cell from the point- or cell-data array ``name`` (module docstring)."""
+    if name in mesh.point_data:
+        values, per = np.asarray(mesh.point_data[name], dtype=np.float64), "point"
+        rows = len(mesh.points)
+    elif name in mesh.cell_data:
+        values = np.concatenate([np.asarray(a, dtype=np.float64) for a in mesh.cell_data[name]])
+        per, rows = "cell", mesh.num_cells
+    else:
+        known = sorted({*mesh.point_data, *mesh.cell_data})
+        raise InputError(
+            f"target field {name!r} is neither point nor cell data of the mesh"
+            + (f" (it has {', '.join(known[:8])})" if known else " (it has none)")
+        )
+    values = values.reshape(rows, -1)
+    logs = _field_logs(values, name, per)  # (rows, 9)
+    if per == "cell":
+        return spd_exp(logs[A.global_ids])
+    return spd_exp(np.add.reduceat(logs[A.cnodes], A.cptr[:-1]) / np.diff(A.cptr)[:, None])
+
+
+def _field_logs(values: np.ndarray, name: str, per: str) -> np.ndarray:
+    """``log W`` ``(rows, 9)`` of sizes ``(rows, 1)`` or metric tensors ``(rows, 6 | 9)``."""
+    m = values.shape[1]
+    if m not in (1, 6, 9):
+        raise InputError(
+            f"target field {name!r} has {m} components per {per}: expected 1 (a size), "
+            "6 (a symmetric metric tensor: xx, yy, zz, xy, yz, xz) or 9 (a metric tensor)"
+        )
+    if not np.isfinite(values).all():
+        raise InputError(f"target field {name!r} has NaN or infinite values")
+    if m == 1:
+        if not (values > 0).all():
+            raise InputError(f"target field {name!r}: sizes must be positive")
+        return (np.log(values[:, 0])[:, None, None] * np.eye(3)).reshape(-1, 9)
+    if m == 6:
+        xx, yy, zz, xy, yz, xz = values.T
+        M = np.stack([xx, xy, xz, xy, yy, yz, xz, yz, zz], axis=1).reshape(-1, 3, 3)
+    else:
+        M = values.reshape(-1, 3, 3)
+    lam = np.linalg.eigvalsh(0.5 * (M + np.swapaxes(M, -1, -2)))
+    if not (lam > 0).all():
+        raise InputError(f"target field {name!r}: metric tensors must be positive definite")
+    return _spd_apply(M, lambda lam: -0.5 * np.log(lam)).reshape(-1, 9)  # log M^{-1/2}
+
+
+__all__ = ["TARGETS", "CellTargets", "cell_targets"]
