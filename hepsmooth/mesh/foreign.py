@@ -9,7 +9,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
-from ..errors import InputTypeError
+import numpy as np
+
+from ..errors import InputError, InputTypeError
 from .model import Mesh
 
 
@@ -41,3 +43,14 @@ def as_mesh(obj: Any) -> tuple[Mesh, Callable[[Mesh], Any]]:
     kinds = ", ".join(["a hepsmooth Mesh", *(c.name for c in _CONVERTERS)])
     kind = f"{type(obj).__module__}.{type(obj).__name__}"
     raise InputTypeError(f"mesh must be {kinds}; got {kind}")
+
+
+def check_mesh(mesh: Any) -> Mesh:
+    """``mesh`` as a :class:`Mesh` (meshio and VTK meshes converted) with finite
+    coordinates, else a clear error."""
+    mesh, _ = as_mesh(mesh)
+    if not np.isfinite(mesh.points).all():
+        bad = np.flatnonzero(~np.isfinite(mesh.points).all(axis=1))
+        points = "1 point" if len(bad) == 1 else f"{len(bad)} points"
+        raise InputError(f"mesh has {points} with non-finite coordinates (NaN or inf): {bad[:5]}")
+    return mesh

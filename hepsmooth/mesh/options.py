@@ -30,7 +30,7 @@ NODE_MODES = (HOLD, SLIDE, FREE)
 #: Modes of boundary layers: ``"auto"`` slides them (in Dask parts: holds them).
 LAYER_MODES = ("auto", SLIDE, HOLD, FREE)
 #: Target kinds (docs/spec.md §4.11, :mod:`hepsmooth.mesh.targets`).
-TARGETS = ("regular", "initial-size", "initial", "field")
+TARGETS = ("auto", "regular", "initial-size", "initial", "field")
 #: Old spellings of a mode, accepted until release 0.2: ``{old: new}``.
 OLD_MODES = {"fixed": HOLD}
 
@@ -143,11 +143,12 @@ class TargetChoice:
     """What each cell is measured against and moved toward (docs/spec.md §4.11)."""
 
     target: str = option(
-        "regular",
+        "auto",
         "what quality 1 means per cell: regular (the type's ideal cell at the cell's own "
         "size), initial-size (the ideal shape at the start's size), initial (the start's own "
         "shape and size, averaged over the neighbourhood: keeps stretch and grading), field "
-        "(sizes or metric tensors of --target-field)",
+        "(sizes or metric tensors of --target-field); auto: initial for a mesh built with "
+        "intent (strongly stretched cells or a graded size), else regular",
         choices=TARGETS,
     )
     target_field: str | None = option(
@@ -160,8 +161,6 @@ class TargetChoice:
     @classmethod
     @input_checks()
     def of(cls, **given: Any) -> TargetChoice:
-        from .targets import check_kind
-
         c = cls(**given)
         return dataclasses.replace(c, target=check_kind(c.target, c.target_field))
 
@@ -198,6 +197,26 @@ class RunFlags:
                 raise TypeError(f"{flag} must be True or False, got {value!r}")
         v.as_choice(f.untangle, "untangle", UNTANGLE_MODES)
         return f
+
+
+def check_kind(target: object, field: object) -> str:
+    """``target`` as one of :data:`TARGETS` (``"field"`` when ``field`` is given with
+    ``"auto"``, ``"regular"`` or None; None alone: ``"auto"``); a clear error for an unknown
+    kind, a field target without a field, or a field with another kind."""
+    if target is None or (target in ("auto", "regular") and field is not None):
+        target = "field" if field is not None else "auto"
+    if not isinstance(target, str) or target not in TARGETS:
+        raise InputError(f"target must be one of {', '.join(TARGETS)}, got {target!r}")
+    if (target == "field") != (field is not None):
+        raise InputError(
+            "target='field' needs target_field=NAME (--target-field NAME), a point- or "
+            "cell-data array of sizes or metric tensors"
+            if target == "field"
+            else f"target_field names the field of target='field', not of target={target!r}"
+        )
+    if field is not None and not isinstance(field, str):
+        raise InputError(f"target_field must be a point- or cell-data name, got {field!r}")
+    return target
 
 
 def names(cls: type) -> tuple[str, ...]:

@@ -8,23 +8,11 @@ from typing import Any
 import numpy as np
 
 from ..elements.cells import CELL_TYPES
-from ..errors import InputError
 from . import passes
 from .arrays import KERNEL_TYPE_NAMES, mesh_arrays
-from .foreign import as_mesh
+from .foreign import check_mesh
 from .model import CellBlock, Mesh
 from .results import CellQuality
-
-
-def check_mesh(mesh: Any) -> Mesh:
-    """``mesh`` as a :class:`Mesh` (meshio and VTK meshes converted) with finite
-    coordinates, else a clear error."""
-    mesh, _ = as_mesh(mesh)
-    if not np.isfinite(mesh.points).all():
-        bad = np.flatnonzero(~np.isfinite(mesh.points).all(axis=1))
-        points = "1 point" if len(bad) == 1 else f"{len(bad)} points"
-        raise InputError(f"mesh has {points} with non-finite coordinates (NaN or inf): {bad[:5]}")
-    return mesh
 
 
 def cell_quality(

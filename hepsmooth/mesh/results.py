@@ -199,7 +199,8 @@ class MeshInfo:
     ``before``/``after`` (``columns``, ``count``, ``first_height`` median/min/max, ``growth``
     per level); None when they were not looked for (``layers="free"``). ``target``: what the
     qualities are measured against (docs/spec.md §4.11: ``"regular"``, ``"initial-size"``,
-    ``"initial"`` or ``"field"``).
+    ``"initial"`` or ``"field"``; ``"auto"`` resolved), ``target_reason`` why ``"auto"`` took
+    the initial target (None otherwise).
 
     Examples
     --------
@@ -245,6 +246,7 @@ class MeshInfo:
     morph: dict[str, Any] | None = None
     layers: dict[str, Any] | None = None
     target: str = "regular"
+    target_reason: str | None = None
 
     def table(self) -> str:
         """Before/after table of normalized quality per cell type (plain text)."""
@@ -266,7 +268,8 @@ class MeshInfo:
             + ("" if self.converged else " (stopped at the iteration limit)")
         )
         if self.target != "regular":
-            lines.append(f"quality measured against the {self.target} target of each cell")
+            why = f" (auto: {self.target_reason})" if self.target_reason else ""
+            lines.append(f"quality measured against the {self.target} target of each cell{why}")
         if self.reoriented_cells:
             lines.append(f"reoriented {self.reoriented_cells} cells of left-handed blocks")
         if self.untangle.ran:

@@ -221,14 +221,17 @@ def smooth_mesh(
         its layer; ``"hold"``: their nodes are held; ``"free"``: not looked for, smoothed
         like every other cell (pulled toward regular cells). ``MeshInfo.layers`` reports
         what was found.
-    target : {"regular", "initial-size", "initial", "field"}, default "regular"
+    target : {"auto", "regular", "initial-size", "initial", "field"}, default "auto"
         What each cell is measured against and moved toward (docs/spec.md §4.11,
         :mod:`hepsmooth.mesh.targets`): ``"regular"``, its type's ideal cell at its own
         size; ``"initial-size"``, the ideal shape at the start mesh's local size;
         ``"initial"``, the start mesh's own shape and size with the noise averaged out
         (keeps anisotropy and grading built on purpose); ``"field"``, the sizes or metric
-        tensors of ``target_field``. The qualities of ``MeshInfo`` are measured against it
-        (``MeshInfo.target`` names it).
+        tensors of ``target_field``; ``"auto"``, ``"initial"`` for a mesh built with intent
+        (strongly stretched cells, graded sizes: :func:`hepsmooth.mesh.targets.intent`),
+        else ``"regular"``. The qualities of ``MeshInfo`` are measured against it
+        (``MeshInfo.target`` names it, ``MeshInfo.target_reason`` says why ``"auto"`` chose
+        ``"initial"``).
     target_field : str, optional
         Point- or cell-data array of the field target: a size per point or cell, or a
         metric tensor (6 values ``xx, yy, zz, xy, yz, xz`` or 9); given alone it implies
@@ -368,6 +371,7 @@ class Prepared:
     history: MeshHistory
     untangled: UntangleResult
     layers: dict[str, Any] | None = None  # the boundary layers at the start (_layers_start)
+    target: tuple[str, str | None] = ("regular", None)  # the kind, and why "auto" chose it
 
     @property
     def settings(self) -> Settings:
@@ -410,23 +414,29 @@ def prepare(mesh: Any, options: RunOptions, elsewhere: dict | None = None) -> Pr
         roles = _roles(mesh, A, policy, elsewhere)
         state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
         untangled.invalid_after, untangled.remaining = 0, untangled.remaining[:0]
-    if options.target.target != "regular":
-        before = _aim(mesh, state, options.target, history)
+    target: tuple[str, str | None] = (options.target.target, None)
+    if target[0] != "regular":
+        before, target = _aim(mesh, state, options.target, history, before)
     return Prepared(mesh, back, options, roles, state, reoriented, t0, before, history,
-                    untangled, layers)  # fmt: skip
+                    untangled, layers, target)  # fmt: skip
 
 
-def _aim(mesh: Mesh, state: MeshState, choice: TargetChoice, history: MeshHistory) -> dict:
+def _aim(mesh: Mesh, state: MeshState, choice: TargetChoice, history: MeshHistory,
+         before: dict) -> tuple[dict, tuple[str, str | None]]:  # fmt: skip
     """Give ``state`` the cells' targets (made from its valid start, docs/spec.md §4.11) and
-    measure the input (``mesh.points``) against them: the start's stats per type, and the
-    history's start entry. Untangling, before, works on validity alone (no target)."""
-    from .targets import frames, target_maps
+    measure the input (``mesh.points``) against them: ``(the start's stats per type, (target
+    kind, why auto chose it))``; the history's start entry is measured again. Untangling,
+    before, works on validity alone (no target)."""
+    from .targets import frames, resolve, target_maps
 
-    W = target_maps(mesh.with_points(state.P), state.A, choice.target, choice.target_field)
+    kind, why = resolve(choice.target, state.A, state.P)
+    if kind == "regular":
+        return before, (kind, why)
+    W = target_maps(mesh.with_points(state.P), state.A, kind, choice.target_field)
     state.set_frames(frames(W))
     start = MeshState(state.A, mesh.points, state.free)
     history.mean[0], history.min[0] = start.mean, start.min
-    return stats_by_type(start.q, start.valid, start.A.ranges_by_name)
+    return stats_by_type(start.q, start.valid, start.A.ranges_by_name), (kind, why)
 
 
 def _warn_tagged_hold(policy: NodePolicy, roles: NodeRoles) -> None:
@@ -505,7 +515,8 @@ def finish(run: Prepared, state: Any, outcome: PhaseResult, want: bool):
         region_array=run.roles.region_array,
         untangle=run.untangled,
         layers=_layers_report(run, state.P),
-        target=run.options.target.target,
+        target=run.target[0],
+        target_reason=run.target[1],
         **_movement(run.mesh, state.P, run.roles, run.options.policy.boundary),
     )
     return smoothed, info

@@ -65,9 +65,11 @@ def quality_summary(
         raise InputError(f"bins must be a whole number >= 1, got {bins!r}")
     if stage is not None:
         stage(f"measuring {mesh.num_cells} cells")
-    from .targets import check_kind
+    from .arrays import mesh_arrays
+    from .targets import check_kind, resolve
 
     target = check_kind(target, target_field)
+    target = resolve(target, mesh_arrays(mesh), mesh.points)[0]
     regular = target == "regular"
     per_type = cell_quality(mesh, target=None if regular else target, target_field=target_field)
     suspects = [  # only blocks of a type with invalid cells can be left-handed

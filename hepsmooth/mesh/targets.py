@@ -20,6 +20,9 @@ type's *reference cell* — its ideal cell (``CellType.ideal``) scaled to mean e
   ``h_c I``. The maps are then averaged log-Euclidean over the cell's neighbourhood
   (:func:`neighbourhood_mean`), so that the design (boundary-layer stretch, a grading) is
   kept and the noise of a single cell is not.
+* ``"auto"`` (the default of :func:`hepsmooth.smooth_mesh`): ``"initial"`` for a mesh
+  built with intent — strongly stretched cells (boundary layers) or graded sizes
+  (:func:`intent`) — else ``"regular"``.
 * ``"field"``: a point- or cell-data array of the mesh: a size ``h`` (one value per point
   or cell: ``W = h I``) or a metric tensor ``M`` (9 values, or 6 in VTK's order ``xx, yy,
   zz, xy, yz, xz``; the unit ball of the metric is the target: ``W = M^{-1/2}``, as gmsh's
@@ -47,16 +50,43 @@ from ..errors import InputError
 from ..kernels.mesh import NO_FRAMES, Frames
 from .arrays import POLY_TYPE, MeshArrays
 from .model import Mesh
-from .options import TARGETS
+from .options import TARGETS, check_kind
 
-REGULAR, INITIAL_SIZE, INITIAL, FIELD = TARGETS
+AUTO, REGULAR, INITIAL_SIZE, INITIAL, FIELD = TARGETS
+#: ``"auto"`` takes the initial target when at least ``INTENT_SHARE`` of the cells are
+#: *layer cells* — stretched ``INTENT_STRETCH`` : 1 or more (their fitted stretch, averaged
+#: over the neighbourhood) and upright (:data:`UPRIGHT_AXES`) — or the cells' sizes
+#: (averaged likewise) span ``INTENT_GRADING`` : 1 between their 5 % and 95 % quantiles.
+#: Measured (docs/decisions.md, "Targets"): noisy isotropic gmsh meshes reach stretches of
+#: 4.5 at their 99th percentile and size spans of 1.4; gmsh's 12-layer prism plate has 35 %
+#: of its cells stretched over 5:1.
+INTENT_STRETCH, INTENT_SHARE, INTENT_GRADING = 5.0, 0.01, 3.0
+#: Pairs of reference axes (x, y, z of ``reference_cell``) whose images in a layer cell stay
+#: within ``|cos| < INTENT_SKEW`` of a right angle: a box, an upright prism. A cell sheared
+#: as far (the top layer of a sheared extrusion: 0.95) is a distorted cell, not a design;
+#: the other types never count as layer cells.
+UPRIGHT_AXES = {
+    "hexahedron": ((0, 1), (0, 2), (1, 2)),
+    "wedge": ((0, 2), (1, 2)),
+    "penta_prism": ((0, 2), (1, 2)),
+    "hexa_prism": ((0, 2), (1, 2)),
+}
+INTENT_SKEW = 0.3
 
 
 @dataclass(frozen=True, eq=False)
 class CellTargets:
     """The targets of a mesh's cells (:func:`cell_targets`): ``kind`` (:data:`TARGETS`),
     ``forward (C, 3, 3)`` the maps ``W_c`` of its measured cells, ``global_ids (C,)`` each
-    one's index among the mesh's cells (the order of ``MeshArrays``)."""
+    one's index among the mesh's cells (the order of ``MeshArrays``).
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> t = hs.cell_targets(hs.honeycomb(1, 1, 1), "initial-size")
+    >>> t.kind, t.forward.shape
+    ('initial-size', (7, 3, 3))
+    """
 
     kind: str
     forward: np.ndarray
@@ -89,26 +119,6 @@ def frames(W: np.ndarray) -> Frames:
     return Frames(W, inverse)
 
 
-def check_kind(target: object, field: object) -> str:
-    """``target`` as one of :data:`TARGETS` (``"field"`` when ``field`` is given with the
-    default ``"regular"`` or None); a clear error for an unknown kind, a field target without
-    a field, or a field with another kind."""
-    if target is None or (target == REGULAR and field is not None):
-        target = FIELD if field is not None else REGULAR
-    if not isinstance(target, str) or target not in TARGETS:
-        raise InputError(f"target must be one of {', '.join(TARGETS)}, got {target!r}")
-    if (target == FIELD) != (field is not None):
-        raise InputError(
-            "target='field' needs target_field=NAME (--target-field NAME), a point- or "
-            "cell-data array of sizes or metric tensors"
-            if target == FIELD
-            else f"target_field names the field of target='field', not of target={target!r}"
-        )
-    if field is not None and not isinstance(field, str):
-        raise InputError(f"target_field must be a point- or cell-data name, got {field!r}")
-    return target
-
-
 def cell_targets(mesh: Mesh, target: str = INITIAL, field: str | None = None) -> CellTargets:
     """The targets of the cells of ``mesh`` (docs/spec.md §4.11), made from its points.
 
@@ -117,8 +127,9 @@ def cell_targets(mesh: Mesh, target: str = INITIAL, field: str | None = None) ->
     mesh : Mesh, meshio.Mesh or a pyvista/VTK unstructured grid
         The mesh the targets describe: for ``"initial"`` and ``"initial-size"``, the start
         of a smoothing run (the input, before smoothing).
-    target : {"regular", "initial-size", "initial", "field"}, default "initial"
-        The kind (module docstring).
+    target : {"auto", "regular", "initial-size", "initial", "field"}, default "initial"
+        The kind (module docstring; ``"auto"``: ``"initial"`` for a mesh built with intent,
+        else ``"regular"``, :func:`intent`).
     field : str, optional
         The point- or cell-data array of ``target="field"``.
 
@@ -130,29 +141,61 @@ def cell_targets(mesh: Mesh, target: str = INITIAL, field: str | None = None) ->
 
     Examples
     --------
-    >>> import numpy as np
     >>> import hepsmooth as hs
-    >>> flat = hs.honeycomb(2, 2, 1)
-    >>> flat = flat.with_points(flat.points * [1.0, 1.0, 0.25])  # a stretched design
-    >>> q = hs.cell_quality(flat, energy=False)["heptahedron"].quality
-    >>> t = hs.cell_targets(flat, "initial")
-    >>> qt = hs.cell_quality(flat, energy=False, target=t)["heptahedron"].quality
-    >>> bool(q.max() < 0.8), bool(np.allclose(qt, 1.0))
-    (True, True)
+    >>> corners = [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
+    ...            [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]]
+    >>> cube = hs.Mesh(corners, [hs.CellBlock("hexahedron", [list(range(8))])])
+    >>> slab = cube.with_points(cube.points * [1.0, 1.0, 0.1])  # a layer cell, 10:1
+    >>> # against the cube: 3 det^(2/3) / |J|^2 = 3 (0.1)^(2/3) / 2.01 at every corner
+    >>> round(float(hs.cell_quality(slab, energy=False)["hexahedron"].quality[0]), 4)
+    0.3216
+    >>> t = hs.cell_targets(slab, "initial")
+    >>> round(float(hs.cell_quality(slab, energy=False, target=t)["hexahedron"].quality[0]), 9)
+    1.0
     """
     from .arrays import mesh_arrays
-    from .quality import check_mesh
+    from .foreign import check_mesh
 
     mesh = check_mesh(mesh)
-    kind = check_kind(target, field)
     A = mesh_arrays(mesh)
+    kind = resolve(check_kind(target, field), A, mesh.points)[0]
     return CellTargets(kind, target_maps(mesh, A, kind, field), A.global_ids)
+
+
+def intent(A: MeshArrays, P: np.ndarray) -> str | None:
+    """Why the cells of ``A`` at ``P`` look built with intent (the ``"auto"`` rule, see
+    :data:`INTENT_STRETCH`), as a phrase, or None."""
+    if A.num_cells == 0:
+        return None
+    P = np.asarray(P, dtype=np.float64)
+    h = mean_edges(A, P)
+    fit = affine_fits(A, P)
+    lam = np.linalg.eigvalsh(_stretches(fit, h))
+    stretch = np.exp(neighbourhood_mean(A, np.log(lam[:, 2] / lam[:, 0])[:, None])[:, 0])
+    share = float(np.mean((stretch >= INTENT_STRETCH) & _upright(A, fit)))
+    if share >= INTENT_SHARE:
+        return (f"{100 * share:.0f} % of the cells are layer cells, upright and stretched "
+                f"{INTENT_STRETCH:g}:1 or more")  # fmt: skip
+    size = np.exp(neighbourhood_mean(A, np.log(h)[:, None])[:, 0])
+    lo, hi = np.quantile(size, [0.05, 0.95])
+    if hi >= INTENT_GRADING * lo:
+        return f"cell sizes graded {hi / lo:.1f}:1"
+    return None
+
+
+def resolve(kind: str, A: MeshArrays, P: np.ndarray) -> tuple[str, str | None]:
+    """``(kind, why)``: ``"auto"`` made ``"initial"`` or ``"regular"`` by :func:`intent`."""
+    if kind != AUTO:
+        return kind, None
+    why = intent(A, P)
+    return (INITIAL, why) if why else (REGULAR, None)
 
 
 def target_maps(mesh: Mesh, A: MeshArrays, kind: str, field: str | None = None) -> np.ndarray:
     """``W (C, 3, 3)`` of the cells of ``A`` at the points of ``mesh`` (``(0, 3, 3)`` for the
-    regular target)."""
+    regular target; ``"auto"`` resolved by :func:`resolve`)."""
     P = np.asarray(mesh.points, dtype=np.float64)
+    kind = resolve(kind, A, P)[0]
     if kind == REGULAR or A.num_cells == 0:
         return np.zeros((0, 3, 3))
     if kind == FIELD:
@@ -164,10 +207,21 @@ def target_maps(mesh: Mesh, A: MeshArrays, kind: str, field: str | None = None) 
 
 
 def smoothed_maps(A: MeshArrays, P: np.ndarray, W: np.ndarray) -> np.ndarray:
-    """The cells' maps ``W (C, 3, 3)`` (SPD) with the noise averaged out: the affine fit over
-    each cell's neighbourhood (:func:`neighbourhood_fit`), which keeps a linear grading
-    exactly; where that fit is not safely positive definite (its smallest eigenvalue below
-    a tenth of the log-Euclidean mean's), the log-Euclidean mean."""
+    """The cells' maps ``W (C, 3, 3)`` (SPD) with the noise averaged out, each type on its
+    own (:func:`smoothed_type_maps`): where a boundary layer's wedges meet the tets above
+    them, the change of shape is the design, not noise to average."""
+    out = np.empty_like(W)
+    for c0, c1 in A.type_ranges.values():
+        sub, node_ids = A.subset(np.arange(c0, c1))
+        out[c0:c1] = smoothed_type_maps(sub, P[node_ids], W[c0:c1])
+    return out
+
+
+def smoothed_type_maps(A: MeshArrays, P: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """:func:`smoothed_maps` over the cells of ``A``: the affine fit over each cell's
+    neighbourhood (:func:`neighbourhood_fit`), which keeps a linear grading exactly; where
+    that fit is not safely positive definite (its smallest eigenvalue below a tenth of the
+    log-Euclidean mean's), the log-Euclidean mean."""
     fit = neighbourhood_fit(A, P, W.reshape(-1, 9)).reshape(-1, 3, 3)
     fit = 0.5 * (fit + np.swapaxes(fit, -1, -2))
     mean = spd_exp(neighbourhood_mean(A, spd_log(W).reshape(-1, 9)))
@@ -212,6 +266,12 @@ def _cells(A: MeshArrays, P: np.ndarray, t: int) -> np.ndarray:
 def _fits(A: MeshArrays, P: np.ndarray, h: np.ndarray) -> np.ndarray:
     """``(C, 3, 3)``: the stretch of each cell's affine fit to its reference (SPD), or
     ``h_c I`` where the fit is not positive."""
+    return _stretches(affine_fits(A, P), h)
+
+
+def affine_fits(A: MeshArrays, P: np.ndarray) -> np.ndarray:
+    """``(C, 3, 3)``: each table-type cell's least-squares affine fit to its reference,
+    ``A_c = D_c^T R (R^T R)^{-1}``; a general polyhedron's stretch (``Cov^{1/2}``, scaled)."""
     W = np.empty((A.num_cells, 3, 3))
     for t, (c0, c1) in A.type_ranges.items():
         if t == POLY_TYPE:
@@ -222,10 +282,32 @@ def _fits(A: MeshArrays, P: np.ndarray, h: np.ndarray) -> np.ndarray:
         G = R @ np.linalg.inv(R.T @ R)  # (k, 3): A_c = D_c^T G
         X = _cells(A, P, t)
         W[c0:c1] = np.einsum("nkd,ke->nde", X - X.mean(axis=1, keepdims=True), G)
+    return W
+
+
+def _stretches(W: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """The SPD stretch ``(W W^T)^{1/2}`` of each fit, ``h_c I`` where it is not positive."""
     det = np.linalg.det(W)
     good = np.isfinite(det) & (det > 1e-300)
     stretch = spd_sqrt(W @ np.swapaxes(W, -1, -2))
     return np.where(good[:, None, None], stretch, h[:, None, None] * np.eye(3))
+
+
+def _upright(A: MeshArrays, fit: np.ndarray) -> np.ndarray:
+    """``(C,)`` bool: cells of the :data:`UPRIGHT_AXES` types whose fitted axes stay within
+    ``INTENT_SKEW`` of right angles."""
+    out = np.zeros(A.num_cells, dtype=bool)
+    for t, (c0, c1) in A.type_ranges.items():
+        pairs = UPRIGHT_AXES.get(TYPE_NAMES[t]) if t != POLY_TYPE else None
+        if not pairs:
+            continue
+        G = np.swapaxes(fit[c0:c1], -1, -2) @ fit[c0:c1]  # the images' inner products
+        ok = np.ones(c1 - c0, dtype=bool)
+        for i, j in pairs:
+            cos = G[:, i, j] / np.sqrt(np.maximum(G[:, i, i] * G[:, j, j], 1e-300))
+            ok &= np.abs(cos) < INTENT_SKEW
+        out[c0:c1] = ok
+    return out
 
 
 def _poly_stretch(A: MeshArrays, P: np.ndarray) -> np.ndarray:

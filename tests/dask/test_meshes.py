@@ -47,8 +47,10 @@ def test_partitioned_smoothing_equals_one_process(client, case, parts, method):
     mesh = _meshes()[case]
     # the thin block's wedge layer is a boundary layer: smoothed as cells here (the reset
     # rounds run), held by a partitioned run's default (test below)
-    single, si = hs.smooth_mesh(mesh, method, return_info=True, layers="free")
-    split, pi = hd.smooth_mesh(mesh, parts, client, method, return_info=True, layers="free")
+    # target="regular": "auto" would keep the thin layer (its initial target), no resets
+    single, si = hs.smooth_mesh(mesh, method, return_info=True, layers="free", target="regular")
+    split, pi = hd.smooth_mesh(mesh, parts, client, method, return_info=True, layers="free",
+                               target="regular")  # fmt: skip
     scale = np.abs(mesh.points).max()
     assert np.abs(split.points - single.points).max() <= TOL * scale
     assert pi.iterations == si.iterations and pi.reset_nodes == si.reset_nodes

@@ -96,7 +96,7 @@ def test_smoothing_keeps_the_layers_by_default_and_free_destroys_them(plate):
     assert info.layers["mode"] == "slide" and info.layers["after"]["count"] == LAYERS
     assert "12 boundary layers" in info.table()
     assert info.after["all"].invalid == 0 and info.after["all"].mean > info.before["all"].mean
-    free = hs.smooth_mesh(plate, layers="free")
+    free = hs.smooth_mesh(plate, layers="free", target="regular")
     assert column_heights(free, levels)[0, 1] > 2 * design[0]  # the issue's ×2.2..×7.1
 
 

@@ -225,7 +225,7 @@ def test_initial_target_improves_a_noisy_graded_mesh_against_its_design():
     out, info = hs.smooth_mesh(noisy, "getme", target="initial", return_info=True)
     assert 1 - worst(out) < 0.25 * (1 - worst(noisy))  # measured: 0.964 -> 0.997
     assert info.after["all"].min > info.before["all"].min
-    assert worst(out) > worst(hs.smooth_mesh(noisy, "getme"))  # better than regular
+    assert worst(out) > worst(hs.smooth_mesh(noisy, "getme", target="regular"))
     vol = np.abs(out.cell_volumes() / design.cell_volumes() - 1)
     assert np.median(vol) < np.median(np.abs(noisy.cell_volumes() / design.cell_volumes() - 1))
 

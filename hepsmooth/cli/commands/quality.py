@@ -13,7 +13,7 @@ from ..common import (
     stage_printer,
     write_report,
 )
-from ..options import add_flags, json_option, report_option
+from ..options import json_option, report_option
 
 NAME = "quality"
 HELP = "Per cell type: count, invalid cells, normalized quality and energy, histogram."
@@ -27,9 +27,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="skip the boundary-surface and volume check (the slow, memory-hungry part)",
     )
-    from ...mesh.options import TargetChoice, flags
+    from ...mesh.options import TARGETS
 
-    add_flags(p, flags(TargetChoice))
+    p.add_argument("--target", choices=TARGETS, default="regular",
+                   help="measure each cell against this target, made from the file itself"
+                   " (see smooth --target; default regular)")  # fmt: skip
+    p.add_argument("--target-field", metavar="NAME",
+                   help="point- or cell-data array of --target field")  # fmt: skip
     json_option(p)
     report_option(p, "quality report")
 
