@@ -9,6 +9,15 @@ users take (meshio, then hepsmooth's node-order mapping to VTK's):
 * :func:`extruded_tet_wedge`: wedges and tets (prism layers under a tet box, gmsh's t3);
 * :func:`tet_sphere`: tets only (an OCC sphere), for the tet-only peers (Mmg).
 
+Meshes with a designed size or layer structure (issue 25, targets; ``benchmarks/targets.py``):
+
+* :func:`graded_cube`: tets of the unit cube graded 10:1 by a gmsh size field;
+* :func:`extruded_cylinder_layers`: a pipe, wedge layers grown inward from its wall
+  (``extrudeBoundaryLayer``) around a tet core;
+* :func:`hex_layer_box`: hexahedra only, graded layers on the floor of a transfinite box;
+* :func:`layered_hybrid_box`: hexahedron and wedge layers on the floor, a tet core above,
+  pyramids where the tets meet the hexahedra.
+
 Every generator checks that all volume cells are valid by the NumPy reference
 (:func:`hepsmooth.testing.reference_mesh.quality`) and raises ``RuntimeError`` otherwise.
 The returned mesh is what gmsh wrote: volume cells plus gmsh's vertex, line and
@@ -50,6 +59,10 @@ CELL_TYPES_OF = {
     "extruded_cylinder": ("hexahedron",),
     "two_boxes": ("tetra",),
     "sphere_in_box": ("tetra",),
+    "graded_cube": ("tetra",),
+    "extruded_cylinder_layers": ("tetra", "wedge"),
+    "hex_layer_box": ("hexahedron",),
+    "layered_hybrid_box": ("hexahedron", "pyramid", "tetra", "wedge"),
 }
 
 Folder = str | os.PathLike[str] | None
@@ -371,7 +384,264 @@ def _build_sphere_in_box(gmsh: Any, h: float) -> None:
     gmsh.model.mesh.generate(3)
 
 
+#: The refined region of :func:`graded_cube`'s box field, and the edge its distance field
+#: measures from (the cube's edge x = y = 0).
+GRADED_BOX = ((0.3, 0.6), (0.3, 0.6), (0.3, 0.6))
+
+
+def graded_cube(
+    h_fine: float = 0.04,
+    h_coarse: float | None = None,
+    field: str = "box",
+    folder: Folder = None,
+) -> Mesh:
+    """The unit cube (OCC) in tets graded by a gmsh size field, ``h_coarse`` = 10 ``h_fine``
+    unless given (the sizes come from the field alone: no size from points, curvature or
+    the boundary).
+
+    ``field="box"``: a Box field, ``h_fine`` inside ``[0.3, 0.6]³`` (:data:`GRADED_BOX`),
+    ``h_coarse`` outside, over a transition of 0.3. h_fine = 0.045: 2 447 tets (451 nodes);
+    0.04: 3 329 (595 nodes); 0.035: 4 970; 0.03: 7 737 (1 335 nodes). At 0.05 (0.5 outside)
+    gmsh puts no node inside the box (100 tets): the coarse cells never sample the field.
+    ``field="distance"``: a Distance field from the cube's edge x = y = 0 (one of its
+    curves, 100 samples) through a Threshold: ``h_fine`` up to distance 0.05, ``h_coarse``
+    from 0.6 on, linear between. h_fine = 0.04: 957 tets (331 nodes); 0.03: 1 891 (574).
+    What gmsh makes of the 10:1 field (h_fine = 0.04): fine tets of median edge 0.053,
+    coarse ones 0.33 (3 per cube edge), so the median edge of the fine region against the
+    far one is 6.1:1 (box) and 7.5:1 (distance), the median volume 211:1 and 393:1; the
+    largest tet is 1 242 times the smallest (box)."""
+    params = dict(h_fine=h_fine, h_coarse=h_coarse, field=field)
+    with meshed("graded_cube", **params) as gmsh:
+        return write_and_read(gmsh, "graded_cube", folder)
+
+
+def _build_graded_cube(
+    gmsh: Any, h_fine: float, h_coarse: float | None = None, field: str = "box"
+) -> None:
+    h_coarse = 10.0 * h_fine if h_coarse is None else h_coarse
+    if not 0 < h_fine < h_coarse:
+        raise ValueError(f"need 0 < h_fine < h_coarse, got {h_fine!r}, {h_coarse!r}")
+    if field not in ("box", "distance"):
+        raise ValueError(f"field must be 'box' or 'distance', got {field!r}")
+    gmsh.option.setNumber("Mesh.MeshSizeMin", h_fine)
+    gmsh.option.setNumber("Mesh.MeshSizeMax", h_coarse)
+    for name in ("ExtendFromBoundary", "FromPoints", "FromCurvature"):
+        gmsh.option.setNumber(f"Mesh.MeshSize{name}", 0)
+    occ = gmsh.model.occ
+    occ.addBox(0.0, 0.0, 0.0, 1.0, 1.0, 1.0)
+    occ.synchronize()
+    f = gmsh.model.mesh.field
+    if field == "box":
+        tag = f.add("Box")
+        f.setNumber(tag, "VIn", h_fine)
+        f.setNumber(tag, "VOut", h_coarse)
+        for axis, (lo, hi) in zip("XYZ", GRADED_BOX, strict=True):
+            f.setNumber(tag, f"{axis}Min", lo)
+            f.setNumber(tag, f"{axis}Max", hi)
+        f.setNumber(tag, "Thickness", 0.3)
+    else:
+        edge = next(
+            c
+            for _, c in gmsh.model.getEntities(1)
+            if np.allclose(occ.getCenterOfMass(1, c), (0.0, 0.0, 0.5))
+        )
+        dist = f.add("Distance")
+        f.setNumbers(dist, "CurvesList", [edge])
+        f.setNumber(dist, "Sampling", 100)
+        tag = f.add("Threshold")
+        f.setNumber(tag, "InField", dist)
+        f.setNumber(tag, "SizeMin", h_fine)
+        f.setNumber(tag, "SizeMax", h_coarse)
+        f.setNumber(tag, "DistMin", 0.05)
+        f.setNumber(tag, "DistMax", 0.6)
+    f.setAsBackgroundMesh(tag)
+    gmsh.model.mesh.generate(3)
+
+
+def extruded_cylinder_layers(
+    h: float = 0.25,
+    layers: int = 5,
+    thickness: float = 0.1,
+    growth: float = 1.3,
+    radius: float = 0.5,
+    length: float = 1.0,
+    folder: Folder = None,
+) -> Mesh:
+    """A pipe (radius ``radius`` about the z axis, z in ``[0, length]``): ``layers`` wedge
+    layers of total ``thickness`` grown inward from its wall, a tet core inside.
+
+    The wall (geo kernel: four circle arcs extruded along z) is meshed in triangles of
+    size ``h``, then ``gmsh.model.geo.extrudeBoundaryLayer`` extrudes it along the mesh's
+    normals, one element per layer at the cumulative heights of :func:`layer_heights`
+    (as gmsh's ``examples/api/aneurysm.py``); the holes of the offset tube are closed by
+    plane discs and the core meshed in tets. Every wedge's nodes 3-5 are nodes 0-2 moved
+    by that layer's height along one unit normal per wall node (the column), nodes 0-2
+    on the wall side; the pipe's ends are the layers' quads and the core's triangles.
+    Defaults (h = 0.25, 5 layers, 0.1, growth 1.3): 880 wedges, 470 tets (690 nodes);
+    h = 0.2, 8 layers: 1 728 wedges, 599 tets; h = 0.15, 5 layers: 2 160 wedges, 1 494
+    tets (1 634 nodes). The normals are averaged over the wall's facets, so not quite
+    radial at the pipe's ends: the core reaches r = 0.40004 for a wall at 0.5 - 0.1."""
+    params = dict(h=h, layers=layers, thickness=thickness, growth=growth, radius=radius,
+                  length=length)  # fmt: skip
+    with meshed("extruded_cylinder_layers", **params) as gmsh:
+        return write_and_read(gmsh, "extruded_cylinder_layers", folder)
+
+
+def _check_layers(layers: int, thickness: float, growth: float, depth: float) -> None:
+    if isinstance(layers, bool) or int(layers) != layers or layers < 1:
+        raise ValueError(f"layers must be a positive integer, got {layers!r}")
+    if not 0 < thickness < depth:
+        raise ValueError(f"thickness must lie in (0, {depth:g}), got {thickness!r}")
+    if not growth > 0:
+        raise ValueError(f"growth must be positive, got {growth!r}")
+
+
+def _build_extruded_cylinder_layers(
+    gmsh: Any,
+    h: float,
+    layers: int = 5,
+    thickness: float = 0.1,
+    growth: float = 1.3,
+    radius: float = 0.5,
+    length: float = 1.0,
+) -> None:
+    import math
+
+    _check_layers(layers, thickness, growth, radius)
+    _sizes(gmsh, h)
+    g = gmsh.model.geo
+    centre = g.addPoint(0.0, 0.0, 0.0, h)
+    angles = (0.0, 0.5 * math.pi, math.pi, 1.5 * math.pi)
+    rim = [g.addPoint(radius * math.cos(a), radius * math.sin(a), 0.0, h) for a in angles]
+    arcs = [g.addCircleArc(rim[i], centre, rim[(i + 1) % 4]) for i in range(4)]
+    walls = [g.extrude([(1, a)], 0.0, 0.0, length)[1] for a in arcs]
+    g.remove([(0, centre)])
+    g.synchronize()
+    gmsh.option.setNumber("Geometry.ExtrudeReturnLateralEntities", 0)
+    heights = np.cumsum(layer_heights(int(layers), thickness, growth))
+    # the wall's normals point out of the pipe: negative heights grow the layers inward
+    out = g.extrudeBoundaryLayer(walls, [1] * int(layers), [-float(t) for t in heights], True)
+    gmsh.option.setNumber("Geometry.ExtrudeReturnLateralEntities", 1)
+    tops = [e for e in out if e[0] == 2]
+    g.synchronize()
+    rims = [c for _, c in gmsh.model.getBoundary(tops)]
+    surfaces = [t for _, t in tops]
+    surfaces += [g.addPlaneSurface([loop]) for loop in g.addCurveLoops(rims)]
+    g.addVolume([g.addSurfaceLoop(surfaces)])
+    g.synchronize()
+    gmsh.model.mesh.generate(3)
+
+
+def hex_layer_box(
+    h: float = 0.2,
+    layers: int = 6,
+    thickness: float = 0.3,
+    growth: float = 1.3,
+    folder: Folder = None,
+) -> Mesh:
+    """The unit cube in hexahedra only: ``layers`` graded layers up to z = ``thickness``,
+    uniform hexahedra above.
+
+    The unit square (geo kernel, transfinite, ``round(1 / h)`` quads per edge, recombined)
+    is extruded by ``thickness`` in ``layers`` sub-layers of :func:`layer_heights` (layer
+    ``k`` ``growth`` times as high as layer ``k - 1``, as :func:`extruded_tet_wedge`), its
+    top face again up to z = 1 in ``round((1 - thickness) / h)`` uniform layers, all
+    recombined: every hexahedron's nodes 4-7 are nodes 0-3 moved up in z. h = 0.2, 6
+    layers: 25 × (6 + 3) = 225 hexahedra (360 nodes); h = 0.1, 12 layers: 100 × 19 =
+    1 900 hexahedra."""
+    params = dict(h=h, layers=layers, thickness=thickness, growth=growth)
+    with meshed("hex_layer_box", **params) as gmsh:
+        return write_and_read(gmsh, "hex_layer_box", folder)
+
+
+def _layered_floor(
+    gmsh: Any, surfaces: list[int], layers: int, thickness: float, growth: float
+) -> list[tuple[int, int]]:
+    """Extrude the floor ``surfaces`` (z = 0) by ``thickness`` in graded sub-layers,
+    recombined; returns the top surfaces."""
+    top = np.cumsum(layer_heights(int(layers), thickness, growth)) / thickness
+    out = gmsh.model.geo.extrude(
+        [(2, s) for s in surfaces], 0.0, 0.0, thickness, numElements=[1] * int(layers),
+        heights=[float(t) for t in top], recombine=True,
+    )  # fmt: skip
+    return [out[i - 1] for i, e in enumerate(out) if e[0] == 3]
+
+
+def _square(g: Any, h: float, x0: float, x1: float) -> tuple[int, list[int], list[int]]:
+    """The floor rectangle ``[x0, x1] × [0, 1]`` (geo kernel): its surface, its lines
+    (bottom, right, top, left) and its corners (counter-clockwise from ``(x0, 0)``)."""
+    corners = [g.addPoint(x, y, 0.0, h) for x, y in ((x0, 0), (x1, 0), (x1, 1), (x0, 1))]
+    lines = [g.addLine(corners[i], corners[(i + 1) % 4]) for i in range(4)]
+    return g.addPlaneSurface([g.addCurveLoop(lines)]), lines, corners
+
+
+def _build_hex_layer_box(
+    gmsh: Any, h: float, layers: int = 6, thickness: float = 0.3, growth: float = 1.3
+) -> None:
+    _check_layers(layers, thickness, growth, 1.0)
+    _sizes(gmsh, h)
+    g = gmsh.model.geo
+    square, lines, _ = _square(g, h, 0.0, 1.0)
+    for line in lines:
+        g.mesh.setTransfiniteCurve(line, max(1, round(1.0 / h)) + 1)
+    g.mesh.setTransfiniteSurface(square)
+    g.mesh.setRecombine(2, square)
+    tops = _layered_floor(gmsh, [square], layers, thickness, growth)
+    core = max(1, round((1.0 - thickness) / h))
+    g.extrude(tops, 0.0, 0.0, 1.0 - thickness, numElements=[core], recombine=True)
+    g.synchronize()
+    gmsh.model.mesh.generate(3)
+
+
+def layered_hybrid_box(
+    h: float = 0.25,
+    layers: int = 6,
+    thickness: float = 0.3,
+    growth: float = 1.3,
+    folder: Folder = None,
+) -> Mesh:
+    """The unit cube: ``layers`` graded layers up to z = ``thickness``, hexahedra on
+    x < 0.5 and wedges on x > 0.5, a tet core above, pyramids on the hexahedra's top quads.
+
+    The floor is two rectangles (geo kernel): ``[0, 0.5] × [0, 1]`` transfinite and
+    recombined (quads), ``[0.5, 1] × [0, 1]`` in triangles of size ``h``; both are
+    extruded together as :func:`hex_layer_box`'s floor (hexahedra and wedges, sharing
+    quads at x = 0.5), their top faces up to z = 1 without layers: gmsh fills that
+    volume with tets and puts a pyramid on every quad of the hexahedra's top. h = 0.25,
+    6 layers: 48 hexahedra, 132 wedges, 8 pyramids, 407 tets (309 nodes); h = 0.2: 60,
+    228, 10, 685 (467 nodes)."""
+    params = dict(h=h, layers=layers, thickness=thickness, growth=growth)
+    with meshed("layered_hybrid_box", **params) as gmsh:
+        return write_and_read(gmsh, "layered_hybrid_box", folder)
+
+
+def _build_layered_hybrid_box(
+    gmsh: Any, h: float, layers: int = 6, thickness: float = 0.3, growth: float = 1.3
+) -> None:
+    _check_layers(layers, thickness, growth, 1.0)
+    _sizes(gmsh, h)
+    g = gmsh.model.geo
+    quads, (bottom, middle, top, left), (_, b0, b1, _) = _square(g, h, 0.0, 0.5)
+    c1, c2 = g.addPoint(1.0, 0.0, 0.0, h), g.addPoint(1.0, 1.0, 0.0, h)
+    rest = [g.addLine(b0, c1), g.addLine(c1, c2), g.addLine(c2, b1)]
+    triangles = g.addPlaneSurface([g.addCurveLoop([*rest, -middle])])
+    for line in (bottom, top):
+        g.mesh.setTransfiniteCurve(line, max(1, round(0.5 / h)) + 1)
+    for line in (middle, left):
+        g.mesh.setTransfiniteCurve(line, max(1, round(1.0 / h)) + 1)
+    g.mesh.setTransfiniteSurface(quads)
+    g.mesh.setRecombine(2, quads)
+    tops = _layered_floor(gmsh, [quads, triangles], layers, thickness, growth)
+    g.extrude(tops, 0.0, 0.0, 1.0 - thickness)
+    g.synchronize()
+    gmsh.model.mesh.generate(3)
+
+
 _BUILDERS = {
+    "graded_cube": _build_graded_cube,
+    "extruded_cylinder_layers": _build_extruded_cylinder_layers,
+    "hex_layer_box": _build_hex_layer_box,
+    "layered_hybrid_box": _build_layered_hybrid_box,
     "sphere_in_box": _build_sphere_in_box,
     "hex_sphere": _build_hex_sphere,
     "hybrid_box": _build_hybrid_box,
@@ -385,6 +655,10 @@ _BUILDERS = {
 
 #: The generators by name.
 GENERATORS = {
+    "graded_cube": graded_cube,
+    "extruded_cylinder_layers": extruded_cylinder_layers,
+    "hex_layer_box": hex_layer_box,
+    "layered_hybrid_box": layered_hybrid_box,
     "sphere_in_box": sphere_in_box,
     "hex_sphere": hex_sphere,
     "hybrid_box": hybrid_box,
@@ -400,10 +674,15 @@ GENERATORS = {
 __all__ = [
     "CELL_TYPES_OF",
     "GENERATORS",
+    "extruded_cylinder_layers",
     "extruded_tet_wedge",
     "gmsh_model",
+    "graded_cube",
+    "hex_layer_box",
     "hex_sphere",
     "hybrid_box",
+    "layer_heights",
+    "layered_hybrid_box",
     "meshed",
     "shortest_edges",
     "tet_sphere",
