@@ -23,6 +23,16 @@ It writes the node positions after, in the order of the file's ``POINTS``, as an
 smallest ``det T`` at the quadrature points), ``fd_retries``/``fd_scale`` (see
 :func:`solve`), ``energy_before``/``energy_after``, ``error`` (None, or the first line of
 the exception; then nothing else). See README.md.
+
+Smoothing against targets (``benchmarks/targets.py``): ``--metric 303`` (shape), ``321``
+(shape and size, ``|T - T^-t|^2``), ``315`` (size), ``332``/``338`` (shape + ``--gamma``
+size), any other 3D metric MFEM has without parameters; ``--target-id`` MFEM's
+``-tid``: 1 ``IDEAL_SHAPE_UNIT_SIZE`` (the default), 2 ``IDEAL_SHAPE_EQUAL_SIZE``, 3
+``IDEAL_SHAPE_GIVEN_SIZE``, 4 ``GIVEN_SHAPE_AND_SIZE``; the given sizes and shapes are those
+of the input positions, or of ``--target-points P.npy`` (``(N, 3)``, the file's ``POINTS``
+order: e.g. the undistorted mesh). Only 313 takes ``tau0``; the others are barriers
+(``TMOPNewtonSolver``'s line search keeps ``det T > 0``) and have analytic derivatives
+(``--no-fd``).
 """
 
 from __future__ import annotations
@@ -40,6 +50,24 @@ import numpy as np
 #: gmsh's) positive wedge is MFEM's positive prism (MFEM's VTK reader permutes wedges by
 #: ``(0, 2, 1, 3, 5, 4)``, the older VTK convention, which would invert every one).
 CELLS = {10: "AddTet", 12: "AddHex", 13: "AddWedge", 14: "AddPyramid"}
+#: MFEM's ``-tid`` numbers of the targets (``TargetConstructor.TargetType``).
+TARGETS = {1: "IDEAL_SHAPE_UNIT_SIZE", 2: "IDEAL_SHAPE_EQUAL_SIZE",
+           3: "IDEAL_SHAPE_GIVEN_SIZE", 4: "GIVEN_SHAPE_AND_SIZE"}  # fmt: skip
+#: Metrics that take a weight ``gamma`` of their size part (MFEM 4.10).
+GAMMA_METRICS = (328, 332, 338)
+
+
+def make_metric(tmop, metric_id: int, mindet, gamma: float):
+    """MFEM's 3D metric ``metric_id``: 313 with ``tau0`` in ``mindet``, 328/332/338 with
+    ``gamma``, others as they are."""
+    cls = getattr(tmop, f"TMOP_Metric_{metric_id:03d}", None)
+    if cls is None or metric_id < 300:
+        raise ValueError(f"no 3D TMOP metric {metric_id} in this MFEM")
+    if metric_id == 313:
+        return cls(mindet)
+    if metric_id in GAMMA_METRICS:
+        return cls(gamma)
+    return cls()
 
 
 def read_legacy_vtk(path: str) -> tuple[np.ndarray, list[np.ndarray], np.ndarray]:
@@ -127,9 +155,16 @@ def run(args: argparse.Namespace) -> dict:
     # on a nearly flat cell h0 ~ 1e-7 and a finite-difference step would cross tau0 at once
     mindet = mfem.doublep()
     mindet.assign(min(detj - 0.01 * h0, 1.5 * detj) if detj < 0.0 else 0.0)
-    metric = tmop.TMOP_Metric_313(mindet)
-    target = tmop.TargetConstructor(tmop.TargetConstructor.IDEAL_SHAPE_UNIT_SIZE)
+    metric = make_metric(tmop, args.metric, mindet, args.gamma)
+    kind = getattr(tmop.TargetConstructor, TARGETS[args.target_id])
+    target = tmop.TargetConstructor(kind)
+    if args.target_points:  # the target's sizes/shapes from other positions (same cells)
+        T = np.load(args.target_points)
+        if T.shape != P0.shape:
+            raise ValueError(f"--target-points has shape {T.shape}, not {P0.shape}")
+        x0.Assign(mfem.Vector(np.ascontiguousarray(T.T).ravel()))
     target.SetNodes(x0)
+    result.update(metric=args.metric, target=TARGETS[args.target_id])
     integ = tmop.TMOP_Integrator(metric, target)
     integ.SetIntegrationRules(irules, args.quad_order)
     if args.fd:
@@ -150,7 +185,8 @@ def run(args: argparse.Namespace) -> dict:
     solver.SetIntegrationRules(irules, args.quad_order)
     if not args.lbfgs:
         solver.SetPreconditioner(minres)
-    solver.SetMinDetPtr(mindet)
+    if args.metric == 313:
+        solver.SetMinDetPtr(mindet)
     solver.SetMaxIter(args.iterations)
     solver.SetRelTol(args.rtol)
     solver.SetAbsTol(0.0)
@@ -276,6 +312,15 @@ def main(argv=None) -> int:
                    help="finite-difference step: cell size / this (MFEM's 1e3)")  # fmt: skip
     p.add_argument("--lbfgs", action="store_true", help="L-BFGS, not Newton (-st 1)")
     p.add_argument("--time-limit", type=float, help="stop the iterations after S seconds")
+    p.add_argument("--metric", type=int, default=313,
+                   help="MFEM's 3D metric (-mid): 313 untangling (default), 303 shape, "
+                   "321 shape+size, 315 size, 332/338 shape + gamma size")  # fmt: skip
+    p.add_argument("--gamma", type=float, default=0.5, help="size weight of 328/332/338")
+    p.add_argument("--target-id", type=int, default=1, choices=sorted(TARGETS),
+                   help="MFEM's -tid: 1 ideal unit, 2 ideal equal size, 3 ideal shape "
+                   "given size, 4 given shape and size")  # fmt: skip
+    p.add_argument("--target-points", help="(N, 3) .npy: the target's positions (default: "
+                   "the input's)")  # fmt: skip
     p.add_argument("--verbose", action="store_true")
     args = p.parse_args(argv)
     json_out = os.fdopen(os.dup(1), "w")

@@ -477,7 +477,7 @@ def extruded_cylinder_layers(
     plane discs and the core meshed in tets. Every wedge's nodes 3-5 are nodes 0-2 moved
     by that layer's height along one unit normal per wall node (the column), nodes 0-2
     on the wall side; the pipe's ends are the layers' quads and the core's triangles.
-    Defaults (h = 0.25, 5 layers, 0.1, growth 1.3): 880 wedges, 470 tets (690 nodes);
+    Defaults (h = 0.25, 5 layers, 0.1, growth 1.3): 880 wedges, 470 tets (688 nodes);
     h = 0.2, 8 layers: 1 728 wedges, 599 tets; h = 0.15, 5 layers: 2 160 wedges, 1 494
     tets (1 634 nodes). The normals are averaged over the wall's facets, so not quite
     radial at the pipe's ends: the core reaches r = 0.40004 for a wall at 0.5 - 0.1."""
@@ -515,7 +515,6 @@ def _build_extruded_cylinder_layers(
     rim = [g.addPoint(radius * math.cos(a), radius * math.sin(a), 0.0, h) for a in angles]
     arcs = [g.addCircleArc(rim[i], centre, rim[(i + 1) % 4]) for i in range(4)]
     walls = [g.extrude([(1, a)], 0.0, 0.0, length)[1] for a in arcs]
-    g.remove([(0, centre)])
     g.synchronize()
     gmsh.option.setNumber("Geometry.ExtrudeReturnLateralEntities", 0)
     heights = np.cumsum(layer_heights(int(layers), thickness, growth))
@@ -530,6 +529,10 @@ def _build_extruded_cylinder_layers(
     g.addVolume([g.addSurfaceLoop(surfaces)])
     g.synchronize()
     gmsh.model.mesh.generate(3)
+    # the arcs' centres (z = 0 and z = length) are points of the model, not of the mesh
+    axis = [(0, t) for _, t in gmsh.model.getEntities(0)
+            if np.hypot(*gmsh.model.getValue(0, t, [])[:2]) < 1e-12]  # fmt: skip
+    gmsh.model.mesh.clear(axis)
 
 
 def hex_layer_box(

@@ -93,6 +93,8 @@ def test_cell_types_and_vtk_volumes_are_positive(built):
     key, name, mesh = built
     got = {t for t in mesh.cell_types if t in VTK_IDS}
     assert got == set(gm.CELL_TYPES_OF[name])
+    used = np.unique(np.concatenate([mesh.cells(t).ravel() for t in got]))
+    assert len(used) == mesh.num_points  # no node outside the volume cells
     vol = vtk_volumes(mesh)
     assert (vol > 0).all(), f"{key}: {(vol <= 0).sum()} cells of non-positive VTK volume"
     from hepsmooth.testing.vtk_oracle import vtk_quality
