@@ -92,7 +92,7 @@ SPECS = (
          growth=1.3), dict(h=0.15, layers=5, thickness=0.1, growth=1.3), ("wedge",), "pipe"),
     Spec("hex box", "hex_layer_box", dict(h=0.25, **_LAYERS8), dict(h=0.1, **_LAYERS8),
          ("hexahedron",), "z0"),
-    Spec("hybrid", "layered_hybrid_box", dict(h=0.25, **_LAYERS8), dict(h=0.15, **_LAYERS8),
+    Spec("hybrid", "layered_hybrid_box", dict(h=0.25, **_LAYERS8), dict(h=0.2, **_LAYERS8),
          ("hexahedron", "wedge"), "z0"),
     Spec("graded box", "graded_cube", dict(h_fine=0.045), dict(h_fine=0.03)),
     Spec("graded distance", "graded_cube", dict(h_fine=0.04, field="distance"),
@@ -332,8 +332,15 @@ def results(quick: bool = False, meshes: tuple[str, ...] | None = None,
                 rows.append(row(spec.name, label, "input", "regular", m, None))
                 for method in methods:
                     for target in targets:
-                        (out, named), s = sections.timed(lambda g=given, a=method, t=target:
-                                                         smooth(g, a, t))  # fmt: skip
+                        try:
+                            (out, named), s = sections.timed(lambda g=given, a=method, t=target:
+                                                             smooth(g, a, t))  # fmt: skip
+                        except Exception as exc:  # one failed run is a row, not the end
+                            print(f"{spec.name} {label} {method} {target}: {exc}",
+                                  file=sys.stderr)  # fmt: skip
+                            rows.append([spec.name, label, method, target,
+                                         f"error: {type(exc).__name__}", *["—"] * 7])  # fmt: skip
+                            continue
                         m = measure(case, out, given, target)
                         rows.append(row(spec.name, label, method, named, m, s))
                 if tmop is None or spec.name not in TMOP_MESHES:

@@ -612,7 +612,9 @@ def layered_hybrid_box(
     quads at x = 0.5), their top faces up to z = 1 without layers: gmsh fills that
     volume with tets and puts a pyramid on every quad of the hexahedra's top. h = 0.25,
     6 layers: 48 hexahedra, 132 wedges, 8 pyramids, 407 tets (309 nodes); h = 0.2: 60,
-    228, 10, 685 (467 nodes)."""
+    228, 10, 685 (467 nodes). At h = 0.15 (168 + 544 + 21 + 1 760) gmsh 4.15.2 leaves one
+    cell valid by itself but folded onto a neighbour (``smooth_mesh``: "1 cell has a
+    mirrored node order"); not looked into."""
     params = dict(h=h, layers=layers, thickness=thickness, growth=growth)
     with meshed("layered_hybrid_box", **params) as gmsh:
         return write_and_read(gmsh, "layered_hybrid_box", folder)
