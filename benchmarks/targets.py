@@ -46,13 +46,14 @@ import numpy as np
 import sections
 
 import hepsmooth as hs
+from hepsmooth.elements.cells import CELL_TYPES
 from hepsmooth.mesh.generate import distort_interior, shortest_edges
 from hepsmooth.testing import gmsh_meshes as gm
 
 METHODS = ("getme", "getme-simultaneous", "laplace")
-TARGETS = ("regular", "initial-size", "initial")
+TARGETS = ("regular", "auto", "initial-size", "initial")
 #: The TMOP settings run against each target: (metric, MFEM -tid).
-TMOP_RUNS = {"regular": (303, 1), "initial-size": (321, 3), "initial": (321, 4)}
+TMOP_RUNS = {"regular": (303, 1), "initial-size": (321, 3), "initial": (321, 4)}  # "auto": none
 TMOP_DRIVER = Path(__file__).resolve().parent / "tmop" / "driver.py"
 TMOP_MESHES = ("graded box", "hex box")
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
@@ -235,6 +236,7 @@ class Case:
     design: np.ndarray | None
     columns: list[Columns]
     volumes: np.ndarray  # the undistorted input's quantiles
+    sizes: np.ndarray  # the undistorted input's mean-edge quantiles
 
     @classmethod
     def of(cls, spec: Spec, quick: bool) -> Case:
@@ -244,7 +246,21 @@ class Case:
         if design is not None:
             wall = wall_nodes(mesh, spec.wall)
             cols = [layer_columns(mesh, t, wall, len(design)) for t in spec.layer_types]
-        return cls(spec, mesh, design, cols, np.quantile(vtk_volumes(mesh), QUANTILES))
+        return cls(spec, mesh, design, cols, np.quantile(vtk_volumes(mesh), QUANTILES),
+                   np.quantile(mean_edges(mesh), QUANTILES))  # fmt: skip
+
+
+def mean_edges(mesh: hs.Mesh) -> np.ndarray:
+    """Each volume cell's mean edge length (its own edges, NumPy): the size a size field
+    prescribes."""
+    out = []
+    for name in mesh.cell_types:
+        if name not in CELL_TYPES:
+            continue
+        cells, e = mesh.cells(name), CELL_TYPES[name].edges
+        P = mesh.points[cells]
+        out.append(np.linalg.norm(P[:, e[:, 0]] - P[:, e[:, 1]], axis=-1).mean(axis=1))
+    return np.concatenate(out)
 
 
 def measure(case: Case, mesh: hs.Mesh, given: hs.Mesh, target: str) -> dict[str, Any]:
@@ -259,6 +275,7 @@ def measure(case: Case, mesh: hs.Mesh, given: hs.Mesh, target: str) -> dict[str,
                    growth_error=float(np.abs(growth - G).max() / G),
                    height_error=float(np.abs(H / case.design - 1).max()))  # fmt: skip
     out["volumes"] = np.quantile(vtk_volumes(mesh), QUANTILES) / case.volumes
+    out["sizes"] = np.quantile(mean_edges(mesh), QUANTILES) / case.sizes
     out["min_q"], out["mean_q"], out["invalid"] = quality(mesh, given, target)
     out["design_q"] = quality(mesh, case.mesh, target)[0]
     out["vtk_invalid"] = vtk_nonpositive(mesh)
@@ -267,7 +284,8 @@ def measure(case: Case, mesh: hs.Mesh, given: hs.Mesh, target: str) -> dict[str,
 
 HEADER = ("mesh", "input", "method", "target", "first / design: median / min / max",
           "worst growth error", "worst height change", "volume quantiles / input's (5-95 %)",
-          "invalid (ours / VTK)", "min / mean q vs target", "min q vs design", "s")  # fmt: skip
+          "mean-edge quantiles / input's (5-95 %)", "invalid (ours / VTK)",
+          "min / mean q vs target", "min q vs design", "s")  # fmt: skip
 
 
 def row(mesh: str, label: str, method: str, target: str, m: dict[str, Any],
@@ -277,7 +295,8 @@ def row(mesh: str, label: str, method: str, target: str, m: dict[str, Any],
         first = " / ".join(f"{x:.3f}" for x in m["first"])
         layers = [first, f"{100 * m['growth_error']:.1f} %", f"{100 * m['height_error']:.1f} %"]
     return [mesh, label, method, target, *layers, " ".join(f"{x:.3f}" for x in m["volumes"]),
-            f"{m['invalid']} / {m['vtk_invalid']}", f"{m['min_q']:.3f} / {m['mean_q']:.3f}",
+            " ".join(f"{x:.3f}" for x in m["sizes"]), f"{m['invalid']} / {m['vtk_invalid']}",
+            f"{m['min_q']:.3f} / {m['mean_q']:.3f}",
             f"{m['design_q']:.3f}", "—" if seconds is None else f"{seconds:.2f}"]  # fmt: skip
 
 
@@ -339,9 +358,10 @@ def results(quick: bool = False, meshes: tuple[str, ...] | None = None,
                             print(f"{spec.name} {label} {method} {target}: {exc}",
                                   file=sys.stderr)  # fmt: skip
                             rows.append([spec.name, label, method, target,
-                                         f"error: {type(exc).__name__}", *["—"] * 7])  # fmt: skip
+                                         f"error: {type(exc).__name__}", *["—"] * 8])  # fmt: skip
                             continue
                         m = measure(case, out, given, target)
+                        named = f"auto → {named}" if target == "auto" else named
                         rows.append(row(spec.name, label, method, named, m, s))
                 if tmop is None or spec.name not in TMOP_MESHES:
                     continue

@@ -218,16 +218,23 @@ def smoothed_maps(A: MeshArrays, P: np.ndarray, W: np.ndarray) -> np.ndarray:
 
 
 def smoothed_type_maps(A: MeshArrays, P: np.ndarray, W: np.ndarray) -> np.ndarray:
-    """:func:`smoothed_maps` over the cells of ``A``: the affine fit over each cell's
-    neighbourhood (:func:`neighbourhood_fit`), which keeps a linear grading exactly; where
-    that fit is not safely positive definite (its smallest eigenvalue below a tenth of the
-    log-Euclidean mean's), the log-Euclidean mean."""
+    """:func:`smoothed_maps` over the cells of ``A``: the shape of the affine fit of ``W``
+    over each cell's neighbourhood (:func:`neighbourhood_fit`), which keeps a linear
+    grading exactly, at the size (``det``) of the same fit of ``log W``, which does not
+    inflate it (the determinant of a mean of stretches exceeds their mean determinant);
+    where the fit of ``W`` is not safely positive definite (its smallest eigenvalue below a
+    tenth of the log-Euclidean mean's), the log-Euclidean mean."""
     fit = neighbourhood_fit(A, P, W.reshape(-1, 9)).reshape(-1, 3, 3)
     fit = 0.5 * (fit + np.swapaxes(fit, -1, -2))
-    mean = spd_exp(neighbourhood_mean(A, spd_log(W).reshape(-1, 9)))
+    log_w = spd_log(W).reshape(-1, 9)
+    mean = spd_exp(neighbourhood_mean(A, log_w))
     lam_fit = np.linalg.eigvalsh(fit)[:, 0]
     lam_mean = np.linalg.eigvalsh(mean)[:, 0]
-    return np.where((lam_fit > 0.1 * lam_mean)[:, None, None], fit, mean)
+    good = lam_fit > 0.1 * lam_mean
+    log_fit = neighbourhood_fit(A, P, log_w)  # trace(log W) = log det W
+    log_det = log_fit[:, 0] + log_fit[:, 4] + log_fit[:, 8]
+    scale = np.exp((log_det - np.log(np.where(good, np.linalg.det(fit), 1.0))) / 3.0)
+    return np.where(good[:, None, None], fit * scale[:, None, None], mean)
 
 
 @cache

@@ -8,7 +8,7 @@ import pytest
 
 from hepsmooth.cli import build_parser
 from hepsmooth.cli.commands.smooth import smooth_keywords
-from hepsmooth.mesh.options import NodePolicy, RunFlags
+from hepsmooth.mesh.options import NodePolicy, RunFlags, TargetChoice
 from hepsmooth.mesh.phases import PHASE_KEYWORDS
 from hepsmooth.mesh.smoothing import RunOptions
 from hepsmooth.methods import DEFAULT_MESH_METHOD, MESH_METHODS
@@ -27,7 +27,8 @@ def test_cli_defaults_are_the_library_defaults(method):
 
 def test_every_option_field_has_its_flag():
     args = vars(_parse())
-    fields = [f.name for cls in (NodePolicy, RunFlags) for f in dataclasses.fields(cls)]
+    fields = [f.name for cls in (NodePolicy, RunFlags, TargetChoice)
+              for f in dataclasses.fields(cls)]  # fmt: skip
     for name in (*PHASE_KEYWORDS, *fields):
         if name != "progress":
             assert name in args, name

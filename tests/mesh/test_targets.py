@@ -270,3 +270,23 @@ def test_targets_in_dask_parts_equal_one_process(sample):
     one = hs.smooth_mesh(noisy, "getme-simultaneous", target="initial")
     parts = dask_smooth(noisy, parts=2, method="getme-simultaneous", target="initial")
     np.testing.assert_allclose(parts.points, one.points, rtol=0, atol=1e-12)
+
+
+def test_the_command_line_smooths_and_measures_against_a_target(tmp_path):
+    import json
+
+    from hepsmooth.io import write
+
+    from ..helpers import assert_user_error, cli
+
+    src, out = tmp_path / "graded.vtu", tmp_path / "out.vtu"
+    write(src, distort_interior(graded_block(), 0.2, seed=1))
+    proc = cli("smooth", str(src), str(out), "--quiet", "--json")
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads(proc.stdout)
+    assert record["target"] == "initial" and "layer cells" in record["target_reason"]
+    proc = cli("smooth", str(src), str(out), "--quiet", "--target", "regular")
+    assert proc.returncode == 0 and "target" not in proc.stdout
+    proc = cli("quality", str(out), "--target", "initial", "--no-conformity", "--json")
+    assert json.loads(proc.stdout)["target"] == "initial"
+    assert_user_error(cli("smooth", str(src), str(out), "--target-field", "nope"), "nope")
