@@ -31,6 +31,8 @@ MAX_ASPECT = 0.5
 #: 0.009-0.013; distorted isotropic hexahedra reached 0.145 at the side wall of a gmsh
 #: cylinder whose top was sheared by 20 % (and grew false "layers" with 0.5 alone).
 WALL_ASPECT = 0.1
+#: ... or up to this thin next to a column's first cell (:func:`_grown_starts`).
+WALL_GROWN = 0.2
 #: Opposite face pairs (node cycles in VTK order) across which a column may run.
 FACE_PAIRS = {
     "wedge": (((0, 1, 2), (3, 4, 5)),),
@@ -231,6 +233,26 @@ def _away_from(P: np.ndarray, faces: np.ndarray, wall_side: np.ndarray) -> np.nd
     return out
 
 
+def _grown_starts(S: _Sides, start: np.ndarray, aspect: np.ndarray, n: int) -> np.ndarray:
+    """``(len(start),)`` bool: the wall entries that start a column: thinner than
+    :data:`WALL_ASPECT`, or thinner than :data:`WALL_GROWN` and sharing a wall node with a
+    start (repeatedly). Noise of 0.3 of a layer's own height took some first cells of a
+    gmsh pipe's layer (aspect 0.075) over 0.1; their neighbours still start columns."""
+    ok = aspect < WALL_ASPECT
+    maybe = np.flatnonzero((aspect < WALL_GROWN) & ~ok)
+    faces = S.faces[start[maybe]]
+    while len(maybe):
+        marked = np.zeros(n + 1, dtype=bool)  # index -1 (a triangle's padding): never marked
+        marked[S.faces[start[ok]].ravel()] = True
+        marked[-1] = False
+        joins = marked[faces].any(axis=1)
+        if not joins.any():
+            break
+        ok[maybe[joins]] = True
+        maybe, faces = maybe[~joins], faces[~joins]
+    return ok
+
+
 def find_layers(
     mesh: Mesh, boundary: list[np.ndarray] | None = None, broken: np.ndarray | None = None
 ) -> Layers:
@@ -249,7 +271,8 @@ def find_layers(
     P = mesh.points
     start = np.flatnonzero(wall)
     aspect = S.aspect(P, start)
-    start, aspect = start[aspect < WALL_ASPECT], aspect[aspect < WALL_ASPECT]
+    thin = _grown_starts(S, start, aspect, mesh.num_points)
+    start, aspect = start[thin], aspect[thin]
     start = start[np.argsort(aspect, kind="stable")]
     _, first = np.unique(S.cell[start], return_index=True)  # a cell's thinnest wall face
     current = start[np.sort(first)]

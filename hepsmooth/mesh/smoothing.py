@@ -416,13 +416,13 @@ def prepare(mesh: Any, options: RunOptions, elsewhere: dict | None = None) -> Pr
         untangled.invalid_after, untangled.remaining = 0, untangled.remaining[:0]
     target: tuple[str, str | None] = (options.target.target, None)
     if target[0] != "regular":
-        before, target = _aim(mesh, state, options.target, history, before)
+        before, target = _aim(mesh, state, options.target, history, before, roles.layers)
     return Prepared(mesh, back, options, roles, state, reoriented, t0, before, history,
                     untangled, layers, target)  # fmt: skip
 
 
 def _aim(mesh: Mesh, state: MeshState, choice: TargetChoice, history: MeshHistory,
-         before: dict) -> tuple[dict, tuple[str, str | None]]:  # fmt: skip
+         before: dict, layers: Any) -> tuple[dict, tuple[str, str | None]]:  # fmt: skip
     """Give ``state`` the cells' targets (made from its valid start, docs/spec.md §4.11) and
     measure the input (``mesh.points``) against them: ``(the start's stats per type, (target
     kind, why auto chose it))``; the history's start entry is measured again. Untangling,
@@ -432,7 +432,7 @@ def _aim(mesh: Mesh, state: MeshState, choice: TargetChoice, history: MeshHistor
     kind, why = resolve(choice.target, state.A, state.P)
     if kind == "regular":
         return before, (kind, why)
-    W = target_maps(mesh.with_points(state.P), state.A, kind, choice.target_field)
+    W = target_maps(mesh.with_points(state.P), state.A, kind, choice.target_field, layers)
     state.set_frames(frames(W))
     start = MeshState(state.A, mesh.points, state.free)
     history.mean[0], history.min[0] = start.mean, start.min

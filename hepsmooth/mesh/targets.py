@@ -162,6 +162,17 @@ def cell_targets(mesh: Mesh, target: str = INITIAL, field: str | None = None) ->
     return CellTargets(kind, target_maps(mesh, A, kind, field), A.global_ids)
 
 
+def layer_cells(mesh: Mesh, found=None) -> np.ndarray:
+    """``(num_cells,)`` bool: the cells of boundary-layer columns (``mesh.layers``; ``found``:
+    the ``Layers`` already found, else found here). Their targets are averaged apart from
+    the others: a layer's top is a jump of the design, not noise."""
+    if found is None:
+        from .layers import find_layers
+
+        found = find_layers(mesh)
+    return found.level > 0
+
+
 def intent(A: MeshArrays, P: np.ndarray) -> str | None:
     """Why the cells of ``A`` at ``P`` look built with intent (the ``"auto"`` rule, see
     :data:`INTENT_STRETCH`), as a phrase, or None."""
@@ -191,9 +202,11 @@ def resolve(kind: str, A: MeshArrays, P: np.ndarray) -> tuple[str, str | None]:
     return (INITIAL, why) if why else (REGULAR, None)
 
 
-def target_maps(mesh: Mesh, A: MeshArrays, kind: str, field: str | None = None) -> np.ndarray:
+def target_maps(mesh: Mesh, A: MeshArrays, kind: str, field: str | None = None,
+                layers=None) -> np.ndarray:  # fmt: skip
     """``W (C, 3, 3)`` of the cells of ``A`` at the points of ``mesh`` (``(0, 3, 3)`` for the
-    regular target; ``"auto"`` resolved by :func:`resolve`)."""
+    regular target; ``"auto"`` resolved by :func:`resolve`); ``layers``: the boundary
+    layers (``Layers``) if already found (:func:`layer_cells`)."""
     P = np.asarray(mesh.points, dtype=np.float64)
     kind = resolve(kind, A, P)[0]
     if kind == REGULAR or A.num_cells == 0:
@@ -201,19 +214,26 @@ def target_maps(mesh: Mesh, A: MeshArrays, kind: str, field: str | None = None) 
     if kind == FIELD:
         return _field_maps(mesh, A, field)
     h = mean_edges(A, P)
+    group = layer_cells(mesh, layers)[A.global_ids]
     if kind == INITIAL_SIZE:
-        return smoothed_maps(A, P, h[:, None, None] * np.eye(3))
-    return smoothed_maps(A, P, _fits(A, P, h))
+        return smoothed_maps(A, P, h[:, None, None] * np.eye(3), group)
+    return smoothed_maps(A, P, _fits(A, P, h), group)
 
 
-def smoothed_maps(A: MeshArrays, P: np.ndarray, W: np.ndarray) -> np.ndarray:
-    """The cells' maps ``W (C, 3, 3)`` (SPD) with the noise averaged out, each type on its
-    own (:func:`smoothed_type_maps`): where a boundary layer's wedges meet the tets above
-    them, the change of shape is the design, not noise to average."""
+def smoothed_maps(A: MeshArrays, P: np.ndarray, W: np.ndarray,
+                  group: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+    """The cells' maps ``W (C, 3, 3)`` (SPD) with the noise averaged out, each type — and
+    within a type, each ``group (C,) bool`` (the boundary-layer cells) — on its own
+    (:func:`smoothed_type_maps`): where a boundary layer's wedges meet the tets above them,
+    or its last thin hexahedra the cubes above, the change is the design, not noise."""
     out = np.empty_like(W)
+    group = np.zeros(A.num_cells, dtype=bool) if group is None else group
     for c0, c1 in A.type_ranges.values():
-        sub, node_ids = A.subset(np.arange(c0, c1))
-        out[c0:c1] = smoothed_type_maps(sub, P[node_ids], W[c0:c1])
+        for g in (False, True):
+            cells = c0 + np.flatnonzero(group[c0:c1] == g)
+            if len(cells):
+                sub, node_ids = A.subset(cells)
+                out[cells] = smoothed_type_maps(sub, P[node_ids], W[cells])
     return out
 
 

@@ -163,3 +163,16 @@ def test_a_folded_first_layer_is_untangled_and_the_rest_kept(plate):
     height = z1[w[:, 3:]].mean(axis=1) - z1[w[:, :3]].mean(axis=1)
     kept = np.isclose(height, np.diff(levels)[level], rtol=1e-6)
     assert kept.mean() > 0.95  # all but the wedges around the fold
+
+
+def test_noise_does_not_hide_a_column_next_to_others():
+    """gmsh's pipe (first layer 0.075 of its wall face): node noise of 0.3 × each node's
+    shortest edge takes some first cells over WALL_ASPECT; they still start columns next
+    to the others (WALL_GROWN), so every wall face of the undistorted pipe has its column."""
+    from hepsmooth.mesh.generate import shortest_edges
+
+    pipe = gm.extruded_cylinder_layers(h=0.15)
+    noisy = distort_interior(pipe, 0.3, seed=3, edge=shortest_edges(pipe))
+    columns = len(pipe.cells("wedge")) // 5
+    assert find_layers(pipe).columns == columns
+    assert find_layers(noisy).columns == columns
