@@ -44,6 +44,7 @@ import numba
 import numpy as np
 import peers
 import polyhedra
+import targets
 import untangling
 import workloads
 from sections import Goal, Section, fmt, table
@@ -310,6 +311,7 @@ def run_sections(cfg: Config) -> list[Section]:
         "untangling": lambda: untangling.untangling_section(cfg),
         "mesquite": lambda: mesquite_smoothing.mesquite_section(cfg),
         "layers": lambda: layers.layers_section(cfg),
+        "targets": lambda: targets.targets_section(cfg),
         "dask": lambda: dask_scale.dask_section(cfg),
         "memory": lambda: memory.memory_section(cfg),
         "optimum": lambda: compare_meshes.optimum_section(cfg),
@@ -338,6 +340,7 @@ SECTIONS = (
     "untangling",
     "mesquite",
     "layers",
+    "targets",
     "dask",
     "memory",
     "optimum",

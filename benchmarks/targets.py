@@ -13,16 +13,16 @@ The meshes (gmsh, written as ``.msh`` and read back; ``hepsmooth.testing.gmsh_me
 
 Each is smoothed as it is ("undistorted") and with node noise (``distort_interior``, 0.3 ×
 each node's shortest edge, seed 3) by ``getme``, ``getme-simultaneous`` and ``laplace``
-with each target (``regular``, ``initial-size``, ``initial``). Measured: the first-layer
+with each target (``regular``, ``auto``, ``initial-size``, ``initial``). Measured: the first-layer
 height over the design (median / min / max over the node columns), the worst growth error
 (median over the columns of height(k + 1) / height(k), worst level) and the worst height
-change of any layer cell, all along the undistorted columns; the cell-volume quantiles
-(5/25/50/75/95 %, VTK's volumes) over the undistorted input's; invalid cells (hepsmooth's
+change of any layer cell, all along the undistorted columns; the quantiles (5/25/50/75/95
+%) of the cell volumes (VTK's) and of the cells' mean edge lengths (the size a size field
+prescribes) over the undistorted input's; invalid cells (hepsmooth's
 validity / VTK's scaled Jacobian <= 0); min / mean quality against the target of the
 mesh given to ``smooth_mesh`` (``hs.cell_targets(input, T)``) and the min against the
-undistorted mesh's (the design); seconds. Until the target API exists
-(``smooth_mesh(..., target=T)``, ``hs.cell_targets``, ``hs.cell_quality(..., target=)``)
-only ``regular`` runs, measured against the regular cell. ``--tmop PYTHON`` (a Python with
+undistorted mesh's initial target (the design, the same measure for every row); seconds.
+The default ``auto`` rows name the target it chose. ``--tmop PYTHON`` (a Python with
 PyMFEM, ``benchmarks/tmop/README.md``) adds MFEM's TMOP on the graded box and the hex box
 (metric 303 with ideal unit targets, 321 with ideal shape and given size, 321 with given
 shape and size: the input's)::
@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -277,7 +278,8 @@ def measure(case: Case, mesh: hs.Mesh, given: hs.Mesh, target: str) -> dict[str,
     out["volumes"] = np.quantile(vtk_volumes(mesh), QUANTILES) / case.volumes
     out["sizes"] = np.quantile(mean_edges(mesh), QUANTILES) / case.sizes
     out["min_q"], out["mean_q"], out["invalid"] = quality(mesh, given, target)
-    out["design_q"] = quality(mesh, case.mesh, target)[0]
+    # against the undistorted input's initial target (the design), whatever the run's target
+    out["design_q"] = quality(mesh, case.mesh, "initial" if have_targets() else "regular")[0]
     out["vtk_invalid"] = vtk_nonpositive(mesh)
     return out
 
@@ -285,7 +287,7 @@ def measure(case: Case, mesh: hs.Mesh, given: hs.Mesh, target: str) -> dict[str,
 HEADER = ("mesh", "input", "method", "target", "first / design: median / min / max",
           "worst growth error", "worst height change", "volume quantiles / input's (5-95 %)",
           "mean-edge quantiles / input's (5-95 %)", "invalid (ours / VTK)",
-          "min / mean q vs target", "min q vs design", "s")  # fmt: skip
+          "min / mean q vs target", "min q vs design (its initial target)", "s")  # fmt: skip
 
 
 def row(mesh: str, label: str, method: str, target: str, m: dict[str, Any],
@@ -335,8 +337,10 @@ def noisy(mesh: hs.Mesh) -> hs.Mesh:
 
 
 def results(quick: bool = False, meshes: tuple[str, ...] | None = None,
-            tmop: Path | None = None) -> list[list[str]]:  # fmt: skip
-    """Every row: per mesh and input, the input itself, then each method and target."""
+            tmop: Path | None = None, record: dict | None = None) -> list[list[str]]:  # fmt: skip
+    """Every row: per mesh and input, the input itself, then each method and target;
+    ``record``, if given, gets each row's numbers by ``(mesh, input, method, target)``
+    (the target as the row names it: ``"auto"`` for the default)."""
     targets = TARGETS if have_targets() else ("regular",)
     methods = METHODS[:1] if quick else METHODS
     rows = []
@@ -349,6 +353,10 @@ def results(quick: bool = False, meshes: tuple[str, ...] | None = None,
             for label, given in (("undistorted", case.mesh), ("noisy", noisy(case.mesh))):
                 m = measure(case, given, given, "regular")
                 rows.append(row(spec.name, label, "input", "regular", m, None))
+                if record is not None:
+                    record[spec.name, label, "input", "regular"] = m
+                    record[spec.name, label, "input", "initial"] = measure(case, given, given,
+                                                                           "initial")  # fmt: skip
                 for method in methods:
                     for target in targets:
                         try:
@@ -361,6 +369,8 @@ def results(quick: bool = False, meshes: tuple[str, ...] | None = None,
                                          f"error: {type(exc).__name__}", *["—"] * 8])  # fmt: skip
                             continue
                         m = measure(case, out, given, target)
+                        if record is not None:
+                            record[spec.name, label, method, target] = m
                         named = f"auto → {named}" if target == "auto" else named
                         rows.append(row(spec.name, label, method, named, m, s))
                 if tmop is None or spec.name not in TMOP_MESHES:
@@ -377,6 +387,63 @@ def results(quick: bool = False, meshes: tuple[str, ...] | None = None,
                     note = f"{target}" if have_targets() else f"{target} (q: regular)"
                     rows.append(row(spec.name, label, name, note, m, r["seconds"]))
     return rows
+
+
+LAYERED = ("plate", "pipe", "hex box", "hybrid")
+GRADED = ("graded box", "graded distance")
+
+
+def targets_section(cfg: object = None) -> sections.Section:
+    """The table and the goals of issue 25 (``compare.py --sections targets``): the default
+    (``auto``) ``getme`` on every mesh; TMOP with ``$TMOP_PYTHON`` (a Python with PyMFEM,
+    as for the untangling section)."""
+    quick = bool(getattr(cfg, "quick", False))
+    record: dict = {}
+    tmop = os.environ.get("TMOP_PYTHON")
+    found = results(quick, None, Path(tmop) if tmop else None, record)
+    sec = sections.Section("Targets (issue 25)")
+    sec.lines += [" ".join(__doc__.split("\n\n")[2].split()), ""]
+    sec.lines += sections.table(HEADER, found)
+
+    def worst(names, key, fn):
+        vals = [
+            fn(record[n, key[0], "getme", key[1]])
+            for n in names
+            if (n, key[0], "getme", key[1]) in record
+        ]
+        return max(vals) if vals else None  # fmt: skip
+
+    first = lambda m: max(abs(x - 1) for x in m["first"])  # noqa: E731
+    vol = lambda m: float(np.abs(m["volumes"] - 1).max())  # noqa: E731
+    size = lambda m: float(np.abs(m["sizes"] - 1).max())  # noqa: E731
+    names = [n for n in LAYERED if (n, "noisy", "getme", "auto") in record]
+    graded = [n for n in GRADED if (n, "noisy", "getme", "auto") in record]
+    gain = [record[n, "noisy", "getme", "auto"]["min_q"]
+            / record[n, "noisy", "input", "initial"]["min_q"] for n in names + graded]  # fmt: skip
+    vs_regular = [record[n, "noisy", "getme", "auto"]["design_q"]
+                  / record[n, "noisy", "getme", "regular"]["design_q"]
+                  for n in graded]  # fmt: skip
+    sec.goals += [
+        sections.Goal("layered meshes, noisy, getme (auto): worst first-layer height error",
+                      worst(names, ("noisy", "auto"), first), "<=", 0.05),
+        sections.Goal("layered meshes, noisy, getme (auto): worst growth error",
+                      worst(names, ("noisy", "auto"), lambda m: m["growth_error"]), "<=", 0.02),
+        sections.Goal("layered meshes, undistorted, getme (auto): worst layer height change",
+                      worst(names, ("undistorted", "auto"), lambda m: m["height_error"]), "<=",
+                      0.01),
+        sections.Goal("every mesh, noisy, getme (auto): min q vs target after / before",
+                      min(gain) if gain else None, ">=", 1.0),
+        sections.Goal("graded tets, noisy, getme (auto): worst volume-quantile change",
+                      worst(graded, ("noisy", "auto"), vol), "<=", 0.05),
+        sections.Goal("graded tets, undistorted, getme (auto): worst volume-quantile change",
+                      worst(graded, ("undistorted", "auto"), vol), "<=", 0.01),
+        sections.Goal("graded tets, noisy, getme (auto): worst mean-edge-quantile change "
+                      "(not a goal of the issue; the size a size field prescribes)",
+                      worst(graded, ("noisy", "auto"), size), "<=", 0.05),
+        sections.Goal("graded tets, noisy, getme: min q vs design, auto / regular",
+                      min(vs_regular) if vs_regular else None, ">=", 1.0),
+    ]  # fmt: skip
+    return sec
 
 
 def main(argv: list[str] | None = None) -> int:
