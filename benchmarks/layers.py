@@ -4,7 +4,9 @@ gmsh extrudes the unit square into 12 wedge layers (first 0.001, growth 1.3, tri
 size 0.1) under a tet box (``gmsh_meshes.extruded_tet_wedge``), written as ``.msh`` and
 read back. Each method smooths it undistorted and with node noise (``distort_interior``,
 0.3 × each node's shortest edge, seed 3), with ``layers="auto"`` (the default) and
-``"free"`` (every cell pulled toward the regular one, as before). Heights are measured per
+``"free"`` with ``target="regular"`` (every cell pulled toward the regular one, as before);
+``getme layers=free`` alone keeps the default target (``auto``: the initial one, no
+sliding). Heights are measured per
 wedge from its triangles' node z (the plate is flat), against the design; growth is the
 median over the columns of height(k + 1) / height(k)::
 
@@ -24,10 +26,14 @@ from hepsmooth.testing import gmsh_meshes as gm
 
 LAYERS, GROWTH, FIRST = 12, 1.3, 0.001
 THICKNESS = FIRST * (GROWTH**LAYERS - 1) / (GROWTH - 1)
-RUNS = (("getme", {}), ("getme", {"layers": "free"}),
-        ("getme", {"layers": "free", "boundary": "slide"}),
-        ("getme-simultaneous", {}), ("getme-simultaneous", {"layers": "free"}),
-        ("laplace", {}), ("laplace", {"layers": "free"}))  # fmt: skip
+#: ``layers="free"`` with the regular target: every cell pulled toward the regular one (as
+#: before layers and targets); ``layers="free"`` alone: the layers kept by the targets of
+#: the default (``auto`` → ``initial``, docs/spec.md §4.11) without sliding.
+FREE = {"layers": "free", "target": "regular"}
+RUNS = (("getme", {}), ("getme", FREE), ("getme", {"layers": "free"}),
+        ("getme", {**FREE, "boundary": "slide"}),
+        ("getme-simultaneous", {}), ("getme-simultaneous", FREE),
+        ("laplace", {}), ("laplace", FREE))  # fmt: skip
 
 
 def wedge_levels(plate: hs.Mesh, design: np.ndarray) -> np.ndarray:

@@ -111,14 +111,15 @@ def have_targets() -> bool:
     return hasattr(hs, "cell_targets")
 
 
-def smooth(mesh: hs.Mesh, method: str, target: str) -> tuple[hs.Mesh, str]:
-    """``smooth_mesh`` with ``target``; without the target API only ``regular`` (as today's
-    call, no ``target=``). Returns the mesh and the target that ``info`` names."""
+def smooth(mesh: hs.Mesh, method: str, target: str, **more: Any) -> tuple[hs.Mesh, str]:
+    """``smooth_mesh`` with ``target`` (and the keywords ``more``); without the target API
+    only ``regular`` (as today's call, no ``target=``). Returns the mesh and the target
+    that ``info`` names."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         if target == "regular" and not have_targets():
-            return hs.smooth_mesh(mesh, method), "regular (no target API)"
-        out, info = hs.smooth_mesh(mesh, method, target=target, return_info=True)
+            return hs.smooth_mesh(mesh, method, **more), "regular (no target API)"
+        out, info = hs.smooth_mesh(mesh, method, target=target, return_info=True, **more)
     return out, str(getattr(info, "target", target))
 
 
@@ -373,6 +374,14 @@ def results(quick: bool = False, meshes: tuple[str, ...] | None = None,
                             record[spec.name, label, method, target] = m
                         named = f"auto → {named}" if target == "auto" else named
                         rows.append(row(spec.name, label, method, named, m, s))
+                if spec.name in SEAMED and have_targets():  # its seams slide, not held
+                    (out, named), s = sections.timed(lambda g=given: smooth(
+                        g, "getme", "auto", interfaces="slide"))  # fmt: skip
+                    m = measure(case, out, given, "auto")
+                    if record is not None:
+                        record[spec.name, label, "getme --interfaces slide", "auto"] = m
+                    rows.append(row(spec.name, label, "getme --interfaces slide",
+                                    f"auto → {named}", m, s))  # fmt: skip
                 if tmop is None or spec.name not in TMOP_MESHES:
                     continue
                 for target in TMOP_RUNS:
@@ -390,6 +399,10 @@ def results(quick: bool = False, meshes: tuple[str, ...] | None = None,
 
 
 LAYERED = ("plate", "pipe", "hex box", "hybrid")
+#: Meshes whose layers gmsh built as several volumes (``extrudeBoundaryLayer`` per wall
+#: surface, the hybrid box's two halves): without physical groups their seams through the
+#: layers are region interfaces, held by default, where the noise put them.
+SEAMED = ("pipe", "hybrid")
 GRADED = ("graded box", "graded distance")
 
 
@@ -405,13 +418,10 @@ def targets_section(cfg: object = None) -> sections.Section:
     sec.lines += [" ".join(__doc__.split("\n\n")[2].split()), ""]
     sec.lines += sections.table(HEADER, found)
 
-    def worst(names, key, fn):
-        vals = [
-            fn(record[n, key[0], "getme", key[1]])
-            for n in names
-            if (n, key[0], "getme", key[1]) in record
-        ]
-        return max(vals) if vals else None  # fmt: skip
+    def worst(names, key, fn, method="getme"):
+        found = [record[n, key[0], method, key[1]] for n in names
+                 if (n, key[0], method, key[1]) in record]  # fmt: skip
+        return max(fn(m) for m in found) if found else None  # fmt: skip
 
     first = lambda m: max(abs(x - 1) for x in m["first"])  # noqa: E731
     vol = lambda m: float(np.abs(m["volumes"] - 1).max())  # noqa: E731
@@ -428,6 +438,14 @@ def targets_section(cfg: object = None) -> sections.Section:
                       worst(names, ("noisy", "auto"), first), "<=", 0.05),
         sections.Goal("layered meshes, noisy, getme (auto): worst growth error",
                       worst(names, ("noisy", "auto"), lambda m: m["growth_error"]), "<=", 0.02),
+        sections.Goal("seamed layered meshes (pipe, hybrid), noisy, getme (auto) with "
+                      "--interfaces slide: worst first-layer height error",
+                      worst(SEAMED, ("noisy", "auto"), first, "getme --interfaces slide"),
+                      "<=", 0.05),
+        sections.Goal("seamed layered meshes, noisy, getme (auto) with --interfaces slide: "
+                      "worst growth error",
+                      worst(SEAMED, ("noisy", "auto"), lambda m: m["growth_error"],
+                            "getme --interfaces slide"), "<=", 0.02),
         sections.Goal("layered meshes, undistorted, getme (auto): worst layer height change",
                       worst(names, ("undistorted", "auto"), lambda m: m["height_error"]), "<=",
                       0.01),

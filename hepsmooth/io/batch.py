@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tokenize
 import zipfile
 from pathlib import Path
 
@@ -51,8 +52,10 @@ def read_batch(path: Path) -> np.ndarray:
         X = _load(path)
     except MeshFileError:
         raise
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
-        # NumPy takes any header it cannot parse for a pickle; say what the file is not.
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile, SyntaxError,
+            tokenize.TokenError) as exc:  # fmt: skip
+        # NumPy takes any header it cannot parse for a pickle; say what the file is not. A
+        # header cut inside its dict ends in the tokenizer (found by tests/io/test_bad_files).
         reason = "no NumPy array header" if "pickle" in str(exc) else str(exc)
         raise MeshFileError(f"cannot read {path}: not a valid NumPy file ({reason})") from exc
     return check_batch(X, f"cannot read {path}")

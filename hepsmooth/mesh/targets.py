@@ -205,8 +205,10 @@ def resolve(kind: str, A: MeshArrays, P: np.ndarray) -> tuple[str, str | None]:
 def target_maps(mesh: Mesh, A: MeshArrays, kind: str, field: str | None = None,
                 layers=None) -> np.ndarray:  # fmt: skip
     """``W (C, 3, 3)`` of the cells of ``A`` at the points of ``mesh`` (``(0, 3, 3)`` for the
-    regular target; ``"auto"`` resolved by :func:`resolve`); ``layers``: the boundary
-    layers (``Layers``) if already found (:func:`layer_cells`)."""
+    regular target; ``"auto"`` resolved by :func:`resolve`). ``layers``: the boundary layers
+    (``Layers``) a smoothing run keeps (their heights already averaged along each layer,
+    §4.10): their cells keep their own maps, unsmoothed; None: they are found here and
+    smoothed apart from the other cells (:func:`layer_cells`)."""
     P = np.asarray(mesh.points, dtype=np.float64)
     kind = resolve(kind, A, P)[0]
     if kind == REGULAR or A.num_cells == 0:
@@ -215,9 +217,11 @@ def target_maps(mesh: Mesh, A: MeshArrays, kind: str, field: str | None = None,
         return _field_maps(mesh, A, field)
     h = mean_edges(A, P)
     group = layer_cells(mesh, layers)[A.global_ids]
-    if kind == INITIAL_SIZE:
-        return smoothed_maps(A, P, h[:, None, None] * np.eye(3), group)
-    return smoothed_maps(A, P, _fits(A, P, h), group)
+    W = h[:, None, None] * np.eye(3) if kind == INITIAL_SIZE else _fits(A, P, h)
+    out = smoothed_maps(A, P, W, group)
+    if layers is not None:  # the run's layers, their column edges averaged: the design
+        out[group] = W[group]
+    return out
 
 
 def smoothed_maps(A: MeshArrays, P: np.ndarray, W: np.ndarray,

@@ -31,6 +31,18 @@ def test_random_bytes_as_npy_do_not_mention_pickles(tmp_path):
     assert "pickle" not in str(err.value)
 
 
+def test_an_npy_header_cut_inside_its_dict_is_a_file_error(tmp_path):
+    """Found by the mutation test below: NumPy's header parser ends in the tokenizer."""
+    import struct
+
+    header = b"{'descr': '<f8', 'fortran_order': False, 'shape': (2, 7, 3"
+    header += b" " * (117 - len(header)) + b"\n"
+    path = tmp_path / "cut.npy"
+    path.write_bytes(b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header + bytes(336))
+    with pytest.raises(MeshFileError, match="not a valid NumPy file"):
+        hs.read(path)
+
+
 def test_an_empty_tetgen_ele_is_refused_not_hung(tmp_path):
     (tmp_path / "x.node").write_text("4 3 0 0\n1 0 0 0\n2 1 0 0\n3 0 1 0\n4 0 0 1\n")
     (tmp_path / "x.ele").write_text("")
