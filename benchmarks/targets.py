@@ -415,7 +415,8 @@ def targets_section(cfg: object = None) -> sections.Section:
     tmop = os.environ.get("TMOP_PYTHON")
     found = results(quick, None, Path(tmop) if tmop else None, record)
     sec = sections.Section("Targets (issue 25)")
-    sec.lines += [" ".join(__doc__.split("\n\n")[2].split()), ""]
+    intro = __doc__.split("::")[0].split("\n\n")[1:]  # the meshes and what is measured
+    sec.lines += [*(line for par in intro for line in (*par.splitlines(), "")), ""]
     sec.lines += sections.table(HEADER, found)
 
     def worst(names, key, fn, method="getme"):
