@@ -13,6 +13,7 @@ from .arrays import KERNEL_TYPE_NAMES, mesh_arrays
 from .foreign import check_mesh
 from .model import CellBlock, Mesh
 from .results import CellQuality
+from .targets import CellTargets, cell_targets
 
 
 def cell_quality(
@@ -66,8 +67,6 @@ def cell_quality(
     mesh = check_mesh(mesh)
     A = mesh_arrays(mesh)
     if target is not None or target_field is not None:
-        from .targets import CellTargets, cell_targets
-
         if not isinstance(target, CellTargets):
             target = cell_targets(mesh, target, target_field)
         A = A.with_frames(target.frames_for(A))

@@ -47,6 +47,7 @@ from .phases import (
 from .phases import settings as phase_settings
 from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks, mirror_blocks
 from .results import MeshHistory, MeshInfo, Progress, UntangleResult, stats_by_type
+from .targets import frames, resolve, target_maps
 from .untangle import TangledMeshError, UntangleParameters, only_polyhedra, refuse_folds
 
 _POLICY, _FLAGS, _TARGET = defaults(NodePolicy), defaults(RunFlags), defaults(TargetChoice)
@@ -427,8 +428,6 @@ def _aim(mesh: Mesh, state: MeshState, choice: TargetChoice, history: MeshHistor
     measure the input (``mesh.points``) against them: ``(the start's stats per type, (target
     kind, why auto chose it))``; the history's start entry is measured again. Untangling,
     before, works on validity alone (no target)."""
-    from .targets import frames, resolve, target_maps
-
     kind, why = resolve(choice.target, state.A, state.P)
     if kind == "regular":
         return before, (kind, why)

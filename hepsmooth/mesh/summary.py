@@ -15,9 +15,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from .arrays import mesh_arrays
 from .collapsed import degenerate_cells, describe_degenerate
+from .options import check_kind
 from .quality import cell_quality, left_handed_blocks
 from .surface import conformity as check_conformity
+from .targets import resolve
 
 #: The ``stage`` text of the conformity check (the command line adds how to skip it).
 CONFORMITY_STAGE = "checking the boundary surface and volumes"
@@ -65,9 +68,6 @@ def quality_summary(
         raise InputError(f"bins must be a whole number >= 1, got {bins!r}")
     if stage is not None:
         stage(f"measuring {mesh.num_cells} cells")
-    from .arrays import mesh_arrays
-    from .targets import check_kind, resolve
-
     target = check_kind(target, target_field)
     target = resolve(target, mesh_arrays(mesh), mesh.points)[0]
     regular = target == "regular"

@@ -9,7 +9,7 @@ type's *reference cell* — its ideal cell (``CellType.ideal``) scaled to mean e
 * ``"regular"``: no map; every cell is pulled toward its type's ideal cell at its own size
   (the seed paper's GETMe, and hepsmooth before targets).
 * ``"initial-size"``: the ideal shape at the size of the start mesh: ``W_c = h_c I``,
-  ``h_c`` the cell's mean edge length, averaged (geometric mean) over its neighbourhood.
+  ``h_c`` the cell's mean edge length, averaged over its neighbourhood (below).
 * ``"initial"``: the start mesh's own shape and size, the noise averaged out. The cell's
   least-squares affine fit to the reference, ``A_c = D_c^T R (R^T R)^{-1}`` (``D_c``,
   ``R``: the cell's and the reference's nodes about their centroids, ``(k, 3)``), gives
@@ -17,9 +17,9 @@ type's *reference cell* — its ideal cell (``CellType.ideal``) scaled to mean e
   not change a mean ratio or a GETMe step); a general polyhedron, which has no reference
   cell, takes the stretch of its node cloud, ``(Cov_c)^{1/2}`` scaled so that the cell has
   mean edge 1 in its frame. A cell whose fit is not positive (inverted, flat) takes
-  ``h_c I``. The maps are then averaged log-Euclidean over the cell's neighbourhood
-  (:func:`neighbourhood_mean`), so that the design (boundary-layer stretch, a grading) is
-  kept and the noise of a single cell is not.
+  ``h_c I``. The maps are then averaged over the cell's neighbourhood (below), so that
+  the design (boundary-layer stretch, a grading) is kept and the noise of a single cell
+  is not.
 * ``"auto"`` (the default of :func:`hepsmooth.smooth_mesh`): ``"initial"`` for a mesh
   built with intent — strongly stretched cells (boundary layers) or graded sizes
   (:func:`intent`) — else ``"regular"``.
@@ -29,13 +29,16 @@ type's *reference cell* — its ideal cell (``CellType.ideal``) scaled to mean e
   and Mmg's anisotropic size fields mean it). Point values are averaged over each cell's
   nodes (log-Euclidean).
 
-The averaging (:func:`smoothed_maps`): the value at the cell's centroid of the affine
-least-squares fit of ``W`` over the cell's neighbourhood, the cells sharing a node with it
+The averaging (:func:`smoothed_maps`), per cell type and, within a type, the boundary-layer
+cells apart from the others: the value at the cell's centroid of the affine least-squares
+fit of ``W`` over the cell's neighbourhood, the cells of its group sharing a node with it
 (:func:`neighbourhood_fit`; weights: first each node averages over its cells, then each
-cell over its nodes). A field linear in space comes back exactly — the layer heights of a
-geometric boundary layer are (``h_k = h_1 + (g - 1) z_k``), at the wall too — while the
-noise of single cells is averaged over some twenty neighbours. Where the fit is not safely
-positive definite, the log-Euclidean mean of the neighbourhood is taken.
+cell over its nodes), at the size (determinant) of the same fit of ``log W``. A field
+linear in space comes back exactly — the layer heights of a geometric boundary layer are
+(``h_k = h_1 + (g - 1) z_k``), at the wall too — while the noise of single cells is
+averaged over some twenty neighbours. Where the fit is not safely positive definite, the
+log-Euclidean mean of the neighbourhood is taken. The boundary layers a smoothing run keeps
+(their column edges already averaged along each layer, spec §4.10) keep their own maps.
 """
 
 from __future__ import annotations
@@ -48,7 +51,9 @@ import numpy as np
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
 from ..errors import InputError
 from ..kernels.mesh import NO_FRAMES, Frames
-from .arrays import POLY_TYPE, MeshArrays
+from .arrays import POLY_TYPE, MeshArrays, mesh_arrays
+from .foreign import check_mesh
+from .layers import find_layers
 from .model import Mesh
 from .options import TARGETS, check_kind
 
@@ -112,7 +117,7 @@ class CellTargets:
 def frames(W: np.ndarray) -> Frames:
     """The kernels' record of the maps ``W (C, 3, 3)`` and their inverses (float64,
     C-contiguous, read-only)."""
-    W = np.ascontiguousarray(W, dtype=np.float64)
+    W = np.array(W, dtype=np.float64, order="C")  # a copy: the caller's array stays writeable
     inverse = np.ascontiguousarray(np.linalg.inv(W)) if len(W) else W.copy()
     W.flags.writeable = False
     inverse.flags.writeable = False
@@ -153,9 +158,6 @@ def cell_targets(mesh: Mesh, target: str = INITIAL, field: str | None = None) ->
     >>> round(float(hs.cell_quality(slab, energy=False, target=t)["hexahedron"].quality[0]), 9)
     1.0
     """
-    from .arrays import mesh_arrays
-    from .foreign import check_mesh
-
     mesh = check_mesh(mesh)
     A = mesh_arrays(mesh)
     kind = resolve(check_kind(target, field), A, mesh.points)[0]
@@ -167,8 +169,6 @@ def layer_cells(mesh: Mesh, found=None) -> np.ndarray:
     the ``Layers`` already found, else found here). Their targets are averaged apart from
     the others: a layer's top is a jump of the design, not noise."""
     if found is None:
-        from .layers import find_layers
-
         found = find_layers(mesh)
     return found.level > 0
 
