@@ -102,37 +102,22 @@ SPECS = (
 )  # fmt: skip
 
 
-# --- the target API (issue 25), or its absence -------------------------------------------
-
-
-def have_targets() -> bool:
-    """Whether this hepsmooth has the target API (``hs.cell_targets`` and
-    ``smooth_mesh(..., target=)``)."""
-    return hasattr(hs, "cell_targets")
+# --- the target API (issue 25) ------------------------------------------------------------
 
 
 def smooth(mesh: hs.Mesh, method: str, target: str, **more: Any) -> tuple[hs.Mesh, str]:
-    """``smooth_mesh`` with ``target`` (and the keywords ``more``); without the target API
-    only ``regular`` (as today's call, no ``target=``). Returns the mesh and the target
-    that ``info`` names."""
+    """``smooth_mesh`` with ``target`` (and the keywords ``more``): the mesh and the target
+    that ``info`` names (``"auto"`` resolved)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        if target == "regular" and not have_targets():
-            return hs.smooth_mesh(mesh, method, **more), "regular (no target API)"
         out, info = hs.smooth_mesh(mesh, method, target=target, return_info=True, **more)
-    return out, str(getattr(info, "target", target))
+    return out, info.target
 
 
 def quality(mesh: hs.Mesh, reference: hs.Mesh, target: str) -> tuple[float, float, int]:
     """Min and mean quality of ``mesh``'s cells against the ``target`` of ``reference``'s
-    cells (the regular cell without the target API), and hepsmooth's invalid count."""
-    kw = {}
-    if have_targets() and target != "regular":
-        kw["target"] = hs.cell_targets(reference, target)
-    try:
-        q = hs.cell_quality(mesh, energy=False, **kw)
-    except (TypeError, AttributeError):
-        q = hs.cell_quality(mesh, energy=False)
+    cells, and hepsmooth's invalid count."""
+    q = hs.cell_quality(mesh, energy=False, target=hs.cell_targets(reference, target))
     qs = np.concatenate([c.quality for c in q.values()])
     valid = np.concatenate([c.valid for c in q.values()])
     return float(qs.min()), float(qs.mean()), int((~valid).sum())
@@ -280,7 +265,7 @@ def measure(case: Case, mesh: hs.Mesh, given: hs.Mesh, target: str) -> dict[str,
     out["sizes"] = np.quantile(mean_edges(mesh), QUANTILES) / case.sizes
     out["min_q"], out["mean_q"], out["invalid"] = quality(mesh, given, target)
     # against the undistorted input's initial target (the design), whatever the run's target
-    out["design_q"] = quality(mesh, case.mesh, "initial" if have_targets() else "regular")[0]
+    out["design_q"] = quality(mesh, case.mesh, "initial")[0]
     out["vtk_invalid"] = vtk_nonpositive(mesh)
     return out
 
@@ -342,7 +327,6 @@ def results(quick: bool = False, meshes: tuple[str, ...] | None = None,
     """Every row: per mesh and input, the input itself, then each method and target;
     ``record``, if given, gets each row's numbers by ``(mesh, input, method, target)``
     (the target as the row names it: ``"auto"`` for the default)."""
-    targets = TARGETS if have_targets() else ("regular",)
     methods = METHODS[:1] if quick else METHODS
     rows = []
     with tempfile.TemporaryDirectory(prefix="hepsmooth-targets-") as tmp:
@@ -359,7 +343,7 @@ def results(quick: bool = False, meshes: tuple[str, ...] | None = None,
                     record[spec.name, label, "input", "initial"] = measure(case, given, given,
                                                                            "initial")  # fmt: skip
                 for method in methods:
-                    for target in targets:
+                    for target in TARGETS:
                         try:
                             (out, named), s = sections.timed(lambda g=given, a=method, t=target:
                                                              smooth(g, a, t))  # fmt: skip
@@ -374,7 +358,7 @@ def results(quick: bool = False, meshes: tuple[str, ...] | None = None,
                             record[spec.name, label, method, target] = m
                         named = f"auto → {named}" if target == "auto" else named
                         rows.append(row(spec.name, label, method, named, m, s))
-                if spec.name in SEAMED and have_targets():  # its seams slide, not held
+                if spec.name in SEAMED:  # its seams slide, not held
                     (out, named), s = sections.timed(lambda g=given: smooth(
                         g, "getme", "auto", interfaces="slide"))  # fmt: skip
                     m = measure(case, out, given, "auto")
@@ -392,9 +376,8 @@ def results(quick: bool = False, meshes: tuple[str, ...] | None = None,
                         print(f"TMOP {spec.name} {label} {target}: {r.get('error')}",
                               file=sys.stderr)  # fmt: skip
                         continue
-                    m = measure(case, out, given, target if have_targets() else "regular")
-                    note = f"{target}" if have_targets() else f"{target} (q: regular)"
-                    rows.append(row(spec.name, label, name, note, m, r["seconds"]))
+                    m = measure(case, out, given, target)
+                    rows.append(row(spec.name, label, name, target, m, r["seconds"]))
     return rows
 
 

@@ -9,7 +9,7 @@ def test_targets_table_runs_on_the_hex_box(tmp_path):
     output = tmp_path / "targets.md"
     assert targets.main(["--quick", "--meshes", "hex box", "--output", str(output)]) == 0
     rows = output.read_text(encoding="utf-8").splitlines()
-    runs = len(targets.TARGETS) if targets.have_targets() else 1
+    runs = len(targets.TARGETS)
     assert len(rows) == 2 + 2 * (1 + runs)  # per input: itself and getme with each target
     undistorted = next(r for r in rows if "| undistorted | getme |" in r)
     assert "1.000 / 1.000 / 1.000" in undistorted  # the layers come back as they were

@@ -15,12 +15,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from .arrays import mesh_arrays
 from .collapsed import degenerate_cells, describe_degenerate
 from .options import check_kind
 from .quality import cell_quality, left_handed_blocks
 from .surface import conformity as check_conformity
-from .targets import resolve
+from .targets import cell_targets
 
 #: The ``stage`` text of the conformity check (the command line adds how to skip it).
 CONFORMITY_STAGE = "checking the boundary surface and volumes"
@@ -68,10 +67,9 @@ def quality_summary(
         raise InputError(f"bins must be a whole number >= 1, got {bins!r}")
     if stage is not None:
         stage(f"measuring {mesh.num_cells} cells")
-    target = check_kind(target, target_field)
-    target = resolve(target, mesh_arrays(mesh), mesh.points)[0]
-    regular = target == "regular"
-    per_type = cell_quality(mesh, target=None if regular else target, target_field=target_field)
+    kind = check_kind(target, target_field)
+    targets = None if kind == "regular" else cell_targets(mesh, kind, target_field)
+    per_type = cell_quality(mesh, target=targets)
     suspects = [  # only blocks of a type with invalid cells can be left-handed
         i
         for i, b in enumerate(mesh.blocks)
@@ -92,7 +90,7 @@ def quality_summary(
         "not_measured": sorted({b.type for b in mesh.blocks if b.type not in per_type}),
         "degenerate": None,
         "conformity": None,
-        "target": target,
+        "target": "regular" if targets is None else targets.kind,
     }
     degenerate = degenerate_cells(mesh)
     if len(degenerate):  # collapsed cells that are no cell type: invalid, but not tangled
