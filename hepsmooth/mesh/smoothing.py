@@ -51,6 +51,8 @@ from .targets import frames, resolve, target_maps
 from .untangle import TangledMeshError, UntangleParameters, only_polyhedra, refuse_folds
 
 _POLICY, _FLAGS, _TARGET = defaults(NodePolicy), defaults(RunFlags), defaults(TargetChoice)
+#: Every keyword of a run: the phases' parameters and the fields of the option classes.
+RUN_KEYWORDS = (*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags), *names(TargetChoice))
 
 
 @dataclass(frozen=True)
@@ -70,7 +72,7 @@ class RunOptions:
         the policy's ``hold``)."""
         if "fixed" in keywords:
             keywords["hold"] = keywords.pop("fixed")
-        known = {*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags), *names(TargetChoice)}
+        known = set(RUN_KEYWORDS)
         unknown = sorted(set(keywords) - known)
         if unknown:
             raise TypeError(f"smooth_mesh got unexpected options {', '.join(unknown)}")
@@ -306,7 +308,7 @@ def smooth_mesh(
     >>> bool((out.points[mesh.boundary_nodes()] == mesh.points[mesh.boundary_nodes()]).all())
     True
     """
-    keywords = {k: val for k, val in locals().items() if k in _KEYWORDS}
+    keywords = {k: val for k, val in locals().items() if k in RUN_KEYWORDS}
     if fixed is not None:  # the old name of ``hold`` (until release 0.2)
         keywords["hold"] = _old_fixed(hold, fixed)
     options = RunOptions.of(method, **keywords)
@@ -319,10 +321,6 @@ def smooth_mesh(
     if not run.untangled.invalid_after:
         outcome = execute(options.settings, run.state, Log(run.history, options.flags.progress))
     return finish(run, run.state, outcome, return_info)
-
-
-#: ``smooth_mesh``'s keywords that :class:`RunOptions` reads.
-_KEYWORDS = (*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags), *names(TargetChoice))
 
 
 def _old_fixed(hold: Any, fixed: Any) -> Any:

@@ -85,11 +85,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def smooth_keywords(args: argparse.Namespace, mesh=None) -> dict:
     """``smooth_mesh``'s keywords from the parsed flags (the flags were built from the same
     option dataclasses: ``tests/cli`` checks that their defaults are the library's)."""
-    from ...mesh.options import NodePolicy, RunFlags, TargetChoice, names
-    from ...mesh.phases import PHASE_KEYWORDS
+    from ...mesh.smoothing import RUN_KEYWORDS
 
-    known = (*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags), *names(TargetChoice))
-    kw = {k: getattr(args, k) for k in known if hasattr(args, k)}
+    kw = {k: getattr(args, k) for k in RUN_KEYWORDS if hasattr(args, k)}
     if kw.get("regions") == "none":
         kw["regions"] = False
     kw["hold"] = None if mesh is None else _held_nodes(args, mesh)
