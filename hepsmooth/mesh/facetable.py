@@ -1,7 +1,7 @@
 """The face table of a volume mesh: each distinct face once, with its owner and neighbour.
 
 What finite-volume codes store (OpenFOAM's ``faces``/``owner``/``neighbour``) and what
-their quality checks walk (docs/spec.md §10). Built from :meth:`Mesh.faces` with NumPy
+their quality checks walk (docs/spec.md §9.1). Built from :meth:`Mesh.faces` with NumPy
 only: faces are matched by their sorted node sets, size by size.
 """
 
