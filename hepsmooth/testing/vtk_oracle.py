@@ -78,3 +78,58 @@ def vtk_quality(mesh, measure: str) -> dict[str, np.ndarray]:
 def vtk_scaled_jacobian(mesh) -> dict[str, np.ndarray]:
     """VTK's scaled Jacobian of every cell of the fixed-node types, by type."""
     return vtk_quality(mesh, "ScaledJacobian")
+
+
+#: VTK's setter suffix (``Set<prefix>QualityMeasureTo<measure>``) of each Verdict metric name
+#: of :mod:`hepsmooth.mesh.metrics.verdict`.
+VTK_MEASURE_NAMES = {
+    "scaled-jacobian": "ScaledJacobian",
+    "shape": "Shape",
+    "condition": "Condition",
+    "aspect-ratio": "AspectRatio",
+    "skew": "Skew",
+    "edge-ratio": "EdgeRatio",
+    "volume": "Volume",
+    "equiangle-skew": "EquiangleSkew",
+    "jacobian": "Jacobian",
+}
+
+
+def vtk_element_grid(cell_type: str, X: np.ndarray):
+    """A ``vtkUnstructuredGrid`` of the ``cell_type`` cells ``X (M, k, 3)`` (nodes not shared,
+    float64 points)."""
+    import vtk
+    from vtk.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
+
+    from ..io.vtk_types import vtk_id_of
+
+    m, k = X.shape[:2]
+    points = vtk.vtkPoints()
+    points.SetData(numpy_to_vtk(np.ascontiguousarray(X.reshape(-1, 3), dtype=np.float64), deep=True))
+    offsets = numpy_to_vtkIdTypeArray(np.arange(0, k * m + 1, k, dtype=np.int64), deep=True)
+    connectivity = numpy_to_vtkIdTypeArray(np.arange(k * m, dtype=np.int64), deep=True)
+    cells = vtk.vtkCellArray()
+    cells.SetData(offsets, connectivity)
+    grid = vtk.vtkUnstructuredGrid()
+    grid.SetPoints(points)
+    grid.SetCells(vtk_id_of(cell_type), cells)
+    return grid
+
+
+def vtk_grid_quality(grid, cell_type: str, metric: str) -> np.ndarray:
+    """VTK's ``vtkMeshQuality`` value of the Verdict metric ``metric`` (a name of
+    :data:`VTK_MEASURE_NAMES`) for every cell of ``grid`` (all of type ``cell_type``)."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkFiltersVerdict import vtkMeshQuality
+
+    quality = vtkMeshQuality()
+    quality.SetInputData(grid)
+    prefix = VTK_MEASURE_PREFIX[cell_type]
+    getattr(quality, f"Set{prefix}QualityMeasureTo{VTK_MEASURE_NAMES[metric]}")()
+    quality.Update()
+    return vtk_to_numpy(quality.GetOutput().GetCellData().GetArray("Quality")).copy()
+
+
+def vtk_element_quality(cell_type: str, X: np.ndarray, metric: str) -> np.ndarray:
+    """VTK's value of the Verdict metric ``metric`` for the ``cell_type`` cells ``X (M, k, 3)``."""
+    return vtk_grid_quality(vtk_element_grid(cell_type, X), cell_type, metric)
