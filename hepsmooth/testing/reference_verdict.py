@@ -433,7 +433,14 @@ def pyramid_equiangle_skew(X):
 
 #: Corner ``(c, vec1 head, vec2 head, vec3 head)`` of wedge_jacobian/scaled_jacobian/shape:
 #: ``J = vec2 . (vec1 x vec3)``.
-WEDGE_CORNERS = ((0, 1, 3, 2), (1, 2, 4, 0), (2, 0, 5, 1), (3, 0, 4, 5), (4, 1, 5, 3), (5, 3, 4, 2))
+WEDGE_CORNERS = (
+    (0, 1, 3, 2),
+    (1, 2, 4, 0),
+    (2, 0, 5, 1),
+    (3, 0, 4, 5),
+    (4, 1, 5, 3),
+    (5, 3, 4, 2),
+)
 WEDGE_VOLUME_TETS = (
     (0, 3, "c0", "c2"),
     (1, 4, "c1", "c0"),
@@ -447,7 +454,14 @@ WEDGE_VOLUME_TETS = (
     (4, 5, "c1", 3),
     (4, "c1", "c0", 3),
 )
-WEDGE_FROBENIUS_TETS = ((0, 1, 2, 3), (1, 2, 0, 4), (2, 0, 1, 5), (3, 5, 4, 0), (4, 3, 5, 1), (5, 4, 3, 2))
+WEDGE_FROBENIUS_TETS = (
+    (0, 1, 2, 3),
+    (1, 2, 0, 4),
+    (2, 0, 1, 5),
+    (3, 5, 4, 0),
+    (4, 3, 5, 1),
+    (5, 4, 3, 2),
+)
 
 
 def _wedge_corner(X, corner, s=None):

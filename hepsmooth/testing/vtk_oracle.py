@@ -105,7 +105,9 @@ def vtk_element_grid(cell_type: str, X: np.ndarray):
 
     m, k = X.shape[:2]
     points = vtk.vtkPoints()
-    points.SetData(numpy_to_vtk(np.ascontiguousarray(X.reshape(-1, 3), dtype=np.float64), deep=True))
+    points.SetData(
+        numpy_to_vtk(np.ascontiguousarray(X.reshape(-1, 3), dtype=np.float64), deep=True)
+    )
     offsets = numpy_to_vtkIdTypeArray(np.arange(0, k * m + 1, k, dtype=np.int64), deep=True)
     connectivity = numpy_to_vtkIdTypeArray(np.arange(k * m, dtype=np.int64), deep=True)
     cells = vtk.vtkCellArray()

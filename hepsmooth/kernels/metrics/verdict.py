@@ -567,7 +567,14 @@ def pyramid_equiangle_skew(p):
 # --- wedges ----------------------------------------------------------------------------
 
 #: ``(corner, vec1 head, vec2 head, vec3 head)``: ``J = vec2 . (vec1 x vec3)``.
-WEDGE_CORNERS = ((0, 1, 3, 2), (1, 2, 4, 0), (2, 0, 5, 1), (3, 0, 4, 5), (4, 1, 5, 3), (5, 3, 4, 2))
+WEDGE_CORNERS = (
+    (0, 1, 3, 2),
+    (1, 2, 4, 0),
+    (2, 0, 5, 1),
+    (3, 0, 4, 5),
+    (4, 1, 5, 3),
+    (5, 3, 4, 2),
+)
 
 
 @njit(**IJIT)
@@ -856,7 +863,14 @@ def hex_edge_ratio(p):
 
 
 #: ``hex_volume``'s faces (the tets from each face's centre to the hex centre).
-HEX_VOLUME_FACES = ((0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7), (3, 2, 1, 0), (4, 5, 6, 7))
+HEX_VOLUME_FACES = (
+    (0, 1, 5, 4),
+    (1, 2, 6, 5),
+    (2, 3, 7, 6),
+    (3, 0, 4, 7),
+    (3, 2, 1, 0),
+    (4, 5, 6, 7),
+)
 
 
 @njit(**IJIT)
@@ -879,7 +893,14 @@ def hex_volume(p):
 
 
 #: ``hex_equiangle_skew``'s faces, in its order.
-HEX_SKEW_FACES = ((0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7), (4, 5, 6, 7), (3, 2, 1, 0))
+HEX_SKEW_FACES = (
+    (0, 1, 5, 4),
+    (1, 2, 6, 5),
+    (2, 3, 7, 6),
+    (3, 0, 4, 7),
+    (4, 5, 6, 7),
+    (3, 2, 1, 0),
+)
 
 
 @njit(**IJIT)
@@ -920,17 +941,17 @@ def tet_lanes(rows, i):
 
 @njit(**IJIT)
 def pyramid_lanes(rows, i):
-    return tet_lanes(rows, i) + (_lane(rows, 4, i),)
+    return (*tet_lanes(rows, i), _lane(rows, 4, i))
 
 
 @njit(**IJIT)
 def wedge_lanes(rows, i):
-    return tet_lanes(rows, i) + (_lane(rows, 4, i), _lane(rows, 5, i))
+    return (*tet_lanes(rows, i), _lane(rows, 4, i), _lane(rows, 5, i))
 
 
 @njit(**IJIT)
 def hex_lanes(rows, i):
-    return wedge_lanes(rows, i) + (_lane(rows, 6, i), _lane(rows, 7, i))
+    return (*wedge_lanes(rows, i), _lane(rows, 6, i), _lane(rows, 7, i))
 
 
 @njit(**JIT)
