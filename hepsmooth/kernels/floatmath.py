@@ -131,3 +131,57 @@ def _cbrt(x):
     if isinstance(x, types.Float) and x.bitwidth == 32:
         return lambda x: cbrt32(x)
     return lambda x: cbrt64(x)
+
+
+# fdlibm's e_acos.c: acos(x) = pi/2 - x - x^3 r(x^2) for |x| < 0.5, else from
+# 2 asin(sqrt((1 -+ |x|) / 2)), r a rational approximation (error < 1 ulp in fdlibm).
+_PI = 3.14159265358979311600e00
+_PIO2_HI = 1.57079632679489655800e00
+_PIO2_LO = 6.12323399573676603587e-17
+_PS = (
+    1.66666666666666657415e-01,
+    -3.25565818622400915405e-01,
+    2.01212532134862925881e-01,
+    -4.00555345006794114027e-02,
+    7.91534994289814532176e-04,
+    3.47933107596021167570e-05,
+)
+_QS = (
+    -2.40339491173441421878e00,
+    2.02094576023350569471e00,
+    -6.88283971605453293030e-01,
+    7.70381505559019352791e-02,
+)
+
+
+@njit(**IJIT)
+def acos64(x):
+    """``acos`` of a float64 in branch-free arithmetic (vectorizes, where libm's is a scalar
+    call): fdlibm's three ranges evaluated on one shared rational approximation, the range
+    picked by selects. Within 1 ulp of libm's (NaN for ``|x| > 1`` and NaN)."""
+    ax = abs(x)
+    small = ax < 0.5
+    z = x * x if small else (1.0 - ax) * 0.5
+    p = z * (_PS[0] + z * (_PS[1] + z * (_PS[2] + z * (_PS[3] + z * (_PS[4] + z * _PS[5])))))
+    q = 1.0 + z * (_QS[0] + z * (_QS[1] + z * (_QS[2] + z * _QS[3])))
+    r = p / q
+    s = math.sqrt(z)
+    near = _PIO2_HI - (x - (_PIO2_LO - x * r))
+    below = _PI - 2.0 * (s + (r * s - _PIO2_LO))
+    df = _from_bits(_bits(s) & -0x100000000)  # s with its low 32 bits cleared
+    c = (z - df * df) / (s + df)
+    above = 2.0 * (df + (r * s + c))
+    out = near if small else (below if x < 0.0 else above)
+    return 0.0 if x == 1.0 else out
+
+
+def acos(x):
+    """``acos(x)`` in the precision of ``x`` (float32 through float64); vectorizes."""
+    return math.acos(x)
+
+
+@overload(acos, inline="always")
+def _acos(x):
+    if isinstance(x, types.Float) and x.bitwidth == 32:
+        return lambda x: np.float32(acos64(np.float64(x)))
+    return lambda x: acos64(x)

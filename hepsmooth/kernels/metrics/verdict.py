@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit, prange
 
 from .. import blocks
-from ..floatmath import cbrt, like
+from ..floatmath import acos, cbrt, like
 from ..geometry import IJIT, JIT, PJIT, add, cross, dot, sub
 
 #: The metrics, in the order of ``slots``.
@@ -93,23 +93,49 @@ def normalize(p):
     return (zero, zero, zero), zero
 
 
+# Loops over the nodes of a cell are written out: a tuple indexed by a loop variable is
+# copied to the stack on every access (measured: a hexahedron's volume 7x slower).
+
+
 @njit(**IJIT)
-def scaling(p):
-    """``elem_scaling`` of the points ``p`` (a tuple): ``(centroid, bounding-box diagonal)``,
-    ``(0, 1)`` when the diagonal is below ``DBL_MIN``."""
-    lo = hi = c = p[0]
-    for j in range(1, len(p)):
-        q = p[j]
-        lo = (min(lo[0], q[0]), min(lo[1], q[1]), min(lo[2], q[2]))
-        hi = (max(hi[0], q[0]), max(hi[1], q[1]), max(hi[2], q[2]))
-        c = add(c, q)
+def _box(b, q):
+    """One more point ``q`` into ``b = (lo, hi, sum)``."""
+    lo, hi, c = b
+    lo = (min(lo[0], q[0]), min(lo[1], q[1]), min(lo[2], q[2]))
+    hi = (max(hi[0], q[0]), max(hi[1], q[1]), max(hi[2], q[2]))
+    return lo, hi, add(c, q)
+
+
+@njit(**IJIT)
+def _box_scale(b, k):
+    lo, hi, c = b
     x = c[0]
-    c = div(c, like(x, len(p)))
+    c = div(c, like(x, k))
     s = length(sub(hi, lo))
     if s < like(x, DBL_MIN):
         zero = like(x, 0.0)
         return (zero, zero, zero), like(x, 1.0)
     return c, s
+
+
+@njit(**IJIT)
+def scaling4(p):
+    """``elem_scaling`` of 4 points ``p``: ``(centroid, bounding-box diagonal)``, ``(0, 1)``
+    when the diagonal is below ``DBL_MIN``."""
+    b = _box((p[0], p[0], p[0]), p[1])
+    return _box_scale(_box(_box(b, p[2]), p[3]), 4)
+
+
+@njit(**IJIT)
+def scaling6(p):
+    b = _box(_box((p[0], p[0], p[0]), p[1]), p[2])
+    return _box_scale(_box(_box(_box(b, p[3]), p[4]), p[5]), 6)
+
+
+@njit(**IJIT)
+def scaling8(p):
+    b = _box(_box(_box((p[0], p[0], p[0]), p[1]), p[2]), p[3])
+    return _box_scale(_box(_box(_box(_box(b, p[4]), p[5]), p[6]), p[7]), 8)
 
 
 @njit(**IJIT)
@@ -146,6 +172,18 @@ def fmax(a, b):
 
 
 @njit(**IJIT)
+def tmax(a, b):
+    """C's ``a > b ? a : b``."""
+    return a if a > b else b
+
+
+@njit(**IJIT)
+def tmin(a, b):
+    """C's ``a < b ? a : b``."""
+    return a if a < b else b
+
+
+@njit(**IJIT)
 def valid(x):
     """``acos(x)`` is a number."""
     return x >= like(x, -1.0) and x <= like(x, 1.0)
@@ -162,6 +200,22 @@ def tmin_cos(mx, x):
 def tmax_cos(mx, x):
     """The cosine of C's ``m > a ? m : a``."""
     return mx if valid(mx) and valid(x) and mx < x else x
+
+
+@njit(**IJIT)
+def _fold_cos(lo, hi, y):
+    """One more angle ``acos(y)`` into C's ternary min and max folds (as cosines)."""
+    return tmin_cos(lo, y), tmax_cos(hi, y)
+
+
+@njit(**IJIT)
+def _skip_nan_cos(lo, hi, y):
+    """One more angle ``acos(y)`` into folds that skip NaN (``if (a < min) min = a`` and
+    ``fmin``): ``lo``/``hi`` the cosines of the smallest and largest angle so far, ``lo``
+    starting below -1 (no angle yet: 360), ``hi`` at 1 (angle 0)."""
+    if valid(y):
+        return (y if y > lo else lo), (y if y < hi else hi)
+    return lo, hi
 
 
 @njit(**IJIT)
@@ -193,7 +247,7 @@ def tet_volume(p):
 
 @njit(**IJIT)
 def tet_scaled_jacobian(p):
-    s = scaling(p)[1]
+    s = scaling4(p)[1]
     side0 = div(sub(p[1], p[0]), s)
     side1 = div(sub(p[2], p[1]), s)
     side2 = div(sub(p[0], p[2]), s)
@@ -220,7 +274,7 @@ def tet_scaled_jacobian(p):
 
 @njit(**IJIT)
 def tet_aspect_ratio(p):
-    s = scaling(p)[1]
+    s = scaling4(p)[1]
     ab = div(sub(p[1], p[0]), s)
     ac = div(sub(p[2], p[0]), s)
     ad = div(sub(p[3], p[0]), s)
@@ -246,7 +300,7 @@ def tet_aspect_ratio(p):
 
 @njit(**IJIT)
 def tet_condition(p):
-    s = scaling(p)[1]
+    s = scaling4(p)[1]
     side0 = div(sub(p[1], p[0]), s)
     side2 = div(sub(p[0], p[2]), s)
     side3 = div(sub(p[3], p[0]), s)
@@ -271,7 +325,7 @@ def _sort2(a, b):
 
 @njit(**IJIT)
 def tet_edge_ratio(p):
-    s = scaling(p)[1]
+    s = scaling4(p)[1]
     a = div(sub(p[1], p[0]), s)
     b = div(sub(p[2], p[1]), s)
     c = div(sub(p[0], p[2]), s)
@@ -292,7 +346,7 @@ def tet_edge_ratio(p):
 
 @njit(**IJIT)
 def tet_shape(p):
-    s = scaling(p)[1]
+    s = scaling4(p)[1]
     e0 = div(sub(p[1], p[0]), s)
     e1 = div(sub(p[0], p[2]), s)
     e2 = div(sub(p[3], p[0]), s)
@@ -325,35 +379,30 @@ def tet_equiangle_skew(p):
     bcd = normalize(cross(bc, cd))[0]
     # Dihedral angles acos(-(n_i . n_j)), folded with C's ternaries (NaN kept as Verdict).
     x = -dot(abc, abd)
-    lo = hi = x
-    for y in (-dot(abc, acd), -dot(abc, bcd), -dot(abd, acd), -dot(abd, bcd), -dot(acd, bcd)):
-        lo = tmin_cos(lo, y)
-        hi = tmax_cos(hi, y)
+    lo, hi = _fold_cos(x, x, -dot(abc, acd))
+    lo, hi = _fold_cos(lo, hi, -dot(abc, bcd))
+    lo, hi = _fold_cos(lo, hi, -dot(abd, acd))
+    lo, hi = _fold_cos(lo, hi, -dot(abd, bcd))
+    lo, hi = _fold_cos(lo, hi, -dot(acd, bcd))
     coeff = like(x, NORMAL_COEFF)
     theta = like(x, THETA)
-    d_max = (math.acos(hi) * coeff - theta) / (like(x, 180.0) - theta)
-    d_min = (theta - math.acos(lo) * coeff) / theta
+    d_max = (acos(hi) * coeff - theta) / (like(x, 180.0) - theta)
+    d_min = (theta - acos(lo) * coeff) / theta
     # Face angles: Verdict's `if (a < min)` folds skip NaN; min starts at 360, max at 0.
-    lo_x, hi_x = like(x, -2.0), like(x, 1.0)
-    for y in (
-        -dot(ab, bc),
-        dot(bc, ac),
-        dot(ac, ab),
-        -dot(ab, bd),
-        dot(bd, ad),
-        dot(ad, ab),
-        -dot(bc, cd),
-        dot(cd, bd),
-        dot(bd, bc),
-        dot(ad, cd),
-        -dot(cd, ac),
-        dot(ac, ad),
-    ):
-        if valid(y):
-            lo_x = y if y > lo_x else lo_x
-            hi_x = y if y < hi_x else hi_x
-    small = like(x, 360.0) if lo_x < like(x, -1.0) else math.acos(lo_x)
-    s_max = (math.acos(hi_x) * coeff - like(x, 60.0)) / like(x, 120.0)
+    lo_x, hi_x = _skip_nan_cos(like(x, -2.0), like(x, 1.0), -dot(ab, bc))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, dot(bc, ac))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, dot(ac, ab))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, -dot(ab, bd))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, dot(bd, ad))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, dot(ad, ab))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, -dot(bc, cd))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, dot(cd, bd))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, dot(bd, bc))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, dot(ad, cd))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, -dot(cd, ac))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, dot(ac, ad))
+    small = like(x, 360.0) if lo_x < like(x, -1.0) else acos(lo_x)
+    s_max = (acos(hi_x) * coeff - like(x, 60.0)) / like(x, 120.0)
     s_min = (like(x, 60.0) - small * coeff) / like(x, 60.0)
     out = d_min if d_min > d_max else d_max
     out = out if out > s_min else s_min
@@ -365,19 +414,16 @@ def tet_equiangle_skew(p):
 
 @njit(**IJIT)
 def interior_angle(a, b):
-    """``VerdictVector::interior_angle`` in degrees."""
+    """``VerdictVector::interior_angle`` in degrees. Branch-free (selects), as the face
+    helpers below: so that the loops over a block's lanes vectorize."""
     l1 = length(a)
-    one = like(l1, 1.0)
-    c = like(l1, 0.0)
-    if l1 > c:
-        l2 = length(b)
-        if l2 > c:
-            c = dot(a, b) / (l1 * l2)
-    if c > one and c < like(l1, 1.0001):
-        c = one
-    elif c < -one and c > like(l1, -1.0001):
-        c = -one
-    rad = math.acos(c) if valid(c) else like(l1, 0.0)
+    l2 = length(b)
+    one, zero = like(l1, 1.0), like(l1, 0.0)
+    c = dot(a, b) / (l1 * l2) if (l1 > zero) & (l2 > zero) else zero
+    c = one if (c > one) & (c < like(l1, 1.0001)) else c
+    c = -one if (c < -one) & (c > like(l1, -1.0001)) else c
+    rad = acos(c)
+    rad = rad if valid(c) else zero
     return (rad * like(l1, 180.0)) / like(l1, PI)
 
 
@@ -388,20 +434,14 @@ def tri_angle(p0, p1, p2, largest):
     s0, s1, s2 = sub(p1, p0), sub(p2, p1), sub(p2, p0)
     l0, l1, l2 = dot(s0, s0), dot(s1, s1), dot(s2, s2)
     zero = like(l0, 0.0)
-    if l0 == zero or l1 == zero or l2 == zero:
-        return zero
-    pick, lp = 0, l0
-    if (l1 > lp) if largest else (l1 < lp):
-        pick, lp = 1, l1
-    if (l2 > lp) if largest else (l2 < lp):
-        pick = 2
-    if pick == 0:
-        a = interior_angle(s2, s1)
-    elif pick == 1:
-        a = interior_angle(s0, s2)
-    else:
-        a = interior_angle(s0, neg(s1))
-    return clip(a)
+    one = (l1 > l0) if largest else (l1 < l0)
+    lp = l1 if one else l0
+    two = (l2 > lp) if largest else (l2 < lp)
+    # the angle opposite side 0 is (s2, s1), opposite 1 (s0, s2), opposite 2 (s0, -s1)
+    u = s0 if one or two else s2
+    v = neg(s1) if two else (s2 if one else s1)
+    a = clip(interior_angle(u, v))
+    return zero if (l0 == zero) | (l1 == zero) | (l2 == zero) else a
 
 
 @njit(**IJIT)
@@ -420,43 +460,40 @@ def quad_any_negative_area(q0, q1, q2, q3):
     unit = normalize(cross(sub(e0, e2), sub(e1, e3)))[0]
     zero = like(e0[0], 0.0)
     return (
-        dot(unit, cross(e3, e0)) < zero
-        or dot(unit, cross(e0, e1)) < zero
-        or dot(unit, cross(e1, e2)) < zero
-        or dot(unit, cross(e2, e3)) < zero
+        (dot(unit, cross(e3, e0)) < zero)
+        | (dot(unit, cross(e0, e1)) < zero)
+        | (dot(unit, cross(e1, e2)) < zero)
+        | (dot(unit, cross(e2, e3)) < zero)
     )
 
 
 @njit(**IJIT)
 def quad_min_max_angle(q0, q1, q2, q3):
     """``quad_minimum_maximum_angle``: ``(min, max)`` corner angles in degrees."""
-    if q3[0] == q2[0] and q3[1] == q2[1] and q3[2] == q2[2]:
-        return tri_angle(q0, q1, q2, False), tri_angle(q0, q1, q2, True)
     e0, e1, e2, e3 = sub(q1, q0), sub(q2, q1), sub(q3, q2), sub(q0, q3)
     L0, L1, L2, L3 = length(e0), length(e1), length(e2), length(e3)
-    tiny = like(L0, DBL_MIN)
-    if L0 <= tiny or L1 <= tiny or L2 <= tiny or L3 <= tiny:
-        return like(L0, 360.0), like(L0, 0.0)
     # fmin/fmax folds over the angles skip NaN: min starts at 360 (radians), max at 0.
-    lo_x, hi_x = like(L0, -2.0), like(L0, 1.0)
-    for y in (
-        -dot(e0, e1) / (L0 * L1),
-        -dot(e1, e2) / (L1 * L2),
-        -dot(e2, e3) / (L2 * L3),
-        -dot(e3, e0) / (L3 * L0),
-    ):
-        if valid(y):
-            lo_x = y if y > lo_x else lo_x
-            hi_x = y if y < hi_x else hi_x
-    small = like(L0, 360.0) if lo_x < like(L0, -1.0) else math.acos(lo_x)
+    lo_x, hi_x = _skip_nan_cos(like(L0, -2.0), like(L0, 1.0), -dot(e0, e1) / (L0 * L1))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, -dot(e1, e2) / (L1 * L2))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, -dot(e2, e3) / (L2 * L3))
+    lo_x, hi_x = _skip_nan_cos(lo_x, hi_x, -dot(e3, e0) / (L3 * L0))
+    small = like(L0, 360.0) if lo_x < like(L0, -1.0) else acos(lo_x)
     deg, pi = like(L0, 180.0), like(L0, PI)
-    hi = math.acos(hi_x) * deg / pi
+    hi = acos(hi_x) * deg / pi
     lo = small * deg / pi
     big = like(L0, DBL_MAX)
     lo = fmax(lo, -big)
-    if quad_any_negative_area(q0, q1, q2, q3):
-        hi = like(L0, 360.0) - hi
-    return lo, fmax(hi, -big)
+    hi = like(L0, 360.0) - hi if quad_any_negative_area(q0, q1, q2, q3) else hi
+    hi = fmax(hi, -big)
+    tiny = like(L0, DBL_MIN)
+    short = (L0 <= tiny) | (L1 <= tiny) | (L2 <= tiny) | (L3 <= tiny)
+    lo = like(L0, 360.0) if short else lo
+    hi = like(L0, 0.0) if short else hi
+    # a collapsed quad (its last two nodes equal) is measured as the triangle
+    collapsed = (q3[0] == q2[0]) & (q3[1] == q2[1]) & (q3[2] == q2[2])
+    lo = tri_angle(q0, q1, q2, False) if collapsed else lo
+    hi = tri_angle(q0, q1, q2, True) if collapsed else hi
+    return lo, hi
 
 
 @njit(**IJIT)
@@ -474,7 +511,7 @@ def quad_shape(q0, q1, q2, q3):
     unit = normalize(cross(sub(e0, e2), sub(e1, e3)))[0]
     a0, a1 = dot(unit, cross(e3, e0)), dot(unit, cross(e0, e1))
     a2, a3 = dot(unit, cross(e1, e2)), dot(unit, cross(e2, e3))
-    s = scaling((q0, q1, q2, q3))[1]
+    s = scaling4((q0, q1, q2, q3))[1]
     e0, e1, e2, e3 = div(e0, s), div(e1, s), div(e2, s), div(e3, s)
     s2 = s * s
     a0, a1, a2, a3 = a0 / s2, a1 / s2, a2 / s2, a3 / s2
@@ -534,6 +571,13 @@ def pyramid_scaled_jacobian(p):
 
 
 @njit(**IJIT)
+def _len2(a, b):
+    """``|b - a|^2``."""
+    e = sub(b, a)
+    return dot(e, e)
+
+
+@njit(**IJIT)
 def pyramid_shape(p):
     s1 = quad_shape(p[0], p[1], p[2], p[3])
     zero = like(s1, 0.0)
@@ -546,10 +590,9 @@ def pyramid_shape(p):
     cos = dist / length(pq)
     if dist <= zero or cos <= zero:
         return zero
-    big = fmin(dot(sub(p[1], p[0]), sub(p[1], p[0])), dot(sub(p[2], p[1]), sub(p[2], p[1])))
-    for a, b in ((2, 3), (3, 0), (0, 4), (1, 4), (2, 4), (3, 4)):
-        e = sub(p[b], p[a])
-        big = fmax(big, dot(e, e))
+    big = fmin(_len2(p[0], p[1]), _len2(p[1], p[2]))
+    big = fmax(fmax(fmax(big, _len2(p[2], p[3])), _len2(p[3], p[0])), _len2(p[0], p[4]))
+    big = fmax(fmax(fmax(big, _len2(p[1], p[4])), _len2(p[2], p[4])), _len2(p[3], p[4]))
     longest = math.sqrt(big) * like(s1, SQRT2 / 2.0)
     d = dist / longest if dist < longest else longest / dist
     return s1 * cos * d
@@ -558,10 +601,10 @@ def pyramid_shape(p):
 @njit(**IJIT)
 def pyramid_equiangle_skew(p):
     out = quad_equiangle_skew(p[0], p[1], p[2], p[3])
-    for a, b in ((0, 1), (1, 2), (2, 3), (3, 0)):
-        t = tri_equiangle_skew(p[a], p[b], p[4])
-        out = out if out > t else t
-    return out
+    out = tmax(out, tri_equiangle_skew(p[0], p[1], p[4]))
+    out = tmax(out, tri_equiangle_skew(p[1], p[2], p[4]))
+    out = tmax(out, tri_equiangle_skew(p[2], p[3], p[4]))
+    return tmax(out, tri_equiangle_skew(p[3], p[0], p[4]))
 
 
 # --- wedges ----------------------------------------------------------------------------
@@ -578,46 +621,73 @@ WEDGE_CORNERS = (
 
 
 @njit(**IJIT)
+def _wedge_corner(p, c, a, b, d):
+    """``(vec1, vec2, vec3)`` of a wedge corner: ``p[a], p[b], p[d]`` minus ``p[c]``."""
+    return sub(p[a], p[c]), sub(p[b], p[c]), sub(p[d], p[c])
+
+
+@njit(**IJIT)
+def _wedge_jac(p, c, a, b, d):
+    v1, v2, v3 = _wedge_corner(p, c, a, b, d)
+    return triple_jacobian(v2, v1, v3)
+
+
+@njit(**IJIT)
 def wedge_jacobian(p):
-    m = like(p[0][0], 0.0)
-    first = True
-    for c, a, b, d in WEDGE_CORNERS:
-        j = triple_jacobian(sub(p[b], p[c]), sub(p[a], p[c]), sub(p[d], p[c]))
-        m = j if first else fmin(j, m)
-        first = False
-    return clip(m)
+    m = _wedge_jac(p, 0, 1, 3, 2)
+    m = fmin(_wedge_jac(p, 1, 2, 4, 0), m)
+    m = fmin(_wedge_jac(p, 2, 0, 5, 1), m)
+    m = fmin(_wedge_jac(p, 3, 0, 4, 5), m)
+    m = fmin(_wedge_jac(p, 4, 1, 5, 3), m)
+    return clip(fmin(_wedge_jac(p, 5, 3, 4, 2), m))
+
+
+@njit(**IJIT)
+def _wedge_sj(p, c, a, b, d):
+    v1, v2, v3 = _wedge_corner(p, c, a, b, d)
+    return triple_jacobian(v2, v1, v3) / math.sqrt(dot(v1, v1) * dot(v2, v2) * dot(v3, v3))
 
 
 @njit(**IJIT)
 def wedge_scaled_jacobian(p):
-    m = like(p[0][0], 0.0)
-    first = True
-    for c, a, b, d in WEDGE_CORNERS:
-        v1, v2, v3 = sub(p[a], p[c]), sub(p[b], p[c]), sub(p[d], p[c])
-        q = triple_jacobian(v2, v1, v3) / math.sqrt(dot(v1, v1) * dot(v2, v2) * dot(v3, v3))
-        m = q if first else fmin(q, m)
-        first = False
+    m = _wedge_sj(p, 0, 1, 3, 2)
+    m = fmin(_wedge_sj(p, 1, 2, 4, 0), m)
+    m = fmin(_wedge_sj(p, 2, 0, 5, 1), m)
+    m = fmin(_wedge_sj(p, 3, 0, 4, 5), m)
+    m = fmin(_wedge_sj(p, 4, 1, 5, 3), m)
+    m = fmin(_wedge_sj(p, 5, 3, 4, 2), m)
     return clip(m * like(m, 2 / SQRT3))
 
 
 @njit(**IJIT)
+def _wedge_shape(p, s, c, a, b, d, m):
+    """``(min shape so far, the corner's Jacobian is above DBL_MIN)``."""
+    v1, v2, v3 = _wedge_corner(p, c, a, b, d)
+    v1, v2, v3 = div(v1, s), div(v2, s), div(v3, s)
+    j = triple_jacobian(v2, v1, v3)
+    nj = j * like(s, 2.0) / like(s, SQRT3)
+    q = like(s, 3.0) * two_thirds(nj) / (dot(v1, v1) + dot(v2, v2) + dot(v3, v3))
+    return fmin(q, m), j > like(s, DBL_MIN)
+
+
+@njit(**IJIT)
 def wedge_shape(p):
-    s = scaling(p)[1]
+    s = scaling6(p)[1]
     zero, tiny = like(s, 0.0), like(s, DBL_MIN)
-    m = like(s, 1.0)
-    for c, a, b, d in WEDGE_CORNERS:
-        v1, v2, v3 = div(sub(p[a], p[c]), s), div(sub(p[b], p[c]), s), div(sub(p[d], p[c]), s)
-        j = triple_jacobian(v2, v1, v3)
-        if not j > tiny:
-            return zero
-        nj = j * like(s, 2.0) / like(s, SQRT3)
-        m = fmin(like(s, 3.0) * two_thirds(nj) / (dot(v1, v1) + dot(v2, v2) + dot(v3, v3)), m)
+    m, ok0 = _wedge_shape(p, s, 0, 1, 3, 2, like(s, 1.0))
+    m, ok1 = _wedge_shape(p, s, 1, 2, 4, 0, m)
+    m, ok2 = _wedge_shape(p, s, 2, 0, 5, 1, m)
+    m, ok3 = _wedge_shape(p, s, 3, 0, 4, 5, m)
+    m, ok4 = _wedge_shape(p, s, 4, 1, 5, 3, m)
+    m, ok5 = _wedge_shape(p, s, 5, 3, 4, 2, m)
+    if not (ok0 and ok1 and ok2 and ok3 and ok4 and ok5):
+        return zero
     return zero if m < tiny else m
 
 
 @njit(**IJIT)
 def tet_aspect_frobenius(p):
-    s = scaling(p)[1]
+    s = scaling4(p)[1]
     u = div(sub(p[1], p[0]), s)
     v = div(sub(p[2], p[0]), s)
     w = div(sub(p[3], p[0]), s)
@@ -652,14 +722,22 @@ def wedge_condition(p):
 
 
 @njit(**IJIT)
+def _le_fold(hi, lo, x):
+    """``wedge_edge_ratio``'s ``if (max <= x) max = x; if (x <= min) min = x``."""
+    return (x if hi <= x else hi), (x if x <= lo else lo)
+
+
+@njit(**IJIT)
 def wedge_edge_ratio(p):
-    e = sub(p[1], p[0])
-    hi = lo = dot(e, e)
-    for a, b in ((1, 2), (2, 0), (3, 4), (4, 5), (5, 3), (0, 3), (1, 4), (2, 5)):
-        e = sub(p[b], p[a])
-        x = dot(e, e)
-        hi = x if hi <= x else hi
-        lo = x if x <= lo else lo
+    hi = lo = _len2(p[0], p[1])
+    hi, lo = _le_fold(hi, lo, _len2(p[1], p[2]))
+    hi, lo = _le_fold(hi, lo, _len2(p[2], p[0]))
+    hi, lo = _le_fold(hi, lo, _len2(p[3], p[4]))
+    hi, lo = _le_fold(hi, lo, _len2(p[4], p[5]))
+    hi, lo = _le_fold(hi, lo, _len2(p[5], p[3]))
+    hi, lo = _le_fold(hi, lo, _len2(p[0], p[3]))
+    hi, lo = _le_fold(hi, lo, _len2(p[1], p[4]))
+    hi, lo = _le_fold(hi, lo, _len2(p[2], p[5]))
     r = math.sqrt(hi / lo)
     if r != r:
         return like(r, DBL_MAX)
@@ -693,13 +771,10 @@ def wedge_volume(p):
 
 @njit(**IJIT)
 def wedge_equiangle_skew(p):
-    out = tri_equiangle_skew(p[0], p[1], p[2])
-    t = tri_equiangle_skew(p[3], p[4], p[5])
-    out = out if out > t else t
-    for a, b, c, d in ((0, 1, 4, 3), (1, 2, 5, 4), (2, 0, 3, 5)):
-        t = quad_equiangle_skew(p[a], p[b], p[c], p[d])
-        out = out if out > t else t
-    return out
+    out = tmax(tri_equiangle_skew(p[0], p[1], p[2]), tri_equiangle_skew(p[3], p[4], p[5]))
+    out = tmax(out, quad_equiangle_skew(p[0], p[1], p[4], p[3]))
+    out = tmax(out, quad_equiangle_skew(p[1], p[2], p[5], p[4]))
+    return tmax(out, quad_equiangle_skew(p[2], p[0], p[3], p[5]))
 
 
 # --- hexahedra -------------------------------------------------------------------------
@@ -720,7 +795,7 @@ HEX_CORNERS = (
 @njit(**IJIT)
 def hex_scaled_points(p):
     """``apply_elem_scaling_on_points``: ``(p - centroid) / diagonal``."""
-    c, s = scaling(p)
+    c, s = scaling8(p)
     return (
         div(sub(p[0], c), s),
         div(sub(p[1], c), s),
@@ -749,73 +824,117 @@ def hex_efg(p):
 
 
 @njit(**IJIT)
+def _hex_frame(p, c, a, b, d):
+    """``(xxi, xet, xze)`` at hexahedron corner ``c``: ``p[a], p[b], p[d]`` minus ``p[c]``."""
+    return sub(p[a], p[c]), sub(p[b], p[c]), sub(p[d], p[c])
+
+
+@njit(**IJIT)
+def _hex_jac(p, c, a, b, d, m):
+    xxi, xet, xze = _hex_frame(p, c, a, b, d)
+    return tmin(triple_jacobian(xxi, xet, xze), m)
+
+
+@njit(**IJIT)
 def hex_jacobian(p):
     xxi, xet, xze = hex_efg(p)
     j = triple_jacobian(xxi, xet, xze) / like(xxi[0], 64.0)
-    m = like(j, DBL_MAX)
-    m = j if j < m else m
-    for c, a, b, d in HEX_CORNERS:
-        j = triple_jacobian(sub(p[a], p[c]), sub(p[b], p[c]), sub(p[d], p[c]))
-        m = j if j < m else m
+    m = tmin(j, like(j, DBL_MAX))
+    m = _hex_jac(p, 0, 1, 3, 4, m)
+    m = _hex_jac(p, 1, 2, 0, 5, m)
+    m = _hex_jac(p, 2, 3, 1, 6, m)
+    m = _hex_jac(p, 3, 0, 2, 7, m)
+    m = _hex_jac(p, 4, 7, 5, 0, m)
+    m = _hex_jac(p, 5, 4, 6, 1, m)
+    m = _hex_jac(p, 6, 5, 7, 2, m)
+    m = _hex_jac(p, 7, 6, 4, 3, m)
     return clip(m)
 
 
 @njit(**IJIT)
-def _norm_jac(xxi, xet, xze, m):
-    """One frame of ``hex_scaled_jacobian``: ``(new minimum, a length below DBL_MIN)``."""
+def _norm_jac(xxi, xet, xze, m, short):
+    """One frame of ``hex_scaled_jacobian``: ``(new minimum, a length below DBL_MIN yet)``."""
     j = triple_jacobian(xxi, xet, xze)
     l1, l2, l3 = dot(xxi, xxi), dot(xet, xet), dot(xze, xze)
     tiny = like(j, DBL_MIN)
     q = j / math.sqrt(l1 * l2 * l3)
-    return (q if q < m else m), (l1 <= tiny or l2 <= tiny or l3 <= tiny)
+    return tmin(q, m), short or l1 <= tiny or l2 <= tiny or l3 <= tiny
+
+
+@njit(**IJIT)
+def _hex_sj(p, c, a, b, d, m, short):
+    xxi, xet, xze = _hex_frame(p, c, a, b, d)
+    return _norm_jac(xxi, xet, xze, m, short)
 
 
 @njit(**IJIT)
 def hex_scaled_jacobian(p):
     p = hex_scaled_points(p)
     xxi, xet, xze = hex_efg(p)
-    m, short = _norm_jac(xxi, xet, xze, like(xxi[0], DBL_MAX))
-    for c, a, b, d in HEX_CORNERS:
-        m, s = _norm_jac(sub(p[a], p[c]), sub(p[b], p[c]), sub(p[d], p[c]), m)
-        short = short or s
+    m, short = _norm_jac(xxi, xet, xze, like(xxi[0], DBL_MAX), False)
+    m, short = _hex_sj(p, 0, 1, 3, 4, m, short)
+    m, short = _hex_sj(p, 1, 2, 0, 5, m, short)
+    m, short = _hex_sj(p, 2, 3, 1, 6, m, short)
+    m, short = _hex_sj(p, 3, 0, 2, 7, m, short)
+    m, short = _hex_sj(p, 4, 7, 5, 0, m, short)
+    m, short = _hex_sj(p, 5, 4, 6, 1, m, short)
+    m, short = _hex_sj(p, 6, 5, 7, 2, m, short)
+    m, short = _hex_sj(p, 7, 6, 4, 3, m, short)
     if short:
         return like(m, DBL_MAX)
     return clip(m)
 
 
 @njit(**IJIT)
+def _hex_shape(p, c, a, b, d, m, ok):
+    """One corner of ``hex_shape``: ``(min shape, every Jacobian above DBL_MIN yet)``."""
+    xxi, xet, xze = _hex_frame(p, c, a, b, d)
+    det = triple_jacobian(xxi, xet, xze)
+    shape = like(det, 3.0) * two_thirds(det) / (dot(xxi, xxi) + dot(xet, xet) + dot(xze, xze))
+    return tmin(shape, m), ok and det > like(det, DBL_MIN)
+
+
+@njit(**IJIT)
 def hex_shape(p):
     p = hex_scaled_points(p)
     zero = like(p[0][0], 0.0)
-    tiny = like(zero, DBL_MIN)
-    m = like(zero, 1.0)
-    for c, a, b, d in HEX_CORNERS:
-        xxi, xet, xze = sub(p[a], p[c]), sub(p[b], p[c]), sub(p[d], p[c])
-        det = triple_jacobian(xxi, xet, xze)
-        if not det > tiny:
-            return zero
-        shape = like(zero, 3.0) * two_thirds(det) / (dot(xxi, xxi) + dot(xet, xet) + dot(xze, xze))
-        m = shape if shape < m else m
-    return clip(zero if m <= tiny else m)
+    m, ok = like(zero, 1.0), True
+    m, ok = _hex_shape(p, 0, 1, 3, 4, m, ok)
+    m, ok = _hex_shape(p, 1, 2, 0, 5, m, ok)
+    m, ok = _hex_shape(p, 2, 3, 1, 6, m, ok)
+    m, ok = _hex_shape(p, 3, 0, 2, 7, m, ok)
+    m, ok = _hex_shape(p, 4, 7, 5, 0, m, ok)
+    m, ok = _hex_shape(p, 5, 4, 6, 1, m, ok)
+    m, ok = _hex_shape(p, 6, 5, 7, 2, m, ok)
+    m, ok = _hex_shape(p, 7, 6, 4, 3, m, ok)
+    if not ok:
+        return zero
+    return clip(zero if m <= like(zero, DBL_MIN) else m)
+
+
+@njit(**IJIT)
+def _hex_cond(p, c, a, b, d):
+    """``condition_comp`` at one corner."""
+    xxi, xet, xze = _hex_frame(p, c, a, b, d)
+    det = triple_jacobian(xxi, xet, xze)
+    term1 = dot(xxi, xxi) + dot(xet, xet) + dot(xze, xze)
+    x, y, z = cross(xxi, xet), cross(xet, xze), cross(xze, xxi)
+    q = math.sqrt(term1 * (dot(x, x) + dot(y, y) + dot(z, z))) / det
+    return like(det, DBL_MAX) if det <= like(det, DBL_MIN) else q
 
 
 @njit(**IJIT)
 def hex_condition(p):
     p = hex_scaled_points(p)
-    big = like(p[0][0], DBL_MAX)
-    cond = big
-    first = True
-    for c, a, b, d in HEX_CORNERS:
-        xxi, xet, xze = sub(p[a], p[c]), sub(p[b], p[c]), sub(p[d], p[c])
-        det = triple_jacobian(xxi, xet, xze)
-        if det <= like(det, DBL_MIN):
-            q = big
-        else:
-            term1 = dot(xxi, xxi) + dot(xet, xet) + dot(xze, xze)
-            x, y, z = cross(xxi, xet), cross(xet, xze), cross(xze, xxi)
-            q = math.sqrt(term1 * (dot(x, x) + dot(y, y) + dot(z, z))) / det
-        cond = q if first or q > cond else cond
-        first = False
+    cond = _hex_cond(p, 0, 1, 3, 4)
+    cond = tmax(_hex_cond(p, 1, 2, 0, 5), cond)
+    cond = tmax(_hex_cond(p, 2, 3, 1, 6), cond)
+    cond = tmax(_hex_cond(p, 3, 0, 2, 7), cond)
+    cond = tmax(_hex_cond(p, 4, 7, 5, 0), cond)
+    cond = tmax(_hex_cond(p, 5, 4, 6, 1), cond)
+    cond = tmax(_hex_cond(p, 6, 5, 7, 2), cond)
+    cond = tmax(_hex_cond(p, 7, 6, 4, 3), cond)
+    big = like(cond, DBL_MAX)
     if cond >= big:
         return big
     if cond <= -big:
@@ -844,33 +963,32 @@ def _edge2(p, a, b, s):
 
 @njit(**IJIT)
 def hex_edge_ratio(p):
-    s = scaling(p)[1]
+    s = scaling8(p)[1]
     mab, Mab = _sort2(_edge2(p, 0, 1, s), _edge2(p, 1, 2, s))
     mcd, Mcd = _sort2(_edge2(p, 2, 3, s), _edge2(p, 3, 0, s))
     mef, Mef = _sort2(_edge2(p, 4, 5, s), _edge2(p, 5, 6, s))
     mgh = _sort2(_edge2(p, 6, 7, s), _edge2(p, 7, 4, s))[0]
     mij = _sort2(_edge2(p, 0, 4, s), _edge2(p, 1, 5, s))[0]
     mkl = _sort2(_edge2(p, 2, 6, s), _edge2(p, 3, 7, s))[0]
-    m2 = mab if mab < mcd else mcd
-    for x in (mef, mgh, mij, mkl):
-        m2 = m2 if m2 < x else x
+    m2 = tmin(tmin(tmin(tmin(tmin(mab, mcd), mef), mgh), mij), mkl)
     if m2 < like(s, DBL_MIN):
         return like(s, DBL_MAX)
     # Verdict recomputes its longest edge from the first six edges only (docs/spec.md §9.2).
-    M2 = Mab if Mab > Mcd else Mcd
-    M2 = M2 if M2 > Mef else Mef
+    M2 = tmax(tmax(Mab, Mcd), Mef)
     return clip(math.sqrt(M2 / m2))
 
 
-#: ``hex_volume``'s faces (the tets from each face's centre to the hex centre).
-HEX_VOLUME_FACES = (
-    (0, 1, 5, 4),
-    (1, 2, 6, 5),
-    (2, 3, 7, 6),
-    (3, 0, 4, 7),
-    (3, 2, 1, 0),
-    (4, 5, 6, 7),
-)
+@njit(**IJIT)
+def _hex_face_volume(p, hc, a, b, c, d, v):
+    """``v`` plus the four tets of face ``(a, b, c, d)`` in ``hex_volume``'s order."""
+    fc = add(add(add(p[a], p[b]), p[c]), p[d])
+    q4, six = like(v, 0.25), like(v, 6.0)
+    s4 = sub(hc, (fc[0] * q4, fc[1] * q4, fc[2] * q4))
+    s0, s1, s2, s3 = sub(hc, p[a]), sub(hc, p[b]), sub(hc, p[c]), sub(hc, p[d])
+    v = v + triple_jacobian(s4, s1, s0) / six
+    v = v + triple_jacobian(s4, s2, s1) / six
+    v = v + triple_jacobian(s4, s3, s2) / six
+    return v + triple_jacobian(s4, s0, s3) / six
 
 
 @njit(**IJIT)
@@ -879,37 +997,29 @@ def hex_volume(p):
     hc = add(add(add(add(add(add(add(p[0], p[1]), p[2]), p[3]), p[4]), p[5]), p[6]), p[7])
     h8 = like(x, 0.125)
     hc = (hc[0] * h8, hc[1] * h8, hc[2] * h8)
-    q4, six = like(x, 0.25), like(x, 6.0)
-    v = like(x, 0.0)
-    for a, b, c, d in HEX_VOLUME_FACES:
-        fc = add(add(add(p[a], p[b]), p[c]), p[d])
-        s4 = sub(hc, (fc[0] * q4, fc[1] * q4, fc[2] * q4))
-        s0, s1, s2, s3 = sub(hc, p[a]), sub(hc, p[b]), sub(hc, p[c]), sub(hc, p[d])
-        v = v + triple_jacobian(s4, s1, s0) / six
-        v = v + triple_jacobian(s4, s2, s1) / six
-        v = v + triple_jacobian(s4, s3, s2) / six
-        v = v + triple_jacobian(s4, s0, s3) / six
-    return clip(v)
+    v = _hex_face_volume(p, hc, 0, 1, 5, 4, like(x, 0.0))
+    v = _hex_face_volume(p, hc, 1, 2, 6, 5, v)
+    v = _hex_face_volume(p, hc, 2, 3, 7, 6, v)
+    v = _hex_face_volume(p, hc, 3, 0, 4, 7, v)
+    v = _hex_face_volume(p, hc, 3, 2, 1, 0, v)
+    return clip(_hex_face_volume(p, hc, 4, 5, 6, 7, v))
 
 
-#: ``hex_equiangle_skew``'s faces, in its order.
-HEX_SKEW_FACES = (
-    (0, 1, 5, 4),
-    (1, 2, 6, 5),
-    (2, 3, 7, 6),
-    (3, 0, 4, 7),
-    (4, 5, 6, 7),
-    (3, 2, 1, 0),
-)
+@njit(**IJIT)
+def _hex_face_angles(p, a, b, c, d, lo, hi):
+    x, y = quad_min_max_angle(p[a], p[b], p[c], p[d])
+    return (x if x < lo else lo), (y if y > hi else hi)
 
 
 @njit(**IJIT)
 def hex_equiangle_skew(p):
     lo, hi = like(p[0][0], 360.0), like(p[0][0], 0.0)
-    for a, b, c, d in HEX_SKEW_FACES:
-        x, y = quad_min_max_angle(p[a], p[b], p[c], p[d])
-        lo = x if x < lo else lo
-        hi = y if y > hi else hi
+    lo, hi = _hex_face_angles(p, 0, 1, 5, 4, lo, hi)
+    lo, hi = _hex_face_angles(p, 1, 2, 6, 5, lo, hi)
+    lo, hi = _hex_face_angles(p, 2, 3, 7, 6, lo, hi)
+    lo, hi = _hex_face_angles(p, 3, 0, 4, 7, lo, hi)
+    lo, hi = _hex_face_angles(p, 4, 5, 6, 7, lo, hi)
+    lo, hi = _hex_face_angles(p, 3, 2, 1, 0, lo, hi)
     ninety = like(lo, 90.0)
     s_max = (hi - ninety) / ninety
     s_min = (ninety - lo) / ninety
