@@ -1,6 +1,7 @@
 """Verdict's element metrics: hepsmooth's kernels against VTK's ``vtkMeshQuality``.
 
-    python benchmarks/metrics.py [--n 1000000] [--threads 2] [--k 3] [--output FILE]
+    python benchmarks/metrics.py [--n 1000000] [--threads 2] [--k 3] [--types T ...]
+                                 [--output FILE]
 
 For each cell type, about ``n`` cells of a distorted structured mesh (points shared as
 in a real mesh: a grid of hexahedra, each split into 2 wedges, 6 tets or, around a
@@ -95,13 +96,13 @@ def cpu_name() -> str:
     return platform.processor() or "unknown CPU"
 
 
-def measure(n: int, threads: int, k: int) -> tuple[list[list[str]], list[str]]:
+def measure(n: int, threads: int, k: int, types=TYPES) -> tuple[list[list[str]], list[str]]:
     from vtkmodules.vtkCommonCore import vtkSMPTools
 
     vtkSMPTools.Initialize(threads)
     numba.set_num_threads(threads)
     rows, ratios = [], []
-    for t in TYPES:
+    for t in types:
         P, cells = structured(t, n)
         grid = vtk_grid(t, P, cells)
         for m in METRICS:
@@ -143,10 +144,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--n", type=int, default=10**6, help="cells per type (about)")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--k", type=int, default=3, help="repetitions (best of)")
+    p.add_argument("--types", nargs="+", default=TYPES, choices=TYPES)
     p.add_argument("--output", type=Path, help="also write the table here")
     a = p.parse_args(argv)
     threads = min(a.threads, numba.config.NUMBA_NUM_THREADS)
-    rows, notes = measure(a.n, threads, a.k)
+    rows, notes = measure(a.n, threads, a.k, a.types)
     text = "\n".join([*table(rows), "", *[f"- {x}" for x in notes]]) + "\n"
     print(text)
     if a.output:
