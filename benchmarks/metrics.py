@@ -143,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--n", type=int, default=10**6, help="cells per type (about)")
     p.add_argument("--threads", type=int, default=2)
-    p.add_argument("--k", type=int, default=3, help="repetitions (best of)")
+    p.add_argument("--k", type=int, default=7, help="repetitions (best of)")
     p.add_argument("--types", nargs="+", default=TYPES, choices=TYPES)
     p.add_argument("--output", type=Path, help="also write the table here")
     a = p.parse_args(argv)
