@@ -26,7 +26,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from hepsmooth.kernels.metrics.verdict import DEFINED, METRICS, element_metrics
+from hepsmooth.kernels.metrics.verdict import DEFINED, KERNELS, METRICS, element_metrics
 from hepsmooth.testing.reference_verdict import tet_volume
 from hepsmooth.testing.vtk_oracle import vtk_grid_quality
 
@@ -101,10 +101,16 @@ def measure(n: int, threads: int, k: int, types=TYPES) -> tuple[list[list[str]],
 
     vtkSMPTools.Initialize(threads)
     numba.set_num_threads(threads)
-    rows, ratios = [], []
+    rows, ratios, floors = [], [], []
     for t in types:
         P, cells = structured(t, n)
         grid = vtk_grid(t, P, cells)
+        kernel = KERNELS[t][0]
+        none, out = np.full(len(METRICS), -1), np.empty((0, len(cells)))
+        kernel(P, cells, none, out)
+        floor = best(lambda: kernel(P, cells, none, out), 5 * k)  # noqa: B023
+        floors.append(f"{t} {floor * 1e3:.1f} ms")
+        vtk_sum = 0.0
         for m in METRICS:
             if m not in DEFINED[t]:
                 continue
@@ -116,18 +122,30 @@ def measure(n: int, threads: int, k: int, types=TYPES) -> tuple[list[list[str]],
             t_vtk = t_ours = np.inf
             for _ in range(k):  # interleaved
                 t_vtk = min(t_vtk, best(lambda: vtk_grid_quality(grid, t, m), 1))  # noqa: B023
-                t_ours = min(t_ours, best(lambda: element_metrics(t, P, cells, [m]), 1))  # noqa: B023
+                t_ours = min(t_ours, best(lambda: element_metrics(t, P, cells, [m]), 5))  # noqa: B023
             ratios.append(t_vtk / t_ours)
+            vtk_sum += t_vtk
             rows.append([t, m, f"{len(cells):,}", f"{t_vtk * 1e3:.1f}", f"{t_ours * 1e3:.2f}",
                          f"{t_vtk / t_ours:.1f}", f"{err.max():.1e}"])  # fmt: skip
+        names = sorted(DEFINED[t])
+        t_all = best(lambda: element_metrics(t, P, cells, names), 5 * k)  # noqa: B023
+        rows.append([t, f"all {len(names)}, one pass", f"{len(cells):,}",
+                     f"{vtk_sum * 1e3:.1f} (sum)", f"{t_all * 1e3:.2f}",
+                     f"{vtk_sum / t_all:.1f}", ""])  # fmt: skip
     backend = vtkSMPTools.GetBackend()
     notes = [
         f"CPU: {cpu_name()}; {threads} threads (numba {numba.__version__}, threading layer "
         f"`{numba.threading_layer()}`; VTK's SMP backend `{backend}` set to {threads} threads"
         f"{' (it runs on one)' if backend == 'Sequential' else ''}); best of {k} interleaved "
-        "repetitions, float64.",
-        f"VTK / hepsmooth: median {np.median(ratios):.1f}, min {min(ratios):.1f}, "
-        f"max {max(ratios):.1f}.",
+        "repetitions, float64; hepsmooth's time is the best of 5 calls per repetition (on a "
+        "shared machine a parallel call that loses its second core for a time slice takes up "
+        "to 8 ms more).",
+        f"VTK / hepsmooth, one metric at a time: median {np.median(ratios):.1f}, "
+        f'min {min(ratios):.1f}, max {max(ratios):.1f}. "all, one pass": every metric of '
+        "the type from one kernel call (the nodes gathered once), against the sum of VTK's "
+        "times.",
+        "The kernels' floor, gathering the cells' nodes into the blocks and nothing else "
+        f"(best of {5 * k}): {', '.join(floors)}.",
     ]
     return rows, notes
 
