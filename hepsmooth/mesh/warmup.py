@@ -7,10 +7,11 @@ call on tiny inputs, so that an install step (``hepsmooth warmup``) pays it inst
 user's first job: the mesh passes of every method, in float64 and float32, on the sample's
 cell types, on tet-only and hex-only meshes, on a mesh of every table type (what every
 mesh of three or more types runs) with and without a general polyhedron, the untangling
-passes of those meshes (float64), and the element kernels in float64 and float32. The
-passes that visit cells of any type are compiled for the types of a one- or two-type mesh
-(``mesh.arrays.EXACT_TYPES``): another such mix still compiles those (a few seconds) on
-its first run. :func:`watch_compiles` tells when a run compiles instead of loading.
+passes of those meshes (float64), Verdict's metrics (float64), and the element kernels in
+float64 and float32. The passes that visit cells of any type are compiled for the types of
+a one- or two-type mesh (``mesh.arrays.EXACT_TYPES``): another such mix still compiles
+those (a few seconds) on its first run. :func:`watch_compiles` tells when a run compiles
+instead of loading.
 """
 
 from __future__ import annotations
@@ -67,8 +68,10 @@ def warm_up(report: Callable[[str, float], None] | None = None) -> float:
     told each step as it finishes."""
     import hepsmooth.elements as el
 
+    from ..kernels.metrics.verdict import METRICS as VERDICT_METRICS
     from ..methods import MESH_METHODS, METHODS, TRANSFORMATIONS
     from .generate import honeycomb
+    from .metrics import cell_metrics
     from .quality import cell_quality
     from .smoothing import smooth_mesh
 
@@ -104,6 +107,7 @@ def warm_up(report: Callable[[str, float], None] | None = None) -> float:
     for name, mesh in {"sample": sample, **free}.items():
         step(f"untangling: {name}", lambda mesh=mesh: _untangle_kernels(mesh))
     step("mesh: quality", lambda: cell_quality(mixed))
+    step("mesh: Verdict metrics", lambda: cell_metrics(mixed, VERDICT_METRICS))
     for dtype in (np.float64, np.float32):
         H = el.regular_pyramid() + 0.1 * np.random.default_rng(0).standard_normal((64, 7, 3))
         H = H.astype(dtype)

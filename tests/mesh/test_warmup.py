@@ -23,6 +23,7 @@ def test_warm_up_covers_every_cell_type_and_reports_each_step():
             "mesh: every table type", "mesh: every cell type"} <= set(names)  # fmt: skip
     assert any(n.startswith("elements (float32)") for n, _ in steps)
     assert {"untangling: sample", "untangling: every cell type"} <= set(names)
+    assert "mesh: Verdict metrics" in names
 
 
 def test_warmup_from_the_command_line():
