@@ -15,7 +15,7 @@ from numba import njit
 
 import hepsmooth as hs
 from hepsmooth.kernels.blocks import BLOCK
-from hepsmooth.kernels.floatmath import cbrt32, cbrt64
+from hepsmooth.kernels.floatmath import acos, cbrt32, cbrt64
 from hepsmooth.methods import TRANSFORMATIONS
 from hepsmooth.testing import reference as ref
 from hepsmooth.testing.samples import noisy_pyramids
@@ -144,3 +144,33 @@ def test_llvm_alias_limits_are_raised_by_a_compile_not_by_an_import(tmp_path):
     runs = [subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
                            text=True, check=True).stdout.strip() for _ in range(2)]  # fmt: skip
     assert runs == ["True", "False"]  # compiled, then loaded from the cache
+
+
+@njit(cache=True)
+def _arccos(x, out64, out32):
+    for i in range(x.shape[0]):
+        out64[i] = acos(x[i])
+        out32[i] = acos(np.float32(x[i]))
+
+
+def test_acos_within_one_ulp_of_the_correctly_rounded_value():
+    """``floatmath.acos`` (fdlibm's algorithm, branch-free) against mpmath, at the ends of
+    its three ranges too; NaN outside [-1, 1]."""
+    rng = np.random.default_rng(16)
+    edges = [-1.0, 1.0, 0.0, -0.0, 0.5, -0.5, np.nextafter(0.5, 0), np.nextafter(-0.5, 0)]
+    near = 1 - 10.0 ** rng.uniform(-16, -1, 2000)
+    x = np.concatenate([rng.uniform(-1, 1, 5000), near, -near, edges, 1e-300 * rng.random(10)])
+    r64, r32 = np.empty_like(x), np.empty(x.shape, np.float32)
+    _arccos(x, r64, r32)
+    with mpmath.workprec(113):
+        want = np.array([float(mpmath.acos(mpmath.mpf(float(v)))) for v in x])
+        x32 = x.astype(np.float32)
+        want32 = np.array([float(mpmath.acos(mpmath.mpf(float(v)))) for v in x32])
+    assert _ulps(r64[want > 0], want[want > 0]).max() <= 1.0
+    assert r64[x == 1.0].tolist() == [0.0]
+    ok = want32 > 0
+    assert _ulps(r32[ok], want32[ok].astype(np.float32)).max() <= 1.0
+    bad = np.array([1.0000000000000002, -1.0000000000000002, 2.0, np.nan])
+    r64, r32 = np.empty_like(bad), np.empty(bad.shape, np.float32)
+    _arccos(bad, r64, r32)
+    assert np.isnan(r64).all() and np.isnan(r32[2:]).all()  # float32(1 + 2^-52) is 1
