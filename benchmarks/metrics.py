@@ -119,25 +119,34 @@ def measure(n: int, threads: int, k: int, types=TYPES) -> tuple[list[list[str]],
             err = np.abs(ours - theirs) / np.maximum(np.abs(theirs), 1.0)
             if not err.max() <= 1e-12:
                 raise AssertionError(f"{t} {m}: differs from VTK by {err.max():.3g}")
-            t_vtk = t_ours = np.inf
+            t_vtk = t_ours = t_one = np.inf
             for _ in range(k):  # interleaved
                 t_vtk = min(t_vtk, best(lambda: vtk_grid_quality(grid, t, m), 1))  # noqa: B023
                 t_ours = min(t_ours, best(lambda: element_metrics(t, P, cells, [m]), 5))  # noqa: B023
+                numba.set_num_threads(1)
+                t_one = min(t_one, best(lambda: element_metrics(t, P, cells, [m]), 3))  # noqa: B023
+                numba.set_num_threads(threads)
             ratios.append(t_vtk / t_ours)
             vtk_sum += t_vtk
             rows.append([t, m, f"{len(cells):,}", f"{t_vtk * 1e3:.1f}", f"{t_ours * 1e3:.2f}",
-                         f"{t_vtk / t_ours:.1f}", f"{err.max():.1e}"])  # fmt: skip
+                         f"{t_vtk / t_ours:.1f}", f"{t_one * 1e3:.2f}", f"{t_vtk / t_one:.1f}",
+                         f"{err.max():.1e}"])  # fmt: skip
         names = sorted(DEFINED[t])
         t_all = best(lambda: element_metrics(t, P, cells, names), 5 * k)  # noqa: B023
+        numba.set_num_threads(1)
+        t_all1 = best(lambda: element_metrics(t, P, cells, names), 3 * k)  # noqa: B023
+        numba.set_num_threads(threads)
         rows.append([t, f"all {len(names)}, one pass", f"{len(cells):,}",
                      f"{vtk_sum * 1e3:.1f} (sum)", f"{t_all * 1e3:.2f}",
-                     f"{vtk_sum / t_all:.1f}", ""])  # fmt: skip
+                     f"{vtk_sum / t_all:.1f}", f"{t_all1 * 1e3:.2f}", f"{vtk_sum / t_all1:.1f}",
+                     ""])  # fmt: skip
     backend = vtkSMPTools.GetBackend()
     notes = [
         f"CPU: {cpu_name()}; {threads} threads (numba {numba.__version__}, threading layer "
         f"`{numba.threading_layer()}`; VTK's SMP backend `{backend}` set to {threads} threads"
         f"{' (it runs on one)' if backend == 'Sequential' else ''}); best of {k} interleaved "
-        "repetitions, float64; hepsmooth's time is the best of 5 calls per repetition (on a "
+        "repetitions, float64; hepsmooth's time is the best of 5 calls per repetition (3 on one "
+        "thread; on a "
         "shared machine a parallel call that loses its second core for a time slice takes up "
         "to 8 ms more).",
         f"VTK / hepsmooth, one metric at a time: median {np.median(ratios):.1f}, "
@@ -152,8 +161,8 @@ def measure(n: int, threads: int, k: int, types=TYPES) -> tuple[list[list[str]],
 
 def table(rows: list[list[str]]) -> list[str]:
     head = ["type", "metric", "cells", "VTK [ms]", "hepsmooth [ms]", "VTK / hepsmooth",
-            "max rel. diff"]  # fmt: skip
-    out = ["| " + " | ".join(head) + " |", "| --- | --- | ---: | ---: | ---: | ---: | ---: |"]
+            "1 thread [ms]", "VTK / 1 thread", "max rel. diff"]  # fmt: skip
+    out = ["| " + " | ".join(head) + " |", "| --- | --- |" + " ---: |" * 7]
     return out + ["| " + " | ".join(r) + " |" for r in rows]
 
 
