@@ -160,3 +160,17 @@ def test_collapsed_cells_are_measured_as_what_they_are():
     for name in METRICS:
         np.testing.assert_array_equal(a[name], b[name])
     assert not np.isnan(a["scaled-jacobian"]).any() and np.isnan(a["skew"]).all()
+
+
+def test_results_do_not_depend_on_the_thread_count():
+    import numba
+
+    X = cells("hexahedron", n=1000, seed=5)
+    P, c = X.reshape(-1, 3), np.arange(len(X) * 8)
+    previous = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = element_metrics("hexahedron", P, c, METRICS)
+    finally:
+        numba.set_num_threads(previous)
+    np.testing.assert_array_equal(element_metrics("hexahedron", P, c, METRICS), one)
