@@ -15,7 +15,7 @@ that break it: what ``hepsmooth quality --require`` gates on.
 
 from __future__ import annotations
 
-from . import shape  # noqa: F401  (each module registers its metrics)
+from . import finite_volume, shape  # noqa: F401  (each module registers its metrics)
 from .registry import (
     METRICS,
     Metric,
