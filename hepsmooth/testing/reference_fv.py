@@ -154,6 +154,11 @@ def _reference(P, t, num_cells, dtype):
     cos_face[inner] = cos_d
     worst = lowest(cos_face, cos_d)
     non_ortho = np.degrees(np.arccos(np.clip(worst, -1.0, 1.0)))
+    worst_in = np.full(C, np.inf, dtype)
+    np.minimum.at(worst_in, own[inner], cos_d)
+    np.minimum.at(worst_in, nei, cos_d)
+    non_ortho_in = np.degrees(np.arccos(np.clip(worst_in, -1.0, 1.0)))
+    non_ortho_in[~np.isfinite(worst_in)] = np.nan
 
     skew = _skewness(P, t, fc, fa, cc)
     sk_in = np.full(C, -np.inf, dtype)
@@ -205,6 +210,7 @@ def _reference(P, t, num_cells, dtype):
 
     out = {
         "non_orthogonality": non_ortho,
+        "internal_non_orthogonality": non_ortho_in,
         "skewness": skewness,
         "internal_skewness": np.where(np.isfinite(sk_in), sk_in, np.nan),
         "boundary_skewness": np.where(np.isfinite(sk_bd), sk_bd, np.nan),

@@ -21,6 +21,7 @@ from ..helpers import mixed_mesh
 
 FV_METRICS = (
     "non-orthogonality",
+    "internal-non-orthogonality",
     "skewness",
     "internal-skewness",
     "boundary-skewness",
@@ -74,6 +75,8 @@ def test_sheared_hexahedron_pair(theta_deg):
     g = fv_geometry(mesh)
     np.testing.assert_allclose(g.cell_centres[1], [1.5, 0.5 + t, 0.5], atol=1e-14)
     np.testing.assert_allclose(v.non_orthogonality[0], theta_deg, atol=1e-12)
+    # internal faces only (checkMesh's and snappyHexMesh's rule): theta for both cells
+    np.testing.assert_allclose(v.internal_non_orthogonality, theta_deg, atol=1e-12)
     expect_b = math.degrees(math.atan(2 * t))
     np.testing.assert_allclose(v.non_orthogonality[1], expect_b, atol=1e-12)
     # Fluent's orthogonal quality of A: its internal face gives min(cos 0, cos theta).

@@ -85,6 +85,8 @@ class CellValues(NamedTuple):
 
     non_orthogonality: np.ndarray
     """Degrees: the largest angle over the cell's faces."""
+    internal_non_orthogonality: np.ndarray
+    """Degrees: the largest over its internal faces (NaN if none)."""
     skewness: np.ndarray
     """Largest face skewness over all the cell's faces."""
     internal_skewness: np.ndarray
@@ -357,12 +359,12 @@ def _det3(xx, xy, xz, yy, yz, zz):
 
 @njit(**JIT)
 def _cell_values(PTR, REF, NEI, FA, VOL, FV, z, c):
-    """The :class:`CellValues` of cell ``c``, a 9-tuple (:func:`cell_values`)."""
+    """The :class:`CellValues` of cell ``c``, a 10-tuple (:func:`cell_values`)."""
     nan = like(z, np.nan)
     tiny = root_vsmall(z)
     k0, k1 = PTR[c], PTR[c + 1]
     if k1 == k0:
-        return nan, nan, nan, nan, nan, nan, nan, nan, nan
+        return nan, nan, nan, nan, nan, nan, nan, nan, nan, nan
     COSD = FV.cos_d
     COSO = FV.cos_owner
     COSN = FV.cos_neighbour
@@ -370,7 +372,7 @@ def _cell_values(PTR, REF, NEI, FA, VOL, FV, z, c):
     PYRO = FV.pyramid_owner
     PYRN = FV.pyramid_neighbour
     inf = like(z, np.inf)
-    cos_min, oq, pyr = inf, inf, inf
+    cos_min, cos_in, oq, pyr = inf, inf, inf, inf
     sk_in, sk_bd = -inf, -inf
     # checkMesh's determinant: internal faces, scaled by their mean |S|.
     n_in, area_in = 0, z
@@ -385,7 +387,7 @@ def _cell_values(PTR, REF, NEI, FA, VOL, FV, z, c):
         smag = math.sqrt(sx * sx + sy * sy + sz * sz)
         if NEI[f] >= 0:
             cd = COSD[f]
-            cos_min = min(cos_min, cd)
+            cos_in = min(cos_in, cd)
             sk_in = max(sk_in, SKEW[f])
             oq = min(oq, min(COSO[f] if owned else COSN[f], cd))
             pyr = min(pyr, PYRO[f] if owned else PYRN[f])
@@ -413,8 +415,10 @@ def _cell_values(PTR, REF, NEI, FA, VOL, FV, z, c):
         mx += abs(sx)
         my += abs(sy)
         mz += abs(sz)
-    cos_min = max(like(z, -1.0), min(like(z, 1.0), cos_min))
-    non_ortho = like(z, 180.0 / math.pi) * math.acos(cos_min)
+    one, degrees = like(z, 1.0), like(z, 180.0 / math.pi)
+    cos_min = min(cos_min, cos_in)
+    non_ortho = degrees * math.acos(max(-one, min(one, cos_min)))
+    non_ortho_in = degrees * math.acos(max(-one, min(one, cos_in))) if n_in > 0 else nan
     det = z
     if n_in > 0:
         avg = area_in / n_in
@@ -428,6 +432,7 @@ def _cell_values(PTR, REF, NEI, FA, VOL, FV, z, c):
     aspect = max(hi / (lo + tiny), hydraulic)
     return (
         non_ortho,
+        non_ortho_in,
         max(sk_in, sk_bd),
         sk_in if n_in > 0 else nan,
         sk_bd if n_in < k1 - k0 else nan,
@@ -451,6 +456,7 @@ def cell_values(F, CF, G, CG, FV, out):
     FA = G.area
     VOL = CG.volume
     NORTH = out.non_orthogonality
+    NORTHI = out.internal_non_orthogonality
     SK = out.skewness
     SKI = out.internal_skewness
     SKB = out.boundary_skewness
@@ -462,7 +468,7 @@ def cell_values(F, CF, G, CG, FV, out):
     z = zero(VOL)
     for c in prange(len(PTR) - 1):
         v = _cell_values(PTR, REF, NEI, FA, VOL, FV, z, c)
-        NORTH[c], SK[c], SKI[c], SKB[c], PYR[c], DET[c], SDET[c], AR[c], OQ[c] = v
+        NORTH[c], NORTHI[c], SK[c], SKI[c], SKB[c], PYR[c], DET[c], SDET[c], AR[c], OQ[c] = v
 
 
 __all__ = [

@@ -134,6 +134,16 @@ _metric(
     ideal=0.0,
 )
 _metric(
+    "internal-non-orthogonality",
+    "internal-face non-orthogonality",
+    "lower",
+    "degrees",
+    _OF + "polyMeshCheck/polyMeshCheck.C checkFaceOrthogonality: internal faces only, as "
+    "checkMesh and snappyHexMesh (maxNonOrtho)",
+    "internal_non_orthogonality",
+    ideal=0.0,
+)
+_metric(
     "skewness",
     "skewness",
     "lower",
