@@ -1,7 +1,7 @@
 """The finite-volume metrics (docs/spec.md §9.3): the kernels against the NumPy reference.
 
 Two meshes: a hexahedral grid of unit cubes with every node moved at random by up to 0.15
-(about 10^6 cells), and the median dual of a Kuhn-tet grid (about 10^5 polyhedra of ~67
+(about 10^6 cells), and the median dual of a Kuhn-tet grid (about 10^5 polyhedra of ~135
 faces each: a 10^6-cell dual has ~7·10^7 faces, more memory than the shared 2-core
 machine gives one helper). Each row times one stage on the same face table: the kernels
 (``hepsmooth.kernels.metrics.finite_volume``; best of ``REPEATS`` after a warm-up call, so
