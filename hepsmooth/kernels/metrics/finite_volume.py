@@ -212,9 +212,10 @@ def face_geometry(P, F, out):
     ``vSmall``). ``P (n, 3)`` points, ``F`` :class:`Faces`.
 
     Every kernel here reads each field of a record into a local on a line of its own
-    and computes a row in a helper: numba 0.68's parfors lose the writes ``out.x[i] = v``
-    through a NamedTuple argument, and through ``A, B, C, D = out.a, out.b, out.c,
-    out.d`` (measured: the arrays stay as they were), not through ``A = out.a``."""
+    and computes a row in a helper: inside ``prange``, numba 0.68 drops the writes
+    ``out.x[i] = v`` through a NamedTuple argument (numba issues #5872, #7135, #10338,
+    open) and, measured here, through ``A, B, C, D = out.a, out.b, out.c, out.d``; the
+    arrays stay as they were. ``A = out.a`` on its own line works."""
     OFF = F.offsets
     NOD = F.nodes
     C = out.centre
