@@ -103,7 +103,8 @@ def test_skewed_wedge_pair():
     np.testing.assert_allclose(v.internal_skewness, [1 / 3, 1 / 3], atol=1e-14)
     assert (v.skewness >= v.internal_skewness).all()
     assert not np.isnan(v.boundary_skewness).any()
-    # the shared face alone: orthogonal
+    # the shared face is orthogonal, d ∥ S (to acos(1 - a few ulp) ~ 1e-6 degrees)
+    np.testing.assert_allclose(v.internal_non_orthogonality, 0.0, atol=1e-5)
     r = fv_reference(mesh.points, face_table(mesh), mesh.num_cells)
     np.testing.assert_allclose(r["internal_skewness"], 1 / 3, atol=1e-14)
 
@@ -120,7 +121,7 @@ def test_unit_cube_grid():
     # centre cube, 4 for a face cube, 2 for an edge cube, 1 for a corner cube.
     mesh = _cube_grid(3)
     v = fv_cell_values(mesh)
-    np.testing.assert_allclose(v.non_orthogonality, 0.0, atol=1e-6)  # acos(1 - ε)
+    np.testing.assert_allclose(v.non_orthogonality, 0.0, atol=1e-5)  # acos(1 - few ulp)
     np.testing.assert_allclose(v.skewness, 0.0, atol=1e-14)
     np.testing.assert_allclose(v.orthogonal_quality, 1.0, atol=1e-14)
     np.testing.assert_allclose(v.face_pyramid, 1 / 6, atol=1e-14)
@@ -142,7 +143,7 @@ def test_single_cube_and_box():
     )
     v = fv_cell_values(mesh)
     np.testing.assert_allclose(v.determinant, 0.0)
-    np.testing.assert_allclose(v.non_orthogonality, 0.0, atol=1e-6)
+    np.testing.assert_allclose(v.non_orthogonality, 0.0, atol=1e-5)
     np.testing.assert_allclose(v.skewness, 0.0, atol=1e-14)
     np.testing.assert_allclose(v.orthogonal_quality, 1.0, atol=1e-14)
     np.testing.assert_allclose(v.aspect_ratio, [1.0, 4.0], atol=1e-14)
