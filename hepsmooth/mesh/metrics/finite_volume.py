@@ -5,7 +5,8 @@ Computed from face and cell centres as OpenFOAM computes them, over the mesh's f
 (:mod:`..facetable`), by the kernels of :mod:`hepsmooth.kernels.metrics.finite_volume`.
 :func:`fv_geometry` gives the geometry (face centres and area vectors, cell centres and
 volumes), :func:`fv_cell_values` every per-cell value at once; the metrics registered here
-share both through the :class:`MetricCache`.
+share the face table (``"face_table"``), the kernels' tables and geometry (``"fv_tables"``)
+and the values (``"fv_cell_values"``) through the :class:`MetricCache`.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ class FVGeometry(NamedTuple):
 
 
 def cell_faces(table: FaceTable, num_cells: int) -> K.CellFaces:
-    """Each cell's faces as a CSR (:class:`~hepsmooth.kernels.metrics.finite_volume.CellFaces`):
+    """Each cell's faces as a CSR (the kernels' ``CellFaces``):
     ``f`` for the faces the cell owns, ``-(f + 1)`` for those it neighbours, in face order."""
     f = np.arange(table.num_faces, dtype=np.int64)
     inner = table.neighbour >= 0
@@ -45,12 +46,25 @@ def cell_faces(table: FaceTable, num_cells: int) -> K.CellFaces:
 
 
 def kernel_faces(table: FaceTable) -> K.Faces:
-    """The face table as the kernels' :class:`~hepsmooth.kernels.metrics.finite_volume.Faces`."""
+    """The face table as the kernels' ``Faces`` record (int64, C-contiguous)."""
     arrays = (table.offsets, table.nodes, table.owner, table.neighbour)
     return K.Faces(*(np.ascontiguousarray(a, dtype=np.int64) for a in arrays))
 
 
-def _tables(mesh: Mesh, table: FaceTable | None, dtype) -> tuple:
+class FVTables(NamedTuple):
+    """What the kernels read, built once per mesh and precision: ``points`` (in the
+    computing dtype), ``faces`` (:func:`kernel_faces`), ``cell_faces`` (:func:`cell_faces`),
+    ``face_geometry`` and ``cell_geometry`` (the kernels' geometry records)."""
+
+    points: np.ndarray
+    faces: K.Faces
+    cell_faces: K.CellFaces
+    face_geometry: K.FaceGeometry
+    cell_geometry: K.CellGeometry
+
+
+def fv_tables(mesh: Mesh, table: FaceTable | None = None, dtype=np.float64) -> FVTables:
+    """The kernels' tables and OpenFOAM's geometry of ``mesh`` (see :func:`fv_geometry`)."""
     table = face_table(mesh) if table is None else table
     P = np.ascontiguousarray(mesh.points, dtype=dtype)
     F = kernel_faces(table)
@@ -60,7 +74,7 @@ def _tables(mesh: Mesh, table: FaceTable | None, dtype) -> tuple:
     K.face_geometry(P, F, G)
     CG = K.CellGeometry(np.empty((nc, 3), dtype), np.empty(nc, dtype))
     K.cell_geometry(CF, G, CG)
-    return P, F, CF, G, CG
+    return FVTables(P, F, CF, G, CG)
 
 
 def fv_geometry(mesh: Mesh, table: FaceTable | None = None, dtype=np.float64) -> FVGeometry:
@@ -77,14 +91,22 @@ def fv_geometry(mesh: Mesh, table: FaceTable | None = None, dtype=np.float64) ->
     >>> g.cell_volumes.shape, bool((g.cell_volumes > 0).all())
     ((7,), True)
     """
-    _, _, _, G, CG = _tables(mesh, table, dtype)
+    t = fv_tables(mesh, table, dtype)
+    G, CG = t.face_geometry, t.cell_geometry
     return FVGeometry(G.centre, G.area, CG.centre, CG.volume)
 
 
-def fv_cell_values(mesh: Mesh, table: FaceTable | None = None, dtype=np.float64) -> K.CellValues:
-    """Every finite-volume value of every cell (:class:`~hepsmooth.kernels.metrics.
-    finite_volume.CellValues`, ``(num_cells,)`` arrays of ``dtype``; NaN for cells
-    without faces: surface cells and the like). docs/spec.md §9.3 defines each.
+def fv_cell_values(
+    mesh: Mesh,
+    table: FaceTable | None = None,
+    dtype=np.float64,
+    tables: FVTables | None = None,
+) -> K.CellValues:
+    """Every finite-volume value of every cell: the kernels' ``CellValues`` record
+    (:mod:`hepsmooth.kernels.metrics.finite_volume`), ``(num_cells,)`` arrays of ``dtype``,
+    NaN for cells without faces (surface cells and the like). docs/spec.md §9.3 defines each.
+    ``tables``: :func:`fv_tables` of the mesh if the caller has them (then ``table`` and
+    ``dtype`` are theirs).
 
     Examples
     --------
@@ -94,7 +116,9 @@ def fv_cell_values(mesh: Mesh, table: FaceTable | None = None, dtype=np.float64)
     >>> float(v.non_orthogonality.max()) < 30, bool((v.face_pyramid > 0).all())
     (True, True)
     """
-    P, F, CF, G, CG = _tables(mesh, table, dtype)
+    t = fv_tables(mesh, table, dtype) if tables is None else tables
+    P, F, CF, G, CG = t
+    dtype = P.dtype
     nf, nc = len(F.owner), mesh.num_cells
     FV = K.FaceValues(*(np.empty(nf, dtype) for _ in K.FaceValues._fields))
     K.face_values(P, F, G, CG, FV)
@@ -105,7 +129,8 @@ def fv_cell_values(mesh: Mesh, table: FaceTable | None = None, dtype=np.float64)
 
 def _values(cache: MetricCache) -> K.CellValues:
     table = cache.shared("face_table", face_table)
-    return cache.shared("fv_cell_values", lambda mesh: fv_cell_values(mesh, table))
+    tables = cache.shared("fv_tables", lambda mesh: fv_tables(mesh, table))
+    return cache.shared("fv_cell_values", lambda mesh: fv_cell_values(mesh, tables=tables))
 
 
 def _metric(name, title, better, unit, source, field, ideal=None) -> None:
@@ -217,4 +242,12 @@ _metric(
 )
 
 
-__all__ = ["FVGeometry", "cell_faces", "fv_cell_values", "fv_geometry", "kernel_faces"]
+__all__ = [
+    "FVGeometry",
+    "FVTables",
+    "cell_faces",
+    "fv_cell_values",
+    "fv_geometry",
+    "fv_tables",
+    "kernel_faces",
+]
