@@ -224,6 +224,7 @@ def node_roles(
     interfaces: str = "hold",
     tagged: str = "hold",
     feature_angle: float = 30.0,
+    surface: str = "smooth",
     layers: str = "free",
     measured: np.ndarray | None = None,
     elsewhere: dict | None = None,
@@ -238,6 +239,7 @@ def node_roles(
     no boundary, and an interface where the other side's region differs. ``layers``:
     ``"slide"`` (the nodes of boundary layers slide on their layer surfaces), ``"hold"``
     or ``"free"`` (not looked for); ``broken (C,)``: cells whose layer columns are not kept.
+    ``surface``: the sliding surface, ``"smooth"`` or ``"faceted"`` (:mod:`.sliding`).
     """
     from .sliding import Slider
 
@@ -304,7 +306,7 @@ def node_roles(
     masks["corner"] = _mask(P, [])
     if surfaces or len(curves):
         held_so_far = np.logical_or.reduce(list(masks.values()))
-        slider = Slider(mesh.points, surfaces, curves, feature_angle, held_so_far)
+        slider = Slider(mesh.points, surfaces, curves, feature_angle, held_so_far, surface)
         masks["corner"] = _mask(P, slider.corners)
         if not len(slider.nodes):
             slider = None

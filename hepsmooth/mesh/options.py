@@ -23,6 +23,7 @@ from typing import Any
 from ..elements import validation as v
 from ..errors import InputError, input_checks
 from ..methods import DEFAULT_UNTANGLE, UNTANGLE_MODES
+from .sliding import SURFACES
 
 HOLD, SLIDE, FREE = "hold", "slide", "free"
 #: Modes of the boundary, the region interfaces and the file's tagged (0D-2D) cells.
@@ -51,6 +52,13 @@ def _node_mode(value: Any, name: str, choices: tuple[str, ...]) -> str:
         )
         value = OLD_MODES[value]
     return v.as_choice(value, name, choices)
+
+
+def _flag(value: Any, name: str) -> bool:
+    """``value`` if it is True or False (NumPy's too), else ``TypeError``."""
+    if not isinstance(value, bool) and type(value).__name__ != "bool_":
+        raise TypeError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
 
 
 @dataclass(frozen=True)
@@ -90,6 +98,18 @@ class NodePolicy:
         "degrees between face normals that make a feature edge when sliding",
         type=float,
     )
+    slide_surface: str = option(
+        "smooth",
+        "the surface sliding nodes stay on: smooth, curved through the input's nodes "
+        "(Phong's projection on patches, Hermite curves along feature lines: keeps a curved "
+        "boundary's volume), or faceted, the input's own faces",
+        choices=SURFACES,
+    )
+    preserve_volume: bool = option(
+        False,
+        "after smoothing, move the sliding boundary nodes of each region along their normals "
+        "so that every region keeps its input volume",
+    )
     regions: str | bool | None = option(
         None,
         "cell-data array of region ids; 'none' for one region; by default the first of "
@@ -115,6 +135,8 @@ class NodePolicy:
             tagged=_node_mode(p.tagged, "tagged", NODE_MODES),
             layers=v.as_choice(p.layers, "layers", LAYER_MODES),
             feature_angle=angle,
+            slide_surface=v.as_choice(p.slide_surface, "slide_surface", SURFACES),
+            preserve_volume=_flag(p.preserve_volume, "preserve_volume"),
         )
 
     def sliding(self) -> tuple[str, ...]:
@@ -134,6 +156,7 @@ class NodePolicy:
             "regions": False if free_interfaces else self.regions,
             "tagged": self.tagged,
             "feature_angle": self.feature_angle,
+            "surface": self.slide_surface,
             "layers": SLIDE if self.layers == "auto" else self.layers,
         }
 
@@ -192,9 +215,7 @@ class RunFlags:
         if f.progress is not None and not callable(f.progress):
             raise TypeError(f"progress must be callable or None, got {type(f.progress).__name__}")
         for flag in ("reorient", "allow_invalid"):
-            value = getattr(f, flag)
-            if not isinstance(value, bool) and type(value).__name__ != "bool_":
-                raise TypeError(f"{flag} must be True or False, got {value!r}")
+            _flag(getattr(f, flag), flag)
         v.as_choice(f.untangle, "untangle", UNTANGLE_MODES)
         return f
 

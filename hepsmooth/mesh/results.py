@@ -190,7 +190,10 @@ class MeshInfo:
     cell-data array taken as regions (None: one region). ``slid_nodes``/``max_slide``:
     sliding nodes and the largest distance one moved (length units). Unless the boundary
     is fixed: ``boundary_displacement``, the largest distance a boundary node moved, and
-    ``volume_change``, (volume after) / (volume before) - 1. ``untangle``: what the
+    ``volume_change``, (volume after) / (volume before) - 1. When nodes slide or the
+    boundary is not fixed: ``region_volume_change``, the same per region (``{region value:
+    change}``, ``"all"`` for one region); with ``preserve_volume`` also
+    ``region_volume_corrected``, each region's change before the correction. ``untangle``: what the
     untangling phase did (docs/spec.md §4.8; ``untangle.ran`` is False for a valid start).
     ``morph`` (with ``displace=``, §4.9): ``steps``, ``steps_done``, ``prescribed_nodes``,
     ``extended_nodes``, ``max_displacement`` and ``invalid_after_displacement`` (invalid
@@ -239,6 +242,8 @@ class MeshInfo:
     max_slide: float = 0.0
     boundary_displacement: float | None = None
     volume_change: float | None = None
+    region_volume_change: dict[str, float] | None = None
+    region_volume_corrected: dict[str, float] | None = None
     parts: int = 1
     exchanged_bytes: int = 0
     setup_seconds: float = 0.0
@@ -304,12 +309,29 @@ class MeshInfo:
             lines[-1:] = [*lines[-1:], f"regions: cell data {self.region_array!r}"]
         if self.slid_nodes:
             lines.append(f"{self.slid_nodes} sliding nodes, moved up to {self.max_slide:.3g}")
+        if self.region_volume_change:
+            lines.append(region_volume_line(self.region_volume_change,
+                                            self.region_volume_corrected))  # fmt: skip
         if self.volume_change is not None:
-            lines.append(
-                f"boundary not fixed: the volume changed by {100 * self.volume_change:+.3f} %,"
-                f" boundary nodes moved up to {self.boundary_displacement:.3g}"
+            volume = (
+                ""
+                if self.region_volume_change
+                else (f" the volume changed by {round(100 * self.volume_change, 3) + 0.0:+.3f} %,")
             )
+            lines.append(f"boundary not fixed:{volume} boundary nodes moved up to "
+                         f"{self.boundary_displacement:.3g}")  # fmt: skip
         return lines
+
+
+def region_volume_line(change: dict[str, float], before: dict[str, float] | None) -> str:
+    """``volume change: region 1 -0.012 %, region 2 +0.003 %`` (and what a correction undid)."""
+
+    def pct(d: dict[str, float]) -> str:
+        return ", ".join(f"{'' if r == 'all' else f'region {r} '}{round(100 * c, 3) + 0.0:+.3f} %"
+                         for r, c in d.items())  # fmt: skip
+
+    line = f"volume change: {pct(change)}"
+    return line + (f" (before the volume correction: {pct(before)})" if before else "")
 
 
 def _cols(s: TypeStats) -> str:

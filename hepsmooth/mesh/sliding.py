@@ -11,6 +11,18 @@ on its **patch**, the faces connected across non-feature edges. After every smoo
 step each sliding node is projected to the closest point of its own patch (trimesh's
 proximity query, an R-tree over the patch's triangles) or curve (closest point on its
 segments), so no node crosses a feature edge or leaves the input's surface.
+
+With ``surface="smooth"`` (the default) the closest point is then lifted onto a curved
+surface through the input's nodes (docs/spec.md §4.3, "The sliding surface"): on a patch
+Phong's projection with shape factor 1/2, ``x* = x + ½ Σ_i b_i ((x_i − x)·n_i) n_i`` over
+the triangle's corners ``x_i`` with barycentric coordinates ``b_i`` and the patch's
+area-weighted unit node normals ``n_i``; on a curve the cubic Hermite segment through its
+end nodes with the curve's tangents there. Both pass through every input node and
+reproduce flat patches and straight curves exactly, so a node that does not move stays
+where it is. The factor 1/2 makes the surface exact to second order on a sphere or a
+cylinder (a triangle of angular radius θ on the unit sphere lifts its centroid to radius
+``cos θ (1 + α sin²θ)``: 1 + O(θ⁴) for α = 1/2, where Phong's usual 3/4 overshoots and
+the facet sinks by ``1 − cos θ``).
 """
 
 from __future__ import annotations
@@ -18,6 +30,11 @@ from __future__ import annotations
 import numpy as np
 
 from .topology import distinct_polygons
+
+#: The sliding surfaces (module docstring): curved through the input's nodes, or its facets.
+SURFACES = ("smooth", "faceted")
+#: Phong's shape factor: 1/2 is exact to second order on spheres and cylinders (docstring).
+PHONG_FACTOR = 0.5
 
 
 def _labels(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -60,9 +77,12 @@ class Slider:
     nodes already held for another reason, which neither slide nor count as corners.
     """
 
-    def __init__(self, points, polygons, curves, feature_angle: float, held) -> None:
+    def __init__(
+        self, points, polygons, curves, feature_angle: float, held, surface: str = "smooth"
+    ) -> None:
         import trimesh  # noqa: F401  (imported here: trimesh is slow to import)
 
+        self.smooth = surface == "smooth"
         self.points0 = np.array(points, dtype=np.float64)
         faces = distinct_polygons(polygons)
         edges, face_of, normals = self._edges(faces)
@@ -78,12 +98,16 @@ class Slider:
         patch_node[surface_nodes] = True
         patch_node &= ~on_feature & ~held
         self._patches = self._build_patches(faces, joins, patch_node)
-        self._curves = self._build_curves(feature, curve_node)
         self.nodes = np.flatnonzero(patch_node | curve_node)
         self._kind = np.zeros(P, dtype=np.int64)
         self._kind[patch_node] = 1
         self._kind[curve_node] = 2
         self._axis = self._axes(faces, feature, patch_node, curve_node)
+        self._curves = self._build_curves(feature, curve_node)
+
+    def patch_mask(self) -> np.ndarray:
+        """``(P,)`` bool: the nodes that slide on a patch (not along a curve)."""
+        return self._kind == 1
 
     def tangent_constraints(self, P: int) -> tuple[np.ndarray, np.ndarray]:
         """``(kind (P,), axis (P, 3))`` for GETMe sequential, which cannot query the surface:
@@ -150,7 +174,9 @@ class Slider:
         return feature, joins
 
     def _build_patches(self, faces, joins, patch_node):
-        """Per patch: ``(node ids, trimesh of the patch's triangles)``."""
+        """Per patch: ``(node ids, trimesh of the patch's triangles, unit normals of the
+        trimesh's vertices (V, 3): the patch's area-weighted node normals, a fan centre's
+        the mean of its polygon's)``."""
         import trimesh
 
         if not faces:
@@ -173,11 +199,32 @@ class Slider:
             extra, tris = zip(*(_fan(self.points0, f) for f in parts), strict=True)
             vertices = np.vstack([self.points0, *extra])
             tm = trimesh.Trimesh(vertices, np.concatenate(tris), process=False)
-            out.append((nodes, tm))
+            out.append((nodes, tm, self._patch_normals(parts, len(vertices))))
         return out
 
+    def _patch_normals(self, parts: list[np.ndarray], num_vertices: int) -> np.ndarray:
+        """Unit node normals ``(V, 3)`` of one patch's polygons ``parts`` (Newell's
+        unnormalised normals summed at their nodes), fan centres after the input's points."""
+        X = self.points0
+        n = np.zeros((num_vertices, 3))
+        node_normals = np.zeros_like(X)
+        for f in parts:
+            p = X[f]
+            np.add.at(node_normals, f.ravel(), np.repeat(np.cross(p, np.roll(p, -1, 1)).sum(1),
+                                                         f.shape[1], axis=0))  # fmt: skip
+        n[: len(X)] = node_normals
+        start = len(X)
+        for f in parts:
+            if f.shape[1] != 3:  # its fan centre: the mean of its nodes' normals
+                n[start : start + len(f)] = node_normals[f].sum(axis=1)
+                start += len(f)
+        norm = np.linalg.norm(n, axis=1, keepdims=True)
+        return np.where(norm > 0, n / np.maximum(norm, 1e-300), 0.0)
+
     def _build_curves(self, feature, curve_node):
-        """Per feature curve: ``(node ids, segment starts (S, 3), segment vectors (S, 3))``."""
+        """Per feature curve: ``(node ids, segment starts (S, 3), segment vectors (S, 3),
+        unit tangents at both ends (2, S, 3))``: at a curve node the curve's (:meth:`_axes`,
+        turned along the segment), at a corner the segment's own direction."""
         inner = curve_node[feature[:, 0]] & curve_node[feature[:, 1]]
         label = _labels(len(self.points0), feature[inner, 0], feature[inner, 1])
         out = []
@@ -185,25 +232,82 @@ class Slider:
             nodes = np.flatnonzero(curve_node & (label == c))
             segs = feature[np.isin(feature[:, 0], nodes) | np.isin(feature[:, 1], nodes)]
             a, b = self.points0[segs[:, 0]], self.points0[segs[:, 1]]
-            out.append((nodes, a, b - a))
+            d = b - a
+            unit = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+            ends = []
+            for end in segs.T:
+                t = np.where(curve_node[end][:, None], self._axis[end], unit)
+                ends.append(t * np.where((t * d).sum(axis=1) < 0, -1.0, 1.0)[:, None])
+            out.append((nodes, a, d, np.stack(ends)))
         return out
 
     # -- projection -----------------------------------------------------------------------
 
     def project(self, P: np.ndarray) -> None:
-        """Move every sliding node of ``P (P, 3)`` to the closest point of its constraint."""
+        """Move every sliding node of ``P (P, 3)`` to the closest point of its constraint
+        (lifted onto the smooth surface with ``surface="smooth"``)."""
         import trimesh
 
-        for nodes, tm in self._patches:
-            closest, _, _ = trimesh.proximity.closest_point(tm, P[nodes])
+        for nodes, tm, normals in self._patches:
+            closest, _, tri = trimesh.proximity.closest_point(tm, P[nodes])
+            if self.smooth:
+                closest = phong(tm.vertices, tm.faces[tri], normals, closest)
             P[nodes] = closest
-        for nodes, a, d in self._curves:
-            P[nodes] = _closest_on_segments(P[nodes], a, d)
+        for nodes, a, d, tangents in self._curves:
+            y, seg, t = _closest_on_segments(P[nodes], a, d)
+            if self.smooth:
+                y = hermite(a[seg], d[seg], tangents[0, seg], tangents[1, seg], t)
+            P[nodes] = y
 
 
-def _closest_on_segments(x: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """Closest point to each ``x (n, 3)`` on the segments ``a + t d``, ``t in [0, 1]``."""
+def phong(vertices: np.ndarray, tri: np.ndarray, normals: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Phong's projection, shape factor :data:`PHONG_FACTOR`, of points ``x (n, 3)`` on the
+    triangles ``tri (n, 3)`` of ``vertices`` with unit vertex ``normals`` (module docstring):
+    the curved surface through the vertices whose tangent planes there are normal to
+    ``normals``."""
+    v = vertices[tri]  # (n, 3, 3)
+    b = _barycentric(v, x)
+    n = normals[tri]
+    lift = np.einsum("nij,nij->ni", v - x[:, None, :], n)  # (x_i - x) . n_i
+    return x + PHONG_FACTOR * np.einsum("ni,nij->nj", b * lift, n)
+
+
+def _barycentric(v: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Barycentric coordinates ``(n, 3)`` of points ``x`` in triangles ``v (n, 3, 3)``."""
+    e1, e2, r = v[:, 1] - v[:, 0], v[:, 2] - v[:, 0], x - v[:, 0]
+    d11, d12, d22 = (e1 * e1).sum(1), (e1 * e2).sum(1), (e2 * e2).sum(1)
+    r1, r2 = (r * e1).sum(1), (r * e2).sum(1)
+    det = np.maximum(d11 * d22 - d12 * d12, 1e-300)
+    b1 = (d22 * r1 - d12 * r2) / det
+    b2 = (d11 * r2 - d12 * r1) / det
+    return np.stack([1.0 - b1 - b2, b1, b2], axis=1)
+
+
+def hermite(
+    a: np.ndarray, d: np.ndarray, ta: np.ndarray, tb: np.ndarray, t: np.ndarray
+) -> np.ndarray:
+    """Points at ``t (n,)`` of the cubic Hermite segments from ``a`` to ``a + d`` with unit
+    end tangents ``ta``, ``tb``, scaled to ``|d| / cos²(φ/4)`` (``φ`` the angle between
+    them): the length that makes the segment follow a circular arc of turn ``φ`` to sixth
+    order (the Bézier circle ``4 tan(φ/4) R``, with the chord ``|d| = 2 R sin(φ/2)``)."""
+    cos_phi = np.clip((ta * tb).sum(axis=1), -1.0, 1.0)
+    cos_quarter2 = 0.5 * (1.0 + np.sqrt(0.5 * (1.0 + cos_phi)))  # cos²(φ/4)
+    L = (np.linalg.norm(d, axis=1) / cos_quarter2)[:, None]
+    t = t[:, None]
+    h10 = t * (1 - t) ** 2
+    h11 = t * t * (t - 1)
+    h01 = t * t * (3 - 2 * t)
+    return a + h01 * d + L * (h10 * ta + h11 * tb)
+
+
+def _closest_on_segments(
+    x: np.ndarray, a: np.ndarray, d: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Closest point to each ``x (n, 3)`` on the segments ``a + t d``, ``t in [0, 1]``:
+    ``(points (n, 3), segment (n,), t (n,))``."""
     out = np.empty_like(x)
+    seg = np.empty(len(x), dtype=np.int64)
+    par = np.empty(len(x))
     dd = np.maximum(np.einsum("ij,ij->i", d, d), 1e-300)
     step = max(1, 2_000_000 // max(len(a), 1))
     for s in range(0, len(x), step):
@@ -211,5 +315,8 @@ def _closest_on_segments(x: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndar
         t = np.clip(np.einsum("nsj,sj->ns", r, d) / dd, 0.0, 1.0)
         y = a[None] + t[..., None] * d[None]
         best = np.argmin(((x[s : s + step, None, :] - y) ** 2).sum(axis=-1), axis=1)
-        out[s : s + step] = y[np.arange(len(best)), best]
-    return out
+        rows = np.arange(len(best))
+        out[s : s + step] = y[rows, best]
+        seg[s : s + step] = best
+        par[s : s + step] = t[rows, best]
+    return out, seg, par

@@ -49,6 +49,7 @@ from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks, 
 from .results import MeshHistory, MeshInfo, Progress, UntangleResult, stats_by_type
 from .targets import frames, resolve, target_maps
 from .untangle import TangledMeshError, UntangleParameters, only_polyhedra, refuse_folds
+from .volumes import preserve_volumes, volume_changes
 
 _POLICY, _FLAGS, _TARGET = defaults(NodePolicy), defaults(RunFlags), defaults(TargetChoice)
 #: Every keyword of a run: the phases' parameters and the fields of the option classes.
@@ -112,6 +113,18 @@ def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str) -> dic
     return out
 
 
+def _volume_report(run: Prepared, state: Any) -> dict[str, Any]:
+    """Each region's volume change, when sliding nodes or a free boundary could change it;
+    with ``preserve_volume`` also the change before the correction."""
+    policy = run.options.policy
+    if run.roles.slider is None and policy.boundary == "hold":
+        return {}
+    out = {"region_volume_change": volume_changes(run.mesh, state.P, run.roles.region_array)}
+    if run.corrected is not None:
+        out["region_volume_corrected"] = run.corrected
+    return out
+
+
 def _reoriented(mesh: Mesh, reorient: bool, candidates: list[int]) -> tuple[Mesh, int]:
     """``mesh`` with its left-handed blocks among ``candidates`` flipped (``CellType.mirror``)
     if ``reorient``, and the number of cells flipped; without it such blocks are an error."""
@@ -143,6 +156,8 @@ def smooth_mesh(
     interfaces: str = _POLICY["interfaces"],
     tagged: str = _POLICY["tagged"],
     feature_angle: float = _POLICY["feature_angle"],
+    slide_surface: str = _POLICY["slide_surface"],
+    preserve_volume: bool = _POLICY["preserve_volume"],
     layers: str = _POLICY["layers"],
     target: str = _TARGET["target"],
     target_field: str | None = _TARGET["target_field"],
@@ -216,6 +231,16 @@ def smooth_mesh(
     feature_angle : float in [0, 180], default 30
         Degrees: sliding surfaces have a feature edge where neighbouring faces' normals
         differ by more than this.
+    slide_surface : {"smooth", "faceted"}, default "smooth"
+        The surface sliding nodes stay on (:mod:`hepsmooth.mesh.sliding`, docs/spec.md
+        §4.3): ``"smooth"``, curved through the input's nodes (Phong's projection on each
+        patch, cubic Hermite segments along feature curves), which keeps the volume a
+        curved boundary encloses; ``"faceted"``, the input's own faces and edges.
+    preserve_volume : bool, default False
+        After the phases, move each region's sliding boundary nodes along their normals by
+        one distance per region so that its volume is the input's again
+        (:func:`hepsmooth.mesh.volumes.preserve_volumes`; kept only if every cell stays
+        valid). ``MeshInfo.region_volume_change`` says what each region had lost.
     layers : {"auto", "slide", "hold", "free"}, default "auto"
         Boundary layers (columns of thin wedges or hexahedra grown from the boundary,
         :func:`hepsmooth.mesh.layers.find_layers`, docs/spec.md §4.10): ``"auto"`` and
@@ -320,7 +345,31 @@ def smooth_mesh(
     outcome = PhaseResult()  # allow_invalid and still tangled: no smoothing
     if not run.untangled.invalid_after:
         outcome = execute(options.settings, run.state, Log(run.history, options.flags.progress))
+        run.corrected = _keep_volumes(run)
     return finish(run, run.state, outcome, return_info)
+
+
+def _keep_volumes(run: Prepared) -> dict[str, float] | None:
+    """``preserve_volume``: each region's volume back (:func:`preserve_volumes`) on
+    ``run.state``; returns each region's change before it (None: nothing slides)."""
+    state, slider = run.state, run.roles.slider
+    if not run.options.policy.preserve_volume or slider is None:
+        return None
+    valid = state.valid.copy()
+
+    def accept(P: np.ndarray) -> bool:
+        old = state.P.copy()
+        state.P[:] = P
+        state.evaluate()
+        if (valid & ~state.valid).any():
+            state.P[:] = old
+            state.evaluate()
+            return False
+        return True
+
+    _, changes = preserve_volumes(run.mesh, state.P, slider.patch_mask(), run.roles.region_array,
+                                  accept)  # fmt: skip
+    return changes
 
 
 def _old_fixed(hold: Any, fixed: Any) -> Any:
@@ -371,6 +420,7 @@ class Prepared:
     untangled: UntangleResult
     layers: dict[str, Any] | None = None  # the boundary layers at the start (_layers_start)
     target: tuple[str, str | None] = ("regular", None)  # the kind, and why "auto" chose it
+    corrected: dict[str, float] | None = None  # preserve_volume: the changes it undid
 
     @property
     def settings(self) -> Settings:
@@ -515,6 +565,7 @@ def finish(run: Prepared, state: Any, outcome: PhaseResult, want: bool):
         target=run.target[0],
         target_reason=run.target[1],
         **_movement(run.mesh, state.P, run.roles, run.options.policy.boundary),
+        **_volume_report(run, state),
     )
     return smoothed, info
 

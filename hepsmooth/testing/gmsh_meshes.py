@@ -58,6 +58,7 @@ CELL_TYPES_OF = {
     "box_with_hole": ("tetra",),
     "extruded_cylinder": ("hexahedron",),
     "two_boxes": ("tetra",),
+    "nested_spheres": ("tetra",),
     "sphere_in_box": ("tetra",),
     "graded_cube": ("tetra",),
     "extruded_cylinder_layers": ("tetra", "wedge"),
@@ -384,6 +385,30 @@ def _build_sphere_in_box(gmsh: Any, h: float) -> None:
     gmsh.model.mesh.generate(3)
 
 
+def nested_spheres(h: float = 0.3, folder: Folder = None) -> Mesh:
+    """A ball of radius 0.5 inside a ball of radius 1 (OCC fragment: the interface is one
+    shared sphere), both at the origin, in tets of size ``h``, with physical groups: volume
+    1 (the inner ball), volume 2 (the shell), so the cells carry ``gmsh:physical``. Curved
+    boundary and interface: what sliding changes the regions' volumes on. h = 0.3: about
+    1 500 tets."""
+    with meshed("nested_spheres", h=h) as gmsh:
+        return write_and_read(gmsh, "nested_spheres", folder)
+
+
+def _build_nested_spheres(gmsh: Any, h: float) -> None:
+    _sizes(gmsh, h)
+    occ = gmsh.model.occ
+    outer = occ.addSphere(0.0, 0.0, 0.0, 1.0)
+    inner = occ.addSphere(0.0, 0.0, 0.0, 0.5)
+    occ.fragment([(3, outer)], [(3, inner)])
+    occ.synchronize()
+    small, big = sorted((t for _, t in gmsh.model.getEntities(3)),
+                        key=lambda t: gmsh.model.occ.getMass(3, t))  # fmt: skip
+    gmsh.model.addPhysicalGroup(3, [small], 1)
+    gmsh.model.addPhysicalGroup(3, [big], 2)
+    gmsh.model.mesh.generate(3)
+
+
 #: The refined region of :func:`graded_cube`'s box field, and the edge its distance field
 #: measures from (the cube's edge x = y = 0).
 GRADED_BOX = ((0.3, 0.6), (0.3, 0.6), (0.3, 0.6))
@@ -656,6 +681,7 @@ _BUILDERS = {
     "box_with_hole": _build_box_with_hole,
     "extruded_cylinder": _build_extruded_cylinder,
     "two_boxes": _build_two_boxes,
+    "nested_spheres": _build_nested_spheres,
 }
 
 #: The generators by name.
@@ -673,6 +699,7 @@ GENERATORS = {
     "box_with_hole": box_with_hole,
     "extruded_cylinder": extruded_cylinder,
     "two_boxes": two_boxes,
+    "nested_spheres": nested_spheres,
 }
 
 
@@ -689,6 +716,7 @@ __all__ = [
     "layer_heights",
     "layered_hybrid_box",
     "meshed",
+    "nested_spheres",
     "shortest_edges",
     "tet_sphere",
     "write_and_read",

@@ -128,12 +128,27 @@ def box_with_hole():
     return distort_interior(mesh, 0.3, seed=5, edge=gm.shortest_edges(mesh))
 
 
-def test_slide_keeps_the_box_with_a_hole(box_with_hole):
+def _hole_radius_error(points):
+    """Distance from the hole's cylinder (axis x = y = 0.5, radius 0.25) of the points near it."""
+    r = np.hypot(points[:, 0] - 0.5, points[:, 1] - 0.5)
+    return np.abs(r[r < 0.3] - 0.25)
+
+
+@pytest.mark.parametrize("surface", ["faceted", "smooth"])
+def test_slide_keeps_the_box_with_a_hole(box_with_hole, surface):
     mesh = box_with_hole
-    out, info = hs.smooth_mesh(mesh, "getme", boundary="slide", return_info=True)
+    out, info = hs.smooth_mesh(mesh, "getme", boundary="slide", slide_surface=surface,
+                               return_info=True)  # fmt: skip
     b = mesh.boundary_nodes()
     diagonal = np.linalg.norm(np.ptp(mesh.points, axis=0))
-    assert surface_distance(boundary_surface(mesh), out.points[b]).max() <= 1e-9 * diagonal
+    off_facets = surface_distance(boundary_surface(mesh), out.points[b])
+    if surface == "faceted":
+        assert off_facets.max() <= 1e-9 * diagonal
+    else:  # on the curved surface through the nodes: off the hole's facets, toward the cylinder
+        faceted = hs.smooth_mesh(mesh, "getme", boundary="slide", slide_surface="faceted")
+        assert off_facets.max() > 1e-4
+        assert _hole_radius_error(out.points[b]).mean() < 0.5 * _hole_radius_error(
+            faceted.points[b]).mean()  # fmt: skip
     on01 = np.isclose(mesh.points, 0.0, atol=1e-12) | np.isclose(mesh.points, 1.0, atol=1e-12)
     corners = np.flatnonzero(on01.sum(axis=1) == 3)
     assert len(corners) == 8
@@ -154,9 +169,18 @@ def test_slide_keeps_a_sphere_round():
     # they are projected back onto the surface afterwards
     out, info = hs.smooth_mesh(mesh, "getme", boundary="slide", return_info=True)
     b = mesh.boundary_nodes()
+    faceted, flat = hs.smooth_mesh(mesh, "getme", boundary="slide", slide_surface="faceted",
+                                   return_info=True)  # fmt: skip
     diagonal = np.linalg.norm(np.ptp(mesh.points, axis=0))
-    assert surface_distance(boundary_surface(mesh), out.points[b]).max() <= 1e-9 * diagonal
-    assert abs(info.volume_change) <= 0.005
+    assert surface_distance(boundary_surface(mesh), faceted.points[b]).max() <= 1e-9 * diagonal
+    # the smooth surface (the default) keeps the nodes on the unit sphere (gmsh's own nodes
+    # lie on it) where the facets' chords let them sink
+    radius = lambda m: np.abs(np.linalg.norm(m.points[b], axis=1) - 1.0)  # noqa: E731
+    assert radius(out).max() < 0.25 * radius(faceted).max()
+    assert (
+        abs(info.volume_change) < 0.25 * abs(flat.volume_change)
+        and abs(flat.volume_change) < 0.005
+    )
     assert info.boundary_displacement > 0 and info.sequential_steps > 0
     fixed = hs.smooth_mesh(mesh, "getme", return_info=True)[1]
     assert info.after["all"].min > fixed.after["all"].min
@@ -169,7 +193,8 @@ def test_closest_point_on_segments_matches_a_dense_sampling():
     rng = np.random.default_rng(7)
     a, d = rng.standard_normal((5, 3)), rng.standard_normal((5, 3))
     x = rng.standard_normal((40, 3)) * 2
-    got = _closest_on_segments(x, a, d)
+    got, seg, par = _closest_on_segments(x, a, d)
+    np.testing.assert_allclose(got, a[seg] + par[:, None] * d[seg], atol=1e-12)
     t = np.linspace(0.0, 1.0, 20001)
     samples = (a[:, None] + t[None, :, None] * d[:, None]).reshape(-1, 3)
     dense = np.linalg.norm(x[:, None] - samples[None], axis=-1).min(axis=1)
@@ -184,7 +209,7 @@ def test_free_boundary_reports_what_it_did(tmp_path):
     proc = run("smooth", "in.vtu", "out.vtu", "--boundary", "free", "--tagged", "free",
                "--method", "getme-simultaneous", "--quiet", cwd=tmp_path)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    assert "the volume changed by" in proc.stdout and "boundary nodes moved up to" in proc.stdout
+    assert "volume change: " in proc.stdout and "boundary nodes moved up to" in proc.stdout
     out = hs.read(tmp_path / "out.vtu")
     change = np.nansum(out.cell_volumes()) / np.nansum(mesh.cell_volumes()) - 1
     assert f"{100 * change:+.3f} %" in proc.stdout
