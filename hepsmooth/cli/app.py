@@ -4,10 +4,17 @@ see :mod:`hepsmooth.cli` (the entry point) and :mod:`hepsmooth.cli.commands`."""
 import sys
 
 from . import as_typed, build_parser, main
-from .common import EXIT_INTERNAL_ERROR, EXIT_STILL_INVALID, EXIT_USER_ERROR, UserError
+from .common import (
+    EXIT_INTERNAL_ERROR,
+    EXIT_REQUIREMENT_FAILED,
+    EXIT_STILL_INVALID,
+    EXIT_USER_ERROR,
+    UserError,
+)
 
 __all__ = [
     "EXIT_INTERNAL_ERROR",
+    "EXIT_REQUIREMENT_FAILED",
     "EXIT_STILL_INVALID",
     "EXIT_USER_ERROR",
     "UserError",

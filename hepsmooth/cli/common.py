@@ -19,6 +19,8 @@ EXIT_USER_ERROR = 2
 EXIT_INTERNAL_ERROR = 1
 #: ``smooth --allow-invalid`` wrote the best mesh untangling found, with cells still invalid.
 EXIT_STILL_INVALID = 3
+#: ``--require``: a cell fails a requirement (the report and the output were written).
+EXIT_REQUIREMENT_FAILED = 4
 
 #: Meshes from this size on take over a second to measure: ``quality`` says what it does.
 STAGE_CELLS = 100_000
@@ -103,15 +105,54 @@ def check_report(report: str | None, *inputs: str) -> None:
 
 def write_report(
     report: str | None, mesh, smoothed=None, info=None, *, source: str, output: str | None = None,
-    summary: dict | None = None,
+    summary: dict | None = None, metrics: dict | None = None,
 ) -> None:  # fmt: skip
     """The HTML report of ``--report`` (the mesh alone, or before/after a smoothing run;
-    ``summary``: ``quality``'s numbers, for the energy and the volume check)."""
+    ``summary``: ``quality``'s numbers, for the energy and the volume check; ``metrics``:
+    :func:`metric_report`'s numbers)."""
     if not report:
         return
     from ..report import write_report as write_html
 
-    write_html(report, mesh, smoothed, info, source=source, output=output, summary=summary)
+    write_html(report, mesh, smoothed, info, source=source, output=output, summary=summary,
+               metrics=metrics)  # fmt: skip
+
+
+def check_metric_options(args) -> None:
+    """Fail before any work on an unknown ``--metric`` name or an unreadable ``--require``."""
+    from ..errors import InputError
+    from ..mesh.metrics import check_metrics, parse_requirements
+
+    for option, value, check in (("--metric", args.metric, check_metrics),
+                                 ("--require", args.require, parse_requirements)):  # fmt: skip
+        if value is not None:
+            try:
+                check(value)
+            except InputError as e:
+                raise UserError(f"{option} {value}: {e}") from None
+
+
+def metric_report(args, mesh, smoothed=None, bins: int | None = None) -> dict | None:
+    """The ``--metric``/``--require`` numbers of ``mesh`` (None without either option):
+    :func:`hepsmooth.mesh.summary.metric_summary`, and with ``smoothed`` (a smoothing run)
+    ``{"before": ..., "after": ..., "requirements": ...}``, the requirements checked on
+    ``smoothed``."""
+    if args.metric is None and args.require is None:
+        return None
+    from ..mesh.summary import metric_summary
+
+    names, require = args.metric or (), args.require or ()
+    if smoothed is None:
+        return metric_summary(mesh, names, bins=bins, requirements=require)
+    before = metric_summary(mesh, names, bins=bins, requirements=require)
+    after = metric_summary(smoothed, names, bins=bins, requirements=require)
+    return {"before": before["metrics"], "after": after["metrics"],
+            "requirements": after["requirements"]}  # fmt: skip
+
+
+def requirements_status(results: list[dict]) -> int:
+    """0 when every requirement holds, else :data:`EXIT_REQUIREMENT_FAILED`."""
+    return 0 if all(r["ok"] for r in results) else EXIT_REQUIREMENT_FAILED
 
 
 def stage_printer(command: str, notes: dict[str, str] | None = None) -> Callable[[str], None]:

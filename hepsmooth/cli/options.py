@@ -91,3 +91,21 @@ def add_flags(p: argparse.ArgumentParser, flags: list[tuple[str, dict]]) -> None
     """Add ``[(flag, argparse keywords)]`` (``hepsmooth.mesh.options.flags``, ...)."""
     for flag, kw in flags:
         p.add_argument(flag, **kw)
+
+
+def metric_options(p: argparse.ArgumentParser, mesh: str) -> None:
+    """``--metric NAME[,NAME...]`` and ``--require NAME<=X,...``: solver metrics of
+    ``mesh`` per cell type and a gate on them (docs/spec.md §9.4)."""
+    p.add_argument(
+        "--metric",
+        metavar="NAME[,NAME...]",
+        help=f"also report these metrics of {mesh} per cell type: cells where defined,"
+        " min/mean/max (an unknown name lists the known ones)",
+    )
+    p.add_argument(
+        "--require",
+        metavar="NAME<=X,...",
+        help=f"check every cell of {mesh} against these bounds (<=, >=, <, >; e.g."
+        " 'scaled-jacobian>=0.2,non-orthogonality<=65'; their metrics are reported too):"
+        " one line each, and exit status 4 if any cell fails one",
+    )

@@ -36,16 +36,24 @@ def dumps(record: dict[str, Any]) -> str:
     return json.dumps(_clean(record), indent=2, allow_nan=False)
 
 
-def smooth_record(info: Any, output: str) -> dict[str, Any]:
-    """``hepsmooth smooth --json``: everything :class:`~hepsmooth.mesh.results.MeshInfo` holds."""
+def smooth_record(info: Any, output: str, metrics: dict | None = None) -> dict[str, Any]:
+    """``hepsmooth smooth --json``: everything :class:`~hepsmooth.mesh.results.MeshInfo` holds;
+    with ``--metric``/``--require`` also ``"metrics": {"before", "after"}`` (per metric
+    :func:`~hepsmooth.mesh.summary.metric_summary`'s record, without histograms) and
+    ``"requirements"`` (checked on the smoothed mesh)."""
     record = dataclasses.asdict(info)
     record["output"] = output
+    if metrics is not None:
+        record["metrics"] = {"before": metrics["before"], "after": metrics["after"]}
+        record["requirements"] = metrics["requirements"]
     return record
 
 
 def quality_record(data: dict[str, Any], path: str) -> dict[str, Any]:
     """``hepsmooth quality --json``: the numbers of
-    :func:`~hepsmooth.mesh.summary.quality_summary` and the file's name."""
+    :func:`~hepsmooth.mesh.summary.quality_summary` and the file's name; with
+    ``--metric``/``--require`` also ``"metrics"`` and ``"requirements"`` of
+    :func:`~hepsmooth.mesh.summary.metric_summary`."""
     return {"file": path, **data}
 
 

@@ -204,12 +204,101 @@ def quality_text(data: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _bars(h: dict[str, list], width: int = 40) -> str:
-    """Text bars of a histogram ``{"edges", "counts"}`` (as :func:`histogram` prints)."""
+def _bars(h: dict[str, list], width: int = 40, fmt=None) -> str:
+    """Text bars of a histogram ``{"edges", "counts"}`` (as :func:`histogram` prints);
+    ``fmt(edge)``: how the edges are written (default ``0.25``)."""
     counts, edges = h["counts"], h["edges"]
     peak = max(max(counts, default=0), 1)
+    text = [f"{e:4.2f}" for e in edges] if fmt is None else [fmt(e) for e in edges]
+    if fmt is not None:  # aligned: the widest edge sets the column
+        text = [t.rjust(max(map(len, text))) for t in text]
     lines = []
-    for c, a, b in zip(counts, edges[:-1], edges[1:], strict=True):
+    for i, c in enumerate(counts):
         bar = "#" * round(width * c / peak)
-        lines.append(f"  [{a:4.2f}, {b:4.2f}{']' if b == edges[-1] else ')'} {c:>9d} {bar}")
+        close = "]" if i == len(counts) - 1 else ")"
+        lines.append(f"  [{text[i]}, {text[i + 1]}{close} {c:>9d} {bar}")
     return "\n".join(lines)
+
+
+def _g(x: float | None) -> str:
+    """A metric value in 4 significant digits; ``–`` for None or NaN."""
+    return "–" if x is None or x != x else f"{x + 0.0:.4g}"  # + 0.0: no "-0"
+
+
+def metric_heading(name: str, m: dict[str, Any]) -> str:
+    """``scaled-jacobian: scaled Jacobian (higher is better, ideal 1)``; the unit in brackets."""
+    unit = f" [{m['unit']}]" if m["unit"] else ""
+    ideal = "" if m["ideal"] is None else f", ideal {_g(m['ideal'])}"
+    return f"{name}: {m['title']}{unit} ({m['better']} is better{ideal})"
+
+
+def metrics_text(data: dict[str, Any]) -> str:
+    """The tables and histograms of :func:`hepsmooth.mesh.summary.metric_summary`: per
+    metric and cell type the cells, those where it is defined, min / mean / max of the
+    finite values ("not defined" for a type it does not apply to), then the histograms."""
+    lines: list[str] = []
+    for name, m in data["metrics"].items():
+        w = max(12, *(len(t) for t in m["types"]))
+        head = (f"{'cell type':<{w}} {'cells':>8} {'defined':>8} {'min':>10} {'mean':>10}"
+                f" {'max':>10}")  # fmt: skip
+        lines += ["" if lines else None, metric_heading(name, m), head, "-" * len(head)]
+        notes = []
+        for t, s in m["types"].items():
+            row = f"{t:<{w}} {s['cells']:>8d} {s['count']:>8d}"
+            if not s["count"]:
+                lines.append(f"{row}  not defined")
+                continue
+            lines.append(f"{row} {_g(s['min']):>10} {_g(s['mean']):>10} {_g(s['max']):>10}")
+            if s["infinite"]:
+                infinite = _count(s["infinite"], "cell")
+                notes.append(f"{t}: {infinite} infinite (not in min/mean/max)")
+        lines += notes
+        for t, s in m["types"].items():
+            if s["histogram"] is not None:
+                lines += ["", f"{name} histogram, {t}:", _bars(s["histogram"], fmt=_g)]
+    return "\n".join(line for line in lines if line is not None)
+
+
+def requirements_text(results: list[dict[str, Any]], of: str = "") -> str:
+    """One line per result of :func:`hepsmooth.mesh.summary.requirement_result`: holds, or
+    how many cells fail it, the worst value and its cell, the first failing cell ids
+    (``of``: after the requirement, which mesh it was checked on)."""
+    lines = []
+    for r in results:
+        r = {**r, "requirement": r["requirement"] + of}
+        if not r["defined"]:
+            lines.append(f"requirement {r['requirement']}: holds (no cell defines {r['metric']})")
+            continue
+        worst = f"worst {_g(r['worst'])} at cell {r['worst_cell']}"
+        if r["ok"]:
+            lines.append(f"requirement {r['requirement']}: holds ({worst})")
+            continue
+        first = ", ".join(map(str, r["cells"]))
+        which = "failing cells" if len(r["cells"]) == r["failing"] else (
+            f"first {len(r['cells'])} failing cells")  # fmt: skip
+        lines.append(f"requirement {r['requirement']}: FAILS in {r['failing']} of {r['defined']}"
+                     f" cells ({worst}); {which}: {first}")  # fmt: skip
+    return "\n".join(lines)
+
+
+def metrics_change_text(before: dict[str, Any], after: dict[str, Any]) -> str:
+    """Per metric and cell type min / mean / max before -> after (the ``"metrics"`` of two
+    :func:`~hepsmooth.mesh.summary.metric_summary` results of the same cells)."""
+    lines: list[str] = []
+    for name, m in before.items():
+        types = m["types"]
+        w = max(12, *(len(t) for t in types))
+        head = f"{'cell type':<{w}} {'cells':>8}" + "".join(
+            f" {k + ' before':>11} -> {'after':<11}" for k in ("min", "mean", "max")
+        )
+        head = head.rstrip()
+        lines += ["" if lines else None, metric_heading(name, m), head, "-" * len(head)]
+        for t, b in types.items():
+            a = after[name]["types"][t]
+            row = f"{t:<{w}} {b['cells']:>8d}"
+            if not b["count"] and not a["count"]:
+                lines.append(f"{row}  not defined")
+                continue
+            pairs = [f"{_g(b[k]):>11} -> {_g(a[k]):<11}" for k in ("min", "mean", "max")]
+            lines.append(f"{row} " + " ".join(pairs).rstrip())
+    return "\n".join(line for line in lines if line is not None)

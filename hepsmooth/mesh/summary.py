@@ -4,18 +4,31 @@ Per cell type the statistics of :meth:`~hepsmooth.mesh.results.CellQuality.stats
 histogram of the normalized quality, the left-handed blocks, the types not measured,
 the degenerate (collapsed) cells and the boundary conformity check, in one dict of
 Python and NumPy values (``hepsmooth quality --json`` prints it with the file's name).
+:func:`metric_summary` does the same for the solver metrics of
+:mod:`hepsmooth.mesh.metrics` (``hepsmooth quality --metric``), with the results of
+requirements on them (``--require``).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 import numpy as np
 
+from ..elements.cells import CELL_TYPES, is_polyhedron
 from ..errors import InputError
 from .collapsed import degenerate_cells, describe_degenerate
+from .metrics import (
+    METRICS,
+    Metric,
+    Requirement,
+    cell_metrics,
+    check_metrics,
+    parse_requirements,
+)
+from .model import Mesh
 from .options import check_kind
 from .quality import cell_quality, left_handed_blocks
 from .surface import conformity as check_conformity
@@ -106,3 +119,181 @@ def quality_summary(
             "conforming": c.ok(),
         }
     return data
+
+
+# --- solver metrics (docs/spec.md §9.4) ---------------------------------------------------
+
+#: How many failing cell ids a requirement's result lists (the text line and the JSON).
+FAILING_CELLS_SHOWN = 10
+
+
+def metric_types(mesh: Mesh) -> dict[str, np.ndarray]:
+    """The global cell ids of each cell type, grouped as the quality table groups them:
+    ``{type: (M,) int64}``, the cell table's types in its order, then ``"polyhedron"`` (every
+    ``polyhedron<k>`` block), then the other block types (surface cells) as they appear.
+    Collapsed cells stay in their block's type."""
+    groups: dict[str, list[np.ndarray]] = {}
+    offsets = mesh.block_offsets()
+    for i, b in enumerate(mesh.blocks):
+        name = "polyhedron" if is_polyhedron(b.type) else b.type
+        groups.setdefault(name, []).append(np.arange(offsets[i], offsets[i + 1]))
+    order = [*CELL_TYPES, "polyhedron"]
+    names = sorted(groups, key=lambda n: order.index(n) if n in order else len(order))
+    return {n: np.concatenate(groups[n]).astype(np.int64) for n in names}
+
+
+def metric_range(values: np.ndarray, metric: Metric) -> tuple[float, float] | None:
+    """The histogram range of a metric: ``[0, 1]`` for a metric whose ideal is 1 when every
+    finite value lies in it (its natural range), else the finite values' observed range
+    (widened around a single value); None when no value is finite."""
+    v = np.asarray(values, dtype=np.float64)
+    v = v[np.isfinite(v)]
+    if not v.size:
+        return None
+    lo, hi = float(v.min()), float(v.max())
+    if metric.ideal == 1.0 and lo >= 0.0 and hi <= 1.0:
+        return 0.0, 1.0
+    if lo == hi:
+        half = 0.5 if lo == 0.0 else 0.05 * abs(lo)
+        return lo - half, hi + half
+    return lo, hi
+
+
+def _significant(x: float) -> float:
+    """``x`` to 12 significant digits (0.3, not 0.30000000000000004; 1e-13 stays)."""
+    return float(f"{x:.12g}")
+
+
+def _type_record(values: np.ndarray, bins: int | None, span: tuple[float, float] | None):
+    """``cells``, ``count`` (defined), ``infinite``, ``min``/``mean``/``max`` of the finite
+    values (None without one) and ``histogram`` (None without ``bins`` or a defined value)."""
+    defined = values[~np.isnan(values)]
+    finite = defined[np.isfinite(defined)]
+    out: dict[str, Any] = {
+        "cells": len(values),
+        "count": len(defined),
+        "infinite": len(defined) - len(finite),
+        "min": float(finite.min()) if finite.size else None,
+        "mean": float(finite.mean()) if finite.size else None,
+        "max": float(finite.max()) if finite.size else None,
+        "histogram": None,
+    }
+    if bins is not None and span is not None and finite.size:
+        counts, edges = np.histogram(finite, bins=bins, range=span)
+        out["histogram"] = {"edges": [_significant(e) for e in edges],
+                            "counts": counts.tolist()}  # fmt: skip
+    return out
+
+
+def requirement_result(
+    requirement: Requirement, values: np.ndarray, shown: int = FAILING_CELLS_SHOWN
+) -> dict[str, Any]:
+    """Whether every cell meets ``requirement``, from its metric's ``values`` (global order).
+
+    Returns ``{"requirement", "metric", "op", "bound", "ok", "failing", "defined", "worst",
+    "worst_cell", "cells"}``: ``failing`` cells break it (of ``defined``, those where the
+    metric is not NaN), ``cells`` the first ``shown`` of them (global ids, ascending),
+    ``worst`` the value farthest on the failing side over the defined cells (the largest
+    for ``<``/``<=``, the smallest for ``>``/``>=``; a failing value whenever one fails)
+    at ``worst_cell``, both None when no cell defines the metric.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hepsmooth.mesh.metrics import parse_requirements
+    >>> from hepsmooth.mesh.summary import requirement_result
+    >>> r = requirement_result(parse_requirements("quality>=0.5")[0],
+    ...                        np.array([0.9, 0.3, np.nan, 0.4]))
+    >>> r["ok"], r["failing"], r["cells"], r["worst"], r["worst_cell"]
+    (False, 2, [1, 3], 0.3, 1)
+    """
+    v = np.asarray(values, dtype=np.float64)
+    failing = requirement.failing(v)
+    defined = int(np.count_nonzero(~np.isnan(v)))
+    worst = worst_cell = None
+    if defined:
+        worst_cell = int(np.nanargmax(v) if requirement.op in ("<", "<=") else np.nanargmin(v))
+        worst = float(v[worst_cell])
+    return {
+        "requirement": str(requirement),
+        "metric": requirement.metric,
+        "op": requirement.op,
+        "bound": requirement.bound,
+        "ok": not len(failing),
+        "failing": len(failing),
+        "defined": defined,
+        "worst": worst,
+        "worst_cell": worst_cell,
+        "cells": failing[:shown].tolist(),
+    }
+
+
+def metric_summary(
+    mesh: Mesh,
+    names: str | Iterable[str] = (),
+    bins: int | None = 10,
+    requirements: str | Iterable[Requirement] = (),
+) -> dict[str, Any]:
+    """The solver metrics ``names`` of ``mesh`` per cell type, and the ``requirements`` on
+    them: what ``hepsmooth quality --metric/--require`` reports.
+
+    ``names``: metric names (a list, or one comma-separated string); ``requirements``:
+    :class:`~hepsmooth.mesh.metrics.Requirement` values or their text
+    (``"non-orthogonality<=65,scaled-jacobian>=0.2"``), whose metrics are computed too;
+    ``bins``: histogram bins per type (None: no histograms). Returns
+
+    * ``"metrics"``: ``{name: {"title", "unit", "better", "ideal", "range", "types"}}``, the
+      registry's fields of the metric, ``range``: the histogram range of
+      :func:`metric_range` (None when no value is finite), ``types``: per cell type of
+      :func:`metric_types` ``{"cells", "count", "infinite", "min", "mean", "max",
+      "histogram"}``: the type's cells, those where the metric is defined (not NaN), the
+      infinite ones among them, the statistics of the finite values and ``bins`` bins over
+      ``range`` (``{"edges", "counts"}``); ``count`` 0 (min/mean/max and histogram None):
+      the metric is not defined for the type;
+    * ``"requirements"``: one :func:`requirement_result` per requirement, in order.
+
+    Raises
+    ------
+    InputError
+        An unknown metric name, an unreadable requirement, neither a name nor a
+        requirement, or ``bins`` not a whole number >= 1.
+
+    Examples
+    --------
+    >>> import hepsmooth as hs
+    >>> from hepsmooth.mesh.summary import metric_summary
+    >>> s = metric_summary(hs.honeycomb(1, 1, 1), "quality", bins=2, requirements="energy<0.6")
+    >>> t = s["metrics"]["quality"]["types"]["pyramid"]
+    >>> t["count"], round(t["min"], 4), t["histogram"]
+    (6, 0.8618, {'edges': [0.0, 0.5, 1.0], 'counts': [0, 6]})
+    >>> s["requirements"][0]["ok"], list(s["metrics"])
+    (True, ['quality', 'energy'])
+    """
+    if bins is not None and (
+        isinstance(bins, bool) or not isinstance(bins, (int, np.integer)) or bins < 1
+    ):
+        raise InputError(f"bins must be a whole number >= 1, got {bins!r}")
+    if isinstance(requirements, str):
+        requirements = parse_requirements(requirements)
+    requirements = list(requirements)
+    listed = [names] if isinstance(names, str) else list(names)
+    named = [n for text in listed for n in text.split(",")]
+    wanted = check_metrics([*named, *(r.metric for r in requirements)])
+    values = cell_metrics(mesh, wanted)
+    types = metric_types(mesh)
+    metrics = {}
+    for name in wanted:
+        m = METRICS[name]
+        span = metric_range(values[name], m)
+        metrics[name] = {
+            "title": m.title,
+            "unit": m.unit,
+            "better": m.better,
+            "ideal": m.ideal,
+            "range": None if span is None else [_significant(x) for x in span],
+            "types": {t: _type_record(values[name][ids], bins, span) for t, ids in types.items()},
+        }
+    return {
+        "metrics": metrics,
+        "requirements": [requirement_result(r, values[r.metric]) for r in requirements],
+    }

@@ -49,6 +49,7 @@ def write_report(
     size: tuple[int, int] = (560, 420),
     bins: int = 20,
     summary: dict | None = None,
+    metrics: dict | None = None,
 ) -> Path:
     """Write the HTML report of ``mesh`` (before) and, with ``smoothed`` and ``info`` (from
     ``smooth_mesh(..., return_info=True)``), of the smoothing run, atomically to ``path``.
@@ -57,7 +58,11 @@ def write_report(
     worst cells to list; ``clip``: the axis of the renders' cut through the middle of the
     mesh; ``size``: render size in pixels; ``bins``: histogram bins over 0..1;
     ``summary``: the mesh's :func:`~hepsmooth.mesh.summary.quality_summary`, whose energy
-    columns and watertight/volume check the report then shows too. Needs the
+    columns and watertight/volume check the report then shows too, and its solver metrics
+    and requirements when it has them (``hepsmooth quality --metric/--require``);
+    ``metrics``: of a smoothing run, ``{"before", "after", "requirements"}`` (the
+    ``"metrics"`` of :func:`~hepsmooth.mesh.summary.metric_summary` of ``mesh`` and
+    ``smoothed``, and its ``"requirements"`` of ``smoothed``). Needs the
     ``[plot]`` extra (matplotlib and pyvista). Returns the path.
     """
     from ..io.atomic import atomic_output
@@ -67,7 +72,7 @@ def write_report(
     require_plot("the HTML report")
     text = report_html(
         mesh, smoothed, info, source=source, output=output, worst=worst, clip=clip, size=size,
-        bins=bins, summary=summary,
+        bins=bins, summary=summary, metrics=metrics,
     )  # fmt: skip
     path = Path(path)
     with atomic_output(path) as tmp:
@@ -87,10 +92,12 @@ def report_html(
     size: tuple[int, int] = (560, 420),
     bins: int = 20,
     summary: dict | None = None,
+    metrics: dict | None = None,
 ) -> str:
     """:func:`write_report`'s HTML as a string (``summary``: the mesh's
     :func:`~hepsmooth.mesh.summary.quality_summary`, for its energy columns and the
-    watertight/volume check, as ``hepsmooth quality`` prints them)."""
+    watertight/volume check, as ``hepsmooth quality`` prints them, and its metrics;
+    ``metrics``: a smoothing run's metrics before/after, see :func:`write_report`)."""
     from ..mesh.quality import cell_quality
     from . import plots
     from .render import parse_clip, png_bytes, render_image
@@ -115,6 +122,12 @@ def report_html(
     if summary is not None:
         parts.append(_energy_and_conformity(summary))
     parts.append("</section>")
+
+    if metrics is None and summary is not None and "metrics" in summary:
+        metrics = {"before": summary["metrics"], "after": None,
+                   "requirements": summary.get("requirements", [])}  # fmt: skip
+    if metrics is not None:
+        parts.append(metrics_html(metrics["before"], metrics["after"], metrics["requirements"]))
 
     parts.append('<section id="histograms"><h2>Quality histograms</h2>')
     caption = "before (filled) and after (outline), same bins" if after else "normalised quality"
@@ -177,6 +190,82 @@ def _energy_and_conformity(summary: dict) -> str:
             f"(relative difference {c['relative_difference']:.1e}: {verdict}).</p>"
         )
     return out
+
+
+def _metric_value(x: float | None) -> str:
+    return "–" if x is None or not np.isfinite(x) else f"{x + 0.0:.4g}"
+
+
+def metrics_html(before: dict, after: dict | None = None, requirements: list | None = None) -> str:
+    """The solver-metrics section: per metric (``before``/``after``: the ``"metrics"`` of
+    :func:`~hepsmooth.mesh.summary.metric_summary`) a table per cell type, min / mean / max
+    (before and after a smoothing run), "not defined" where the metric does not apply, the
+    histograms of a mesh alone; then the requirements' results, failing cells by id."""
+    out = ['<section id="metrics"><h2>Solver metrics</h2>']
+    stats = ("min", "mean", "max")
+    for name, m in before.items():
+        unit = f" [{escape(m['unit'])}]" if m["unit"] else ""
+        ideal = "" if m["ideal"] is None else f", ideal {_metric_value(m['ideal'])}"
+        out.append(f'<h3 id="metric-{escape(name)}">{escape(name)}: {escape(m["title"])}{unit}'
+                   f" ({escape(m['better'])} is better{ideal})</h3>")  # fmt: skip
+        whens = ("before", "after") if after is not None else (None,)
+        head = '<tr><th class="name">cell type</th><th>cells</th>'
+        for when in whens:
+            label = "" if when is None else f"{when}: "
+            head += f"<th>{label}defined</th>" + "".join(f"<th>{label}{k}</th>" for k in stats)
+        rows = []
+        for t, b in m["types"].items():
+            row = f'<td class="name">{escape(t)}</td><td>{b["cells"]}</td>'
+            for s in (b,) if after is None else (b, after[name]["types"][t]):
+                if not s["count"]:
+                    row += f'<td>0</td><td colspan="{len(stats)}">not defined</td>'
+                    continue
+                row += f"<td>{s['count']}</td>" + "".join(
+                    f"<td>{_metric_value(s[k])}</td>" for k in stats
+                )
+            rows.append(f"<tr>{row}</tr>")
+        out.append(f'<table class="metric">{head}</tr>{"".join(rows)}</table>')
+        if after is None:
+            out += [_bins_html(name, t, s["histogram"]) for t, s in m["types"].items()
+                    if s["histogram"] is not None]  # fmt: skip
+    if requirements:
+        out.append(_requirements_html(requirements, smoothed=after is not None))
+    out.append("</section>")
+    return "\n".join(out)
+
+
+def _bins_html(name: str, cell_type: str, h: dict) -> str:
+    """A histogram as a table of bins with bars (no picture: any range and unit)."""
+    edges, counts = h["edges"], h["counts"]
+    peak = max(max(counts, default=0), 1)
+    rows = "".join(
+        f"<tr><td>[{_metric_value(a)}, {_metric_value(b)}{']' if i == len(counts) - 1 else ')'}"
+        f'</td><td>{c}</td><td class="name"><span style="display:inline-block;height:0.8em;'
+        f'background:#4a7ab0;width:{round(200 * c / peak)}px"></span></td></tr>'
+        for i, (c, a, b) in enumerate(zip(counts, edges[:-1], edges[1:], strict=True))
+    )
+    return (f'<table class="histogram"><caption>{escape(name)}, {escape(cell_type)}</caption>'
+            f"<tr><th>bin</th><th>cells</th><th></th></tr>{rows}</table>")  # fmt: skip
+
+
+def _requirements_html(results: list, smoothed: bool) -> str:
+    head = (
+        '<tr><th class="name">requirement</th><th>result</th><th>failing cells</th>'
+        '<th>worst</th><th>at cell</th><th class="name">first failing cells</th></tr>'
+    )
+    rows = []
+    for r in results:
+        verdict = "holds" if r["ok"] else "FAILS"
+        bad = "" if r["ok"] else ' class="bad"'
+        cell = "–" if r["worst_cell"] is None else str(r["worst_cell"])
+        rows.append(
+            f'<tr><td class="name">{escape(r["requirement"])}</td><td{bad}>{verdict}</td>'
+            f"<td>{r['failing']} of {r['defined']}</td><td>{_metric_value(r['worst'])}</td>"
+            f'<td>{cell}</td><td class="name">{", ".join(map(str, r["cells"]))}</td></tr>'
+        )
+    title = "Requirements on the smoothed mesh" if smoothed else "Requirements"
+    return (f'<h3 id="requirements">{title}</h3><table class="requirements">{head}'
+            f"{''.join(rows)}</table><p>Cell ids: the index in the file.</p>")  # fmt: skip
 
 
 def _version() -> str:

@@ -16,11 +16,14 @@ from .. import signals
 from ..common import (
     EXIT_STILL_INVALID,
     UserError,
+    check_metric_options,
     check_output,
     check_report,
     compile_notice,
     encoding,
+    metric_report,
     read_mesh,
+    requirements_status,
     write_report,
 )
 from ..options import (
@@ -29,6 +32,7 @@ from ..options import (
     io_arguments,
     json_option,
     method_option,
+    metric_options,
     report_option,
 )
 
@@ -78,6 +82,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         " each (default 1)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress output on stderr")
+    metric_options(p, "the smoothed mesh (before -> after)")
     json_option(p)
     report_option(p, "before/after report")
 
@@ -98,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
     from ...io import write
     from .. import text as report
 
+    check_metric_options(args)
     if args.parts is not None:
         _check_parts(args)
     if args.parts and all(str(x).lower().endswith(".pvtu") for x in (args.input, args.output)):
@@ -122,17 +128,27 @@ def run(args: argparse.Namespace) -> int:
         progress.close()
     signals.check()
     write(args.output, smoothed, **encoding(args))
-    write_report(args.report, mesh, smoothed, rep, source=args.input, output=args.output)
+    metrics = metric_report(args, mesh, smoothed)
+    write_report(args.report, mesh, smoothed, rep, source=args.input, output=args.output,
+                 metrics=metrics)  # fmt: skip
     if args.json:
         from ..records import dumps, smooth_record
 
-        print(dumps(smooth_record(rep, args.output)))
+        print(dumps(smooth_record(rep, args.output, metrics)))
     else:
         print(rep.table())
+        if metrics is not None:
+            print()
+            print(report.metrics_change_text(metrics["before"], metrics["after"]))
         print(f"wrote {args.output}")
         if args.report:
             print(f"wrote {args.report}")
-    return _still_invalid(rep.untangle)
+        if metrics is not None and metrics["requirements"]:
+            print(report.requirements_text(metrics["requirements"], of=" of the smoothed mesh"))
+    status = _still_invalid(rep.untangle)
+    if status or metrics is None:
+        return status
+    return requirements_status(metrics["requirements"])
 
 
 def _check_output(args: argparse.Namespace, mesh=None) -> None:
@@ -179,6 +195,10 @@ def _smooth_pieces(args: argparse.Namespace) -> int:
     _check_output(args)
     if args.report:
         raise UserError("--report draws the whole mesh; it cannot go with .pvtu pieces")
+    for option in ("metric", "require"):
+        if getattr(args, option) is not None:
+            raise UserError(f"--{option} measures the whole mesh; it cannot go with .pvtu"
+                            " pieces")  # fmt: skip
     pieces = len(piece_paths(Path(args.input)))
     if args.parts != pieces:
         raise UserError(
