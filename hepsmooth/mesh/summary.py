@@ -159,11 +159,6 @@ def metric_range(values: np.ndarray, metric: Metric) -> tuple[float, float] | No
     return lo, hi
 
 
-def _significant(x: float) -> float:
-    """``x`` to 12 significant digits (0.3, not 0.30000000000000004; 1e-13 stays)."""
-    return float(f"{x:.12g}")
-
-
 def _type_record(values: np.ndarray, bins: int | None, span: tuple[float, float] | None):
     """``cells``, ``count`` (defined), ``infinite``, ``min``/``mean``/``max`` of the finite
     values (None without one) and ``histogram`` (None without ``bins`` or a defined value)."""
@@ -180,8 +175,9 @@ def _type_record(values: np.ndarray, bins: int | None, span: tuple[float, float]
     }
     if bins is not None and span is not None and finite.size:
         counts, edges = np.histogram(finite, bins=bins, range=span)
-        out["histogram"] = {"edges": [_significant(e) for e in edges],
-                            "counts": counts.tolist()}  # fmt: skip
+        if span == (0.0, 1.0):  # 0.3, not 0.30000000000000004 (an observed range stays exact)
+            edges = np.round(edges, 12)
+        out["histogram"] = {"edges": edges.tolist(), "counts": counts.tolist()}
     return out
 
 
@@ -244,7 +240,7 @@ def metric_summary(
 
     * ``"metrics"``: ``{name: {"title", "unit", "better", "ideal", "range", "types"}}``, the
       registry's fields of the metric, ``range``: the histogram range of
-      :func:`metric_range` (None when no value is finite), ``types``: per cell type of
+      :func:`metric_range`, exact (None when no value is finite), ``types``: per cell type of
       :func:`metric_types` ``{"cells", "count", "infinite", "min", "mean", "max",
       "histogram"}``: the type's cells, those where the metric is defined (not NaN), the
       infinite ones among them, the statistics of the finite values and ``bins`` bins over
@@ -290,7 +286,7 @@ def metric_summary(
             "unit": m.unit,
             "better": m.better,
             "ideal": m.ideal,
-            "range": None if span is None else [_significant(x) for x in span],
+            "range": None if span is None else list(span),
             "types": {t: _type_record(values[name][ids], bins, span) for t, ids in types.items()},
         }
     return {
