@@ -12,8 +12,9 @@ instant. User errors (bad arguments, missing/corrupt/unsupported files,
 invalid meshes: :class:`~.common.UserError`, the library's
 :class:`~hepsmooth.errors.InputError` and its element checks, ``OSError``) print one line
 to stderr and exit with status 2; any other exception is a bug: one line saying so, exit
-status 1 (``--debug`` or ``HEPSMOOTH_DEBUG=1``: with its traceback). Outputs are written
-atomically, so a failed command never leaves a partial file.
+status 1 (``--debug`` or ``HEPSMOOTH_DEBUG=1``: with its traceback). A cell failing a
+``--require`` bound (``quality``, ``smooth``) ends with status 4 after the whole report.
+Outputs are written atomically, so a failed command never leaves a partial file.
 """
 
 from __future__ import annotations

@@ -132,14 +132,19 @@ def check_metric_options(args) -> None:
                 raise UserError(f"{option} {value}: {e}") from None
 
 
-def metric_report(args, mesh, smoothed=None, bins: int | None = None) -> dict | None:
+def metric_report(
+    args, mesh, smoothed=None, bins: int | None = None, stage: Callable[[str], None] | None = None
+) -> dict | None:
     """The ``--metric``/``--require`` numbers of ``mesh`` (None without either option):
     :func:`hepsmooth.mesh.summary.metric_summary`, and with ``smoothed`` (a smoothing run)
     ``{"before": ..., "after": ..., "requirements": ...}``, the requirements checked on
-    ``smoothed``."""
+    ``smoothed`` (``stage``: see :func:`stage_printer`)."""
     if args.metric is None and args.require is None:
         return None
     from ..mesh.summary import metric_summary
+
+    if stage is not None:
+        stage("computing the metrics")
 
     names, require = args.metric or (), args.require or ()
     if smoothed is None:

@@ -258,7 +258,7 @@ def metric_summary(
     --------
     >>> import hepsmooth as hs
     >>> from hepsmooth.mesh.summary import metric_summary
-    >>> s = metric_summary(hs.honeycomb(1, 1, 1), "quality", bins=2, requirements="energy<0.6")
+    >>> s = metric_summary(hs.honeycomb(1, 1, 1), "quality", bins=2, requirements="energy<1")
     >>> t = s["metrics"]["quality"]["types"]["pyramid"]
     >>> t["count"], round(t["min"], 4), t["histogram"]
     (6, 0.8618, {'edges': [0.0, 0.5, 1.0], 'counts': [0, 6]})

@@ -213,3 +213,15 @@ def test_smooth_require_gates_the_written_mesh(tmp_path):
     assert line.endswith(_ids(fails[:FAILING_CELLS_SHOWN]))
     ok = cli("smooth", str(SAMPLE), str(out), *SHORT, "--json", "--require", "quality>=0.5")
     assert ok.returncode == 0 and json.loads(ok.stdout)["requirements"][0]["ok"]
+
+
+def test_a_large_mesh_names_the_metric_stage(monkeypatch, capsys):
+    import hepsmooth.cli.commands.quality as quality
+    from hepsmooth.cli import main
+
+    monkeypatch.setattr(quality, "STAGE_CELLS", 1000)  # the sample: 1008 cells
+    assert main(["quality", str(SAMPLE), "--no-conformity", "--metric", "energy"]) == 0
+    assert capsys.readouterr().err.splitlines() == [
+        "hepsmooth quality: measuring 1008 cells...",
+        "hepsmooth quality: computing the metrics...",
+    ]
