@@ -145,7 +145,6 @@ def metric_report(
 
     if stage is not None:
         stage("computing the metrics")
-
     names, require = args.metric or (), args.require or ()
     if smoothed is None:
         return metric_summary(mesh, names, bins=bins, requirements=require)
