@@ -15,7 +15,13 @@ that break it: what ``hepsmooth quality --require`` gates on.
 
 from __future__ import annotations
 
-from . import finite_volume, shape  # noqa: F401  (each module registers its metrics)
+# Each module registers its metrics; the registry lists them in import order (the command
+# line's "known: ..."): hepsmooth's own first, then the finite-volume ones.
+# isort: off
+from . import shape  # noqa: F401
+from . import finite_volume  # noqa: F401
+
+# isort: on
 from .registry import (
     METRICS,
     Metric,
