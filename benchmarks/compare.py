@@ -11,7 +11,9 @@ Sections: element kernels vs NumPy and ``np.copyto``; ``mean_ratio`` vs VTK's
 tet shape; one GETMe mesh iteration vs NumPy; VTU I/O vs VTK/pyvista/meshio;
 mesh smoothing vs gmsh's optimizers, Mmg and the smart Laplacian; the same on
 external gmsh meshes of every cell type (``external_meshes.py``); boundary
-sliding vs the fixed boundary and Mmg (``boundary_sliding.py``); every mesh method on a
+sliding on the smooth and the faceted surface, with ``preserve_volume``, vs the fixed
+boundary and Mmg, measured from the exact geometry (``boundary_sliding.py``); every mesh
+method on a
 distorted median dual and prism honeycomb (``polyhedra.py``); Mesquite's smoothing wrappers
 side by side (``mesquite_smoothing.py``, where its driver is built); a batch streamed from zarr
 and a mesh smoothed in parts on Dask (``dask_scale.py``); peak memory of the big

@@ -54,3 +54,28 @@ def test_boundary_layer_table_runs_on_a_coarse_plate(tmp_path):
     assert len(rows) == 2 + 2 * 3  # per mesh: the input and two runs
     default = next(r for r in rows if r.startswith("| undistorted: getme  |"))
     assert "1.000 / 1.000 / 1.000" in default  # the layers come back as they were
+
+
+def test_boundary_sliding_section_runs_on_coarse_meshes():
+    """``boundary_sliding.py --quick``: every mesh, every sliding variant, every goal measured."""
+    import argparse
+
+    import boundary_sliding as bs
+
+    sec = bs.sliding_section(argparse.Namespace(quick=True))
+    text = "\n".join(sec.markdown())
+    headings = [line.split("`")[1] for line in sec.lines if line.startswith("### `")]
+    assert [h.split("(")[0] for h in headings] == [name for name, *_ in bs.CASES]
+    for method in bs.METHODS:
+        for label, _ in bs.VARIANTS:
+            assert text.count(f"| hepsmooth {method}, {label} |") == len(bs.CASES)
+    assert "| 1: +0.0000, 2: +0.0000 |" in text  # nested_spheres: per-region volume changes
+    assert "**reports" not in text and "differ by" not in text  # MeshInfo agrees
+    assert all(g.measured is not None for g in sec.goals)
+    met = {g.name: g.met for g in sec.goals}
+    for start in (
+        "hepsmooth slide preserve_volume: invalid",
+        "hepsmooth slide preserve_volume: largest",
+        "hepsmooth slide faceted: largest",
+    ):
+        assert next(m for name, m in met.items() if name.startswith(start)), start
