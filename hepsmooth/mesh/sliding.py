@@ -59,17 +59,6 @@ def _newell_normals(points: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
 
 
-def _fan(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``(extra vertices, triangles)`` of polygons fanned from their centroids (triangles
-    kept); triangle vertex ids beyond ``len(points)`` index the extra vertices."""
-    if faces.shape[1] == 3:
-        return np.zeros((0, 3)), faces
-    c = len(points) + np.arange(len(faces))
-    a, b = faces, np.roll(faces, -1, axis=1)
-    tris = np.stack([a, b, np.broadcast_to(c[:, None], faces.shape)], axis=-1).reshape(-1, 3)
-    return points[faces].mean(axis=1), tris
-
-
 class Slider:
     """The sliding constraint of one smoothing run (module docstring).
 
@@ -176,7 +165,8 @@ class Slider:
     def _build_patches(self, faces, joins, patch_node):
         """Per patch: ``(node ids, trimesh of the patch's triangles, unit normals of the
         trimesh's vertices (V, 3): the patch's area-weighted node normals, a fan centre's
-        the mean of its polygon's)``."""
+        the mean of its polygon's)``. Polygons are fanned from their centroid, which the
+        smooth surface lifts onto itself (:func:`_lift_centre`)."""
         import trimesh
 
         if not faces:
@@ -196,30 +186,47 @@ class Slider:
             nodes = np.flatnonzero(patch_node & (node_patch == p))
             if not len(nodes):
                 continue
-            extra, tris = zip(*(_fan(self.points0, f) for f in parts), strict=True)
-            vertices = np.vstack([self.points0, *extra])
-            tm = trimesh.Trimesh(vertices, np.concatenate(tris), process=False)
-            out.append((nodes, tm, self._patch_normals(parts, len(vertices))))
+            normals = self._node_normals(parts)
+            vertices, tris, vnormals = self._fan_patch(parts, normals)
+            tm = trimesh.Trimesh(vertices, tris, process=False)
+            out.append((nodes, tm, vnormals))
         return out
 
-    def _patch_normals(self, parts: list[np.ndarray], num_vertices: int) -> np.ndarray:
-        """Unit node normals ``(V, 3)`` of one patch's polygons ``parts`` (Newell's
-        unnormalised normals summed at their nodes), fan centres after the input's points."""
+    def _fan_patch(self, parts: list[np.ndarray], normals: np.ndarray):
+        """``(vertices (V, 3), triangles (T, 3), unit vertex normals (V, 3))`` of one patch:
+        the input's points, then the centres its polygons are fanned from (their centroids,
+        lifted onto the smooth surface by :func:`_lift_centre` with ``surface="smooth"``;
+        their normals the sum of the polygon's node normals)."""
         X = self.points0
-        n = np.zeros((num_vertices, 3))
-        node_normals = np.zeros_like(X)
-        for f in parts:
-            p = X[f]
-            np.add.at(node_normals, f.ravel(), np.repeat(np.cross(p, np.roll(p, -1, 1)).sum(1),
-                                                         f.shape[1], axis=0))  # fmt: skip
-        n[: len(X)] = node_normals
+        extra, extra_normals, tris = [], [], []
         start = len(X)
         for f in parts:
-            if f.shape[1] != 3:  # its fan centre: the mean of its nodes' normals
-                n[start : start + len(f)] = node_normals[f].sum(axis=1)
-                start += len(f)
-        norm = np.linalg.norm(n, axis=1, keepdims=True)
-        return np.where(norm > 0, n / np.maximum(norm, 1e-300), 0.0)
+            if f.shape[1] == 3:
+                tris.append(f)
+                continue
+            centre = X[f].mean(axis=1)
+            if self.smooth:
+                centre = _lift_centre(X, normals, f, centre)
+            c = start + np.arange(len(f))
+            start += len(f)
+            nxt = np.roll(f, -1, axis=1)
+            tris.append(
+                np.stack([f, nxt, np.broadcast_to(c[:, None], f.shape)], -1).reshape(-1, 3)
+            )
+            extra.append(centre)
+            extra_normals.append(_unit(normals[f].sum(axis=1)))
+        return np.vstack([X, *extra]), np.concatenate(tris), np.vstack([normals, *extra_normals])
+
+    def _node_normals(self, parts: list[np.ndarray]) -> np.ndarray:
+        """Unit node normals ``(P, 3)`` of one patch's polygons ``parts``: Newell's
+        unnormalised normals summed at their nodes (zero off the patch)."""
+        X = self.points0
+        n = np.zeros_like(X)
+        for f in parts:
+            p = X[f]
+            np.add.at(n, f.ravel(), np.repeat(np.cross(p, np.roll(p, -1, 1)).sum(1),
+                                               f.shape[1], axis=0))  # fmt: skip
+        return _unit(n)
 
     def _build_curves(self, feature, curve_node):
         """Per feature curve: ``(node ids, segment starts (S, 3), segment vectors (S, 3),
@@ -258,6 +265,22 @@ class Slider:
             if self.smooth:
                 y = hermite(a[seg], d[seg], tangents[0, seg], tangents[1, seg], t)
             P[nodes] = y
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` scaled to length 1 (zero rows stay zero)."""
+    norm = np.linalg.norm(v, axis=1, keepdims=True)
+    return np.where(norm > 0, v / np.maximum(norm, 1e-300), 0.0)
+
+
+def _lift_centre(
+    X: np.ndarray, normals: np.ndarray, polygons: np.ndarray, centres: np.ndarray
+) -> np.ndarray:
+    """The fan centres ``centres (F, 3)`` of ``polygons (F, s)`` lifted as Phong lifts a point
+    with equal weights ``1/s`` on the polygon's nodes: ``c + ½ Σ_i ((x_i − c)·n_i) n_i / s``."""
+    v, n = X[polygons], normals[polygons]  # (F, s, 3)
+    lift = np.einsum("fij,fij->fi", v - centres[:, None, :], n)
+    return centres + PHONG_FACTOR * np.einsum("fi,fij->fj", lift, n) / polygons.shape[1]
 
 
 def phong(vertices: np.ndarray, tri: np.ndarray, normals: np.ndarray, x: np.ndarray) -> np.ndarray:

@@ -2,8 +2,8 @@
 
 Sliding nodes stay on the boundary surface (:mod:`~hepsmooth.mesh.sliding`), but a node
 that moves along a curved boundary still changes the volume the boundary encloses: the
-faceted surface lost 2.1 % of a coarse sphere's volume, the smooth one about 0.6 %
-(docs/benchmarks.md "Boundary sliding"). :func:`volume_changes` measures each region's
+faceted surface lost 3.9 % of a coarse gmsh tet sphere's volume, the smooth one 0.56 %
+(docs/spec.md §4.3, "The sliding surface"). :func:`volume_changes` measures each region's
 change; :func:`preserve_volumes` (``smooth_mesh(preserve_volume=True)``) then moves the
 sliding patch nodes of each region's boundary and of each interface along their normals by
 one common distance per surface (docs/spec.md §4.3, "Volume"), solved by Newton's method on
