@@ -11,7 +11,7 @@ from hepsmooth.mesh.sliding import hermite, phong
 from hepsmooth.mesh.volumes import volume_changes
 from hepsmooth.testing import gmsh_meshes as gm
 
-from ..helpers import run, vtk_scaled_jacobian
+from ..helpers import DATA, run, vtk_scaled_jacobian
 
 
 @pytest.mark.parametrize("theta", [0.05, 0.2, 0.4])
@@ -97,3 +97,21 @@ def test_the_command_line_reports_each_region(tmp_path, nested):
     assert proc.returncode == 0, proc.stderr
     line = next(s for s in proc.stdout.splitlines() if s.startswith("volume change:"))
     assert "region 1 +0.000 %, region 2 +0.000 % (before the volume correction: region 1 -" in line
+
+
+def test_a_patch_of_several_polygon_sizes_keeps_its_nodes_on_its_facets():
+    # The shipped hexagonal prisms' boundary has quads and hexagons in one patch (their
+    # top and bottom faces): each size's fan centres must be their own (they once shared
+    # the first size's ids, and nodes slid onto triangles of the wrong centres).
+    import trimesh
+
+    from hepsmooth.mesh.surface import boundary_surface
+
+    mesh = hs.read(DATA / "prisms_distorted.vtu")
+    assert {4, 6} <= set(mesh.boundary_faces())
+    out = hs.smooth_mesh(mesh, "laplace", boundary="slide", slide_surface="faceted",
+                         feature_angle=180.0)  # fmt: skip
+    b = mesh.boundary_nodes()
+    _, distance, _ = trimesh.proximity.closest_point(boundary_surface(mesh), out.points[b])
+    assert distance.max() <= 1e-9 * np.linalg.norm(np.ptp(mesh.points, axis=0))
+    assert np.abs(out.points[b] - mesh.points[b]).max() > 1e-3  # they did slide
