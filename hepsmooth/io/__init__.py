@@ -5,11 +5,14 @@ The formats are entries of a registry (:mod:`hepsmooth.io.registry`):
 * ``.vtu`` / ``.vtk``: VTK's own XML / legacy readers and writers (mixed meshes
   with heptahedra as polyhedra; VTU 1.0 and 2.x; point, cell and field data kept).
 * ``.npy`` / ``.npz``: element batches, ``(N, n+1, 3)`` arrays (npz key ``"elements"``).
+* OpenFOAM cases (a directory holding ``constant/polyMesh``, a ``polyMesh`` directory,
+  or a ``*.foam`` file in the case directory): :mod:`hepsmooth.io.openfoam`.
 * every other extension meshio knows (``.msh``, ``.xdmf``, ``.mesh``, ``.inp``, ...):
   through meshio; none of them can store polyhedra (heptahedra).
 
 Writes are atomic: the output goes to a temporary file in the target's directory
-that is renamed over the target only when complete, and deleted on failure.
+that is renamed over the target only when complete, and deleted on failure (an
+OpenFOAM case: a temporary directory, renamed in when complete).
 Problems raise ``FileNotFoundError`` (missing file or directory) or
 :class:`MeshFileError` (a ``ValueError``: unknown extension, corrupt file,
 content the format cannot hold) with a one-line message naming the path.
@@ -32,6 +35,7 @@ from .errors import MeshFileError
 from .options import FileInfo, WriteOptions
 from .registry import (
     Format,
+    claimed_by,
     find_format,
     format_named,
     formats,
@@ -66,7 +70,9 @@ def read(path: str | os.PathLike[str]) -> Mesh | np.ndarray:
     Parameters
     ----------
     path : str or os.PathLike
-        The file; its extension picks the format (:func:`supported_extensions`).
+        The file; its extension picks the format (:func:`supported_extensions`). An
+        OpenFOAM case is a directory holding ``constant/polyMesh``, a ``polyMesh``
+        directory or a ``*.foam`` file in the case directory.
 
     Returns
     -------
@@ -97,11 +103,16 @@ def read(path: str | os.PathLike[str]) -> Mesh | np.ndarray:
     p = Path(path)
     if not p.exists():
         raise FileNotFoundError(f"cannot read {p}: no such file")
-    if p.is_dir():
-        raise MeshFileError(f"cannot read {p}: it is a directory")
-    fmt = find_format(p, write=False)
-    if p.stat().st_size == 0:
-        raise MeshFileError(f"cannot read {p}: the file is empty")
+    fmt = claimed_by(path, write=False)
+    if fmt is None and p.is_dir():
+        raise MeshFileError(
+            f"cannot read {p}: it is a directory, and not an OpenFOAM case "
+            f"(no {p / 'constant' / 'polyMesh'})"
+        )
+    if fmt is None:
+        fmt = find_format(p, write=False)
+        if p.stat().st_size == 0:
+            raise MeshFileError(f"cannot read {p}: the file is empty")
     assert fmt.reader is not None
     try:
         return fmt.reader(p)
@@ -160,9 +171,18 @@ def _target(
     """The output path, its format and the version a format name implies; errors for a
     directory, a missing or unwritable directory."""
     p = Path(path)
+    if file_format:
+        fmt, version = format_named(file_format)
+    else:
+        fmt, version = claimed_by(path, write=True), None
+    if fmt is not None and fmt.directory:
+        return p, fmt, version
     if p.is_dir():  # before the format: a folder's name has no extension to complain about
-        raise MeshFileError(f"cannot write {p}: it is a directory")
-    fmt, version = format_named(file_format) if file_format else (find_format(p, True), None)
+        raise MeshFileError(
+            f"cannot write {p}: it is a directory (for an OpenFOAM case in it, end the path with /)"
+        )
+    if fmt is None:
+        fmt = find_format(p, True)
     directory = p.parent if str(p.parent) else Path(".")
     if not directory.is_dir():
         raise FileNotFoundError(f"cannot write {p}: directory {directory} does not exist")
@@ -180,6 +200,9 @@ def check_output(
     p, fmt, _ = _target(path, file_format)
     if mesh is not None and not fmt.batch:
         _check_storable(p, fmt, mesh)
+    if fmt.directory and fmt.check is not None:
+        fmt.check(p)
+        return
     _probe(p)
 
 
@@ -290,6 +313,11 @@ def write(
         content = _as_mesh(obj)
         _check_storable(p, fmt, content)
         options = options.resolved(fmt.name, content.file_info)
+    if fmt.directory:  # it writes a temporary directory of its own and renames it in
+        if fmt.check is not None:
+            fmt.check(p)
+        fmt.writer(p, p, content, options)
+        return
     with atomic_output(p) as tmp:
         fmt.writer(tmp, p, content, options)
 

@@ -1,9 +1,10 @@
-"""Atomic file output: write next to the target, then rename over it."""
+"""Atomic output: write next to the target (a file or a directory), then rename over it."""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
@@ -49,4 +50,42 @@ def atomic_output(path: Path) -> Iterator[Path]:
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
+        raise
+
+
+@contextlib.contextmanager
+def atomic_directory(path: Path) -> Iterator[Path]:
+    """Yield a new temporary directory beside ``path``; on success it becomes ``path``.
+
+    A directory cannot be renamed over a non-empty one, so an existing ``path`` is first
+    renamed aside, the new one renamed in, and the old one deleted (restored if the second
+    rename fails). On any exception the temporary directory is deleted and ``path`` is left
+    as it was: no reader ever sees a half-written directory.
+    """
+    directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise FileNotFoundError(f"cannot write {path}: directory {directory} does not exist")
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory))
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        message = f"cannot write {path}: cannot create a directory in {directory} ({reason})"
+        raise type(exc)(message) from None
+    try:
+        yield tmp
+        os.chmod(tmp, 0o777 & ~_UMASK)
+        if path.is_dir() and not path.is_symlink():
+            old = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old", dir=directory))
+            os.rmdir(old)
+            os.rename(path, old)
+            try:
+                os.rename(tmp, path)
+            except BaseException:
+                os.rename(old, path)
+                raise
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
         raise

@@ -9,7 +9,8 @@ format modules without an import cycle).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -21,7 +22,8 @@ class FileInfo:
     ``binary``: ASCII (False) or binary (True), None if unknown; ``points_dtype``: the
     file's coordinate type (``"float32"``, ``"float64"``); ``voxel_blocks``: the blocks that
     were VTK voxels (read as hexahedra; written back as voxels while still axis-aligned);
-    ``pieces``: how many ``.vtu`` pieces a ``.pvtu`` had."""
+    ``pieces``: how many ``.vtu`` pieces a ``.pvtu`` had; ``extra``: what a format needs
+    beyond these to write the file back (an OpenFOAM case: its polyMesh files), or None."""
 
     format: str
     version: str | None = None
@@ -29,6 +31,7 @@ class FileInfo:
     points_dtype: str = "float64"
     voxel_blocks: tuple[int, ...] = ()  # blocks read from VTK voxels (now hexahedra)
     pieces: int = 0  # a .pvtu's number of pieces (0: not a partitioned file)
+    extra: Any = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)

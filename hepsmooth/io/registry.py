@@ -3,9 +3,13 @@
 :func:`hepsmooth.io.read` and :func:`hepsmooth.io.write` look the path's extension
 up here and call the entry's reader or writer; nothing else in ``hepsmooth.io``
 branches on formats. Built in: VTK's XML and legacy formats (VTK's own reader and
-writer), ``.npy``/``.npz`` element batches, and every other format meshio reads or
-writes, registered on first use (so ``import hepsmooth`` does not import meshio).
-A new format is one :func:`register_format` call.
+writer), ``.npy``/``.npz`` element batches, OpenFOAM cases (a directory format), and
+every other format meshio reads or writes, registered on first use (so ``import
+hepsmooth`` does not import meshio). A new format is one :func:`register_format` call.
+
+A format whose files are directories (an OpenFOAM case) has ``directory=True`` and a
+``claims(path, write)`` test: paths it claims are its own before any extension is looked
+at, and its writer makes its own temporary directory (``tmp`` is then the target).
 """
 
 from __future__ import annotations
@@ -22,6 +26,8 @@ from .options import WriteOptions
 #: into the temporary file ``tmp`` that becomes ``target`` (named in errors) when complete.
 Reader = Callable[[Path], Any]
 Writer = Callable[[Path, Path, Any, WriteOptions], None]
+#: ``claims(path as typed, write) -> bool``: whether a directory format owns ``path``.
+Claims = Callable[[str, bool], bool]
 
 
 @dataclass(frozen=True)
@@ -31,6 +37,9 @@ class Format:
     ``batch``: the format holds ``(N, n+1, 3)`` element batches, not meshes.
     ``polyhedra``: it stores polyhedral cells (heptahedra among them).
     ``surface_only``: it stores surfaces only (writing a volume mesh there is refused).
+    ``directory``: a file of the format is a directory, recognised by ``claims`` (not by
+    extension); its writer writes atomically itself, and its ``check`` (``check(path)``)
+    raises the errors a write would, before any work.
     """
 
     name: str
@@ -40,6 +49,9 @@ class Format:
     batch: bool = False
     polyhedra: bool = False
     surface_only: bool = False
+    directory: bool = False
+    claims: Claims | None = None
+    check: Callable[[Path], None] | None = None
 
 
 _FORMATS: dict[str, Format] = {}
@@ -74,6 +86,26 @@ def _builtin() -> None:
 
     register_format(Format("pvtu", (".pvtu",), pvtu.read_pvtu, pvtu.write_pvtu, polyhedra=True))
     register_format(Format("npy", (".npy", ".npz"), batch.read_batch, batch.write_batch, True))
+    register_format(
+        Format(
+            "openfoam",
+            (".foam",),
+            lambda path: _openfoam().read_openfoam(path),
+            lambda tmp, target, mesh, options: _openfoam().write_openfoam(
+                tmp, target, mesh, options
+            ),
+            polyhedra=True,
+            directory=True,
+            claims=lambda path, write: _openfoam().claims(path, write),
+            check=lambda path: _openfoam().check_target(path),
+        )
+    )
+
+
+def _openfoam() -> Any:
+    from . import openfoam
+
+    return openfoam
 
 
 def _register_meshio() -> None:
@@ -146,8 +178,22 @@ def format_named(name: str) -> tuple[Format, str | None]:
     raise MeshFileError(f"unknown output format {name!r}; known: {', '.join(known)}")
 
 
-def find_format(path: Path, write: bool) -> Format:
-    """The format of ``path`` by extension (``.vol.gz`` before ``.gz``), or ``MeshFileError``."""
+def claimed_by(path: str | Path, write: bool) -> Format | None:
+    """The directory format that claims ``path`` (as typed: a trailing ``/`` says
+    directory), or None."""
+    for fmt in _FORMATS.values():
+        if fmt.directory and fmt.claims is not None and fmt.claims(str(path), write):
+            return fmt
+    return None
+
+
+def find_format(path: Path | str, write: bool) -> Format:
+    """The format of ``path``: a directory format that claims it, else by extension
+    (``.vol.gz`` before ``.gz``), or ``MeshFileError``."""
+    claimed = claimed_by(path, write)
+    if claimed is not None:
+        return claimed
+    path = Path(path)
     name = path.name.lower()
     fmt = _match(name, write)  # the built-in formats need no meshio import
     if fmt is None:
