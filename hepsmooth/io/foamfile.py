@@ -20,7 +20,7 @@ import numpy as np
 _SKIP = re.compile(rb"(?:\s+|//[^\n]*|/\*.*?\*/)*", re.S)
 _INT = re.compile(rb"-?\d+")
 _WORD = re.compile(rb"[^\s;{}()]+")
-_ENTRY = re.compile(rb"(\w+)\s+([^;]*);")
+_ENTRY = re.compile(rb'(\w+)\s+("[^"]*"|[^;]*);')
 
 #: The banner OpenFOAM puts above its headers (cosmetic; readers skip comments).
 BANNER = (
