@@ -179,7 +179,7 @@ def _target(
         return p, fmt, version
     if p.is_dir():  # before the format: a folder's name has no extension to complain about
         raise MeshFileError(
-            f"cannot write {p}: it is a directory (for an OpenFOAM case in it, end the path with /)"
+            f"cannot write {p}: it is a directory (to write an OpenFOAM case there, end it with /)"
         )
     if fmt is None:
         fmt = find_format(p, True)

@@ -158,8 +158,7 @@ def read_list(
         body = data[pos + 1 : pos + 1 + size]
         if len(body) < size:
             raise ValueError(
-                f"the file ends inside its {n} {what} "
-                f"({len(body)} of {size} bytes; truncated)"
+                f"the file ends inside its {n} {what} ({len(body)} of {size} bytes; truncated)"
             )
         end = skip(data, pos + 1 + size)
         if data[end : end + 1] != b")":
@@ -223,7 +222,9 @@ def read_face_list(f: FoamFile, pos: int) -> tuple[np.ndarray, np.ndarray, int]:
     sizes = tokens[starts] if n else np.zeros(0, dtype=np.int64)
     if n and (sizes != ends - starts - 1).any():
         bad = int(np.flatnonzero(sizes != ends - starts - 1)[0])
-        raise ValueError(f"face {bad} says {sizes[bad]} nodes but lists {ends[bad] - starts[bad] - 1}")
+        raise ValueError(
+            f"face {bad} says {sizes[bad]} nodes but lists {ends[bad] - starts[bad] - 1}"
+        )
     keep = np.ones(len(tokens), dtype=bool)
     keep[ends] = False
     keep[starts] = False
@@ -372,7 +373,9 @@ def vector_list(points: np.ndarray, binary: bool, scalar_bytes: int = 8) -> byte
 def face_list(offsets: np.ndarray, nodes: np.ndarray, binary: bool, label_bytes: int = 4) -> bytes:
     """``faceCompactList`` payload in binary, ``faceList`` (``k(a b c)``) in ASCII."""
     if binary:
-        return label_list(offsets, True, label_bytes) + b"\n" + label_list(nodes, True, label_bytes)
+        return (
+            label_list(offsets, True, label_bytes) + b"\n" + label_list(nodes, True, label_bytes)
+        )
     sizes = np.diff(offsets)
     n = len(sizes)
     # every face as its size then its nodes: k ( a b c ) newline

@@ -275,7 +275,9 @@ def read_openfoam(path: Path) -> Mesh:
         try:
             n, start = int(str(values["nFaces"])), int(str(values["startFace"]))
         except (KeyError, ValueError):
-            raise _fail(b_path, f"patch {name!r} needs whole numbers nFaces and startFace") from None
+            raise _fail(
+                b_path, f"patch {name!r} needs whole numbers nFaces and startFace"
+            ) from None
         if start != expected or n < 0:
             raise _fail(
                 b_path, f"patch {name!r} starts at face {start}, expected {expected} "
@@ -492,18 +494,19 @@ def _label_bytes(header: dict[str, str]) -> int:
 
 
 def _reencode(folder: Path, src: Path, name: str, binary: bool) -> None:
+    """``faces``, ``owner`` or ``neighbour`` rewritten in the other encoding (same labels)."""
     f = ff.read_file(src)
-    label = f.arch()[1]
-    head = ff.header(f.header.get("class", "labelList"), name.removesuffix(".gz"), binary,
-                     label, f.arch()[2], f.header.get("note"))  # fmt: skip
+    _, label, scalar = f.arch()
+    cls = f.header.get("class", "labelList")
     if name.startswith("faces"):
         offsets, nodes, _ = ff.read_face_list(f, f.start)
-        head = head.replace(f"class       {f.header.get('class')};".encode(),
-                            f"class       {'faceCompactList' if binary else 'faceList'};".encode())  # fmt: skip
+        cls = "faceCompactList" if binary else "faceList"
         payload = ff.face_list(offsets, nodes, binary, label)
     else:
         values, _ = ff.read_list(f, f.start, "label", "labels")
         payload = ff.label_list(values, binary, label)
+    base = name.removesuffix(".gz")
+    head = ff.header(cls, base, binary, label, scalar, f.header.get("note"))
     _write(folder / name, head + payload + ff.FOOTER.encode())
 
 
@@ -641,4 +644,3 @@ def _zone_file(folder, obj, kind, key, zones, binary, label, scalar) -> None:
         parts.append(b";\n}\n")
     parts.append(b")\n" + ff.FOOTER.encode())
     _write(folder / obj, b"".join(parts))
-

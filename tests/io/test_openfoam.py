@@ -187,6 +187,35 @@ def test_ascii_face_compact_list_and_an_old_padded_neighbour(tmp_path):
     assert patch_counts(mesh) == {"floor": 16, "lid": 16, "walls": 64}
 
 
+def test_an_encoding_asked_for_reencodes_the_topology(tmp_path):
+    io.write(f"{tmp_path / 'case'}/", hex_box(), binary=True)
+    mesh = io.read(tmp_path / "case")
+    io.write(f"{tmp_path / 'out'}/", mesh, binary=False)
+    out = polymesh(tmp_path / "out")
+    for name in ("points", "faces", "owner", "neighbour"):
+        assert ff.read_file(out / name).header["format"] == "ascii", name
+    assert filecmp.cmp(polymesh(tmp_path / "case") / "boundary", out / "boundary")
+    back = io.read(tmp_path / "out")
+    np.testing.assert_array_equal(back.points, mesh.points)
+    for x, y in zip(back.blocks, mesh.blocks, strict=True):
+        np.testing.assert_array_equal(x.cells, y.cells)
+    assert vtk_case(tmp_path / "out" / "out.foam")["patches"] == patch_counts(mesh)
+
+
+def test_heptahedra_and_hexagon_faces(tmp_path):
+    mesh = hs.honeycomb(2, 2, 1)  # heptahedra and pyramids: hexagonal boundary faces
+    io.write(tmp_path / "comb" / "comb.foam", mesh)
+    got = vtk_case(tmp_path / "comb" / "comb.foam")
+    assert got["cells"] == mesh.num_cells and (got["volumes"] > 0).all()
+    table = face_table(mesh)
+    assert got["patches"] == {"defaultFaces": table.num_faces - table.num_internal}
+    back = io.read(tmp_path / "comb" / "comb.foam")
+    assert {b.type for b in back.blocks} == {"heptahedron", "polyhedron5", "triangle", "quad", "polygon"}
+    np.testing.assert_allclose(
+        np.sort(back.cell_volumes()[: mesh.num_cells]), np.sort(mesh.cell_volumes()), rtol=1e-12
+    )
+
+
 def test_a_hex_dominant_gmsh_mesh_as_a_case(tmp_path):
     pytest.importorskip("gmsh")
     from hepsmooth.testing.gmsh_meshes import two_boxes
@@ -212,8 +241,9 @@ def test_a_hybrid_gmsh_mesh_as_a_case(tmp_path):
     count = sum(len(b) for b in mesh.blocks if b.type in ("hexahedron", "pyramid", "tetra"))
     assert got["cells"] == count and (got["volumes"] > 0).all()
     back = io.read(tmp_path / "case")
-    np.testing.assert_allclose(np.sort(back.cell_volumes()[:count]),
-                               np.sort(got["volumes"]), rtol=1e-5)  # fmt: skip  (VTK: float32)
+    np.testing.assert_allclose(
+        np.sort(back.cell_volumes()[:count]), np.sort(got["volumes"]), rtol=1e-5
+    )  # fmt: skip  (VTK: float32)
 
 
 def test_a_median_dual_mesh_as_a_case(tmp_path):
