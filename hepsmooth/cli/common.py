@@ -67,6 +67,16 @@ def check_output(
         and os.path.samefile(src, dst)
     ):
         raise UserError(f"output {dst} is the input file; choose another output path")
+    if src is not None and file_format in (None, "openfoam"):
+        from ..io.registry import claimed_by
+
+        if claimed_by(src, False) is not None and claimed_by(dst, True) is not None:
+            from ..io.openfoam import same_polymesh
+
+            if same_polymesh(src, dst):
+                raise UserError(
+                    f"output {dst} is the input's OpenFOAM case; choose another output path"
+                )
 
 
 def encoding(args) -> dict:

@@ -151,7 +151,9 @@ def _check_storable(path: Path, fmt: Format, mesh: Mesh) -> None:
     poly = [t for t in mesh.cell_types
             if is_polyhedron(t) or (t in CELL_TYPES and CELL_TYPES[t].polyhedral)]  # fmt: skip
     if poly and not fmt.polyhedra:
-        stores = [e for f in formats().values() if f.polyhedra for e in f.extensions]
+        stores = [e for f in formats().values() if f.polyhedra and not f.directory
+                  for e in f.extensions]  # fmt: skip
+        stores.append("an OpenFOAM case (case/ or case/case.foam)")
         raise MeshFileError(
             f"cannot write {path}: its format cannot store {', '.join(poly)} cells; "
             f"use {' or '.join(stores)}"
@@ -241,7 +243,11 @@ def write(
     ASCII/binary encoding and point dtype (``Mesh.file_info``), unless ``binary`` or
     ``points_dtype`` (``"float32"``/``"float64"``) say otherwise. A ``.pvtu`` is written in
     ``pieces`` ``.vtu`` pieces (default: as many as the ``.pvtu`` it was read from had, else
-    one per CPU core) in a folder named after it. A batch written to a mesh
+    one per CPU core) in a folder named after it. An OpenFOAM case (a path ending in ``/``,
+    a ``*.foam`` file, a ``polyMesh`` folder, or a folder holding ``constant`` or ``system``)
+    gets ``constant/polyMesh``, built in a temporary folder and renamed in; a mesh read
+    from a case is written back with every file but ``points`` copied (docs/spec.md §10).
+    A batch written to a mesh
     format becomes unconnected cells (:meth:`Mesh.from_elements`); a mesh written to
     ``.npy``/``.npz`` must hold one pyramid-family cell type and keeps only its node
     coordinates. Formats other than ``.vtu``/``.vtk`` cannot store heptahedra or other

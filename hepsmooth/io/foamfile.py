@@ -20,6 +20,8 @@ import numpy as np
 _SKIP = re.compile(rb"(?:\s+|//[^\n]*|/\*.*?\*/)*", re.S)
 _INT = re.compile(rb"-?\d+")
 _WORD = re.compile(rb"[^\s;{}()]+")
+#: The longest uniform list (``N{value}``) expanded: a corrupt count must not allocate GBs.
+UNIFORM_LIMIT = 1 << 28
 _ENTRY = re.compile(rb'(\w+)\s+("[^"]*"|[^;]*);')
 
 #: The banner OpenFOAM puts above its headers (cosmetic; readers skip comments).
@@ -137,6 +139,8 @@ def read_list(
     if pos >= len(data):
         raise ValueError(f"the file ends before its {n} {what} (truncated)")
     if data[pos : pos + 1] == b"{":  # uniform list: N{value}
+        if n > UNIFORM_LIMIT:
+            raise ValueError(f"a uniform list of {n} {what} (more than {UNIFORM_LIMIT})")
         end = data.find(b"}", pos)
         if end < 0:
             raise ValueError(f"unclosed uniform list of {what}")

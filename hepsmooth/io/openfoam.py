@@ -128,6 +128,16 @@ def target_dirs(path: Path) -> tuple[Path | None, Path, str | None]:
     return path, path / "constant" / "polyMesh", f"{path.resolve().name}.foam"
 
 
+def same_polymesh(src: str, dst: str) -> bool:
+    """Whether writing the case ``dst`` would replace the polyMesh of the case ``src``."""
+    try:
+        a = polymesh_dir(Path(src)).resolve()
+    except (OSError, MeshFileError):
+        return False
+    b = target_dirs(Path(dst))[1]
+    return b.exists() and b.resolve() == a
+
+
 def check_target(path: Path) -> None:
     """The errors writing to ``path`` would raise, before any work (a probe file is
     created and removed in the nearest existing directory)."""

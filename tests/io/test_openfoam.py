@@ -6,7 +6,6 @@ from __future__ import annotations
 import filecmp
 import gzip
 import os
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -210,7 +209,13 @@ def test_heptahedra_and_hexagon_faces(tmp_path):
     table = face_table(mesh)
     assert got["patches"] == {"defaultFaces": table.num_faces - table.num_internal}
     back = io.read(tmp_path / "comb" / "comb.foam")
-    assert {b.type for b in back.blocks} == {"heptahedron", "polyhedron5", "triangle", "quad", "polygon"}
+    assert {b.type for b in back.blocks} == {
+        "heptahedron",
+        "polyhedron5",
+        "triangle",
+        "quad",
+        "polygon",
+    }
     np.testing.assert_allclose(
         np.sort(back.cell_volumes()[: mesh.num_cells]), np.sort(mesh.cell_volumes()), rtol=1e-12
     )
@@ -400,5 +405,12 @@ def test_the_command_line_says_one_line_for_a_bad_case(tmp_path, case):
     assert_user_error(cli("quality", str(case)), "owner", "no such file")
     (tmp_path / "plain").mkdir()
     assert_user_error(cli("quality", str(tmp_path / "plain")), "not an OpenFOAM case")
-    shutil.rmtree(case)
     assert_user_error(cli("smooth", str(tmp_path / "plain"), str(tmp_path / "o.vtu")), "plain")
+
+
+def test_the_command_line_refuses_to_overwrite_the_input_case(case):
+    io.write(case / "case.foam", hex_box())  # owner back
+    before = (polymesh(case) / "points").read_bytes()
+    for out in (f"{case}/", str(case / "case.foam"), str(polymesh(case))):
+        assert_user_error(cli("smooth", str(case), out, "--quiet"), "is the input")
+    assert (polymesh(case) / "points").read_bytes() == before
