@@ -221,6 +221,27 @@ def test_heptahedra_and_hexagon_faces(tmp_path):
     )
 
 
+@pytest.mark.parametrize("binary", [False, True])
+def test_face_and_point_zones(tmp_path, binary):
+    mesh = hex_box()
+    mesh.point_sets["corner"] = np.array([0, 1, 2])
+    io.write(f"{tmp_path / 'case'}/", mesh, binary=binary)
+    poly = polymesh(tmp_path / "case")
+    labels, flips = ff.label_list([0, 1, 2], binary), ff.label_list([0, 0, 1], binary)
+    if binary:  # OpenFOAM writes a binary List<bool> one byte per entry
+        flips = b"3\n(" + bytes([0, 0, 1]) + b")\n"
+    body = (b"1\n(\nbaffle\n{\n    type faceZone;\nfaceLabels List<label> " + labels
+            + b";\nflipMap List<bool> " + flips + b";\n}\n)\n")  # fmt: skip
+    (poly / "faceZones").write_bytes(ff.header("regIOobject", "faceZones", binary) + body)
+    back = io.read(tmp_path / "case")
+    np.testing.assert_array_equal(back.point_sets["corner"], [0, 1, 2])
+    io.write(f"{tmp_path / 'out'}/", back.with_points(back.points + 1))
+    for name in ("faceZones", "pointZones", "cellZones"):
+        assert filecmp.cmp(poly / name, polymesh(tmp_path / "out") / name, shallow=False)
+    zones = vtk_case(tmp_path / "out" / "out.foam")["zones"]
+    assert zones == {"left": 32, "right": 32, "baffle": 3, "corner": 3}
+
+
 def test_a_hex_dominant_gmsh_mesh_as_a_case(tmp_path):
     pytest.importorskip("gmsh")
     from hepsmooth.testing.gmsh_meshes import two_boxes
