@@ -336,7 +336,8 @@ def header(cls: str, obj: str, binary: bool, label_bytes: int = 4, scalar_bytes:
 
 def ascii_ints(values: np.ndarray, after: np.ndarray | None = None) -> bytes:
     """Non-negative integers as decimal text, each followed by its separator bytes
-    ``after (N, 2)`` uint8 (0 = none; default one newline), vectorised."""
+    ``after (N, 2)`` uint8 (0 = none; default one newline), vectorised: a digit table
+    ``(N, width + 2)`` filled column by column, then the leading zeros dropped."""
     v = np.asarray(values, dtype=np.int64).ravel()
     n = len(v)
     if after is None:
@@ -346,14 +347,20 @@ def ascii_ints(values: np.ndarray, after: np.ndarray | None = None) -> bytes:
         return b""
     if v.min() < 0:
         raise ValueError("negative label")
-    width = max(len(str(int(v.max()))), 1)
-    powers = 10 ** np.arange(width - 1, -1, -1, dtype=np.int64)
-    digits = ((v[:, None] // powers) % 10 + 48).astype(np.uint8)
-    count = np.ones(n, dtype=np.int64)
-    for k in range(1, width):
-        count += v >= 10**k
-    table = np.concatenate([digits, after], axis=1)
-    keep = np.concatenate([np.arange(width)[None, :] >= width - count[:, None], after > 0], axis=1)
+    top = int(v.max())
+    width = len(str(top))
+    rest = v.astype(np.uint32 if top < 2**32 else np.uint64)
+    table = np.empty((n, width + 2), dtype=np.uint8)
+    for col in range(width - 1, -1, -1):
+        quotient = rest // 10
+        table[:, col] = rest - quotient * 10
+        rest = quotient
+    table[:, :width] += ord("0")
+    table[:, width:] = after
+    digits = np.searchsorted(10 ** np.arange(1, width, dtype=np.int64), v, side="right") + 1
+    keep = np.empty((n, width + 2), dtype=bool)
+    keep[:, :width] = np.arange(width) >= (width - digits)[:, None]
+    keep[:, width:] = after > 0
     return table[keep].tobytes()
 
 
