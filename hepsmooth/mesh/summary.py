@@ -46,6 +46,16 @@ def histogram_counts(values: np.ndarray, bins: int) -> dict[str, list]:
     return {"edges": np.round(edges, 12).tolist(), "counts": counts.tolist()}
 
 
+def _not_measured(mesh: Any, per_type: dict) -> list[str]:
+    """Block types holding a cell that no entry of ``per_type`` measured."""
+    measured = np.zeros(mesh.num_cells, dtype=bool)
+    for cq in per_type.values():
+        measured[cq.cells] = True
+    off = mesh.block_offsets()
+    return sorted({b.type for i, b in enumerate(mesh.blocks)
+                   if not measured[off[i] : off[i + 1]].all()})  # fmt: skip
+
+
 def quality_summary(
     mesh: Any,
     bins: int = 10,
@@ -64,7 +74,9 @@ def quality_summary(
       :func:`histogram_counts`, ``bins`` bins of the normalized quality);
     * ``"left_handed_blocks"``: ``{"block", "type", "cells"}`` of each block whose every
       cell is inverted (``smooth_mesh(reorient=True)`` flips them);
-    * ``"not_measured"``: the sorted names of the cell types passed through;
+    * ``"not_measured"``: the sorted names of the block types with a cell passed through
+      (general polyhedra are measured under ``"polyhedron"``, whatever their block's
+      ``polyhedron<k>`` name);
     * ``"degenerate"``: ``None``, or ``{"count", "cells", "text"}`` of the collapsed cells;
     * ``"conformity"``: ``None`` with ``conformity=False`` (the slow, memory-hungry part),
       else the fields of :func:`~hepsmooth.mesh.surface.conformity`'s result with
@@ -100,7 +112,7 @@ def quality_summary(
             {"block": i, "type": mesh.blocks[i].type, "cells": len(mesh.blocks[i])}
             for i in left_handed_blocks(mesh, suspects)
         ],
-        "not_measured": sorted({b.type for b in mesh.blocks if b.type not in per_type}),
+        "not_measured": _not_measured(mesh, per_type),
         "degenerate": None,
         "conformity": None,
         "target": "regular" if targets is None else targets.kind,

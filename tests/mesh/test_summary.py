@@ -8,6 +8,8 @@ import pytest
 import hepsmooth as hs
 from hepsmooth.mesh.summary import CONFORMITY_STAGE, histogram_counts, quality_summary
 
+from ..helpers import DATA
+
 
 def test_the_summary_has_the_numbers_of_cell_quality(sample):
     data = quality_summary(sample, bins=4)
@@ -57,3 +59,12 @@ def test_histogram_edges_are_rounded_and_values_clipped():
 def test_bins_must_be_a_whole_number_of_at_least_one(sample, bins):
     with pytest.raises(hs.InputError, match="bins must be a whole number >= 1"):
         quality_summary(sample, bins=bins)
+
+
+def test_general_polyhedra_are_measured_whatever_their_block_name():
+    # the shipped dual sphere: 13 polyhedron<k> blocks, all 92 cells measured (issue 26, 8)
+    mesh = hs.read(DATA / "dual_sphere.vtu")
+    assert len({b.type for b in mesh.blocks}) > 1
+    data = quality_summary(mesh, conformity=False)
+    assert data["not_measured"] == []
+    assert data["types"]["polyhedron"]["count"] == mesh.num_cells
