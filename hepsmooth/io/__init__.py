@@ -209,21 +209,10 @@ def check_output(
 
 
 def _probe(p: Path) -> None:
-    """Create and remove a temporary file beside ``p``, as the atomic writer will: the
-    permission bits pass folders such as ``/proc`` where no file can be created, and the
-    write would then fail only after all the work, naming the temporary file."""
-    import tempfile
+    """Prove ``p``'s folder writable before the work (:func:`~.atomic.probe_writable`)."""
+    from .atomic import probe_writable
 
-    directory = p.parent if str(p.parent) else Path(".")
-    try:
-        fd, name = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=directory)
-    except OSError as exc:
-        reason = exc.strerror or type(exc).__name__
-        raise MeshFileError(
-            f"cannot write {p}: cannot create a file in {directory} ({reason})"
-        ) from None
-    os.close(fd)
-    os.unlink(name)
+    probe_writable(p.parent if str(p.parent) else Path("."), p, prefix=f".{p.name}.")
 
 
 def write(

@@ -20,6 +20,26 @@ def _umask() -> int:
 _UMASK = _umask()
 
 
+def probe_writable(directory: Path, path: Path, prefix: str = ".hepsmooth.") -> None:
+    """Create and remove a temporary file in ``directory``, as the atomic writer will for
+    ``path``: permission bits pass folders such as ``/proc`` where no file can be created,
+    and the write would then fail only after all the work, naming the temporary file.
+
+    Raises ``MeshFileError`` naming ``path`` and the reason.
+    """
+    from .errors import MeshFileError
+
+    try:
+        fd, name = tempfile.mkstemp(prefix=prefix, suffix=".probe", dir=directory)
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise MeshFileError(
+            f"cannot write {path}: cannot create a file in {directory} ({reason})"
+        ) from None
+    os.close(fd)
+    os.unlink(name)
+
+
 @contextlib.contextmanager
 def atomic_output(path: Path) -> Iterator[Path]:
     """Yield a temporary path in ``path``'s directory; on success rename it to ``path``.

@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,7 +41,7 @@ from ..mesh.model import CellBlock, Mesh
 from ..mesh.polyfaces import PolyFaces, offsets_from_sizes
 from ..mesh.topology import unique_rows_count
 from . import foamfile as ff
-from .atomic import atomic_directory, atomic_output
+from .atomic import atomic_directory, atomic_output, probe_writable
 from .errors import MeshFileError
 from .options import FileInfo, WriteOptions
 from .polyhedra import polyhedron_blocks
@@ -153,15 +152,7 @@ def check_target(path: Path) -> None:
         raise MeshFileError(f"cannot write {path}: {base} is not a directory")
     if case is not None and not case.exists() and not case.parent.is_dir():
         raise FileNotFoundError(f"cannot write {path}: directory {case.parent} does not exist")
-    try:
-        fd, name = tempfile.mkstemp(prefix=".hepsmooth.", suffix=".probe", dir=base)
-    except OSError as exc:
-        reason = exc.strerror or type(exc).__name__
-        raise MeshFileError(
-            f"cannot write {path}: cannot create a file in {base} ({reason})"
-        ) from None
-    os.close(fd)
-    os.unlink(name)
+    probe_writable(base, path)
 
 
 def _find(poly: Path, name: str) -> Path | None:
