@@ -5,11 +5,14 @@ The formats are entries of a registry (:mod:`hepsmooth.io.registry`):
 * ``.vtu`` / ``.vtk``: VTK's own XML / legacy readers and writers (mixed meshes
   with heptahedra as polyhedra; VTU 1.0 and 2.x; point, cell and field data kept).
 * ``.npy`` / ``.npz``: element batches, ``(N, n+1, 3)`` arrays (npz key ``"elements"``).
+* OpenFOAM cases (a directory holding ``constant/polyMesh``, a ``polyMesh`` directory,
+  or a ``*.foam`` file in the case directory): :mod:`hepsmooth.io.openfoam`.
 * every other extension meshio knows (``.msh``, ``.xdmf``, ``.mesh``, ``.inp``, ...):
   through meshio; none of them can store polyhedra (heptahedra).
 
 Writes are atomic: the output goes to a temporary file in the target's directory
-that is renamed over the target only when complete, and deleted on failure.
+that is renamed over the target only when complete, and deleted on failure (an
+OpenFOAM case: a temporary directory, renamed in when complete).
 Problems raise ``FileNotFoundError`` (missing file or directory) or
 :class:`MeshFileError` (a ``ValueError``: unknown extension, corrupt file,
 content the format cannot hold) with a one-line message naming the path.
@@ -32,6 +35,7 @@ from .errors import MeshFileError
 from .options import FileInfo, WriteOptions
 from .registry import (
     Format,
+    claimed_by,
     find_format,
     format_named,
     formats,
@@ -66,7 +70,9 @@ def read(path: str | os.PathLike[str]) -> Mesh | np.ndarray:
     Parameters
     ----------
     path : str or os.PathLike
-        The file; its extension picks the format (:func:`supported_extensions`).
+        The file; its extension picks the format (:func:`supported_extensions`). An
+        OpenFOAM case is a directory holding ``constant/polyMesh``, a ``polyMesh``
+        directory or a ``*.foam`` file in the case directory.
 
     Returns
     -------
@@ -97,11 +103,16 @@ def read(path: str | os.PathLike[str]) -> Mesh | np.ndarray:
     p = Path(path)
     if not p.exists():
         raise FileNotFoundError(f"cannot read {p}: no such file")
-    if p.is_dir():
-        raise MeshFileError(f"cannot read {p}: it is a directory")
-    fmt = find_format(p, write=False)
-    if p.stat().st_size == 0:
-        raise MeshFileError(f"cannot read {p}: the file is empty")
+    fmt = claimed_by(path, write=False)
+    if fmt is None and p.is_dir():
+        raise MeshFileError(
+            f"cannot read {p}: it is a directory, and not an OpenFOAM case "
+            f"(no {p / 'constant' / 'polyMesh'})"
+        )
+    if fmt is None:
+        fmt = find_format(p, write=False)
+        if p.stat().st_size == 0:
+            raise MeshFileError(f"cannot read {p}: the file is empty")
     assert fmt.reader is not None
     try:
         return fmt.reader(p)
@@ -140,7 +151,9 @@ def _check_storable(path: Path, fmt: Format, mesh: Mesh) -> None:
     poly = [t for t in mesh.cell_types
             if is_polyhedron(t) or (t in CELL_TYPES and CELL_TYPES[t].polyhedral)]  # fmt: skip
     if poly and not fmt.polyhedra:
-        stores = [e for f in formats().values() if f.polyhedra for e in f.extensions]
+        stores = [e for f in formats().values() if f.polyhedra and not f.directory
+                  for e in f.extensions]  # fmt: skip
+        stores.append("an OpenFOAM case (case/ or case/case.foam)")
         raise MeshFileError(
             f"cannot write {path}: its format cannot store {', '.join(poly)} cells; "
             f"use {' or '.join(stores)}"
@@ -160,9 +173,18 @@ def _target(
     """The output path, its format and the version a format name implies; errors for a
     directory, a missing or unwritable directory."""
     p = Path(path)
+    if file_format:
+        fmt, version = format_named(file_format)
+    else:
+        fmt, version = claimed_by(path, write=True), None
+    if fmt is not None and fmt.directory:
+        return p, fmt, version
     if p.is_dir():  # before the format: a folder's name has no extension to complain about
-        raise MeshFileError(f"cannot write {p}: it is a directory")
-    fmt, version = format_named(file_format) if file_format else (find_format(p, True), None)
+        raise MeshFileError(
+            f"cannot write {p}: it is a directory (to write an OpenFOAM case there, end it with /)"
+        )
+    if fmt is None:
+        fmt = find_format(p, True)
     directory = p.parent if str(p.parent) else Path(".")
     if not directory.is_dir():
         raise FileNotFoundError(f"cannot write {p}: directory {directory} does not exist")
@@ -180,25 +202,17 @@ def check_output(
     p, fmt, _ = _target(path, file_format)
     if mesh is not None and not fmt.batch:
         _check_storable(p, fmt, mesh)
+    if fmt.directory and fmt.check is not None:
+        fmt.check(p)
+        return
     _probe(p)
 
 
 def _probe(p: Path) -> None:
-    """Create and remove a temporary file beside ``p``, as the atomic writer will: the
-    permission bits pass folders such as ``/proc`` where no file can be created, and the
-    write would then fail only after all the work, naming the temporary file."""
-    import tempfile
+    """Prove ``p``'s folder writable before the work (:func:`~.atomic.probe_writable`)."""
+    from .atomic import probe_writable
 
-    directory = p.parent if str(p.parent) else Path(".")
-    try:
-        fd, name = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".probe", dir=directory)
-    except OSError as exc:
-        reason = exc.strerror or type(exc).__name__
-        raise MeshFileError(
-            f"cannot write {p}: cannot create a file in {directory} ({reason})"
-        ) from None
-    os.close(fd)
-    os.unlink(name)
+    probe_writable(p.parent if str(p.parent) else Path("."), p, prefix=f".{p.name}.")
 
 
 def write(
@@ -218,7 +232,11 @@ def write(
     ASCII/binary encoding and point dtype (``Mesh.file_info``), unless ``binary`` or
     ``points_dtype`` (``"float32"``/``"float64"``) say otherwise. A ``.pvtu`` is written in
     ``pieces`` ``.vtu`` pieces (default: as many as the ``.pvtu`` it was read from had, else
-    one per CPU core) in a folder named after it. A batch written to a mesh
+    one per CPU core) in a folder named after it. An OpenFOAM case (a path ending in ``/``,
+    a ``*.foam`` file, a ``polyMesh`` folder, or a folder holding ``constant`` or ``system``)
+    gets ``constant/polyMesh``, built in a temporary folder and renamed in; a mesh read
+    from a case is written back with every file but ``points`` copied (docs/spec.md §10).
+    A batch written to a mesh
     format becomes unconnected cells (:meth:`Mesh.from_elements`); a mesh written to
     ``.npy``/``.npz`` must hold one pyramid-family cell type and keeps only its node
     coordinates. Formats other than ``.vtu``/``.vtk`` cannot store heptahedra or other
@@ -290,6 +308,11 @@ def write(
         content = _as_mesh(obj)
         _check_storable(p, fmt, content)
         options = options.resolved(fmt.name, content.file_info)
+    if fmt.directory:  # it writes a temporary directory of its own and renames it in
+        if fmt.check is not None:
+            fmt.check(p)
+        fmt.writer(p, p, content, options)
+        return
     with atomic_output(p) as tmp:
         fmt.writer(tmp, p, content, options)
 
