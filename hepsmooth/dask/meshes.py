@@ -219,6 +219,10 @@ def run_options(method: str, options: dict[str, Any]) -> RunOptions:
     """``smooth_mesh``'s keyword ``options`` validated (unknown ones refused); boundary
     layers ``"auto"`` are held (the parts cannot slide nodes)."""
     run = RunOptions.of(method, **options)
+    if run.objective.objective is not None:
+        raise InputError(
+            "objective= (--objective) is not partitioned: smooth without parts (--parts)"
+        )
     if run.policy.layers == "auto":
         run = replace(run, policy=replace(run.policy, layers="hold"))
     return run

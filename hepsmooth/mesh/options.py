@@ -220,6 +220,45 @@ class RunFlags:
         return f
 
 
+@dataclass(frozen=True)
+class ObjectiveChoice:
+    """Smoothing for a solver metric (docs/spec.md §9.5): after the method's phases, a local
+    search improves the worst cells by the metric ``objective`` (None: no such phase)."""
+
+    objective: str | None = option(
+        None,
+        "after the method's phases, improve the worst cells by this metric (any of "
+        "'hepsmooth quality --metrics': non-orthogonality, skewness, scaled-jacobian, ...), "
+        "never lowering a cell's quality below min(its own, the mesh's minimum) before it",
+        metavar="NAME",
+    )
+    objective_rounds: int = option(20, "round limit of the --objective phase", type=int)
+    objective_fraction: float = option(
+        0.02, "--objective: the worst fraction of cells whose nodes move each round", type=float
+    )
+    objective_tol: float = option(
+        1e-3,
+        "--objective: stop after 3 rounds that improve the worst value by at most this "
+        "(relative)",
+        type=float,
+    )
+
+    @classmethod
+    @input_checks()
+    def of(cls, **given: Any) -> ObjectiveChoice:
+        from .objective import check_objective
+
+        c = cls(**given)
+        fraction = v.as_fraction(c.objective_fraction, "objective_fraction")
+        return dataclasses.replace(
+            c,
+            objective=check_objective(c.objective),
+            objective_rounds=v.as_count(c.objective_rounds, "objective_rounds"),
+            objective_fraction=fraction,
+            objective_tol=v.as_nonnegative(c.objective_tol, "objective_tol"),
+        )
+
+
 def check_kind(target: object, field: object) -> str:
     """``target`` as one of :data:`TARGETS` (``"field"`` when ``field`` is given with
     ``"auto"``, ``"regular"`` or None; None alone: ``"auto"``); a clear error for an unknown
@@ -283,6 +322,7 @@ __all__ = [
     "NODE_MODES",
     "TARGETS",
     "NodePolicy",
+    "ObjectiveChoice",
     "RunFlags",
     "TargetChoice",
     "defaults",

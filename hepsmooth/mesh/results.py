@@ -203,7 +203,10 @@ class MeshInfo:
     per level); None when they were not looked for (``layers="free"``). ``target``: what the
     qualities are measured against (docs/spec.md §4.11: ``"regular"``, ``"initial-size"``,
     ``"initial"`` or ``"field"``; ``"auto"`` resolved), ``target_reason`` why ``"auto"`` took
-    the initial target (None otherwise).
+    the initial target (None otherwise). ``objective`` (``smooth_mesh(objective=...)``,
+    docs/spec.md §9.5): ``name``, ``better``, ``worst_before``/``worst_after`` and
+    ``mean_before``/``mean_after`` of that metric around the phase, ``rounds``, ``moves``
+    (nodes moved), ``evaluations`` (metric evaluations) and ``seconds``; None without it.
 
     Examples
     --------
@@ -252,6 +255,7 @@ class MeshInfo:
     layers: dict[str, Any] | None = None
     target: str = "regular"
     target_reason: str | None = None
+    objective: dict[str, Any] | None = None
 
     def table(self) -> str:
         """Before/after table of normalized quality per cell type (plain text)."""
@@ -299,6 +303,13 @@ class MeshInfo:
 
             lay = self.layers
             lines.append(layer_line(lay["before"], lay["after"], lay["mode"]))
+        if self.objective is not None:
+            o = self.objective
+            lines.append(
+                f"objective {o['name']}: worst {o['worst_before']:.4g} -> {o['worst_after']:.4g},"
+                f" mean {o['mean_before']:.4g} -> {o['mean_after']:.4g} ({o['better']} is "
+                f"better; {o['rounds']} rounds, {o['moves']} moves, {o['seconds']:.2f} s)"
+            )
         lines += self._node_lines()
         return "\n".join(lines)
 

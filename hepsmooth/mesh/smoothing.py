@@ -34,7 +34,7 @@ from .foreign import as_mesh
 from .layers import restore_heights
 from .loops import MeshState
 from .model import Mesh
-from .options import NodePolicy, RunFlags, TargetChoice, defaults, names
+from .options import NodePolicy, ObjectiveChoice, RunFlags, TargetChoice, defaults, names
 from .phases import (
     PHASE_KEYWORDS,
     PHASE_PARAMETERS,
@@ -52,8 +52,10 @@ from .untangle import TangledMeshError, UntangleParameters, only_polyhedra, refu
 from .volumes import preserve_volumes, volume_changes
 
 _POLICY, _FLAGS, _TARGET = defaults(NodePolicy), defaults(RunFlags), defaults(TargetChoice)
+_OBJECTIVE = defaults(ObjectiveChoice)
 #: Every keyword of a run: the phases' parameters and the fields of the option classes.
-RUN_KEYWORDS = (*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags), *names(TargetChoice))
+RUN_KEYWORDS = (*PHASE_KEYWORDS, *names(NodePolicy), *names(RunFlags), *names(TargetChoice),
+                *names(ObjectiveChoice))  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -66,6 +68,7 @@ class RunOptions:
     policy: NodePolicy
     flags: RunFlags
     target: TargetChoice = field(default_factory=TargetChoice)
+    objective: ObjectiveChoice = field(default_factory=ObjectiveChoice)
 
     @classmethod
     def of(cls, method: Any = DEFAULT_MESH_METHOD, **keywords: Any) -> RunOptions:
@@ -83,6 +86,7 @@ class RunOptions:
             NodePolicy.of(**pick(NodePolicy)),
             RunFlags.of(**pick(RunFlags)),
             TargetChoice.of(**pick(TargetChoice)),
+            ObjectiveChoice.of(**pick(ObjectiveChoice)),
         )
 
     def keywords(self) -> dict[str, Any]:
@@ -91,6 +95,7 @@ class RunOptions:
         out.update({k: getattr(self.policy, k) for k in names(NodePolicy)})
         out.update({k: getattr(self.flags, k) for k in names(RunFlags)})
         out.update({k: getattr(self.target, k) for k in names(TargetChoice)})
+        out.update({k: getattr(self.objective, k) for k in names(ObjectiveChoice)})
         return out
 
 
@@ -172,6 +177,10 @@ def smooth_mesh(
     steps: int = 1,
     return_info: bool = False,
     fixed: Any = None,
+    objective: str | None = _OBJECTIVE["objective"],
+    objective_rounds: int = _OBJECTIVE["objective_rounds"],
+    objective_fraction: float = _OBJECTIVE["objective_fraction"],
+    objective_tol: float = _OBJECTIVE["objective_tol"],
 ) -> Mesh | tuple[Mesh, MeshInfo]:
     """Smooth the node positions of a valid mixed volume mesh (docs/spec.md §4).
 
@@ -301,6 +310,21 @@ def smooth_mesh(
         Apply ``displace`` in this many increments, untangling and smoothing after each
         (larger deformations stay valid with more steps; ``MeshInfo.morph`` says what each
         increment left invalid).
+    objective : str, optional
+        Smoothing for a solver metric (docs/spec.md §9.5): after the method's phases, a
+        greedy local search moves the free, non-sliding nodes of the worst cells by this
+        metric of :data:`hepsmooth.mesh.metrics.METRICS` (``"non-orthogonality"``,
+        ``"skewness"``, ``"scaled-jacobian"``, ...; its ``better`` says which way), never
+        making a cell invalid nor any cell's normalized quality lower than min(its quality
+        before the phase, the mesh's minimum before it). ``MeshInfo.objective`` reports it.
+        An unknown name raises ``ValueError`` naming the known ones.
+    objective_rounds : int, default 20
+        Round limit of that phase.
+    objective_fraction : float in (0, 1], default 0.02
+        The worst fraction of cells (at least one) whose nodes it moves each round.
+    objective_tol : float >= 0, default 1e-3
+        It stops after 3 rounds that improve the worst value by at most this (relative),
+        or after a round without an accepted move.
     return_info : bool, default False
         Also return a :class:`~hepsmooth.mesh.results.MeshInfo` (before/after
         statistics per cell type, history, timing), as ``smooth`` returns its
@@ -345,8 +369,19 @@ def smooth_mesh(
     outcome = PhaseResult()  # allow_invalid and still tangled: no smoothing
     if not run.untangled.invalid_after:
         outcome = execute(options.settings, run.state, Log(run.history, options.flags.progress))
+        if options.objective.objective is not None:
+            run.objective = _improve(run)
         run.corrected = _keep_volumes(run)
     return finish(run, run.state, outcome, return_info)
+
+
+def _improve(run: Prepared) -> dict[str, Any]:
+    """The solver-metric phase (docs/spec.md §9.5) on ``run.state``; its report."""
+    from .objective import improve_metric
+
+    o = run.options.objective
+    return improve_metric(run.mesh, run.state, o.objective, o.objective_rounds,
+                          o.objective_fraction, o.objective_tol)  # fmt: skip
 
 
 def _keep_volumes(run: Prepared) -> dict[str, float] | None:
@@ -421,6 +456,7 @@ class Prepared:
     layers: dict[str, Any] | None = None  # the boundary layers at the start (_layers_start)
     target: tuple[str, str | None] = ("regular", None)  # the kind, and why "auto" chose it
     corrected: dict[str, float] | None = None  # preserve_volume: the changes it undid
+    objective: dict[str, Any] | None = None  # the solver-metric phase's report (§9.5)
 
     @property
     def settings(self) -> Settings:
@@ -564,6 +600,7 @@ def finish(run: Prepared, state: Any, outcome: PhaseResult, want: bool):
         layers=_layers_report(run, state.P),
         target=run.target[0],
         target_reason=run.target[1],
+        **({"objective": run.objective} if run.objective is not None else {}),
         **_movement(run.mesh, state.P, run.roles, run.options.policy.boundary),
         **_volume_report(run, state),
     )

@@ -47,7 +47,7 @@ LOCAL_PARTS_PER_CORE = 8
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from ...mesh.options import NodePolicy, RunFlags, TargetChoice, flags
+    from ...mesh.options import NodePolicy, ObjectiveChoice, RunFlags, TargetChoice, flags
     from ...mesh.phases import phase_flags
 
     io_arguments(p, "mesh (.vtu, .vtk, or any format meshio reads)")
@@ -67,6 +67,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="point-data array: non-zero nodes are held")  # fmt: skip
     add_flags(p, flags(TargetChoice))
     add_flags(p, flags(RunFlags))
+    add_flags(p, flags(ObjectiveChoice))
     p.add_argument(
         "--displace",
         metavar="NAME",

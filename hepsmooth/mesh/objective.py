@@ -1,0 +1,318 @@
+"""Smoothing for a solver metric (docs/spec.md §9.5): after a method's phases, a greedy local
+search moves the free nodes of the worst cells by a registered metric
+(:data:`hepsmooth.mesh.metrics.METRICS`: non-orthogonality, skewness, scaled Jacobian, ...),
+with the normalized quality as a guard.
+
+Each round evaluates the metric on every cell, takes the worst cells (``fraction`` of them,
+at least one), and makes their free, non-sliding nodes (then their face neighbours' nodes)
+candidates, the worst-touching first. The candidates are split into *independent sets*:
+no two nodes of a set share a cell of their *metric neighbourhood* (the node's cells and
+their face neighbours, whose values change when the node moves: finite-volume metrics use
+neighbour centres), so the nodes of a set are tried all at once. Per set a few trial
+displacements (toward the mean of a node's edge neighbours, toward its GETMe simultaneous
+image, and ± a step along one axis (x, y, z in turn by round) scaled by its edge length,
+halved when a node finds no move) are evaluated with one metric evaluation each; a node keeps its best trial that
+lowers the worst value of its neighbourhood (raises it, for a "higher is better" metric)
+and keeps every cell of its own valid with quality at least ``min(its quality before the
+phase, the mesh's minimum before the phase)``.
+
+The finite-volume metrics re-evaluate cheaply: the face table and the kernels' tables are
+built once, only the geometry and value kernels run again at new positions
+(:class:`MovingCache`).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from ..methods import MESH_SIGMA
+from .facetable import face_table
+from .loops import MeshState
+from .metrics import METRICS, MetricCache
+from .model import Mesh
+
+#: Keys of :class:`MetricCache` that depend on the topology only (kept between evaluations).
+TOPOLOGY_KEYS = ("face_table", "verdict_cells")
+#: Trial steps toward the edge neighbours' mean and toward the GETMe image (fractions).
+LAPLACE_STEPS = (1.0, 0.5)
+GETME_STEPS = (1.0, 0.5)
+#: The axis steps start at this fraction of a node's mean edge length.
+AXIS_STEP = 0.1
+#: Most candidate nodes per round (the worst cells' nodes first).
+MAX_CANDIDATES = 24
+#: Rounds without the worst value improving by more than ``tol`` before the phase stops.
+PATIENCE = 3
+
+
+def check_objective(name: Any) -> str | None:
+    """``name`` as a registered metric name (None: no objective); else ``InputError``."""
+    if name is None:
+        return None
+    if not isinstance(name, str) or name not in METRICS:
+        raise InputError(f"unknown objective {name!r}; known: {', '.join(METRICS)}")
+    return name
+
+
+class MovingCache(MetricCache):
+    """A :class:`MetricCache` of one mesh at changing node positions: the topology's parts
+    (face table, Verdict's cell lists, the finite-volume kernels' face tables) are kept;
+    the finite-volume geometry is recomputed in place at the new points."""
+
+    def __init__(self, mesh: Mesh, keep: dict[str, Any]) -> None:
+        super().__init__(mesh)
+        self.keep = keep
+
+    def shared(self, key: str, make) -> Any:
+        if key in TOPOLOGY_KEYS:
+            if key not in self.keep:
+                self.keep[key] = make(self.mesh)
+            return self.keep[key]
+        if key == "fv_tables":
+            if key not in self.values:
+                self.values[key] = self._fv_tables(make)
+            return self.values[key]
+        return super().shared(key, make)
+
+    def _fv_tables(self, make) -> Any:
+        from ..kernels.metrics import finite_volume as K
+        from .metrics.finite_volume import FVTables
+
+        P = np.ascontiguousarray(self.mesh.points, dtype=np.float64)
+        t = self.keep.get("fv_tables")
+        if t is None or t.points.dtype != P.dtype:
+            t = self.keep["fv_tables"] = make(self.mesh)
+            return t
+        K.face_geometry(P, t.faces, t.face_geometry)
+        K.cell_geometry(t.cell_faces, t.face_geometry, t.cell_geometry)
+        return FVTables(P, t.faces, t.cell_faces, t.face_geometry, t.cell_geometry)
+
+
+class MetricEvaluator:
+    """One metric of ``mesh`` at any node positions: :meth:`badness` ``(num_cells,)``, lower
+    is better whatever the metric's direction (``-value`` for "higher"), NaN kept."""
+
+    def __init__(self, mesh: Mesh, name: str) -> None:
+        self.mesh, self.metric = mesh, METRICS[name]
+        self.sign = 1.0 if self.metric.better == "lower" else -1.0
+        self.keep: dict[str, Any] = {}
+
+    def values(self, P: np.ndarray) -> np.ndarray:
+        cache = MovingCache(self.mesh.with_points(P), self.keep)
+        return np.asarray(self.metric.compute(cache), dtype=np.float64)
+
+    def badness(self, P: np.ndarray) -> np.ndarray:
+        return self.sign * self.values(P)
+
+
+def _csr_rows(ptr: np.ndarray, idx: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """The concatenated rows ``rows`` of a CSR."""
+    if not len(rows):
+        return idx[:0]
+    return np.concatenate([idx[ptr[r] : ptr[r + 1]] for r in rows])
+
+
+class Neighbourhoods:
+    """The cells of every node (mesh-global ids, the kernels' cells only), the kernels'
+    cells (``state`` indices) and the face neighbours of every cell (global)."""
+
+    def __init__(self, mesh: Mesh, state: MeshState, table) -> None:
+        A = state.A
+        self.gid = A.global_ids
+        slot_cell = A.slot_cell[A.ns_slot]
+        self.ns_ptr, self.node_cells = A.ns_ptr, slot_cell  # state-index cells of each node
+        inner = table.neighbour >= 0
+        a, b = table.owner[inner], table.neighbour[inner]
+        pairs = np.concatenate([np.column_stack([a, b]), np.column_stack([b, a])])
+        pairs = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))]
+        C = mesh.num_cells
+        self.adj_ptr = np.zeros(C + 1, dtype=np.int64)
+        np.cumsum(np.bincount(pairs[:, 0], minlength=C), out=self.adj_ptr[1:])
+        self.adj = np.ascontiguousarray(pairs[:, 1])
+        self.local = np.full(C, -1, dtype=np.int64)
+        self.local[self.gid] = np.arange(len(self.gid))
+
+    def cells(self, node: int) -> np.ndarray:
+        """The node's cells (state indices)."""
+        return self.node_cells[self.ns_ptr[node] : self.ns_ptr[node + 1]]
+
+    def around(self, node: int) -> np.ndarray:
+        """The node's metric neighbourhood: its cells and their face neighbours (global)."""
+        own = self.gid[self.cells(node)]
+        return np.unique(np.concatenate([own, _csr_rows(self.adj_ptr, self.adj, own)]))
+
+    def cell_nodes(self, state: MeshState, cells: np.ndarray) -> np.ndarray:
+        """The nodes of global cells ``cells`` (those the kernels have)."""
+        loc = self.local[cells]
+        loc = loc[loc >= 0]
+        return _csr_rows(state.A.cptr, state.A.cnodes, loc)
+
+
+def _candidates(state, hoods: Neighbourhoods, bad: np.ndarray, movable: np.ndarray,
+                fraction: float) -> np.ndarray:  # fmt: skip
+    """The movable nodes of the worst cells, the nodes of worse cells first (each once, at
+    most ``MAX_CANDIDATES``)."""
+    defined = np.flatnonzero(np.isfinite(bad))
+    if not len(defined):
+        return np.zeros(0, dtype=np.int64)
+    k = max(1, int(np.ceil(fraction * len(defined))))
+    worst = defined[np.argsort(-bad[defined], kind="stable")[:k]]
+    nodes = np.concatenate([hoods.cell_nodes(state, np.array([c])) for c in worst])
+    nodes = nodes[movable[nodes]]
+    _, first = np.unique(nodes, return_index=True)
+    return nodes[np.sort(first)][:MAX_CANDIDATES]
+
+
+def _independent_sets(nodes: np.ndarray, hoods: Neighbourhoods,
+                      num_cells: int) -> tuple[list[np.ndarray], dict]:  # fmt: skip
+    """Greedy independent sets of ``nodes`` in order: no two nodes of a set share a cell of
+    their neighbourhoods; also each node's neighbourhood."""
+    around = {int(n): hoods.around(int(n)) for n in nodes}
+    left, sets = [int(n) for n in nodes], []
+    mark = np.zeros(num_cells, dtype=np.int64)
+    stamp = 0
+    while left:
+        stamp += 1
+        chosen, rest = [], []
+        for n in left:
+            h = around[n]
+            if (mark[h] == stamp).any():
+                rest.append(n)
+            else:
+                mark[h] = stamp
+                chosen.append(n)
+        sets.append(np.array(chosen, dtype=np.int64))
+        left = rest
+    return sets, around
+
+
+def _targets(state: MeshState, nodes: np.ndarray, sigma: float) -> tuple:
+    """Each node's edge neighbours' mean and GETMe simultaneous image (``(P, 3)`` each),
+    and its mean edge length ``(P,)``."""
+    nn_ptr, nn = state.A.neighbours
+    P = state.P.astype(np.float64)
+    counts = np.diff(nn_ptr)
+    sums = np.add.reduceat(P[nn], nn_ptr[:-1], axis=0) if len(nn) else np.zeros_like(P)
+    sums[counts == 0] = 0.0
+    lap = sums / np.maximum(counts, 1)[:, None]
+    src = np.repeat(np.arange(len(P)), counts)
+    length = np.zeros(len(P))
+    np.add.at(length, src, np.linalg.norm(P[nn] - P[src], axis=1))
+    length /= np.maximum(counts, 1)
+    state.transform_cells("getme", (sigma, 1.0, 0.0))
+    acc = np.zeros((len(P), 4))
+    state.node_sums(acc)
+    image = np.where(acc[:, 3:] > 0, acc[:, :3] / np.where(acc[:, 3:] > 0, acc[:, 3:], 1), P)
+    return lap, image, length
+
+
+def improve_metric(mesh: Mesh, state: MeshState, name: str, rounds: int, fraction: float,
+                   tol: float) -> dict[str, Any]:  # fmt: skip
+    """Run the phase on ``state`` (in place); returns the report ``MeshInfo.objective``."""
+    t0 = time.perf_counter()
+    metric = METRICS[name]
+    ev = MetricEvaluator(mesh, name)
+    table = ev.keep["face_table"] = face_table(mesh)
+    hoods = Neighbourhoods(mesh, state, table)
+    movable = state.free.copy()
+    if state.slider is not None:
+        movable[state.slider.nodes] = False
+    floor = np.minimum(state.q, state.min) if len(state.q) else state.q.copy()
+    before = ev.values(state.P)
+    ok0 = np.isfinite(before)
+    step = None
+    moves = done = stalled = 0
+    evaluations = 1
+    bad = ev.sign * before
+    worst = float(np.nanmax(bad)) if ok0.any() else np.nan
+    for _ in range(rounds if ok0.any() else 0):
+        done += 1
+        accepted = 0
+        lap, image, length = _targets(state, np.arange(len(state.P)), MESH_SIGMA)
+        if step is None:
+            step = AXIS_STEP * length
+        cands = _candidates(state, hoods, np.where(ok0, bad, np.nan), movable, fraction)
+        sets, around = _independent_sets(cands, hoods, mesh.num_cells)
+        for S in sets:
+            accepted += _try_set(state, ev, S, around, hoods, bad, ok0, floor, lap, image,
+                                 step, done)  # fmt: skip
+            evaluations += 1 + len(LAPLACE_STEPS) + len(GETME_STEPS) + 2
+            bad = ev.sign * ev.values(state.P)
+        moves += accepted
+        new = float(np.nanmax(np.where(ok0, bad, np.nan)))
+        gain = worst - new
+        worst = new
+        if accepted == 0:
+            break
+        stalled = stalled + 1 if gain <= tol * max(abs(new), 1e-12) else 0
+        if stalled >= PATIENCE:
+            break
+    after = ev.values(state.P)
+    return {
+        "name": name,
+        "better": metric.better,
+        "worst_before": _worst(before, ok0, metric.better),
+        "mean_before": float(np.mean(before[ok0])) if ok0.any() else np.nan,
+        "worst_after": _worst(after, ok0, metric.better),
+        "mean_after": float(np.mean(after[ok0])) if ok0.any() else np.nan,
+        "rounds": done,
+        "moves": moves,
+        "evaluations": evaluations,
+        "seconds": time.perf_counter() - t0,
+    }
+
+
+def _worst(values: np.ndarray, ok: np.ndarray, better: str) -> float:
+    if not ok.any():
+        return float("nan")
+    v = values[ok]
+    return float(v.max() if better == "lower" else v.min())
+
+
+def _try_set(state: MeshState, ev: MetricEvaluator, S: np.ndarray, around: dict,
+             hoods: Neighbourhoods, bad: np.ndarray, ok0: np.ndarray, floor: np.ndarray,
+             lap: np.ndarray, image: np.ndarray, step: np.ndarray,
+             axis_of: int) -> int:  # fmt: skip
+    """Try the trial moves of the independent set ``S`` at once; apply each node's best.
+    Returns the nodes moved (their axis step halves when they found no move)."""
+    P0 = state.P.copy()
+    x = P0[S].astype(np.float64)
+    hood = [around[int(n)] for n in S]
+    hptr = np.r_[0, np.cumsum([len(h) for h in hood])].astype(np.int64)
+    hcat = np.concatenate(hood)
+    own = [hoods.cells(int(n)) for n in S]
+    optr = np.r_[0, np.cumsum([len(c) for c in own])].astype(np.int64)
+    ocat = np.concatenate(own)
+
+    def worst_of(b: np.ndarray) -> np.ndarray:
+        v = np.where(ok0[hcat], b[hcat], -np.inf)
+        v = np.where(np.isnan(v), np.inf, v)  # a defined value that became NaN: refused
+        return np.maximum.reduceat(v, hptr[:-1])
+
+    current = worst_of(bad)
+    best, choice = current.copy(), np.full(len(S), -1)
+    trials = [s * (lap[S] - x) for s in LAPLACE_STEPS]
+    trials += [s * (image[S] - x) for s in GETME_STEPS]
+    axis = axis_of % 3
+    for sign in (1.0, -1.0):
+        d = np.zeros_like(x)
+        d[:, axis] = sign * step[S]
+        trials.append(d)
+    for i, d in enumerate(trials):
+        state.P[S] = (x + d).astype(state.P.dtype)
+        state.evaluate()
+        guard = state.valid[ocat] & (state.q[ocat] >= floor[ocat])
+        passes = np.logical_and.reduceat(guard, optr[:-1])
+        value = worst_of(ev.sign * ev.values(state.P))
+        better = passes & (value < best - 1e-12 * np.maximum(np.abs(best), 1.0))
+        best[better], choice[better] = value[better], i
+    moved = choice >= 0
+    P0[S[moved]] = np.array([x[j] + trials[choice[j]][j] for j in np.flatnonzero(moved)],
+                            dtype=P0.dtype).reshape(-1, 3)  # fmt: skip
+    state.P[...] = P0
+    state.evaluate()
+    step[S[~moved]] *= 0.5
+    return int(moved.sum())

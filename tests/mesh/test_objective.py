@@ -1,0 +1,93 @@
+"""Smoothing for a solver metric (docs/spec.md §9.5): ``smooth_mesh(objective=...)``."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import hepsmooth as hs
+from hepsmooth.errors import InputError
+from hepsmooth.mesh.dual import median_dual
+from hepsmooth.mesh.generate import distort_interior
+from hepsmooth.mesh.metrics import METRICS, cell_metrics
+from hepsmooth.testing import gmsh_meshes
+
+pytest.importorskip("gmsh")
+
+
+@pytest.fixture(scope="module")
+def noisy_dual():
+    tets = gmsh_meshes.tet_sphere(0.3)
+    dual = median_dual(tets.points, tets.cells("tetra"))
+    return distort_interior(dual, 0.3, seed=3, edge=gmsh_meshes.shortest_edges(dual))
+
+
+@pytest.fixture(scope="module")
+def noisy_tets():
+    tets = gmsh_meshes.tet_sphere(0.3)
+    return distort_interior(tets, 0.3, seed=3, edge=gmsh_meshes.shortest_edges(tets))
+
+
+def _guarded(base, out, name):
+    """The objective run: better worst value than getme alone, valid, the quality guard,
+    held (boundary) nodes bit-identical."""
+    before = cell_metrics(base, [name, "quality"])
+    after = cell_metrics(out, [name, "quality"])
+    ok = np.isfinite(before[name])
+    if METRICS[name].better == "lower":
+        assert after[name][ok].max() < before[name][ok].max()
+    else:
+        assert after[name][ok].min() > before[name][ok].min()
+    q0, q1 = before["quality"], after["quality"]
+    has = np.isfinite(q0)
+    assert (q1[has] >= np.minimum(q0[has], q0[has].min()) - 1e-12).all()
+    b = base.boundary_nodes()
+    assert np.array_equal(out.points[b], base.points[b])
+
+
+def test_non_orthogonality_of_a_noisy_dual(noisy_dual):
+    base = hs.smooth_mesh(noisy_dual, "getme")
+    out, info = hs.smooth_mesh(noisy_dual, "getme", objective="non-orthogonality",
+                               objective_rounds=3, return_info=True)  # fmt: skip
+    assert info.after["all"].invalid == 0
+    _guarded(base, out, "non-orthogonality")
+    o = info.objective
+    assert o["name"] == "non-orthogonality" and o["rounds"] >= 1 and o["moves"] > 0
+    assert o["worst_after"] < o["worst_before"]
+    assert "objective non-orthogonality: worst" in info.table()
+
+
+def test_scaled_jacobian_of_noisy_tets(noisy_tets):
+    base = hs.smooth_mesh(noisy_tets, "getme")
+    out, info = hs.smooth_mesh(noisy_tets, "getme", objective="scaled-jacobian",
+                               objective_rounds=3, return_info=True)  # fmt: skip
+    assert info.after["all"].invalid == 0
+    _guarded(base, out, "scaled-jacobian")
+    assert info.objective["better"] == "higher"
+
+
+def test_defaults_unchanged(noisy_tets):
+    out, info = hs.smooth_mesh(noisy_tets, "getme-simultaneous", return_info=True)
+    again = hs.smooth_mesh(noisy_tets, "getme-simultaneous", objective=None)
+    assert info.objective is None and np.array_equal(out.points, again.points)
+
+
+def test_unknown_objective():
+    with pytest.raises(InputError, match="unknown objective 'orthogonality'; known: quality"):
+        hs.smooth_mesh(hs.honeycomb(1, 1, 1), objective="orthogonality")
+
+
+def test_unknown_objective_on_the_command_line(tmp_path):
+    src = tmp_path / "in.vtu"
+    hs.write(src, hs.honeycomb(1, 1, 1))
+    run = subprocess.run(
+        [sys.executable, "-m", "hepsmooth", "smooth", str(src), str(tmp_path / "out.vtu"),
+         "--objective", "nope", "--quiet"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and "unknown objective 'nope'; known:" in lines[0]
