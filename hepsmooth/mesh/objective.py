@@ -12,8 +12,8 @@ neighbour centres), so the nodes of a set are tried all at once. Per set a few t
 displacements (toward the mean of a node's edge neighbours, toward its GETMe simultaneous
 image, and ± a step along one axis (x, y, z in turn by round) scaled by its edge length,
 halved when a node finds no move) are evaluated with one metric evaluation each; a node
-keeps its best trial that lowers the worst value of its neighbourhood (raises it, for a "higher is better" metric)
-and keeps every cell of its own valid with quality at least ``min(its quality before the
+keeps its best trial that lowers the worst value of its neighbourhood (raises it, for a
+"higher is better" metric) and keeps every cell of its own valid with quality at least ``min(its quality before the
 phase, the mesh's minimum before the phase)``.
 
 The finite-volume metrics re-evaluate cheaply: the face table and the kernels' tables are
