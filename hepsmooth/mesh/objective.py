@@ -10,11 +10,11 @@ no two nodes of a set share a cell of their *metric neighbourhood* (the node's c
 their face neighbours, whose values change when the node moves: finite-volume metrics use
 neighbour centres), so the nodes of a set are tried all at once. Per set a few trial
 displacements (toward the mean of a node's edge neighbours, toward its GETMe simultaneous
-image, and ± a step along one axis (x, y, z in turn by round) scaled by its edge length,
-halved when a node finds no move) are evaluated with one metric evaluation each; a node
-keeps its best trial that lowers the worst value of its neighbourhood (raises it, for a
-"higher is better" metric) and keeps every cell of its own valid with quality at least ``min(its quality before the
-phase, the mesh's minimum before the phase)``.
+image, and ± a step along one axis, x, y, z in turn by round, scaled by its edge length
+and halved when a node finds no move) are evaluated with one metric evaluation each. A
+node keeps its best trial that lowers the worst value of its neighbourhood (raises it,
+for a "higher is better" metric) and keeps every cell of its own valid with quality at
+least ``min(its quality before the phase, the mesh's minimum before the phase)``.
 
 The finite-volume metrics re-evaluate cheaply: the face table and the kernels' tables are
 built once, only the geometry and value kernels run again at new positions

@@ -238,8 +238,7 @@ class ObjectiveChoice:
     )
     objective_tol: float = option(
         1e-3,
-        "--objective: stop after 3 rounds that improve the worst value by at most this "
-        "(relative)",
+        "--objective: stop after 3 rounds that improve the worst value by at most this (relative)",
         type=float,
     )
 
