@@ -4,8 +4,8 @@ search moves the free nodes of the worst cells by a registered metric
 with the normalized quality as a guard.
 
 Each round evaluates the metric on every cell, takes the worst cells (``fraction`` of them,
-at least one), and makes their free, non-sliding nodes (then their face neighbours' nodes)
-candidates, the worst-touching first. The candidates are split into *independent sets*:
+at least one), and makes their free, non-sliding nodes candidates, the worst cell's first
+(at most ``MAX_CANDIDATES``). The candidates are split into *independent sets*:
 no two nodes of a set share a cell of their *metric neighbourhood* (the node's cells and
 their face neighbours, whose values change when the node moves: finite-volume metrics use
 neighbour centres), so the nodes of a set are tried all at once. Per set a few trial

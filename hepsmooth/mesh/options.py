@@ -245,13 +245,12 @@ class ObjectiveChoice:
     @classmethod
     @input_checks()
     def of(cls, **given: Any) -> ObjectiveChoice:
-        from .objective import check_objective
-
+        """The validated choice (the metric's name is checked against the registry by
+        ``RunOptions.of``: the registry imports this module's users)."""
         c = cls(**given)
         fraction = v.as_fraction(c.objective_fraction, "objective_fraction")
         return dataclasses.replace(
             c,
-            objective=check_objective(c.objective),
             objective_rounds=v.as_count(c.objective_rounds, "objective_rounds"),
             objective_fraction=fraction,
             objective_tol=v.as_nonnegative(c.objective_tol, "objective_tol"),
