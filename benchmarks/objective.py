@@ -58,8 +58,6 @@ def table(name: str, mesh, rounds: int) -> list[str]:
     out = [f"**{name}** ({mesh.num_cells} cells)", "",
            "| run | max non-orth. | mean non-orth. | max skewness | min scaled Jacobian | "
            "min quality | invalid | s |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
-    q = cell_metrics(mesh, "quality")["quality"]
-    out.append(row("input", mesh, int(np.isnan(q).sum()), None))
     runs = [("getme", None), ("getme + objective non-orthogonality", "non-orthogonality"),
             ("getme + objective skewness", "skewness")]  # fmt: skip
     for label, objective in runs:
@@ -67,6 +65,8 @@ def table(name: str, mesh, rounds: int) -> list[str]:
         smoothed, info = hs.smooth_mesh(mesh, "getme", objective=objective, return_info=True,
                                         objective_rounds=rounds)  # fmt: skip
         seconds = time.perf_counter() - t
+        if objective is None:  # the input's invalid cells, as smoothing counts them
+            out.append(row("input", mesh, info.before["all"].invalid, None))
         out.append(row(label, smoothed, info.after["all"].invalid, seconds))
         if info.objective is not None:
             o = info.objective

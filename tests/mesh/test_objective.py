@@ -91,3 +91,11 @@ def test_unknown_objective_on_the_command_line(tmp_path):
     assert run.returncode == 2
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and "unknown objective 'nope'; known:" in lines[0]
+
+
+def test_partitioned_runs_refuse_an_objective():
+    pytest.importorskip("dask")
+    from hepsmooth.dask.meshes import run_options
+
+    with pytest.raises(InputError, match="is not partitioned"):
+        run_options("getme", {"objective": "skewness"})
