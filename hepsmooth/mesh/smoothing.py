@@ -34,7 +34,6 @@ from .foreign import as_mesh
 from .layers import restore_heights
 from .loops import MeshState
 from .model import Mesh
-from .objective import check_objective, improve_metric
 from .options import NodePolicy, ObjectiveChoice, RunFlags, TargetChoice, defaults, names
 from .phases import (
     PHASE_KEYWORDS,
@@ -82,7 +81,10 @@ class RunOptions:
         if unknown:
             raise TypeError(f"smooth_mesh got unexpected options {', '.join(unknown)}")
         pick = lambda cls_: {k: keywords[k] for k in names(cls_) if k in keywords}  # noqa: E731
-        check_objective(keywords.get("objective"))
+        if keywords.get("objective") is not None:  # lazily: the metrics import numba
+            from .objective import check_objective
+
+            check_objective(keywords["objective"])
         return cls(
             phase_settings(method, {k: keywords.get(k) for k in PHASE_KEYWORDS}),
             NodePolicy.of(**pick(NodePolicy)),
@@ -379,6 +381,8 @@ def smooth_mesh(
 
 def _improve(run: Prepared) -> dict[str, Any]:
     """The solver-metric phase (docs/spec.md §9.5) on ``run.state``; its report."""
+    from .objective import improve_metric  # lazily: the metrics import numba
+
     o = run.options.objective
     return improve_metric(run.mesh, run.state, o.objective, o.objective_rounds,
                           o.objective_fraction, o.objective_tol)  # fmt: skip
