@@ -199,7 +199,7 @@ def mesh_arrays(mesh: Mesh, poly: PolyCells | None = None) -> MeshArrays:
     """Flatten the cells of ``mesh`` the kernels evaluate: the table types (``TYPE_NAMES``),
     then the general polyhedra (``POLY_TYPE``; ``poly``: their tables when already built,
     e.g. a ``PolyCells.subset``)."""
-    per_type, general = _cells_by_type(mesh, want_general=poly is None)
+    per_type, general = cells_by_type(mesh, want_general=poly is None)
     if poly is None:
         poly = poly_cells(general, mesh.points)
     blocks, types, gids, sizes, ranges = [], [], [], [], {}
@@ -242,7 +242,7 @@ def mesh_arrays(mesh: Mesh, poly: PolyCells | None = None) -> MeshArrays:
     )
 
 
-def _cells_by_type(mesh: Mesh, want_general: bool = True) -> tuple[dict, list]:
+def cells_by_type(mesh: Mesh, want_general: bool = True) -> tuple[dict, list]:
     """``({type index: (node lists, global ids)}, general polyhedra)``: the table-type cells,
     collapsed cells and polyhedra that are table types under the type they really are; the
     other polyhedra as ``[(node lists (M, k), faces, global ids)]`` per block (not gathered

@@ -17,8 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from ..elements.cells import CELL_TYPES, is_polyhedron
+from ..elements.cells import CELL_TYPES, TYPE_NAMES, is_polyhedron
 from ..errors import InputError
+from .arrays import cells_by_type
 from .collapsed import degenerate_cells, describe_degenerate
 from .metrics import (
     METRICS,
@@ -141,17 +142,27 @@ FAILING_CELLS_SHOWN = 10
 
 def metric_types(mesh: Mesh) -> dict[str, np.ndarray]:
     """The global cell ids of each cell type, grouped as the quality table groups them:
-    ``{type: (M,) int64}``, the cell table's types in its order, then ``"polyhedron"`` (every
-    ``polyhedron<k>`` block), then the other block types (surface cells) as they appear.
-    Collapsed cells stay in their block's type."""
+    ``{type: (M,) int64}``, the cell table's types in its order (collapsed cells and
+    polyhedra that are a table type, an OpenFOAM case's hexahedra, under the type they
+    are: :func:`~hepsmooth.mesh.arrays.cells_by_type`), then ``"polyhedron"`` (the other
+    polyhedra), then the other block types (surface cells) as they appear."""
     groups: dict[str, list[np.ndarray]] = {}
+    table, _ = cells_by_type(mesh, want_general=False)
+    placed = np.zeros(mesh.num_cells, dtype=bool)
+    for t, (_, ids) in table.items():
+        groups[TYPE_NAMES[t]] = list(ids)
+        for part in ids:
+            placed[part] = True
     offsets = mesh.block_offsets()
     for i, b in enumerate(mesh.blocks):
-        name = "polyhedron" if is_polyhedron(b.type) else b.type
-        groups.setdefault(name, []).append(np.arange(offsets[i], offsets[i + 1]))
+        rest = np.arange(offsets[i], offsets[i + 1])
+        rest = rest[~placed[rest]]
+        if len(rest):
+            name = "polyhedron" if is_polyhedron(b.type) else b.type
+            groups.setdefault(name, []).append(rest)
     order = [*CELL_TYPES, "polyhedron"]
     names = sorted(groups, key=lambda n: order.index(n) if n in order else len(order))
-    return {n: np.concatenate(groups[n]).astype(np.int64) for n in names}
+    return {n: np.sort(np.concatenate(groups[n])).astype(np.int64) for n in names}
 
 
 def metric_range(values: np.ndarray, metric: Metric) -> tuple[float, float] | None:

@@ -174,3 +174,22 @@ def test_results_do_not_depend_on_the_thread_count():
     finally:
         numba.set_num_threads(previous)
     np.testing.assert_array_equal(element_metrics("hexahedron", P, c, METRICS), one)
+
+
+def test_polyhedra_that_are_hexahedra_are_measured_as_hexahedra(tmp_path):
+    # An OpenFOAM case stores every cell as a polyhedron: its hexahedra (recognised by the
+    # smoother's recogniser) get the hexahedron's metrics, grouped under "hexahedron".
+    from hepsmooth.mesh.summary import metric_types
+
+    mesh = gmsh_meshes.hex_sphere(0.9)
+    hs.write(tmp_path / "case" / "case.foam", mesh)
+    case = hs.read(tmp_path / "case")
+    assert all(b.type.startswith("polyhedron") for b in case.blocks if b.faces is not None)
+    names = ["scaled-jacobian", "shape", "skew"]
+    want = cell_metrics(mesh, names)
+    got = cell_metrics(case, names)
+    volume = metric_types(case)["hexahedron"]
+    assert len(volume) == len(mesh.cells("hexahedron"))
+    for n in names:
+        np.testing.assert_allclose(np.sort(got[n][volume]), np.sort(want[n][~np.isnan(want[n])]),
+                                   rtol=1e-12, atol=1e-14)  # fmt: skip

@@ -2,20 +2,22 @@
 ``vtkMeshQuality`` gives tets, pyramids, wedges and hexahedra.
 
 The cells of the four types are found once per :class:`~.registry.MetricCache` (shared by
-every Verdict metric): each block's cells, and the collapsed cells of any table type that
-are one of the four (``collapsed.split_collapsed``: a hexahedron ``(0, 1, 2, 2, 4, 5, 6, 6)``
-is measured as the wedge it is, as ``cell_quality`` measures it). Every other cell
-(heptahedra and the other table types, polyhedra, surface cells) and every (type, metric)
-pair Verdict does not define get NaN. The kernels: :mod:`hepsmooth.kernels.metrics.verdict`.
+every Verdict metric) by the recogniser the smoother uses: each block's cells, the
+collapsed cells of any table type that are one of the four (a hexahedron ``(0, 1, 2, 2, 4,
+5, 6, 6)`` is measured as the wedge it is, as ``cell_quality`` measures it), and the
+polyhedra that are one of them (an OpenFOAM case's cells, positively oriented, in VTK's
+node order). Every other cell (heptahedra and the other table types, general polyhedra,
+surface cells) and every (type, metric) pair Verdict does not define get NaN. The
+kernels: :mod:`hepsmooth.kernels.metrics.verdict`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ...elements.cells import CELL_TYPES
+from ...elements.cells import TYPE_NAMES
 from ...kernels.metrics.verdict import DEFINED, element_metrics
-from ..collapsed import split_collapsed
+from ..arrays import cells_by_type
 from ..model import Mesh
 from .registry import Metric, MetricCache, register_metric
 
@@ -25,25 +27,18 @@ VERDICT_TYPES = ("tetra", "pyramid", "wedge", "hexahedron")
 
 def verdict_cells(mesh: Mesh) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """``{type: (global cell ids (M,), node lists (M, k))}`` of the cells Verdict measures,
-    collapsed cells under the type they really are; ids ascending within a type."""
-    acc: dict[str, tuple[list, list]] = {}
-    offsets = mesh.block_offsets()
-    for i, b in enumerate(mesh.blocks):
-        if b.type not in CELL_TYPES or not len(b):
-            continue
-        keep, found = split_collapsed(b.type, b.cells)
-        parts = [(b.type, np.flatnonzero(keep), b.cells[keep])]
-        parts += [(t, rows, nodes) for t, (rows, nodes) in found.items()]
-        for t, rows, nodes in parts:
-            if t in VERDICT_TYPES and len(rows):
-                ids, cells = acc.setdefault(t, ([], []))
-                ids.append(offsets[i] + rows)
-                cells.append(nodes)
+    found by the one recogniser (:func:`~hepsmooth.mesh.arrays.cells_by_type`): cells of the
+    four types, collapsed cells and polyhedra (an OpenFOAM case's hexahedra) under the type
+    they really are; ids ascending within a type."""
+    per_type, _ = cells_by_type(mesh, want_general=False)
     out = {}
-    for t, (ids, cells) in acc.items():
+    for t, (cells, ids) in per_type.items():
+        name = TYPE_NAMES[t]
+        if name not in VERDICT_TYPES:
+            continue
         ids, cells = np.concatenate(ids).astype(np.int64), np.concatenate(cells)
         order = np.argsort(ids, kind="stable")
-        out[t] = (ids[order], np.ascontiguousarray(cells[order]))
+        out[name] = (ids[order], np.ascontiguousarray(cells[order]))
     return out
 
 
