@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .model import Mesh
-from .polyfaces import offsets_from_sizes
+from .polyfaces import offsets_from_sizes, ragged_take
 from .topology import unique_rows_count
 
 
@@ -104,9 +104,8 @@ def face_table(mesh: Mesh) -> FaceTable:
     # Internal faces by (owner, neighbour), then boundary faces by owner (ties: input order).
     key = np.where(boundary, np.iinfo(np.int64).max, neighbour)
     order = np.lexsort((np.arange(len(owner)), key, owner, boundary))
-    offsets = offsets_from_sizes(sizes[order])
-    pos = np.repeat(start[order] - offsets[:-1], sizes[order]) + np.arange(offsets[-1])
-    return FaceTable(offsets, flat[pos], owner[order], neighbour[order])
+    offsets, nodes = ragged_take(start, flat, order)
+    return FaceTable(offsets, nodes, owner[order], neighbour[order])
 
 
 __all__ = ["FaceTable", "face_table"]

@@ -14,7 +14,7 @@ image, and ± a step along one axis, x, y, z in turn by round, scaled by its edg
 and halved when a node finds no move) are evaluated with one metric evaluation each. A
 node keeps its best trial that lowers the worst value of its neighbourhood (raises it,
 for a "higher is better" metric) and keeps every cell of its own valid with quality at
-least ``min(its quality before the phase, the mesh's minimum before the phase)``.
+least the mesh's minimum before the phase.
 
 The finite-volume metrics re-evaluate cheaply: the face table and the kernels' tables are
 built once, only the geometry and value kernels run again at new positions
@@ -36,7 +36,7 @@ from .metrics import METRICS, MetricCache
 from .model import Mesh
 
 #: Keys of :class:`MetricCache` that depend on the topology only (kept between evaluations).
-TOPOLOGY_KEYS = ("face_table", "verdict_cells")
+TOPOLOGY_KEYS = ("face_table", "table_cells", "verdict_cells")
 #: Trial steps toward the edge neighbours' mean and toward the GETMe image (fractions).
 LAPLACE_STEPS = (1.0, 0.5)
 GETME_STEPS = (1.0, 0.5)
@@ -189,7 +189,7 @@ def _independent_sets(nodes: np.ndarray, hoods: Neighbourhoods,
     return sets, around
 
 
-def _targets(state: MeshState, nodes: np.ndarray, sigma: float) -> tuple:
+def _targets(state: MeshState, sigma: float) -> tuple:
     """Each node's edge neighbours' mean and GETMe simultaneous image (``(P, 3)`` each),
     and its mean edge length ``(P,)``."""
     nn_ptr, nn = state.A.neighbours
@@ -199,8 +199,7 @@ def _targets(state: MeshState, nodes: np.ndarray, sigma: float) -> tuple:
     sums[counts == 0] = 0.0
     lap = sums / np.maximum(counts, 1)[:, None]
     src = np.repeat(np.arange(len(P)), counts)
-    length = np.zeros(len(P))
-    np.add.at(length, src, np.linalg.norm(P[nn] - P[src], axis=1))
+    length = np.bincount(src, np.linalg.norm(P[nn] - P[src], axis=1), minlength=len(P))
     length /= np.maximum(counts, 1)
     state.transform_cells("getme", (sigma, 1.0, 0.0))
     acc = np.zeros((len(P), 4))
@@ -220,7 +219,8 @@ def improve_metric(mesh: Mesh, state: MeshState, name: str, rounds: int, fractio
     movable = state.free.copy()
     if state.slider is not None:
         movable[state.slider.nodes] = False
-    floor = np.minimum(state.q, state.min) if len(state.q) else state.q.copy()
+    # min(a cell's quality, the mesh minimum) is the mesh minimum: one floor for every cell
+    floor = state.min if len(state.q) else 0.0
     before = ev.values(state.P)
     ok0 = np.isfinite(before)
     step = None
@@ -231,7 +231,7 @@ def improve_metric(mesh: Mesh, state: MeshState, name: str, rounds: int, fractio
     for _ in range(rounds if ok0.any() else 0):
         done += 1
         accepted = 0
-        lap, image, length = _targets(state, np.arange(len(state.P)), MESH_SIGMA)
+        lap, image, length = _targets(state, MESH_SIGMA)
         if step is None:
             step = AXIS_STEP * length
         cands = _candidates(state, hoods, np.where(ok0, bad, np.nan), movable, fraction)
@@ -273,7 +273,7 @@ def _worst(values: np.ndarray, ok: np.ndarray, better: str) -> float:
 
 
 def _try_set(state: MeshState, ev: MetricEvaluator, S: np.ndarray, around: dict,
-             hoods: Neighbourhoods, bad: np.ndarray, ok0: np.ndarray, floor: np.ndarray,
+             hoods: Neighbourhoods, bad: np.ndarray, ok0: np.ndarray, floor: float,
              lap: np.ndarray, image: np.ndarray, step: np.ndarray,
              axis_of: int) -> int:  # fmt: skip
     """Try the trial moves of the independent set ``S`` at once; apply each node's best.
@@ -304,7 +304,7 @@ def _try_set(state: MeshState, ev: MetricEvaluator, S: np.ndarray, around: dict,
     for i, d in enumerate(trials):
         state.P[S] = (x + d).astype(state.P.dtype)
         state.evaluate()
-        guard = state.valid[ocat] & (state.q[ocat] >= floor[ocat])
+        guard = state.valid[ocat] & (state.q[ocat] >= floor)
         passes = np.logical_and.reduceat(guard, optr[:-1])
         value = worst_of(ev.sign * ev.values(state.P))
         better = passes & (value < best - 1e-12 * np.maximum(np.abs(best), 1.0))

@@ -229,7 +229,7 @@ class ObjectiveChoice:
         None,
         "after the method's phases, improve the worst cells by this metric (any of "
         "'hepsmooth quality --metrics': non-orthogonality, skewness, scaled-jacobian, ...), "
-        "never lowering a cell's quality below min(its own, the mesh's minimum) before it",
+        "never lowering a cell's quality below the mesh's minimum before it",
         metavar="NAME",
     )
     objective_rounds: int = option(20, "round limit of the --objective phase", type=int)

@@ -319,8 +319,8 @@ def smooth_mesh(
         greedy local search moves the free, non-sliding nodes of the worst cells by this
         metric of :data:`hepsmooth.mesh.metrics.METRICS` (``"non-orthogonality"``,
         ``"skewness"``, ``"scaled-jacobian"``, ...; its ``better`` says which way), never
-        making a cell invalid nor any cell's normalized quality lower than min(its quality
-        before the phase, the mesh's minimum before it). ``MeshInfo.objective`` reports it.
+        making a cell invalid nor any cell's normalized quality lower than the mesh's
+        minimum before the phase. ``MeshInfo.objective`` reports it.
         An unknown name raises ``ValueError`` naming the known ones.
     objective_rounds : int, default 20
         Round limit of that phase.

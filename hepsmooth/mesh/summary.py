@@ -19,16 +19,17 @@ import numpy as np
 
 from ..elements.cells import CELL_TYPES, TYPE_NAMES, is_polyhedron
 from ..errors import InputError
-from .arrays import cells_by_type
 from .collapsed import degenerate_cells, describe_degenerate
 from .metrics import (
     METRICS,
     Metric,
+    MetricCache,
     Requirement,
     cell_metrics,
     check_metrics,
     parse_requirements,
 )
+from .metrics.registry import table_cells
 from .model import Mesh
 from .options import check_kind
 from .quality import cell_quality, left_handed_blocks
@@ -140,14 +141,16 @@ def quality_summary(
 FAILING_CELLS_SHOWN = 10
 
 
-def metric_types(mesh: Mesh) -> dict[str, np.ndarray]:
+def metric_types(mesh: Mesh, cache: MetricCache | None = None) -> dict[str, np.ndarray]:
     """The global cell ids of each cell type, grouped as the quality table groups them:
     ``{type: (M,) int64}``, the cell table's types in its order (collapsed cells and
     polyhedra that are a table type, an OpenFOAM case's hexahedra, under the type they
     are: :func:`~hepsmooth.mesh.arrays.cells_by_type`), then ``"polyhedron"`` (the other
-    polyhedra), then the other block types (surface cells) as they appear."""
+    polyhedra), then the other block types (surface cells) as they appear. ``cache``: the
+    metrics' :class:`~hepsmooth.mesh.metrics.MetricCache` of ``mesh``, whose recognised cells
+    are reused."""
     groups: dict[str, list[np.ndarray]] = {}
-    table, _ = cells_by_type(mesh, want_general=False)
+    table = table_cells(MetricCache(mesh) if cache is None else cache)
     placed = np.zeros(mesh.num_cells, dtype=bool)
     for t, (_, ids) in table.items():
         groups[TYPE_NAMES[t]] = list(ids)
@@ -298,8 +301,9 @@ def metric_summary(
     listed = [names] if isinstance(names, str) else list(names)
     named = [n for text in listed for n in text.split(",")]
     wanted = check_metrics([*named, *(r.metric for r in requirements)])
-    values = cell_metrics(mesh, wanted)
-    types = metric_types(mesh)
+    cache = MetricCache(mesh)
+    values = cell_metrics(mesh, wanted, cache)
+    types = metric_types(mesh, cache)
     metrics = {}
     for name in wanted:
         m = METRICS[name]

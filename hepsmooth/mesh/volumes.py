@@ -20,6 +20,7 @@ import numpy as np
 from .constraints import cell_regions
 from .facetable import FaceTable, face_table
 from .model import Mesh
+from .polyfaces import ragged_take
 
 #: Newton steps of :func:`preserve_volumes`, and the relative volume error it stops at.
 VOLUME_STEPS = 6
@@ -76,8 +77,7 @@ def _surface_groups(t: FaceTable, P: np.ndarray, region: np.ndarray, movable: np
     group = np.asarray(group).ravel()
     faces = np.flatnonzero(keep)
     sizes = t.sizes()[faces]
-    pos = np.repeat(t.offsets[faces], sizes) + _ranks(sizes)
-    nodes = t.nodes[pos]
+    _, nodes = ragged_take(t.offsets, t.nodes, faces)
     x = P[nodes]
     nxt = np.arange(len(nodes)) + 1
     ends = np.cumsum(sizes)
@@ -104,12 +104,6 @@ def _surface_groups(t: FaceTable, P: np.ndarray, region: np.ndarray, movable: np
         if np.isfinite(b):
             jac[np.searchsorted(regions, b), g] -= w
     return jac, node_group, normal, regions
-
-
-def _ranks(sizes: np.ndarray) -> np.ndarray:
-    """``0 .. s-1`` for each size ``s``, concatenated."""
-    start = np.repeat(np.cumsum(sizes) - sizes, sizes)
-    return np.arange(int(sizes.sum())) - start
 
 
 def preserve_volumes(

@@ -82,11 +82,25 @@ def check_metrics(names: str | Iterable[str]) -> tuple[str, ...]:
     return out
 
 
-def cell_metrics(mesh: Mesh, names: str | Iterable[str]) -> dict[str, np.ndarray]:
+def table_cells(cache: MetricCache) -> dict:
+    """The cells of ``cache.mesh`` that are table types, found once per cache by the one
+    recogniser (:func:`hepsmooth.mesh.arrays.cells_by_type`: collapsed cells and polyhedra
+    under the type they are), ``{type index: (node lists, global ids)}``; recognising an
+    OpenFOAM case's polyhedra costs seconds per 10⁶ cells, so the metrics and their report
+    share it."""
+    from ..arrays import cells_by_type
+
+    return cache.shared("table_cells", lambda mesh: cells_by_type(mesh, want_general=False)[0])
+
+
+def cell_metrics(
+    mesh: Mesh, names: str | Iterable[str], cache: MetricCache | None = None
+) -> dict[str, np.ndarray]:
     """The metrics ``names`` of every cell of ``mesh``: ``{name: (num_cells,) float64}``.
 
     Values follow the mesh's global cell order (its blocks in order); NaN where a metric is
-    not defined. The metrics share their common parts (one :class:`MetricCache`).
+    not defined. The metrics share their common parts (one :class:`MetricCache`; pass
+    ``cache`` to share them with the caller too).
 
     Examples
     --------

@@ -17,20 +17,17 @@ import numpy as np
 
 from ...elements.cells import TYPE_NAMES
 from ...kernels.metrics.verdict import DEFINED, element_metrics
-from ..arrays import cells_by_type
-from ..model import Mesh
-from .registry import Metric, MetricCache, register_metric
+from .registry import Metric, MetricCache, register_metric, table_cells
 
 #: The cell types Verdict measures.
 VERDICT_TYPES = ("tetra", "pyramid", "wedge", "hexahedron")
 
 
-def verdict_cells(mesh: Mesh) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def verdict_cells(per_type: dict) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """``{type: (global cell ids (M,), node lists (M, k))}`` of the cells Verdict measures,
     found by the one recogniser (:func:`~hepsmooth.mesh.arrays.cells_by_type`): cells of the
     four types, collapsed cells and polyhedra (an OpenFOAM case's hexahedra) under the type
-    they really are; ids ascending within a type."""
-    per_type, _ = cells_by_type(mesh, want_general=False)
+    they really are; ids ascending within a type. ``per_type``: :func:`.registry.table_cells`."""
     out = {}
     for t, (cells, ids) in per_type.items():
         name = TYPE_NAMES[t]
@@ -45,7 +42,7 @@ def verdict_cells(mesh: Mesh) -> dict[str, tuple[np.ndarray, np.ndarray]]:
 def verdict_metric(cache: MetricCache, name: str) -> np.ndarray:
     """Verdict's ``name`` of every cell of ``cache.mesh`` in global cell order (float64), NaN
     where it is not defined."""
-    cells = cache.shared("verdict_cells", verdict_cells)
+    cells = cache.shared("verdict_cells", lambda mesh: verdict_cells(table_cells(cache)))
     out = np.full(cache.mesh.num_cells, np.nan)
     points = np.asarray(cache.mesh.points, dtype=np.float64)
     for t, (ids, nodes) in cells.items():
