@@ -38,7 +38,7 @@ import numpy as np
 from ..elements.cells import is_volume
 from ..mesh.constraints import TAG_ARRAYS, region_array
 from ..mesh.model import CellBlock, Mesh
-from ..mesh.polyfaces import PolyFaces, offsets_from_sizes
+from ..mesh.polyfaces import PolyFaces, offsets_from_sizes, ragged_take
 from ..mesh.topology import unique_rows_count
 from . import foamfile as ff
 from .atomic import atomic_directory, atomic_output, probe_writable
@@ -331,26 +331,14 @@ def _cell_faces(offsets, nodes, owner, neighbour, C: int, o_path: Path) -> PolyF
     return PolyFaces(offsets_from_sizes(counts), new_offsets, nodes[pos])
 
 
-def _unique_nodes(faces: PolyFaces, P: int) -> tuple[np.ndarray, np.ndarray]:
-    """:meth:`PolyFaces.unique_nodes`, with one combined sort key (faster)."""
-    key = np.repeat(faces.face_cells(), faces.face_sizes()) * np.int64(P) + faces.nodes
-    key.sort()  # (np.unique hashes first: several times slower on 10^7 keys)
-    keep = np.ones(len(key), dtype=bool)
-    keep[1:] = key[1:] != key[:-1]
-    key = key[keep]
-    cell = key // P
-    counts = np.bincount(cell, minlength=faces.num_cells)
-    return offsets_from_sizes(counts), key - cell * P
-
-
 def _assemble(points, cell_faces, offsets, nodes, patches, Fi, zones, C, F, P) -> Mesh:
-    node_off, node_ids = _unique_nodes(cell_faces, P)
+    node_off, node_ids = cell_faces.unique_nodes()
     k = np.diff(node_off)
     order = None
     if len(k) > 1 and (np.diff(k) < 0).any():  # group cells by node count (stable)
         order = np.argsort(k, kind="stable")
         cell_faces = cell_faces.take(order)
-        node_off, node_ids = _unique_nodes(cell_faces, P)
+        node_off, node_ids = ragged_take(node_off, node_ids, order)
     blocks, data = [], []
     region = np.zeros(C, dtype=np.int64)
     field_data: dict[str, np.ndarray] = {}

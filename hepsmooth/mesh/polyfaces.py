@@ -141,14 +141,20 @@ class PolyFaces:
         return [faces[co[c] : co[c + 1]] for c in range(self.num_cells)]
 
     def unique_nodes(self) -> tuple[np.ndarray, np.ndarray]:
-        """Sorted distinct point ids of every cell as CSR ``(offsets (M+1,), ids)``."""
-        node_cell = np.repeat(self.face_cells(), self.face_sizes())
-        order = np.lexsort((self.nodes, node_cell))
-        c, n = node_cell[order], self.nodes[order]
-        keep = np.ones(len(n), dtype=bool)
-        keep[1:] = (c[1:] != c[:-1]) | (n[1:] != n[:-1])
-        counts = np.bincount(c[keep], minlength=self.num_cells)
-        return offsets_from_sizes(counts), n[keep]
+        """Sorted distinct point ids of every cell as CSR ``(offsets (M+1,), ids)``.
+
+        One combined int64 key per slot (``cell * P + node``) sorted in place: several
+        times faster than ``lexsort`` over two columns or ``np.unique`` on the 10⁷ slots of
+        an OpenFOAM case of 10⁶ cells."""
+        P = np.int64(int(self.nodes.max()) + 1 if len(self.nodes) else 1)
+        key = np.repeat(self.face_cells(), self.face_sizes()) * P + self.nodes
+        key.sort()
+        keep = np.ones(len(key), dtype=bool)
+        keep[1:] = key[1:] != key[:-1]
+        key = key[keep]
+        cell = key // P
+        counts = np.bincount(cell, minlength=self.num_cells)
+        return offsets_from_sizes(counts), key - cell * P
 
     def equals(self, other: PolyFaces) -> bool:
         """Same cells, faces and node cycles (exactly, order included)."""
