@@ -49,7 +49,7 @@ from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks, 
 from .results import MeshHistory, MeshInfo, Progress, UntangleResult, stats_by_type
 from .targets import frames, resolve, target_maps
 from .untangle import TangledMeshError, UntangleParameters, only_polyhedra, refuse_folds
-from .volumes import preserve_volumes, volume_changes
+from .volumes import preserve_volumes, relative_changes, volumes_before_after
 
 _POLICY, _FLAGS, _TARGET = defaults(NodePolicy), defaults(RunFlags), defaults(TargetChoice)
 _OBJECTIVE = defaults(ObjectiveChoice)
@@ -104,8 +104,8 @@ class RunOptions:
 
 
 def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str) -> dict[str, Any]:
-    """How far sliding nodes moved and, unless the boundary is fixed, how the domain changed
-    (NumPy volumes: about 10 s per 10⁶ cells, paid only then)."""
+    """How far sliding nodes moved and, unless the boundary is fixed, how far boundary
+    nodes moved (the volumes: :func:`_volume_report`)."""
     out: dict[str, Any] = {}
     if roles.slider is not None:
         n = roles.slider.nodes
@@ -115,20 +115,22 @@ def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str) -> dic
         b = mesh.boundary_nodes()
         moved = np.linalg.norm(P[b] - mesh.points[b], axis=1)
         out["boundary_displacement"] = float(moved.max()) if len(b) else 0.0
-        before = mesh.cell_volumes()
-        after = mesh.with_points(P).cell_volumes()
-        ok = np.isfinite(before)
-        out["volume_change"] = float(after[ok].sum() / before[ok].sum() - 1.0)
     return out
 
 
 def _volume_report(run: Prepared, state: Any) -> dict[str, Any]:
-    """Each region's volume change, when sliding nodes or a free boundary could change it;
-    with ``preserve_volume`` also the change before the correction."""
+    """Each region's volume change, when sliding nodes or a free boundary could change it
+    (and the whole domain's, unless the boundary is fixed); with ``preserve_volume`` also the
+    change before the correction. NumPy volumes: about 10 s per 10⁶ cells, paid only then."""
     policy = run.options.policy
     if run.roles.slider is None and policy.boundary == "hold":
         return {}
-    out = {"region_volume_change": volume_changes(run.mesh, state.P, run.roles.region_array)}
+    before, after = volumes_before_after(run.mesh, state.P, run.roles.region_array)
+    out: dict[str, Any] = {
+        "region_volume_change": relative_changes(before, after, run.roles.region_array)
+    }
+    if policy.boundary != "hold":
+        out["volume_change"] = float(sum(after.values()) / sum(before.values()) - 1.0)
     if run.corrected is not None:
         out["region_volume_corrected"] = run.corrected
     return out

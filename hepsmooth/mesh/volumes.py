@@ -17,6 +17,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..elements.cells import is_volume
 from .constraints import cell_regions
 from .facetable import FaceTable, face_table
 from .model import Mesh
@@ -30,10 +31,10 @@ VOLUME_TOLERANCE = 1e-12
 def cell_region_ids(mesh: Mesh, region_array: str | None) -> np.ndarray:
     """Region value of every global cell ``(C,)`` float64: ``region_array``'s, or 0 for one
     region; NaN for cells that hold no volume (surface cells)."""
-    volume = np.isfinite(mesh.cell_volumes()) if region_array is None else None
     if region_array is not None:
         return cell_regions(mesh, region_array)
-    return np.where(volume, 0.0, np.nan)
+    parts = [np.full(len(b), 0.0 if is_volume(b.type) else np.nan) for b in mesh.blocks]
+    return np.concatenate(parts) if parts else np.zeros(0)
 
 
 def region_volumes(mesh: Mesh, P: np.ndarray, region: np.ndarray) -> dict[float, float]:
@@ -45,13 +46,23 @@ def region_volumes(mesh: Mesh, P: np.ndarray, region: np.ndarray) -> dict[float,
     return {float(k): float(s) for k, s in zip(keys, sums, strict=True)}
 
 
+def volumes_before_after(mesh: Mesh, P: np.ndarray, region_array: str | None):
+    """``(before, after)``: :func:`region_volumes` at ``mesh.points`` and at ``P``."""
+    region = cell_region_ids(mesh, region_array)
+    return region_volumes(mesh, mesh.points, region), region_volumes(mesh, P, region)
+
+
+def relative_changes(before: dict, after: dict, region_array: str | None) -> dict[str, float]:
+    """``{region: after / before - 1}`` (region names: the region array's values, ``"all"``
+    for one region)."""
+    name = (lambda r: f"{r:g}") if region_array is not None else (lambda r: "all")
+    return {name(r): after[r] / before[r] - 1.0 for r in before if before[r] != 0}
+
+
 def volume_changes(mesh: Mesh, P: np.ndarray, region_array: str | None) -> dict[str, float]:
     """``{region: volume after / volume before - 1}`` between ``mesh.points`` and ``P``
     (region names: the region array's values, ``"all"`` for one region)."""
-    region = cell_region_ids(mesh, region_array)
-    before, after = region_volumes(mesh, mesh.points, region), region_volumes(mesh, P, region)
-    name = (lambda r: f"{r:g}") if region_array is not None else (lambda r: "all")
-    return {name(r): after[r] / before[r] - 1.0 for r in before if before[r] != 0}
+    return relative_changes(*volumes_before_after(mesh, P, region_array), region_array)
 
 
 def _surface_groups(t: FaceTable, P: np.ndarray, region: np.ndarray, movable: np.ndarray):
