@@ -31,18 +31,23 @@ class UserError(Exception):
     one line, exit status 2. Its message names options as typed (``--bins``)."""
 
 
-def read_mesh(path: str, volume: bool = False):
-    """The mesh in ``path``; with ``volume``, an error if it has no volume cells."""
+def read_mesh(path: str, volume: bool = False, polygons: bool = False):
+    """The mesh in ``path``; with ``volume``, an error if it has no volume cells (with
+    ``polygons`` also, unless it has polygons: a polygon run's mesh, docs/spec.md §4.12)."""
     from ..elements.cells import is_volume
     from ..io import read
     from ..mesh.model import Mesh
+    from ..mesh.polygonal import is_polygon_block
 
     obj = read(path)
     if not isinstance(obj, Mesh):
         raise UserError(f"{path}: holds an element batch, not a mesh (use 'hepsmooth transform')")
     if volume and not any(is_volume(t) for t in obj.cell_types):
+        if polygons and any(is_polygon_block(t) for t in obj.cell_types):
+            return obj
         has = ", ".join(obj.cell_types) or "no cells"
-        raise UserError(f"{path}: has no volume cells (it has {has}); this needs a volume mesh")
+        needs = "volume or polygon (triangle, quad, polygon)" if polygons else "volume"
+        raise UserError(f"{path}: has no {needs} cells (it has {has}); this needs a {needs} mesh")
     return obj
 
 

@@ -163,22 +163,30 @@ class ProgressLine:
 def quality_text(data: dict[str, Any]) -> str:
     """The text table of :func:`hepsmooth.mesh.summary.quality_summary`."""
     w = max(12, *(len(name) for name in data["types"]))
+    surface = data.get("surface")
     head = (
         f"{'cell type':<{w}} {'count':>8} {'invalid':>8} {'q min':>7} {'q mean':>7}"
-        f" {'q max':>7} {'e min':>7} {'e mean':>7} {'e max':>7}"
+        f" {'q max':>7}" + ("" if surface else f" {'e min':>7} {'e mean':>7} {'e max':>7}")
     )
     lines = [head, "-" * len(head)]
     for name, s in data["types"].items():
+        energy = (f" {s['energy_min']:>7.4f} {s['energy_mean']:>7.4f} {s['energy_max']:>7.4f}"
+                  if not surface else "")  # fmt: skip
         lines.append(
             f"{name:<{w}} {s['count']:>8d} {s['invalid']:>8d} {s['min']:>7.4f}"
-            f" {s['mean']:>7.4f} {s['max']:>7.4f} {s['energy_min']:>7.4f}"
-            f" {s['energy_mean']:>7.4f} {s['energy_max']:>7.4f}"
+            f" {s['mean']:>7.4f} {s['max']:>7.4f}{energy}"
         )
-    lines.append(
-        f"q: 1 = ideal; {', '.join(CORNER_QUALITY_TYPES)}: corner mean ratios (harmonic"
-        f" mean), {', '.join(DECOMPOSITION_QUALITY_TYPES)}: mean ratio / best of its type;"
-        " e: BDAMe / decomposition energy"
-    )
+    if surface:
+        lines.append(
+            "q: 1 = ideal; the corners' mean ratio against the regular polygon"
+            " (GETMe book eq. 2.6), 0 for a polygon with a corner turned over"
+        )
+    else:
+        lines.append(
+            f"q: 1 = ideal; {', '.join(CORNER_QUALITY_TYPES)}: corner mean ratios (harmonic"
+            f" mean), {', '.join(DECOMPOSITION_QUALITY_TYPES)}: mean ratio / best of its type;"
+            " e: BDAMe / decomposition energy"
+        )
     if data.get("target", "regular") != "regular":
         lines.append(f"q measured against the {data['target']} target of each cell")
     for name, s in data["types"].items():
@@ -192,6 +200,13 @@ def quality_text(data: dict[str, Any]) -> str:
     if data.get("degenerate"):
         note = " (counted in the table above; a collapse, not a tangle: re-mesh or remove them)"
         lines += ["", data["degenerate"]["text"] + note]
+    if surface:
+        shape = ("planar" if surface["planar"] else "closed surface" if surface["closed"]
+                 else "open surface")  # fmt: skip
+        rim = f", {surface['rim_edges']} rim edges" if surface["rim_edges"] else ""
+        volume = ("" if surface["enclosed_volume"] is None
+                  else f", enclosed volume {surface['enclosed_volume']:.6g}")  # fmt: skip
+        lines += ["", f"polygon mesh: {shape}{rim}; area {surface['area']:.6g}{volume}"]
     c = data["conformity"]
     if c is not None:
         lines += [

@@ -19,6 +19,7 @@ from ..kernels.mesh import NO_FRAMES, Frames, Topology  # plain NamedTuples: no 
 from .collapsed import split_collapsed
 from .model import Mesh
 from .polycells import PolyCells, poly_cells
+from .polygonal import PolygonCells, polygon_blocks, polygon_cells
 from .polytypes import split_polyhedra
 
 _EMPTY = np.zeros(0, dtype=np.int64)
@@ -29,7 +30,12 @@ POLY_TYPE = len(TYPE_NAMES)
 #: for 2 types (the sample's) they compile in 7.8 s, for all 7 in 13 s (measured before the
 #: eighth, penta_pyramid), so a mesh of more types gets the all-type passes, shared by all.
 EXACT_TYPES = 2
-KERNEL_TYPE_NAMES = (*TYPE_NAMES, "polyhedron")
+#: Kernel type index of the polygons of a polygon run (docs/spec.md §4.12), after the
+#: polyhedra: a run has polyhedra or polygons, never both.
+POLYGON_TYPE = POLY_TYPE + 1
+KERNEL_TYPE_NAMES = (*TYPE_NAMES, "polyhedron", "polygon")
+#: The kernel families that carry run-time tables in ``topo.poly`` (not table types).
+FAMILY_TYPES = (POLY_TYPE, POLYGON_TYPE)
 
 
 def _csr(keys: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -62,6 +68,8 @@ class MeshArrays:
     global_ids: np.ndarray
     poly: PolyCells
     frames: Frames = NO_FRAMES
+    polygons: PolygonCells | None = None
+    """A polygon run's polygons (``POLYGON_TYPE``, docs/spec.md §4.12), None otherwise."""
 
     def with_frames(self, frames: Frames) -> MeshArrays:
         """The same arrays with the target maps ``frames`` (the derived neighbour tables
@@ -83,11 +91,11 @@ class MeshArrays:
         present, or every table type when more than ``EXACT_TYPES`` are (one compilation
         then serves every hybrid mesh). Never without a table type: type 0 stands in when
         there is none (the kernels need one)."""
-        table = [t for t in sorted(self.type_ranges) if t != POLY_TYPE]
+        table = [t for t in sorted(self.type_ranges) if t not in FAMILY_TYPES]
         if len(table) > EXACT_TYPES:
             table = list(range(len(TYPE_NAMES)))
         table = table or [0]
-        return (*table, POLY_TYPE) if POLY_TYPE in self.type_ranges else tuple(table)
+        return (*table, *(t for t in FAMILY_TYPES if t in self.type_ranges))
 
     @cached_property
     def topo(self) -> Topology:
@@ -99,6 +107,8 @@ class MeshArrays:
         poly = None
         if POLY_TYPE in self.type_ranges:
             poly = self.poly.kernel_tuple(self.type_ranges[POLY_TYPE][0])
+        elif POLYGON_TYPE in self.type_ranges:
+            poly = self.polygons.kernel_tuple(self.type_ranges[POLYGON_TYPE][0])
         return Topology(
             cptr=self.cptr,
             cnodes=self.cnodes,
@@ -112,8 +122,15 @@ class MeshArrays:
 
     @property
     def ranges_by_name(self) -> dict[str, tuple[int, int]]:
-        """``type_ranges`` keyed by type name (``"polyhedron"``: the general polyhedra)."""
-        return {KERNEL_TYPE_NAMES[t]: r for t, r in self.type_ranges.items()}
+        """``type_ranges`` keyed by type name (``"polyhedron"``: the general polyhedra; a
+        polygon run's polygons by size, ``"triangle"``, ``"quad"``, ``"polygon<k>"``)."""
+        out = {}
+        for t, r in self.type_ranges.items():
+            if t == POLYGON_TYPE:
+                out.update(self.polygons.ranges(r[0]))
+            else:
+                out[KERNEL_TYPE_NAMES[t]] = r
+        return out
 
     @property
     def max_cell_nodes(self) -> int:
@@ -124,8 +141,10 @@ class MeshArrays:
     def edge_pairs(self) -> np.ndarray:
         """The distinct edges ``(E, 2)`` of all cells, ``i < j``, sorted (built on demand)."""
         parts = [self.poly.edges()]
+        if self.polygons is not None:
+            parts.append(self.polygons.edges())
         for t, (c0, c1) in self.type_ranges.items():
-            if t == POLY_TYPE:
+            if t in FAMILY_TYPES:
                 continue
             cells = self.cnodes[self.cptr[c0] : self.cptr[c1]].reshape(c1 - c0, -1)
             parts.append(cells[:, CELL_TYPES[TYPE_NAMES[t]].edges].reshape(-1, 2))
@@ -239,6 +258,37 @@ def mesh_arrays(mesh: Mesh, poly: PolyCells | None = None) -> MeshArrays:
         ranges,
         np.concatenate(gids) if gids else _EMPTY,
         poly,
+    )
+
+
+def kernel_arrays(mesh: Mesh) -> MeshArrays:
+    """The arrays a run or a quality report works on: the volume cells' (:func:`mesh_arrays`),
+    or for a mesh without any but with polygons, its polygon run's (:func:`polygon_arrays`)."""
+    A = mesh_arrays(mesh)
+    if A.num_cells == 0 and not len(A.poly.rejected) and polygon_blocks(mesh):
+        return polygon_arrays(mesh, polygon_cells(mesh))
+    return A
+
+
+def polygon_arrays(mesh: Mesh, polygons: PolygonCells) -> MeshArrays:
+    """The arrays of a polygon run (docs/spec.md §4.12): the polygons ``polygons``
+    (``mesh.polygonal.polygon_cells``) as the only cells, type ``POLYGON_TYPE``."""
+    C = polygons.num_cells
+    cnodes = np.ascontiguousarray(polygons.nodes, dtype=np.int64)
+    ns_ptr, ns_slot = _csr(cnodes, mesh.num_points)
+    empty = poly_cells([], mesh.points)
+    return MeshArrays(
+        mesh.num_points,
+        polygons.node_ptr,
+        cnodes,
+        np.full(C, POLYGON_TYPE, dtype=np.int64),
+        np.repeat(np.arange(C, dtype=np.int64), polygons.sizes),
+        ns_ptr,
+        ns_slot,
+        {POLYGON_TYPE: (0, C)} if C else {},
+        polygons.global_ids,
+        empty,
+        polygons=polygons,
     )
 
 

@@ -71,9 +71,9 @@ def _compiled_tables(types: tuple[int, ...]) -> tuple[tuple, str]:
     """``(TABS, name)`` of the table types among ``types`` (type indices, ascending,
     ``MeshArrays.kernel_types``): the tables the passes over cells of any type are compiled
     with, and the name that keys them in numba's cache."""
-    from .arrays import KERNEL_TYPE_NAMES, POLY_TYPE
+    from .arrays import FAMILY_TYPES, KERNEL_TYPE_NAMES
 
-    tables = tuple(all_tables()[t] for t in types if t != POLY_TYPE)
+    tables = tuple(all_tables()[t] for t in types if t not in FAMILY_TYPES)
     return tables, "_".join(KERNEL_TYPE_NAMES[t] for t in types)
 
 
@@ -105,22 +105,25 @@ def _sequential_run(types: tuple[int, ...]):
 
 def range_kernels(A, t: int):
     """The passes over the cells of type index ``t`` of the mesh arrays ``A``, with ``A``'s
-    target maps (``A.frames``) bound: the type's compiled passes, or for ``POLY_TYPE`` the
-    polyhedron passes with ``A``'s tables bound too."""
+    target maps (``A.frames``) bound: the type's compiled passes, or for ``POLY_TYPE`` and
+    ``POLYGON_TYPE`` the polyhedron or polygon passes with ``A``'s tables bound too."""
     from ..kernels.mesh.cell import CellKernels
-    from .arrays import POLY_TYPE
+    from .arrays import FAMILY_TYPES, POLYGON_TYPE
 
     FR = A.frames
-    if t != POLY_TYPE:
+    if t not in FAMILY_TYPES:
         k = cell_kernels(t)
         return CellKernels(
             lambda *args: k.evaluate(*args, FR),
             k.evaluate_energy,
             lambda *args: k.getme(*args, FR),
         )
-    from ..kernels.mesh import polyhedra as kp
+    if t == POLYGON_TYPE:
+        from ..kernels.mesh import polygons as kp
+    else:
+        from ..kernels.mesh import polyhedra as kp
 
-    POLY = A.topo.poly  # not None: A has general polyhedra
+    POLY = A.topo.poly  # not None: A has general polyhedra or polygons
     return CellKernels(
         lambda *args: kp.evaluate(*args, FR, POLY),
         lambda *args: kp.evaluate_energy(*args, POLY),

@@ -8,8 +8,9 @@ from typing import Any
 import numpy as np
 
 from ..elements.cells import CELL_TYPES
+from ..errors import InputError
 from . import passes
-from .arrays import KERNEL_TYPE_NAMES, mesh_arrays
+from .arrays import kernel_arrays
 from .foreign import check_mesh
 from .model import CellBlock, Mesh
 from .results import CellQuality
@@ -65,8 +66,11 @@ def cell_quality(
     True
     """
     mesh = check_mesh(mesh)
-    A = mesh_arrays(mesh)
-    if target is not None or target_field is not None:
+    A = kernel_arrays(mesh)
+    if A.polygons is not None and target not in (None, "regular", "auto"):
+        raise InputError(f"target={target!r} applies to volume cells; polygons are measured"
+                         " against the regular polygon")  # fmt: skip
+    if A.polygons is None and (target is not None or target_field is not None):
         if not isinstance(target, CellTargets):
             target = cell_targets(mesh, target, target_field)
         A = A.with_frames(target.frames_for(A))
@@ -79,10 +83,8 @@ def cell_quality(
         if e is not None:
             kernels.evaluate_energy(mesh.points, a, b, A.cptr, A.cnodes, e)
     return {
-        KERNEL_TYPE_NAMES[t]: CellQuality(
-            q[a:b], ok[a:b], None if e is None else e[a:b], A.global_ids[a:b]
-        )
-        for t, (a, b) in A.type_ranges.items()
+        name: CellQuality(q[a:b], ok[a:b], None if e is None else e[a:b], A.global_ids[a:b])
+        for name, (a, b) in A.ranges_by_name.items()
     }
 
 

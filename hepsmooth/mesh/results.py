@@ -192,7 +192,9 @@ class MeshInfo:
     is fixed: ``boundary_displacement``, the largest distance a boundary node moved, and
     ``volume_change``, (volume after) / (volume before) - 1. When nodes slide or the
     boundary is not fixed: ``region_volume_change``, the same per region (``{region value:
-    change}``, ``"all"`` for one region); with ``preserve_volume`` also
+    change}``, ``"all"`` for one region); a polygon run (docs/spec.md §4.12) has
+    ``area_change``, its polygons' total area after / before - 1, and for a closed surface
+    ``volume_change``, the enclosed volume's; with ``preserve_volume`` also
     ``region_volume_corrected``, each region's change before the correction. ``untangle``: what the
     untangling phase did (docs/spec.md §4.8; ``untangle.ran`` is False for a valid start).
     ``morph`` (with ``displace=``, §4.9): ``steps``, ``steps_done``, ``prescribed_nodes``,
@@ -247,6 +249,7 @@ class MeshInfo:
     volume_change: float | None = None
     region_volume_change: dict[str, float] | None = None
     region_volume_corrected: dict[str, float] | None = None
+    area_change: float | None = None
     parts: int = 1
     exchanged_bytes: int = 0
     setup_seconds: float = 0.0
@@ -323,7 +326,14 @@ class MeshInfo:
         if self.region_volume_change:
             lines.append(region_volume_line(self.region_volume_change,
                                             self.region_volume_corrected))  # fmt: skip
-        if self.volume_change is not None:
+        if self.area_change is not None:
+            enclosed = (
+                ""
+                if self.volume_change is None
+                else f", enclosed volume {round(100 * self.volume_change, 4) + 0.0:+.4f} %"
+            )
+            lines.append(f"area change: {round(100 * self.area_change, 4) + 0.0:+.4f} %{enclosed}")
+        elif self.volume_change is not None:
             volume = (
                 ""
                 if self.region_volume_change

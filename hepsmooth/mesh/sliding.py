@@ -67,22 +67,31 @@ class Slider:
     """
 
     def __init__(
-        self, points, polygons, curves, feature_angle: float, held, surface: str = "smooth"
-    ) -> None:
+        self, points, polygons, curves, feature_angle: float, held, surface: str = "smooth",
+        face_normals: list[np.ndarray] | None = None,
+    ) -> None:  # fmt: skip
         import trimesh  # noqa: F401  (imported here: trimesh is slow to import)
 
         self.smooth = surface == "smooth"
         self.points0 = np.array(points, dtype=np.float64)
-        faces = distinct_polygons(polygons)
+        # ``face_normals`` (one array per polygon array, which are then distinct): the normals
+        # the feature angle compares instead of the faces' own (a polygon run's reference
+        # normals, so that an inverted polygon's fold is no feature edge).
+        faces = distinct_polygons(polygons) if face_normals is None else list(polygons)
         edges, face_of, normals = self._edges(faces)
+        if face_normals is not None:
+            normals = np.concatenate(face_normals) if face_normals else normals
         feature, joins = self._feature_edges(edges, face_of, normals, feature_angle)
         feature = np.unique(np.sort(np.concatenate([feature, curves]).astype(np.int64), 1), axis=0)
         P = len(self.points0)
         degree = np.bincount(feature.ravel(), minlength=P)
         surface_nodes = np.unique(np.concatenate([f.ravel() for f in faces])) if faces else []
         on_feature = degree > 0
-        self.corners = np.flatnonzero(on_feature & (degree != 2) & ~held)
         curve_node = on_feature & (degree == 2) & ~held
+        kink = np.zeros(P, dtype=bool)
+        kink[self._kinks(feature, curve_node, feature_angle)] = True
+        self.corners = np.flatnonzero(on_feature & ((degree != 2) | kink) & ~held)
+        curve_node &= ~kink
         patch_node = np.zeros(P, dtype=bool)
         patch_node[surface_nodes] = True
         patch_node &= ~on_feature & ~held
@@ -117,15 +126,24 @@ class Slider:
             n = np.cross(p, np.roll(p, -1, axis=1)).sum(axis=1)
             np.add.at(axis, f.ravel(), np.repeat(n, f.shape[1], axis=0))
         axis[~patch_node] = 0.0
-        both = np.concatenate([feature, feature[:, ::-1]])  # (node, neighbour) pairs
-        both = both[curve_node[both[:, 0]]]
-        both = both[np.lexsort((both[:, 1], both[:, 0]))]  # each curve node: 2 rows
-        nodes, pairs = both[0::2, 0], both[:, 1].reshape(-1, 2)
+        nodes, pairs = _curve_neighbours(feature, curve_node)
         chord = np.zeros_like(X)
         chord[nodes] = X[pairs[:, 1]] - X[pairs[:, 0]]  # from one neighbour to the other
         axis[curve_node] = chord[curve_node]
         norm = np.linalg.norm(axis, axis=1, keepdims=True)
         return np.where(norm > 0, axis / np.maximum(norm, 1e-300), 0.0)
+
+    def _kinks(self, feature, curve_node, feature_angle: float) -> np.ndarray:
+        """The nodes on two feature edges that turn by more than ``feature_angle`` there (a
+        plate's rim corner, a kinked tagged line): held as corners, since a node sliding
+        through a kink would cut it off."""
+        nodes, pairs = _curve_neighbours(feature, curve_node)
+        X = self.points0
+        d0 = X[nodes] - X[pairs[:, 0]]
+        d1 = X[pairs[:, 1]] - X[nodes]
+        lengths = np.linalg.norm(d0, axis=1) * np.linalg.norm(d1, axis=1)
+        cos = (d0 * d1).sum(axis=1) / np.maximum(lengths, 1e-300)
+        return nodes[cos < np.cos(np.radians(feature_angle))]
 
     def _edges(self, faces):
         """Directed edges ``(E, 2)`` of all faces, the global face of each, face normals."""
@@ -265,6 +283,15 @@ class Slider:
             if self.smooth:
                 y = hermite(a[seg], d[seg], tangents[0, seg], tangents[1, seg], t)
             P[nodes] = y
+
+
+def _curve_neighbours(feature: np.ndarray, curve_node: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``(nodes (n,), neighbours (n, 2))``: the curve nodes (on exactly two of the feature
+    edges ``feature (F, 2)``) and their two neighbours along the curve, ascending by node."""
+    both = np.concatenate([feature, feature[:, ::-1]])  # (node, neighbour) pairs
+    both = both[curve_node[both[:, 0]]]
+    both = both[np.lexsort((both[:, 1], both[:, 0]))]  # each curve node: 2 rows
+    return both[0::2, 0], both[:, 1].reshape(-1, 2)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

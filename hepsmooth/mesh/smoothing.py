@@ -28,7 +28,7 @@ from ..elements.cells import TYPE_NAMES
 from ..errors import InputError, input_checks
 from ..methods import DEFAULT_MESH_METHOD
 from . import passes
-from .arrays import POLY_TYPE, MeshArrays, mesh_arrays
+from .arrays import POLY_TYPE, MeshArrays, kernel_arrays, mesh_arrays
 from .constraints import NodeRoles, node_roles
 from .foreign import as_mesh
 from .layers import restore_heights
@@ -45,6 +45,7 @@ from .phases import (
     execute,
 )
 from .phases import settings as phase_settings
+from .polygonal import polygon_roles, rim_edges, surface_changes
 from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks, mirror_blocks
 from .results import MeshHistory, MeshInfo, Progress, UntangleResult, stats_by_type
 from .targets import frames, resolve, target_maps
@@ -103,7 +104,8 @@ class RunOptions:
         return out
 
 
-def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str) -> dict[str, Any]:
+def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str,
+              A: MeshArrays) -> dict[str, Any]:  # fmt: skip
     """How far sliding nodes moved and, unless the boundary is fixed, how far boundary
     nodes moved (the volumes: :func:`_volume_report`)."""
     out: dict[str, Any] = {}
@@ -112,7 +114,7 @@ def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str) -> dic
         out["slid_nodes"] = len(n)
         out["max_slide"] = float(np.linalg.norm(P[n] - mesh.points[n], axis=1).max())
     if boundary != "hold":
-        b = mesh.boundary_nodes()
+        b = mesh.boundary_nodes() if A.polygons is None else np.unique(rim_edges(A.polygons))
         moved = np.linalg.norm(P[b] - mesh.points[b], axis=1)
         out["boundary_displacement"] = float(moved.max()) if len(b) else 0.0
     return out
@@ -123,6 +125,8 @@ def _volume_report(run: Prepared, state: Any) -> dict[str, Any]:
     (and the whole domain's, unless the boundary is fixed); with ``preserve_volume`` also the
     change before the correction. NumPy volumes: about 10 s per 10⁶ cells, paid only then."""
     policy = run.options.policy
+    if run.state.A.polygons is not None:
+        return surface_changes(run.mesh.points, state.P, run.state.A.polygons)
     if run.roles.slider is None and policy.boundary == "hold":
         return {}
     before, after = volumes_before_after(run.mesh, state.P, run.roles.region_array)
@@ -506,7 +510,9 @@ def prepare(mesh: Any, options: RunOptions, elsewhere: dict | None = None) -> Pr
         state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
         untangled.invalid_after, untangled.remaining = 0, untangled.remaining[:0]
     target: tuple[str, str | None] = (options.target.target, None)
-    if target[0] != "regular":
+    if state.A.polygons is not None:
+        target = _polygon_target(options.target)
+    elif target[0] != "regular":
         before, target = _aim(mesh, state, options.target, history, before, roles.layers)
     return Prepared(mesh, back, options, roles, state, reoriented, t0, before, history,
                     untangled, layers, target)  # fmt: skip
@@ -528,6 +534,17 @@ def _aim(mesh: Mesh, state: MeshState, choice: TargetChoice, history: MeshHistor
     return stats_by_type(start.q, start.valid, start.A.ranges_by_name), (kind, why)
 
 
+def _polygon_target(choice: TargetChoice) -> tuple[str, str]:
+    """A polygon run's target: regular (docs/spec.md §4.12); ``auto`` says why, another
+    target is refused."""
+    if choice.target not in ("auto", "regular") or choice.target_field is not None:
+        raise InputError(
+            f"target={choice.target!r} applies to volume cells; a polygon mesh (no volume"
+            " cells) is smoothed toward regular polygons: use target='regular' or 'auto'"
+        )
+    return "regular", "polygon mesh: polygons aim at the regular polygon"
+
+
 def _warn_tagged_hold(policy: NodePolicy, roles: NodeRoles) -> None:
     """``boundary="free"`` while the file's tagged surface cells still hold boundary nodes
     (a gmsh ``.msh`` tags its whole surface): say so, and how to free them."""
@@ -547,7 +564,7 @@ def _start(mesh: Mesh, options: RunOptions, elsewhere) -> tuple:
     polyhedra invalid at the start left out with ``untangle="off"``), held and sliding
     nodes, the state, left-handed blocks flipped with ``reorient``."""
     policy = options.policy
-    A = mesh_arrays(mesh)
+    A = kernel_arrays(mesh)
     if A.num_cells == 0:
         _no_cells(mesh, A)
     _warn_rejected(A.poly.rejected)
@@ -578,6 +595,8 @@ def _untangleable_layers(mesh, A, policy: NodePolicy, elsewhere, state) -> tuple
 
 def _roles(mesh: Mesh, A: MeshArrays, policy: NodePolicy, elsewhere,
            broken: np.ndarray | None = None) -> NodeRoles:  # fmt: skip
+    if A.polygons is not None:
+        return polygon_roles(mesh, A.polygons, **policy.roles_keywords())
     return node_roles(mesh, measured=A.global_ids, elsewhere=elsewhere, broken=broken,
                       **policy.roles_keywords())  # fmt: skip
 
@@ -607,7 +626,7 @@ def finish(run: Prepared, state: Any, outcome: PhaseResult, want: bool):
         target=run.target[0],
         target_reason=run.target[1],
         **({"objective": run.objective} if run.objective is not None else {}),
-        **_movement(run.mesh, state.P, run.roles, run.options.policy.boundary),
+        **_movement(run.mesh, state.P, run.roles, run.options.policy.boundary, run.state.A),
         **_volume_report(run, state),
     )
     return smoothed, info

@@ -84,6 +84,8 @@ def quality_summary(
       else the fields of :func:`~hepsmooth.mesh.surface.conformity`'s result with
       ``"relative_difference"`` and ``"conforming"``.
 
+    * ``"surface"``: for a mesh of polygons only (docs/spec.md §4.12), what
+      :func:`surface_summary` gives (its ``"conformity"`` is then None), else None.
     * ``"target"``: what the quality is measured against (``target``/``target_field`` as in
       :func:`~hepsmooth.mesh.quality.cell_quality`, made from ``mesh`` itself).
 
@@ -123,7 +125,9 @@ def quality_summary(
     if len(degenerate):  # collapsed cells that are no cell type: invalid, but not tangled
         data["degenerate"] = {"count": len(degenerate), "cells": degenerate,
                               "text": describe_degenerate(mesh, degenerate)}  # fmt: skip
-    if conformity:
+    polygons = polygon_run_cells(mesh)
+    data["surface"] = None if polygons is None else surface_summary(mesh, polygons)
+    if conformity and polygons is None:
         if stage is not None:
             stage(CONFORMITY_STAGE)
         c = check_conformity(mesh)
@@ -133,6 +137,28 @@ def quality_summary(
             "conforming": c.ok(),
         }
     return data
+
+
+def polygon_run_cells(mesh: Mesh) -> Any:
+    """The polygons of a mesh whose runs are polygon runs (docs/spec.md §4.12), else None."""
+    from .arrays import kernel_arrays
+
+    return kernel_arrays(mesh).polygons
+
+
+def surface_summary(mesh: Mesh, polygons: Any) -> dict[str, Any]:
+    """A polygon mesh's shape in ``quality``'s summary (``"surface"``): ``planar``, ``closed``
+    (no rim), ``rim_edges``, total ``area`` and, closed, the ``enclosed_volume``."""
+    from .polygonal import area_and_volume, rim_edges
+
+    area, volume = area_and_volume(mesh.points, polygons)
+    return {
+        "planar": polygons.plane is not None,
+        "closed": volume is not None,
+        "rim_edges": len(rim_edges(polygons)),
+        "area": area,
+        "enclosed_volume": volume,
+    }
 
 
 # --- solver metrics (docs/spec.md §9.4) ---------------------------------------------------

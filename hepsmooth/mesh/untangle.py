@@ -132,8 +132,14 @@ def untangle(
     kept = history.kept  # the entry of best_P
     rings, stall = 0, 0
     nodes = nodes_near(A, bad, movable, rings)
+    # On a surface the corner determinants are taken about the reference normals, so the
+    # descent moves nodes within the tangent planes; projecting them back after each round
+    # keeps them on the surface.
+    reproject = state.slider if _on_surface(state) else None
     for rnd in range(1, p.max_rounds + 1):
         f = sweeps(state.P, movable, nodes, A.topo, A.neighbours, p.tau, p.sweeps)
+        if reproject is not None:
+            reproject.project(state.P)
         state.evaluate()
         n = int((~state.valid).sum())
         history.add("untangle", rnd, state.mean, state.min)
@@ -153,6 +159,9 @@ def untangle(
         if stall >= p.patience:  # stuck: more room, and a push out of the local minimum
             rings, stall, best_f = rings + 1, 0, np.inf
             getme_kick(state, nodes_near(A, ~state.valid, movable, rings))
+            if reproject is not None:
+                reproject.project(state.P)
+                state.evaluate()
             result.kicks += 1
         nodes = nodes_near(A, ~state.valid, movable, rings)
     if int((~state.valid).sum()) > best_n:
@@ -282,11 +291,18 @@ def refuse_folds(mesh: Mesh, allow_invalid: bool) -> None:
 
 def movable_nodes(state: MeshState) -> np.ndarray:
     """The nodes untangling may move: the free ones, less the sliding ones (projecting them
-    back onto their surface would undo the untangling moves)."""
+    back onto their surface would undo the untangling moves), but on a surface of polygons,
+    where every node slides and untangling moves them within it (:func:`untangle`)."""
     movable = state.free.copy()
-    if state.slider is not None:
+    if state.slider is not None and not _on_surface(state):
         movable[state.slider.nodes] = False
     return movable
+
+
+def _on_surface(state: MeshState) -> bool:
+    """Whether ``state`` is a polygon run on a (not planar) surface (docs/spec.md §4.12)."""
+    polygons = state.A.polygons
+    return polygons is not None and polygons.plane is None
 
 
 def untangle_start(state: MeshState, p: UntangleParameters, history: MeshHistory,

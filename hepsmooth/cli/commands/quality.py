@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--bins must be a whole number >= 1, got {args.bins}")
     check_metric_options(args)
     check_report(args.report, args.file)
-    mesh = read_mesh(args.file, volume=True)
+    mesh = read_mesh(args.file, volume=True, polygons=True)
     compile_notice(args.json)
     stage = None
     if mesh.num_cells >= STAGE_CELLS and not args.json:

@@ -16,7 +16,7 @@ from numba import njit, types
 from numba.extending import overload
 
 from ..geometry import JIT
-from . import polyhedra
+from . import polygons, polyhedra
 from .cell import load_real, quality, transform
 from .frames import to_frame
 
@@ -88,6 +88,14 @@ def quality_of(t, c, k, ext, TABS, POLY):
 def _quality_of(t, c, k, ext, TABS, POLY):
     if isinstance(POLY, types.NoneType):
         return lambda t, c, k, ext, TABS, POLY: quality_any(t, ext, TABS)
+    if polygons.is_polygon_tables(POLY):
+
+        def polygon(t, c, k, ext, TABS, POLY):
+            if t == len(TABS):
+                return polygons.quality(ext, c - POLY.first_cell, k, POLY)
+            return quality_any(t, ext, TABS)
+
+        return polygon
 
     def impl(t, c, k, ext, TABS, POLY):
         if t == len(TABS):
@@ -112,11 +120,12 @@ def _transform_of(t, c, k, ext, sigma, relaxation, goal, out, TABS, POLY):
             transform_any(t, ext, sigma, relaxation, goal, out, TABS)
 
         return tables_only
+    family = polygons if polygons.is_polygon_tables(POLY) else polyhedra
 
     def impl(t, c, k, ext, sigma, relaxation, goal, out, TABS, POLY):
         if t == len(TABS):
             p = c - POLY.first_cell
-            polyhedra.transform(ext, p, k, sigma, relaxation, goal, out, POLY)
+            family.transform(ext, p, k, sigma, relaxation, goal, out, POLY)
         else:
             transform_any(t, ext, sigma, relaxation, goal, out, TABS)
 

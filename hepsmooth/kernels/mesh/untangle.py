@@ -33,7 +33,7 @@ from numba import njit, types
 from numba.extending import overload
 
 from ..geometry import JIT, named, point, tet_volume6
-from . import polyhedra
+from . import polygons, polyhedra
 from .cell import _tet, add_virtual, ext_size, load_moved, load_real
 from .dispatch import by_type, poly_sizes
 
@@ -107,6 +107,20 @@ def poly_untangle_terms(ext, p, k, theta_tet, theta_corner, POLY):
     return f, st / max(n, 1), sc / max(CPTR[p + 1] - CPTR[p], 1)
 
 
+@njit(**JIT)
+def polygon_untangle_terms(ext, p, k, theta_tet, theta_corner, POLY):
+    """``untangle_terms`` of polygon ``p`` (docs/spec.md §4.12): its corners' ``d_j``
+    (``polygons.corner_det``) take the decomposition tets' part, threshold ``theta_tet``."""
+    n = (POLY.normals[p, 0], POLY.normals[p, 1], POLY.normals[p, 2])
+    f = 0.0
+    s = 0.0
+    for j in range(k):
+        d = polygons.corner_det(ext, j, k, n)
+        s += abs(d)
+        f += hinge(d, theta_tet)
+    return f, s / k, s / k
+
+
 #: ``untangle_terms(ext, θ_tet, θ_corner, TABS[t])``.
 untangle_any = by_type(untangle_terms, "ext, theta_tet, theta_corner", "untangle_any")
 
@@ -123,10 +137,11 @@ def _untangle_of(t, c, k, ext, theta_tet, theta_corner, TABS, POLY):
         return lambda t, c, k, ext, theta_tet, theta_corner, TABS, POLY: untangle_any(
             t, ext, theta_tet, theta_corner, TABS
         )
+    terms = polygon_untangle_terms if polygons.is_polygon_tables(POLY) else poly_untangle_terms
 
     def impl(t, c, k, ext, theta_tet, theta_corner, TABS, POLY):
         if t == len(TABS):
-            return poly_untangle_terms(ext, c - POLY.first_cell, k, theta_tet, theta_corner, POLY)
+            return terms(ext, c - POLY.first_cell, k, theta_tet, theta_corner, POLY)
         return untangle_any(t, ext, theta_tet, theta_corner, TABS)
 
     return impl
