@@ -196,6 +196,9 @@ class MeshArrays:
             poly = poly.subset(keep)
             poly = PolyCells(poly.node_ptr, np.searchsorted(node_ids, poly.nodes), poly.global_ids,
                              poly.tables, poly.rejected)  # fmt: skip
+        polygons = self.polygons
+        if polygons is not None:  # a polygon run's cells are all polygons, from cell 0
+            polygons = polygons.take(cells, node_ids)
         ns_ptr, ns_slot = _csr(cnodes, len(node_ids))
         slot_cell = np.repeat(np.arange(len(cells), dtype=np.int64), sizes)
         F = self.frames
@@ -204,7 +207,7 @@ class MeshArrays:
                 np.ascontiguousarray(F.forward[cells]), np.ascontiguousarray(F.inverse[cells])
             )
         sub = MeshArrays(len(node_ids), cptr, cnodes, ctype, slot_cell, ns_ptr, ns_slot, ranges,
-                         self.global_ids[cells], poly, F)  # fmt: skip
+                         self.global_ids[cells], poly, F, polygons)  # fmt: skip
         return sub, node_ids
 
     def cells_touching(self, nodes: np.ndarray) -> np.ndarray:

@@ -95,6 +95,16 @@ class PolygonCells:
                  for f in self.by_size().values()]  # fmt: skip
         return np.concatenate(parts) if parts else np.zeros((0, 2), dtype=np.int64)
 
+    def take(self, rows: np.ndarray, node_ids: np.ndarray) -> PolygonCells:
+        """The polygons ``rows`` (ascending) with their nodes renumbered to positions in
+        ``node_ids`` (ascending global ids): one part of a partitioned run."""
+        sizes = self.sizes[rows]
+        ptr = np.zeros(len(rows) + 1, dtype=np.int64)
+        np.cumsum(sizes, out=ptr[1:])
+        slots = np.repeat(self.node_ptr[rows] - ptr[:-1], sizes) + np.arange(ptr[-1])
+        nodes = np.searchsorted(node_ids, self.nodes[slots]).astype(np.int64)
+        return PolygonCells(ptr, nodes, self.global_ids[rows], self.normals[rows], self.plane)
+
     def kernel_tuple(self, first_cell: int):
         """The kernels' ``PolygonTables`` record, polygon 0 at internal cell ``first_cell``."""
         from ..kernels.mesh.polygons import PolygonTables

@@ -36,6 +36,7 @@ from .collapsed import degenerate_cells, describe_degenerate
 from .loops import MeshState, start_phase
 from .model import Mesh
 from .phases import Log, Phase, PhaseResult
+from .polygonal import polygon_name
 from .results import MeshHistory, Progress, UntangleResult
 from .topology import folded_faces, mirrored_cells
 
@@ -192,7 +193,10 @@ def describe_invalid(state: MeshState, cells: np.ndarray, shown: int = 5) -> str
         why = "" if state.free[nodes].any() else f", all {len(nodes)} nodes held"
         if len(np.unique(nodes)) < len(nodes):  # a collapse that is no table type
             why += ", degenerate: repeated nodes"
-        parts.append(f"{int(A.global_ids[c])} ({KERNEL_TYPE_NAMES[A.ctype[c]]}{why})")
+        name = KERNEL_TYPE_NAMES[A.ctype[c]]
+        if A.polygons is not None:  # a polygon run's cell: by its size (triangle, quad, ...)
+            name = polygon_name(len(nodes))
+        parts.append(f"{int(A.global_ids[c])} ({name}{why})")
     return ", ".join(parts) + (", ..." if len(cells) > shown else "")
 
 
