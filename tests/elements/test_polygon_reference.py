@@ -14,14 +14,17 @@ import numpy as np
 import pytest
 
 from hepsmooth.testing import reference_polygons as rp
+from hepsmooth.testing.vtk_oracle import vtk_element_grid
 
-vtk = pytest.importorskip("vtk")
+try:
+    import vtk
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkCommonDataModel import vtkPolygon, vtkTriangle
+    from vtkmodules.vtkFiltersVerdict import vtkMeshQuality
+except ImportError:  # the closed forms and the published values run without VTK
+    vtk = None
 
-from vtkmodules.util.numpy_support import vtk_to_numpy  # noqa: E402
-from vtkmodules.vtkCommonDataModel import vtkPolygon, vtkTriangle  # noqa: E402
-from vtkmodules.vtkFiltersVerdict import vtkMeshQuality  # noqa: E402
-
-from hepsmooth.testing.vtk_oracle import vtk_element_grid  # noqa: E402
+needs_vtk = pytest.mark.skipif(vtk is None, reason="needs VTK")
 
 #: Agreement with VTK: relative, plus an absolute floor for the near-degenerate cells (their
 #: ``q`` is a small difference of O(1) products, so its error is absolute, ~1e-16).
@@ -136,6 +139,7 @@ def center_normals(Q: np.ndarray) -> np.ndarray:
 # --- against VTK: triangles --------------------------------------------------------------
 
 
+@needs_vtk
 def test_triangle_mean_ratio_is_vtk_triangle_shape():
     """``q = 4√3 A / Σ l²`` = Verdict's triangle shape (1 / condition), on tilted 3-D
     triangles with their own normals and on the planar ones; VTK's shape is blind to the
@@ -173,6 +177,7 @@ def test_triangle_mean_ratio_is_vtk_triangle_shape():
     assert (np.abs(dets / 2 - area[:, None]) <= 1e-12 * area[:, None] + 1e-14 * size2).all()
 
 
+@needs_vtk
 def test_triangle_on_a_tilted_surface_normal():
     """A surface normal ``m`` at an angle φ to the triangle's plane scales every ``det_k`` by
     ``cos φ`` and leaves the trace: ``q = cos φ · shape``; valid iff ``m`` points to VTK's
@@ -190,6 +195,7 @@ def test_triangle_on_a_tilted_surface_normal():
     assert 0.3 < valid.mean() < 0.7
 
 
+@needs_vtk
 def test_degenerate_triangles():
     """Exactly collinear or coincident nodes: VTK's area 0 and shape ~1e-30 (its floor); ours
     ``q = 0``, invalid."""
@@ -226,6 +232,7 @@ def test_quad_corner_terms_are_verdicts_corner_shapes_on_paper():
     np.testing.assert_allclose(2 * rp.corner_terms(Q3, normals), expected, rtol=1e-12, atol=1e-15)
 
 
+@needs_vtk
 @pytest.mark.parametrize("warp", [0.0, 0.3])
 def test_quad_min_corner_term_is_vtk_quad_shape(warp):
     """Verdict's quad shape is the worst corner, ``min_k 2 t_k`` with the quad's centre normal
@@ -248,9 +255,8 @@ def test_quad_min_corner_term_is_vtk_quad_shape(warp):
         assert shape[valid].min() < 1e-8  # the near-degenerate quads are among them
     area = vtk_measure("quad", Q3, "Area")
     scale = np.linalg.norm(Q3 - Q3.mean(1, keepdims=True), axis=-1).max(1) ** 2
-    np.testing.assert_allclose(
-        rp.corner_dets(Q3, normals).sum(1) / 4, area, rtol=1e-9, atol=1e-13 * scale.max()
-    )
+    ours = rp.corner_dets(Q3, normals).sum(1) / 4
+    assert (np.abs(ours - area) <= 1e-12 * np.abs(area) + 1e-14 * scale).all()
     # VTK's normal is the centre normal's direction; the reversed listing: VTK the same,
     # ours invalid about the same normal and identical about the reversed one
     nondegenerate = np.linalg.norm(np.cross(Q3[:, 2] - Q3[:, 0], Q3[:, 3] - Q3[:, 1]), axis=-1)
@@ -267,6 +273,7 @@ def test_quad_min_corner_term_is_vtk_quad_shape(warp):
     np.testing.assert_allclose(q_rev, q, rtol=1e-13, atol=1e-15)
 
 
+@needs_vtk
 def test_planar_quads_against_vtk_in_the_plane():
     """The 2-D path (normal +z) on quads in the plane z = 0: VTK's shape where valid, and
     valid exactly where VTK's scaled Jacobian is > 0 and VTK's normal is +z (VTK's metrics
@@ -284,6 +291,7 @@ def test_planar_quads_against_vtk_in_the_plane():
     np.testing.assert_allclose(rp.mean_ratio(flat, [0, 0, 1.0])[0], q, rtol=1e-14, atol=1e-16)
 
 
+@needs_vtk
 def test_quad_on_a_tilted_surface_normal():
     """Planar quads about a surface normal ``m`` at φ to the plane: every term scales by
     ``cos φ``, so ``min_k 2 t_k = cos φ · VTK shape`` on the valid ones."""
@@ -300,6 +308,7 @@ def test_quad_on_a_tilted_surface_normal():
     np.testing.assert_allclose(worst[valid], cos[valid] * shape[valid], rtol=1e-11, atol=1e-14)
 
 
+@needs_vtk
 def test_inverted_and_bowtie_quads_in_vtk():
     """What VTK returns for the invalid quads: a non-convex quad has shape 0 and a negative
     scaled Jacobian (its reflex corner), a symmetric bowtie 0 for both (its centre normal
@@ -671,6 +680,7 @@ def test_published_eigenvalues():
     assert not rp.is_regularizing(14, 0.77, 0.334 * np.pi / 2)
 
 
+@needs_vtk
 def test_newell_normals():
     rng = np.random.default_rng(9)
     X3, normals = tilt(rp.random_polygons(50, 6, seed=3, noise=0.2), rng)
