@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from hepsmooth.elements import regular_pyramid
 from hepsmooth.elements.cells import CELL_TYPES
@@ -263,3 +264,22 @@ def assert_user_error(proc: subprocess.CompletedProcess, *words: str) -> None:
     assert "Traceback" not in proc.stderr
     for w in words:
         assert w in lines[0]
+
+
+def vtk_polygon_quality(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """``(shape, scaled Jacobian)`` of every cell of a one-block triangle or quad mesh by VTK's
+    ``vtkMeshQuality`` (Verdict): the field's oracle for polygon runs."""
+    pv = pytest.importorskip("pyvista")
+    vtk = pytest.importorskip("vtk")
+    cells = mesh.blocks[0].cells
+    vtk_type = {3: pv.CellType.TRIANGLE, 4: pv.CellType.QUAD}[cells.shape[1]]
+    grid_ = pv.UnstructuredGrid({vtk_type: cells}, mesh.points)
+    f = vtk.vtkMeshQuality()
+    f.SetInputData(grid_)
+    out = {}
+    for name in ("Shape", "ScaledJacobian"):
+        kind = "Triangle" if cells.shape[1] == 3 else "Quad"
+        getattr(f, f"Set{kind}QualityMeasureTo{name}")()
+        f.Update()
+        out[name] = pv.wrap(f.GetOutput()).cell_data["Quality"].copy()
+    return out["Shape"], out["ScaledJacobian"]

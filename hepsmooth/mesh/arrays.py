@@ -15,6 +15,7 @@ from functools import cached_property
 import numpy as np
 
 from ..elements.cells import CELL_TYPES, TYPE_NAMES
+from ..errors import InputError
 from ..kernels.mesh import NO_FRAMES, Frames, Topology  # plain NamedTuples: no numba
 from .collapsed import split_collapsed
 from .model import Mesh
@@ -264,9 +265,17 @@ def mesh_arrays(mesh: Mesh, poly: PolyCells | None = None) -> MeshArrays:
     )
 
 
-def kernel_arrays(mesh: Mesh) -> MeshArrays:
+def kernel_arrays(mesh: Mesh, surface_only: bool = False) -> MeshArrays:
     """The arrays a run or a quality report works on: the volume cells' (:func:`mesh_arrays`),
-    or for a mesh without any but with polygons, its polygon run's (:func:`polygon_arrays`)."""
+    or for a mesh without any but with polygons, or with ``surface_only``, its polygon run's
+    (:func:`polygon_arrays`)."""
+    if surface_only:
+        if not polygon_blocks(mesh):
+            raise InputError(
+                "surface_only: the mesh has no triangle, quad or polygon cells to smooth"
+                f" (it has {', '.join(mesh.cell_types) or 'no cells'})"
+            )
+        return polygon_arrays(mesh, polygon_cells(mesh))
     A = mesh_arrays(mesh)
     if A.num_cells == 0 and not len(A.poly.rejected) and polygon_blocks(mesh):
         return polygon_arrays(mesh, polygon_cells(mesh))

@@ -206,6 +206,11 @@ class RunFlags:
     reorient: bool = option(
         False, "flip the node order of left-handed blocks (every cell inverted) first"
     )
+    surface_only: bool = option(
+        False,
+        "smooth only the file's triangles, quads and polygons, as a surface mesh whose nodes "
+        "slide within it; the volume cells keep their nodes' ids and are checked afterwards",
+    )
     progress: Callable | None = field(default=None, metadata={})
 
     @classmethod
@@ -214,7 +219,7 @@ class RunFlags:
         f = cls(**given)
         if f.progress is not None and not callable(f.progress):
             raise TypeError(f"progress must be callable or None, got {type(f.progress).__name__}")
-        for flag in ("reorient", "allow_invalid"):
+        for flag in ("reorient", "allow_invalid", "surface_only"):
             _flag(getattr(f, flag), flag)
         v.as_choice(f.untangle, "untangle", UNTANGLE_MODES)
         return f

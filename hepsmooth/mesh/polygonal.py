@@ -12,8 +12,8 @@ reference normal (``kernels.mesh.polygons``):
   nodes of the node normals (each the area-weighted sum of the normals of the node's
   polygons), so a polygon wound against its neighbours is inverted there too.
 
-Which nodes move (:func:`polygon_roles`): a planar mesh's inner nodes move freely within
-its plane (the polygon step keeps a planar polygon in its plane); the *rim* (edges of one
+Which nodes move (:mod:`hepsmooth.mesh.polygon_roles`): a planar mesh's inner nodes move
+freely within its plane (the polygon step keeps a planar polygon in it); the *rim* (edges of one
 polygon) follows ``boundary``: held, sliding along the rim polylines with their kinks held,
 or free. On a surface every node slides within the input surface (the sliding machinery of
 volume boundaries, :class:`~hepsmooth.mesh.sliding.Slider`, with the polygons as its
@@ -29,7 +29,6 @@ from typing import Any
 
 import numpy as np
 
-from .constraints import REASONS, NodeRoles, _mask, tagged_cells, user_mask
 from .model import Mesh
 from .topology import unique_rows_count
 
@@ -179,7 +178,8 @@ def newell_normals(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
     return np.cross(X, np.roll(X, -1, axis=1)).sum(axis=1)
 
 
-def _unit(v: np.ndarray) -> np.ndarray:
+def unit(v: np.ndarray) -> np.ndarray:
+    """Rows of ``v`` over their length (zero rows stay zero)."""
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.where(n > 0, n, 1.0)
 
@@ -202,11 +202,11 @@ def reference_normals(points: np.ndarray, cells: list[np.ndarray]) -> tuple[np.n
     node_normal = np.zeros_like(points)
     for c, a in zip(cells, np.split(area, np.cumsum([len(c) for c in cells])[:-1]), strict=True):
         np.add.at(node_normal, c.ravel(), np.repeat(a, c.shape[1], axis=0))
-    node_normal = _unit(node_normal)
+    node_normal = unit(node_normal)
     normals = np.concatenate([node_normal[c].sum(axis=1) for c in cells])
     weak = np.linalg.norm(normals, axis=1) <= 1e-12  # nodes whose normals cancel: its own
     normals[weak] = area[weak]
-    return _unit(normals), None
+    return unit(normals), None
 
 
 def area_and_volume(points: np.ndarray, cells: PolygonCells) -> tuple[float, float | None]:
@@ -241,128 +241,4 @@ def rim_edges(cells: PolygonCells) -> np.ndarray:
     return rows[counts == 1]
 
 
-def _cell_values(mesh: Mesh, cells: PolygonCells, name: str) -> np.ndarray:
-    """The first component of cell-data ``name`` on each polygon, as float64."""
-    parts = [np.asarray(a, dtype=np.float64).reshape(len(b), -1)[:, 0]
-             for a, b in zip(mesh.cell_data[name], mesh.blocks, strict=True)]  # fmt: skip
-    return np.concatenate(parts)[cells.global_ids]
-
-
-def region_borders(mesh: Mesh, cells: PolygonCells, name: str) -> np.ndarray:
-    """Edges ``(B, 2)`` shared by two polygons of different values of cell-data ``name``."""
-    value = _cell_values(mesh, cells, name)
-    e = np.sort(cells.edges(), axis=1)
-    owner = np.repeat(value, cells.sizes)
-    rows, inverse, _ = unique_rows_count(e)
-    lo = np.full(len(rows), np.inf)
-    hi = np.full(len(rows), -np.inf)
-    np.minimum.at(lo, inverse, owner)
-    np.maximum.at(hi, inverse, owner)
-    return rows[lo != hi]
-
-
-#: Below this isoperimetric quotient (relative to the regular polygon's) a polygon's own
-#: normal is not trusted for feature edges: three nodes of a sliver on a sphere span a
-#: plane at any angle to the surface.
-SLIVER = 0.25
-
-
-def _face_normals(points: np.ndarray, cells: PolygonCells) -> list[np.ndarray]:
-    """Per size (as ``cells.by_size()``): the polygons' own unit normals, but the reference
-    normal for an inverted polygon (its own points away from it) or a sliver (``SLIVER``),
-    so that the Slider's feature angle sees the input surface, not folds and slivers."""
-    X = np.asarray(points, dtype=np.float64)
-    out, start = [], 0
-    for k, f in cells.by_size().items():
-        ref = cells.normals[start : start + len(f)]
-        n = newell_normals(X, f)
-        perimeter = np.linalg.norm(X[np.roll(f, -1, axis=1)] - X[f], axis=2).sum(axis=1)
-        regular = k / (4.0 * math.tan(math.pi / k))  # area / perimeter² of the regular k-gon
-        quotient = 0.5 * np.linalg.norm(n, axis=1) / np.maximum(perimeter, 1e-300) ** 2 / regular
-        own = _unit(n)
-        trusted = ((own * ref).sum(axis=1) > 0) & (quotient >= SLIVER)
-        out.append(np.where(trusted[:, None], own, ref))
-        start += len(f)
-    return out
-
-
-def polygon_regions(mesh: Mesh, cells: PolygonCells, regions: Any) -> str | None:
-    """The cell-data array whose values split the polygons into regions, or None: the
-    caller's name, ``False`` for none, by default the first region array (``REGION_ARRAYS``)
-    with more than one value over the polygons."""
-    from .constraints import REGION_ARRAYS, region_array
-
-    if regions is False:
-        return None
-    if regions is not None:
-        return region_array(mesh, regions)
-    for name in REGION_ARRAYS:
-        if name in mesh.cell_data:
-            if len(np.unique(_cell_values(mesh, cells, name))) > 1:
-                return name
-    return None
-
-
-def polygon_roles(
-    mesh: Mesh,
-    cells: PolygonCells,
-    *,
-    fixed: Any = None,
-    boundary: str = "hold",
-    regions: Any = None,
-    interfaces: str = "hold",
-    tagged: str = "hold",
-    feature_angle: float = 30.0,
-    surface: str = "smooth",
-    **_: Any,
-) -> NodeRoles:
-    """Held and sliding nodes of a polygon run (module docstring), in the vocabulary of
-    :func:`~hepsmooth.mesh.constraints.node_roles`: the rim is the boundary, edges between
-    polygons of different regions the interfaces, the file's line cells tagged curves. On a
-    surface a ``free`` rim slides along itself as ``slide`` does: the Slider keeps every
-    open edge as a curve (a rim node that left the surface's rim would shrink it)."""
-    from .sliding import Slider
-
-    P = mesh.num_points
-    masks = {reason: _mask(P, []) for reason in REASONS}
-    masks["user"] = user_mask(P, fixed)
-    surfaces = [] if cells.plane is not None else list(cells.by_size().values())
-    curves = [np.zeros((0, 2), dtype=np.int64)]
-    rim = rim_edges(cells)
-    if boundary == "hold":
-        masks["boundary"] = _mask(P, rim.ravel())
-    elif boundary == "slide" and cells.plane is not None:
-        curves.append(rim)  # on a surface the Slider finds the rims itself
-    name = polygon_regions(mesh, cells, regions)
-    if name is not None:
-        borders = region_borders(mesh, cells, name)
-        if interfaces == "hold":
-            masks["interface"] = _mask(P, borders.ravel())
-        elif interfaces == "slide":
-            curves.append(borders)
-    tag = tagged_cells(mesh)
-    masks["tagged"] = _mask(P, tag.points if tagged != "free" else [])
-    if tagged == "hold":
-        masks["tagged"] |= _mask(P, tag.lines.ravel())
-    elif tagged == "slide":
-        curves.append(tag.lines)
-    curves_all = np.concatenate(curves).astype(np.int64)
-    slider = None
-    if surfaces or len(curves_all):
-        held = np.logical_or.reduce(list(masks.values()))
-        normals = _face_normals(mesh.points, cells) if surfaces else None
-        slider = Slider(mesh.points, surfaces, curves_all, feature_angle, held, surface, normals)
-        masks["corner"] = _mask(P, slider.corners)
-        if not len(slider.nodes):
-            slider = None
-    fixed_mask = np.zeros(P, dtype=bool)
-    counts = {}
-    for reason in REASONS:
-        counts[reason] = int((masks[reason] & ~fixed_mask).sum())
-        fixed_mask |= masks[reason]
-    unused = np.ones(P, dtype=bool)
-    unused[cells.nodes] = False  # nodes of no polygon: never written (as a volume run's)
-    return NodeRoles(fixed_mask | unused, slider, name, counts, None)
-
-
-__all__ = ["PolygonCells", "is_polygon_block", "polygon_cells", "polygon_roles"]
+__all__ = ["PolygonCells", "is_polygon_block", "polygon_cells"]

@@ -45,7 +45,8 @@ from .phases import (
     execute,
 )
 from .phases import settings as phase_settings
-from .polygonal import polygon_roles, rim_edges, surface_changes
+from .polygon_roles import polygon_roles
+from .polygonal import rim_edges, surface_changes
 from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks, mirror_blocks
 from .results import MeshHistory, MeshInfo, Progress, UntangleResult, stats_by_type
 from .targets import frames, resolve, target_maps
@@ -183,6 +184,7 @@ def smooth_mesh(
     reorient: bool = _FLAGS["reorient"],
     untangle: str = _FLAGS["untangle"],
     allow_invalid: bool = _FLAGS["allow_invalid"],
+    surface_only: bool = _FLAGS["surface_only"],
     displace: Any = None,
     steps: int = 1,
     return_info: bool = False,
@@ -192,14 +194,20 @@ def smooth_mesh(
     objective_fraction: float = _OBJECTIVE["objective_fraction"],
     objective_tol: float = _OBJECTIVE["objective_tol"],
 ) -> Mesh | tuple[Mesh, MeshInfo]:
-    """Smooth the node positions of a valid mixed volume mesh (docs/spec.md §4).
+    """Smooth the node positions of a mixed volume mesh, or of a planar or surface mesh of
+    polygons (docs/spec.md §4, §4.12).
+
+    A mesh without volume cells is a *polygon run*: its triangles, quads and polygons are
+    the cells, smoothed by the GETMe polygon transformation; a planar mesh's inner nodes
+    move in its plane, a surface's nodes slide within the input surface (feature edges and
+    rims kept as curves), and ``boundary`` applies to the rim (the edges of one polygon).
 
     Parameters
     ----------
     mesh : Mesh, meshio.Mesh or pyvista/VTK unstructured grid
-        Must be valid (every decomposition tet and corner of every cell positive), else
-        ``ValueError`` naming how many cells are invalid and the first few. Never
-        modified. The smoothed mesh comes back as the same kind of object.
+        Invalid cells (a decomposition tet or corner not positive) are untangled first
+        (``untangle``). Never modified. The smoothed mesh comes back as the same kind of
+        object.
     method : str
         ``"getme"`` (default): combined GETMe, simultaneous then sequential on its
         result. ``"getme-simultaneous"``: raises the mean quality. ``"getme-sequential"``:
@@ -310,6 +318,11 @@ def smooth_mesh(
         ``ValueError``) naming the cells left invalid and why; True returns the best mesh
         untangling found, without smoothing it (``MeshInfo.untangle.invalid_after`` says
         how many cells are still invalid).
+    surface_only : bool, default False
+        Smooth only the triangle, quad and polygon blocks, as a polygon run, even when the
+        mesh has volume cells (by default such a mesh is a volume run, its surface cells
+        following their volume's nodes). The volume cells keep their node ids; a warning
+        says how many the moved surface left invalid.
     displace : point-data name or array ``(P, 3)``, optional
         Morph the mesh (docs/spec.md §4.9): the displacement is applied where it is given
         (non-zero) and at the held nodes, spread to the other nodes by its harmonic
@@ -564,7 +577,7 @@ def _start(mesh: Mesh, options: RunOptions, elsewhere) -> tuple:
     polyhedra invalid at the start left out with ``untangle="off"``), held and sliding
     nodes, the state, left-handed blocks flipped with ``reorient``."""
     policy = options.policy
-    A = kernel_arrays(mesh)
+    A = kernel_arrays(mesh, options.flags.surface_only)
     if A.num_cells == 0:
         _no_cells(mesh, A)
     _warn_rejected(A.poly.rejected)
@@ -607,6 +620,8 @@ def finish(run: Prepared, state: Any, outcome: PhaseResult, want: bool):
     ``state``: the final positions ``P`` and per-cell ``q``/``valid`` (a ``MeshState`` or
     an object with those arrays and ``A``).
     """
+    if run.options.flags.surface_only:
+        _check_volume_cells(run.mesh, state.P)
     smoothed = run.back(run.mesh.with_points(state.P))
     if not want:
         return smoothed
@@ -630,6 +645,23 @@ def finish(run: Prepared, state: Any, outcome: PhaseResult, want: bool):
         **_volume_report(run, state),
     )
     return smoothed, info
+
+
+def _check_volume_cells(mesh: Mesh, P: np.ndarray) -> None:
+    """``surface_only``: warn when volume cells a surface run moved nodes of turned invalid."""
+    volume = mesh_arrays(mesh)
+    if not volume.num_cells:
+        return
+    before = MeshState(volume, mesh.points, np.zeros(mesh.num_points, dtype=bool))
+    after = MeshState(volume, P, np.zeros(mesh.num_points, dtype=bool))
+    broken = int((before.valid & ~after.valid).sum())
+    if broken:
+        warnings.warn(
+            f"smooth_mesh: surface_only moved the surface under {broken} volume cells, which"
+            " are now invalid; re-mesh the volume from the smoothed surface",
+            RuntimeWarning,
+            stacklevel=3,
+        )
 
 
 def run_info(settings: Settings, outcome: PhaseResult, before: dict, after: dict,
@@ -705,7 +737,8 @@ def _no_cells(mesh: Mesh, A: MeshArrays) -> None:
     )
     raise InputError(
         f"the mesh has no cells to smooth (supported: {', '.join(TYPE_NAMES)} and closed"
-        f" polyhedra); it has {shown}{hint}"
+        f" polyhedra, or for a mesh without them triangles, quads and polygons); it has"
+        f" {shown}{hint}"
     )
 
 

@@ -222,14 +222,16 @@ def test_small_cli_errors(tmp_path):
     assert "5 points, 1 cell\n" in cli("info", str(single)).stdout
 
 
-def test_surface_only_meshes_are_refused_by_quality_and_surface(tmp_path):
+def test_surface_only_meshes_are_measured_by_quality_and_refused_by_surface(tmp_path):
     import hepsmooth as hs
 
     tri = tmp_path / "tri.vtu"
     hs.write(tri, hs.Mesh(np.eye(3), [hs.CellBlock("triangle", [[0, 1, 2]])]))
-    for args in (("quality", str(tri)), ("surface", str(tri), str(tmp_path / "s.stl"))):
-        assert_user_error(cli(*args), "no volume cells", "triangle")
+    assert_user_error(cli("surface", str(tri), str(tmp_path / "s.stl")), "no volume cells",
+                      "triangle")  # fmt: skip
     assert not (tmp_path / "s.stl").exists()
+    measured = cli("quality", str(tri))  # a polygon mesh (issue 28): q of the one triangle
+    assert measured.returncode == 0 and "triangle" in measured.stdout
 
 
 def test_every_option_has_help_and_no_markup():

@@ -209,7 +209,7 @@ def test_bad_arguments(kwargs, error, match, sample):
 def test_not_a_mesh_and_no_cells():
     with pytest.raises(TypeError, match="hepsmooth Mesh"):
         smooth_mesh(np.zeros((4, 3)))
-    empty = Mesh(np.zeros((3, 3)), [CellBlock("triangle", np.array([[0, 1, 2]]))])
+    empty = Mesh(np.zeros((3, 3)), [CellBlock("line", np.array([[0, 1], [1, 2]]))])
     with pytest.raises(ValueError, match="no cells to smooth"):
         smooth_mesh(empty)
     assert cell_quality(empty) == {}
