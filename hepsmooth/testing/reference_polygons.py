@@ -28,6 +28,7 @@ __all__ = [
     "corner_terms",
     "default_parameters",
     "eigenvalues",
+    "harmonic_mean_ratio",
     "is_regularizing",
     "mean_ratio",
     "newell_normals",
@@ -154,6 +155,25 @@ def mean_ratio(X, normals=None) -> tuple[np.ndarray, np.ndarray]:
     n = X.shape[1]
     q = 2.0 / n * corner_terms(X, N).sum(axis=1)
     return q, (corner_dets(X, N) > 0.0).all(axis=1)
+
+
+def harmonic_mean_ratio(X, normals=None) -> tuple[np.ndarray, np.ndarray]:
+    """The corners' harmonic mean ``q_h = n / Σ_k 1/(2 t_k)`` and validity, each ``(M,)``:
+    the polygon quality the smoothing kernels use (docs/spec.md §4.12), 0 for an invalid
+    polygon.
+
+    ``1/q_h`` is the mean over the corners of Mesquite's inverse mean ratio ``1/(2 t_k)``.
+    Unlike eq. 2.6's arithmetic mean (:func:`mean_ratio`) it falls to 0 with any corner, so
+    a smoother cannot buy three good corners with a flat fourth. Equal to :func:`mean_ratio`
+    for triangles (their three ``t_k`` are equal) and for regular polygons (1).
+    """
+    X, N = _polygons(X, normals)
+    n = X.shape[1]
+    t = corner_terms(X, N)
+    valid = (corner_dets(X, N) > 0.0).all(axis=1)
+    with np.errstate(divide="ignore"):
+        inverse = np.where(valid[:, None], 1.0 / (2.0 * np.where(valid[:, None], t, 1.0)), 0.0)
+    return np.where(valid, n / np.where(valid, inverse.sum(axis=1), 1.0), 0.0), valid
 
 
 def default_parameters(n: int, parameter_set: str = "generic") -> tuple[float, float]:
