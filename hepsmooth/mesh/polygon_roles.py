@@ -5,7 +5,6 @@ curves (:mod:`hepsmooth.mesh.polygonal` says what moves where)."""
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -20,7 +19,7 @@ from .constraints import (
     user_mask,
 )
 from .model import Mesh
-from .polygonal import PolygonCells, newell_normals, rim_edges, unit
+from .polygonal import PolygonCells, rim_edges
 from .topology import unique_rows_count
 
 
@@ -44,29 +43,10 @@ def region_borders(mesh: Mesh, cells: PolygonCells, name: str) -> np.ndarray:
     return rows[lo != hi]
 
 
-#: Below this isoperimetric quotient (relative to the regular polygon's) a polygon's own
-#: normal is not trusted for feature edges: three nodes of a sliver on a sphere span a
-#: plane at any angle to the surface.
-SLIVER = 0.25
-
-
-def _face_normals(points: np.ndarray, cells: PolygonCells) -> list[np.ndarray]:
-    """Per size (as ``cells.by_size()``): the polygons' own unit normals, but the reference
-    normal for an inverted polygon (its own points away from it) or a sliver (``SLIVER``),
-    so that the Slider's feature angle sees the input surface, not folds and slivers."""
-    X = np.asarray(points, dtype=np.float64)
-    out, start = [], 0
-    for k, f in cells.by_size().items():
-        ref = cells.normals[start : start + len(f)]
-        n = newell_normals(X, f)
-        perimeter = np.linalg.norm(X[np.roll(f, -1, axis=1)] - X[f], axis=2).sum(axis=1)
-        regular = k / (4.0 * math.tan(math.pi / k))  # area / perimeter² of the regular k-gon
-        quotient = 0.5 * np.linalg.norm(n, axis=1) / np.maximum(perimeter, 1e-300) ** 2 / regular
-        own = unit(n)
-        trusted = ((own * ref).sum(axis=1) > 0) & (quotient >= SLIVER)
-        out.append(np.where(trusted[:, None], own, ref))
-        start += len(f)
-    return out
+def _by_size(values: np.ndarray, cells: PolygonCells) -> list[np.ndarray]:
+    """``values (M, ...)`` per polygon split as ``cells.by_size()`` groups them (the Slider
+    compares the reference normals, not the polygons' own, in its feature test)."""
+    return np.split(values, np.cumsum([len(f) for f in cells.by_size().values()])[:-1])
 
 
 def polygon_regions(mesh: Mesh, cells: PolygonCells, regions: Any) -> str | None:
@@ -133,7 +113,7 @@ def polygon_roles(
     slider = None
     if surfaces or len(curves_all):
         held = np.logical_or.reduce(list(masks.values()))
-        normals = _face_normals(mesh.points, cells) if surfaces else None
+        normals = _by_size(cells.normals, cells) if surfaces else None
         slider = Slider(mesh.points, surfaces, curves_all, feature_angle, held, surface, normals)
         masks["corner"] = _mask(P, slider.corners)
         if not len(slider.nodes):

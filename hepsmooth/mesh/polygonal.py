@@ -8,9 +8,13 @@ reference normal (``kernels.mesh.polygons``):
 * **planar** meshes (every node within ``PLANAR_RTOL`` × the bounding-box diagonal of one
   plane): the plane's normal, turned so that the polygons' signed areas sum positive. A
   polygon wound the other way is inverted, and untangling turns it over.
-* **surfaces**: the normal of the input surface at the polygon, the normalised sum over its
-  nodes of the node normals (each the area-weighted sum of the normals of the node's
-  polygons), so a polygon wound against its neighbours is inverted there too.
+* **surfaces**: the polygon's own unit normal (Newell's), unless it points away from the
+  surface around it — the normalised sum over its nodes of the node normals, each the
+  area-weighted sum of the normals of the node's polygons — or the polygon is a sliver
+  (``SLIVER``): then that surrounding normal, so a polygon folded against its neighbours is
+  inverted, and untangled toward them. (The surrounding normal alone tilts toward the other
+  side of a sharp feature edge, where it turned gmsh's nearly flat quad corners on a
+  cylinder wall inverted.)
 
 Which nodes move (:mod:`hepsmooth.mesh.polygon_roles`): a planar mesh's inner nodes move
 freely within its plane (the polygon step keeps a planar polygon in it); the *rim* (edges of one
@@ -34,6 +38,10 @@ from .topology import unique_rows_count
 
 #: A mesh is planar when no node lies farther than this × its diagonal from one plane.
 PLANAR_RTOL = 1e-9
+#: Below this isoperimetric quotient (relative to the regular polygon's) a polygon's own
+#: normal is not its reference normal: three nodes of a sliver on a sphere span a plane at
+#: any angle to the surface.
+SLIVER = 0.25
 #: Report names of the polygons by node count (others: ``polygon<k>``).
 POLYGON_NAMES = {3: "triangle", 4: "quad"}
 
@@ -203,10 +211,25 @@ def reference_normals(points: np.ndarray, cells: list[np.ndarray]) -> tuple[np.n
     for c, a in zip(cells, np.split(area, np.cumsum([len(c) for c in cells])[:-1]), strict=True):
         np.add.at(node_normal, c.ravel(), np.repeat(a, c.shape[1], axis=0))
     node_normal = unit(node_normal)
-    normals = np.concatenate([node_normal[c].sum(axis=1) for c in cells])
-    weak = np.linalg.norm(normals, axis=1) <= 1e-12  # nodes whose normals cancel: its own
-    normals[weak] = area[weak]
-    return unit(normals), None
+    around = np.concatenate([node_normal[c].sum(axis=1) for c in cells])
+    weak = np.linalg.norm(around, axis=1) <= 1e-12  # nodes whose normals cancel: its own
+    around[weak] = area[weak]
+    around, own = unit(around), unit(area)
+    trusted = ((own * around).sum(axis=1) > 0.0) & (isoperimetric(points, cells) >= SLIVER)
+    return np.where(trusted[:, None], own, around), None
+
+
+def isoperimetric(points: np.ndarray, cells: list[np.ndarray]) -> np.ndarray:
+    """``(M,)``: each polygon's area / perimeter², over the regular k-gon's (1 for it)."""
+    out = []
+    for f in cells:
+        k = f.shape[1]
+        X = points[f]
+        area = 0.5 * np.linalg.norm(newell_normals(points, f), axis=1)
+        perimeter = np.linalg.norm(X[:, np.r_[1:k, 0]] - X, axis=2).sum(axis=1)
+        regular = k / (4.0 * math.tan(math.pi / k))
+        out.append(area / np.maximum(perimeter, 1e-300) ** 2 / regular)
+    return np.concatenate(out) if out else np.zeros(0)
 
 
 def area_and_volume(points: np.ndarray, cells: PolygonCells) -> tuple[float, float | None]:

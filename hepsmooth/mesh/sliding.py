@@ -8,9 +8,11 @@ boundary) and the edges whose two faces' normals differ by more than the feature
 plus tagged lines. A node on exactly two feature edges slides along its feature curve;
 a node on one or three or more (a **feature corner**) is held; every other node slides
 on its **patch**, the faces connected across non-feature edges. After every smoothing
-step each sliding node is projected to the closest point of its own patch (trimesh's
-proximity query, an R-tree over the patch's triangles) or curve (closest point on its
-segments), so no node crosses a feature edge or leaves the input's surface.
+step each sliding node is projected to the closest point of its own patch (among the
+triangles around where it was, ``kernels.surface.closest_near``: a walk that follows the
+node, 25x faster than trimesh's R-tree query over the whole patch, which took 95 % of a
+sliding run) or curve (closest point on its segments), so no node crosses a feature edge
+or leaves the input's surface.
 
 With ``surface="smooth"`` (the default) the closest point is then lifted onto a curved
 surface through the input's nodes (docs/spec.md §4.3, "The sliding surface"): on a patch
@@ -26,6 +28,8 @@ the facet sinks by ``1 − cos θ``).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -70,8 +74,6 @@ class Slider:
         self, points, polygons, curves, feature_angle: float, held, surface: str = "smooth",
         face_normals: list[np.ndarray] | None = None,
     ) -> None:  # fmt: skip
-        import trimesh  # noqa: F401  (imported here: trimesh is slow to import)
-
         self.smooth = surface == "smooth"
         self.points0 = np.array(points, dtype=np.float64)
         # ``face_normals`` (one array per polygon array, which are then distinct): the normals
@@ -181,12 +183,10 @@ class Slider:
         return feature, joins
 
     def _build_patches(self, faces, joins, patch_node):
-        """Per patch: ``(node ids, trimesh of the patch's triangles, unit normals of the
-        trimesh's vertices (V, 3): the patch's area-weighted node normals, a fan centre's
-        the mean of its polygon's)``. Polygons are fanned from their centroid, which the
-        smooth surface lifts onto itself (:func:`_lift_centre`)."""
-        import trimesh
-
+        """Per patch a :class:`_Patch`: its triangles, with the unit normals of their vertices
+        (the patch's area-weighted node normals, a fan centre's the mean of its polygon's).
+        Polygons are fanned from their centroid, which the smooth surface lifts onto itself
+        (:func:`_lift_centre`)."""
         if not faces:
             return []
         sizes = [len(f) for f in faces]
@@ -206,8 +206,7 @@ class Slider:
                 continue
             normals = self._node_normals(parts)
             vertices, tris, vnormals = self._fan_patch(parts, normals)
-            tm = trimesh.Trimesh(vertices, tris, process=False)
-            out.append((nodes, tm, vnormals))
+            out.append(_Patch.of(nodes, vertices, tris, vnormals))
         return out
 
     def _fan_patch(self, parts: list[np.ndarray], normals: np.ndarray):
@@ -271,18 +270,48 @@ class Slider:
     def project(self, P: np.ndarray) -> None:
         """Move every sliding node of ``P (P, 3)`` to the closest point of its constraint
         (lifted onto the smooth surface with ``surface="smooth"``)."""
-        import trimesh
+        from ..kernels.surface import closest_near
 
-        for nodes, tm, normals in self._patches:
-            closest, _, tri = trimesh.proximity.closest_point(tm, P[nodes])
+        for patch in self._patches:
+            closest = np.empty((len(patch.nodes), 3))
+            tri = np.empty(len(patch.nodes), dtype=np.int64)
+            closest_near(P, patch.nodes, patch.anchor, patch.vertices, patch.faces,
+                         patch.vf_ptr, patch.vf_idx, closest, tri)  # fmt: skip
             if self.smooth:
-                closest = phong(tm.vertices, tm.faces[tri], normals, closest)
-            P[nodes] = closest
+                closest = phong(patch.vertices, patch.faces[tri], patch.normals, closest)
+            P[patch.nodes] = closest
         for nodes, a, d, tangents in self._curves:
             y, seg, t = _closest_on_segments(P[nodes], a, d)
             if self.smooth:
                 y = hermite(a[seg], d[seg], tangents[0, seg], tangents[1, seg], t)
             P[nodes] = y
+
+
+@dataclass(eq=False)
+class _Patch:
+    """One sliding patch: its sliding ``nodes``, its triangles ``faces (T, 3)`` over
+    ``vertices`` (the input's points, then its polygons' fan centres), their unit
+    ``normals``, the triangles of each vertex (CSR ``vf_ptr``, ``vf_idx``) and each node's
+    ``anchor`` vertex, where the search for its closest point starts
+    (``kernels.surface.closest_near``, which moves it along)."""
+
+    nodes: np.ndarray
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray
+    vf_ptr: np.ndarray
+    vf_idx: np.ndarray
+    anchor: np.ndarray
+
+    @classmethod
+    def of(cls, nodes, vertices, faces, normals) -> _Patch:
+        faces = np.ascontiguousarray(faces, dtype=np.int64)
+        vf_idx = np.argsort(faces.ravel(), kind="stable") // 3
+        vf_ptr = np.zeros(len(vertices) + 1, dtype=np.int64)
+        np.cumsum(np.bincount(faces.ravel(), minlength=len(vertices)), out=vf_ptr[1:])
+        return cls(np.ascontiguousarray(nodes, dtype=np.int64), np.ascontiguousarray(vertices),
+                   faces, normals, vf_ptr, vf_idx.astype(np.int64),
+                   np.array(nodes, dtype=np.int64))  # fmt: skip
 
 
 def _curve_neighbours(feature: np.ndarray, curve_node: np.ndarray) -> tuple[np.ndarray, ...]:

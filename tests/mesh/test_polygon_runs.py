@@ -48,7 +48,7 @@ def _loose_polygons(n: int, m: int, seed: int, noise: float, tilt: bool):
 def test_kernel_quality_and_step_equal_the_reference(n, tilt):
     mesh, pc, X, normals = _loose_polygons(n, 300, seed=n, noise=0.9, tilt=tilt)
     state = MeshState(polygon_arrays(mesh, pc), mesh.points, np.ones(mesh.num_points, bool))
-    q, valid = ref.mean_ratio(X, normals)
+    q, valid = ref.harmonic_mean_ratio(X, normals)
     assert valid.any() and ((~valid).any() or n == 3)  # the noise makes some invalid
     np.testing.assert_array_equal(state.valid, valid)
     np.testing.assert_allclose(state.q[valid], q[valid], rtol=1e-12, atol=1e-14)
@@ -67,7 +67,8 @@ def test_float32_points_compute_in_float32_close_to_float64():
     s32 = MeshState(polygon_arrays(mesh, pc), P32, np.ones(mesh.num_points, bool))
     assert s32.P.dtype == np.float32
     np.testing.assert_array_equal(s32.valid, s64.valid)
-    np.testing.assert_allclose(s32.q, s64.q, atol=2e-4)
+    # coordinates up to 600 in float32 (6e-5 apart): a near-flat corner moves q by 0.2 %
+    np.testing.assert_allclose(s32.q, s64.q, rtol=5e-3, atol=2e-4)
     Y32 = s32.transform_cells("getme", (SIGMA, RHO, ETA))[0]
     assert Y32.dtype == np.float32
     np.testing.assert_allclose(Y32, s64.transform_cells("getme", (SIGMA, RHO, ETA))[0], atol=3e-4)

@@ -13,9 +13,11 @@ plane's normal of a planar mesh, the input surface's normal at the polygon on a 
 
 * corner ``j`` (``u = x_{j+1} - x_j``, ``v = x_{j-1} - x_j``) has ``d_j = n · (u × v)``, twice
   its signed area about ``n``; the polygon is valid when every ``d_j > 0``;
-* the mean ratio is the GETMe book's eq. (2.6), ``q = (2/k) Σ_j det(S_j) / tr(S_j^T S_j)``
-  with ``S_j = D_j W_k^{-1}`` against the corner of the regular k-gon: 1 for a regular
-  polygon, in (0, 1] for a valid one, 0 for an invalid one;
+* the quality is the harmonic mean over the corners of the GETMe book's corner mean ratio
+  ``2 t_j = 2 det(S_j) / tr(S_j^T S_j)`` (the summands of its eq. 2.6) with
+  ``S_j = D_j W_k^{-1}`` against the corner of the regular k-gon: 1 for a regular polygon,
+  in (0, 1] for a valid one, 0 for an invalid one; the book's arithmetic mean lets a
+  smoother flatten one corner for three good ones (docs/spec.md §4.12);
 * the GETMe step is the book's generalized polygon transformation (eq. 5.26),
   ``x'_j = c1 R(x_{j+1} - x_{j-1}) + c2 (x_{j-1} + x_{j+1}) + c3 x_j`` with ``R(d) = d × n``
   (the in-plane rotation by -90°), then scaled about its (unchanged) centroid back to the
@@ -80,13 +82,13 @@ def is_polygon_tables(POLY) -> bool:
 
 @njit(**JIT)
 def quality(ext, p, k, POLY):
-    """``(mean ratio, valid)`` of polygon ``p`` (module docstring, eq. 2.6), its ``k`` nodes
-    loaded in ``ext``; ``(0, False)`` as soon as a corner is not positive."""
+    """``(quality, valid)`` of polygon ``p`` (module docstring: the corners' harmonic mean), its
+    ``k`` nodes loaded in ``ext``; ``(0, False)`` as soon as a corner is not positive."""
     n = _normal(POLY, p)
     a, b = POLY.corner[k, 0], POLY.corner[k, 1]
     det_w = 2.0 * abs(a) * b
     b4, a4 = 4.0 * b * b, 4.0 * a * a
-    acc = 0.0
+    inverse_sum = 0.0
     for j in range(k):
         c = point(ext, 0, j)
         u = sub(point(ext, 0, (j + 1) % k), c)
@@ -96,8 +98,8 @@ def quality(ext, p, k, POLY):
             return d * 0.0, False
         m = sub(u, v)
         s = (u[0] + v[0], u[1] + v[1], u[2] + v[2])
-        acc += (d / det_w) / (dot(m, m) / b4 + dot(s, s) / a4)
-    return 2.0 * acc / k, True
+        inverse_sum += (dot(m, m) / b4 + dot(s, s) / a4) / (2.0 * d / det_w)  # 1 / (2 t_j)
+    return k / inverse_sum, True
 
 
 @njit(**JIT)
