@@ -18,7 +18,15 @@ Meshes with a designed size or layer structure (issue 25, targets; ``benchmarks/
 * :func:`layered_hybrid_box`: hexahedron and wedge layers on the floor, a tet core above,
   pyramids where the tets meet the hexahedra.
 
-Every generator checks that all volume cells are valid by the NumPy reference
+2-D meshes, 2-D cells only (issue 28; ``benchmarks/surfaces.py``; :data:`GENERATORS_2D`):
+
+* :func:`plate_with_holes_2d`: a plate with three holes (z = 0) in triangles, quads or
+  both, optionally jittered or tangled (a few cells folded over);
+* :func:`random_quad_square`: Mesquite's randomized 10 × 10 quad square, rebuilt;
+* :func:`surface_mesh`: the triangles (or quads) of an OCC sphere, torus or CAD part,
+  optionally jittered within the exact surface; :func:`cad_distance` measures from it.
+
+Every volume generator checks that all volume cells are valid by the NumPy reference
 (:func:`hepsmooth.testing.reference_mesh.quality`) and raises ``RuntimeError`` otherwise.
 The returned mesh is what gmsh wrote: volume cells plus gmsh's vertex, line and
 surface elements. gmsh (a test extra) is imported inside the functions only, with
@@ -703,9 +711,374 @@ GENERATORS = {
 }
 
 
+# -- 2-D meshes: planar polygons and 3-D surfaces (issue 28) ---------------------------------
+
+#: The circular holes ``(x, y, radius)`` of :func:`plate_with_holes_2d`'s plate
+#: ``[0, 2] × [0, 1]`` (the first in the left half, two in the right half).
+PLATE_HOLES = ((0.5, 0.5, 0.22), (1.45, 0.3, 0.13), (1.5, 0.72, 0.15))
+#: The torus of :func:`surface_mesh` (radii about the z axis) and the CAD part: a box
+#: ``PART_BOX`` (x0, y0, z0, dx, dy, dz) with its four vertical edges filleted by
+#: ``PART_FILLET`` and a vertical through hole ``PART_HOLE`` (x, y, radius).
+TORUS_RADII = (1.0, 0.4)
+PART_BOX = (0.0, 0.0, 0.0, 2.0, 1.2, 0.5)
+PART_FILLET = 0.25
+PART_HOLE = (1.0, 0.6, 0.3)
+SURFACE_SHAPES = ("sphere", "torus", "part")
+PLANAR_KINDS = ("triangle", "quad", "mixed")
+
+
+def _element_nodes_2d(gmsh: Any) -> list[np.ndarray]:
+    """The model's 2-D elements as node-tag arrays ``(M, k)``, one per element type."""
+    out = []
+    for etype, _, nodes in zip(*gmsh.model.mesh.getElements(2), strict=True):
+        k = gmsh.model.mesh.getElementProperties(etype)[3]
+        out.append(np.asarray(nodes, dtype=np.int64).reshape(-1, k))
+    return out
+
+
+def _node_coordinates(gmsh: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(tags, xyz)`` of every node of the mesh (tags sorted)."""
+    tags, xyz, _ = gmsh.model.mesh.getNodes()
+    tags = np.asarray(tags, dtype=np.int64)
+    order = np.argsort(tags)
+    return tags[order], np.asarray(xyz, dtype=float).reshape(-1, 3)[order]
+
+
+def polygon_edge_lengths(gmsh: Any) -> dict[int, float]:
+    """The shortest edge of a 2-D element at each node, ``{node tag: length}``."""
+    tags, xyz = _node_coordinates(gmsh)
+    shortest = np.full(len(tags), np.inf)
+    for cells in _element_nodes_2d(gmsh):
+        k = cells.shape[1]
+        a = np.searchsorted(tags, cells)
+        b = np.roll(a, -1, axis=1)
+        length = np.linalg.norm(xyz[a] - xyz[b], axis=2)
+        for i in range(k):
+            np.minimum.at(shortest, a[:, i], length[:, i])
+            np.minimum.at(shortest, b[:, i], length[:, i])
+    return dict(zip(tags.tolist(), shortest.tolist(), strict=True))
+
+
+def _disk_offsets(rng: np.random.Generator, n: int) -> np.ndarray:
+    """``n`` points uniform in the unit disk, ``(n, 2)``."""
+    angle = rng.uniform(0.0, 2.0 * np.pi, n)
+    radius = np.sqrt(rng.uniform(0.0, 1.0, n))
+    return np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
+
+
+def _jitter_planar(gmsh: Any, jitter: float, seed: int) -> None:
+    """Move every node inside a surface (not on a curve or point) by up to ``jitter`` × its
+    shortest element edge, uniformly in the disk of that radius in the plane z = 0."""
+    if jitter == 0:
+        return
+    rng = np.random.default_rng(seed)
+    shortest = polygon_edge_lengths(gmsh)
+    for _, surface in sorted(gmsh.model.getEntities(2)):
+        tags, xyz, _ = gmsh.model.mesh.getNodes(2, surface, includeBoundary=False)
+        xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
+        step = jitter * np.array([shortest[int(t)] for t in tags])
+        xyz[:, :2] += step[:, None] * _disk_offsets(rng, len(tags))
+        for t, p in zip(tags, xyz, strict=True):
+            gmsh.model.mesh.setNode(int(t), [p[0], p[1], 0.0], [])
+
+
+def _tangle_planar(gmsh: Any, count: int, seed: int) -> None:
+    """Fold ``count`` interior nodes over a neighbour: node ``p`` moves to ``q + (q - p) / 2``
+    for an edge ``pq`` (``q`` interior too), the chosen nodes at least 4 edges apart. The
+    cells around ``p`` turn inside out."""
+    if count == 0:
+        return
+    rng = np.random.default_rng(seed)
+    tags, xyz = _node_coordinates(gmsh)
+    inner = set()
+    for _, surface in gmsh.model.getEntities(2):
+        inner.update(int(t) for t in gmsh.model.mesh.getNodes(2, surface, False)[0])
+    neighbours: dict[int, set[int]] = {}
+    for cells in _element_nodes_2d(gmsh):
+        for a, b in zip(cells.ravel(), np.roll(cells, -1, axis=1).ravel(), strict=True):
+            neighbours.setdefault(int(a), set()).add(int(b))
+            neighbours.setdefault(int(b), set()).add(int(a))
+    blocked: set[int] = set()
+    moved = 0
+    for p in rng.permutation(sorted(inner)).tolist():
+        if moved == count:
+            break
+        if p in blocked:
+            continue
+        choices = sorted(q for q in neighbours[p] if q in inner)
+        if not choices:
+            continue
+        q = choices[int(rng.integers(len(choices)))]
+        xp, xq = xyz[np.searchsorted(tags, p)], xyz[np.searchsorted(tags, q)]
+        target = xq + 0.5 * (xq - xp)
+        gmsh.model.mesh.setNode(p, [target[0], target[1], 0.0], [])
+        ring = {p}
+        for _ in range(4):  # no other fold within 4 edges
+            ring |= {n for r in ring for n in neighbours[r]}
+        blocked |= ring
+        moved += 1
+    if moved < count:
+        raise ValueError(f"could fold only {moved} of {count} interior nodes apart; refine h")
+
+
+def planar_signed_areas(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Each polygon's corner areas in the plane z = 0, ``(M, k)``: ``½ (x_{i+1} - x_i) ×
+    (x_{i-1} - x_i)`` (counter-clockwise seen from +z: positive). A cell is valid when all
+    are positive."""
+    x = points[cells][..., :2]
+    a, b = np.roll(x, -1, axis=1) - x, np.roll(x, 1, axis=1) - x
+    return 0.5 * (a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0])
+
+
+def plate_with_holes_2d(
+    kind: str = "triangle",
+    h: float = 0.1,
+    jitter: float = 0.0,
+    seed: int = 0,
+    tangle: int = 0,
+    folder: Folder = None,
+) -> Mesh:
+    """A plate ``[0, 2] × [0, 1]`` (z = 0) with the three circular holes of
+    :data:`PLATE_HOLES` (OCC rectangle minus disks), in 2-D cells only.
+
+    ``kind``: ``"triangle"`` (Frontal-Delaunay, ``Mesh.Algorithm = 6``), ``"quad"`` (the
+    whole plate recombined: ``Mesh.RecombineAll = 1``, Blossom, ``Mesh.Algorithm = 8``;
+    gmsh 4.15.2 gives quads only) or ``"mixed"`` (the plate is two OCC faces, x < 1 and
+    x > 1, fragmented; only the right one recombined: triangles on the left, quads on the
+    right, sharing the nodes of x = 1). ``jitter``: every node inside the plate (not on a
+    hole, the rim or x = 1) moves by up to ``jitter`` × its shortest edge, uniformly in the
+    disk of that radius, the boundary kept; beyond about 0.3 some cells may turn over.
+    ``tangle``: that many interior nodes, at least 4 edges apart, folded over a neighbour
+    (:func:`_tangle_planar`): a deliberately tangled mesh with a few inverted cells (after
+    ``jitter``). Cell orientation: counter-clockwise seen from +z
+    (:func:`planar_signed_areas` positive).
+
+    The mesh is what gmsh wrote (``.msh`` 4.1 with a physical group of the plate's faces,
+    so only its 2-D elements and their nodes), read back by :func:`hepsmooth.read`:
+    ``point_data["gmsh:dim_tags"]`` gives each node's model entity (dimension 2: inside).
+    h = 0.1 (gmsh 4.15.2): triangle 461 triangles (275 nodes); quad 204 quads (249 nodes);
+    mixed 218 triangles and 133 quads (287 nodes); ``tangle=4`` inverts 8 cells of each
+    kind. Halving h gives about 4× as many cells.
+    """
+    if kind not in PLANAR_KINDS:
+        raise ValueError(f"kind must be one of {PLANAR_KINDS}, got {kind!r}")
+    if not jitter >= 0:
+        raise ValueError(f"jitter must be >= 0, got {jitter!r}")
+    with gmsh_model("plate_with_holes_2d") as gmsh:
+        _sizes(gmsh, h)
+        occ = gmsh.model.occ
+        if kind == "mixed":
+            left, right = occ.addRectangle(0, 0, 0, 1, 1), occ.addRectangle(1, 0, 0, 1, 1)
+            occ.fragment([(2, left)], [(2, right)])
+            plate = [(2, left), (2, right)]
+        else:
+            plate = [(2, occ.addRectangle(0.0, 0.0, 0.0, 2.0, 1.0))]
+        holes = [(2, occ.addDisk(x, y, 0.0, r, r)) for x, y, r in PLATE_HOLES]
+        occ.cut(plate, holes)
+        occ.synchronize()
+        faces = sorted(t for _, t in gmsh.model.getEntities(2))
+        if kind == "quad":
+            gmsh.option.setNumber("Mesh.RecombineAll", 1)
+            gmsh.option.setNumber("Mesh.RecombinationAlgorithm", 1)  # Blossom
+            gmsh.option.setNumber("Mesh.Algorithm", 8)
+        else:
+            gmsh.option.setNumber("Mesh.Algorithm", 6)
+        if kind == "mixed":
+            east = max(faces, key=lambda t: occ.getCenterOfMass(2, t)[0])
+            gmsh.option.setNumber("Mesh.RecombinationAlgorithm", 1)
+            gmsh.model.mesh.setRecombine(2, east)
+        gmsh.model.mesh.generate(2)
+        _jitter_planar(gmsh, jitter, seed)
+        _tangle_planar(gmsh, int(tangle), seed + 1)
+        gmsh.model.addPhysicalGroup(2, faces, 1)
+        mesh = write_and_read(gmsh, f"plate_with_holes_2d_{kind}", folder, check=False)
+    _check_2d(mesh, {"triangle": {"triangle"}, "quad": {"quad"}, "mixed": {"triangle", "quad"}}
+              [kind], planar=True, valid=jitter == 0 and not tangle)  # fmt: skip
+    return mesh
+
+
+def random_quad_square(
+    n: int = 10, amplitude: float = 0.4, seed: int = 0, folder: Folder = None
+) -> Mesh:
+    """Mesquite's randomized quad square rebuilt: the square ``[-n/2, n/2]²`` (z = 0) in
+    ``n × n`` unit quads (gmsh: transfinite, recombined), every interior node moved by
+    ``U(-amplitude, amplitude)`` in x and in y. Mesquite's own ``square_quad_10_rand.vtk``
+    (``meshFiles/2D/vtk/quads/untangled``, z = 5) is ``n = 10`` with offsets up to 0.42;
+    the optimum is the unperturbed grid (inverse mean ratio 1 in every cell). Its LaplacianWrapper
+    gives IMR max 1.00001 there (``testSuite/benchmark_tests/benchmark_tests_results.txt``)."""
+    if isinstance(n, bool) or int(n) != n or n < 2:
+        raise ValueError(f"n must be an integer >= 2, got {n!r}")
+    if not 0 <= amplitude < 0.5:
+        raise ValueError(f"amplitude must lie in [0, 0.5), got {amplitude!r}")
+    with gmsh_model("random_quad_square") as gmsh:
+        half = n / 2.0
+        occ = gmsh.model.occ
+        square = occ.addRectangle(-half, -half, 0.0, float(n), float(n))
+        occ.synchronize()
+        for _, curve in gmsh.model.getEntities(1):
+            gmsh.model.mesh.setTransfiniteCurve(curve, int(n) + 1)
+        gmsh.model.mesh.setTransfiniteSurface(square)
+        gmsh.model.mesh.setRecombine(2, square)
+        gmsh.model.mesh.generate(2)
+        rng = np.random.default_rng(seed)
+        tags, xyz, _ = gmsh.model.mesh.getNodes(2, square, includeBoundary=False)
+        order = np.argsort(tags)
+        tags = np.asarray(tags)[order]
+        xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)[order]
+        xyz[:, :2] += rng.uniform(-amplitude, amplitude, (len(tags), 2))
+        for t, p in zip(tags, xyz, strict=True):
+            gmsh.model.mesh.setNode(int(t), [p[0], p[1], 0.0], [])
+        gmsh.model.addPhysicalGroup(2, [square], 1)
+        mesh = write_and_read(gmsh, "random_quad_square", folder, check=False)
+    _check_2d(mesh, {"quad"}, planar=True, valid=True)
+    return mesh
+
+
+def _check_2d(mesh: Mesh, types: set[str], planar: bool, valid: bool) -> None:
+    got = set(mesh.cell_types)
+    if not got or not got <= types:
+        raise RuntimeError(f"gmsh gave the cell types {sorted(got)}, not {sorted(types)}")
+    if planar and np.abs(mesh.points[:, 2]).max(initial=0.0) != 0.0:
+        raise RuntimeError("a planar mesh has a node off z = 0")
+    if planar and valid:
+        for b in mesh.blocks:
+            bad = int((planar_signed_areas(mesh.points, b.cells) <= 0).any(axis=1).sum())
+            if bad:
+                raise RuntimeError(f"gmsh's {b.type} cells: {bad} of {len(b)} not valid")
+
+
+# -- 3-D surfaces ------------------------------------------------------------------------------
+
+
+def _add_shape(gmsh: Any, shape: str) -> None:
+    """The OCC solid of ``shape`` (synchronized)."""
+    occ = gmsh.model.occ
+    if shape == "sphere":
+        occ.addSphere(0.0, 0.0, 0.0, 1.0)
+    elif shape == "torus":
+        occ.addTorus(0.0, 0.0, 0.0, *TORUS_RADII)
+    elif shape == "part":
+        x0, y0, z0, dx, dy, dz = PART_BOX
+        box = occ.addBox(x0, y0, z0, dx, dy, dz)
+        occ.synchronize()
+        extent = {c: np.subtract(*np.reshape(gmsh.model.getBoundingBox(1, c), (2, 3))[::-1])
+                  for _, c in gmsh.model.getEntities(1)}  # fmt: skip
+        vertical = [c for c, e in extent.items() if e[2] > 0.5 * dz and max(e[:2]) < 1e-3 * dz]
+        (_, solid), *_ = occ.fillet([box], vertical, [PART_FILLET])
+        hx, hy, r = PART_HOLE
+        hole = occ.addCylinder(hx, hy, z0 - 0.1, 0.0, 0.0, dz + 0.2, r)
+        occ.cut([(3, solid)], [(3, hole)])
+    else:
+        raise ValueError(f"shape must be one of {SURFACE_SHAPES}, got {shape!r}")
+    occ.synchronize()
+
+
+def _jitter_surface(gmsh: Any, jitter: float, seed: int) -> None:
+    """Move every node inside a model surface by up to ``jitter`` × its shortest edge in the
+    surface's tangent plane (uniform in the disk), then onto the surface by
+    ``gmsh.model.getClosestPoint``; nodes on curves and points stay."""
+    if jitter == 0:
+        return
+    rng = np.random.default_rng(seed)
+    shortest = polygon_edge_lengths(gmsh)
+    for _, surface in sorted(gmsh.model.getEntities(2)):
+        tags, xyz, uv = gmsh.model.mesh.getNodes(2, surface, includeBoundary=False,
+                                                 returnParametricCoord=True)  # fmt: skip
+        if len(tags) == 0:
+            continue
+        xyz = np.asarray(xyz, dtype=float).reshape(-1, 3)
+        normal = np.asarray(gmsh.model.getNormal(surface, uv), dtype=float).reshape(-1, 3)
+        # a tangent frame: e1 = normal × (the axis least aligned with it), e2 = normal × e1
+        axis = np.eye(3)[np.argmin(np.abs(normal), axis=1)]
+        e1 = np.cross(normal, axis)
+        e1 /= np.linalg.norm(e1, axis=1)[:, None]
+        e2 = np.cross(normal, e1)
+        step = jitter * np.array([shortest[int(t)] for t in tags])
+        d = step[:, None] * _disk_offsets(rng, len(tags))
+        moved = xyz + d[:, :1] * e1 + d[:, 1:] * e2
+        on, uv_on = gmsh.model.getClosestPoint(2, surface, moved.ravel().tolist())
+        on = np.asarray(on).reshape(-1, 3)
+        uv_on = np.asarray(uv_on).reshape(-1, 2)
+        for t, p, q in zip(tags, on, uv_on, strict=True):
+            gmsh.model.mesh.setNode(int(t), p.tolist(), q.tolist())
+
+
+def surface_mesh(
+    shape: str = "sphere",
+    h: float = 0.1,
+    jitter: float = 0.0,
+    seed: int = 0,
+    quads: bool = False,
+    folder: Folder = None,
+) -> Mesh:
+    """The surface mesh (2-D cells only, no volume) of an OCC solid: ``"sphere"`` (unit
+    sphere at the origin), ``"torus"`` (radii :data:`TORUS_RADII` about z) or ``"part"``
+    (a CAD part: the box :data:`PART_BOX` with its four vertical edges filleted by
+    :data:`PART_FILLET`, minus the vertical through hole :data:`PART_HOLE`).
+
+    gmsh meshes the surfaces (``generate(2)``, ``Mesh.Algorithm = 6``, size ``h``);
+    ``quads``: recombined (``Mesh.RecombineAll``, Blossom; quads with a few triangles
+    where Blossom leaves them). ``jitter``: every node inside a model surface moves by up
+    to ``jitter`` × its shortest edge in the tangent plane, then back onto the exact
+    surface (``gmsh.model.getClosestPoint``); nodes on the model's curves (the part's
+    sharp edges and fillet boundaries, the sphere's and torus's seams) and points stay.
+    Triangles (and quads) are oriented with the outward normal. Read back as
+    :func:`plate_with_holes_2d` (``point_data["gmsh:dim_tags"]``: dimension 2 inside a
+    surface). :func:`cad_distance` gives the exact distance of points from the surface.
+    """
+    if shape not in SURFACE_SHAPES:
+        raise ValueError(f"shape must be one of {SURFACE_SHAPES}, got {shape!r}")
+    if not jitter >= 0:
+        raise ValueError(f"jitter must be >= 0, got {jitter!r}")
+    with gmsh_model(f"surface_{shape}") as gmsh:
+        _sizes(gmsh, h)
+        _add_shape(gmsh, shape)
+        gmsh.option.setNumber("Mesh.Algorithm", 6)
+        if quads:
+            gmsh.option.setNumber("Mesh.RecombineAll", 1)
+            gmsh.option.setNumber("Mesh.RecombinationAlgorithm", 1)
+        gmsh.model.mesh.generate(2)
+        _jitter_surface(gmsh, jitter, seed)
+        gmsh.model.addPhysicalGroup(2, [t for _, t in gmsh.model.getEntities(2)], 1)
+        mesh = write_and_read(gmsh, f"surface_{shape}", folder, check=False)
+    _check_2d(mesh, {"triangle", "quad"} if quads else {"triangle"}, planar=False,
+              valid=False)  # fmt: skip
+    return mesh
+
+
+def cad_distance(shape: str, points: np.ndarray) -> np.ndarray:
+    """The distance of each point ``(P, 3)`` from the exact surface of :func:`surface_mesh`'s
+    ``shape``: closed form for the sphere and the torus, ``gmsh.model.getClosestPoint`` on
+    every face of the rebuilt OCC part (the nearest face's) for the part."""
+    p = np.asarray(points, dtype=float)
+    if shape == "sphere":
+        return np.abs(np.linalg.norm(p, axis=1) - 1.0)
+    if shape == "torus":
+        big, small = TORUS_RADII
+        return np.abs(np.hypot(np.hypot(p[:, 0], p[:, 1]) - big, p[:, 2]) - small)
+    with gmsh_model("cad_distance") as gmsh:
+        _add_shape(gmsh, shape)
+        best = np.full(len(p), np.inf)
+        flat = p.ravel().tolist()
+        for _, face in gmsh.model.getEntities(2):
+            on = np.asarray(gmsh.model.getClosestPoint(2, face, flat)[0]).reshape(-1, 3)
+            best = np.minimum(best, np.linalg.norm(on - p, axis=1))
+    return best
+
+
+#: The 2-D generators by name (surface meshes and planar polygon meshes; issue 28).
+GENERATORS_2D = {
+    "plate_with_holes_2d": plate_with_holes_2d,
+    "random_quad_square": random_quad_square,
+    "surface_mesh": surface_mesh,
+}
+
+
 __all__ = [
     "CELL_TYPES_OF",
     "GENERATORS",
+    "GENERATORS_2D",
+    "cad_distance",
     "extruded_cylinder_layers",
     "extruded_tet_wedge",
     "gmsh_model",
@@ -717,7 +1090,11 @@ __all__ = [
     "layered_hybrid_box",
     "meshed",
     "nested_spheres",
+    "planar_signed_areas",
+    "plate_with_holes_2d",
+    "random_quad_square",
     "shortest_edges",
+    "surface_mesh",
     "tet_sphere",
     "write_and_read",
 ]
