@@ -43,8 +43,11 @@ meshing the sphere's surface at every size tried (h = 0.3-0.9), recombined or no
 from __future__ import annotations
 
 import contextlib
+import contextvars
+import math
 import os
 import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -890,8 +893,7 @@ def plate_with_holes_2d(
         gmsh.model.mesh.generate(2)
         _jitter_planar(gmsh, jitter, seed)
         _tangle_planar(gmsh, int(tangle), seed + 1)
-        gmsh.model.addPhysicalGroup(2, faces, 1)
-        mesh = write_and_read(gmsh, f"plate_with_holes_2d_{kind}", folder, check=False)
+        mesh = _finish_2d(gmsh, f"plate_with_holes_2d_{kind}", faces, folder)
     _check_2d(mesh, {"triangle": {"triangle"}, "quad": {"quad"}, "mixed": {"triangle", "quad"}}
               [kind], planar=True, valid=jitter == 0 and not tangle)  # fmt: skip
     return mesh
@@ -928,10 +930,50 @@ def random_quad_square(
         xyz[:, :2] += rng.uniform(-amplitude, amplitude, (len(tags), 2))
         for t, p in zip(tags, xyz, strict=True):
             gmsh.model.mesh.setNode(int(t), [p[0], p[1], 0.0], [])
-        gmsh.model.addPhysicalGroup(2, [square], 1)
-        mesh = write_and_read(gmsh, "random_quad_square", folder, check=False)
-    _check_2d(mesh, {"quad"}, planar=True, valid=True)
+        mesh = _finish_2d(gmsh, "random_quad_square", [square], folder)
+    _check_2d(mesh, {"quad"}, planar=True, valid=_PENDING_OPTIMIZE.get() is None)
     return mesh
+
+
+#: The gmsh optimizer :func:`gmsh_optimized` asks the next 2-D builder to run, and the
+#: seconds it took (set by the builder).
+_PENDING_OPTIMIZE: contextvars.ContextVar[dict[str, Any] | None] = contextvars.ContextVar(
+    "hepsmooth_gmsh_optimize", default=None
+)
+
+
+def _finish_2d(gmsh: Any, name: str, faces: list[int], folder: Folder) -> Mesh:
+    """Run the optimizer :func:`gmsh_optimized` asked for (if any, timed), then write the
+    model's 2-D mesh (a physical group of ``faces``: their elements and nodes only) and read
+    it back."""
+    pending = _PENDING_OPTIMIZE.get()
+    if pending is not None:
+        t0 = time.perf_counter()
+        gmsh.model.mesh.optimize(pending["method"], niter=pending["niter"])
+        pending["seconds"] = time.perf_counter() - t0
+    gmsh.model.addPhysicalGroup(2, faces, 1)
+    return write_and_read(gmsh, name, folder, check=False)
+
+
+def gmsh_optimized(
+    generator: str, method: str, niter: int = 1, **params: Any
+) -> tuple[Mesh, float]:
+    """The 2-D mesh of ``GENERATORS_2D[generator](**params)`` after
+    ``gmsh.model.mesh.optimize(method, niter=niter)`` in the builder's own model (after its
+    jitter or tangle, so on the same mesh the builder returns; the model's CAD entities
+    are there, so gmsh moves nodes within them), and the seconds of that call.
+    ``method``: a gmsh 2-D optimizer, ``"Laplace2D"`` or ``"Relocate2D"`` (gmsh 4.15.2;
+    ``"UntangleMeshGeometry"`` too)."""
+    if generator not in GENERATORS_2D:
+        raise ValueError(f"unknown 2-D generator {generator!r}; choose from "
+                         f"{', '.join(GENERATORS_2D)}")  # fmt: skip
+    pending = {"method": method, "niter": int(niter), "seconds": math.nan}
+    token = _PENDING_OPTIMIZE.set(pending)
+    try:
+        mesh = GENERATORS_2D[generator](**params)
+    finally:
+        _PENDING_OPTIMIZE.reset(token)
+    return mesh, pending["seconds"]
 
 
 def _check_2d(mesh: Mesh, types: set[str], planar: bool, valid: bool) -> None:
@@ -1039,8 +1081,8 @@ def surface_mesh(
             gmsh.option.setNumber("Mesh.RecombinationAlgorithm", 1)
         gmsh.model.mesh.generate(2)
         _jitter_surface(gmsh, jitter, seed)
-        gmsh.model.addPhysicalGroup(2, [t for _, t in gmsh.model.getEntities(2)], 1)
-        mesh = write_and_read(gmsh, f"surface_{shape}", folder, check=False)
+        faces = [t for _, t in gmsh.model.getEntities(2)]
+        mesh = _finish_2d(gmsh, f"surface_{shape}", faces, folder)
     _check_2d(mesh, {"triangle", "quad"} if quads else {"triangle"}, planar=False,
               valid=False)  # fmt: skip
     return mesh
@@ -1082,6 +1124,7 @@ __all__ = [
     "extruded_cylinder_layers",
     "extruded_tet_wedge",
     "gmsh_model",
+    "gmsh_optimized",
     "graded_cube",
     "hex_layer_box",
     "hex_sphere",

@@ -129,3 +129,17 @@ def test_bad_arguments():
         gm.surface_mesh("cube")
     with pytest.raises(ValueError, match="jitter"):
         gm.surface_mesh("sphere", jitter=-1.0)
+
+
+def test_gmsh_optimized_runs_on_the_builders_mesh():
+    base = gm.plate_with_holes_2d("quad", h=0.2, tangle=1)
+    assert _invalid(base) > 0
+    out, seconds = gm.gmsh_optimized("plate_with_holes_2d", "Laplace2D", niter=3, kind="quad",
+                                     h=0.2, tangle=1)  # fmt: skip
+    assert seconds >= 0 and out.num_points == base.num_points
+    inside = base.point_data["gmsh:dim_tags"][:, 0] == 2
+    assert np.array_equal(out.points[~inside], base.points[~inside])
+    assert not np.array_equal(out.points[inside], base.points[inside])
+    sphere, _ = gm.gmsh_optimized("surface_mesh", "Relocate2D", shape="sphere", h=0.3,
+                                  jitter=0.3)  # fmt: skip
+    assert gm.cad_distance("sphere", sphere.points).max() < 1e-12
