@@ -12,7 +12,9 @@ tet shape; one GETMe mesh iteration vs NumPy; VTU I/O vs VTK/pyvista/meshio;
 mesh smoothing vs gmsh's optimizers, Mmg and the smart Laplacian; the same on
 external gmsh meshes of every cell type (``external_meshes.py``); boundary
 sliding on the smooth and the faceted surface, with ``preserve_volume``, vs the fixed
-boundary and Mmg, measured from the exact geometry (``boundary_sliding.py``); every mesh
+boundary and Mmg, measured from the exact geometry (``boundary_sliding.py``); planar polygon
+and surface meshes vs gmsh's 2-D optimizers, pyvista and Mesquite's published results
+(``surfaces.py``); every mesh
 method on a
 distorted median dual and prism honeycomb (``polyhedra.py``); Mesquite's smoothing wrappers
 side by side (``mesquite_smoothing.py``, where its driver is built); a batch streamed from zarr
@@ -46,6 +48,7 @@ import numba
 import numpy as np
 import peers
 import polyhedra
+import surfaces
 import targets
 import untangling
 import workloads
@@ -309,6 +312,7 @@ def run_sections(cfg: Config) -> list[Section]:
         "smoothers": lambda: compare_meshes.smoothers_section(cfg, box),
         "external": lambda: external_meshes.external_section(cfg),
         "sliding": lambda: boundary_sliding.sliding_section(cfg),
+        "surfaces": lambda: surfaces.surfaces_section(cfg),
         "polyhedra": lambda: polyhedra.polyhedra_section(cfg),
         "untangling": lambda: untangling.untangling_section(cfg),
         "mesquite": lambda: mesquite_smoothing.mesquite_section(cfg),
@@ -338,6 +342,7 @@ SECTIONS = (
     "smoothers",
     "external",
     "sliding",
+    "surfaces",
     "polyhedra",
     "untangling",
     "mesquite",
