@@ -121,11 +121,23 @@ MESQUITE_SOURCE = (
 )
 #: gmsh's 2-D optimizers and their iteration counts (``optimize(method, niter=...)``).
 GMSH_METHODS = (("Laplace2D", 1), ("Laplace2D", 10), ("Relocate2D", 1), ("Relocate2D", 10))
-#: pyvista's smoothers: ``(label, method, options)``.
+#: pyvista's smoothers: ``(label, method, options)``. ``smooth``: ``n_iter=100`` and 1000
+#: (pyvista's Surface Smoothing example: "Smooth the surface even more", then "a crazy high
+#: value. Note how this causes the mesh to shrink"); ``smooth_taubin``: its defaults.
 PYVISTA = (
     ("pyvista smooth(n_iter=100)", "smooth", {"n_iter": 100}),
+    ("pyvista smooth(n_iter=1000)", "smooth", {"n_iter": 1000}),
     ("pyvista smooth_taubin(n_iter=20, pass_band=0.1)", "smooth_taubin",
      {"n_iter": 20, "pass_band": 0.1}),
+)  # fmt: skip
+#: On the planar meshes: ``smooth`` with the boundary held (``boundary_smoothing=False``:
+#: VTK's ``vtkSmoothPolyDataFilter`` then keeps boundary vertices), a plain relaxed
+#: Laplacian in the plane.
+PYVISTA_PLANAR = (
+    ("pyvista smooth(n_iter=100, boundary_smoothing=False)", "smooth",
+     {"n_iter": 100, "boundary_smoothing": False}),
+    ("pyvista smooth(n_iter=1000, boundary_smoothing=False)", "smooth",
+     {"n_iter": 1000, "boundary_smoothing": False}),
 )  # fmt: skip
 HEPSMOOTH_METHODS = ("getme", "getme-simultaneous", "laplace")
 WARM = {"getme": {"max_iter": 1, "max_steps": 1}, "getme-simultaneous": {"max_iter": 1},
@@ -422,8 +434,9 @@ def run_pyvista(case: Case) -> list[dict[str, Any]]:
         [np.column_stack([np.full(len(c), c.shape[1]), c]).ravel() for _, c in blocks]
     )
     poly = pv.PolyData(case.mesh.points.copy(), faces)
+    poly.smooth(n_iter=1)  # VTK's first filter call loads what it needs: not timed
     rows = []
-    for label, method, options in PYVISTA:
+    for label, method, options in PYVISTA if case.kind == "surface" else PYVISTA_PLANAR:
         t0 = time.perf_counter()
         out = getattr(poly, method)(**options)
         seconds = time.perf_counter() - t0
@@ -500,8 +513,7 @@ def run_suite(quick: bool, mesquite: Path | None) -> tuple[list[Case], dict[str,
         imr = bool(case.published) or case.name.startswith("random")
         rows = [{"tool": "input", "seconds": None, "points": case.mesh.points}]
         rows += run_gmsh(case)
-        if case.kind == "surface":
-            rows += run_pyvista(case)
+        rows += run_pyvista(case)
         rows += hepsmooth_rows(case, status)
         for r in rows:
             r.update(ref.measure(r.pop("points"), imr=imr))
@@ -598,8 +610,14 @@ def surfaces_section(cfg: Any = None, mesquite: Path | None = None) -> Section:
            if files else "not run: no `--mesquite-meshes` / `MESQUITE_MESHES` folder") + ")"
         + ". gmsh's `Laplace2D` / `Relocate2D` run in the builder's own CAD model on the "
         "same mesh (`gmsh_meshes.gmsh_optimized`; not on Mesquite's files, which have no "
-        "CAD model); pyvista's `smooth(n_iter=100)` (its Surface Smoothing example) and "
-        "`smooth_taubin()` at its documented defaults (`n_iter=20, pass_band=0.1`); Mesquite's "
+        "CAD model: loaded as a discrete surface, `createTopology()` + `createGeometry()`, "
+        "gmsh 4.15.2's optimizers moved their boundary nodes by up to the square's width); "
+        "pyvista's `smooth(n_iter=100)` and `smooth(n_iter=1000)` (its Surface "
+        "Smoothing example: \"Smooth the surface even more\", then \"a crazy high value. Note "
+        "how this causes the mesh to shrink\") and "
+        "`smooth_taubin()` at its documented defaults (`n_iter=20, pass_band=0.1`), on the "
+        "planar meshes `smooth` with `boundary_smoothing=False` (VTK then holds the boundary "
+        "vertices: a relaxed Laplacian in the plane, relaxation factor 0.01); Mesquite's "
         f"rows are its published results ({MESQUITE_SOURCE}; its machine, its free-element "
         "IMR), not run here. hepsmooth: `getme`, `getme-simultaneous`, `laplace`, boundary "
         "held (and sliding) on the planar meshes, sliding on the surfaces"
@@ -616,7 +634,9 @@ def surfaces_section(cfg: Any = None, mesquite: Path | None = None) -> Section:
         "facets (trimesh `proximity.closest_point`; quads split along 0-2), **CAD dist.**: "
         "from the exact surface (`cad_distance`), both over the diagonal; **volume change**: "
         "the enclosed volume after / before − 1. Times: the smoothing call only, one run "
-        f"(gmsh's `optimize`, pyvista's filter). This run: {seconds:.1f} s, "
+        f"(gmsh's `optimize`, pyvista's filter). This run: hepsmooth git {_git()}, "
+        f"gmsh {_version('gmsh')}, pyvista {_version('pyvista')}, vtk {_version('vtk')}, "
+        f"{seconds:.1f} s, "
         f"{workloads.cpu_model()}, {os.cpu_count()} cores, load average {load0:.1f} at its "
         f"start and {load1:.1f} at its end.",
         "",
@@ -631,6 +651,26 @@ def surfaces_section(cfg: Any = None, mesquite: Path | None = None) -> Section:
         "",
     ]  # fmt: skip
     return sec
+
+
+def _git() -> str:
+    import subprocess
+
+    try:
+        out = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, text=True,
+                             capture_output=True, timeout=10, check=True)  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return "?"
+    return out.stdout.strip()
+
+
+def _version(module: str) -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(module)
+    except PackageNotFoundError:
+        return "?"
 
 
 def _env_path(name: str) -> Path | None:
