@@ -545,7 +545,8 @@ def _time(s: float | None) -> str:
 
 
 PLANAR_HEADER = ["mesh", "cells", "tool", "time [ms]", "shape min", "shape mean", "invalid",
-                 "IMR avg", "IMR max", "feature/boundary drift / diag", "note"]  # fmt: skip
+                 "IMR avg", "IMR max", "boundary drift / diag", "off plane / diag",
+                 "note"]  # fmt: skip
 SURFACE_HEADER = ["mesh", "cells", "tool", "time [ms]", "shape min", "shape mean", "invalid",
                   "max facet dist. / diag", "max CAD dist. / diag", "volume change",
                   "feature drift / diag"]  # fmt: skip
@@ -563,7 +564,7 @@ def table_rows(cases: list[Case], kind: str) -> list[list[str]]:
             if kind == "planar":
                 rows.append([*first, *common, fmt(r.get("imr_avg"), 5),
                              fmt(r.get("imr_max"), 5), _sci(r.get("feature")),
-                             r.get("note", "")])  # fmt: skip
+                             _sci(r.get("off_plane")), r.get("note", "")])  # fmt: skip
             else:
                 rows.append([*first, *common, _sci(r.get("facet")), _sci(r.get("cad")),
                              _pct(r.get("volume")), _sci(r.get("feature"))])  # fmt: skip
@@ -628,9 +629,10 @@ def surfaces_section(cfg: Any = None, mesquite: Path | None = None) -> Section:
         "a corner normal against the input cell's normal); **IMR**: Mesquite's inverse mean "
         "ratio (1 ideal, larger worse; `imr_2d`) over all cells (on Mesquite's squares every "
         "cell has a free node, as in its QualityAssessor); **drift / diag**: the largest "
-        "distance of an input feature node (boundary, and dihedral angle "
-        f"> {FEATURE_ANGLE:g}° on surfaces) from the input's feature edges over the bounding-box "
-        "diagonal; **facet dist.**: the largest distance of an output node from the input's "
+        "distance of an input feature node (planar: the boundary; surfaces: dihedral angle "
+        f"> {FEATURE_ANGLE:g}°) from the input's feature edges over the bounding-box "
+        "diagonal; **off plane**: the largest distance of a node from the input's plane; "
+        "**facet dist.**: the largest distance of an output node from the input's "
         "facets (trimesh `proximity.closest_point`; quads split along 0-2), **CAD dist.**: "
         "from the exact surface (`cad_distance`), both over the diagonal; **volume change**: "
         "the enclosed volume after / before − 1. Times: the smoothing call only, one run "
@@ -643,7 +645,7 @@ def surfaces_section(cfg: Any = None, mesquite: Path | None = None) -> Section:
         *imr_check_lines(cases),
         "### Planar meshes",
         "",
-        *table(PLANAR_HEADER, table_rows(cases, "planar"), "lllrrrrrrrl"),
+        *table(PLANAR_HEADER, table_rows(cases, "planar"), "lllrrrrrrrrl"),
         "",
         "### Surface meshes",
         "",
