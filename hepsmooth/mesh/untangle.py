@@ -36,6 +36,7 @@ from .collapsed import degenerate_cells, describe_degenerate
 from .loops import MeshState, start_phase
 from .model import Mesh
 from .phases import Log, Phase, PhaseResult
+from .polygonal import polygon_name
 from .results import MeshHistory, Progress, UntangleResult
 from .topology import folded_faces, mirrored_cells
 
@@ -132,8 +133,14 @@ def untangle(
     kept = history.kept  # the entry of best_P
     rings, stall = 0, 0
     nodes = nodes_near(A, bad, movable, rings)
+    # On a surface the corner determinants are taken about the reference normals, so the
+    # descent moves nodes within the tangent planes; projecting them back after each round
+    # keeps them on the surface.
+    reproject = state.slider if _on_surface(state) else None
     for rnd in range(1, p.max_rounds + 1):
         f = sweeps(state.P, movable, nodes, A.topo, A.neighbours, p.tau, p.sweeps)
+        if reproject is not None:
+            reproject.project(state.P)
         state.evaluate()
         n = int((~state.valid).sum())
         history.add("untangle", rnd, state.mean, state.min)
@@ -153,6 +160,9 @@ def untangle(
         if stall >= p.patience:  # stuck: more room, and a push out of the local minimum
             rings, stall, best_f = rings + 1, 0, np.inf
             getme_kick(state, nodes_near(A, ~state.valid, movable, rings))
+            if reproject is not None:
+                reproject.project(state.P)
+                state.evaluate()
             result.kicks += 1
         nodes = nodes_near(A, ~state.valid, movable, rings)
     if int((~state.valid).sum()) > best_n:
@@ -183,7 +193,10 @@ def describe_invalid(state: MeshState, cells: np.ndarray, shown: int = 5) -> str
         why = "" if state.free[nodes].any() else f", all {len(nodes)} nodes held"
         if len(np.unique(nodes)) < len(nodes):  # a collapse that is no table type
             why += ", degenerate: repeated nodes"
-        parts.append(f"{int(A.global_ids[c])} ({KERNEL_TYPE_NAMES[A.ctype[c]]}{why})")
+        name = KERNEL_TYPE_NAMES[A.ctype[c]]
+        if A.polygons is not None:  # a polygon run's cell: by its size (triangle, quad, ...)
+            name = polygon_name(len(nodes))
+        parts.append(f"{int(A.global_ids[c])} ({name}{why})")
     return ", ".join(parts) + (", ..." if len(cells) > shown else "")
 
 
@@ -282,11 +295,18 @@ def refuse_folds(mesh: Mesh, allow_invalid: bool) -> None:
 
 def movable_nodes(state: MeshState) -> np.ndarray:
     """The nodes untangling may move: the free ones, less the sliding ones (projecting them
-    back onto their surface would undo the untangling moves)."""
+    back onto their surface would undo the untangling moves), but on a surface of polygons,
+    where every node slides and untangling moves them within it (:func:`untangle`)."""
     movable = state.free.copy()
-    if state.slider is not None:
+    if state.slider is not None and not _on_surface(state):
         movable[state.slider.nodes] = False
     return movable
+
+
+def _on_surface(state: MeshState) -> bool:
+    """Whether ``state`` is a polygon run on a (not planar) surface (docs/spec.md §4.12)."""
+    polygons = state.A.polygons
+    return polygons is not None and polygons.plane is None
 
 
 def untangle_start(state: MeshState, p: UntangleParameters, history: MeshHistory,
