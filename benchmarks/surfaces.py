@@ -15,7 +15,8 @@ The same meshes go through every tool in one run, each output measured by the sa
   on its files (:data:`MESQUITE_PUBLISHED`).
 * **surfaces** (nodes sliding within the input surface): ``surface_mesh`` of an OCC sphere,
   torus and CAD part (a box with filleted vertical edges and a through hole), triangles,
-  and the part in quads, every node inside a CAD face jittered by up to :data:`JITTER` ×
+  and the part in quads, every node inside a CAD face jittered by up to :data:`JITTER`
+  (quads: :data:`QUAD_SURFACE_JITTER`) ×
   its shortest edge within the exact surface (``gmsh.model.getClosestPoint``). Peers:
   pyvista's ``PolyData.smooth`` (Laplacian, ``vtkSmoothPolyDataFilter``) at ``n_iter=100``
   (pyvista's "Surface Smoothing" example: "Smooth the surface even more") and its
@@ -68,6 +69,8 @@ TITLE = "Planar polygons and surface meshes (issue 28)"
 #: Interior nodes move by up to this × their shortest edge (planar and surface inputs).
 JITTER = 0.3
 SEED = 1
+#: The surface quads' jitter (0.25 leaves a non-convex quad on the coarse part).
+QUAD_SURFACE_JITTER = 0.2
 FEATURE_ANGLE = 30.0  # degrees, hepsmooth's default
 #: ``(label, generator, params, quick params)`` of the planar gmsh meshes.
 PLANAR_CASES = (
@@ -86,8 +89,9 @@ SURFACE_CASES = (
     ("sphere, triangles", "sphere", {"h": 0.05, "jitter": JITTER, "seed": SEED}, {"h": 0.3}),
     ("torus, triangles", "torus", {"h": 0.04, "jitter": JITTER, "seed": SEED}, {"h": 0.3}),
     ("CAD part, triangles", "part", {"h": 0.04, "jitter": JITTER, "seed": SEED}, {"h": 0.2}),
-    ("CAD part, quads", "part", {"h": 0.04, "jitter": JITTER, "seed": SEED, "quads": True},
-     {"h": 0.2}),
+    # quads: jitter 0.25 and up leaves a non-convex quad here and there (h = 0.2, seed 1)
+    ("CAD part, quads", "part", {"h": 0.04, "jitter": QUAD_SURFACE_JITTER, "seed": SEED,
+                                 "quads": True}, {"h": 0.2}),
 )  # fmt: skip
 #: Mesquite's public 2-D meshes (``meshFiles/2D/vtk``) this section runs when given.
 MESQUITE_2D = ("square_quad_10_rand.vtk", "shashkov_quad.vtk", "shashkov.vtk",
@@ -444,20 +448,30 @@ def run_pyvista(case: Case) -> list[dict[str, Any]]:
     return rows
 
 
+# ---- hepsmooth (issue 28): the one function that calls it ---------------------------------
+
+
 def run_hepsmooth(mesh: hs.Mesh, boundary: str) -> list[dict[str, Any]]:
     """hepsmooth on the polygon mesh (issue 28): ``smooth_mesh(mesh, method=m,
     boundary=boundary, return_info=True)`` for each of :data:`HEPSMOOTH_METHODS`, after a
-    one-iteration call that compiles its passes (not timed). Raises whatever
-    ``smooth_mesh`` raises on polygon cells (``hs.InputError``, "the mesh has no cells to
-    smooth", before issue 28 lands)."""
+    one-iteration call that compiles its passes (not timed). A method that refuses the
+    input as tangled (``TangledMeshError``: invalid cells it cannot untangle) gives a row
+    with the reason and no output. Raises whatever else ``smooth_mesh`` raises
+    (``hs.InputError``, "the mesh has no cells to smooth", before issue 28 landed)."""
+    from hepsmooth.mesh.untangle import TangledMeshError
+
     rows = []
     for method in HEPSMOOTH_METHODS:
-        hs.smooth_mesh(mesh, method=method, boundary=boundary, **WARM[method])
-        t0 = time.perf_counter()
-        out, info = hs.smooth_mesh(mesh, method=method, boundary=boundary, return_info=True)
-        seconds = time.perf_counter() - t0
-        rows.append({"tool": f"hepsmooth {method}, boundary={boundary}", "seconds": seconds,
-                     "points": np.asarray(out.points, float),
+        tool = f"hepsmooth {method}, boundary={boundary}"
+        try:
+            hs.smooth_mesh(mesh, method=method, boundary=boundary, **WARM[method])
+            t0 = time.perf_counter()
+            out, info = hs.smooth_mesh(mesh, method=method, boundary=boundary, return_info=True)
+            seconds = time.perf_counter() - t0
+        except TangledMeshError as e:
+            rows.append({"tool": tool, "note": f"refused: {str(e).splitlines()[0][:200]}"})
+            continue
+        rows.append({"tool": tool, "seconds": seconds, "points": np.asarray(out.points, float),
                      "iterations": getattr(info, "iterations", None)})  # fmt: skip
     return rows
 
@@ -516,7 +530,8 @@ def run_suite(quick: bool, mesquite: Path | None) -> tuple[list[Case], dict[str,
         rows += run_pyvista(case)
         rows += hepsmooth_rows(case, status)
         for r in rows:
-            r.update(ref.measure(r.pop("points"), imr=imr))
+            if "points" in r:
+                r.update(ref.measure(r.pop("points"), imr=imr))
         for tool, imr_in, imr_out, inv_in, inv_out, seconds in case.published:
             rows.append({"tool": f"Mesquite {tool} (published)", "seconds": seconds,
                          "invalid": inv_out, "imr_avg": imr_out[1] if imr_out else None,
@@ -549,7 +564,7 @@ PLANAR_HEADER = ["mesh", "cells", "tool", "time [ms]", "shape min", "shape mean"
                  "note"]  # fmt: skip
 SURFACE_HEADER = ["mesh", "cells", "tool", "time [ms]", "shape min", "shape mean", "invalid",
                   "max facet dist. / diag", "max CAD dist. / diag", "volume change",
-                  "feature drift / diag"]  # fmt: skip
+                  "feature drift / diag", "note"]  # fmt: skip
 
 
 def table_rows(cases: list[Case], kind: str) -> list[list[str]]:
@@ -567,7 +582,8 @@ def table_rows(cases: list[Case], kind: str) -> list[list[str]]:
                              _sci(r.get("off_plane")), r.get("note", "")])  # fmt: skip
             else:
                 rows.append([*first, *common, _sci(r.get("facet")), _sci(r.get("cad")),
-                             _pct(r.get("volume")), _sci(r.get("feature"))])  # fmt: skip
+                             _pct(r.get("volume")), _sci(r.get("feature")),
+                             r.get("note", "")])  # fmt: skip
     return rows
 
 
@@ -604,7 +620,8 @@ def surfaces_section(cfg: Any = None, mesquite: Path | None = None) -> Section:
     sec.lines += [
         "Planar meshes (z = 0) and surface meshes, 2-D cells only, made by gmsh "
         "(`hepsmooth.testing.gmsh_meshes`: `plate_with_holes_2d`, `random_quad_square`, "
-        f"`surface_mesh`; interior nodes jittered by up to {JITTER:g} × their shortest edge, "
+        f"`surface_mesh`; interior nodes jittered by up to {JITTER:g} × their shortest edge "
+        f"({QUAD_SURFACE_JITTER:g} on the part's quads), "
         f"seed {SEED}, surface nodes moved within the exact CAD surface, nodes on CAD curves "
         "kept) and Mesquite's public 2-D files ("
         + (", ".join(f[len("Mesquite "):] for f in files) + ", from `meshFiles/2D/vtk`"
@@ -649,7 +666,7 @@ def surfaces_section(cfg: Any = None, mesquite: Path | None = None) -> Section:
         "",
         "### Surface meshes",
         "",
-        *table(SURFACE_HEADER, table_rows(cases, "surface"), "lllrrrrrrrr"),
+        *table(SURFACE_HEADER, table_rows(cases, "surface"), "lllrrrrrrrrl"),
         "",
     ]  # fmt: skip
     return sec
