@@ -89,9 +89,10 @@ SURFACE_CASES = (
     ("sphere, triangles", "sphere", {"h": 0.05, "jitter": JITTER, "seed": SEED}, {"h": 0.3}),
     ("torus, triangles", "torus", {"h": 0.04, "jitter": JITTER, "seed": SEED}, {"h": 0.3}),
     ("CAD part, triangles", "part", {"h": 0.04, "jitter": JITTER, "seed": SEED}, {"h": 0.2}),
-    # quads: jitter 0.25 and up leaves a non-convex quad here and there (h = 0.2, seed 1)
+    # quads: jitter 0.25 leaves a non-convex quad (h = 0.2, seed 1); at h = 0.2 gmsh's quads
+    # hold a near-flat corner on the hole's wall that smooth_mesh refuses (all nodes held)
     ("CAD part, quads", "part", {"h": 0.04, "jitter": QUAD_SURFACE_JITTER, "seed": SEED,
-                                 "quads": True}, {"h": 0.2}),
+                                 "quads": True}, {"h": 0.15}),
 )  # fmt: skip
 #: Mesquite's public 2-D meshes (``meshFiles/2D/vtk``) this section runs when given.
 MESQUITE_2D = ("square_quad_10_rand.vtk", "shashkov_quad.vtk", "shashkov.vtk",
@@ -329,10 +330,13 @@ def edges_of(blocks) -> tuple[np.ndarray, np.ndarray]:
     return edges, cells
 
 
-def feature_edges(points, blocks, angle: float = FEATURE_ANGLE) -> np.ndarray:
+def feature_edges(points, blocks, angle: float | None = FEATURE_ANGLE) -> np.ndarray:
     """Edges whose two cells' normals differ by more than ``angle`` degrees, and boundary
-    edges, ``(F, 2)``."""
+    edges, ``(F, 2)``; ``angle=None``: the boundary edges only (planar meshes, where a
+    tangled input's folded cells would otherwise read as creases)."""
     edges, cells = edges_of(blocks)
+    if angle is None:
+        return edges[cells[:, 1] < 0]
     normals = np.concatenate([cell_normals(points, c) for _, c in blocks])
     boundary = cells[:, 1] < 0
     a, b = normals[cells[:, 0]], normals[np.maximum(cells[:, 1], 0)]
@@ -363,7 +367,7 @@ class Reference:
         self.planar = case.kind == "planar"
         self.diag = diagonal(mesh.points)
         self.shape = case.shape
-        fe = feature_edges(mesh.points, self.blocks)
+        fe = feature_edges(mesh.points, self.blocks, None if self.planar else FEATURE_ANGLE)
         self.feature_nodes = np.unique(fe)
         self.feature_a, self.feature_b = mesh.points[fe[:, 0]], mesh.points[fe[:, 1]]
         self.normal = sum(_corner_normals(mesh.points, c).sum(axis=(0, 1)) for _, c in self.blocks)
