@@ -145,6 +145,8 @@ PYVISTA_PLANAR = (
      {"n_iter": 1000, "boundary_smoothing": False}),
 )  # fmt: skip
 HEPSMOOTH_METHODS = ("getme", "getme-simultaneous", "laplace")
+#: The input's facets as the sliding surface (the default is the curved one through its nodes).
+FACETED = {"slide_surface": "faceted"}
 WARM = {"getme": {"max_iter": 1, "max_steps": 1}, "getme-simultaneous": {"max_iter": 1},
         "laplace": {"max_iter": 1}}  # fmt: skip
 
@@ -455,22 +457,23 @@ def run_pyvista(case: Case) -> list[dict[str, Any]]:
 # ---- hepsmooth (issue 28): the one function that calls it ---------------------------------
 
 
-def run_hepsmooth(mesh: hs.Mesh, boundary: str) -> list[dict[str, Any]]:
+def run_hepsmooth(mesh: hs.Mesh, boundary: str, variants: tuple) -> list[dict[str, Any]]:
     """hepsmooth on the polygon mesh (issue 28): ``smooth_mesh(mesh, method=m,
-    boundary=boundary, return_info=True)`` for each of :data:`HEPSMOOTH_METHODS`, after a
-    one-iteration call that compiles its passes (not timed). A method that refuses the
-    input as tangled (``TangledMeshError``: invalid cells it cannot untangle) gives a row
-    with the reason and no output. Raises whatever else ``smooth_mesh`` raises
-    (``hs.InputError``, "the mesh has no cells to smooth", before issue 28 landed)."""
+    boundary=boundary, return_info=True, **extra)`` for each ``(m, extra)`` of ``variants``,
+    after a one-iteration call that compiles its passes (not timed). A method that refuses
+    the input as tangled (``TangledMeshError``: invalid cells it cannot untangle) gives a
+    row with the reason and no output."""
     from hepsmooth.mesh.untangle import TangledMeshError
 
     rows = []
-    for method in HEPSMOOTH_METHODS:
-        tool = f"hepsmooth {method}, boundary={boundary}"
+    for method, extra in variants:
+        label = "".join(f", {k}={v}" for k, v in extra.items())
+        tool = f"hepsmooth {method}, boundary={boundary}{label}"
         try:
-            hs.smooth_mesh(mesh, method=method, boundary=boundary, **WARM[method])
+            hs.smooth_mesh(mesh, method=method, boundary=boundary, **extra, **WARM[method])
             t0 = time.perf_counter()
-            out, info = hs.smooth_mesh(mesh, method=method, boundary=boundary, return_info=True)
+            out, info = hs.smooth_mesh(mesh, method=method, boundary=boundary,
+                                       return_info=True, **extra)  # fmt: skip
             seconds = time.perf_counter() - t0
         except TangledMeshError as e:
             rows.append({"tool": tool, "note": f"refused: {str(e).splitlines()[0][:200]}"})
@@ -480,27 +483,19 @@ def run_hepsmooth(mesh: hs.Mesh, boundary: str) -> list[dict[str, Any]]:
     return rows
 
 
-def hepsmooth_rows(case: Case, status: dict[str, str]) -> list[dict[str, Any]]:
-    """:func:`run_hepsmooth` with the case's boundary modes, guarded: while ``smooth_mesh``
-    refuses polygon-only meshes ("no cells to smooth"), records that in ``status`` and
-    returns no rows (any other error propagates)."""
-    boundaries = ("hold", "slide") if case.kind == "planar" else ("slide",)
-    rows = []
-    for boundary in boundaries:
-        try:
-            rows += run_hepsmooth(case.mesh, boundary)
-        except hs.InputError as e:
-            if "no cells to smooth" not in str(e):  # a refusal other than "no polygons yet"
-                raise
-            status.setdefault("reason", f"{type(e).__name__}: {str(e).splitlines()[0][:300]}")
-            if "hepsmooth" not in status:
-                status["hepsmooth"] = "hepsmooth: not available yet"
-                print(status["hepsmooth"], f"({status['reason']})", file=sys.stderr)
-            return []
-    return rows
-
-
-# -- the suite ---------------------------------------------------------------------------------
+def hepsmooth_rows(case: Case) -> list[dict[str, Any]]:
+    """:func:`run_hepsmooth` with the case's boundary modes: planar meshes with the rim held
+    and sliding, every method; surfaces sliding, every method on the smooth sliding surface
+    and ``getme`` on the input's facets too (``slide_surface="faceted"``); Mesquite's
+    randomized square also with ``tol=1e-7`` (its published result is converged further
+    than hepsmooth's default stop)."""
+    plain = tuple((m, {}) for m in HEPSMOOTH_METHODS)
+    if case.kind != "planar":
+        return run_hepsmooth(case.mesh, "slide", (*plain, ("getme", FACETED)))
+    rows = run_hepsmooth(case.mesh, "hold", plain)
+    if "square" in case.name:
+        rows += run_hepsmooth(case.mesh, "hold", (("getme", {"tol": 1e-7}),))
+    return rows + run_hepsmooth(case.mesh, "slide", plain)
 
 
 def build_cases(quick: bool, mesquite: Path | None) -> list[Case]:
@@ -522,8 +517,7 @@ def build_cases(quick: bool, mesquite: Path | None) -> list[Case]:
     return cases
 
 
-def run_suite(quick: bool, mesquite: Path | None) -> tuple[list[Case], dict[str, str]]:
-    status: dict[str, str] = {}
+def run_suite(quick: bool, mesquite: Path | None) -> list[Case]:
     cases = build_cases(quick, mesquite)
     for case in cases:
         t0 = time.perf_counter()
@@ -532,7 +526,7 @@ def run_suite(quick: bool, mesquite: Path | None) -> tuple[list[Case], dict[str,
         rows = [{"tool": "input", "seconds": None, "points": case.mesh.points}]
         rows += run_gmsh(case)
         rows += run_pyvista(case)
-        rows += hepsmooth_rows(case, status)
+        rows += hepsmooth_rows(case)
         for r in rows:
             if "points" in r:
                 r.update(ref.measure(r.pop("points"), imr=imr))
@@ -546,7 +540,49 @@ def run_suite(quick: bool, mesquite: Path | None) -> tuple[list[Case], dict[str,
         case.rows = rows
         print(f"[surfaces] {case.name}: {case.cells} cells, {time.perf_counter() - t0:.1f} s",
               file=sys.stderr, flush=True)  # fmt: skip
-    return cases, status
+    return cases
+
+
+def polygon_throughput(cells: int, iterations: int = 5) -> dict[str, float]:
+    """Seconds per ``getme-simultaneous`` iteration on ``cells`` triangles (a jittered planar
+    grid, boundary held), of the polygon step + quality passes alone, and of the NumPy
+    reference doing the same arithmetic (one run each, after a warm-up iteration)."""
+    import numba
+
+    from hepsmooth.mesh.arrays import kernel_arrays
+    from hepsmooth.mesh.loops import MeshState
+    from hepsmooth.mesh.polygon_roles import polygon_roles
+    from hepsmooth.testing import reference_polygons as ref
+
+    n = max(2, round((cells / 2) ** 0.5))
+    x, y = np.meshgrid(np.linspace(0, 1, n + 1), np.linspace(0, 1, n + 1))
+    P = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
+    inner = (P[:, 0] > 0) & (P[:, 0] < 1) & (P[:, 1] > 0) & (P[:, 1] < 1)
+    P[inner, :2] += np.random.default_rng(SEED).uniform(-0.2, 0.2, (inner.sum(), 2)) / n
+    i = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    q = np.stack([i[:-1, :-1], i[:-1, 1:], i[1:, 1:], i[1:, :-1]], -1).reshape(-1, 4)
+    tris = np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]])
+    mesh = hs.Mesh(P, [hs.CellBlock("triangle", tris)])
+    A = kernel_arrays(mesh)
+    roles = polygon_roles(mesh, A.polygons)
+    state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
+    state.getme_step(1.0, 1.0, 0.0)
+    t0 = time.perf_counter()
+    for _ in range(iterations):
+        state.getme_step(1.0, 1.0, 0.0)
+    iteration = (time.perf_counter() - t0) / iterations
+    t0 = time.perf_counter()
+    for _ in range(iterations):
+        state.transform_cells("getme", (1.0, 1.0, 0.0))
+        state.evaluate()
+    kernels = (time.perf_counter() - t0) / iterations
+    X = state.P[tris][:, :, :2]  # the reference's planar (2-D) form
+    t0 = time.perf_counter()
+    ref.transform(X, None, *ref.default_parameters(3, "book-examples"))
+    ref.harmonic_mean_ratio(X)
+    reference = time.perf_counter() - t0
+    return {"cells": len(tris), "threads": numba.get_num_threads(), "iteration": iteration,
+            "kernels": kernels, "reference": reference}  # fmt: skip
 
 
 def _sci(x: float | None) -> str:
@@ -617,10 +653,10 @@ def surfaces_section(cfg: Any = None, mesquite: Path | None = None) -> Section:
     quick = bool(getattr(cfg, "quick", False))
     mesquite = mesquite or _env_path("MESQUITE_MESHES")
     t0, load0 = time.perf_counter(), os.getloadavg()[0]
-    cases, status = run_suite(quick, mesquite)
+    cases = run_suite(quick, mesquite)
+    speed = polygon_throughput(10_000 if quick else 1_000_000)
     seconds, load1 = time.perf_counter() - t0, os.getloadavg()[0]
     files = [c.name for c in cases if c.name.startswith("Mesquite")]
-    mine = status.get("hepsmooth")
     sec.lines += [
         "Planar meshes (z = 0) and surface meshes, 2-D cells only, made by gmsh "
         "(`hepsmooth.testing.gmsh_meshes`: `plate_with_holes_2d`, `random_quad_square`, "
@@ -643,7 +679,17 @@ def surfaces_section(cfg: Any = None, mesquite: Path | None = None) -> Section:
         f"rows are its published results ({MESQUITE_SOURCE}; its machine, its free-element "
         "IMR), not run here. hepsmooth: `getme`, `getme-simultaneous`, `laplace`, boundary "
         "held (and sliding) on the planar meshes, sliding on the surfaces"
-        + (f" — **{mine}** ({status.get('reason', '')}): the peers ran alone." if mine else "."),
+        + " (on the surfaces also `getme` on the input's facets, `slide_surface=\"faceted\"`;"
+        " on Mesquite's randomized square also `getme` with `tol=1e-7`).",
+        "",
+        f"**Speed** ({speed['cells']:,} triangles of a jittered planar grid, float64, "
+        f"{speed['threads']} threads): one `getme-simultaneous` iteration (the polygon step, "
+        f"node averaging, quality and the invalid-cell reset) takes {speed['iteration']:.3f} s, "
+        f"{speed['cells'] / speed['iteration'] / 1e6:.1f} · 10⁶ triangles per second (goal: "
+        f"≥ 10⁶); the polygon step and quality passes alone take {speed['kernels']:.3f} s, "
+        f"against {speed['reference']:.2f} s for the NumPy reference's "
+        f"(`testing.reference_polygons.transform` + `harmonic_mean_ratio`): kernel / reference "
+        f"= 1/{speed['reference'] / speed['kernels']:.0f}.",
         "",
         "**shape**: VTK's `vtkMeshQuality` triangle / quad shape (1 ideal) over all cells; "
         "**invalid**: cells with a corner turned against the input's orientation (surfaces: "

@@ -63,52 +63,20 @@ def test_update_docs_replaces_its_own_section(tmp_path):
     assert "## Other\n\nx" in text and "## Last\n\ny" in text
 
 
-def test_hepsmooth_rows_are_measured_once_smooth_mesh_takes_polygons(monkeypatch):
-    """The plumbing of ``run_hepsmooth`` with a stand-in ``smooth_mesh`` (polygons are not
-    smoothed yet): every method and boundary gets a measured row."""
-    import types
-
-    import hepsmooth as hs
-
-    calls = []
-
-    def fake(mesh, method, boundary, return_info=False, **options):
-        calls.append((method, boundary, return_info))
-        out = hs.Mesh(mesh.points.copy(), mesh.blocks)
-        return (out, types.SimpleNamespace(iterations=2)) if return_info else out
-
-    monkeypatch.setattr(hs, "smooth_mesh", fake)
+def test_hepsmooth_rows_measure_every_method_and_boundary():
     mesh = gm.plate_with_holes_2d("mixed", h=0.3, jitter=0.2)
     case = sf.Case("plate", "planar", mesh)
-    status: dict[str, str] = {}
-    rows = sf.hepsmooth_rows(case, status)
-    assert not status
+    rows = sf.hepsmooth_rows(case)
     assert [r["tool"] for r in rows] == [
         f"hepsmooth {m}, boundary={b}" for b in ("hold", "slide") for m in sf.HEPSMOOTH_METHODS
     ]
-    assert {c for c in calls if c[2]} == {
-        (m, b, True) for m in sf.HEPSMOOTH_METHODS for b in ("hold", "slide")
-    }
-    measured = sf.Reference(case).measure(rows[0]["points"])
-    assert measured["invalid"] == 0 and measured["feature"] == 0 and measured["off_plane"] == 0
+    for r in rows:
+        measured = sf.Reference(case).measure(r["points"])
+        assert measured["invalid"] == 0 and measured["off_plane"] == 0
+    held = sf.Reference(case).measure(rows[0]["points"])
+    assert held["feature"] == 0  # the rim held
 
 
-def test_hepsmooth_guard_says_not_available_on_the_refusal_only(monkeypatch):
-    import hepsmooth as hs
-
-    case = sf.Case("plate", "planar", gm.plate_with_holes_2d("quad", h=0.3))
-
-    def refuse(mesh, **options):
-        raise hs.InputError("the mesh has no cells to smooth (supported: tetra); it has quad")
-
-    monkeypatch.setattr(hs, "smooth_mesh", refuse)
-    status: dict[str, str] = {}
-    assert sf.hepsmooth_rows(case, status) == []
-    assert status["hepsmooth"] == "hepsmooth: not available yet"
-
-    def broken(mesh, **options):
-        raise hs.InputError("something else")
-
-    monkeypatch.setattr(hs, "smooth_mesh", broken)
-    with pytest.raises(hs.InputError, match="something else"):
-        sf.hepsmooth_rows(case, {})
+def test_polygon_throughput_runs():
+    speed = sf.polygon_throughput(2_000, iterations=1)
+    assert speed["cells"] > 1_000 and speed["iteration"] > 0 and speed["reference"] > 0
