@@ -239,10 +239,12 @@ def node_roles(
     no boundary, and an interface where the other side's region differs. ``layers``:
     ``"slide"`` (the nodes of boundary layers slide on their layer surfaces), ``"hold"``
     or ``"free"`` (not looked for); ``broken (C,)``: cells whose layer columns are not kept.
-    ``surface``: the sliding surface, ``"smooth"`` or ``"faceted"`` (:mod:`.sliding`).
+    ``surface``: the sliding surface, ``"smooth"`` or ``"faceted"`` (:mod:`.sliding`;
+    ``"auto"``: smooth).
     """
-    from .sliding import Slider
+    from .sliding import AUTO_SURFACE, Slider
 
+    surface = AUTO_SURFACE["volume"] if surface == "auto" else surface
     P = mesh.num_points
     masks: dict[str, np.ndarray] = {"user": user_mask(P, fixed)}
     masks["unsupported"] = _mask(P, _unsupported_nodes(mesh, measured))

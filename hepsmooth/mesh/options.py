@@ -99,11 +99,12 @@ class NodePolicy:
         type=float,
     )
     slide_surface: str = option(
-        "smooth",
+        "auto",
         "the surface sliding nodes stay on: smooth, curved through the input's nodes "
         "(Phong's projection on patches, Hermite curves along feature lines: keeps a curved "
-        "boundary's volume), or faceted, the input's own faces",
-        choices=SURFACES,
+        "boundary's volume), faceted, the input's own faces, or auto: smooth for a volume "
+        "mesh's boundary, faceted for a surface mesh (its nodes stay on the input surface)",
+        choices=("auto", *SURFACES),
     )
     preserve_volume: bool = option(
         False,
@@ -135,7 +136,7 @@ class NodePolicy:
             tagged=_node_mode(p.tagged, "tagged", NODE_MODES),
             layers=v.as_choice(p.layers, "layers", LAYER_MODES),
             feature_angle=angle,
-            slide_surface=v.as_choice(p.slide_surface, "slide_surface", SURFACES),
+            slide_surface=v.as_choice(p.slide_surface, "slide_surface", ("auto", *SURFACES)),
             preserve_volume=_flag(p.preserve_volume, "preserve_volume"),
         )
 

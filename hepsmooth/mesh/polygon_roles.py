@@ -80,7 +80,9 @@ def polygon_roles(
     """Held and sliding nodes of a polygon run (module docstring). On a
     surface a ``free`` rim slides along itself as ``slide`` does: the Slider keeps every
     open edge as a curve (a rim node that left the surface's rim would shrink it)."""
-    from .sliding import Slider
+    from .sliding import AUTO_SURFACE, Slider
+
+    surface = AUTO_SURFACE["polygons"] if surface == "auto" else surface
 
     P = mesh.num_points
     masks = {reason: _mask(P, []) for reason in REASONS}

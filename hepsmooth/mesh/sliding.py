@@ -37,6 +37,10 @@ from .topology import distinct_polygons
 
 #: The sliding surfaces (module docstring): curved through the input's nodes, or its facets.
 SURFACES = ("smooth", "faceted")
+#: ``slide_surface="auto"``: a volume mesh's boundary slides on the smooth surface (it keeps a
+#: curved boundary's volume), a surface mesh (a polygon run, docs/spec.md §4.12) on its own
+#: facets (its nodes then stay on the input surface exactly).
+AUTO_SURFACE = {"volume": "smooth", "polygons": "faceted"}
 #: Phong's shape factor: 1/2 is exact to second order on spheres and cylinders (docstring).
 PHONG_FACTOR = 0.5
 

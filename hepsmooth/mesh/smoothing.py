@@ -258,11 +258,13 @@ def smooth_mesh(
     feature_angle : float in [0, 180], default 30
         Degrees: sliding surfaces have a feature edge where neighbouring faces' normals
         differ by more than this.
-    slide_surface : {"smooth", "faceted"}, default "smooth"
+    slide_surface : {"auto", "smooth", "faceted"}, default "auto"
         The surface sliding nodes stay on (:mod:`hepsmooth.mesh.sliding`, docs/spec.md
         §4.3): ``"smooth"``, curved through the input's nodes (Phong's projection on each
         patch, cubic Hermite segments along feature curves), which keeps the volume a
-        curved boundary encloses; ``"faceted"``, the input's own faces and edges.
+        curved boundary encloses; ``"faceted"``, the input's own faces and edges;
+        ``"auto"``: smooth for a volume mesh's boundary, faceted for a surface mesh (its
+        nodes stay on the input surface, §4.12).
     preserve_volume : bool, default False
         After the phases, move each region's sliding boundary nodes along their normals by
         one distance per region so that its volume is the input's again
