@@ -29,10 +29,11 @@ def test_smooth_an_stl_writes_an_stl_trimesh_reads(tmp_path, capsys):
     assert main(["smooth", str(src), str(dst), "--quiet"]) == 0
     out = trimesh.load(str(dst))
     assert len(out.faces) == len(F) and out.is_watertight
-    facets = trimesh.Trimesh(V, F)
-    # slide_surface auto: a surface mesh's nodes stay on the input's facets, whose chords
-    # cut this coarse sphere (642 nodes) by a few tenths of a percent of its volume
-    assert np.abs(trimesh.proximity.closest_point(facets, out.vertices)[1]).max() < 1e-12
+    facets = trimesh.load(str(src))
+    # slide_surface auto: a surface mesh's nodes stay on the input's facets (to the STL's
+    # float32), whose chords cut this coarse sphere (642 nodes) by a few tenths of a
+    # percent of its volume
+    assert np.abs(trimesh.proximity.closest_point(facets, out.vertices)[1]).max() < 1e-6
     assert abs(out.volume / facets.volume - 1) < 1e-2
     assert main(["quality", str(dst)]) == 0
     text = capsys.readouterr().out
