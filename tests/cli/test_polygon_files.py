@@ -25,7 +25,7 @@ def _jittered_sphere_file(path, jitter: float = 0.15):
 def test_smooth_an_stl_writes_an_stl_trimesh_reads(tmp_path, capsys):
     trimesh = pytest.importorskip("trimesh")
     src, dst = tmp_path / "sphere.stl", tmp_path / "out.stl"
-    V, F = _jittered_sphere_file(src)
+    _, F = _jittered_sphere_file(src)
     assert main(["smooth", str(src), str(dst), "--quiet"]) == 0
     out = trimesh.load(str(dst))
     assert len(out.faces) == len(F) and out.is_watertight
