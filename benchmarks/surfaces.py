@@ -145,8 +145,9 @@ PYVISTA_PLANAR = (
      {"n_iter": 1000, "boundary_smoothing": False}),
 )  # fmt: skip
 HEPSMOOTH_METHODS = ("getme", "getme-simultaneous", "laplace")
-#: The input's facets as the sliding surface (the default is the curved one through its nodes).
-FACETED = {"slide_surface": "faceted"}
+#: The curved sliding surface through the input's nodes (a surface mesh's default, ``auto``,
+#: slides on the input's facets).
+SMOOTH = {"slide_surface": "smooth"}
 WARM = {"getme": {"max_iter": 1, "max_steps": 1}, "getme-simultaneous": {"max_iter": 1},
         "laplace": {"max_iter": 1}}  # fmt: skip
 
@@ -485,13 +486,13 @@ def run_hepsmooth(mesh: hs.Mesh, boundary: str, variants: tuple) -> list[dict[st
 
 def hepsmooth_rows(case: Case) -> list[dict[str, Any]]:
     """:func:`run_hepsmooth` with the case's boundary modes: planar meshes with the rim held
-    and sliding, every method; surfaces sliding, every method on the smooth sliding surface
-    and ``getme`` on the input's facets too (``slide_surface="faceted"``); Mesquite's
-    randomized square also with ``tol=1e-7`` (its published result is converged further
-    than hepsmooth's default stop)."""
+    and sliding, every method; surfaces sliding, every method on the default sliding
+    surface (the input's facets) and ``getme`` on the curved one too
+    (``slide_surface="smooth"``); Mesquite's randomized square also with ``tol=1e-7`` (its
+    published result is converged further than hepsmooth's default stop)."""
     plain = tuple((m, {}) for m in HEPSMOOTH_METHODS)
     if case.kind != "planar":
-        return run_hepsmooth(case.mesh, "slide", (*plain, ("getme", FACETED)))
+        return run_hepsmooth(case.mesh, "slide", (*plain, ("getme", SMOOTH)))
     rows = run_hepsmooth(case.mesh, "hold", plain)
     if "square" in case.name:
         rows += run_hepsmooth(case.mesh, "hold", (("getme", {"tol": 1e-7}),))
@@ -679,7 +680,8 @@ def surfaces_section(cfg: Any = None, mesquite: Path | None = None) -> Section:
         f"rows are its published results ({MESQUITE_SOURCE}; its machine, its free-element "
         "IMR), not run here. hepsmooth: `getme`, `getme-simultaneous`, `laplace`, boundary "
         "held (and sliding) on the planar meshes, sliding on the surfaces"
-        + " (on the surfaces also `getme` on the input's facets, `slide_surface=\"faceted\"`;"
+        + " (on the surfaces, whose default sliding surface is the input's facets, also `getme`"
+        " on the curved surface through its nodes, `slide_surface=\"smooth\"`;"
         " on Mesquite's randomized square also `getme` with `tol=1e-7`).",
         "",
         f"**Speed** ({speed['cells']:,} triangles of a jittered planar grid, float64, "

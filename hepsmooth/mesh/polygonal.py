@@ -123,6 +123,7 @@ class PolygonCells:
             max_nodes=K,
             normals=np.ascontiguousarray(self.normals, dtype=np.float64),
             coefficients=transformation_table(K),
+            edges=cycle_edges(K),
             corner=corner_table(K),
         )
 
@@ -142,6 +143,16 @@ def transformation_table(K: int) -> np.ndarray:
         c1 = (1.0 - lam) * math.tan(theta)
         c2 = lam * (1.0 - lam) - c1 * c1
         out[k] = (c1, c2, 1.0 - 2.0 * c2)
+    return out
+
+
+def cycle_edges(K: int) -> np.ndarray:
+    """``(K + 1, K, 2)``: row ``k``'s first ``k`` entries are the k-gon's edges
+    ``(j, j + 1 mod k)``."""
+    out = np.zeros((K + 1, K, 2), dtype=np.int64)
+    for k in range(3, K + 1):
+        j = np.arange(k)
+        out[k, :k] = np.column_stack([j, (j + 1) % k])
     return out
 
 

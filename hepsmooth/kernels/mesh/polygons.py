@@ -29,7 +29,6 @@ Computed in the points' type, as every pass.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
@@ -37,7 +36,7 @@ from numba import njit, prange
 
 from .. import blocks
 from ..geometry import JIT, PJIT, cross, dot, point, sub
-from .cell import load_real, relaxed, store_cell, weight
+from .cell import load_real, scale_and_relax, store_cell, weight
 from .frames import size_goal
 
 
@@ -54,6 +53,9 @@ class PolygonTables(NamedTuple):
     """``(M, 3)`` float64: each polygon's unit reference normal."""
     coefficients: np.ndarray
     """``(K + 1, 3)`` float64: ``(c1, c2, c3)`` of the k-gon's transformation (row ``k``)."""
+    edges: np.ndarray
+    """``(K + 1, K, 2)`` int64: row ``k`` holds the k-gon's cycle edges ``(j, j + 1 mod k)``
+    in its first ``k`` entries (the mean edge length of the step's scaling)."""
     corner: np.ndarray
     """``(K + 1, 2)`` float64: ``(a, b)`` of the regular k-gon's corner, ``a = cos(2π/k) - 1``,
     ``b = sin(2π/k)`` (row ``k``; ``W_k = [[a, a], [b, -b]]``)."""
@@ -103,23 +105,14 @@ def quality(ext, p, k, POLY):
 
 
 @njit(**JIT)
-def mean_edge(X, k):
-    """Mean edge length of the polygon cycle ``X[0, :k]``."""
-    total = 0.0
-    for j in range(k):
-        d = sub(point(X, 0, (j + 1) % k), point(X, 0, j))
-        total += math.sqrt(dot(d, d))
-    return total / k
-
-
-@njit(**JIT)
 def transform(ext, p, k, sigma, relaxation, goal, out, POLY):
     """The polygon GETMe step of polygon ``p`` (module docstring, eq. 5.26) into ``out[0, :k]``:
-    transformed, scaled about the centroid to the mean edge length ``goal`` (0: the old
-    one), relaxed. ``sigma``: unused (the volume cells' step size)."""
+    transformed, then scaled about its (unchanged) centroid to the mean edge length ``goal``
+    (0: the old one) and relaxed as every cell's step (``cell.scale_and_relax``, over the
+    k-gon's cycle edges ``POLY.edges[k, :k]``). ``sigma``: unused (the volume cells' step
+    size)."""
     n = _normal(POLY, p)
     c1, c2, c3 = POLY.coefficients[k, 0], POLY.coefficients[k, 1], POLY.coefficients[k, 2]
-    cx = cy = cz = 0.0
     for j in range(k):
         x = point(ext, 0, j)
         a = point(ext, 0, (j + k - 1) % k)
@@ -127,18 +120,7 @@ def transform(ext, p, k, sigma, relaxation, goal, out, POLY):
         r = cross(sub(b, a), n)
         for d in range(3):
             out[0, j, d] = c1 * r[d] + c2 * (a[d] + b[d]) + c3 * x[d]
-        cx += out[0, j, 0]
-        cy += out[0, j, 1]
-        cz += out[0, j, 2]
-    centre = (cx / k, cy / k, cz / k)
-    l_old = goal if goal > 0.0 else mean_edge(ext, k)
-    l_new = mean_edge(out, k)
-    s = l_old / l_new if l_new > 0.0 else 1.0
-    for j in range(k):
-        y = relaxed(point(ext, 0, j), point(out, 0, j), centre, s, relaxation)
-        out[0, j, 0] = y[0]
-        out[0, j, 1] = y[1]
-        out[0, j, 2] = y[2]
+    scale_and_relax(ext, out, k, POLY.edges[k, :k], relaxation, goal)
 
 
 # --- passes over the polygons c0 .. c1-1 (the same arguments as the cell passes + POLY) ----
