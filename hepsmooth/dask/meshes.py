@@ -267,6 +267,12 @@ def smooth_mesh(
     run = prepare(mesh, run_options(method, options))
     if parts > run.state.A.num_cells:
         raise InputError(f"parts must be at most the {run.state.A.num_cells} cells, got {parts}")
+    if run.roles.slider is not None and run.state.A.polygons is not None:
+        if run.state.A.polygons.plane is None:
+            raise InputError(
+                "a surface mesh's nodes slide within it, and sliding nodes are not"
+                " partitioned: smooth it without parts (--parts)"
+            )
     refuse_sliding(run.roles.slider is not None)
     with local_client(client, parts) as c:
         return _smooth(run, parts, c, threads, return_info)

@@ -268,6 +268,34 @@ def surface_changes(before: np.ndarray, after: np.ndarray, cells: PolygonCells) 
     return out
 
 
+def keep_enclosed_volume(
+    P: np.ndarray, cells: PolygonCells, nodes: np.ndarray, normals: np.ndarray, volume: float
+) -> np.ndarray | None:
+    """``P`` with the nodes ``nodes`` moved by one distance ``d`` along their unit
+    ``normals (len(nodes), 3)`` so that the closed surface encloses ``volume`` again
+    (``preserve_volume`` of a polygon run, docs/spec.md §4.12): ``V(d)`` is a cubic, solved by
+    the secant method from ``d = 0`` (a step of ``ΔV / area`` first). None: not closed."""
+
+    def enclosed(d: float) -> float:
+        Q = np.array(P, dtype=np.float64)
+        Q[nodes] += d * normals
+        return area_and_volume(Q, cells)[1]
+
+    area, v0 = area_and_volume(P, cells)
+    if v0 is None or area <= 0.0:
+        return None
+    d0, f0 = 0.0, v0 - volume
+    d1 = -f0 / area
+    for _ in range(20):
+        f1 = enclosed(d1) - volume
+        if abs(f1) <= 1e-14 * abs(volume) or f1 == f0:
+            break
+        d0, d1, f0 = d1, d1 - f1 * (d1 - d0) / (f1 - f0), f1
+    Q = np.array(P, dtype=np.float64)
+    Q[nodes] += d1 * normals
+    return Q.astype(np.asarray(P).dtype, copy=False)
+
+
 def rim_edges(cells: PolygonCells) -> np.ndarray:
     """The edges ``(R, 2)`` of exactly one polygon (the rims of an open surface or a plate)."""
     e = np.sort(cells.edges(), axis=1)

@@ -332,6 +332,9 @@ class MeshInfo:
                 if self.volume_change is None
                 else f", enclosed volume {round(100 * self.volume_change, 4) + 0.0:+.4f} %"
             )
+            if self.region_volume_corrected:
+                before = round(100 * self.region_volume_corrected["all"], 4) + 0.0
+                enclosed += f" (before the volume correction: {before:+.4f} %)"
             lines.append(f"area change: {round(100 * self.area_change, 4) + 0.0:+.4f} %{enclosed}")
         elif self.volume_change is not None:
             volume = (

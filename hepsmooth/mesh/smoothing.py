@@ -46,7 +46,7 @@ from .phases import (
 )
 from .phases import settings as phase_settings
 from .polygon_roles import polygon_roles
-from .polygonal import rim_edges, surface_changes
+from .polygonal import area_and_volume, keep_enclosed_volume, rim_edges, surface_changes
 from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks, mirror_blocks
 from .results import MeshHistory, MeshInfo, Progress, UntangleResult, stats_by_type
 from .targets import frames, resolve, target_maps
@@ -127,7 +127,10 @@ def _volume_report(run: Prepared, state: Any) -> dict[str, Any]:
     change before the correction. NumPy volumes: about 10 s per 10⁶ cells, paid only then."""
     policy = run.options.policy
     if run.state.A.polygons is not None:
-        return surface_changes(run.mesh.points, state.P, run.state.A.polygons)
+        out = surface_changes(run.mesh.points, state.P, run.state.A.polygons)
+        if run.corrected is not None:
+            out["region_volume_corrected"] = run.corrected
+        return out
     if run.roles.slider is None and policy.boundary == "hold":
         return {}
     before, after = volumes_before_after(run.mesh, state.P, run.roles.region_array)
@@ -427,9 +430,28 @@ def _keep_volumes(run: Prepared) -> dict[str, float] | None:
             return False
         return True
 
+    if state.A.polygons is not None:
+        return _keep_enclosed_volume(run, accept)
     _, changes = preserve_volumes(run.mesh, state.P, slider.patch_mask(), run.roles.region_array,
                                   accept)  # fmt: skip
     return changes
+
+
+def _keep_enclosed_volume(run: Prepared, accept) -> dict[str, float] | None:
+    """``preserve_volume`` of a polygon run: a closed surface's patch nodes moved along their
+    normals by one distance, so that it encloses its input volume again (kept if every
+    polygon stays valid); returns the change before it (None: not closed)."""
+    state, slider, cells = run.state, run.roles.slider, run.state.A.polygons
+    v0 = area_and_volume(run.mesh.points, cells)[1]
+    if v0 is None or not v0:
+        return None
+    before = area_and_volume(state.P, cells)[1] / v0 - 1.0
+    kind, axis = slider.tangent_constraints(len(state.P))
+    nodes = np.flatnonzero(kind == 1)
+    moved = keep_enclosed_volume(state.P, cells, nodes, axis[nodes], v0)
+    if moved is not None:
+        accept(moved)
+    return {"all": before}
 
 
 def _old_fixed(hold: Any, fixed: Any) -> Any:
@@ -582,6 +604,11 @@ def _start(mesh: Mesh, options: RunOptions, elsewhere) -> tuple:
     A = kernel_arrays(mesh, options.flags.surface_only)
     if A.num_cells == 0:
         _no_cells(mesh, A)
+    if A.polygons is not None and options.objective.objective is not None:
+        raise InputError(
+            f"objective={options.objective.objective!r} improves a volume mesh's solver"
+            " metrics; a polygon mesh (no volume cells) has none of them"
+        )
     _warn_rejected(A.poly.rejected)
     if options.flags.untangle == "off":  # else untangling tries them first
         A = _without_invalid_polyhedra(mesh, A)

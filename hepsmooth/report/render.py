@@ -2,7 +2,8 @@
 
 pyvista (the ``[plot]`` extra) is imported inside the functions that draw, so importing
 hepsmooth stays cheap. Heptahedra and other polyhedra are VTK polyhedra
-(:func:`hepsmooth.io.vtk.mesh_to_grid`); only volume cells are drawn.
+(:func:`hepsmooth.io.vtk.mesh_to_grid`); only volume cells are drawn (a mesh without any:
+its polygons).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 from ..elements.cells import is_volume
 from ..errors import InputError
 from ..mesh.model import Mesh
+from ..mesh.polygonal import is_polygon_block
 from .extras import require
 
 #: Camera directions of :func:`render`: isometric, or looking down the x, y or z axis.
@@ -353,9 +355,9 @@ def cell_arrays(mesh: Mesh) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _volume_grid(pv: Any, mesh: Mesh, scalars: str | None) -> tuple[Any, str, bool]:
-    """The volume cells of ``mesh`` as a pyvista grid with cell arrays ``quality``,
-    ``valid`` and ``hepsmooth:cell`` (the index in the mesh); the array to colour by and
-    whether it is a point array."""
+    """The volume cells of ``mesh`` (a mesh without any: its polygons) as a pyvista grid
+    with cell arrays ``quality``, ``valid`` and ``hepsmooth:cell`` (the index in the mesh);
+    the array to colour by and whether it is a point array."""
     from ..io.vtk import mesh_to_grid
 
     grid = pv.wrap(mesh_to_grid(mesh))
@@ -386,8 +388,13 @@ def _volume_grid(pv: Any, mesh: Mesh, scalars: str | None) -> tuple[Any, str, bo
     volume = np.concatenate(
         [np.full(len(b), is_volume(b.type)) for b in mesh.blocks] or [np.zeros(0, dtype=bool)]
     )
+    if not volume.any():  # a planar or surface mesh (docs/spec.md §4.12): its polygons
+        volume = np.concatenate(
+            [np.full(len(b), is_polygon_block(b.type)) for b in mesh.blocks]
+            or [np.zeros(0, dtype=bool)]
+        )
     if not volume.any():
-        raise InputError("the mesh has no volume cells to draw")
+        raise InputError("the mesh has no volume or polygon cells to draw")
     if not volume.all():
         grid = grid.extract_cells(np.flatnonzero(volume))
     return grid, name, point_values
@@ -446,7 +453,7 @@ def _title(
     grid: Any, name: str, cells: int, cut: tuple | None, worst: int | None, label: str | None
 ) -> str:
     what = "normalised quality" if name == QUALITY else name
-    text = f"{label + ': ' if label else ''}{what}, {cells} of {grid.n_cells} volume cells"
+    text = f"{label + ': ' if label else ''}{what}, {cells} of {grid.n_cells} cells"
     if worst is not None:
         text += f" (the {cells} worst)"
     if cut is not None:

@@ -80,3 +80,13 @@ def test_a_mesh_of_lines_only_is_refused_in_one_line(tmp_path, capsys):
     assert main(["quality", str(src)]) == EXIT_USER_ERROR
     err = capsys.readouterr().err
     assert "no volume or polygon" in err and err.count("\n") == 1
+
+
+def test_render_and_the_html_report_draw_a_surface(tmp_path):
+    pytest.importorskip("pyvista")
+    src = tmp_path / "sphere.stl"
+    _jittered_sphere_file(src)
+    assert main(["render", str(src), str(tmp_path / "s.png")]) == 0
+    assert (tmp_path / "s.png").stat().st_size > 10_000
+    assert main(["quality", str(src), "--report", str(tmp_path / "r.html")]) == 0
+    assert "triangle" in (tmp_path / "r.html").read_text()

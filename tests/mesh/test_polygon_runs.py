@@ -189,3 +189,25 @@ def test_a_mesh_with_volume_cells_stays_a_volume_run():
 def test_polygon_runs_refuse_volume_targets():
     with pytest.raises(hs.InputError, match="polygon"):
         hs.smooth_mesh(grid(4), target="initial")
+
+
+def test_preserve_volume_gives_a_closed_surface_its_volume_back():
+    from hepsmooth.mesh.polygonal import area_and_volume
+
+    mesh = _jittered_sphere()
+    out, info = hs.smooth_mesh(mesh, preserve_volume=True, return_info=True)
+    assert abs(info.region_volume_corrected["all"]) > 1e-3  # the facets' chords cut it
+    cells = polygon_cells(mesh)
+    v0, v1 = area_and_volume(mesh.points, cells)[1], area_and_volume(out.points, cells)[1]
+    assert abs(v1 / v0 - 1) < 1e-12 and abs(info.volume_change) < 1e-12
+    assert info.after["all"].invalid == 0
+
+
+def test_polygon_runs_refuse_the_solver_objective_and_parts_of_a_surface():
+    with pytest.raises(hs.InputError, match="polygon mesh"):
+        hs.smooth_mesh(grid(4), objective="skewness")
+    pytest.importorskip("distributed")
+    from hepsmooth.dask import smooth_mesh as smooth_parts
+
+    with pytest.raises(hs.InputError, match="surface mesh"):
+        smooth_parts(_jittered_sphere(2), parts=2)

@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
         require("pyvista", "hepsmooth render")
     except MissingExtraError as e:
         raise UserError(str(e)) from None
-    mesh = read_mesh(args.file, volume=True)
+    mesh = read_mesh(args.file, volume=True, polygons=True)
     compile_notice(False)
     pic = render(mesh, args.output, scalars=args.scalars, clip=clip, worst=args.worst,
                  size=size, camera=args.camera, label=os.path.basename(args.file))  # fmt: skip
