@@ -76,7 +76,9 @@ def read_meshio(path: Path, fmt: str) -> Mesh:
     version, binary = _gmsh_header(path) if fmt == "gmsh" else (None, None)
     if fmt == "xdmf":
         binary = _xdmf_heavy_data(path)
-    info = FileInfo(f"meshio:{fmt}", version, binary, str(np.asarray(m.points).dtype))
+    points = np.asarray(m.points)
+    dim = 2 if points.ndim == 2 and points.shape[1] == 2 else 3
+    info = FileInfo(f"meshio:{fmt}", version, binary, str(points.dtype), point_dim=dim)
     return from_meshio(m, info)
 
 
@@ -159,6 +161,8 @@ def write_meshio(tmp: Path, target: Path, mesh: Mesh, fmt: str, options: WriteOp
     m = to_meshio(mesh)
     if options.points_dtype is not None:
         m.points = m.points.astype(options.points_dtype)
+    if options.point_dim == 2:
+        m.points = _planar(target, m.points)
     if fmt == "gmsh":
         fmt, kwargs = _gmsh_writer(target, m, options)
     elif fmt == "xdmf" and options.binary:  # heavy data in HDF5, as the input had it
@@ -177,6 +181,20 @@ def write_meshio(tmp: Path, target: Path, mesh: Mesh, fmt: str, options: WriteOp
         raise
     except Exception as exc:
         raise MeshFileError(f"cannot write {target} as {fmt}: {_explain(exc, mesh)}") from exc
+
+
+def _planar(target: Path, points: np.ndarray) -> np.ndarray:
+    """``(P, 2)`` points for a file read with two coordinates, while every ``z`` is 0;
+    else ``points`` unchanged, with a warning (the mesh left its plane)."""
+    z = points[:, 2]
+    if not np.any(z):
+        return np.ascontiguousarray(points[:, :2])
+    warnings.warn(
+        f"{target}: written with three coordinates, not two as it was read: "
+        f"{int(np.count_nonzero(z))} points have z != 0",
+        stacklevel=5,
+    )
+    return points
 
 
 def _write_xdmf_hdf5(tmp: Path, target: Path, m: Any) -> None:

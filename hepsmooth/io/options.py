@@ -22,7 +22,11 @@ class FileInfo:
     ``binary``: ASCII (False) or binary (True), None if unknown; ``points_dtype``: the
     file's coordinate type (``"float32"``, ``"float64"``); ``voxel_blocks``: the blocks that
     were VTK voxels (read as hexahedra; written back as voxels while still axis-aligned);
-    ``pieces``: how many ``.vtu`` pieces a ``.pvtu`` had; ``extra``: what a format needs
+    ``pieces``: how many ``.vtu`` pieces a ``.pvtu`` had; ``point_dim``: 2 when the file's
+    points had two coordinates (the mesh holds them with ``z = 0``; writing the same format
+    writes two again); ``dataset``: the VTK data set a ``.vtk`` file held (``"polydata"`` for
+    a legacy POLYDATA file, written back as one while it holds only vertices, lines and
+    faces), None for an unstructured grid; ``extra``: what a format needs
     beyond these to write the file back (an OpenFOAM case: its polyMesh files), or None."""
 
     format: str
@@ -31,6 +35,8 @@ class FileInfo:
     points_dtype: str = "float64"
     voxel_blocks: tuple[int, ...] = ()  # blocks read from VTK voxels (now hexahedra)
     pieces: int = 0  # a .pvtu's number of pieces (0: not a partitioned file)
+    point_dim: int = 3  # 2: the file's points were (P, 2)
+    dataset: str | None = None  # "polydata": a legacy VTK POLYDATA file
     extra: Any = field(default=None, compare=False, repr=False)
 
 
@@ -41,13 +47,17 @@ class WriteOptions:
 
     ``version``: the format version (gmsh ``"2.2"``/``"4.1"``, legacy VTK ``"4.2"``/``"5.1"``);
     ``binary``: binary (True) or ASCII (False); ``points_dtype``: ``"float32"``/``"float64"``;
-    ``pieces``: the pieces of a ``.pvtu`` (None: as the input, else one per core).
+    ``pieces``: the pieces of a ``.pvtu`` (None: as the input, else one per core);
+    ``point_dim``: 2 to write ``(P, 2)`` points (as the input of the same format had them),
+    None for three; ``dataset``: ``"polydata"`` to write a legacy VTK POLYDATA file.
     """
 
     version: str | None = None
     binary: bool | None = None
     points_dtype: str | None = None
     pieces: int | None = None
+    point_dim: int | None = None
+    dataset: str | None = None
 
     def resolved(self, fmt_name: str, info: FileInfo | None) -> WriteOptions:
         """These options with the gaps filled from ``info`` (a :class:`FileInfo`) when the file
@@ -60,4 +70,6 @@ class WriteOptions:
             if self.points_dtype is not None
             else (info.points_dtype if info is not None else None),
             self.pieces,
+            self.point_dim if self.point_dim is not None else (info.point_dim if same else None),
+            self.dataset if self.dataset is not None else (info.dataset if same else None),
         )

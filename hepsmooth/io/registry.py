@@ -3,7 +3,8 @@
 :func:`hepsmooth.io.read` and :func:`hepsmooth.io.write` look the path's extension
 up here and call the entry's reader or writer; nothing else in ``hepsmooth.io``
 branches on formats. Built in: VTK's XML and legacy formats (VTK's own reader and
-writer), ``.npy``/``.npz`` element batches, OpenFOAM cases (a directory format), and
+writer), ``.npy``/``.npz`` element batches, the surface formats ``.stl``/``.obj``/``.ply``/
+``.off`` (:mod:`hepsmooth.io.surface_files`), OpenFOAM cases (a directory format), and
 every other format meshio reads or writes, registered on first use (so ``import
 hepsmooth`` does not import meshio). A new format is one :func:`register_format` call.
 
@@ -86,6 +87,8 @@ def _builtin() -> None:
 
     register_format(Format("pvtu", (".pvtu",), pvtu.read_pvtu, pvtu.write_pvtu, polyhedra=True))
     register_format(Format("npy", (".npy", ".npz"), batch.read_batch, batch.write_batch, True))
+    for fmt in _surface_formats():
+        register_format(fmt)
     register_format(
         Format(
             "openfoam",
@@ -100,6 +103,40 @@ def _builtin() -> None:
             check=lambda path: _openfoam().check_target(path),
         )
     )
+
+
+def _surface_formats() -> list[Format]:
+    """STL (trimesh), OBJ and PLY (meshio, which keeps quads and polygons) and OFF (its
+    own reader and writer): ``hepsmooth.io.surface_files``, imported on first use."""
+
+    def surface() -> Any:
+        from . import surface_files
+
+        return surface_files
+
+    def meshio_reader(name: str) -> Any:
+        return lambda path: surface().read_meshio_surface(path, name)
+
+    def meshio_writer(name: str) -> Any:
+        return lambda tmp, target, mesh, options: surface().write_meshio_surface(
+            tmp, target, mesh, name, options
+        )
+
+    def own(name: str) -> tuple[Any, Any]:
+        return (
+            lambda path: getattr(surface(), f"read_{name}")(path),
+            lambda tmp, target, mesh, options: getattr(surface(), f"write_{name}")(
+                tmp, target, mesh, options
+            ),
+        )
+
+    out = []
+    for name in ("stl", "obj", "ply", "off"):
+        reader, writer = (
+            own(name) if name in ("stl", "off") else (meshio_reader(name), meshio_writer(name))
+        )
+        out.append(Format(name, (f".{name}",), reader, writer, surface_only=True))
+    return out
 
 
 def _openfoam() -> Any:

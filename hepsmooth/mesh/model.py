@@ -115,14 +115,15 @@ def coordinates(points: Any, copy: bool = False) -> np.ndarray:
 
 @dataclass(eq=False)
 class Mesh:
-    """A volume mesh.
+    """A volume or surface mesh.
 
     Parameters
     ----------
-    points : array_like ``(P, 3)``
+    points : array_like ``(P, 3)`` or ``(P, 2)``
         Coordinates, float64, or float32 when given float32 (a file's float32 coordinates
         stay float32, and the mesh passes then compute in float32; anything else becomes
-        float64).
+        float64). Planar ``(P, 2)`` points are held as ``(P, 3)`` with ``z = 0`` (a file
+        read with two coordinates remembers it in ``file_info`` and is written so again).
     blocks : list of CellBlock
         Cell runs in file order.
     point_data : dict, optional
@@ -143,8 +144,8 @@ class Mesh:
     Raises
     ------
     ValueError
-        ``points`` is not ``(P, 3)``, a block refers to a point id outside ``0 .. P-1``,
-        or a ``cell_data`` entry does not have one array per block.
+        ``points`` is not ``(P, 3)`` or ``(P, 2)``, a block refers to a point id outside
+        ``0 .. P-1``, or a ``cell_data`` entry does not have one array per block.
 
     Examples
     --------
@@ -168,8 +169,10 @@ class Mesh:
 
     def __post_init__(self) -> None:
         pts = coordinates(self.points)
+        if pts.ndim == 2 and pts.shape[1] == 2:  # planar points: z = 0
+            pts = np.column_stack([pts, np.zeros(len(pts), dtype=pts.dtype)])
         if pts.ndim != 2 or pts.shape[1] != 3:
-            raise ValueError(f"points must have shape (P, 3), got {pts.shape}")
+            raise ValueError(f"points must have shape (P, 3) or (P, 2), got {pts.shape}")
         self.points = np.ascontiguousarray(pts)
         self.blocks = list(self.blocks)
         for b in self.blocks:

@@ -1,0 +1,410 @@
+"""Surface mesh files: ``.stl``, ``.obj``, ``.ply``, ``.off`` (docs/spec.md §4, "Surface
+files"; docs/decisions.md, "Surface mesh files").
+
+A surface file becomes a :class:`~hepsmooth.mesh.model.Mesh` whose cells are faces, in
+file order, as consecutive blocks of one size: ``triangle`` (3 nodes), ``quad`` (4) and
+``polygon`` (5 or more; one block per run of one size), the names VTK_POLYGON cells,
+meshio and the OpenFOAM reader use.
+
+* ``.stl`` (triangles only, every facet with its own three vertices) is read by trimesh;
+  exactly coincident vertices are merged, in order of first appearance, so the faces keep
+  their winding and the vertex order is that of the file.
+* ``.obj`` and ``.ply`` are read by meshio, which keeps quads and polygons (trimesh's
+  loaders triangulate them); PLY vertex properties become point data.
+* ``.off`` is read and written here: trimesh triangulates its polygons and meshio's reader
+  takes every face for a triangle.
+
+Writing keeps quads and polygons in OBJ, PLY and OFF. STL holds triangles only: quads
+and polygons are written as fans of triangles from their first node (their winding kept)
+with a warning. Data a format cannot hold is named in one warning and left out.
+Files without faces, with faces that refer to missing vertices, repeat a vertex, or share
+an edge among more than two faces (a non-manifold edge), and non-finite coordinates, are
+refused with a one-line :class:`~hepsmooth.io.MeshFileError`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..mesh.model import CellBlock, Mesh, coordinates
+from .errors import MeshFileError
+from .options import FileInfo, WriteOptions
+
+#: Block types a surface file holds.
+FACE_TYPES = ("triangle", "quad", "polygon")
+
+#: Surface file extensions read and written here (the registry's ``stl``/``obj``/``ply``/
+#: ``off`` formats).
+EXTENSIONS = {"stl": ".stl", "obj": ".obj", "ply": ".ply", "off": ".off"}
+
+
+def face_type(size: int) -> str:
+    """The block type of a face of ``size`` nodes: triangle, quad, else polygon."""
+    return {3: "triangle", 4: "quad"}.get(int(size), "polygon")
+
+
+def face_blocks(sizes: np.ndarray, nodes: np.ndarray) -> list[CellBlock]:
+    """Faces given as ``sizes (F,)`` and the concatenated ``nodes`` as blocks: one per run
+    of faces of one size, in order."""
+    sizes = np.asarray(sizes, dtype=np.int64)
+    nodes = np.asarray(nodes, dtype=np.int64)
+    blocks = []
+    if not len(sizes):
+        return blocks
+    cut = np.flatnonzero(np.diff(sizes)) + 1
+    starts = np.concatenate([[0], cut])
+    stops = np.concatenate([cut, [len(sizes)]])
+    offsets = np.concatenate([[0], np.cumsum(sizes)])
+    for a, b in zip(starts, stops, strict=True):
+        k = int(sizes[a])
+        blocks.append(CellBlock(face_type(k), nodes[offsets[a] : offsets[b]].reshape(b - a, k)))
+    return blocks
+
+
+# -- checks ----------------------------------------------------------------------------
+
+
+def check_surface(path: Path, mesh: Mesh) -> Mesh:
+    """``mesh`` if it is a sound surface, else a one-line :class:`MeshFileError` naming
+    ``path``: no faces, cells other than faces, faces with fewer than three or repeated
+    nodes, non-finite coordinates, or an edge shared by more than two faces."""
+    faces = [b for b in mesh.blocks if b.type in FACE_TYPES]
+    if not faces or not sum(len(b) for b in faces):
+        what = f"{mesh.num_points} vertices" if mesh.num_points else "nothing"
+        raise MeshFileError(f"cannot read {path}: it has no faces (it holds {what})")
+    if not np.isfinite(mesh.points).all():
+        bad = int(np.flatnonzero(~np.isfinite(mesh.points).all(axis=1))[0])
+        raise MeshFileError(f"cannot read {path}: vertex {bad} has non-finite coordinates")
+    edges = []
+    offset = 0
+    for b in mesh.blocks:
+        if b.type not in FACE_TYPES:
+            offset += len(b)
+            continue
+        if b.cells.shape[1] < 3:
+            raise MeshFileError(
+                f"cannot read {path}: a face has {b.cells.shape[1]} nodes (at least 3 needed)"
+            )
+        s = np.sort(b.cells, axis=1)
+        repeated = np.flatnonzero((s[:, 1:] == s[:, :-1]).any(axis=1))
+        if len(repeated):
+            f = offset + int(repeated[0])
+            raise MeshFileError(
+                f"cannot read {path}: {len(repeated)} faces repeat a vertex (face {f}: "
+                f"{b.cells[repeated[0]].tolist()}); a surface needs distinct vertices per face"
+            )
+        edges.append(np.stack([b.cells, np.roll(b.cells, -1, axis=1)], axis=-1).reshape(-1, 2))
+        offset += len(b)
+    e = np.sort(np.concatenate(edges), axis=1)
+    _, counts = np.unique(e, axis=0, return_counts=True)
+    if counts.max() > 2:
+        rows, counts = np.unique(e, axis=0, return_counts=True)
+        worst = int(np.argmax(counts))
+        n = int((counts > 2).sum())
+        raise MeshFileError(
+            f"cannot read {path}: not a manifold surface: {n} edges are shared by more than"
+            f" two faces (edge {rows[worst].tolist()} by {int(counts[worst])})"
+        )
+    return mesh
+
+
+def merge_coincident(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Merge exactly equal points: ``(unique points, faces on them)``, the points in order of
+    first appearance (deterministic, the file's order); ``faces`` keep their node order."""
+    if not len(points):
+        return points, faces
+    _, first, inverse = np.unique(points, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")  # unique rows by first appearance
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return points[first[order]], rank[inverse.ravel()][faces]
+
+
+# -- reading ---------------------------------------------------------------------------
+
+
+def read_stl(path: Path) -> Mesh:
+    """An STL file through trimesh, exactly coincident vertices merged (see the module)."""
+    import trimesh
+
+    binary = _stl_is_binary(path)
+    try:
+        with _quiet():
+            loaded = trimesh.load_mesh(str(path), file_type="stl", process=False)
+    except MemoryError:
+        raise
+    except Exception as exc:
+        raise MeshFileError(f"cannot read {path} as STL: {_first_line(exc)}") from exc
+    vertices = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))))
+    faces = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64)
+    if binary:  # a binary STL stores float32: keep it so (coordinates stay as in the file)
+        vertices = vertices.astype(np.float32)
+    points, faces = merge_coincident(coordinates(vertices), faces.reshape(-1, 3))
+    info = FileInfo("stl", None, binary, str(points.dtype))
+    mesh = Mesh(points, face_blocks(np.full(len(faces), 3), faces.ravel()), file_info=info)
+    return check_surface(path, mesh)
+
+
+def _stl_is_binary(path: Path) -> bool:
+    """A binary STL's size is 84 + 50 × its triangle count (an ASCII one starts "solid",
+    but so do some binary headers)."""
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        head = f.read(84)
+    if len(head) == 84:
+        count = int(np.frombuffer(head[80:84], dtype="<u4")[0])
+        if 84 + 50 * count == size:
+            return True
+    return not head.lstrip().lower().startswith(b"solid")
+
+
+def read_meshio_surface(path: Path, fmt: str) -> Mesh:
+    """An OBJ or PLY file through meshio (quads and polygons kept), checked."""
+    from .meshio import read_meshio
+
+    if fmt == "obj":
+        _check_obj_indices(path)
+    mesh = read_meshio(path, fmt)
+    groups = mesh.cell_data.get("obj:group_ids")
+    if groups is not None and all((np.asarray(g) == -1).all() for g in groups):
+        del mesh.cell_data["obj:group_ids"]  # meshio's "no group statements": nothing to keep
+    binary = _ply_is_binary(path) if fmt == "ply" else False
+    dim = mesh.file_info.point_dim if mesh.file_info is not None else 3
+    mesh.file_info = FileInfo(fmt, None, binary, str(mesh.points.dtype), point_dim=dim)
+    return check_surface(path, mesh)
+
+
+def _check_obj_indices(path: Path) -> None:
+    """meshio takes OBJ's relative (negative) face indices for absolute ones: refuse them."""
+    with open(path, "rb") as f:
+        for number, line in enumerate(f, 1):
+            if line.startswith(b"f ") and b" -" in line:
+                raise MeshFileError(
+                    f"cannot read {path}: line {number}: relative (negative) face indices"
+                    " are not supported; write absolute (1-based) indices"
+                )
+
+
+def _ply_is_binary(path: Path) -> bool:
+    with open(path, "rb") as f:
+        head = f.read(512)
+    return b"format ascii" not in head
+
+
+def read_off(path: Path) -> Mesh:
+    """An OFF file (``OFF``/``COFF``/``NOFF`` headers, ``#`` comments, ASCII): vertices,
+    faces of any size in file order; extra vertex or face columns (colours) become point or
+    cell data ``"color"``."""
+    with open(path, "rb") as f:
+        raw = f.read()
+    try:
+        text = raw.decode("ascii")
+    except UnicodeDecodeError:
+        raise MeshFileError(f"cannot read {path}: not an ASCII OFF file") from None
+    lines = [ln.split("#", 1)[0].split() for ln in text.splitlines()]
+    lines = [ln for ln in lines if ln]
+    if not lines:
+        raise MeshFileError(f"cannot read {path}: the file holds no OFF data")
+    header = lines[0][0].upper() if lines[0][0][:1].isalpha() else None
+    if header is not None:
+        if not header.endswith("OFF"):
+            raise MeshFileError(
+                f"cannot read {path}: not an OFF file (its first word is {lines[0][0]!r}, not OFF)"
+            )
+        if len(lines[0]) > 1 and lines[0][1].upper() == "BINARY":
+            raise MeshFileError(f"cannot read {path}: binary OFF files are not supported")
+        rest = lines[0][1:]
+        lines = ([rest] if rest else []) + lines[1:]
+    try:
+        nv, nf = int(lines[0][0]), int(lines[0][1])
+    except (IndexError, ValueError):
+        raise MeshFileError(
+            f"cannot read {path}: no 'vertices faces edges' count line after the header"
+        ) from None
+    if nv < 0 or nf < 0 or len(lines) < 1 + nv + nf:
+        raise MeshFileError(
+            f"cannot read {path}: it announces {nv} vertices and {nf} faces but has"
+            f" {max(len(lines) - 1, 0)} data lines"
+        )
+    vrows, frows = lines[1 : 1 + nv], lines[1 + nv : 1 + nv + nf]
+    try:
+        vwidth = {len(r) for r in vrows}
+        vertices = np.array([r[:3] for r in vrows], dtype=np.float64).reshape(nv, 3)
+        sizes = np.array([int(r[0]) for r in frows], dtype=np.int64)
+        if (sizes < 0).any() or any(len(r) < 1 + s for r, s in zip(frows, sizes, strict=True)):
+            raise ValueError("a face line has fewer vertex ids than its count")
+        nodes = np.array(
+            [int(i) for r, s in zip(frows, sizes, strict=True) for i in r[1 : 1 + s]],
+            dtype=np.int64,
+        )
+    except ValueError as exc:
+        raise MeshFileError(f"cannot read {path}: {_first_line(exc)}") from exc
+    if len(nodes) and (nodes.min() < 0 or nodes.max() >= nv):
+        raise MeshFileError(
+            f"cannot read {path}: a face refers to vertex {int(nodes.max())}, and the file"
+            f" has {nv} vertices (ids 0..{nv - 1})"
+        )
+    point_data: dict[str, np.ndarray] = {}
+    if len(vwidth) == 1 and vwidth.pop() > 3:
+        point_data["color"] = np.array([r[3:] for r in vrows], dtype=np.float64)
+    blocks = face_blocks(sizes, nodes)
+    cell_data: dict[str, list[np.ndarray]] = {}
+    extra = {len(r) - 1 - s for r, s in zip(frows, sizes, strict=True)}
+    if len(frows) and extra and min(extra) > 0 and len(extra) == 1:
+        colors = np.array([r[1 + s :] for r, s in zip(frows, sizes, strict=True)], dtype=float)
+        cuts = np.cumsum([len(b) for b in blocks])[:-1]
+        cell_data["color"] = np.split(colors, cuts)
+    info = FileInfo("off", None, False, "float64")
+    mesh = Mesh(vertices, blocks, point_data=point_data, cell_data=cell_data, file_info=info)
+    return check_surface(path, mesh)
+
+
+# -- writing ---------------------------------------------------------------------------
+
+
+def check_writable(target: Path, mesh: Mesh, fmt: str) -> None:
+    """``MeshFileError`` unless ``mesh``'s cells are all faces (before any file)."""
+    other = [t for t in mesh.cell_types if t not in FACE_TYPES]
+    if other:
+        raise MeshFileError(
+            f"cannot write {target}: {fmt.upper()} files hold triangles, quads and polygons"
+            f" only, and the mesh has {', '.join(other)} cells"
+        )
+    if not mesh.num_cells:
+        raise MeshFileError(f"cannot write {target}: the mesh has no faces")
+
+
+def _dropped(target: Path, mesh: Mesh, kept_point: tuple[str, ...] = ()) -> None:
+    """One warning naming the point/cell/field data and sets ``target``'s format drops."""
+    lost = [f"point_data {k!r}" for k in mesh.point_data if k not in kept_point]
+    lost += [f"cell_data {k!r}" for k in mesh.cell_data]
+    lost += [f"field_data {k!r}" for k in mesh.field_data]
+    lost += [f"point_sets {k!r}" for k in mesh.point_sets]
+    lost += [f"cell_sets {k!r}" for k in mesh.cell_sets if not k.startswith("gmsh:")]
+    if lost:
+        fmt = target.suffix.lstrip(".").upper()
+        warnings.warn(
+            f"{target}: {fmt} files cannot store {', '.join(lost)}; not written",
+            stacklevel=5,
+        )
+
+
+def triangles(mesh: Mesh) -> np.ndarray:
+    """Every face as triangles ``(T, 3)``, in order: quads and polygons as fans from their
+    first node (the winding kept)."""
+    parts = []
+    for b in mesh.blocks:
+        k = b.cells.shape[1]
+        if k == 3:
+            parts.append(b.cells)
+            continue
+        fan = np.stack([np.zeros(k - 2, int), np.arange(1, k - 1), np.arange(2, k)], axis=1)
+        parts.append(b.cells[:, fan].reshape(-1, 3))
+    return np.concatenate(parts)
+
+
+def write_stl(tmp: Path, target: Path, mesh: Mesh, options: WriteOptions) -> None:
+    """Binary STL (ASCII if ``options.binary is False``) through trimesh; quads and polygons
+    as triangle fans, with a warning."""
+    import trimesh
+
+    check_writable(target, mesh, "stl")
+    polygons = [t for t in mesh.cell_types if t != "triangle"]
+    if polygons:
+        n = sum(len(b) for b in mesh.blocks if b.type != "triangle")
+        warnings.warn(
+            f"{target}: STL files hold triangles only: {n} {' and '.join(polygons)} cells are"
+            " written as fans of triangles from their first node",
+            stacklevel=4,
+        )
+    _dropped(target, mesh)
+    surface = trimesh.Trimesh(mesh.points.astype(np.float64), triangles(mesh), process=False)
+    file_type = "stl_ascii" if options.binary is False else "stl"
+    with _quiet():
+        surface.export(str(tmp), file_type=file_type)
+
+
+def write_meshio_surface(tmp: Path, target: Path, mesh: Mesh, fmt: str, options: WriteOptions):
+    """OBJ or PLY through meshio: quads and polygons kept. PLY keeps 1-D numeric point data
+    (vertex properties); OBJ keeps ``obj:vn``/``obj:vt``."""
+    from .meshio import write_meshio
+
+    check_writable(target, mesh, fmt)
+    if fmt == "ply":
+        kept = tuple(
+            k
+            for k, v in mesh.point_data.items()
+            if np.asarray(v).ndim == 1 and np.asarray(v).dtype.kind in "iuf" and k.isidentifier()
+        )
+    else:
+        kept = tuple(k for k in ("obj:vn", "obj:vt") if k in mesh.point_data)
+    _dropped(target, mesh, kept)
+    bare = Mesh(
+        mesh.points,
+        mesh.blocks,
+        point_data={k: _ply_scalar(mesh.point_data[k]) for k in kept},
+        file_info=mesh.file_info,
+    )
+    write_meshio(tmp, target, bare, fmt, options)
+
+
+def _ply_scalar(values: Any) -> np.ndarray:
+    a = np.asarray(values)
+    return a.astype(np.int32) if a.dtype == np.int64 else a  # PLY has no 64-bit integers
+
+
+def write_off(tmp: Path, target: Path, mesh: Mesh, options: WriteOptions) -> None:
+    """ASCII OFF: ``OFF``, the counts, the vertices (``repr`` precision, so float64 round
+    trips exactly), then each face as its size and its node ids, in block order."""
+    check_writable(target, mesh, "off")
+    kept = ("color",) if _off_colors(mesh) is not None else ()
+    _dropped(target, mesh, kept)
+    points = mesh.points
+    if options.points_dtype is not None:
+        points = points.astype(options.points_dtype)
+    colors = _off_colors(mesh)
+    with open(tmp, "w", encoding="ascii", newline="\n") as f:
+        f.write("COFF\n" if colors is not None else "OFF\n")
+        f.write(f"{mesh.num_points} {mesh.num_cells} 0\n")
+        rows = points.tolist() if colors is None else np.column_stack([points, colors]).tolist()
+        f.writelines(" ".join(repr(float(x)) for x in r) + "\n" for r in rows)
+        for b in mesh.blocks:
+            k = b.cells.shape[1]
+            f.writelines(f"{k} {' '.join(map(str, row))}\n" for row in b.cells.tolist())
+
+
+def _off_colors(mesh: Mesh) -> np.ndarray | None:
+    c = mesh.point_data.get("color")
+    if c is None:
+        return None
+    c = np.asarray(c)
+    return c if c.ndim == 2 and c.shape[1] in (3, 4) and c.dtype.kind in "iuf" else None
+
+
+# -- helpers ---------------------------------------------------------------------------
+
+
+@contextlib.contextmanager
+def _quiet():
+    """Keep trimesh's and meshio's prints and log lines out of the user's terminal."""
+    import logging
+
+    logger = logging.getLogger("trimesh")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
+    try:
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            yield
+    finally:
+        logger.setLevel(level)
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
