@@ -83,6 +83,17 @@ def _builtin() -> None:
 
     register_format(vtk_format("vtu", ".vtu", legacy=False))
     register_format(vtk_format("vtk", ".vtk", legacy=True))
+    register_format(
+        Format(
+            "vtp",
+            (".vtp",),
+            lambda path: vtk.read_vtk(path, legacy=False, polydata=True),
+            lambda tmp, target, mesh, options: vtk.write_vtk(
+                tmp, target, mesh, options, legacy=False, polydata=True
+            ),
+            surface_only=True,
+        )
+    )
     from . import pvtu
 
     register_format(Format("pvtu", (".pvtu",), pvtu.read_pvtu, pvtu.write_pvtu, polyhedra=True))

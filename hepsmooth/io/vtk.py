@@ -420,9 +420,54 @@ def _reader(legacy: bool) -> Any:
     return vtkXMLUnstructuredGridReader()
 
 
-def read_grid(path: Path, legacy: bool) -> Any:
-    """Read a ``vtkUnstructuredGrid``; raises :class:`MeshFileError` if VTK reports a problem."""
-    reader = _reader(legacy)
+def _legacy_dataset(path: Path) -> str | None:
+    """The ``DATASET`` of a legacy VTK file, lower case (``"polydata"``), from its header."""
+    with open(path, "rb") as f:
+        head = f.read(1024)
+    found = re.search(rb"^DATASET\s+(\w+)", head, re.MULTILINE | re.IGNORECASE)
+    return found.group(1).decode("ascii").lower() if found else None
+
+
+def _polydata_reader(legacy: bool) -> Any:
+    if legacy:
+        from vtkmodules.vtkIOLegacy import vtkPolyDataReader
+
+        r = vtkPolyDataReader()
+        for flag in (
+            "ReadAllScalarsOn",
+            "ReadAllVectorsOn",
+            "ReadAllNormalsOn",
+            "ReadAllTensorsOn",
+            "ReadAllColorScalarsOn",
+            "ReadAllTCoordsOn",
+            "ReadAllFieldsOn",
+        ):
+            getattr(r, flag)()
+        return r
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+
+    return vtkXMLPolyDataReader()
+
+
+def _as_grid(polydata: Any) -> Any:
+    """A ``vtkPolyData`` as a ``vtkUnstructuredGrid`` (cells in the polydata's order: vertices,
+    lines, polygons, strips; every point and array kept, nothing merged)."""
+    from vtkmodules.vtkFiltersCore import vtkAppendFilter
+
+    append = vtkAppendFilter()
+    append.MergePointsOff()
+    append.AddInputData(polydata)
+    append.Update()
+    grid = append.GetOutput()
+    grid.GetFieldData().ShallowCopy(polydata.GetFieldData())
+    return grid
+
+
+def read_grid(path: Path, legacy: bool, polydata: bool = False) -> Any:
+    """Read a ``vtkUnstructuredGrid`` (``polydata``: a ``.vtp`` file, or a legacy file's
+    POLYDATA, as one); raises :class:`MeshFileError` if VTK reports a problem."""
+    polydata = polydata or (legacy and _legacy_dataset(path) == "polydata")
+    reader = _polydata_reader(legacy) if polydata else _reader(legacy)
     with _captured() as messages:
         messages.observe(reader)
         reader.SetFileName(str(path))
@@ -432,7 +477,7 @@ def read_grid(path: Path, legacy: bool) -> Any:
         warnings.warn(f"{path}: VTK: {note}", stacklevel=4)
     if problem is None and reader.GetErrorCode() != 0:
         problem = _error_text(reader.GetErrorCode())
-    kind = "legacy VTK" if legacy else "VTU"
+    kind = "legacy VTK" if legacy else ("VTP" if polydata else "VTU")
     if problem == "UnrecognizedFileTypeError":  # VTK's name for a file without the header
         raise MeshFileError(
             f"cannot read {path}: not a legacy VTK file (its first line is not"
@@ -443,7 +488,7 @@ def read_grid(path: Path, legacy: bool) -> Any:
     grid = reader.GetOutput()
     if grid is None:
         raise MeshFileError(f"cannot read {path} as a {kind} file: no unstructured grid in it")
-    return grid
+    return _as_grid(grid) if polydata else grid
 
 
 def _error_text(code: int) -> str:
@@ -454,24 +499,30 @@ def _error_text(code: int) -> str:
     return vtkErrorCode.GetStringFromErrorCode(code)
 
 
-def read_vtk(path: Path, legacy: bool) -> Mesh:
-    """Read a ``.vtu`` (``legacy=False``) or legacy ``.vtk`` file as a :class:`Mesh`.
+def read_vtk(path: Path, legacy: bool, polydata: bool = False) -> Mesh:
+    """Read a ``.vtu`` (``legacy=False``), ``.vtp`` (``polydata=True``) or legacy ``.vtk``
+    file (an unstructured grid or POLYDATA) as a :class:`Mesh`.
 
     Files of writers that list some cell types in the mirrored node order
     (:data:`MIRRORING_WRITERS`) are put back in VTK's order (:func:`_unmirror`).
     """
-    grid = read_grid(path, legacy)
+    is_polydata = polydata or (legacy and _legacy_dataset(path) == "polydata")
+    grid = read_grid(path, legacy, polydata)
     try:
         mesh = grid_to_mesh(grid)
     except MeshFileError as exc:
         raise MeshFileError(f"cannot read {path}: {exc}") from exc
     voxels = mesh.file_info.voxel_blocks if mesh.file_info else ()
-    mesh.file_info = dataclasses.replace(_file_info(path, grid, legacy), voxel_blocks=voxels)
+    mesh.file_info = dataclasses.replace(
+        _file_info(path, grid, legacy, "vtp" if polydata else None),
+        voxel_blocks=voxels,
+        dataset="polydata" if is_polydata else None,
+    )
     writer = _writer(path)
     return mesh if writer is None else _unmirror(mesh, path, writer)
 
 
-def _file_info(path: Path, grid: Any, legacy: bool) -> FileInfo:
+def _file_info(path: Path, grid: Any, legacy: bool, name: str | None = None) -> FileInfo:
     """Version, encoding and point type of a VTK file, from its header and its points."""
     from vtkmodules.vtkCommonCore import VTK_FLOAT
 
@@ -487,7 +538,7 @@ def _file_info(path: Path, grid: Any, legacy: bool) -> FileInfo:
         version = re.search(rb'<VTKFile[^>]*\sversion="([0-9.]+)"', head)
         binary = b'format="ascii"' not in head
     return FileInfo(
-        "vtk" if legacy else "vtu",
+        name or ("vtk" if legacy else "vtu"),
         version.group(1).decode() if version else None,
         binary,
         dtype,
@@ -532,16 +583,18 @@ def _unmirror(mesh: Mesh, path: Path, writer: tuple[str, tuple[str, ...]]) -> Me
 def write_grid(
     tmp: Path, target: Path, grid: Any, legacy: bool, options: WriteOptions | None = None
 ) -> None:
-    """Write ``grid`` to ``tmp`` (the temporary file for ``target``, named in errors).
+    """Write ``grid`` (a ``vtkUnstructuredGrid``, or a ``vtkPolyData``) to ``tmp`` (the
+    temporary file for ``target``, named in errors).
 
     Binary by default; ``options.binary is False``: ASCII. Legacy files: version 5.1 unless
     ``options.version`` is below 5 (then 4.2, which older readers and meshio take).
     """
     options = options or WriteOptions()
+    polydata = bool(grid.IsA("vtkPolyData"))
     if legacy:
-        from vtkmodules.vtkIOLegacy import vtkUnstructuredGridWriter
+        from vtkmodules.vtkIOLegacy import vtkPolyDataWriter, vtkUnstructuredGridWriter
 
-        writer = vtkUnstructuredGridWriter()
+        writer = vtkPolyDataWriter() if polydata else vtkUnstructuredGridWriter()
         if options.binary is False:
             writer.SetFileTypeToASCII()
         else:
@@ -549,9 +602,9 @@ def write_grid(
         if options.version is not None and _major(options.version) < 5:
             writer.SetFileVersion(42)
     else:
-        from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridWriter
+        from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter, vtkXMLUnstructuredGridWriter
 
-        writer = vtkXMLUnstructuredGridWriter()
+        writer = vtkXMLPolyDataWriter() if polydata else vtkXMLUnstructuredGridWriter()
         if options.binary is False:
             writer.SetDataModeToAscii()
         else:
@@ -578,9 +631,18 @@ def _major(version: str) -> int:
         return 5
 
 
-def write_vtk(tmp: Path, target: Path, mesh: Mesh, options: WriteOptions, legacy: bool) -> None:
-    """Write ``mesh`` as ``.vtu`` or legacy ``.vtk`` into ``tmp`` (renamed by the caller),
-    encoded as ``options`` say (:func:`write_grid`; float32 points if asked)."""
+def write_vtk(
+    tmp: Path,
+    target: Path,
+    mesh: Mesh,
+    options: WriteOptions,
+    legacy: bool,
+    polydata: bool = False,
+) -> None:
+    """Write ``mesh`` as ``.vtu``, ``.vtp`` (``polydata``) or legacy ``.vtk`` into ``tmp``
+    (renamed by the caller), encoded as ``options`` say (:func:`write_grid`; float32 points
+    if asked). A legacy file is POLYDATA when ``options.dataset`` says so (the file read was)
+    and the mesh has only vertices, lines and faces, else an unstructured grid."""
     user_sets = [n for n in mesh.cell_sets if not n.startswith("gmsh:")]  # gmsh entity info
     if mesh.point_sets or user_sets:
         warnings.warn(
@@ -588,4 +650,69 @@ def write_vtk(tmp: Path, target: Path, mesh: Mesh, options: WriteOptions, legacy
             stacklevel=3,
         )
     grid = mesh_to_grid(mesh, options.points_dtype)
+    if polydata or (
+        legacy and options.dataset == "polydata" and set(mesh.cell_types) <= set(POLYDATA_KIND)
+    ):
+        check_polydata(target, mesh)
+        grid = _as_polydata(target, mesh, grid)
     write_grid(tmp, target, grid, legacy, options)
+
+
+#: Block types a ``vtkPolyData`` holds, and which of its cell arrays holds them.
+POLYDATA_KIND = {
+    "vertex": 0,
+    "poly_vertex": 0,
+    "line": 1,
+    "poly_line": 1,
+    "triangle": 2,
+    "quad": 2,
+    "polygon": 2,
+    "triangle_strip": 3,
+}
+
+
+def check_polydata(target: Path, mesh: Mesh) -> None:
+    """``MeshFileError`` unless ``mesh`` has only cells a ``vtkPolyData`` holds."""
+    other = [t for t in mesh.cell_types if t not in POLYDATA_KIND]
+    if other:
+        raise MeshFileError(
+            f"cannot write {target}: VTK polydata holds vertices, lines and faces only, and the"
+            f" mesh has {', '.join(other)} cells; write .vtu or .vtk"
+        )
+
+
+def _as_polydata(target: Path, mesh: Mesh, grid: Any) -> Any:
+    """``mesh`` (converted to ``grid``) as a ``vtkPolyData``. Its cells go into the polydata's
+    vertex, line, polygon and strip arrays; VTK numbers them in that order, so cells of a mesh
+    in another order are reordered (cell data with them), with a warning."""
+    from vtkmodules.vtkCommonDataModel import vtkPolyData
+
+    kind = np.concatenate(
+        [np.full(len(b), POLYDATA_KIND[b.type], dtype=np.int64) for b in mesh.blocks]
+    )
+    order = np.argsort(kind, kind="stable")
+    if not np.array_equal(order, np.arange(len(order))):
+        warnings.warn(
+            f"{target}: VTK polydata lists vertices, then lines, then faces: the mesh's cells"
+            " are written in that order",
+            stacklevel=4,
+        )
+    offsets, conn = _csr(grid.GetCells())
+    pd = vtkPolyData()
+    pd.SetPoints(grid.GetPoints())
+    setters = (pd.SetVerts, pd.SetLines, pd.SetPolys, pd.SetStrips)
+    for k, setter in enumerate(setters):
+        ids = order[kind[order] == k]
+        if len(ids):
+            off, nodes = ragged_take(offsets, conn, ids)
+            setter(_cell_array(off, nodes))
+    pd.GetPointData().ShallowCopy(grid.GetPointData())
+    pd.GetFieldData().ShallowCopy(grid.GetFieldData())
+    cells = grid.GetCellData()
+    for i in range(cells.GetNumberOfArrays()):
+        array = cells.GetAbstractArray(i)
+        values = _to_numpy(array)
+        if values is None:
+            continue
+        pd.GetCellData().AddArray(_to_vtk(array.GetName(), values[order], None, "cell_data"))
+    return pd
