@@ -268,31 +268,58 @@ def read_off(path: Path) -> Mesh:
 # -- writing ---------------------------------------------------------------------------
 
 
-def check_writable(target: Path, mesh: Mesh, fmt: str) -> None:
-    """``MeshFileError`` unless ``mesh``'s cells are all faces (before any file)."""
-    other = [t for t in mesh.cell_types if t not in FACE_TYPES]
+#: Lower-dimensional cells (gmsh writes them for CAD points and curves) that a surface
+#: file leaves out, with a warning, rather than refusing the mesh.
+LOWER_TYPES = ("vertex", "line", "line3", "poly_vertex", "poly_line")
+
+
+def check_writable(target: Path, mesh: Mesh, fmt: str, notes: list[str]) -> Mesh:
+    """``mesh``'s faces, ready for a surface file: vertex and line cells left out (a line
+    for ``notes``); ``MeshFileError`` for any other cell that is not a face, or no faces."""
+    other = [t for t in mesh.cell_types if t not in FACE_TYPES and t not in LOWER_TYPES]
     if other:
         raise MeshFileError(
             f"cannot write {target}: {fmt.upper()} files hold triangles, quads and polygons"
             f" only, and the mesh has {', '.join(other)} cells"
         )
-    if not mesh.num_cells:
+    keep = [i for i, b in enumerate(mesh.blocks) if b.type in FACE_TYPES]
+    if not keep:
         raise MeshFileError(f"cannot write {target}: the mesh has no faces")
+    if len(keep) == len(mesh.blocks):
+        return mesh
+    left = {b.type: 0 for b in mesh.blocks if b.type not in FACE_TYPES}
+    for b in mesh.blocks:
+        if b.type in left:
+            left[b.type] += len(b)
+    notes.append(
+        "faces only: " + ", ".join(f"{n} {t}" for t, n in left.items()) + " cells left out"
+    )
+    return Mesh(
+        mesh.points,
+        [mesh.blocks[i] for i in keep],
+        point_data=mesh.point_data,
+        cell_data={k: [v[i] for i in keep] for k, v in mesh.cell_data.items()},
+        field_data=mesh.field_data,
+        point_sets=mesh.point_sets,
+        cell_sets={k: [v[i] for i in keep] for k, v in mesh.cell_sets.items()},
+        file_info=mesh.file_info,
+    )
 
 
-def _dropped(target: Path, mesh: Mesh, kept_point: tuple[str, ...] = ()) -> None:
-    """One warning naming the point/cell/field data and sets ``target``'s format drops."""
+def _dropped(mesh: Mesh, kept_point: tuple[str, ...] = ()) -> list[str]:
+    """The note naming the point/cell/field data and sets a surface format drops, if any."""
     lost = [f"point_data {k!r}" for k in mesh.point_data if k not in kept_point]
     lost += [f"cell_data {k!r}" for k in mesh.cell_data]
     lost += [f"field_data {k!r}" for k in mesh.field_data]
     lost += [f"point_sets {k!r}" for k in mesh.point_sets]
     lost += [f"cell_sets {k!r}" for k in mesh.cell_sets if not k.startswith("gmsh:")]
-    if lost:
-        fmt = target.suffix.lstrip(".").upper()
-        warnings.warn(
-            f"{target}: {fmt} files cannot store {', '.join(lost)}; not written",
-            stacklevel=5,
-        )
+    return [f"no {', '.join(lost)} (not written)"] if lost else []
+
+
+def _warn(target: Path, fmt: str, notes: list[str]) -> None:
+    """One warning for everything a surface file leaves out or changes."""
+    if notes:
+        warnings.warn(f"{target}: {fmt.upper()} files hold {'; '.join(notes)}", stacklevel=5)
 
 
 def triangles(mesh: Mesh) -> np.ndarray:
@@ -314,16 +341,16 @@ def write_stl(tmp: Path, target: Path, mesh: Mesh, options: WriteOptions) -> Non
     as triangle fans, with a warning."""
     import trimesh
 
-    check_writable(target, mesh, "stl")
+    notes: list[str] = []
+    mesh = check_writable(target, mesh, "stl", notes)
     polygons = [t for t in mesh.cell_types if t != "triangle"]
     if polygons:
         n = sum(len(b) for b in mesh.blocks if b.type != "triangle")
-        warnings.warn(
-            f"{target}: STL files hold triangles only: {n} {' and '.join(polygons)} cells are"
-            " written as fans of triangles from their first node",
-            stacklevel=4,
+        notes.append(
+            f"triangles only: {n} {' and '.join(polygons)} cells written as fans of triangles"
+            " from their first node"
         )
-    _dropped(target, mesh)
+    _warn(target, "stl", notes + _dropped(mesh))
     surface = trimesh.Trimesh(mesh.points.astype(np.float64), triangles(mesh), process=False)
     file_type = "stl_ascii" if options.binary is False else "stl"
     with _quiet():
@@ -335,7 +362,8 @@ def write_meshio_surface(tmp: Path, target: Path, mesh: Mesh, fmt: str, options:
     (vertex properties); OBJ keeps ``obj:vn``/``obj:vt``."""
     from .meshio import write_meshio
 
-    check_writable(target, mesh, fmt)
+    notes: list[str] = []
+    mesh = check_writable(target, mesh, fmt, notes)
     if fmt == "ply":
         kept = tuple(
             k
@@ -344,7 +372,7 @@ def write_meshio_surface(tmp: Path, target: Path, mesh: Mesh, fmt: str, options:
         )
     else:
         kept = tuple(k for k in ("obj:vn", "obj:vt") if k in mesh.point_data)
-    _dropped(target, mesh, kept)
+    _warn(target, fmt, notes + _dropped(mesh, kept))
     bare = Mesh(
         mesh.points,
         mesh.blocks,
@@ -362,9 +390,10 @@ def _ply_scalar(values: Any) -> np.ndarray:
 def write_off(tmp: Path, target: Path, mesh: Mesh, options: WriteOptions) -> None:
     """ASCII OFF: ``OFF``, the counts, the vertices (``repr`` precision, so float64 round
     trips exactly), then each face as its size and its node ids, in block order."""
-    check_writable(target, mesh, "off")
+    notes: list[str] = []
+    mesh = check_writable(target, mesh, "off", notes)
     kept = ("color",) if _off_colors(mesh) is not None else ()
-    _dropped(target, mesh, kept)
+    _warn(target, "off", notes + _dropped(mesh, kept))
     points = mesh.points
     if options.points_dtype is not None:
         points = points.astype(options.points_dtype)
