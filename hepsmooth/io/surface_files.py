@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import re
 import warnings
 from pathlib import Path
 from typing import Any
@@ -102,14 +103,14 @@ def check_surface(path: Path, mesh: Mesh) -> Mesh:
         edges.append(np.stack([b.cells, np.roll(b.cells, -1, axis=1)], axis=-1).reshape(-1, 2))
         offset += len(b)
     e = np.sort(np.concatenate(edges), axis=1)
-    _, counts = np.unique(e, axis=0, return_counts=True)
+    keys, counts = np.unique(e[:, 0] * np.int64(mesh.num_points) + e[:, 1], return_counts=True)
     if counts.max() > 2:
-        rows, counts = np.unique(e, axis=0, return_counts=True)
         worst = int(np.argmax(counts))
+        edge = divmod(int(keys[worst]), mesh.num_points)
         n = int((counts > 2).sum())
         raise MeshFileError(
             f"cannot read {path}: not a manifold surface: {n} edges are shared by more than"
-            f" two faces (edge {rows[worst].tolist()} by {int(counts[worst])})"
+            f" two faces (edge {list(edge)} by {int(counts[worst])})"
         )
     return mesh
 
@@ -119,7 +120,10 @@ def merge_coincident(points: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray,
     first appearance (deterministic, the file's order); ``faces`` keep their node order."""
     if not len(points):
         return points, faces
-    _, first, inverse = np.unique(points, axis=0, return_index=True, return_inverse=True)
+    # Rows compared as bytes (fast); + 0.0 makes -0.0 the same bytes as 0.0, an equal point.
+    rows = np.ascontiguousarray(points + points.dtype.type(0.0))
+    key = rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1]))).ravel()
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
     order = np.argsort(first, kind="stable")  # unique rows by first appearance
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
@@ -183,12 +187,14 @@ def read_meshio_surface(path: Path, fmt: str) -> Mesh:
 def _check_obj_indices(path: Path) -> None:
     """meshio takes OBJ's relative (negative) face indices for absolute ones: refuse them."""
     with open(path, "rb") as f:
-        for number, line in enumerate(f, 1):
-            if line.startswith(b"f ") and b" -" in line:
-                raise MeshFileError(
-                    f"cannot read {path}: line {number}: relative (negative) face indices"
-                    " are not supported; write absolute (1-based) indices"
-                )
+        data = f.read()
+    found = re.search(rb"^f[ \t][^\n]*[ \t]-[0-9]", data, re.MULTILINE)
+    if found:
+        number = data.count(b"\n", 0, found.start()) + 1
+        raise MeshFileError(
+            f"cannot read {path}: line {number}: relative (negative) face indices"
+            " are not supported; write absolute (1-based) indices"
+        )
 
 
 def _ply_is_binary(path: Path) -> bool:
@@ -207,7 +213,10 @@ def read_off(path: Path) -> Mesh:
         text = raw.decode("ascii")
     except UnicodeDecodeError:
         raise MeshFileError(f"cannot read {path}: not an ASCII OFF file") from None
-    lines = [ln.split("#", 1)[0].split() for ln in text.splitlines()]
+    if "#" in text:
+        lines = [ln.split("#", 1)[0].split() for ln in text.splitlines()]
+    else:
+        lines = [ln.split() for ln in text.splitlines()]
     lines = [ln for ln in lines if ln]
     if not lines:
         raise MeshFileError(f"cannot read {path}: the file holds no OFF data")
@@ -234,15 +243,27 @@ def read_off(path: Path) -> Mesh:
         )
     vrows, frows = lines[1 : 1 + nv], lines[1 + nv : 1 + nv + nf]
     try:
-        vwidth = {len(r) for r in vrows}
-        vertices = np.array([r[:3] for r in vrows], dtype=np.float64).reshape(nv, 3)
-        sizes = np.array([int(r[0]) for r in frows], dtype=np.int64)
-        if (sizes < 0).any() or any(len(r) < 1 + s for r, s in zip(frows, sizes, strict=True)):
-            raise ValueError("a face line has fewer vertex ids than its count")
-        nodes = np.array(
-            [int(i) for r, s in zip(frows, sizes, strict=True) for i in r[1 : 1 + s]],
-            dtype=np.int64,
+        vwidth = set(map(len, vrows))
+        if vwidth == {3}:
+            vertices = np.array(vrows, dtype=np.float64).reshape(nv, 3)
+        else:
+            vertices = np.array([r[:3] for r in vrows], dtype=np.float64).reshape(nv, 3)
+        fwidth = set(map(len, frows))
+        table = np.array(frows) if len(fwidth) == 1 else None  # one face size: one array
+        sizes = (
+            table[:, 0].astype(np.int64)
+            if table is not None
+            else np.array([int(r[0]) for r in frows], dtype=np.int64)
         )
+        if table is not None and (sizes == table.shape[1] - 1).all():
+            nodes = table[:, 1:].astype(np.int64).ravel()
+        else:
+            if (sizes < 0).any() or any(len(r) < 1 + s for r, s in zip(frows, sizes, strict=True)):
+                raise ValueError("a face line has fewer vertex ids than its count")
+            nodes = np.array(
+                [int(i) for r, s in zip(frows, sizes, strict=True) for i in r[1 : 1 + s]],
+                dtype=np.int64,
+            )
     except ValueError as exc:
         raise MeshFileError(f"cannot read {path}: {_first_line(exc)}") from exc
     if len(nodes) and (nodes.min() < 0 or nodes.max() >= nv):
@@ -402,7 +423,7 @@ def write_off(tmp: Path, target: Path, mesh: Mesh, options: WriteOptions) -> Non
         f.write("COFF\n" if colors is not None else "OFF\n")
         f.write(f"{mesh.num_points} {mesh.num_cells} 0\n")
         rows = points.tolist() if colors is None else np.column_stack([points, colors]).tolist()
-        f.writelines(" ".join(repr(float(x)) for x in r) + "\n" for r in rows)
+        f.writelines(" ".join(map(repr, r)) + "\n" for r in rows)
         for b in mesh.blocks:
             k = b.cells.shape[1]
             f.writelines(f"{k} {' '.join(map(str, row))}\n" for row in b.cells.tolist())
