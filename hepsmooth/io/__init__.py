@@ -3,12 +3,16 @@
 The formats are entries of a registry (:mod:`hepsmooth.io.registry`):
 
 * ``.vtu`` / ``.vtk``: VTK's own XML / legacy readers and writers (mixed meshes
-  with heptahedra as polyhedra; VTU 1.0 and 2.x; point, cell and field data kept).
+  with heptahedra as polyhedra; VTU 1.0 and 2.x; point, cell and field data kept); legacy
+  POLYDATA files and ``.vtp`` (VTK's XML polydata) too, for surfaces.
+* ``.stl`` / ``.obj`` / ``.ply`` / ``.off``: surface meshes (triangles, quads, polygons),
+  :mod:`hepsmooth.io.surface_files` (STL through trimesh, OBJ and PLY through meshio, OFF
+  its own reader and writer).
 * ``.npy`` / ``.npz``: element batches, ``(N, n+1, 3)`` arrays (npz key ``"elements"``).
 * OpenFOAM cases (a directory holding ``constant/polyMesh``, a ``polyMesh`` directory,
   or a ``*.foam`` file in the case directory): :mod:`hepsmooth.io.openfoam`.
 * every other extension meshio knows (``.msh``, ``.xdmf``, ``.mesh``, ``.inp``, ...):
-  through meshio; none of them can store polyhedra (heptahedra).
+  through meshio; none of them can store polyhedra (heptahedra) or ``polygon`` cells.
 
 Writes are atomic: the output goes to a temporary file in the target's directory
 that is renamed over the target only when complete, and deleted on failure (an
@@ -158,6 +162,13 @@ def _check_storable(path: Path, fmt: Format, mesh: Mesh) -> None:
             f"cannot write {path}: its format cannot store {', '.join(poly)} cells; "
             f"use {' or '.join(stores)}"
         )
+    if "polygon" in mesh.cell_types and not (fmt.polygons or fmt.polyhedra):
+        stores = [e for f in formats().values() if (f.polygons or f.polyhedra)
+                  and not f.directory and f.writer for e in f.extensions]  # fmt: skip
+        raise MeshFileError(
+            f"cannot write {path}: its format cannot store polygon cells (general"
+            f" polygons); use {' or '.join(stores)}"
+        )
     volume = [t for t in mesh.cell_types if t in CELL_TYPES or is_polyhedron(t)]
     if volume and fmt.surface_only:
         raise MeshFileError(
@@ -240,8 +251,10 @@ def write(
     format becomes unconnected cells (:meth:`Mesh.from_elements`); a mesh written to
     ``.npy``/``.npz`` must hold one pyramid-family cell type and keeps only its node
     coordinates. Formats other than ``.vtu``/``.vtk`` cannot store heptahedra or other
-    polyhedra, and surface formats cannot store volume cells: writing them raises
-    :class:`MeshFileError` and leaves no file.
+    polyhedra, formats other than these and ``.vtp``/``.stl``/``.obj``/``.ply``/``.off``
+    cannot store ``polygon`` cells, and surface formats cannot store volume cells: writing
+    them raises :class:`MeshFileError` and leaves no file. ``.stl`` holds triangles: quads
+    and polygons are written as triangle fans, with a warning.
 
     Parameters
     ----------

@@ -38,6 +38,10 @@ class Format:
     ``batch``: the format holds ``(N, n+1, 3)`` element batches, not meshes.
     ``polyhedra``: it stores polyhedral cells (heptahedra among them).
     ``surface_only``: it stores surfaces only (writing a volume mesh there is refused).
+    ``polygons``: it stores ``polygon`` cells (VTK_POLYGON, faces of five or more nodes);
+    a format that stores polyhedra does too. meshio's other writers drop them silently
+    (measured with meshio 5.3.5: medit, tecplot, h5m, wkt, dolfin-xml) or fail (gmsh,
+    xdmf), so writing polygons there is refused before any work.
     ``directory``: a file of the format is a directory, recognised by ``claims`` (not by
     extension); its writer writes atomically itself, and its ``check`` (``check(path)``)
     raises the errors a write would, before any work.
@@ -50,6 +54,7 @@ class Format:
     batch: bool = False
     polyhedra: bool = False
     surface_only: bool = False
+    polygons: bool = False
     directory: bool = False
     claims: Claims | None = None
     check: Callable[[Path], None] | None = None
@@ -92,6 +97,7 @@ def _builtin() -> None:
                 tmp, target, mesh, options, legacy=False, polydata=True
             ),
             surface_only=True,
+            polygons=True,
         )
     )
     from . import pvtu
@@ -146,7 +152,7 @@ def _surface_formats() -> list[Format]:
         reader, writer = (
             own(name) if name in ("stl", "off") else (meshio_reader(name), meshio_writer(name))
         )
-        out.append(Format(name, (f".{name}",), reader, writer, surface_only=True))
+        out.append(Format(name, (f".{name}",), reader, writer, surface_only=True, polygons=True))
     return out
 
 

@@ -12,7 +12,7 @@ import pyvista as pv
 import trimesh
 
 import hepsmooth as hs
-from hepsmooth.io import MeshFileError
+from hepsmooth.io import MeshFileError, check_output
 from hepsmooth.testing.gmsh_meshes import gmsh_model
 
 from ..helpers import assert_user_error, run
@@ -206,8 +206,13 @@ def test_volume_meshes_are_still_refused_and_leave_no_file(tmp_path):
 
 
 def test_msh_refuses_polygons_but_keeps_triangles_and_quads(tmp_path):
-    with pytest.raises(MeshFileError, match="polygon"):
-        hs.write(tmp_path / "m.msh", mixed())
+    # gmsh and xdmf have no polygon cell; meshio's medit writer would drop them silently
+    for ext in (".msh", ".xdmf", ".mesh"):
+        with pytest.raises(MeshFileError, match="cannot store polygon cells"):
+            hs.write(tmp_path / f"m{ext}", mixed())
+        with pytest.raises(MeshFileError, match="cannot store polygon cells"):
+            check_output(tmp_path / f"m{ext}", mixed())  # before any work
+    assert not list(tmp_path.iterdir())
     quads = hs.Mesh(mixed().points, [b for b in mixed().blocks if b.type != "polygon"])
     hs.write(tmp_path / "m.msh", quads)
     assert faces_of(hs.read(tmp_path / "m.msh")) == faces_of(quads)
