@@ -230,6 +230,23 @@ def test_point_and_cell_data_round_trip_through_vtk_formats(tmp_path):
         np.testing.assert_array_equal(got, np.concatenate(mesh.cell_data["id"]))
 
 
+@pytest.mark.parametrize("ext", [".msh", ".xdmf", ".vtu", ".vtk", ".vtp"])
+def test_triangles_and_quads_with_data_round_trip(tmp_path, ext):
+    pts = np.array([[0, 0, 0], [1, 0, 0], [2, 0, 0], [0, 1, 0], [1, 1, 0], [2, 1, 0]], float)
+    blocks = [hs.CellBlock("quad", [[0, 1, 4, 3]]),
+              hs.CellBlock("triangle", [[1, 2, 5], [1, 5, 4]])]  # fmt: skip
+    mesh = hs.Mesh(pts, blocks, point_data={"u": np.arange(6.0)},
+                   cell_data={"c": [np.array([7.0]), np.array([8.0, 9.0])]})  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # msh 2.2 instead of 4.1 (no gmsh entities)
+        hs.write(tmp_path / f"m{ext}", mesh)
+    back = hs.read(tmp_path / f"m{ext}")
+    assert faces_of(back) == faces_of(mesh)
+    np.testing.assert_array_equal(back.points, pts)
+    np.testing.assert_array_equal(back.point_data["u"], mesh.point_data["u"])
+    np.testing.assert_array_equal(np.concatenate(back.cell_data["c"]), [7.0, 8.0, 9.0])
+
+
 def test_pyvista_polydata_vtk_is_written_back_as_polydata(tmp_path):
     s = pv.Sphere()
     s.save(tmp_path / "s.vtk")
