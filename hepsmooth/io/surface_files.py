@@ -10,7 +10,9 @@ meshio and the OpenFOAM reader use.
   exactly coincident vertices are merged, in order of first appearance, so the faces keep
   their winding and the vertex order is that of the file.
 * ``.obj`` and ``.ply`` are read by meshio, which keeps quads and polygons (trimesh's
-  loaders triangulate them); PLY vertex properties become point data.
+  loaders triangulate them); PLY vertex properties become point data. A binary PLY whose
+  faces carry further properties (colours), which meshio cannot read, is read here
+  (scalar properties as point and cell data).
 * ``.off`` is read and written here: trimesh triangulates its polygons and meshio's reader
   takes every face for a triangle.
 
@@ -174,7 +176,14 @@ def read_meshio_surface(path: Path, fmt: str) -> Mesh:
 
     if fmt == "obj":
         _check_obj_indices(path)
-    mesh = read_meshio(path, fmt)
+    try:
+        mesh = read_meshio(path, fmt)
+    except MeshFileError:
+        # meshio 5.3.5 cannot read binary PLY faces followed by other properties (colours:
+        # "buffer size must be a multiple of element size"): read it here.
+        mesh = _read_binary_ply(path) if fmt == "ply" else None
+        if mesh is None:
+            raise
     groups = mesh.cell_data.get("obj:group_ids")
     if groups is not None and all((np.asarray(g) == -1).all() for g in groups):
         del mesh.cell_data["obj:group_ids"]  # meshio's "no group statements": nothing to keep
@@ -182,6 +191,127 @@ def read_meshio_surface(path: Path, fmt: str) -> Mesh:
     dim = mesh.file_info.point_dim if mesh.file_info is not None else 3
     mesh.file_info = FileInfo(fmt, None, binary, str(mesh.points.dtype), point_dim=dim)
     return check_surface(path, mesh)
+
+
+_PLY_TYPES = {
+    "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
+    "short": "i2", "int16": "i2", "ushort": "u2", "uint16": "u2",
+    "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+    "float": "f4", "float32": "f4", "double": "f8", "float64": "f8",
+}  # fmt: skip
+
+
+def _read_binary_ply(path: Path) -> Mesh | None:
+    """A binary PLY whose elements have list properties besides the face list (colours after
+    it), which meshio 5.3.5 cannot read ("buffer size must be a multiple of element size")
+    and VTK's PLY reader crashes on when the file is cut short (a segmentation fault,
+    measured). Walks the body by the header; None if the file is not such a PLY. Vertex
+    and face scalar properties become point and cell data."""
+    with open(path, "rb") as f:
+        data = f.read()
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        return None
+    body_start = data.index(b"\n", end) + 1
+    lines = data[:end].decode("ascii", "replace").splitlines()
+    fmt = next((ln.split()[1] for ln in lines if ln.startswith("format")), "")
+    if not fmt.startswith("binary"):
+        return None
+    order = "<" if fmt == "binary_little_endian" else ">"
+    elements: list[tuple[str, int, list[tuple[str, str, str | None]]]] = []
+    for ln in lines:
+        w = ln.split()
+        if w[:1] == ["element"] and len(w) == 3:
+            elements.append((w[1], int(w[2]), []))
+        elif w[:1] == ["property"] and elements:
+            if w[1] == "list" and len(w) == 5:
+                elements[-1][2].append((w[4], order + _PLY_TYPES[w[2]], order + _PLY_TYPES[w[3]]))
+            elif len(w) == 3:
+                elements[-1][2].append((w[2], order + _PLY_TYPES[w[1]], None))
+    pos, out = body_start, {}
+    for name, count, props in elements:
+        if all(t is None for _, _, t in props):  # scalars only: one structured array
+            dtype = np.dtype([(n, t) for n, t, _ in props])
+            if pos + count * dtype.itemsize > len(data):
+                raise MeshFileError(f"cannot read {path}: the PLY file is cut short in {name}")
+            out[name] = (np.frombuffer(data, dtype, count, pos), {})
+            pos += count * dtype.itemsize
+            continue
+        uniform = _uniform_rows(data, pos, count, props)
+        if uniform is not None:  # every list of one length: one structured array
+            rows, dtype = uniform
+            scalars_u = {n: np.array(rows[n]) for n, _, t in props if t is None}
+            lists_u = {n: list(rows[f"{n}:items"]) for n, _, t in props if t is not None}
+            out[name] = (scalars_u, lists_u)
+            pos += count * dtype.itemsize
+            continue
+        scalars: dict[str, list[Any]] = {n: [] for n, _, t in props if t is None}
+        lists: dict[str, list[np.ndarray]] = {n: [] for n, _, t in props if t is not None}
+        try:
+            for _ in range(count):
+                for n, t, item in props:
+                    size = np.dtype(t).itemsize
+                    value = np.frombuffer(data, t, 1, pos)[0]
+                    pos += size
+                    if item is None:
+                        scalars[n].append(value)
+                        continue
+                    k = int(value)
+                    lists[n].append(np.frombuffer(data, item, k, pos))
+                    pos += k * np.dtype(item).itemsize
+        except ValueError:
+            short = f"cannot read {path}: the PLY file is cut short in {name}"
+            raise MeshFileError(short) from None
+        out[name] = ({n: np.array(v) for n, v in scalars.items()}, lists)
+    if "vertex" not in out or "face" not in out:
+        return None
+    vertex = out["vertex"][0]
+    points = np.column_stack([vertex[c] for c in ("x", "y", "z") if c in vertex.dtype.names])
+    point_data = {n: np.array(vertex[n]) for n in vertex.dtype.names if n not in ("x", "y", "z")}
+    face_scalars, face_lists = out["face"]
+    key = next((n for n in ("vertex_indices", "vertex_index") if n in face_lists), None)
+    if key is None:
+        return None
+    faces = face_lists[key]
+    sizes = np.array([len(f) for f in faces], dtype=np.int64)
+    nodes = np.concatenate(faces).astype(np.int64) if faces else np.zeros(0, np.int64)
+    if len(nodes) and (nodes.min() < 0 or nodes.max() >= len(points)):
+        raise MeshFileError(
+            f"cannot read {path}: a face refers to vertex {int(nodes.max())}, and the file"
+            f" has {len(points)} vertices"
+        )
+    blocks = face_blocks(sizes, nodes)
+    cuts = np.cumsum([len(b) for b in blocks])[:-1]
+    cell_data = {n: np.split(v, cuts) for n, v in face_scalars.items()}
+    info = FileInfo("ply", None, True, str(coordinates(points).dtype))
+    return Mesh(points, blocks, point_data=point_data, cell_data=cell_data, file_info=info)
+
+
+def _uniform_rows(data: bytes, pos: int, count: int, props: list) -> tuple[Any, Any] | None:
+    """The rows of a PLY element with list properties as one structured array when every
+    list has the length of the first row's (checked), else None."""
+    fields, at = [], pos
+    for n, t, item in props:
+        if item is None:
+            fields.append((n, t))
+            at += np.dtype(t).itemsize
+            continue
+        if at + np.dtype(t).itemsize > len(data) or not count:
+            return None
+        k = int(np.frombuffer(data, t, 1, at)[0])
+        fields += [(f"{n}:count", t), (f"{n}:items", item, (k,))]
+        at += np.dtype(t).itemsize + k * np.dtype(item).itemsize
+    dtype = np.dtype(fields)
+    if pos + count * dtype.itemsize > len(data):
+        return None
+    rows = np.frombuffer(data, dtype, count, pos)
+    for n, _, item in props:
+        if (
+            item is not None
+            and not (rows[f"{n}:count"] == rows.dtype[f"{n}:items"].shape[0]).all()
+        ):
+            return None
+    return rows, dtype
 
 
 def _check_obj_indices(path: Path) -> None:

@@ -269,6 +269,44 @@ def test_ply_keeps_vertex_properties(tmp_path):
     assert back.file_info.binary
 
 
+def _binary_ply_with_face_colours(faces, points) -> bytes:
+    import struct
+
+    head = (
+        f"ply\nformat binary_little_endian 1.0\nelement vertex {len(points)}\n"
+        "property float x\nproperty float y\nproperty float z\n"
+        f"element face {len(faces)}\nproperty list uchar int vertex_indices\n"
+        "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n"
+    )
+    body = np.asarray(points, "<f4").tobytes()
+    for i, f in enumerate(faces):
+        body += struct.pack("<B", len(f)) + np.asarray(f, "<i4").tobytes() + bytes([i, 2, 3])
+    return head.encode() + body
+
+
+def test_binary_ply_with_face_colours_meshio_cannot_read(tmp_path):
+    """meshio 5.3.5 fails on them ("buffer size must be a multiple of element size"), VTK's
+    PLY reader crashes on such a file cut short: hepsmooth walks the file itself."""
+    box = trimesh.creation.box()
+    box.visual.face_colors = [255, 0, 0, 255]
+    box.export(tmp_path / "box.ply")
+    with pytest.raises(ValueError):
+        meshio.read(tmp_path / "box.ply")
+    mesh = hs.read(tmp_path / "box.ply")
+    np.testing.assert_array_equal(mesh.cells("triangle"), box.faces)
+    np.testing.assert_array_equal(np.concatenate(mesh.cell_data["red"]), 255)
+    m = mixed()
+    (tmp_path / "mixed.ply").write_bytes(_binary_ply_with_face_colours(faces_of(m), m.points))
+    back = hs.read(tmp_path / "mixed.ply")
+    assert faces_of(back) == faces_of(m)
+    assert [b.type for b in back.blocks] == [b.type for b in m.blocks]
+    np.testing.assert_array_equal(np.concatenate(back.cell_data["red"]), range(5))
+    cut = (tmp_path / "mixed.ply").read_bytes()[:-7]
+    (tmp_path / "cut.ply").write_bytes(cut)
+    with pytest.raises(MeshFileError, match="cut short"):
+        hs.read(tmp_path / "cut.ply")
+
+
 def test_rewriting_a_surface_file_keeps_it_as_it_was(tmp_path):
     trimesh.creation.box().export(tmp_path / "a.stl", file_type="stl_ascii")
     mesh = hs.read(tmp_path / "a.stl")
