@@ -176,6 +176,8 @@ def read_meshio_surface(path: Path, fmt: str) -> Mesh:
 
     if fmt == "obj":
         _check_obj_indices(path)
+    else:
+        _check_ply_header(path)
     try:
         mesh = read_meshio(path, fmt)
     except MeshFileError:
@@ -312,6 +314,19 @@ def _uniform_rows(data: bytes, pos: int, count: int, props: list) -> tuple[Any, 
         ):
             return None
     return rows, dtype
+
+
+def _check_ply_header(path: Path) -> None:
+    """A PLY header must end in ``end_header``: meshio 5.3.5's reader loops forever at the
+    end of a file whose header is cut short (measured)."""
+    with open(path, "rb") as f:
+        first = f.readline()
+        if first.strip() != b"ply":
+            raise MeshFileError(f"cannot read {path}: not a PLY file (no 'ply' first line)")
+        for line in f:
+            if line.strip() == b"end_header":
+                return
+    raise MeshFileError(f"cannot read {path}: the PLY header has no end_header line")
 
 
 def _check_obj_indices(path: Path) -> None:

@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 import pyvista as pv
 import trimesh
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import hepsmooth as hs
 from hepsmooth.io import MeshFileError, check_output
@@ -355,6 +357,8 @@ BAD = {
     "junk.stl": "solid x\nthis is no facet\nendsolid x\n",
     "empty.stl": "",
     "junk.ply": "ply\nformat ascii 1.0\nelement vertex 2\nend_header\n1 2\n",
+    # meshio 5.3.5 loops forever on a PLY header cut short
+    "cut_header.ply": "ply\nformat binary_little_endian 1.0\nelement vertex 10\nproperty double x",
 }
 
 
@@ -385,3 +389,60 @@ def test_cli_info_reads_surfaces_and_refuses_bad_ones(tmp_path):
     assert_user_error(run("info", str(tmp_path / "bad.stl")), "bad.stl")
     (tmp_path / "bad.off").write_text(BAD["missing_vertex.off"])
     assert_user_error(run("info", str(tmp_path / "bad.off")), "bad.off", "vertex 7")
+
+
+# -- mutated files ------------------------------------------------------------------------
+
+FUZZ = ("a.stl", "b.stl", "m.obj", "m.ply", "a.ply", "c.ply", "m.off", "m.vtp", "p.vtk")
+
+
+@pytest.fixture(scope="module")
+def real_surface_files(tmp_path_factory):
+    """One small real file per surface format and encoding."""
+    d = tmp_path_factory.mktemp("fuzz")
+    ico = trimesh.creation.icosphere(subdivisions=1)
+    ico.export(d / "a.stl", file_type="stl_ascii")
+    ico.export(d / "b.stl")
+    ico.visual.face_colors = [10, 20, 30, 255]
+    ico.export(d / "c.ply")
+    m = mixed()
+    for name in ("m.obj", "m.ply", "m.off", "m.vtp"):
+        hs.write(d / name, m)
+    hs.write(d / "a.ply", m, binary=False)
+    pv.Sphere(theta_resolution=6, phi_resolution=6).save(d / "p.vtk")
+    return {name: (d / name).read_bytes() for name in FUZZ}
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+@settings(
+    max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    name=st.sampled_from(FUZZ),
+    how=st.sampled_from(["truncate", "flip", "zero"]),
+    where=st.floats(0.0, 1.0),
+    length=st.integers(1, 32),
+    seed=st.integers(0, 2**16),
+)
+def test_mutated_surface_files_give_a_clear_error_or_a_mesh(
+    real_surface_files, tmp_path, name, how, where, length, seed
+):
+    data = bytearray(real_surface_files[name])
+    at = int(where * (len(data) - 1))
+    if how == "truncate":
+        data = data[:at]
+    elif how == "flip":
+        rng = np.random.default_rng(seed)
+        for i in range(at, min(at + length, len(data))):
+            data[i] ^= int(rng.integers(1, 256))
+    else:
+        data[at : at + length] = bytes(min(length, len(data) - at))
+    path = tmp_path / f"fuzz_{name}"
+    path.write_bytes(bytes(data))
+    try:
+        got = hs.read(path)
+    except (MeshFileError, ValueError) as exc:
+        message = str(exc)
+        assert "\n" not in message.strip() and path.name in message, message
+        return
+    assert isinstance(got, hs.Mesh) and got.num_cells
