@@ -99,11 +99,12 @@ class NodePolicy:
         type=float,
     )
     slide_surface: str = option(
-        "smooth",
+        "auto",
         "the surface sliding nodes stay on: smooth, curved through the input's nodes "
         "(Phong's projection on patches, Hermite curves along feature lines: keeps a curved "
-        "boundary's volume), or faceted, the input's own faces",
-        choices=SURFACES,
+        "boundary's volume), faceted, the input's own faces, or auto: smooth for a volume "
+        "mesh's boundary, faceted for a surface mesh (its nodes stay on the input surface)",
+        choices=("auto", *SURFACES),
     )
     preserve_volume: bool = option(
         False,
@@ -135,7 +136,7 @@ class NodePolicy:
             tagged=_node_mode(p.tagged, "tagged", NODE_MODES),
             layers=v.as_choice(p.layers, "layers", LAYER_MODES),
             feature_angle=angle,
-            slide_surface=v.as_choice(p.slide_surface, "slide_surface", SURFACES),
+            slide_surface=v.as_choice(p.slide_surface, "slide_surface", ("auto", *SURFACES)),
             preserve_volume=_flag(p.preserve_volume, "preserve_volume"),
         )
 
@@ -206,6 +207,11 @@ class RunFlags:
     reorient: bool = option(
         False, "flip the node order of left-handed blocks (every cell inverted) first"
     )
+    surface_only: bool = option(
+        False,
+        "smooth only the file's triangles, quads and polygons, as a surface mesh whose nodes "
+        "slide within it; the volume cells keep their nodes' ids and are checked afterwards",
+    )
     progress: Callable | None = field(default=None, metadata={})
 
     @classmethod
@@ -214,7 +220,7 @@ class RunFlags:
         f = cls(**given)
         if f.progress is not None and not callable(f.progress):
             raise TypeError(f"progress must be callable or None, got {type(f.progress).__name__}")
-        for flag in ("reorient", "allow_invalid"):
+        for flag in ("reorient", "allow_invalid", "surface_only"):
             _flag(getattr(f, flag), flag)
         v.as_choice(f.untangle, "untangle", UNTANGLE_MODES)
         return f

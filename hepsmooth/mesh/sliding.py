@@ -8,9 +8,11 @@ boundary) and the edges whose two faces' normals differ by more than the feature
 plus tagged lines. A node on exactly two feature edges slides along its feature curve;
 a node on one or three or more (a **feature corner**) is held; every other node slides
 on its **patch**, the faces connected across non-feature edges. After every smoothing
-step each sliding node is projected to the closest point of its own patch (trimesh's
-proximity query, an R-tree over the patch's triangles) or curve (closest point on its
-segments), so no node crosses a feature edge or leaves the input's surface.
+step each sliding node is projected to the closest point of its own patch (among the
+triangles around where it was, ``kernels.surface.closest_near``: a walk that follows the
+node, 25x faster than trimesh's R-tree query over the whole patch, which took 95 % of a
+sliding run) or curve (closest point on its segments), so no node crosses a feature edge
+or leaves the input's surface.
 
 With ``surface="smooth"`` (the default) the closest point is then lifted onto a curved
 surface through the input's nodes (docs/spec.md §4.3, "The sliding surface"): on a patch
@@ -27,12 +29,18 @@ the facet sinks by ``1 − cos θ``).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .topology import distinct_polygons
 
 #: The sliding surfaces (module docstring): curved through the input's nodes, or its facets.
 SURFACES = ("smooth", "faceted")
+#: ``slide_surface="auto"``: a volume mesh's boundary slides on the smooth surface (it keeps a
+#: curved boundary's volume), a surface mesh (a polygon run, docs/spec.md §4.12) on its own
+#: facets (its nodes then stay on the input surface exactly).
+AUTO_SURFACE = {"volume": "smooth", "polygons": "faceted"}
 #: Phong's shape factor: 1/2 is exact to second order on spheres and cylinders (docstring).
 PHONG_FACTOR = 0.5
 
@@ -67,22 +75,29 @@ class Slider:
     """
 
     def __init__(
-        self, points, polygons, curves, feature_angle: float, held, surface: str = "smooth"
-    ) -> None:
-        import trimesh  # noqa: F401  (imported here: trimesh is slow to import)
-
+        self, points, polygons, curves, feature_angle: float, held, surface: str = "smooth",
+        face_normals: list[np.ndarray] | None = None,
+    ) -> None:  # fmt: skip
         self.smooth = surface == "smooth"
         self.points0 = np.array(points, dtype=np.float64)
-        faces = distinct_polygons(polygons)
+        # ``face_normals`` (one array per polygon array, which are then distinct): the normals
+        # the feature angle compares instead of the faces' own (a polygon run's reference
+        # normals, so that an inverted polygon's fold is no feature edge).
+        faces = distinct_polygons(polygons) if face_normals is None else list(polygons)
         edges, face_of, normals = self._edges(faces)
+        if face_normals is not None:
+            normals = np.concatenate(face_normals) if face_normals else normals
         feature, joins = self._feature_edges(edges, face_of, normals, feature_angle)
         feature = np.unique(np.sort(np.concatenate([feature, curves]).astype(np.int64), 1), axis=0)
         P = len(self.points0)
         degree = np.bincount(feature.ravel(), minlength=P)
         surface_nodes = np.unique(np.concatenate([f.ravel() for f in faces])) if faces else []
         on_feature = degree > 0
-        self.corners = np.flatnonzero(on_feature & (degree != 2) & ~held)
         curve_node = on_feature & (degree == 2) & ~held
+        kink = np.zeros(P, dtype=bool)
+        kink[self._kinks(feature, curve_node, feature_angle)] = True
+        self.corners = np.flatnonzero(on_feature & ((degree != 2) | kink) & ~held)
+        curve_node &= ~kink
         patch_node = np.zeros(P, dtype=bool)
         patch_node[surface_nodes] = True
         patch_node &= ~on_feature & ~held
@@ -117,15 +132,24 @@ class Slider:
             n = np.cross(p, np.roll(p, -1, axis=1)).sum(axis=1)
             np.add.at(axis, f.ravel(), np.repeat(n, f.shape[1], axis=0))
         axis[~patch_node] = 0.0
-        both = np.concatenate([feature, feature[:, ::-1]])  # (node, neighbour) pairs
-        both = both[curve_node[both[:, 0]]]
-        both = both[np.lexsort((both[:, 1], both[:, 0]))]  # each curve node: 2 rows
-        nodes, pairs = both[0::2, 0], both[:, 1].reshape(-1, 2)
+        nodes, pairs = _curve_neighbours(feature, curve_node)
         chord = np.zeros_like(X)
         chord[nodes] = X[pairs[:, 1]] - X[pairs[:, 0]]  # from one neighbour to the other
         axis[curve_node] = chord[curve_node]
         norm = np.linalg.norm(axis, axis=1, keepdims=True)
         return np.where(norm > 0, axis / np.maximum(norm, 1e-300), 0.0)
+
+    def _kinks(self, feature, curve_node, feature_angle: float) -> np.ndarray:
+        """The nodes on two feature edges that turn by more than ``feature_angle`` there (a
+        plate's rim corner, a kinked tagged line): held as corners, since a node sliding
+        through a kink would cut it off."""
+        nodes, pairs = _curve_neighbours(feature, curve_node)
+        X = self.points0
+        d0 = X[nodes] - X[pairs[:, 0]]
+        d1 = X[pairs[:, 1]] - X[nodes]
+        lengths = np.linalg.norm(d0, axis=1) * np.linalg.norm(d1, axis=1)
+        cos = (d0 * d1).sum(axis=1) / np.maximum(lengths, 1e-300)
+        return nodes[cos < np.cos(np.radians(feature_angle))]
 
     def _edges(self, faces):
         """Directed edges ``(E, 2)`` of all faces, the global face of each, face normals."""
@@ -163,12 +187,10 @@ class Slider:
         return feature, joins
 
     def _build_patches(self, faces, joins, patch_node):
-        """Per patch: ``(node ids, trimesh of the patch's triangles, unit normals of the
-        trimesh's vertices (V, 3): the patch's area-weighted node normals, a fan centre's
-        the mean of its polygon's)``. Polygons are fanned from their centroid, which the
-        smooth surface lifts onto itself (:func:`_lift_centre`)."""
-        import trimesh
-
+        """Per patch a :class:`_Patch`: its triangles, with the unit normals of their vertices
+        (the patch's area-weighted node normals, a fan centre's the mean of its polygon's).
+        Polygons are fanned from their centroid, which the smooth surface lifts onto itself
+        (:func:`_lift_centre`)."""
         if not faces:
             return []
         sizes = [len(f) for f in faces]
@@ -188,8 +210,7 @@ class Slider:
                 continue
             normals = self._node_normals(parts)
             vertices, tris, vnormals = self._fan_patch(parts, normals)
-            tm = trimesh.Trimesh(vertices, tris, process=False)
-            out.append((nodes, tm, vnormals))
+            out.append(_Patch.of(nodes, vertices, tris, vnormals))
         return out
 
     def _fan_patch(self, parts: list[np.ndarray], normals: np.ndarray):
@@ -253,18 +274,57 @@ class Slider:
     def project(self, P: np.ndarray) -> None:
         """Move every sliding node of ``P (P, 3)`` to the closest point of its constraint
         (lifted onto the smooth surface with ``surface="smooth"``)."""
-        import trimesh
+        from ..kernels.surface import closest_near
 
-        for nodes, tm, normals in self._patches:
-            closest, _, tri = trimesh.proximity.closest_point(tm, P[nodes])
+        for patch in self._patches:
+            closest = np.empty((len(patch.nodes), 3))
+            tri = np.empty(len(patch.nodes), dtype=np.int64)
+            closest_near(P, patch.nodes, patch.anchor, patch.vertices, patch.faces,
+                         patch.vf_ptr, patch.vf_idx, closest, tri)  # fmt: skip
             if self.smooth:
-                closest = phong(tm.vertices, tm.faces[tri], normals, closest)
-            P[nodes] = closest
+                closest = phong(patch.vertices, patch.faces[tri], patch.normals, closest)
+            P[patch.nodes] = closest
         for nodes, a, d, tangents in self._curves:
             y, seg, t = _closest_on_segments(P[nodes], a, d)
             if self.smooth:
                 y = hermite(a[seg], d[seg], tangents[0, seg], tangents[1, seg], t)
             P[nodes] = y
+
+
+@dataclass(eq=False)
+class _Patch:
+    """One sliding patch: its sliding ``nodes``, its triangles ``faces (T, 3)`` over
+    ``vertices`` (the input's points, then its polygons' fan centres), their unit
+    ``normals``, the triangles of each vertex (CSR ``vf_ptr``, ``vf_idx``) and each node's
+    ``anchor`` vertex, where the search for its closest point starts
+    (``kernels.surface.closest_near``, which moves it along)."""
+
+    nodes: np.ndarray
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray
+    vf_ptr: np.ndarray
+    vf_idx: np.ndarray
+    anchor: np.ndarray
+
+    @classmethod
+    def of(cls, nodes, vertices, faces, normals) -> _Patch:
+        faces = np.ascontiguousarray(faces, dtype=np.int64)
+        vf_idx = np.argsort(faces.ravel(), kind="stable") // 3
+        vf_ptr = np.zeros(len(vertices) + 1, dtype=np.int64)
+        np.cumsum(np.bincount(faces.ravel(), minlength=len(vertices)), out=vf_ptr[1:])
+        return cls(np.ascontiguousarray(nodes, dtype=np.int64), np.ascontiguousarray(vertices),
+                   faces, normals, vf_ptr, vf_idx.astype(np.int64),
+                   np.array(nodes, dtype=np.int64))  # fmt: skip
+
+
+def _curve_neighbours(feature: np.ndarray, curve_node: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``(nodes (n,), neighbours (n, 2))``: the curve nodes (on exactly two of the feature
+    edges ``feature (F, 2)``) and their two neighbours along the curve, ascending by node."""
+    both = np.concatenate([feature, feature[:, ::-1]])  # (node, neighbour) pairs
+    both = both[curve_node[both[:, 0]]]
+    both = both[np.lexsort((both[:, 1], both[:, 0]))]  # each curve node: 2 rows
+    return both[0::2, 0], both[:, 1].reshape(-1, 2)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ from ..elements.cells import TYPE_NAMES
 from ..errors import InputError, input_checks
 from ..methods import DEFAULT_MESH_METHOD
 from . import passes
-from .arrays import POLY_TYPE, MeshArrays, mesh_arrays
+from .arrays import POLY_TYPE, MeshArrays, kernel_arrays, mesh_arrays
 from .constraints import NodeRoles, node_roles
 from .foreign import as_mesh
 from .layers import restore_heights
@@ -45,6 +45,8 @@ from .phases import (
     execute,
 )
 from .phases import settings as phase_settings
+from .polygon_roles import polygon_roles
+from .polygonal import rim_edges, surface_changes
 from .quality import blocks_with_invalid_cells, check_mesh, left_handed_blocks, mirror_blocks
 from .results import MeshHistory, MeshInfo, Progress, UntangleResult, stats_by_type
 from .targets import frames, resolve, target_maps
@@ -103,7 +105,8 @@ class RunOptions:
         return out
 
 
-def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str) -> dict[str, Any]:
+def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str,
+              A: MeshArrays) -> dict[str, Any]:  # fmt: skip
     """How far sliding nodes moved and, unless the boundary is fixed, how far boundary
     nodes moved (the volumes: :func:`_volume_report`)."""
     out: dict[str, Any] = {}
@@ -112,7 +115,7 @@ def _movement(mesh: Mesh, P: np.ndarray, roles: NodeRoles, boundary: str) -> dic
         out["slid_nodes"] = len(n)
         out["max_slide"] = float(np.linalg.norm(P[n] - mesh.points[n], axis=1).max())
     if boundary != "hold":
-        b = mesh.boundary_nodes()
+        b = mesh.boundary_nodes() if A.polygons is None else np.unique(rim_edges(A.polygons))
         moved = np.linalg.norm(P[b] - mesh.points[b], axis=1)
         out["boundary_displacement"] = float(moved.max()) if len(b) else 0.0
     return out
@@ -123,6 +126,8 @@ def _volume_report(run: Prepared, state: Any) -> dict[str, Any]:
     (and the whole domain's, unless the boundary is fixed); with ``preserve_volume`` also the
     change before the correction. NumPy volumes: about 10 s per 10⁶ cells, paid only then."""
     policy = run.options.policy
+    if run.state.A.polygons is not None:
+        return surface_changes(run.mesh.points, state.P, run.state.A.polygons)
     if run.roles.slider is None and policy.boundary == "hold":
         return {}
     before, after = volumes_before_after(run.mesh, state.P, run.roles.region_array)
@@ -179,6 +184,7 @@ def smooth_mesh(
     reorient: bool = _FLAGS["reorient"],
     untangle: str = _FLAGS["untangle"],
     allow_invalid: bool = _FLAGS["allow_invalid"],
+    surface_only: bool = _FLAGS["surface_only"],
     displace: Any = None,
     steps: int = 1,
     return_info: bool = False,
@@ -188,14 +194,20 @@ def smooth_mesh(
     objective_fraction: float = _OBJECTIVE["objective_fraction"],
     objective_tol: float = _OBJECTIVE["objective_tol"],
 ) -> Mesh | tuple[Mesh, MeshInfo]:
-    """Smooth the node positions of a valid mixed volume mesh (docs/spec.md §4).
+    """Smooth the node positions of a mixed volume mesh, or of a planar or surface mesh of
+    polygons (docs/spec.md §4, §4.12).
+
+    A mesh without volume cells is a *polygon run*: its triangles, quads and polygons are
+    the cells, smoothed by the GETMe polygon transformation; a planar mesh's inner nodes
+    move in its plane, a surface's nodes slide within the input surface (feature edges and
+    rims kept as curves), and ``boundary`` applies to the rim (the edges of one polygon).
 
     Parameters
     ----------
     mesh : Mesh, meshio.Mesh or pyvista/VTK unstructured grid
-        Must be valid (every decomposition tet and corner of every cell positive), else
-        ``ValueError`` naming how many cells are invalid and the first few. Never
-        modified. The smoothed mesh comes back as the same kind of object.
+        Invalid cells (a decomposition tet or corner not positive) are untangled first
+        (``untangle``). Never modified. The smoothed mesh comes back as the same kind of
+        object.
     method : str
         ``"getme"`` (default): combined GETMe, simultaneous then sequential on its
         result. ``"getme-simultaneous"``: raises the mean quality. ``"getme-sequential"``:
@@ -246,11 +258,13 @@ def smooth_mesh(
     feature_angle : float in [0, 180], default 30
         Degrees: sliding surfaces have a feature edge where neighbouring faces' normals
         differ by more than this.
-    slide_surface : {"smooth", "faceted"}, default "smooth"
+    slide_surface : {"auto", "smooth", "faceted"}, default "auto"
         The surface sliding nodes stay on (:mod:`hepsmooth.mesh.sliding`, docs/spec.md
         §4.3): ``"smooth"``, curved through the input's nodes (Phong's projection on each
         patch, cubic Hermite segments along feature curves), which keeps the volume a
-        curved boundary encloses; ``"faceted"``, the input's own faces and edges.
+        curved boundary encloses; ``"faceted"``, the input's own faces and edges;
+        ``"auto"``: smooth for a volume mesh's boundary, faceted for a surface mesh (its
+        nodes stay on the input surface, §4.12).
     preserve_volume : bool, default False
         After the phases, move each region's sliding boundary nodes along their normals by
         one distance per region so that its volume is the input's again
@@ -306,6 +320,11 @@ def smooth_mesh(
         ``ValueError``) naming the cells left invalid and why; True returns the best mesh
         untangling found, without smoothing it (``MeshInfo.untangle.invalid_after`` says
         how many cells are still invalid).
+    surface_only : bool, default False
+        Smooth only the triangle, quad and polygon blocks, as a polygon run, even when the
+        mesh has volume cells (by default such a mesh is a volume run, its surface cells
+        following their volume's nodes). The volume cells keep their node ids; a warning
+        says how many the moved surface left invalid.
     displace : point-data name or array ``(P, 3)``, optional
         Morph the mesh (docs/spec.md §4.9): the displacement is applied where it is given
         (non-zero) and at the held nodes, spread to the other nodes by its harmonic
@@ -506,7 +525,9 @@ def prepare(mesh: Any, options: RunOptions, elsewhere: dict | None = None) -> Pr
         state = MeshState(A, mesh.points, ~roles.fixed, roles.slider)
         untangled.invalid_after, untangled.remaining = 0, untangled.remaining[:0]
     target: tuple[str, str | None] = (options.target.target, None)
-    if target[0] != "regular":
+    if state.A.polygons is not None:
+        target = _polygon_target(options.target)
+    elif target[0] != "regular":
         before, target = _aim(mesh, state, options.target, history, before, roles.layers)
     return Prepared(mesh, back, options, roles, state, reoriented, t0, before, history,
                     untangled, layers, target)  # fmt: skip
@@ -528,6 +549,17 @@ def _aim(mesh: Mesh, state: MeshState, choice: TargetChoice, history: MeshHistor
     return stats_by_type(start.q, start.valid, start.A.ranges_by_name), (kind, why)
 
 
+def _polygon_target(choice: TargetChoice) -> tuple[str, str]:
+    """A polygon run's target: regular (docs/spec.md §4.12); ``auto`` says why, another
+    target is refused."""
+    if choice.target not in ("auto", "regular") or choice.target_field is not None:
+        raise InputError(
+            f"target={choice.target!r} applies to volume cells; a polygon mesh (no volume"
+            " cells) is smoothed toward regular polygons: use target='regular' or 'auto'"
+        )
+    return "regular", "polygon mesh: polygons aim at the regular polygon"
+
+
 def _warn_tagged_hold(policy: NodePolicy, roles: NodeRoles) -> None:
     """``boundary="free"`` while the file's tagged surface cells still hold boundary nodes
     (a gmsh ``.msh`` tags its whole surface): say so, and how to free them."""
@@ -547,7 +579,7 @@ def _start(mesh: Mesh, options: RunOptions, elsewhere) -> tuple:
     polyhedra invalid at the start left out with ``untangle="off"``), held and sliding
     nodes, the state, left-handed blocks flipped with ``reorient``."""
     policy = options.policy
-    A = mesh_arrays(mesh)
+    A = kernel_arrays(mesh, options.flags.surface_only)
     if A.num_cells == 0:
         _no_cells(mesh, A)
     _warn_rejected(A.poly.rejected)
@@ -578,6 +610,8 @@ def _untangleable_layers(mesh, A, policy: NodePolicy, elsewhere, state) -> tuple
 
 def _roles(mesh: Mesh, A: MeshArrays, policy: NodePolicy, elsewhere,
            broken: np.ndarray | None = None) -> NodeRoles:  # fmt: skip
+    if A.polygons is not None:
+        return polygon_roles(mesh, A.polygons, **policy.roles_keywords())
     return node_roles(mesh, measured=A.global_ids, elsewhere=elsewhere, broken=broken,
                       **policy.roles_keywords())  # fmt: skip
 
@@ -588,6 +622,8 @@ def finish(run: Prepared, state: Any, outcome: PhaseResult, want: bool):
     ``state``: the final positions ``P`` and per-cell ``q``/``valid`` (a ``MeshState`` or
     an object with those arrays and ``A``).
     """
+    if run.options.flags.surface_only:
+        _check_volume_cells(run.mesh, state.P)
     smoothed = run.back(run.mesh.with_points(state.P))
     if not want:
         return smoothed
@@ -607,10 +643,27 @@ def finish(run: Prepared, state: Any, outcome: PhaseResult, want: bool):
         target=run.target[0],
         target_reason=run.target[1],
         **({"objective": run.objective} if run.objective is not None else {}),
-        **_movement(run.mesh, state.P, run.roles, run.options.policy.boundary),
+        **_movement(run.mesh, state.P, run.roles, run.options.policy.boundary, run.state.A),
         **_volume_report(run, state),
     )
     return smoothed, info
+
+
+def _check_volume_cells(mesh: Mesh, P: np.ndarray) -> None:
+    """``surface_only``: warn when volume cells a surface run moved nodes of turned invalid."""
+    volume = mesh_arrays(mesh)
+    if not volume.num_cells:
+        return
+    before = MeshState(volume, mesh.points, np.zeros(mesh.num_points, dtype=bool))
+    after = MeshState(volume, P, np.zeros(mesh.num_points, dtype=bool))
+    broken = int((before.valid & ~after.valid).sum())
+    if broken:
+        warnings.warn(
+            f"smooth_mesh: surface_only moved the surface under {broken} volume cells, which"
+            " are now invalid; re-mesh the volume from the smoothed surface",
+            RuntimeWarning,
+            stacklevel=3,
+        )
 
 
 def run_info(settings: Settings, outcome: PhaseResult, before: dict, after: dict,
@@ -686,7 +739,8 @@ def _no_cells(mesh: Mesh, A: MeshArrays) -> None:
     )
     raise InputError(
         f"the mesh has no cells to smooth (supported: {', '.join(TYPE_NAMES)} and closed"
-        f" polyhedra); it has {shown}{hint}"
+        f" polyhedra, or for a mesh without them triangles, quads and polygons); it has"
+        f" {shown}{hint}"
     )
 
 
