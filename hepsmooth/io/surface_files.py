@@ -19,8 +19,8 @@ meshio and the OpenFOAM reader use.
 Writing keeps quads and polygons in OBJ, PLY and OFF. STL holds triangles only: quads
 and polygons are written as fans of triangles from their first node (their winding kept)
 with a warning. Data a format cannot hold is named in one warning and left out.
-Files without faces, with faces that refer to missing vertices, repeat a vertex, or share
-an edge among more than two faces (a non-manifold edge), and non-finite coordinates, are
+Files without faces, with faces that refer to missing vertices, and non-finite coordinates
+are
 refused with a one-line :class:`~hepsmooth.io.MeshFileError`.
 """
 
@@ -75,8 +75,11 @@ def face_blocks(sizes: np.ndarray, nodes: np.ndarray) -> list[CellBlock]:
 
 def check_surface(path: Path, mesh: Mesh) -> Mesh:
     """``mesh`` if it is a sound surface, else a one-line :class:`MeshFileError` naming
-    ``path``: no faces, cells other than faces, faces with fewer than three or repeated
-    nodes, non-finite coordinates, or an edge shared by more than two faces."""
+    ``path``: no faces, cells other than faces, faces with fewer than three nodes, or
+    non-finite coordinates. Faces that repeat a vertex (zero-area STL facets) and edges of
+    more than two faces (T-junctions) are read, with a warning: a file is not bad for
+    holding them, and smoothing deals with them (it refuses degenerate faces by name, and
+    keeps non-manifold edges as feature curves)."""
     faces = [b for b in mesh.blocks if b.type in FACE_TYPES]
     if not faces or not sum(len(b) for b in faces):
         what = f"{mesh.num_points} vertices" if mesh.num_points else "nothing"
@@ -96,23 +99,27 @@ def check_surface(path: Path, mesh: Mesh) -> Mesh:
             )
         s = np.sort(b.cells, axis=1)
         repeated = np.flatnonzero((s[:, 1:] == s[:, :-1]).any(axis=1))
-        if len(repeated):
-            f = offset + int(repeated[0])
-            raise MeshFileError(
-                f"cannot read {path}: {len(repeated)} faces repeat a vertex (face {f}: "
-                f"{b.cells[repeated[0]].tolist()}); a surface needs distinct vertices per face"
+        if len(repeated):  # a zero-area facet: common in STL files, and no reason to refuse one
+            first = offset + int(repeated[0])
+            warnings.warn(
+                f"{path}: {len(repeated)} faces repeat a vertex (face {first}: "
+                f"{b.cells[repeated[0]].tolist()}); they have no area, and smoothing refuses them",
+                RuntimeWarning,
+                stacklevel=4,
             )
         edges.append(np.stack([b.cells, np.roll(b.cells, -1, axis=1)], axis=-1).reshape(-1, 2))
         offset += len(b)
     e = np.sort(np.concatenate(edges), axis=1)
     keys, counts = np.unique(e[:, 0] * np.int64(mesh.num_points) + e[:, 1], return_counts=True)
-    if counts.max() > 2:
+    if counts.max() > 2:  # T-junctions: read (smoothing keeps such edges as feature curves)
         worst = int(np.argmax(counts))
         edge = divmod(int(keys[worst]), mesh.num_points)
         n = int((counts > 2).sum())
-        raise MeshFileError(
-            f"cannot read {path}: not a manifold surface: {n} edges are shared by more than"
-            f" two faces (edge {list(edge)} by {int(counts[worst])})"
+        warnings.warn(
+            f"{path}: not a manifold surface: {n} edges are shared by more than two faces"
+            f" (edge {list(edge)} by {int(counts[worst])}); smoothing keeps them as feature edges",
+            RuntimeWarning,
+            stacklevel=4,
         )
     return mesh
 

@@ -350,9 +350,7 @@ BAD = {
     "missing_vertex.off": "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n",
     "short.off": "OFF\n3 1 0\n0 0 0\n1 0 0\n",
     "not.off": "hello\n1 2 3\n",
-    "repeated.off": "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 1\n",
     "nan.off": "OFF\n3 1 0\n0 0 nan\n1 0 0\n0 1 0\n3 0 1 2\n",
-    "fan.obj": "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 1 1 1\nf 1 2 3\nf 1 2 4\nf 1 2 5\n",
     "relative.obj": "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n",
     "junk.stl": "solid x\nthis is no facet\nendsolid x\n",
     "empty.stl": "",
@@ -372,12 +370,17 @@ def test_bad_surface_files_get_one_line_naming_the_file(tmp_path, name):
     assert name in text and "\n" not in text
 
 
-def test_a_non_manifold_stl_is_refused(tmp_path):
+def test_non_manifold_edges_and_zero_area_faces_are_read_with_a_warning(tmp_path):
     t = trimesh.creation.box()
     soup = trimesh.Trimesh(t.vertices, np.concatenate([t.faces, t.faces[:1]]), process=False)
     soup.export(tmp_path / "twice.stl")
-    with pytest.raises(MeshFileError, match="not a manifold surface"):
-        hs.read(tmp_path / "twice.stl")
+    with pytest.warns(RuntimeWarning, match="not a manifold surface"):
+        assert hs.read(tmp_path / "twice.stl").num_cells == len(t.faces) + 1
+    (tmp_path / "repeated.off").write_text("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 1\n")
+    with pytest.warns(RuntimeWarning, match="repeat a vertex"):
+        mesh = hs.read(tmp_path / "repeated.off")
+    with pytest.raises(hs.InputError, match="degenerate"):  # smoothing names it
+        hs.smooth_mesh(mesh)
 
 
 def test_cli_info_reads_surfaces_and_refuses_bad_ones(tmp_path):
