@@ -80,8 +80,9 @@ def test_from_elements():
 
 
 def test_validation_errors():
-    with pytest.raises(ValueError, match=r"shape \(P, 3\)"):
-        Mesh(np.zeros((4, 2)), [])
+    with pytest.raises(ValueError, match=r"shape \(P, 3\) or \(P, 2\)"):
+        Mesh(np.zeros((4, 4)), [])
+    assert Mesh(np.ones((4, 2)), []).points.tolist() == [[1.0, 1.0, 0.0]] * 4  # planar: z = 0
     with pytest.raises(ValueError, match="outside"):
         Mesh(np.zeros((3, 3)), [CellBlock("tetra", [[0, 1, 2, 3]])])
     with pytest.raises(ValueError, match="5 nodes"):
