@@ -90,3 +90,20 @@ def test_render_and_the_html_report_draw_a_surface(tmp_path):
     assert (tmp_path / "s.png").stat().st_size > 10_000
     assert main(["quality", str(src), "--report", str(tmp_path / "r.html")]) == 0
     assert "triangle" in (tmp_path / "r.html").read_text()
+
+
+def test_smooth_an_obj_of_quads_keeps_its_quads(tmp_path):
+    meshio = pytest.importorskip("meshio")
+    pv = pytest.importorskip("pyvista")
+    quads = pv.Plane(i_resolution=8, j_resolution=8)
+    pts = np.asarray(quads.points).copy()
+    inner = (np.abs(pts[:, 0]) < 0.49) & (np.abs(pts[:, 1]) < 0.49)
+    pts[inner, :2] += np.random.default_rng(3).uniform(-0.03, 0.03, (inner.sum(), 2))
+    faces = quads.faces.reshape(-1, 5)[:, 1:]
+    src, dst = tmp_path / "plate.obj", tmp_path / "out.obj"
+    meshio.write(src, meshio.Mesh(pts, [("quad", faces)]))
+    assert main(["smooth", str(src), str(dst), "--quiet"]) == 0
+    back = meshio.read(dst)  # the format's own reader
+    assert [c.type for c in back.cells] == ["quad"] and len(back.cells[0].data) == len(faces)
+    q_in, q_out = vtk_polygon_quality(hs.read(src))[0], vtk_polygon_quality(hs.read(dst))[0]
+    assert q_out.min() > q_in.min()
