@@ -283,3 +283,20 @@ def vtk_polygon_quality(mesh) -> tuple[np.ndarray, np.ndarray]:
         f.Update()
         out[name] = pv.wrap(f.GetOutput()).cell_data["Quality"].copy()
     return out["Shape"], out["ScaledJacobian"]
+
+
+def mutated(data: bytes, how: str, where: float, length: int, seed: int) -> bytes:
+    """``data`` cut short at ``where`` (a fraction of its length, ``how="truncate"``), with
+    ``length`` bytes from there flipped at random (``"flip"``) or zeroed (else): the fuzz
+    tests' one mutation of a real file."""
+    data = bytearray(data)
+    at = int(where * (len(data) - 1))
+    if how == "truncate":
+        data = data[:at]
+    elif how == "flip":
+        rng = np.random.default_rng(seed)
+        for i in range(at, min(at + length, len(data))):
+            data[i] ^= int(rng.integers(1, 256))
+    else:
+        data[at : at + length] = bytes(min(length, len(data) - at))
+    return bytes(data)

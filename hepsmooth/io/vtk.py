@@ -398,23 +398,27 @@ def mesh_to_grid(mesh: Mesh, points_dtype: str | None = None) -> Any:
 # -- files ------------------------------------------------------------------------------
 
 
+def _reading_all(r: Any) -> Any:
+    """A legacy reader ``r`` set to read every array: it keeps only the first array of each
+    kind unless told otherwise."""
+    for flag in (
+        "ReadAllScalarsOn",
+        "ReadAllVectorsOn",
+        "ReadAllNormalsOn",
+        "ReadAllTensorsOn",
+        "ReadAllColorScalarsOn",
+        "ReadAllTCoordsOn",
+        "ReadAllFieldsOn",
+    ):
+        getattr(r, flag)()
+    return r
+
+
 def _reader(legacy: bool) -> Any:
     if legacy:
         from vtkmodules.vtkIOLegacy import vtkUnstructuredGridReader
 
-        r = vtkUnstructuredGridReader()
-        # The legacy reader keeps only the first array of each kind unless told otherwise.
-        for flag in (
-            "ReadAllScalarsOn",
-            "ReadAllVectorsOn",
-            "ReadAllNormalsOn",
-            "ReadAllTensorsOn",
-            "ReadAllColorScalarsOn",
-            "ReadAllTCoordsOn",
-            "ReadAllFieldsOn",
-        ):
-            getattr(r, flag)()
-        return r
+        return _reading_all(vtkUnstructuredGridReader())
     from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
 
     return vtkXMLUnstructuredGridReader()
@@ -432,18 +436,7 @@ def _polydata_reader(legacy: bool) -> Any:
     if legacy:
         from vtkmodules.vtkIOLegacy import vtkPolyDataReader
 
-        r = vtkPolyDataReader()
-        for flag in (
-            "ReadAllScalarsOn",
-            "ReadAllVectorsOn",
-            "ReadAllNormalsOn",
-            "ReadAllTensorsOn",
-            "ReadAllColorScalarsOn",
-            "ReadAllTCoordsOn",
-            "ReadAllFieldsOn",
-        ):
-            getattr(r, flag)()
-        return r
+        return _reading_all(vtkPolyDataReader())
     from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
 
     return vtkXMLPolyDataReader()

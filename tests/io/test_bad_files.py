@@ -20,7 +20,7 @@ import hepsmooth as hs
 from hepsmooth.io import MeshFileError
 from hepsmooth.testing.samples import layered_block
 
-from ..helpers import SAMPLE, assert_user_error, run
+from ..helpers import SAMPLE, assert_user_error, mutated, run
 
 
 def test_random_bytes_as_npy_do_not_mention_pickles(tmp_path):
@@ -132,18 +132,8 @@ MUTATIONS = st.sampled_from(["truncate", "flip", "zero"])
 )
 def test_mutated_files_give_a_clear_error_or_a_mesh(real_files, tmp_path, ext, how, where,
                                                     length, seed):  # fmt: skip
-    data = bytearray(real_files[ext])
-    at = int(where * (len(data) - 1))
-    if how == "truncate":
-        data = data[:at]
-    elif how == "flip":
-        rng = np.random.default_rng(seed)
-        for i in range(at, min(at + length, len(data))):
-            data[i] ^= int(rng.integers(1, 256))
-    else:
-        data[at : at + length] = bytes(min(length, len(data) - at))
     path = tmp_path / f"fuzz{ext}"
-    path.write_bytes(bytes(data))
+    path.write_bytes(mutated(real_files[ext], how, where, length, seed))
     with time_limit(20):
         try:
             got = hs.read(path)

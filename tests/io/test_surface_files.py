@@ -17,7 +17,7 @@ import hepsmooth as hs
 from hepsmooth.io import MeshFileError, check_output
 from hepsmooth.testing.gmsh_meshes import gmsh_model
 
-from ..helpers import assert_user_error, run
+from ..helpers import assert_user_error, mutated, run
 
 SURFACE_EXTS = (".stl", ".obj", ".ply", ".off")
 
@@ -430,18 +430,8 @@ def real_surface_files(tmp_path_factory):
 def test_mutated_surface_files_give_a_clear_error_or_a_mesh(
     real_surface_files, tmp_path, name, how, where, length, seed
 ):
-    data = bytearray(real_surface_files[name])
-    at = int(where * (len(data) - 1))
-    if how == "truncate":
-        data = data[:at]
-    elif how == "flip":
-        rng = np.random.default_rng(seed)
-        for i in range(at, min(at + length, len(data))):
-            data[i] ^= int(rng.integers(1, 256))
-    else:
-        data[at : at + length] = bytes(min(length, len(data) - at))
     path = tmp_path / f"fuzz_{name}"
-    path.write_bytes(bytes(data))
+    path.write_bytes(mutated(real_surface_files[name], how, where, length, seed))
     try:
         got = hs.read(path)
     except (MeshFileError, ValueError) as exc:
