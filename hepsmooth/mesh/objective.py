@@ -16,8 +16,10 @@ node keeps its best trial that lowers the worst value of its neighbourhood (rais
 for a "higher is better" metric) and keeps every cell of its own valid with quality at
 least the mesh's minimum before the phase.
 
-The finite-volume metrics re-evaluate cheaply: the face table and the kernels' tables are
-built once, only the geometry and value kernels run again at new positions
+The trials of a set are evaluated on the cells they can change only (:class:`LocalTrials`: a
+small mesh of the set's neighbourhoods and their face neighbours), the whole mesh once a
+round; a mesh's finite-volume metrics re-evaluate cheaply: the face table and the kernels'
+tables are built once, only the geometry and value kernels run again at new positions
 (:class:`MovingCache`).
 """
 
@@ -240,7 +242,8 @@ def improve_metric(mesh: Mesh, state: MeshState, name: str, rounds: int, fractio
             accepted += _try_set(state, ev, S, around, hoods, bad, ok0, floor, lap, image,
                                  step, done)  # fmt: skip
             evaluations += 1 + len(LAPLACE_STEPS) + len(GETME_STEPS) + 2
-            bad = ev.sign * ev.values(state.P)
+        bad = ev.sign * ev.values(state.P)  # the whole mesh once a round: the next candidates
+        evaluations += 1
         moves += accepted
         new = float(np.nanmax(np.where(ok0, bad, np.nan)))
         gain = worst - new
@@ -272,27 +275,69 @@ def _worst(values: np.ndarray, ok: np.ndarray, better: str) -> float:
     return float(v.max() if better == "lower" else v.min())
 
 
+class LocalTrials:
+    """The cells the trial moves of one independent set ``S`` can change, evaluated on their
+    own: the metric on a small mesh of the set's metric neighbourhoods (``hood_cells``,
+    global ids: the values read) and their face neighbours, so that every face of a
+    neighbourhood cell keeps the cell on its other side and its finite-volume values equal
+    the whole mesh's (the ring's own values, which lack neighbours, are not read); the
+    guard on a :class:`MeshState` of the nodes' own cells. A trial then costs a few hundred
+    cells, not the mesh (measured: whole-mesh trials took 160 s of a 1 343-cell dual's
+    phase, five kernels of 10 ms each per trial)."""
+
+    def __init__(self, mesh: Mesh, state: MeshState, hoods: Neighbourhoods, S: np.ndarray,
+                 hood_cells: np.ndarray, own: np.ndarray, name: str) -> None:  # fmt: skip
+        from .partition import piece
+
+        ring = np.unique(np.concatenate([hood_cells, _csr_rows(hoods.adj_ptr, hoods.adj,
+                                                               hood_cells)]))  # fmt: skip
+        part = np.zeros(mesh.num_cells, dtype=np.int64)
+        part[ring] = 1
+        local = piece(mesh.with_points(state.P), part, 1)
+        self.points = np.array(local.mesh.points)
+        self.ev = MetricEvaluator(local.mesh, name)
+        self.read = np.searchsorted(local.cell_ids, hood_cells)  # piece's ids ascend
+        self.nodes = np.searchsorted(local.node_ids, S)
+        cells = np.unique(own)
+        sub, sub_nodes = state.A.subset(cells)
+        self.guard = MeshState(sub, state.P[sub_nodes], np.zeros(len(sub_nodes), dtype=bool))
+        self.guard_cells = np.searchsorted(cells, own)
+        self.guard_nodes = np.searchsorted(sub_nodes, S)
+
+    def badness(self, x: np.ndarray) -> np.ndarray:
+        """The metric's badness of the neighbourhood cells with the set's nodes at ``x``."""
+        self.points[self.nodes] = x
+        return self.ev.badness(self.points)[self.read]
+
+    def guarded(self, x: np.ndarray, floor: float) -> np.ndarray:
+        """Per cell of the nodes' own cells (as ``own``): valid, quality at least ``floor``."""
+        self.guard.P[self.guard_nodes] = x
+        self.guard.evaluate()
+        c = self.guard_cells
+        return self.guard.valid[c] & (self.guard.q[c] >= floor)
+
+
 def _try_set(state: MeshState, ev: MetricEvaluator, S: np.ndarray, around: dict,
              hoods: Neighbourhoods, bad: np.ndarray, ok0: np.ndarray, floor: float,
              lap: np.ndarray, image: np.ndarray, step: np.ndarray,
              axis_of: int) -> int:  # fmt: skip
-    """Try the trial moves of the independent set ``S`` at once; apply each node's best.
-    Returns the nodes moved (their axis step halves when they found no move)."""
-    P0 = state.P.copy()
-    x = P0[S].astype(np.float64)
+    """Try the trial moves of the independent set ``S`` at once (on :class:`LocalTrials`);
+    apply each node's best, and update ``bad`` on the cells they changed. Returns the nodes
+    moved (their axis step halves when they found no move)."""
+    x = state.P[S].astype(np.float64)
     hood = [around[int(n)] for n in S]
     hptr = np.r_[0, np.cumsum([len(h) for h in hood])].astype(np.int64)
     hcat = np.concatenate(hood)
     own = [hoods.cells(int(n)) for n in S]
     optr = np.r_[0, np.cumsum([len(c) for c in own])].astype(np.int64)
-    ocat = np.concatenate(own)
+    trials_of = LocalTrials(ev.mesh, state, hoods, S, hcat, np.concatenate(own), ev.metric.name)
 
-    def worst_of(b: np.ndarray) -> np.ndarray:
-        v = np.where(ok0[hcat], b[hcat], -np.inf)
+    def worst_of(b: np.ndarray) -> np.ndarray:  # ``b`` on ``hcat``
+        v = np.where(ok0[hcat], b, -np.inf)
         v = np.where(np.isnan(v), np.inf, v)  # a defined value that became NaN: refused
         return np.maximum.reduceat(v, hptr[:-1])
 
-    current = worst_of(bad)
+    current = worst_of(bad[hcat])
     best, choice = current.copy(), np.full(len(S), -1)
     trials = [s * (lap[S] - x) for s in LAPLACE_STEPS]
     trials += [s * (image[S] - x) for s in GETME_STEPS]
@@ -302,17 +347,16 @@ def _try_set(state: MeshState, ev: MetricEvaluator, S: np.ndarray, around: dict,
         d[:, axis] = sign * step[S]
         trials.append(d)
     for i, d in enumerate(trials):
-        state.P[S] = (x + d).astype(state.P.dtype)
-        state.evaluate()
-        guard = state.valid[ocat] & (state.q[ocat] >= floor)
-        passes = np.logical_and.reduceat(guard, optr[:-1])
-        value = worst_of(ev.sign * ev.values(state.P))
+        passes = np.logical_and.reduceat(trials_of.guarded(x + d, floor), optr[:-1])
+        value = worst_of(trials_of.badness(x + d))
         better = passes & (value < best - 1e-12 * np.maximum(np.abs(best), 1.0))
         best[better], choice[better] = value[better], i
     moved = choice >= 0
-    P0[S[moved]] = np.array([x[j] + trials[choice[j]][j] for j in np.flatnonzero(moved)],
-                            dtype=P0.dtype).reshape(-1, 3)  # fmt: skip
-    state.P[...] = P0
+    new = x.copy()
+    for j in np.flatnonzero(moved):
+        new[j] += trials[choice[j]][j]
+    state.P[S] = new.astype(state.P.dtype)
     state.evaluate()
+    bad[hcat] = trials_of.badness(new)
     step[S[~moved]] *= 0.5
     return int(moved.sum())
