@@ -148,12 +148,15 @@ def check_metric_options(args) -> None:
 
 
 def metric_report(
-    args, mesh, smoothed=None, bins: int | None = None, stage: Callable[[str], None] | None = None
-) -> dict | None:
+    args, mesh, smoothed=None, bins: int | None = None, stage: Callable[[str], None] | None = None,
+    target: str = "regular",
+) -> dict | None:  # fmt: skip
     """The ``--metric``/``--require`` numbers of ``mesh`` (None without either option):
     :func:`hepsmooth.mesh.summary.metric_summary`, and with ``smoothed`` (a smoothing run)
     ``{"before": ..., "after": ..., "requirements": ...}``, the requirements checked on
-    ``smoothed`` (``stage``: see :func:`stage_printer`)."""
+    ``smoothed`` (``stage``: see :func:`stage_printer`). ``target``: the target kind the
+    ``quality`` metric measures against, made from ``mesh`` (the run's, or ``quality
+    --target``), the same targets for ``smoothed``."""
     if args.metric is None and args.require is None:
         return None
     from ..mesh.summary import metric_summary
@@ -161,10 +164,15 @@ def metric_report(
     if stage is not None:
         stage("computing the metrics")
     names, require = args.metric or (), args.require or ()
+    targets = None
+    if target != "regular":
+        from ..mesh.targets import cell_targets
+
+        targets = cell_targets(mesh, target, getattr(args, "target_field", None))
     if smoothed is None:
-        return metric_summary(mesh, names, bins=bins, requirements=require)
-    before = metric_summary(mesh, names, bins=bins, requirements=require)
-    after = metric_summary(smoothed, names, bins=bins, requirements=require)
+        return metric_summary(mesh, names, bins=bins, requirements=require, target=targets)
+    before = metric_summary(mesh, names, bins=bins, requirements=require, target=targets)
+    after = metric_summary(smoothed, names, bins=bins, requirements=require, target=targets)
     return {"before": before["metrics"], "after": after["metrics"],
             "requirements": after["requirements"]}  # fmt: skip
 

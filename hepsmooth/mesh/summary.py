@@ -281,9 +281,11 @@ def metric_summary(
     names: str | Iterable[str] = (),
     bins: int | None = 10,
     requirements: str | Iterable[Requirement] = (),
+    target: Any = None,
 ) -> dict[str, Any]:
     """The solver metrics ``names`` of ``mesh`` per cell type, and the ``requirements`` on
-    them: what ``hepsmooth quality --metric/--require`` reports.
+    them: what ``hepsmooth quality --metric/--require`` reports. ``target``: what the
+    ``quality`` metric measures each cell against (``MetricCache.target``; None: regular).
 
     ``names``: metric names (a list, or one comma-separated string); ``requirements``:
     :class:`~hepsmooth.mesh.metrics.Requirement` values or their text
@@ -327,7 +329,7 @@ def metric_summary(
     listed = [names] if isinstance(names, str) else list(names)
     named = [n for text in listed for n in text.split(",")]
     wanted = check_metrics([*named, *(r.metric for r in requirements)])
-    cache = MetricCache(mesh)
+    cache = MetricCache(mesh, target=target)
     values = cell_metrics(mesh, wanted, cache)
     types = metric_types(mesh, cache)
     metrics = {}

@@ -225,3 +225,21 @@ def test_a_large_mesh_names_the_metric_stage(monkeypatch, capsys):
         "hepsmooth quality: measuring 1008 cells...",
         "hepsmooth quality: computing the metrics...",
     ]
+
+
+def test_the_quality_metric_is_measured_against_the_chosen_target(tmp_path):
+    """``quality --target KIND --metric quality`` and ``smooth --metric quality`` measure
+    the metric as the table does (issue 27: it used to ignore the target)."""
+    plain = cli("quality", str(SAMPLE), "--metric", "quality", "--json")
+    sized = cli("quality", str(SAMPLE), "--target", "initial", "--metric", "quality",
+                "--json")  # fmt: skip
+    assert plain.returncode == 0 and sized.returncode == 0, sized.stderr
+    for proc in (plain, sized):
+        data = json.loads(proc.stdout)
+        for name, row in data["types"].items():
+            metric = data["metrics"]["quality"]["types"][name]
+            assert metric["min"] == pytest.approx(row["min"], rel=1e-12)
+    a, b = json.loads(plain.stdout), json.loads(sized.stdout)
+    assert a["metrics"]["quality"]["types"]["pyramid"]["min"] != pytest.approx(
+        b["metrics"]["quality"]["types"]["pyramid"]["min"], rel=1e-6
+    )  # the target changes the measure

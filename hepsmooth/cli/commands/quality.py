@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     data = summary.quality_summary(mesh, bins=args.bins, conformity=not args.no_conformity,
                                    stage=stage, target=args.target,
                                    target_field=args.target_field)  # fmt: skip
-    metrics = metric_report(args, mesh, bins=args.bins, stage=stage)
+    metrics = metric_report(args, mesh, bins=args.bins, stage=stage, target=data["target"])
     if metrics is not None:
         data.update(metrics)  # "metrics" and "requirements"
     if args.json:

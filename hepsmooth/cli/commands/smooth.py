@@ -129,7 +129,7 @@ def run(args: argparse.Namespace) -> int:
         progress.close()
     signals.check()
     write(args.output, smoothed, **encoding(args))
-    metrics = metric_report(args, mesh, smoothed)
+    metrics = metric_report(args, mesh, smoothed, target=rep.target)
     write_report(args.report, mesh, smoothed, rep, source=args.input, output=args.output,
                  metrics=metrics)  # fmt: skip
     if args.json:

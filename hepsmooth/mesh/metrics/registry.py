@@ -16,10 +16,14 @@ from ..model import Mesh
 
 @dataclass
 class MetricCache:
-    """What several metrics of one mesh share, computed once: ``shared(key, make)``."""
+    """What several metrics of one mesh share, computed once: ``shared(key, make)``.
+    ``target``: what the ``quality`` metric measures each cell against (None: the regular
+    cell; a target kind or :class:`~hepsmooth.mesh.targets.CellTargets`, as
+    :func:`~hepsmooth.mesh.quality.cell_quality` takes them)."""
 
     mesh: Mesh
     values: dict[str, Any] = field(default_factory=dict)
+    target: Any = None
 
     def shared(self, key: str, make: Callable[[Mesh], Any]) -> Any:
         """``make(mesh)``, computed on the first call for ``key`` only."""
@@ -110,7 +114,7 @@ def cell_metrics(
     >>> q.shape, round(float(q.min()), 6)
     ((7,), 0.861774)
     """
-    cache = MetricCache(mesh)
+    cache = MetricCache(mesh) if cache is None else cache
     return {
         n: np.asarray(METRICS[n].compute(cache), dtype=np.float64) for n in check_metrics(names)
     }

@@ -9,7 +9,9 @@ from .registry import Metric, MetricCache, register_metric
 
 
 def _per_cell(cache: MetricCache, field: str) -> np.ndarray:
-    per_type = cache.shared("cell_quality", lambda mesh: cell_quality(mesh, energy=True))
+    per_type = cache.shared(
+        "cell_quality", lambda mesh: cell_quality(mesh, energy=True, target=cache.target)
+    )
     out = np.full(cache.mesh.num_cells, np.nan)
     for q in per_type.values():
         out[q.cells] = getattr(q, field)
@@ -22,7 +24,8 @@ register_metric(
         "normalized quality",
         "higher",
         "",
-        "hepsmooth: mean ratio / corner mean ratio against the regular cell (docs/spec.md §4.2)",
+        "hepsmooth: mean ratio / corner mean ratio against the regular cell, or the cell's"
+        " target (docs/spec.md §4.2, §4.11)",
         lambda cache: _per_cell(cache, "quality"),
         ideal=1.0,
     )
