@@ -8,13 +8,13 @@ reference normal (``kernels.mesh.polygons``):
 * **planar** meshes (every node within ``PLANAR_RTOL`` × the bounding-box diagonal of one
   plane): the plane's normal, turned so that the polygons' signed areas sum positive. A
   polygon wound the other way is inverted, and untangling turns it over.
-* **surfaces**: the polygon's own unit normal (Newell's), unless it points away from the
-  surface around it — the normalised sum over its nodes of the node normals, each the
-  area-weighted sum of the normals of the node's polygons — or the polygon is a sliver
-  (``SLIVER``): then that surrounding normal, so a polygon folded against its neighbours is
-  inverted, and untangled toward them. (The surrounding normal alone tilts toward the other
-  side of a sharp feature edge, where it turned gmsh's nearly flat quad corners on a
-  cylinder wall inverted.)
+* **surfaces**: the polygon's own unit normal (Newell's), unless a corner turns against it
+  (a reflex corner), it points away from the surface around it — the normalised sum over
+  its nodes of the node normals, each the area-weighted sum of the normals of the node's
+  polygons — or the polygon is a sliver (``SLIVER``): then that surrounding normal, so a
+  polygon folded against its neighbours is inverted, and untangled toward them. (The
+  surrounding normal alone tilts toward the other side of a sharp feature edge, where it
+  turned gmsh's nearly flat quad corners on a cylinder wall inverted.)
 
 Which nodes move (:mod:`hepsmooth.mesh.polygon_roles`): a planar mesh's inner nodes move
 freely within its plane (the polygon step keeps a planar polygon in it); the *rim* (edges of one
@@ -227,7 +227,20 @@ def reference_normals(points: np.ndarray, cells: list[np.ndarray]) -> tuple[np.n
     around[weak] = area[weak]
     around, own = unit(around), unit(area)
     trusted = ((own * around).sum(axis=1) > 0.0) & (isoperimetric(points, cells) >= SLIVER)
+    trusted &= np.concatenate([_all_corners_positive(points, c, n) for c, n in
+                               zip(cells, np.split(own, np.cumsum([len(c) for c in cells])[:-1]),
+                                   strict=True)])  # fmt: skip
     return np.where(trusted[:, None], own, around), None
+
+
+def _all_corners_positive(points: np.ndarray, f: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """``(M,)``: whether every corner of the polygons ``f (M, k)`` turns positively about
+    the normals ``n (M, 3)`` (a polygon with a reflex corner about its own normal takes the
+    surrounding one: its own is no better a side than its fold)."""
+    X = points[f]
+    u = np.roll(X, -1, axis=1) - X
+    v = np.roll(X, 1, axis=1) - X
+    return (np.einsum("mkc,mc->mk", np.cross(u, v), n) > 0.0).all(axis=1)
 
 
 def isoperimetric(points: np.ndarray, cells: list[np.ndarray]) -> np.ndarray:

@@ -326,13 +326,26 @@ def untangle_start(state: MeshState, p: UntangleParameters, history: MeshHistory
         raise TangledMeshError(
             f"{len(stuck)} of the {len(bad)} invalid cells cannot be untangled, every node of "
             f"them being held: cells {describe_invalid(state, np.array(stuck))}; free their "
-            "nodes (boundary='free', fewer fixed nodes) or pass allow_invalid=True "
-            "(--allow-invalid) to get the best mesh found"
+            f"nodes (boundary='free', fewer fixed nodes{_corner_hint(state, stuck)}) or pass"
+            " allow_invalid=True (--allow-invalid) to get the best mesh found"
         )
     result = untangle(state, movable, history, progress, p)
     if result.invalid_after and not (allow_invalid or only_polyhedra(state, result.remaining)):
         raise TangledMeshError(failure_message(state, result), result)
     return result
+
+
+def _corner_hint(state: MeshState, cells: list) -> str:
+    """``", a larger feature_angle: ..."`` when feature corners of the sliding surface hold
+    a node of ``cells`` (a coarse curved surface: every edge a feature edge), else ``""``."""
+    if state.slider is None or not len(state.slider.corners):
+        return ""
+    A = state.A
+    nodes = np.concatenate([A.cnodes[A.cptr[c] : A.cptr[c + 1]] for c in cells])
+    if not np.isin(nodes, state.slider.corners).any():
+        return ""
+    return (", or a larger feature_angle (--feature-angle): some are feature corners, where"
+            " faces meet at more than it")  # fmt: skip
 
 
 def only_polyhedra(state: MeshState, cells: np.ndarray) -> bool:
