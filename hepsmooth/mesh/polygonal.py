@@ -49,7 +49,9 @@ POLYGON_NAMES = {3: "triangle", 4: "quad"}
 def is_polygon_block(name: str) -> bool:
     """True for the first-order 2-D cell types a polygon run smooths (``triangle``, ``quad``,
     ``polygon``, ``polygon<k>``)."""
-    return name in ("triangle", "quad") or (name.startswith("polygon") and name[7:].isdigit())
+    return name in ("triangle", "quad", "polygon") or (
+        name.startswith("polygon") and name[7:].isdigit()
+    )
 
 
 def polygon_name(k: int) -> str:

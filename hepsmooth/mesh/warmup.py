@@ -49,6 +49,44 @@ def _every_type() -> Mesh:
     return Mesh(np.vstack(points), blocks)
 
 
+def _polygon_meshes() -> dict[str, Mesh]:
+    """A planar plate (quads, triangles and a pentagon fan, distorted) and a closed surface
+    (a cube's faces in 4 × 4 quads each projected onto the unit sphere, half of them split
+    into triangles): the polygon runs' passes and the sliding projection."""
+    n = 4
+    x, y = np.meshgrid(np.linspace(0.0, 1.0, n + 1), np.linspace(0.0, 1.0, n + 1))
+    grid = np.column_stack([x.ravel(), y.ravel(), np.zeros(x.size)])
+    i = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    quads = np.stack([i[:-1, :-1], i[:-1, 1:], i[1:, 1:], i[1:, :-1]], -1).reshape(-1, 4)
+    plate = grid.copy()
+    plate[i[1:-1, 1:-1].ravel(), :2] += 0.05  # inner nodes moved: the runs have work to do
+    pentagon = np.array([[2.0 + np.cos(a), np.sin(a), 0.0] for a in np.arange(5) * 0.4 * np.pi])
+    planar = Mesh(np.vstack([plate, pentagon]), [
+        CellBlock("quad", quads[: len(quads) // 2]),
+        CellBlock("triangle", np.concatenate([quads[len(quads) // 2 :, :3],
+                                              quads[len(quads) // 2 :, [0, 2, 3]]])),
+        CellBlock("polygon", np.arange(5)[None] + len(plate)),
+    ])  # fmt: skip
+    faces, points = [], []
+    for axis in range(3):
+        for side in (-1.0, 1.0):
+            u, v = [a for a in range(3) if a != axis]
+            P = np.zeros((len(grid), 3))
+            P[:, axis] = side
+            P[:, u], P[:, v] = 2.0 * grid[:, 0] - 1.0, 2.0 * grid[:, 1] - 1.0
+            f = quads if side * (1 if axis != 1 else -1) > 0 else quads[:, ::-1]
+            faces.append(f + sum(len(p) for p in points))
+            points.append(P)
+    X = np.vstack(points)
+    X /= np.linalg.norm(X, axis=1, keepdims=True)
+    X, inverse = np.unique(np.round(X, 12), axis=0, return_inverse=True)
+    F = inverse.ravel()[np.concatenate(faces)]
+    half = len(F) // 2
+    tris = np.concatenate([F[half:, :3], F[half:, [0, 2, 3]]])
+    sphere = Mesh(X, [CellBlock("quad", F[:half]), CellBlock("triangle", tris)])
+    return {"planar polygons": planar, "surface polygons": sphere}
+
+
 def _untangle_kernels(mesh: Mesh) -> None:
     """The untangling passes of ``mesh``'s cell types (float64), compiled by a call on no
     node: a tangled mesh of those types then only loads them."""
@@ -104,6 +142,12 @@ def warm_up(report: Callable[[str, float], None] | None = None) -> float:
         step(f"mesh: {name}", lambda mesh=mesh: [smooth_mesh(mesh, m, boundary="free",
                                                              **short(m))
                                                  for m in MESH_METHODS])  # fmt: skip
+    for name, mesh in _polygon_meshes().items():
+        for dtype in (np.float64, np.float32):
+            typed = mesh.with_points(mesh.points.astype(dtype))
+            runs = [(method, short(method)) for method in MESH_METHODS]
+            step(f"mesh: {name} ({np.dtype(dtype).name})",
+                 lambda t=typed, r=runs: [smooth_mesh(t, m, **k) for m, k in r])  # fmt: skip
     for name, mesh in {"sample": sample, **free}.items():
         step(f"untangling: {name}", lambda mesh=mesh: _untangle_kernels(mesh))
     step("mesh: quality", lambda: cell_quality(mixed))

@@ -211,3 +211,15 @@ def test_polygon_runs_refuse_the_solver_objective_and_parts_of_a_surface():
 
     with pytest.raises(hs.InputError, match="surface mesh"):
         smooth_parts(_jittered_sphere(2), parts=2)
+
+
+def test_polygon_blocks_are_smoothed_with_triangles_and_quads():
+    """A mesh of triangles, quads and a pentagon (a ``polygon`` block, as every reader names
+    k-gons of k >= 5): all three take part."""
+    from hepsmooth.mesh.warmup import _polygon_meshes
+
+    mesh = _polygon_meshes()["planar polygons"]
+    A = kernel_arrays(mesh)
+    assert set(A.ranges_by_name) == {"triangle", "quad", "polygon5"}
+    _, info = hs.smooth_mesh(mesh, return_info=True)
+    assert info.held["unsupported"] == 0 and "polygon5" in info.after
