@@ -37,11 +37,12 @@ def _meshes():
         "honeycomb": hs.read(ROOT / "data" / "honeycomb_distorted.vtu"),
         "tets": gm.tet_sphere(0.3),
         "thin": thin_layer_block(),
+        "plate": gm.plate_with_holes_2d("mixed", h=0.2, jitter=0.3),  # a polygon run
     }
 
 
 @pytest.mark.parametrize("method", ["getme-simultaneous", "laplace"])
-@pytest.mark.parametrize("case", ["honeycomb", "tets", "thin"])
+@pytest.mark.parametrize("case", ["honeycomb", "tets", "thin", "plate"])
 @pytest.mark.parametrize("parts", [2, 3])
 def test_partitioned_smoothing_equals_one_process(client, case, parts, method):
     mesh = _meshes()[case]
