@@ -300,3 +300,16 @@ def mutated(data: bytes, how: str, where: float, length: int, seed: int) -> byte
     else:
         data[at : at + length] = bytes(min(length, len(data) - at))
     return bytes(data)
+
+
+def read_or_one_line(path):
+    """``hepsmooth.read(path)``, or None when it refused the file with a one-line error
+    naming it (a ``MeshFileError`` or ``ValueError``); any other outcome fails the test."""
+    import hepsmooth as hs
+
+    try:
+        return hs.read(path)
+    except ValueError as exc:  # MeshFileError is a ValueError
+        message = str(exc)
+        assert "\n" not in message.strip() and path.name in message, message
+        return None

@@ -20,7 +20,7 @@ import hepsmooth as hs
 from hepsmooth.io import MeshFileError
 from hepsmooth.testing.samples import layered_block
 
-from ..helpers import SAMPLE, assert_user_error, mutated, run
+from ..helpers import SAMPLE, assert_user_error, mutated, read_or_one_line, run
 
 
 def test_random_bytes_as_npy_do_not_mention_pickles(tmp_path):
@@ -135,10 +135,5 @@ def test_mutated_files_give_a_clear_error_or_a_mesh(real_files, tmp_path, ext, h
     path = tmp_path / f"fuzz{ext}"
     path.write_bytes(mutated(real_files[ext], how, where, length, seed))
     with time_limit(20):
-        try:
-            got = hs.read(path)
-        except (MeshFileError, ValueError) as exc:
-            message = str(exc)
-            assert "\n" not in message.strip() and path.name in message, message
-            return
-    assert isinstance(got, (hs.Mesh, np.ndarray))
+        got = read_or_one_line(path)
+    assert got is None or isinstance(got, (hs.Mesh, np.ndarray))

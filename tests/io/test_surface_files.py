@@ -17,7 +17,7 @@ import hepsmooth as hs
 from hepsmooth.io import MeshFileError, check_output
 from hepsmooth.testing.gmsh_meshes import gmsh_model
 
-from ..helpers import assert_user_error, mutated, run
+from ..helpers import assert_user_error, mutated, read_or_one_line, run
 
 SURFACE_EXTS = (".stl", ".obj", ".ply", ".off")
 
@@ -432,10 +432,5 @@ def test_mutated_surface_files_give_a_clear_error_or_a_mesh(
 ):
     path = tmp_path / f"fuzz_{name}"
     path.write_bytes(mutated(real_surface_files[name], how, where, length, seed))
-    try:
-        got = hs.read(path)
-    except (MeshFileError, ValueError) as exc:
-        message = str(exc)
-        assert "\n" not in message.strip() and path.name in message, message
-        return
-    assert isinstance(got, hs.Mesh) and got.num_cells
+    got = read_or_one_line(path)
+    assert got is None or (isinstance(got, hs.Mesh) and got.num_cells)
