@@ -144,12 +144,12 @@ PYVISTA_PLANAR = (
     ("pyvista smooth(n_iter=1000, boundary_smoothing=False)", "smooth",
      {"n_iter": 1000, "boundary_smoothing": False}),
 )  # fmt: skip
-HEPSMOOTH_METHODS = ("getme", "getme-simultaneous", "laplace")
+HEPSMOOTH_METHODS = ("getme", "getme-simultaneous", "laplace", "laplace-plain")
 #: The curved sliding surface through the input's nodes (a surface mesh's default, ``auto``,
 #: slides on the input's facets).
 SMOOTH = {"slide_surface": "smooth"}
 WARM = {"getme": {"max_iter": 1, "max_steps": 1}, "getme-simultaneous": {"max_iter": 1},
-        "laplace": {"max_iter": 1}}  # fmt: skip
+        "laplace": {"max_iter": 1}, "laplace-plain": {"max_iter": 1}}  # fmt: skip
 
 
 # -- the input: points and polygon blocks ------------------------------------------------------
@@ -678,7 +678,8 @@ def surfaces_section(cfg: Any = None, mesquite: Path | None = None) -> Section:
         "planar meshes `smooth` with `boundary_smoothing=False` (VTK then holds the boundary "
         "vertices: a relaxed Laplacian in the plane, relaxation factor 0.01); Mesquite's "
         f"rows are its published results ({MESQUITE_SOURCE}; its machine, its free-element "
-        "IMR), not run here. hepsmooth: `getme`, `getme-simultaneous`, `laplace`, boundary "
+        "IMR), not run here. hepsmooth: `getme`, `getme-simultaneous`, `laplace`, "
+        "`laplace-plain`, boundary "
         "held (and sliding) on the planar meshes, sliding on the surfaces"
         + " (on the surfaces, whose default sliding surface is the input's facets, also `getme`"
         " on the curved surface through its nodes, `slide_surface=\"smooth\"`;"

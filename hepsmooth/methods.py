@@ -13,7 +13,7 @@ Examples
 --------
 >>> from hepsmooth import methods
 >>> methods.MESH_METHODS
-('getme', 'getme-simultaneous', 'getme-sequential', 'laplace')
+('getme', 'getme-simultaneous', 'getme-sequential', 'laplace', 'laplace-plain')
 >>> m = methods.METHODS["face-normal"]
 >>> m.kind, m.defined_in, m.sigma, m.is_paper
 ('transformation', 'paper eq. (1)', 0.1, True)
@@ -40,7 +40,7 @@ class Method:
     the paper's transformations, ``(base from face centroid, base adds σν, apex from
     face centroid, apex adds σν)`` (``docs/spec.md`` §1.3); ``None`` otherwise.
     ``phases``: for mesh smoothers, the phases run one after the other
-    (``"simultaneous"``, ``"sequential"``, ``"laplace"``).
+    (``"simultaneous"``, ``"sequential"``, ``"laplace"``, ``"centroidal"``).
     """
 
     name: str
@@ -135,7 +135,7 @@ METHODS: dict[str, Method] = {
             "combined GETMe: simultaneous, then sequential on its result",
             "docs/spec.md §4",
             MESH_SIGMA,
-            "mixed volume meshes",
+            "volume, planar and surface meshes",
             phases=("simultaneous", "sequential"),
         ),
         Method(
@@ -144,7 +144,7 @@ METHODS: dict[str, Method] = {
             "GETMe simultaneous: every cell transformed, nodes averaged (raises the mean)",
             "docs/spec.md §4",
             MESH_SIGMA,
-            "mixed volume meshes",
+            "volume, planar and surface meshes",
             phases=("simultaneous",),
         ),
         Method(
@@ -153,7 +153,7 @@ METHODS: dict[str, Method] = {
             "GETMe sequential: the worst cell first (raises the minimum)",
             "docs/spec.md §4",
             MESH_SIGMA,
-            "mixed volume meshes",
+            "volume, planar and surface meshes",
             phases=("sequential",),
         ),
         Method(
@@ -162,8 +162,17 @@ METHODS: dict[str, Method] = {
             "smart Laplacian: a node to the mean of its neighbours if quality rises",
             "docs/spec.md §4",
             None,
-            "mixed volume meshes",
+            "volume, planar and surface meshes",
             phases=("laplace",),
+        ),
+        Method(
+            "laplace-plain",
+            MESH,
+            "plain Laplacian: every node to the mean of its cells' centroids, no quality test",
+            "docs/spec.md §4.5",
+            None,
+            "volume, planar and surface meshes",
+            phases=("centroidal",),
         ),
     )
 }

@@ -108,6 +108,7 @@ def range_kernels(A, t: int):
     target maps (``A.frames``) bound: the type's compiled passes, or for ``POLY_TYPE`` and
     ``POLYGON_TYPE`` the polyhedron or polygon passes with ``A``'s tables bound too."""
     from ..kernels.mesh.cell import CellKernels
+    from ..kernels.mesh.mixed import centroid_cells
     from .arrays import FAMILY_TYPES, POLYGON_TYPE
 
     FR = A.frames
@@ -117,6 +118,7 @@ def range_kernels(A, t: int):
             lambda *args: k.evaluate(*args, FR),
             k.evaluate_energy,
             lambda *args: k.getme(*args, FR),
+            centroid_cells,
         )
     if t == POLYGON_TYPE:
         from ..kernels.mesh import polygons as kp
@@ -128,6 +130,7 @@ def range_kernels(A, t: int):
         lambda *args: kp.evaluate(*args, FR, POLY),
         lambda *args: kp.evaluate_energy(*args, POLY),
         lambda *args: kp.getme(*args, FR, POLY),
+        centroid_cells,
     )
 
 

@@ -175,14 +175,16 @@ START_PHASES: dict[str, Phase] = {}
 
 
 def iterate(state: SmoothingState, step, phase: str, max_iter: int, tol: float,
-            log: Log) -> PhaseResult:  # fmt: skip
+            log: Log, patience: int | None = None) -> PhaseResult:  # fmt: skip
     """Iterate ``step`` (docs/spec.md §4 termination): stop when the mean quality improves by
-    ``<= tol`` or after ``max_iter`` iterations; leave the best mesh (by mean quality, the
-    start included) in ``state``."""
+    ``<= tol`` (with ``patience``: when it has not risen more than ``tol`` above its best for
+    ``patience`` iterations in a row) or after ``max_iter`` iterations; leave the best mesh
+    (by mean quality, the start included) in ``state``."""
     start_phase(log.progress, phase)
     state.begin_phase(iterated=True)
     state.keep_best()
     best_mean = prev = state.quality()[0]
+    stale = 0  # iterations since the mean last rose more than ``tol`` above its best
     out = PhaseResult(converged=False)
     while out.iterations < max_iter:
         out.resets += step()
@@ -191,11 +193,13 @@ def iterate(state: SmoothingState, step, phase: str, max_iter: int, tol: float,
         log.history.add(phase, out.iterations, mean, minimum)
         if log.progress is not None:
             log.progress(out.iterations, mean, minimum)
+        rose = mean > best_mean + tol
         if mean > best_mean:
             best_mean = mean
             state.keep_best()
             log.history.keep()
-        if mean - prev <= tol:
+        stale = 0 if rose else stale + 1
+        if (mean - prev <= tol) if patience is None else (stale >= patience):
             out.converged = True
             break
         prev = mean
@@ -223,6 +227,26 @@ class Laplace(Phase):
 
     def run(self, state: SmoothingState, p: LaplaceParameters, log: Log) -> PhaseResult:
         return iterate(state, state.laplace_step, self.name, p.max_iter, p.tol, log)
+
+
+#: Iterations the plain Laplacian goes on without a new best mean: it does not optimise the
+#: quality, whose mean may rise by less than ``tol`` for a while before it rises again
+#: (Mesquite's sheared Shashkov quads: +2e-4 per iteration at first, the best mean at
+#: iteration 109).
+PLAIN_PATIENCE = 20
+
+
+class Centroidal(Phase):
+    """The plain Laplacian: every free node to the mean of its cells' vertex centroids at
+    once, no quality test (invalid cells reset); stops ``PLAIN_PATIENCE`` iterations after
+    the best mean quality, which it keeps."""
+
+    name = "centroidal"
+    Parameters = LaplaceParameters
+
+    def run(self, state: SmoothingState, p: LaplaceParameters, log: Log) -> PhaseResult:
+        return iterate(state, lambda: state.cell_step("centroid", ()), self.name, p.max_iter,
+                       p.tol, log, patience=PLAIN_PATIENCE)  # fmt: skip
 
 
 class Sequential(Phase):

@@ -114,3 +114,28 @@ def test_untangling_is_a_start_phase_that_prepare_runs():
     _, info = smooth_mesh(mesh.with_points(P), "laplace", return_info=True)
     assert info.untangle.invalid_before > 0 and info.untangle.invalid_after == 0
     assert info.history.phase[1] == "untangle"
+
+
+def test_the_plain_laplacian_step_equals_its_numpy_reference():
+    """One ``laplace-plain`` cell step (``mixed.centroid_cells`` + node averaging): every free
+    node at the mean of its cells' vertex centroids, computed here in NumPy, on a mesh of
+    every table type and a general polyhedron and on a polygon mesh."""
+    from hepsmooth.mesh.arrays import kernel_arrays
+    from hepsmooth.mesh.loops import MeshState
+    from hepsmooth.mesh.warmup import _every_type, _polygon_meshes
+
+    for mesh in (_every_type(), *_polygon_meshes().values()):
+        A = kernel_arrays(mesh)
+        free = np.ones(mesh.num_points, dtype=bool)
+        free[::3] = False
+        state = MeshState(A, mesh.points, free)
+        assert state.cell_step("centroid", (), reset=False) == 0
+        acc = np.zeros_like(mesh.points)
+        count = np.zeros(mesh.num_points)
+        for c in range(A.num_cells):
+            nodes = A.cnodes[A.cptr[c] : A.cptr[c + 1]]
+            acc[nodes] += mesh.points[nodes].mean(axis=0)
+            count[nodes] += 1
+        want = np.where((free & (count > 0))[:, None], acc / np.maximum(count, 1)[:, None],
+                        mesh.points)  # fmt: skip
+        np.testing.assert_allclose(state.P, want, rtol=0, atol=1e-14)

@@ -556,6 +556,9 @@ class CellKernels(NamedTuple):
     evaluate: object
     evaluate_energy: object
     getme: object
+    centroid: object = None
+    """The plain Laplacian's cell step (``mixed.centroid_cells``, any type; set by
+    ``hepsmooth.mesh.passes.range_kernels``)."""
 
 
 def ext_size(TABS) -> int:

@@ -58,6 +58,31 @@ def average_nodes(P, Y, w, topo, free, out):
 
 
 @njit(**PJIT)
+def centroid_cells(P, c0, c1, cptr, cnodes, q, Y, w):
+    """The plain Laplacian's cell step (docs/spec.md §4.5, ``laplace-plain``): every node of
+    cells ``c0 .. c1-1`` goes to its cell's vertex centroid (``Y[slot]``), weight 1
+    (``w[c]``), so that node averaging moves each node to the mean of its cells' centroids.
+    Any cell of any type: it reads only ``cptr``/``cnodes``. ``q``: unused."""
+    for c in prange(c0, c1):
+        s0, s1 = cptr[c], cptr[c + 1]
+        k = s1 - s0
+        cx = cy = cz = 0.0
+        for s in range(s0, s1):
+            n = cnodes[s]
+            cx += P[n, 0]
+            cy += P[n, 1]
+            cz += P[n, 2]
+        cx /= k
+        cy /= k
+        cz /= k
+        for s in range(s0, s1):
+            Y[s, 0] = cx
+            Y[s, 1] = cy
+            Y[s, 2] = cz
+        w[c] = 1.0
+
+
+@njit(**PJIT)
 def node_sums(Y, w, topo, out):
     """``out[i] = (Σ w_E Y_E,i, Σ w_E)`` over node ``i``'s cells, ``(P, 4)``: the numerator and
     denominator of ``average_nodes``, summed in the same order, for a mesh in parts (a node
