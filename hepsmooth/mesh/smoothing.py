@@ -217,6 +217,8 @@ def smooth_mesh(
         raises the minimum quality (worst cell first). ``"laplace"``: smart
         Laplacian (a node moves to the mean of its edge neighbours only if every
         cell around it stays valid and their summed quality increases), the baseline.
+        ``"laplace-plain"``: the plain Laplacian (every free node to the mean of its cells'
+        centroids, no quality test), for sheared grids (docs/spec.md §4.5).
         See :data:`hepsmooth.methods.METHODS`.
     sigma : float >= 0, default 0.5
         GETMe step ``σ`` of both phases (dimensionless: normals are scaled
