@@ -135,6 +135,8 @@ def write_report(
 
 def check_metric_options(args) -> None:
     """Fail before any work on an unknown ``--metric`` name or an unreadable ``--require``."""
+    if args.metric is None and args.require is None:
+        return  # the metrics' kernels (numba) are imported only by a command that measures
     from ..errors import InputError
     from ..mesh.metrics import check_metrics, parse_requirements
 

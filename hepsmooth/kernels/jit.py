@@ -1,10 +1,14 @@
 """Compilation options shared by every kernel, and unique cache names for factory kernels.
 
 Every kernel module imports this one, so it also installs the hook that raises LLVM's
-alias-check limits (:data:`ALIAS_CHECKS`) when numba first compiles a hepsmooth kernel.
+alias-check limits (:data:`ALIAS_CHECKS`) when numba first compiles a hepsmooth kernel,
+and imports numba's ``numba.np.arraymath`` without its SciPy BLAS probe
+(:func:`defer_blas_probe`).
 """
 
 from __future__ import annotations
+
+import sys
 
 from numba.core import event
 
@@ -77,3 +81,66 @@ class _CompileHook(event.Listener):
 
 
 event.register("numba:compile", _CompileHook())
+
+
+class _BlasProbe:
+    """Stands for ``numba.np.arraymath._HAVE_BLAS`` (a bool numba sets at import by
+    importing SciPy's ``cython_blas``): the same probe, run the first time numba asks
+    (when it types ``np.correlate`` or ``np.convolve``), then remembered."""
+
+    def __init__(self, probe) -> None:
+        self._probe = probe
+        self._have: bool | None = None
+
+    def __bool__(self) -> bool:
+        if self._have is None:
+            self._have = bool(self._probe())
+        return self._have
+
+    def __repr__(self) -> str:
+        return f"<BLAS probe: {'not run yet' if self._have is None else self._have}>"
+
+
+def defer_blas_probe() -> None:
+    """Import ``numba.np.arraymath`` with its BLAS probe deferred to the probe's first use.
+
+    numba imports ``arraymath`` the first time any jitted function is dispatched (also one
+    loaded from the cache), and ``arraymath`` probes for a BLAS by importing SciPy's
+    ``cython_blas``: all of ``scipy.linalg``, 0.1-0.4 s of a warm-cache ``hepsmooth smooth``
+    (docs/decisions.md, "First call from the kernel cache"). No hepsmooth kernel uses numba's
+    BLAS or LAPACK (``np.dot``, ``np.linalg``, ``@`` on arrays: none in nopython code), so
+    the probe is left to the first code that needs it, in this process, with the same
+    answer. Does nothing when ``arraymath`` (or SciPy's BLAS) is already imported. Written
+    against numba 0.68 (``ensure_blas``, ``_check_blas``, ``_HAVE_BLAS``): were those names
+    to change, the worst case is a "no BLAS" answer that stays, with which numba's own
+    ``np.correlate``/``np.convolve`` use a plain loop (same results); an ``arraymath``
+    that fails to import without its BLAS is left for numba to import as before.
+    """
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg.cython_blas" in sys.modules:
+        return
+    try:
+        from numba.np import linalg
+
+        ensure_blas = linalg.ensure_blas
+    except (ImportError, AttributeError):
+        return
+
+    def not_yet() -> None:
+        raise ImportError("numba's BLAS probe is deferred to its first use (hepsmooth)")
+
+    # Only for the import below: no thread can type BLAS code before arraymath is imported
+    # (numba imports it with the other registries before it types anything).
+    linalg.ensure_blas = not_yet
+    try:
+        from numba.np import arraymath
+    except ImportError:  # a numba that needs the BLAS at import: numba imports it later
+        return
+    finally:
+        linalg.ensure_blas = ensure_blas
+    if getattr(arraymath, "ensure_blas", None) is not_yet:  # its ``from linalg import``
+        arraymath.ensure_blas = ensure_blas
+    if getattr(arraymath, "_HAVE_BLAS", None) is False and hasattr(arraymath, "_check_blas"):
+        arraymath._HAVE_BLAS = _BlasProbe(arraymath._check_blas)
+
+
+defer_blas_probe()

@@ -146,6 +146,32 @@ def test_llvm_alias_limits_are_raised_by_a_compile_not_by_an_import(tmp_path):
     assert runs == ["True", "False"]  # compiled, then loaded from the cache
 
 
+def test_numba_s_blas_probe_waits_for_the_code_that_needs_it(tmp_path):
+    """``jit.defer_blas_probe``: running a hepsmooth kernel (compiled, then from the cache)
+    imports no ``scipy.linalg``; numba's BLAS-backed code still works afterwards, and the
+    deferred probe answers what numba's own probe answers."""
+    import subprocess
+    import sys
+
+    script = (
+        "import sys\n"
+        "import numpy as np\n"
+        "from hepsmooth.kernels.mesh.sequential import heap_build\n"
+        "heap_build(np.empty(3, np.int64), np.empty(3, np.int64), np.ones(3))\n"
+        "print('scipy.linalg' in sys.modules)\n"
+        "from numba import njit\n"
+        "from numba.np import arraymath\n"
+        "x = np.arange(4.0)\n"
+        "print(njit(lambda a, b: np.correlate(a, b))(x, x)[0] == x @ x,\n"
+        "      bool(arraymath._HAVE_BLAS) == arraymath._check_blas(),\n"
+        "      njit(lambda a, b: np.dot(a, b))(x, x) == x @ x)\n"
+    )
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    runs = [subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                           text=True, check=True).stdout.split() for _ in range(2)]  # fmt: skip
+    assert runs == [["False", "True", "True", "True"]] * 2
+
+
 @njit(cache=True)
 def _arccos(x, out64, out32):
     for i in range(x.shape[0]):
