@@ -178,8 +178,9 @@ def quality_text(data: dict[str, Any]) -> str:
         )
     if surface:
         lines.append(
-            "q: 1 = ideal; the corners' mean ratio against the regular polygon"
-            " (GETMe book eq. 2.6), 0 for a polygon with a corner turned over"
+            "q: 1 = ideal; the harmonic mean over the corners of their mean ratio against the"
+            " regular polygon's corner (the terms of GETMe book eq. 2.6), 0 for a polygon with"
+            " a corner turned over"
         )
     else:
         lines.append(
