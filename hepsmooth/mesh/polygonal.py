@@ -228,7 +228,7 @@ def reference_normals(points: np.ndarray, cells: list[np.ndarray]) -> tuple[np.n
     weak = np.linalg.norm(around, axis=1) <= 1e-12  # nodes whose normals cancel: its own
     around[weak] = area[weak]
     around, own = unit(around), unit(area)
-    trusted = ((own * around).sum(axis=1) > 0.0) & (isoperimetric(points, cells) >= SLIVER)
+    trusted = ((own * around).sum(axis=1) > 0.0) & (isoperimetric(points, cells, area) >= SLIVER)
     trusted &= np.concatenate([_all_corners_positive(points, c, n) for c, n in
                                zip(cells, np.split(own, np.cumsum([len(c) for c in cells])[:-1]),
                                    strict=True)])  # fmt: skip
@@ -245,16 +245,18 @@ def _all_corners_positive(points: np.ndarray, f: np.ndarray, n: np.ndarray) -> n
     return (np.einsum("mkc,mc->mk", np.cross(u, v), n) > 0.0).all(axis=1)
 
 
-def isoperimetric(points: np.ndarray, cells: list[np.ndarray]) -> np.ndarray:
-    """``(M,)``: each polygon's area / perimeter², over the regular k-gon's (1 for it)."""
-    out = []
+def isoperimetric(points: np.ndarray, cells: list[np.ndarray], area: np.ndarray) -> np.ndarray:
+    """``(M,)``: each polygon's area / perimeter², over the regular k-gon's (1 for it);
+    ``area``: the polygons' Newell normals ``(M, 3)`` (twice their vector area), in order."""
+    out, start = [], 0
     for f in cells:
         k = f.shape[1]
         X = points[f]
-        area = 0.5 * np.linalg.norm(newell_normals(points, f), axis=1)
+        a = 0.5 * np.linalg.norm(area[start : start + len(f)], axis=1)
         perimeter = np.linalg.norm(X[:, np.r_[1:k, 0]] - X, axis=2).sum(axis=1)
         regular = k / (4.0 * math.tan(math.pi / k))
-        out.append(area / np.maximum(perimeter, 1e-300) ** 2 / regular)
+        out.append(a / np.maximum(perimeter, 1e-300) ** 2 / regular)
+        start += len(f)
     return np.concatenate(out) if out else np.zeros(0)
 
 
