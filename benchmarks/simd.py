@@ -174,7 +174,7 @@ def fresh_measure(env: dict | None = None, n: int = 0) -> dict:
 @functools.cache
 def _fresh_measure(env: tuple[tuple[str, str], ...], n: int) -> str:
     with tempfile.TemporaryDirectory() as cache:
-        full = dict(os.environ, NUMBA_CACHE_DIR=cache, **dict(env))
+        full = dict(os.environ, NUMBA_CACHE_DIR=cache, HEPSMOOTH_KERNEL_BUNDLE="0", **dict(env))
         script = Path(__file__).resolve()
         res = subprocess.run(
             [sys.executable, str(script), "--json", "--here", "--throughput", str(n)],

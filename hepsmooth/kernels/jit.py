@@ -1,16 +1,23 @@
 """Compilation options shared by every kernel, and unique cache names for factory kernels.
 
-Every kernel module imports this one, so it also installs the hook that raises LLVM's
-alias-check limits (:data:`ALIAS_CHECKS`) when numba first compiles a hepsmooth kernel,
-and imports numba's ``numba.np.arraymath`` without its SciPy BLAS probe
-(:func:`defer_blas_probe`).
+Every kernel module imports this one before it compiles anything, so it also chooses the
+CPU target and seeds numba's cache with the shipped kernels (:mod:`.bundle`), installs the
+hook that raises LLVM's alias-check limits (:data:`ALIAS_CHECKS`) when numba first
+compiles a hepsmooth kernel, and imports numba's ``numba.np.arraymath`` without its SciPy
+BLAS probe (:func:`defer_blas_probe`).
 """
 
 from __future__ import annotations
 
 import sys
+import warnings
 
-from numba.core import event
+from . import bundle
+
+#: The CPU the kernels are compiled for: ``bundle.PORTABLE_CPU`` or ``"host"``.
+TARGET = bundle.select_target()
+
+from numba.core import event  # noqa: E402  (after the target: numba reads it from os.environ)
 
 #: No fastmath: the restricted set {nsz, arcp, contract, afn} was measured not to
 #: speed these kernels up (within noise), and exact IEEE arithmetic keeps results
@@ -144,3 +151,21 @@ def defer_blas_probe() -> None:
 
 
 defer_blas_probe()
+
+
+def seed_shipped_kernels() -> int:
+    """:func:`bundle.seed_cache` for :data:`TARGET`; a failure only warns (the kernels are
+    then compiled, as without the shipped ones)."""
+    try:
+        return bundle.seed_cache(TARGET)
+    except Exception as exc:  # an optimisation only: it must never stop the import
+        warnings.warn(
+            f"hepsmooth: the shipped compiled kernels could not be used ({exc}); "
+            "compiling them instead",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+        return 0
+
+
+seed_shipped_kernels()

@@ -317,7 +317,9 @@ def test_a_signal_while_numba_compiles_ends_in_one_line(tmp_path, name, delays):
     signum = getattr(signal, name)
     status, line = (130, "interrupted") if signum == signal.SIGINT else (143, "terminated")
     for i, delay in enumerate(delays):
-        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / f"cache{i}")}
+        # the shipped kernels left out: this run must compile (kernels.bundle)
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / f"cache{i}"),
+               "HEPSMOOTH_KERNEL_BUNDLE": "0"}  # fmt: skip
         out = tmp_path / f"out{i}.vtu"
         cmd = [sys.executable, "-m", "hepsmooth", "smooth", str(SAMPLE), str(out)]
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

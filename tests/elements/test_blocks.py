@@ -140,7 +140,8 @@ def test_llvm_alias_limits_are_raised_by_a_compile_not_by_an_import(tmp_path):
         "heap_build(np.empty(3, np.int64), np.empty(3, np.int64), np.ones(3))\n"
         "print(j._alias_checks_set)\n"
     )
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    # the shipped kernels left out: the first run must compile (kernels.bundle)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path), "HEPSMOOTH_KERNEL_BUNDLE": "0"}
     runs = [subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
                            text=True, check=True).stdout.strip() for _ in range(2)]  # fmt: skip
     assert runs == ["True", "False"]  # compiled, then loaded from the cache

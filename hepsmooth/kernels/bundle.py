@@ -1,0 +1,217 @@
+"""Portable compiled kernels: one CPU target for every x86-64 machine with AVX2, and the
+kernels of the README's main job shipped compiled for it (docs/decisions.md, "The cold
+start: shipped kernels").
+
+numba compiles for the host CPU and keys its cache by that CPU's name and features
+(``magic_tuple``), so a cache made on one machine loads on no other. Compiled instead for
+the portable target :data:`PORTABLE_CPU` (x86-64-v3: AVX2, FMA, BMI2; every x86-64 CPU
+since 2013-2015), the same object code loads on every machine that has those features,
+and the package can ship it: :func:`seed_cache` copies the shipped entries into numba's
+cache where numba itself would look for them, so the first run loads instead of compiling
+(about 30 s on 2 cores). Measured on an AMD EPYC (AVX2): the sample's output is
+bit-identical for both targets and the GETMe mesh iteration equally fast.
+
+Both happen when :mod:`hepsmooth.kernels.jit` is imported (every kernel module imports it
+before it compiles anything). ``HEPSMOOTH_KERNEL_TARGET=host`` keeps numba's own choice
+(the host CPU, no shipped kernels); a ``NUMBA_CPU_NAME`` set by the user is always kept.
+The target is process-wide (numba has one CPU code generator): numba code of the caller's
+own compiled in the same process after this is compiled for it too.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import lzma
+import os
+import pickle
+import platform
+import sys
+import tarfile
+from pathlib import Path
+
+#: The portable target: LLVM's name of the x86-64 microarchitecture level 3, with its
+#: own features (``NUMBA_CPU_FEATURES`` empty).
+PORTABLE_CPU = "x86-64-v3"
+#: The host features that x86-64-v3 needs (LLVM's names; levels 1-2 are implied by them).
+PORTABLE_FEATURES = ("avx", "avx2", "bmi", "bmi2", "f16c", "fma", "lzcnt", "movbe", "xsave")
+#: Environment variable choosing the target: ``portable`` (default) or ``host``.
+TARGET_ENV = "HEPSMOOTH_KERNEL_TARGET"
+#: Environment variable that, set to ``0``, leaves the shipped kernels unused (numba
+#: compiles as without them: how the cold compile is measured, and how they are built).
+SEED_ENV = "HEPSMOOTH_KERNEL_BUNDLE"
+
+KERNELS = Path(__file__).resolve().parent
+#: Where the shipped kernels live: ``manifest.json`` and the cache files as ``.tar.xz``.
+BUNDLE = KERNELS / "_bundle"
+ARCHIVE = "kernels.tar.xz"
+MANIFEST = "manifest.json"
+
+
+def source_digest(root: Path = KERNELS) -> str:
+    """SHA-256 over every kernel source file (relative path and bytes), hex.
+
+    The shipped kernels are used only when this equals the manifest's: numba checks a
+    cached kernel against its own file only, not the files of the functions it inlined.
+    This module is left out (it compiles nothing).
+    """
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        if path.resolve() == Path(__file__).resolve():
+            continue
+        h.update(path.relative_to(root).as_posix().encode() + b"\0")
+        h.update(path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def python_tag() -> str:
+    """The Python part of numba's cache file names (``py311``)."""
+    return f"py{sys.version_info[0]}{sys.version_info[1]}{getattr(sys, 'abiflags', '')}"
+
+
+def _host_has_portable_features() -> bool:
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return False
+    try:
+        import llvmlite.binding as ll
+
+        features = ll.get_host_cpu_features()
+    except (ImportError, RuntimeError, OSError):
+        return False
+    return all(features.get(f, False) for f in PORTABLE_FEATURES)
+
+
+def _codegen_started() -> bool:
+    """Whether numba's CPU code generator exists already (its CPU is fixed then)."""
+    registry = sys.modules.get("numba.core.registry")
+    target = getattr(registry, "cpu_target", None)
+    return target is not None and "_toplevel_target_context" in vars(target)
+
+
+def select_target() -> str:
+    """Make numba compile for :data:`PORTABLE_CPU` where that can be done; return the
+    target in use (``PORTABLE_CPU`` or ``"host"``).
+
+    Kept ``"host"``: ``HEPSMOOTH_KERNEL_TARGET=host``, a ``NUMBA_CPU_NAME`` of the user's,
+    a CPU without x86-64-v3's features, or numba's code generator already made (the caller
+    compiled numba code before importing the kernels).
+    """
+    if os.environ.get(TARGET_ENV, "portable").strip().lower() == "host":
+        return "host"
+    if os.environ.get("NUMBA_CPU_NAME") == PORTABLE_CPU:
+        return PORTABLE_CPU if os.environ.get("NUMBA_CPU_FEATURES") == "" else "host"
+    if "NUMBA_CPU_NAME" in os.environ or _codegen_started():
+        return "host"
+    if not _host_has_portable_features():
+        return "host"
+    # numba re-reads its configuration from the environment before each compilation, so
+    # the environment is set too (and Dask workers and other child processes inherit it).
+    os.environ["NUMBA_CPU_NAME"] = PORTABLE_CPU
+    os.environ["NUMBA_CPU_FEATURES"] = ""
+    config = sys.modules.get("numba.core.config")
+    if config is not None:
+        config.CPU_NAME, config.CPU_FEATURES = PORTABLE_CPU, ""
+    return PORTABLE_CPU
+
+
+def read_manifest(bundle: Path = BUNDLE) -> dict | None:
+    try:
+        return json.loads((bundle / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def bundle_usable(manifest: dict | None, target: str) -> bool:
+    """Whether the shipped kernels can load in this process: same target, Python, numba
+    and kernel sources as when they were compiled."""
+    import numba
+
+    return (
+        manifest is not None
+        and target == manifest.get("cpu")
+        and manifest.get("python") == python_tag()
+        and manifest.get("numba") == numba.__version__
+        and manifest.get("sources") == source_digest()
+    )
+
+
+def _cache_dir(source: Path) -> Path | None:
+    """The folder numba caches the functions of ``source`` in, found by numba's own
+    locators (``NUMBA_CACHE_DIR``, the ``__pycache__`` beside it, the user-wide cache)."""
+    from numba.core import caching
+
+    namespace: dict = {}
+    exec(compile("def f():\n    pass\n", str(source), "exec"), namespace)
+    try:
+        return Path(caching.CompileResultCacheImpl(namespace["f"]).locator.get_cache_path())
+    except RuntimeError:  # no locator can write anywhere: numba will not cache either
+        return None
+
+
+def _index_fresh(path: Path, stamp) -> bool:
+    """Whether numba would use the index ``path``: this numba's version, ``stamp``."""
+    import numba
+
+    try:
+        with open(path, "rb") as f:
+            version = pickle.load(f)
+            if version != numba.__version__:
+                return False
+            return pickle.loads(f.read())[0] == stamp
+    except (OSError, EOFError, pickle.UnpicklingError, AttributeError, ImportError,
+            IndexError, TypeError, ValueError):  # fmt: skip
+        return False
+
+
+def _write_atomically(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def seed_cache(target: str, bundle: Path = BUNDLE) -> int:
+    """Copy the shipped kernels into numba's cache where they are missing; return how many
+    functions were seeded.
+
+    A function is seeded when numba has no usable index for it (none, another numba's, or
+    an older source's); an index of its own (kernels compiled here) is left alone. Data
+    files are written before the index that names them, each by an atomic rename, so a
+    process running at the same time reads either the old entry or the whole new one.
+    Nothing happens unless :func:`bundle_usable`.
+    """
+    if os.environ.get(SEED_ENV, "1").strip() == "0":
+        return 0
+    manifest = read_manifest(bundle)
+    if not bundle_usable(manifest, target):
+        return 0
+    from numba.core import caching
+
+    todo = []
+    for rel, functions in manifest["functions"].items():
+        source = KERNELS / rel
+        stamp = caching._hash_source_file(str(source), *_stat(source))
+        folder = None
+        for index, data in functions.items():
+            if folder is None:
+                folder = _cache_dir(source)
+                if folder is None:
+                    break
+            if not _index_fresh(folder / index, stamp):
+                todo.append((Path(rel).parent, folder, index, data))
+    if not todo:
+        return 0
+    # Decompressed at once: reading members of an .xz tar out of order decompresses it
+    # again from the start for each one (1.5 s instead of 0.05 s for this bundle).
+    archive = io.BytesIO(lzma.decompress((bundle / ARCHIVE).read_bytes()))
+    with tarfile.open(fileobj=archive) as tar:
+        for parent, folder, index, data in todo:
+            for name in (*data, index):
+                blob = tar.extractfile((parent / name).as_posix())
+                _write_atomically(folder / name, blob.read())
+    return len(todo)
+
+
+def _stat(path: Path) -> tuple[float, int]:
+    st = os.stat(path)
+    return st.st_mtime, st.st_size
