@@ -143,8 +143,9 @@ def _best_run(cmd: list[str], env: dict[str, str], repeat: int) -> float:
 
 
 def startup_section(cfg: Config) -> Section:
-    """``hepsmooth --help``, the sample job / a first ``smooth`` with a cold and warm cache,
-    and ``hepsmooth warmup`` (the install step) from an empty cache."""
+    """``hepsmooth --help``, the sample job / a first ``smooth`` with a cold and warm cache
+    (the cold ones with the shipped kernels and without them), and ``hepsmooth warmup``
+    (the install step) from an empty cache."""
     exe = str(Path(sys.executable).with_name("hepsmooth"))
     sample = ROOT / "data" / "honeycomb_distorted.vtu"
     rows, cold_job = [], None
@@ -161,9 +162,15 @@ def startup_section(cfg: Config) -> Section:
             ("python: import + first `hs.smooth` of 1000 elements", first),
         ):
             if cfg.cold_start:
+                fresh = str(Path(tmp) / f"compile-{len(rows)}")
+                compiling = {**env, "HEPSMOOTH_KERNEL_BUNDLE": "0", "NUMBA_CACHE_DIR": fresh}
+                t = _run_seconds(cmd, compiling)
+                rows.append([f"{label}, cold numba cache, `HEPSMOOTH_KERNEL_BUNDLE=0`",
+                             fmt(t, 2), "compiles its kernels"])  # fmt: skip
                 cold = _run_seconds(cmd, env)
                 cold_job = cold if cmd is job else cold_job
-                rows.append([f"{label}, cold numba cache", fmt(cold, 2), "compiles its kernels"])
+                rows.append([f"{label}, cold numba cache", fmt(cold, 2),
+                             "loads the shipped kernels (kernels.bundle)"])  # fmt: skip
             warm = _best_run(cmd, env, cfg.startup_repeat)
             rows.append([f"{label}, warm numba cache", fmt(warm, 2), "loads them from the cache"])
         if cfg.cold_start:
@@ -171,20 +178,21 @@ def startup_section(cfg: Config) -> Section:
             t = _run_seconds([exe, "warmup", "--quiet"], env)
             rows.append(["`hepsmooth warmup`, cold numba cache", fmt(t, 2),
                          "the install step: compiles what `mesh.warmup` lists"])  # fmt: skip
-            t = _run_seconds(job, env)
-            rows.append(["`hepsmooth smooth` on the sample, after `hepsmooth warmup`", fmt(t, 2),
-                         "its first run"])  # fmt: skip
+    from hepsmooth.kernels import jit
+
     sec = Section("Start-up")
     sec.lines += [
         "Fresh processes; the cold runs use an empty `NUMBA_CACHE_DIR`, the warm ones the "
-        f"cache the cold run left (best of {cfg.startup_repeat})."
+        f"cache the cold run left (best of {cfg.startup_repeat}). Kernel target: "
+        f"`{jit.TARGET}`; the shipped kernels cover the sample job and the first library "
+        'example of the README (docs/decisions.md, "The cold start: shipped kernels").'
         + ("" if cfg.cold_start else " This run skipped the cold runs (`--quick`)."),
         "",
         *table(["command", "wall time [s]", "note"], rows, "lrl"),
     ]
     sec.goals.append(Goal("`hepsmooth --help` wall time [s]", help_t, "<=", 0.5))
     if cold_job is not None:
-        why = "numba's compilation of the kernels it needs (docs/simd.md)"
+        why = "the shipped kernels cannot load here (kernels.bundle.bundle_usable)"
         name = "sample job with an empty numba cache [s]"
         sec.goals.append(Goal(name, cold_job, "<=", 6.0, why))
     return sec

@@ -168,3 +168,28 @@ def test_seeding_fills_missing_and_unusable_entries_only(tmp_path):
         assert index.read_bytes() == shipped[: len(shipped) // 2], off
     _run(["-c", "import hepsmooth.kernels.jit"], env)
     assert index.read_bytes() == shipped and all(d.exists() for d in data)
+
+
+def test_a_kernel_is_cached_under_every_kernel_source_and_other_code_is_not(tmp_path):
+    """A kernel's cache stamp pairs numba's (its own file's SHA-256) with the digest of all
+    kernel sources, so a change to a file it inlines recompiles it; numba code elsewhere
+    keeps numba's plain stamp."""
+    import hashlib
+
+    (tmp_path / "user_code.py").write_text(
+        "from numba import njit\n\n@njit(cache=True)\ndef inc(x):\n    return x + 1\n"
+    )
+    script = (
+        "import pickle, sys, numpy as np\n"
+        "from hepsmooth.kernels.mesh.sequential import heap_build\n"
+        "heap_build(np.empty(3, np.int64), np.empty(3, np.int64), np.ones(3))\n"
+        "sys.path.insert(0, sys.argv[1]); import user_code; user_code.inc(1)\n"
+        "for pattern in ('mesh_*/sequential.heap_build-*.nbi', '*/user_code.inc-*.nbi'):\n"
+        "    [path] = __import__('pathlib').Path(sys.argv[2]).glob(pattern)\n"
+        "    f = open(path, 'rb'); pickle.load(f); print(repr(pickle.loads(f.read())[0]))\n"
+    )
+    env = _clean_env(tmp_path, **{bundle.SEED_ENV: "0"})
+    kernel, user = _run(["-c", script, str(tmp_path), env["NUMBA_CACHE_DIR"]], env).splitlines()
+    source = (bundle.KERNELS / "mesh" / "sequential.py").read_bytes()
+    assert kernel == repr((hashlib.sha256(source).digest(), bundle.source_digest()))
+    assert user == repr(hashlib.sha256((tmp_path / "user_code.py").read_bytes()).digest())

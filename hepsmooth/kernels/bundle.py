@@ -4,22 +4,25 @@ start: shipped kernels").
 
 numba compiles for the host CPU and keys its cache by that CPU's name and features
 (``magic_tuple``), so a cache made on one machine loads on no other. Compiled instead for
-the portable target :data:`PORTABLE_CPU` (x86-64-v3: AVX2, FMA, BMI2; every x86-64 CPU
-since 2013-2015), the same object code loads on every machine that has those features,
+the portable target :data:`PORTABLE_CPU` (x86-64-v3: AVX2, FMA, BMI2; Intel since 2013,
+AMD since 2015), the same object code loads on every machine that has those features,
 and the package can ship it: :func:`seed_cache` copies the shipped entries into numba's
 cache where numba itself would look for them, so the first run loads instead of compiling
 (about 30 s on 2 cores). Measured on an AMD EPYC (AVX2): the sample's output is
 bit-identical for both targets and the GETMe mesh iteration equally fast.
+:func:`install_tree_stamps` keys numba's cache of every kernel by all kernel sources.
 
-Both happen when :mod:`hepsmooth.kernels.jit` is imported (every kernel module imports it
-before it compiles anything). ``HEPSMOOTH_KERNEL_TARGET=host`` keeps numba's own choice
-(the host CPU, no shipped kernels); a ``NUMBA_CPU_NAME`` set by the user is always kept.
-The target is process-wide (numba has one CPU code generator): numba code of the caller's
-own compiled in the same process after this is compiled for it too.
+All three happen when :mod:`hepsmooth.kernels.jit` is imported (every kernel module
+imports it before it defines a kernel). ``HEPSMOOTH_KERNEL_TARGET=host`` keeps numba's own
+choice (the host CPU, no shipped kernels), ``HEPSMOOTH_KERNEL_BUNDLE=0`` leaves the shipped
+kernels unused, and a ``NUMBA_CPU_NAME`` set by the user is always kept. The target is
+process-wide (numba has one CPU code generator): numba code of the caller's own compiled
+in the same process after this is compiled for it too.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import io
 import json
@@ -63,6 +66,12 @@ def source_digest(root: Path = KERNELS) -> str:
         h.update(path.relative_to(root).as_posix().encode() + b"\0")
         h.update(path.read_bytes() + b"\0")
     return h.hexdigest()
+
+
+@functools.cache
+def kernel_digest() -> str:
+    """:func:`source_digest` of the installed kernels, computed once per process."""
+    return source_digest()
 
 
 def python_tag() -> str:
@@ -115,6 +124,55 @@ def select_target() -> str:
     return PORTABLE_CPU
 
 
+def _is_kernel_file(py_file: str) -> bool:
+    path = os.path.realpath(py_file)
+    return path.startswith(str(KERNELS) + os.sep) and path != os.path.realpath(__file__)
+
+
+def _tree_stamped(base: type, digest: str) -> type:
+    """numba's locator ``base`` for the kernel files only, its stamp paired with
+    ``digest``."""
+
+    class Locator(base):
+        def get_source_stamp(self):
+            return (super().get_source_stamp(), digest)
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            if not _is_kernel_file(py_file):
+                return None
+            return super().from_function(py_func, py_file)
+
+    Locator.__name__ = Locator.__qualname__ = f"KernelTree{base.__name__}"
+    Locator.hepsmooth_digest = digest
+    return Locator
+
+
+def install_tree_stamps() -> bool:
+    """Key numba's cache of every kernel by all kernel sources, not by its own file only.
+
+    numba keeps a cached function while its own file is unchanged, though it inlines code
+    of other files (``geometry.py``, ``blocks.py``): after such a file changed (an edit, an
+    upgrade), callers kept loading the old code. Each of numba's file-backed locators gets a
+    twin in front of it, for the files of this package, whose stamp is numba's own paired
+    with :func:`source_digest`: any kernel source changed, every kernel is compiled again.
+    Returns whether the twins are in place (not with ``NUMBA_CACHE_LOCATOR_CLASSES``, the
+    user's own choice of locators).
+    """
+    from numba.core import caching, config
+
+    if config.CACHE_LOCATOR_CLASSES:
+        return False
+    impl = caching.CacheImpl
+    if any(hasattr(c, "hepsmooth_digest") for c in impl._locator_classes):
+        return True
+    digest = kernel_digest()
+    mixin = caching._SourceFileBackedLocatorMixin
+    twins = [_tree_stamped(c, digest) for c in impl._locator_classes if issubclass(c, mixin)]
+    impl._locator_classes = [*twins, *impl._locator_classes]
+    return True
+
+
 def read_manifest(bundle: Path = BUNDLE) -> dict | None:
     try:
         return json.loads((bundle / MANIFEST).read_text())
@@ -132,19 +190,20 @@ def bundle_usable(manifest: dict | None, target: str) -> bool:
         and target == manifest.get("cpu")
         and manifest.get("python") == python_tag()
         and manifest.get("numba") == numba.__version__
-        and manifest.get("sources") == source_digest()
+        and manifest.get("sources") == kernel_digest()
     )
 
 
-def _cache_dir(source: Path) -> Path | None:
-    """The folder numba caches the functions of ``source`` in, found by numba's own
-    locators (``NUMBA_CACHE_DIR``, the ``__pycache__`` beside it, the user-wide cache)."""
+def _locator(source: Path):
+    """The locator numba gives the functions of ``source`` (its cache folder:
+    ``NUMBA_CACHE_DIR``, the ``__pycache__`` beside it or the user-wide cache; its stamp),
+    or ``None`` where numba can write no cache."""
     from numba.core import caching
 
     namespace: dict = {}
     exec(compile("def f():\n    pass\n", str(source), "exec"), namespace)
     try:
-        return Path(caching.CompileResultCacheImpl(namespace["f"]).locator.get_cache_path())
+        return caching.CompileResultCacheImpl(namespace["f"]).locator
     except RuntimeError:  # no locator can write anywhere: numba will not cache either
         return None
 
@@ -185,18 +244,13 @@ def seed_cache(target: str, bundle: Path = BUNDLE) -> int:
     manifest = read_manifest(bundle)
     if not bundle_usable(manifest, target):
         return 0
-    from numba.core import caching
-
     todo = []
     for rel, functions in manifest["functions"].items():
-        source = KERNELS / rel
-        stamp = caching._hash_source_file(str(source), *_stat(source))
-        folder = None
+        locator = _locator(KERNELS / rel)
+        if locator is None:
+            continue
+        folder, stamp = Path(locator.get_cache_path()), locator.get_source_stamp()
         for index, data in functions.items():
-            if folder is None:
-                folder = _cache_dir(source)
-                if folder is None:
-                    break
             if not _index_fresh(folder / index, stamp):
                 todo.append((Path(rel).parent, folder, index, data))
     if not todo:
@@ -210,8 +264,3 @@ def seed_cache(target: str, bundle: Path = BUNDLE) -> int:
                 blob = tar.extractfile((parent / name).as_posix())
                 _write_atomically(folder / name, blob.read())
     return len(todo)
-
-
-def _stat(path: Path) -> tuple[float, int]:
-    st = os.stat(path)
-    return st.st_mtime, st.st_size

@@ -1,10 +1,10 @@
 """Compilation options shared by every kernel, and unique cache names for factory kernels.
 
-Every kernel module imports this one before it compiles anything, so it also chooses the
-CPU target and seeds numba's cache with the shipped kernels (:mod:`.bundle`), installs the
-hook that raises LLVM's alias-check limits (:data:`ALIAS_CHECKS`) when numba first
-compiles a hepsmooth kernel, and imports numba's ``numba.np.arraymath`` without its SciPy
-BLAS probe (:func:`defer_blas_probe`).
+Every kernel module imports this one before it defines a kernel, so it also chooses the
+CPU target, keys numba's cache by all kernel sources and seeds it with the shipped kernels
+(:mod:`.bundle`), installs the hook that raises LLVM's alias-check limits
+(:data:`ALIAS_CHECKS`) when numba first compiles a hepsmooth kernel, and imports numba's
+``numba.np.arraymath`` without its SciPy BLAS probe (:func:`defer_blas_probe`).
 """
 
 from __future__ import annotations
@@ -168,4 +168,5 @@ def seed_shipped_kernels() -> int:
         return 0
 
 
+bundle.install_tree_stamps()  # before the modules that import this one define kernels
 seed_shipped_kernels()
