@@ -202,13 +202,16 @@ def startup_section(cfg: Config) -> Section:
 
 
 def machine_lines(cfg: Config) -> list[str]:
-    """CPU, cores, versions, threading layer of this run."""
+    """CPU, kernel target, cores, versions, threading layer of this run."""
+    from hepsmooth.kernels import jit
+
     versions = [f"NumPy {np.__version__}", f"numba {numba.__version__}"]
     versions += [f"{name} {v}" for name, v in peers.versions().items()]
     return [
         f"- CPU: {workloads.cpu_model()}; {os.cpu_count()} logical cores "
         f"({len(os.sched_getaffinity(0))} usable); numba threads {cfg.threads}, threading "
-        f"layer `{numba.threading_layer()}`",
+        f"layer `{numba.threading_layer()}`; kernels compiled for `{jit.TARGET}` "
+        '(docs/decisions.md, "The cold start: shipped kernels")',
         f"- {element_ratios.library_version()}; Python {sys.version.split()[0]}; "
         + ", ".join(versions),
     ]

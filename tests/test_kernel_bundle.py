@@ -193,3 +193,27 @@ def test_a_kernel_is_cached_under_every_kernel_source_and_other_code_is_not(tmp_
     source = (bundle.KERNELS / "mesh" / "sequential.py").read_bytes()
     assert kernel == repr((hashlib.sha256(source).digest(), bundle.source_digest()))
     assert user == repr(hashlib.sha256((tmp_path / "user_code.py").read_bytes()).digest())
+
+
+@pytest.mark.skipif(not _portable_here(), reason=f"this CPU lacks {bundle.PORTABLE_CPU}")
+def test_after_hepsmooth_warmup_the_machine_uses_its_host_kernels(tmp_path):
+    """``hepsmooth warmup`` (its default ``--target host``; the compilation itself replaced
+    by nothing here) leaves the host marker in numba's cache; later processes then compile
+    for the host, unless ``HEPSMOOTH_KERNEL_TARGET=portable``. Without the marker: the
+    portable target."""
+    import llvmlite.binding as ll
+
+    env = _clean_env(tmp_path)
+    assert _run(["-c", CODEGEN], env).split()[0] == bundle.PORTABLE_CPU
+    script = (
+        "import hepsmooth.mesh.warmup as w; w.warm_up = lambda report=None: 0.0\n"
+        "from hepsmooth.cli import main; raise SystemExit(main(['warmup', '--quiet']))"
+    )
+    assert _run(["-c", script], env).startswith("kernels for host compiled or loaded in")
+    assert _run(["-c", CODEGEN], env).split()[:2] == ["host", ll.get_host_cpu_name()]
+    portable = {**env, bundle.TARGET_ENV: "portable"}
+    assert _run(["-c", CODEGEN], portable).split()[0] == bundle.PORTABLE_CPU
+    markers = list(Path(env["NUMBA_CACHE_DIR"]).rglob("hepsmooth-host-kernels-*"))
+    assert len(markers) == 1
+    markers[0].unlink()
+    assert _run(["-c", CODEGEN], env).split()[0] == bundle.PORTABLE_CPU

@@ -14,8 +14,10 @@ bit-identical for both targets and the GETMe mesh iteration equally fast.
 
 All three happen when :mod:`hepsmooth.kernels.jit` is imported (every kernel module
 imports it before it defines a kernel). ``HEPSMOOTH_KERNEL_TARGET=host`` keeps numba's own
-choice (the host CPU, no shipped kernels), ``HEPSMOOTH_KERNEL_BUNDLE=0`` leaves the shipped
-kernels unused, and a ``NUMBA_CPU_NAME`` set by the user is always kept. The target is
+choice (the host CPU, no shipped kernels), and so does the default once ``hepsmooth
+warmup`` has compiled every kernel for the host (:func:`host_marker`);
+``HEPSMOOTH_KERNEL_BUNDLE=0`` leaves the shipped kernels unused; a ``NUMBA_CPU_NAME`` set
+by the user is always kept. The target is
 process-wide (numba has one CPU code generator): numba code of the caller's own compiled
 in the same process after this is compiled for it too.
 """
@@ -39,8 +41,11 @@ from pathlib import Path
 PORTABLE_CPU = "x86-64-v3"
 #: The host features that x86-64-v3 needs (LLVM's names; levels 1-2 are implied by them).
 PORTABLE_FEATURES = ("avx", "avx2", "bmi", "bmi2", "f16c", "fma", "lzcnt", "movbe", "xsave")
-#: Environment variable choosing the target: ``portable`` (default) or ``host``.
+#: Environment variable choosing the target: ``auto`` (default: the host where
+#: ``hepsmooth warmup`` compiled for it, :func:`host_marker`; else portable), ``portable``
+#: or ``host``.
 TARGET_ENV = "HEPSMOOTH_KERNEL_TARGET"
+TARGETS = ("auto", "portable", "host")
 #: Environment variable that, set to ``0``, leaves the shipped kernels unused (numba
 #: compiles as without them: how the cold compile is measured, and how they are built).
 SEED_ENV = "HEPSMOOTH_KERNEL_BUNDLE"
@@ -98,21 +103,32 @@ def _codegen_started() -> bool:
     return target is not None and "_toplevel_target_context" in vars(target)
 
 
-def select_target() -> str:
-    """Make numba compile for :data:`PORTABLE_CPU` where that can be done; return the
-    target in use (``PORTABLE_CPU`` or ``"host"``).
+def requested_target() -> str:
+    """``HEPSMOOTH_KERNEL_TARGET`` (:data:`TARGETS`; unset or unknown: ``auto``)."""
+    value = os.environ.get(TARGET_ENV, "auto").strip().lower()
+    return value if value in TARGETS else "auto"
 
-    Kept ``"host"``: ``HEPSMOOTH_KERNEL_TARGET=host``, a ``NUMBA_CPU_NAME`` of the user's,
-    a CPU without x86-64-v3's features, or numba's code generator already made (the caller
-    compiled numba code before importing the kernels).
+
+def select_target() -> str:
+    """Make numba compile for :data:`PORTABLE_CPU` where that can be done and is wanted;
+    return the target in use (``PORTABLE_CPU`` or ``"host"``).
+
+    Kept ``"host"``: ``HEPSMOOTH_KERNEL_TARGET=host``; by default (``auto``) also where
+    ``hepsmooth warmup`` compiled every kernel for this host (:func:`host_marker`); and
+    always with a ``NUMBA_CPU_NAME`` of the user's, a CPU without x86-64-v3's features, or
+    numba's code generator already made (the caller compiled numba code before importing
+    the kernels).
     """
-    if os.environ.get(TARGET_ENV, "portable").strip().lower() == "host":
+    requested = requested_target()
+    if requested == "host":
         return "host"
     if os.environ.get("NUMBA_CPU_NAME") == PORTABLE_CPU:
         return PORTABLE_CPU if os.environ.get("NUMBA_CPU_FEATURES") == "" else "host"
     if "NUMBA_CPU_NAME" in os.environ or _codegen_started():
         return "host"
     if not _host_has_portable_features():
+        return "host"
+    if requested == "auto" and _exists(host_marker()):
         return "host"
     # numba re-reads its configuration from the environment before each compilation, so
     # the environment is set too (and Dask workers and other child processes inherit it).
@@ -122,6 +138,38 @@ def select_target() -> str:
     if config is not None:
         config.CPU_NAME, config.CPU_FEATURES = PORTABLE_CPU, ""
     return PORTABLE_CPU
+
+
+def _exists(path: Path | None) -> bool:
+    return path is not None and path.exists()
+
+
+def host_marker() -> Path | None:
+    """The file ``hepsmooth warmup`` leaves in numba's cache of the kernels once it has
+    compiled them all for this host; named by the host's CPU name and features, numba,
+    Python and :func:`kernel_digest`, so another machine sharing the cache folder, an
+    upgrade or a kernel change does not see it. ``None`` where numba can write no cache.
+    The host-tuned kernels are faster on some CPUs (the element kernels by up to 1.4x on
+    an AMD Zen 5: docs/decisions.md, "The cold start: shipped kernels").
+    """
+    import llvmlite.binding as ll
+    import numba
+
+    locator = _locator(KERNELS / "jit.py")
+    if locator is None:
+        return None
+    key = "|".join((ll.get_host_cpu_name(), ll.get_host_cpu_features().flatten(),
+                    numba.__version__, python_tag(), kernel_digest()))  # fmt: skip
+    digest = hashlib.sha256(key.encode()).hexdigest()[:20]
+    return Path(locator.get_cache_path()) / f"hepsmooth-host-kernels-{digest}"
+
+
+def mark_host_kernels() -> Path | None:
+    """Write :func:`host_marker` (after every kernel was compiled for the host)."""
+    path = host_marker()
+    if path is not None:
+        _write_atomically(path, b"compiled by hepsmooth warmup for this host\n")
+    return path
 
 
 def _is_kernel_file(py_file: str) -> bool:

@@ -27,6 +27,11 @@ def test_warm_up_covers_every_cell_type_and_reports_each_step():
 
 
 def test_warmup_from_the_command_line():
-    proc = run("warmup", "--quiet")
+    """``--target portable``: the kernels this suite runs (the default, ``host``, would
+    compile all of them again for this CPU: tests/test_kernel_bundle.py checks it)."""
+    from hepsmooth.kernels.bundle import PORTABLE_CPU, _host_has_portable_features
+
+    proc = run("warmup", "--quiet", "--target", "portable")
     assert proc.returncode == 0, proc.stderr
-    assert "kernels compiled or loaded in" in proc.stdout
+    target = PORTABLE_CPU if _host_has_portable_features() else "host"
+    assert f"kernels for {target} compiled or loaded in" in proc.stdout
