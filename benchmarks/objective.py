@@ -2,16 +2,24 @@
 with ``objective="non-orthogonality"`` and with ``objective="skewness"``.
 
 Meshes: noisy median duals of gmsh tet spheres (interior nodes moved by up to 0.3 of their
-shortest edge, ``distort_interior``) and gmsh's hybrid box (``hybrid_box``, hexahedra,
-prisms, pyramids and tets, as gmsh makes it), boundary held. Columns: max and mean
-non-orthogonality (degrees), max skewness, min scaled Jacobian (Verdict; "-" where no
-cell has it: polyhedra), min normalized quality, invalid cells, seconds of the run.
+shortest edge, ``distort_interior``), in three forms: *merged* (``merge_faces=True``: one
+polygon face per pair of neighbouring cells, as OpenFOAM's ``polyDualMesh`` and other
+polyhedral converters make it, the "real tool" mesh; boundary quads, the cells fill the
+tets), *merged, boundary merged* (also one boundary polygon per boundary node,
+``merge_boundary=True``: ``polyDualMesh`` without feature edges) and *faceted* (every
+planar piece its own face, ``median_dual``'s default); and gmsh's hybrid box
+(``hybrid_box``, hexahedra, prisms, pyramids and tets, as gmsh makes it), boundary held.
+Columns: max and mean non-orthogonality (degrees; hepsmooth's rule, boundary faces
+included), max internal non-orthogonality (internal faces only: OpenFOAM's checkMesh
+rule), max skewness, min scaled Jacobian (Verdict; "-" where no cell has it: polyhedra),
+min normalized quality, invalid cells, seconds of the run.
 
 ::
 
     python benchmarks/objective.py            # the docs/benchmarks.md table
     python benchmarks/objective.py --quick    # the small dual only
-    python benchmarks/objective.py --large    # also the ~2e4-cell dual
+    python benchmarks/objective.py --large    # also the ~1e4-cell dual
+    python benchmarks/objective.py --dual merged   # one form of the duals only
 """
 
 from __future__ import annotations
@@ -30,12 +38,22 @@ from hepsmooth.mesh.generate import distort_interior
 from hepsmooth.mesh.metrics import cell_metrics
 from hepsmooth.testing import gmsh_meshes
 
-COLUMNS = ("non-orthogonality", "skewness", "scaled-jacobian", "quality")
+COLUMNS = ("non-orthogonality", "internal-non-orthogonality", "skewness", "scaled-jacobian",
+           "quality")  # fmt: skip
 
 
-def noisy_dual(h: float):
+#: The forms of the duals: ``median_dual``'s keywords and the tables' label.
+FORMS = {
+    "merged": ({"merge_faces": True}, "merged faces (polyDualMesh-style)"),
+    "closed": ({"merge_faces": True, "merge_boundary": True},
+               "merged faces, boundary merged too"),
+    "faceted": ({}, "faceted"),
+}  # fmt: skip
+
+
+def noisy_dual(h: float, form: str):
     tets = gmsh_meshes.tet_sphere(h)
-    dual = median_dual(tets.points, tets.cells("tetra"))
+    dual = median_dual(tets.points, tets.cells("tetra"), **FORMS[form][0])
     return distort_interior(dual, 0.3, seed=1, edge=gmsh_meshes.shortest_edges(dual))
 
 
@@ -47,17 +65,20 @@ def hybrid(h: float):
 
 def row(label: str, mesh, invalid: int, seconds: float | None) -> str:
     m = cell_metrics(mesh, COLUMNS)
-    no, sk, sj, q = (m[c] for c in COLUMNS)
+    no, ino, sk, sj, q = (m[c] for c in COLUMNS)
     sj_text = f"{np.nanmin(sj):.3f}" if np.isfinite(sj).any() else "-"
     secs = "-" if seconds is None else f"{seconds:.1f}"
-    return (f"| {label} | {np.nanmax(no):.1f} | {np.nanmean(no):.1f} | {np.nanmax(sk):.2f} | "
-            f"{sj_text} | {np.nanmin(q):.3f} | {invalid} | {secs} |")  # fmt: skip
+    cols = [f"{np.nanmax(no):.1f}", f"{np.nanmean(no):.1f}", f"{np.nanmax(ino):.1f}",
+            f"{np.nanmax(sk):.2f}", sj_text, f"{np.nanmin(q):.3f}", str(invalid),
+            secs]  # fmt: skip
+    return f"| {label} | {' | '.join(cols)} |"
 
 
 def table(name: str, mesh, rounds: int) -> list[str]:
     out = [f"**{name}** ({mesh.num_cells} cells)", "",
-           "| run | max non-orth. | mean non-orth. | max skewness | min scaled Jacobian | "
-           "min quality | invalid | s |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+           "| run | max non-orth. | mean non-orth. | max internal non-orth. | max skewness | "
+           "min scaled Jacobian | min quality | invalid | s |",
+           "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     runs = [("getme", None), ("getme + objective non-orthogonality", "non-orthogonality"),
             ("getme + objective skewness", "skewness")]  # fmt: skip
     for label, objective in runs:
@@ -88,13 +109,24 @@ def main() -> None:
     p.add_argument("--quick", action="store_true")
     p.add_argument("--large", action="store_true")
     p.add_argument("--rounds", type=int, default=20)
+    p.add_argument(
+        "--dual",
+        choices=("all", *FORMS),
+        default="all",
+        help="which form of the median duals to run (default: all)",
+    )
     args = p.parse_args()
-    meshes = [("noisy median dual of a gmsh tet sphere, h = 0.15", lambda: noisy_dual(0.15))]
+    forms = list(FORMS) if args.dual == "all" else [args.dual]
+
+    def duals(h: float) -> list:
+        name = "noisy median dual of a gmsh tet sphere, h = {}, {}"
+        return [(name.format(h, FORMS[f][1]), lambda f=f: noisy_dual(h, f)) for f in forms]
+
+    meshes = duals(0.15)
     if not args.quick:
         meshes.append(("gmsh hybrid box, h = 0.15", lambda: hybrid(0.15)))
     if args.large:
-        meshes.append(("noisy median dual of a gmsh tet sphere, h = 0.07",
-                       lambda: noisy_dual(0.07)))  # fmt: skip
+        meshes += duals(0.07)
     load = os.getloadavg()[0]
     print(f"{cpu()}; load average {load:.1f} at the start; objective_rounds={args.rounds}\n")
     for name, make in meshes:
