@@ -246,13 +246,13 @@ instructions LLVM generated for each. What is left:
   the transforms 1.5–1.7×), not by those whose time is the two transpositions and memory
   (`valid` 1.3×, `apex` 1.4–1.5×): half the bytes, but the same number of loads and stores
   per coordinate in the transposition.
-- **Cold start** (the sample job with an empty numba cache, goal ≤ 6 s): compile time.
-  It went from 34–40 s to 25–28 s when the block passes stopped being compiled once per
-  cell type and the passes that visit cells of any type were compiled for the types a mesh
-  has. What is left is numba's and LLVM's work per kernel (profiled: about 60 % LLVM
+- **Cold start** (the sample job with an empty numba cache, goal ≤ 6 s): met by the
+  shipped kernels, compiled for x86-64-v3 (docs/decisions.md "The cold start: shipped
+  kernels"). Compiling them (`HEPSMOOTH_KERNEL_BUNDLE=0`, or another CPU, Python or numba)
+  takes 21–31 s on 2 cores: numba's and LLVM's work per kernel (profiled: about 60 % LLVM
   optimization and machine code, which numba repeats for every compiled function that
   other kernels call; `getme_blocks`, `evaluate_blocks`, the sequential pass and the reset
-  on top). `hepsmooth warmup` moves it to an install step (docs/simd.md "Compilation").
+  on top; parfors a quarter of it). `hepsmooth warmup` compiles for the host at install.
 - **float32 mesh iteration vs float64**: 1.3–1.9×, not 2×: the gathers through the int64
   connectivity and the float64 weights and qualities do not shrink with the coordinates.
 - **NumPy / transform**: the NumPy references' own time varies by ±20 % between runs, so

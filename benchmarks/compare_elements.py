@@ -171,6 +171,9 @@ def simd_section(cfg) -> Section:
         "AVX2": simd.fresh_measure(simd.avx2_env(), cfg.n),
     }
     native, avx2 = runs["native"], runs["AVX2"]
+    rows = native["kernels"]
+    wide = sum(r.get("packed512", 0) for r in rows) > sum(r.get("packed256", 0) for r in rows)
+    lanes = "512-bit (8 float64 / 16 float32 lanes)" if wide else "256-bit (4 / 8 lanes)"
     sec = Section("SIMD across elements")
     sec.lines += [
         "The element kernels work on blocks of 64 elements transposed to coordinate rows, the "
@@ -183,7 +186,7 @@ def simd_section(cfg) -> Section:
         "interleaved.",
         "",
         f"- this CPU: `{native['isa']['cpu']}`, {native['isa']['vector ISA']}; numba's LLVM "
-        "prefers 256-bit vectors on it (4 float64 / 8 float32 lanes)",
+        f"mostly uses {lanes} vectors on it",
         f"- AVX2 run: `{avx2['isa']['cpu']}`, {avx2['isa']['vector ISA']}",
         "",
         *table(

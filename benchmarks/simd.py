@@ -46,8 +46,12 @@ def isa() -> dict[str, str]:
     from numba.core import config
 
     name = config.CPU_NAME or llvm.get_host_cpu_name()
-    features = config.CPU_FEATURES or llvm.get_host_cpu_features().flatten()
+    features = config.CPU_FEATURES
+    if features is None:
+        features = llvm.get_host_cpu_features().flatten()
     enabled = {f[1:] for f in features.split(",") if f.startswith("+")}
+    if not features:  # the CPU name's own features (hepsmooth's portable x86-64-v3)
+        enabled = {"x86-64-v4": {"avx512f", "avx2"}, "x86-64-v3": {"avx2"}}.get(name, set())
     widest = "AVX-512" if "avx512f" in enabled else "AVX2" if "avx2" in enabled else "SSE"
     return {"cpu": name, "vector ISA": widest, "forced": str(bool(config.CPU_NAME))}
 
@@ -174,7 +178,11 @@ def fresh_measure(env: dict | None = None, n: int = 0) -> dict:
 @functools.cache
 def _fresh_measure(env: tuple[tuple[str, str], ...], n: int) -> str:
     with tempfile.TemporaryDirectory() as cache:
-        full = dict(os.environ, NUMBA_CACHE_DIR=cache, HEPSMOOTH_KERNEL_BUNDLE="0", **dict(env))
+        # This CPU's own target unless env names one: not hepsmooth's default x86-64-v3,
+        # nor the NUMBA_CPU_NAME that this process's kernels (x86-64-v3) set for children.
+        full = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_CPU_")}
+        full.update(NUMBA_CACHE_DIR=cache, HEPSMOOTH_KERNEL_BUNDLE="0",
+                    HEPSMOOTH_KERNEL_TARGET="host", **dict(env))  # fmt: skip
         script = Path(__file__).resolve()
         res = subprocess.run(
             [sys.executable, str(script), "--json", "--here", "--throughput", str(n)],
