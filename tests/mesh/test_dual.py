@@ -49,6 +49,28 @@ def test_generate_dual_writes_a_file_vtk_reads(tmp_path):
     assert (back.cell_volumes() > 0).all()
 
 
+@pytest.mark.parametrize("faces", ["merged", "merged-boundary"])
+def test_generate_dual_with_merged_faces(tmp_path, faces):
+    """``--faces``: what ``median_dual(merge_faces=True[, merge_boundary=True])`` makes,
+    written and read back (each interior dual face one polygon: fewer faces)."""
+    from hepsmooth.mesh.dual import median_dual
+
+    src = tmp_path / "tets.vtu"
+    tets = gm.tet_sphere(0.4)
+    hs.write(src, tets)
+    out = tmp_path / f"{faces}.vtu"
+    proc = run("generate", "dual", str(src), str(out), "--faces", faces)
+    assert proc.returncode == 0, proc.stderr
+    back = hs.read(out)
+    t = hs.read(src)
+    made = median_dual(t.points, t.cells("tetra"), merge_faces=True,
+                       merge_boundary=faces == "merged-boundary")  # fmt: skip
+    faceted = median_dual(t.points, t.cells("tetra"))
+    count = lambda m: sum(b.faces.num_faces for b in m.blocks)  # noqa: E731
+    assert count(back) == count(made) < count(faceted)
+    np.testing.assert_allclose(back.cell_volumes(), made.cell_volumes(), rtol=1e-12)
+
+
 def test_generate_dual_needs_tets_and_two_paths(tmp_path):
     proc = run("generate", "dual", str(tmp_path / "out.vtu"))
     assert_user_error(proc, "generate dual needs an input tet mesh")

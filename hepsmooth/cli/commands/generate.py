@@ -9,6 +9,8 @@ from ..options import encoding_options
 
 NAME = "generate"
 HELP = "Generate a sample mesh: hexagonal prisms, split into heptahedra and pyramids or whole."
+#: ``--faces`` of ``generate dual``: ``median_dual``'s ``merge_faces`` / ``merge_boundary``.
+DUAL_FACES = ("faceted", "merged", "merged-boundary")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -30,6 +32,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--distort", type=float, default=0.0, help="interior node noise / edge (default 0)"
     )
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument(
+        "--faces",
+        choices=DUAL_FACES,
+        default="faceted",
+        help="dual: faceted (every planar piece a face; default), merged (one polygon per"
+        " pair of neighbouring cells, as polyhedral converters make it) or merged-boundary"
+        " (the boundary nodes' faces merged too)",
+    )
     p.add_argument("--edge", type=float, default=1.0, help="hexagon edge length (default 1)")
     p.add_argument(
         "--height",
@@ -52,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     kw = dict(file_format=args.output_format, pieces=args.pieces)
     check_output(source, output, None, **kw)
     if source is not None:
-        mesh = _dual_of(source, args.distort, args.seed)
+        mesh = _dual_of(source, args.distort, args.seed, args.faces)
     else:
         make = prism_honeycomb if args.kind == "prisms" else honeycomb
         mesh = make(args.nx, args.ny, args.nz, args.distort, args.seed, args.edge, args.height)
@@ -62,9 +72,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _dual_of(path: str, distort: float, seed: int):
+def _dual_of(path: str, distort: float, seed: int, faces: str = "faceted"):
     """The median dual of the tets of ``path`` (their interior distorted first by
-    ``--distort``, which keeps every tet valid)."""
+    ``--distort``, which keeps every tet valid), its faces as ``--faces`` says."""
     from ...mesh.dual import median_dual
     from ...mesh.generate import distort_interior, shortest_edges
     from ...mesh.model import CellBlock, Mesh
@@ -75,4 +85,8 @@ def _dual_of(path: str, distort: float, seed: int):
     tets = Mesh(source.points, [CellBlock("tetra", source.cells("tetra"))])
     if distort > 0:
         tets = distort_interior(tets, distort, seed=seed, edge=shortest_edges(tets))
-    return median_dual(tets.points, tets.cells("tetra"))
+    merge = {"merge_faces": faces != "faceted", "merge_boundary": faces == "merged-boundary"}
+    try:
+        return median_dual(tets.points, tets.cells("tetra"), **merge)
+    except ValueError as exc:  # merged-boundary on a mesh whose boundary is not closed
+        raise UserError(f"{path}: --faces {faces}: {exc}") from None
