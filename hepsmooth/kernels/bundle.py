@@ -39,8 +39,12 @@ from pathlib import Path
 #: The portable target: LLVM's name of the x86-64 microarchitecture level 3, with its
 #: own features (``NUMBA_CPU_FEATURES`` empty).
 PORTABLE_CPU = "x86-64-v3"
-#: The host features that x86-64-v3 needs (LLVM's names; levels 1-2 are implied by them).
-PORTABLE_FEATURES = ("avx", "avx2", "bmi", "bmi2", "f16c", "fma", "lzcnt", "movbe", "xsave")
+#: The host features that x86-64-v3 needs, level 2's with them (LLVM's names; a virtual
+#: machine may hide some of them).
+PORTABLE_FEATURES = (
+    "cx16", "sahf", "popcnt", "sse3", "ssse3", "sse4.1", "sse4.2",
+    "avx", "avx2", "bmi", "bmi2", "f16c", "fma", "lzcnt", "movbe", "xsave",
+)  # fmt: skip
 #: Environment variable choosing the target: ``auto`` (default: the host where
 #: ``hepsmooth warmup`` compiled for it, :func:`host_marker`; else portable), ``portable``
 #: or ``host``.
