@@ -132,7 +132,7 @@ def select_target() -> str:
         return "host"
     if not _host_has_portable_features():
         return "host"
-    if requested == "auto" and _exists(host_marker()):
+    if requested == "auto" and (marker := host_marker()) is not None and marker.exists():
         return "host"
     # numba re-reads its configuration from the environment before each compilation, so
     # the environment is set too (and Dask workers and other child processes inherit it).
@@ -142,10 +142,6 @@ def select_target() -> str:
     if config is not None:
         config.CPU_NAME, config.CPU_FEATURES = PORTABLE_CPU, ""
     return PORTABLE_CPU
-
-
-def _exists(path: Path | None) -> bool:
-    return path is not None and path.exists()
 
 
 def host_marker() -> Path | None:
@@ -169,7 +165,10 @@ def host_marker() -> Path | None:
 
 
 def mark_host_kernels() -> Path | None:
-    """Write :func:`host_marker` (after every kernel was compiled for the host)."""
+    """Write :func:`host_marker` (after every kernel was compiled for the host); nothing
+    with a ``NUMBA_CPU_NAME`` set (numba then compiled for that CPU, not the host's)."""
+    if "NUMBA_CPU_NAME" in os.environ:
+        return None
     path = host_marker()
     if path is not None:
         _write_atomically(path, b"compiled by hepsmooth warmup for this host\n")

@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {name:<28} {seconds:6.1f} s")
 
     seconds = warm_up(step)
-    if jit.TARGET == "host" and args.target == "host" and "NUMBA_CPU_NAME" not in os.environ:
+    if jit.TARGET == "host" and args.target == "host":
         bundle.mark_host_kernels()  # later runs on this machine choose these kernels
     print(f"kernels for {jit.TARGET} compiled or loaded in {seconds:.1f} s; "
           "later runs load them from the cache")  # fmt: skip
