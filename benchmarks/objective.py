@@ -1,5 +1,6 @@
 """Smoothing for a solver metric (docs/spec.md §9.5, issue 27): ``getme`` against ``getme``
-with ``objective="non-orthogonality"`` and with ``objective="skewness"``.
+with ``objective="non-orthogonality"``, ``"skewness"``, both at once, and checkMesh's pair
+``"internal-non-orthogonality,internal-skewness"``.
 
 Meshes: noisy median duals of gmsh tet spheres (interior nodes moved by up to 0.3 of their
 shortest edge, ``distort_interior``), in three forms: *merged* (``merge_faces=True``: one
@@ -11,7 +12,8 @@ planar piece its own face, ``median_dual``'s default); and gmsh's hybrid box
 (``hybrid_box``, hexahedra, prisms, pyramids and tets, as gmsh makes it), boundary held.
 Columns: max and mean non-orthogonality (degrees; hepsmooth's rule, boundary faces
 included), max internal non-orthogonality (internal faces only: OpenFOAM's checkMesh
-rule), max skewness, min scaled Jacobian (Verdict; "-" where no cell has it: polyhedra),
+rule), max skewness (all faces: checkMesh's "Max skewness"), max internal skewness, min
+scaled Jacobian (Verdict; "-" where no cell has it: polyhedra),
 min normalized quality, invalid cells, seconds of the run.
 
 ::
@@ -38,8 +40,17 @@ from hepsmooth.mesh.generate import distort_interior
 from hepsmooth.mesh.metrics import cell_metrics
 from hepsmooth.testing import gmsh_meshes
 
-COLUMNS = ("non-orthogonality", "internal-non-orthogonality", "skewness", "scaled-jacobian",
-           "quality")  # fmt: skip
+COLUMNS = ("non-orthogonality", "internal-non-orthogonality", "skewness", "internal-skewness",
+           "scaled-jacobian", "quality")  # fmt: skip
+#: The runs: a label and the objective (None: ``getme`` alone).
+RUNS = (
+    ("getme", None),
+    ("getme + objective non-orthogonality", "non-orthogonality"),
+    ("getme + objective skewness", "skewness"),
+    ("getme + objective non-orthogonality,skewness", "non-orthogonality,skewness"),
+    ("getme + objective internal-non-orthogonality,internal-skewness",
+     "internal-non-orthogonality,internal-skewness"),
+)  # fmt: skip
 
 
 #: The forms of the duals: ``median_dual``'s keywords and the tables' label.
@@ -65,23 +76,21 @@ def hybrid(h: float):
 
 def row(label: str, mesh, invalid: int, seconds: float | None) -> str:
     m = cell_metrics(mesh, COLUMNS)
-    no, ino, sk, sj, q = (m[c] for c in COLUMNS)
+    no, ino, sk, isk, sj, q = (m[c] for c in COLUMNS)
     sj_text = f"{np.nanmin(sj):.3f}" if np.isfinite(sj).any() else "-"
     secs = "-" if seconds is None else f"{seconds:.1f}"
     cols = [f"{np.nanmax(no):.1f}", f"{np.nanmean(no):.1f}", f"{np.nanmax(ino):.1f}",
-            f"{np.nanmax(sk):.2f}", sj_text, f"{np.nanmin(q):.3f}", str(invalid),
-            secs]  # fmt: skip
+            f"{np.nanmax(sk):.2f}", f"{np.nanmax(isk):.2f}", sj_text, f"{np.nanmin(q):.3f}",
+            str(invalid), secs]  # fmt: skip
     return f"| {label} | {' | '.join(cols)} |"
 
 
 def table(name: str, mesh, rounds: int) -> list[str]:
     out = [f"**{name}** ({mesh.num_cells} cells)", "",
            "| run | max non-orth. | mean non-orth. | max internal non-orth. | max skewness | "
-           "min scaled Jacobian | min quality | invalid | s |",
-           "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
-    runs = [("getme", None), ("getme + objective non-orthogonality", "non-orthogonality"),
-            ("getme + objective skewness", "skewness")]  # fmt: skip
-    for label, objective in runs:
+           "max internal skewness | min scaled Jacobian | min quality | invalid | s |",
+           "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for label, objective in RUNS:
         t = time.perf_counter()
         smoothed, info = hs.smooth_mesh(mesh, "getme", objective=objective, return_info=True,
                                         objective_rounds=rounds)  # fmt: skip
@@ -108,7 +117,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--quick", action="store_true")
     p.add_argument("--large", action="store_true")
-    p.add_argument("--rounds", type=int, default=20)
+    p.add_argument("--rounds", type=int, default=50)
     p.add_argument(
         "--dual",
         choices=("all", *FORMS),

@@ -1,20 +1,22 @@
 """Smoothing for a solver metric (docs/spec.md §9.5): after a method's phases, a greedy local
 search moves the free nodes of the worst cells by a registered metric
-(:data:`hepsmooth.mesh.metrics.METRICS`: non-orthogonality, skewness, scaled Jacobian, ...),
-with the normalized quality as a guard.
+(:data:`hepsmooth.mesh.metrics.METRICS`: non-orthogonality, skewness, scaled Jacobian, ...)
+or by several at once (each scaled to its worst value at the start, the worst of them), with
+the normalized quality as a guard.
 
 Each round evaluates the metric on every cell, takes the worst cells (``fraction`` of them,
-at least one), and makes their free, non-sliding nodes candidates, the worst cell's first
-(at most ``MAX_CANDIDATES``). The candidates are split into *independent sets*:
-no two nodes of a set share a cell of their *metric neighbourhood* (the node's cells and
-their face neighbours, whose values change when the node moves: finite-volume metrics use
-neighbour centres), so the nodes of a set are tried all at once. Per set a few trial
-displacements (toward the mean of a node's edge neighbours, toward its GETMe simultaneous
-image, and ± a step along one axis, x, y, z in turn by round, scaled by its edge length
-and halved when a node finds no move) are evaluated with one metric evaluation each. A
-node keeps its best trial that lowers the worst value of its neighbourhood (raises it,
-for a "higher is better" metric) and keeps every cell of its own valid with quality at
-least the mesh's minimum before the phase.
+at least one), and makes their live nodes (free, not sliding, not retired) candidates, the
+worst cell's first (at most ``MAX_CANDIDATES``). The candidates are split into
+*independent sets*: no two nodes of a set share a cell of their *metric neighbourhood* (the
+node's cells and their face neighbours, whose values change when the node moves:
+finite-volume metrics use neighbour centres), so the nodes of a set are tried all at once.
+Per set a few trial displacements (toward the mean of a node's edge neighbours, toward its
+GETMe simultaneous image, and ± a step along one axis, x, y, z in turn by round, scaled by
+its edge length and halved when a node finds no move) are evaluated with one metric
+evaluation each. A node keeps its best trial in the *leximax* order of its neighbourhood's
+values (the worst first; the worst may stay as it is, a face of held nodes, while the next
+improves) that keeps every cell of its own valid with quality at least the mesh's minimum
+before the phase; a node without a move ``RETIRE`` times in a row is retired.
 
 The trials of a set are evaluated on the cells they can change only (:class:`LocalTrials`: a
 small mesh of the set's neighbourhoods and their face neighbours), the whole mesh once a
@@ -45,18 +47,23 @@ GETME_STEPS = (1.0, 0.5)
 #: The axis steps start at this fraction of a node's mean edge length.
 AXIS_STEP = 0.1
 #: Most candidate nodes per round (the worst cells' nodes first).
-MAX_CANDIDATES = 24
-#: Rounds without the worst value improving by more than ``tol`` before the phase stops.
-PATIENCE = 3
+MAX_CANDIDATES = 96
+#: Tries in a row without a move after which a node is no longer a candidate.
+RETIRE = 3
 
 
 def check_objective(name: Any) -> str | None:
-    """``name`` as a registered metric name (None: no objective); else ``InputError``."""
+    """``name`` as registered metric names, comma-separated (``"non-orthogonality,skewness"``;
+    None: no objective); else ``InputError``."""
     if name is None:
         return None
-    if not isinstance(name, str) or name not in METRICS:
-        raise InputError(f"unknown objective {name!r}; known: {', '.join(METRICS)}")
-    return name
+    names = [n.strip() for n in name.split(",")] if isinstance(name, str) else [name]
+    for n in names:
+        if not isinstance(n, str) or n not in METRICS:
+            raise InputError(f"unknown objective {n!r}; known: {', '.join(METRICS)}")
+    if len(set(names)) < len(names):
+        raise InputError(f"objective {name!r} names a metric twice; expected distinct names")
+    return ",".join(names)
 
 
 class MovingCache(MetricCache):
@@ -94,20 +101,54 @@ class MovingCache(MetricCache):
 
 
 class MetricEvaluator:
-    """One metric of ``mesh`` at any node positions: :meth:`badness` ``(num_cells,)``, lower
-    is better whatever the metric's direction (``-value`` for "higher"), NaN kept."""
+    """The objective's metrics of ``mesh`` at any node positions. :meth:`values` ``(k,
+    num_cells)``; :meth:`badness` ``(num_cells,)``, lower is better whatever the metrics'
+    directions, NaN where no metric is defined.
 
-    def __init__(self, mesh: Mesh, name: str) -> None:
-        self.mesh, self.metric = mesh, METRICS[name]
-        self.sign = 1.0 if self.metric.better == "lower" else -1.0
+    One metric: its value, negated for "higher". Several (docs/spec.md §9.5): each one's
+    badness ``b`` mapped to ``(b - b_ideal) / (b_worst - b_ideal)`` with the constants
+    ``scales`` (:meth:`calibrate`: the ideal value, else the median, and the worst value at
+    the phase's start), so 1 is a metric's worst at the start, then the largest of them."""
+
+    def __init__(self, mesh: Mesh, names: str, scales: np.ndarray | None = None) -> None:
+        self.mesh, self.names = mesh, names
+        self.metrics = [METRICS[n] for n in names.split(",")]
+        self.signs = np.array([1.0 if m.better == "lower" else -1.0 for m in self.metrics])
+        self.scales = scales
         self.keep: dict[str, Any] = {}
 
     def values(self, P: np.ndarray) -> np.ndarray:
         cache = MovingCache(self.mesh.with_points(P), self.keep)
-        return np.asarray(self.metric.compute(cache), dtype=np.float64)
+        return np.stack([np.asarray(m.compute(cache), dtype=np.float64) for m in self.metrics])
+
+    def calibrate(self, V: np.ndarray) -> None:
+        """Set the scales of several metrics from their values ``V`` at the phase's start."""
+        if len(self.metrics) == 1:
+            return
+        self.scales = np.zeros((len(self.metrics), 2))
+        for k, (m, b) in enumerate(zip(self.metrics, self.signs[:, None] * V, strict=True)):
+            b = b[np.isfinite(b)]
+            if not len(b):
+                self.scales[k] = 0.0, 1.0
+                continue
+            lo = self.signs[k] * m.ideal if m.ideal is not None else float(np.median(b))
+            hi = float(b.max())
+            self.scales[k] = lo, hi if hi > lo else lo + 1.0
+
+    def combine(self, V: np.ndarray) -> np.ndarray:
+        """The badness of values ``V`` ``(k, cells)``."""
+        b = self.signs[:, None] * V
+        if len(self.metrics) == 1:
+            return b[0]
+        lo, hi = self.scales[:, :1], self.scales[:, 1:]
+        z = (b - lo) / (hi - lo)
+        none = np.isnan(z).all(axis=0)
+        z = np.where(np.isnan(z), -np.inf, z).max(axis=0)
+        z[none] = np.nan
+        return z
 
     def badness(self, P: np.ndarray) -> np.ndarray:
-        return self.sign * self.values(P)
+        return self.combine(self.values(P))
 
 
 def _csr_rows(ptr: np.ndarray, idx: np.ndarray, rows: np.ndarray) -> np.ndarray:
@@ -153,17 +194,20 @@ class Neighbourhoods:
         return _csr_rows(state.A.cptr, state.A.cnodes, loc)
 
 
-def _candidates(state, hoods: Neighbourhoods, bad: np.ndarray, movable: np.ndarray,
-                fraction: float) -> np.ndarray:  # fmt: skip
-    """The movable nodes of the worst cells, the nodes of worse cells first (each once, at
-    most ``MAX_CANDIDATES``)."""
+def _worst_cells(bad: np.ndarray, fraction: float) -> np.ndarray:
+    """The worst ``ceil(fraction × defined cells)`` cells (at least one), worst first."""
     defined = np.flatnonzero(np.isfinite(bad))
-    if not len(defined):
-        return np.zeros(0, dtype=np.int64)
-    k = max(1, int(np.ceil(fraction * len(defined))))
-    worst = defined[np.argsort(-bad[defined], kind="stable")[:k]]
-    nodes = np.concatenate([hoods.cell_nodes(state, np.array([c])) for c in worst])
-    nodes = nodes[movable[nodes]]
+    k = max(1, int(np.ceil(fraction * len(defined)))) if len(defined) else 0
+    return defined[np.argsort(-bad[defined], kind="stable")[:k]]
+
+
+def _candidates(state, hoods: Neighbourhoods, bad: np.ndarray, live: np.ndarray,
+                fraction: float) -> np.ndarray:  # fmt: skip
+    """The live nodes of the worst ``fraction`` of cells, the nodes of worse cells first, each
+    once, at most ``MAX_CANDIDATES``: held and retired nodes are passed over, so a worst cell
+    that cannot improve does not use up the round."""
+    nodes = hoods.cell_nodes(state, _worst_cells(bad, fraction))
+    nodes = nodes[live[nodes]]
     _, first = np.unique(nodes, return_index=True)
     return nodes[np.sort(first)][:MAX_CANDIDATES]
 
@@ -214,7 +258,6 @@ def improve_metric(mesh: Mesh, state: MeshState, name: str, rounds: int, fractio
                    tol: float) -> dict[str, Any]:  # fmt: skip
     """Run the phase on ``state`` (in place); returns the report ``MeshInfo.objective``."""
     t0 = time.perf_counter()
-    metric = METRICS[name]
     ev = MetricEvaluator(mesh, name)
     table = ev.keep["face_table"] = face_table(mesh)
     hoods = Neighbourhoods(mesh, state, table)
@@ -224,47 +267,60 @@ def improve_metric(mesh: Mesh, state: MeshState, name: str, rounds: int, fractio
     # min(a cell's quality, the mesh minimum) is the mesh minimum: one floor for every cell
     floor = state.min if len(state.q) else 0.0
     before = ev.values(state.P)
-    ok0 = np.isfinite(before)
+    ev.calibrate(before)
+    bad = ev.combine(before)
+    ok0 = np.isfinite(bad)
     step = None
-    moves = done = stalled = 0
+    fails = np.zeros(len(state.P), dtype=np.int64)
+    local: dict[tuple, LocalTrials] = {}  # a set's small mesh, kept for later rounds
+    moves = done = 0
     evaluations = 1
-    bad = ev.sign * before
-    worst = float(np.nanmax(bad)) if ok0.any() else np.nan
     for _ in range(rounds if ok0.any() else 0):
         done += 1
-        accepted = 0
+        accepted = 0  # a round with none may still succeed: other axes, shorter steps
         lap, image, length = _targets(state, MESH_SIGMA)
         if step is None:
             step = AXIS_STEP * length
-        cands = _candidates(state, hoods, np.where(ok0, bad, np.nan), movable, fraction)
+        live = movable & (fails < RETIRE)
+        cands = _candidates(state, hoods, np.where(ok0, bad, np.nan), live, fraction)
+        if not len(cands):  # every node of the worst cells is held or retired
+            done -= 1
+            break
         sets, around = _independent_sets(cands, hoods, mesh.num_cells)
         for S in sets:
-            accepted += _try_set(state, ev, S, around, hoods, bad, ok0, floor, lap, image,
-                                 step, done)  # fmt: skip
+            moved = _try_set(state, ev, S, around, hoods, bad, ok0, floor, lap, image,
+                             step, done, tol, local)  # fmt: skip
+            fails[S] = np.where(moved, 0, fails[S] + 1)
+            accepted += int(moved.sum())
             evaluations += 1 + len(LAPLACE_STEPS) + len(GETME_STEPS) + 2
-        bad = ev.sign * ev.values(state.P)  # the whole mesh once a round: the next candidates
+        bad = ev.badness(state.P)  # the whole mesh once a round: the next candidates
+        state.evaluate()
         evaluations += 1
         moves += accepted
-        new = float(np.nanmax(np.where(ok0, bad, np.nan)))
-        gain = worst - new
-        worst = new
-        if accepted == 0:
-            break
-        stalled = stalled + 1 if gain <= tol * max(abs(new), 1e-12) else 0
-        if stalled >= PATIENCE:
-            break
     after = ev.values(state.P)
+    per = [_summary(m, b, a) for m, b, a in zip(ev.metrics, before, after, strict=True)]
     return {
+        **per[0],
         "name": name,
-        "better": metric.better,
-        "worst_before": _worst(before, ok0, metric.better),
-        "mean_before": float(np.mean(before[ok0])) if ok0.any() else np.nan,
-        "worst_after": _worst(after, ok0, metric.better),
-        "mean_after": float(np.mean(after[ok0])) if ok0.any() else np.nan,
+        "metrics": per,
         "rounds": done,
         "moves": moves,
         "evaluations": evaluations,
         "seconds": time.perf_counter() - t0,
+    }
+
+
+def _summary(metric, before: np.ndarray, after: np.ndarray) -> dict[str, Any]:
+    """One metric's worst and mean before and after the phase (its defined cells)."""
+    ok = np.isfinite(before)
+    mean = (lambda v: float(np.mean(v[ok]))) if ok.any() else (lambda v: np.nan)
+    return {
+        "name": metric.name,
+        "better": metric.better,
+        "worst_before": _worst(before, ok, metric.better),
+        "mean_before": mean(before),
+        "worst_after": _worst(after, ok, metric.better),
+        "mean_after": mean(after),
     }
 
 
@@ -286,7 +342,8 @@ class LocalTrials:
     phase, five kernels of 10 ms each per trial)."""
 
     def __init__(self, mesh: Mesh, state: MeshState, hoods: Neighbourhoods, S: np.ndarray,
-                 hood_cells: np.ndarray, own: np.ndarray, name: str) -> None:  # fmt: skip
+                 hood_cells: np.ndarray, own: np.ndarray,
+                 ev: MetricEvaluator) -> None:  # fmt: skip
         from .partition import piece
 
         ring = np.unique(np.concatenate([hood_cells, _csr_rows(hoods.adj_ptr, hoods.adj,
@@ -294,8 +351,9 @@ class LocalTrials:
         part = np.zeros(mesh.num_cells, dtype=np.int64)
         part[ring] = 1
         local = piece(mesh.with_points(state.P), part, 1)
+        self.node_ids = local.node_ids
         self.points = np.array(local.mesh.points)
-        self.ev = MetricEvaluator(local.mesh, name)
+        self.ev = MetricEvaluator(local.mesh, ev.names, ev.scales)
         self.read = np.searchsorted(local.cell_ids, hood_cells)  # piece's ids ascend
         self.nodes = np.searchsorted(local.node_ids, S)
         cells = np.unique(own)
@@ -303,6 +361,12 @@ class LocalTrials:
         self.guard = MeshState(sub, state.P[sub_nodes], np.zeros(len(sub_nodes), dtype=bool))
         self.guard_cells = np.searchsorted(cells, own)
         self.guard_nodes = np.searchsorted(sub_nodes, S)
+        self.sub_nodes = sub_nodes
+
+    def refresh(self, state: MeshState) -> None:
+        """Take the current positions of ``state`` (the same set, in a later round)."""
+        self.points[:] = state.P[self.node_ids]
+        self.guard.P[:] = state.P[self.sub_nodes]
 
     def badness(self, x: np.ndarray) -> np.ndarray:
         """The metric's badness of the neighbourhood cells with the set's nodes at ``x``."""
@@ -319,8 +383,8 @@ class LocalTrials:
 
 def _try_set(state: MeshState, ev: MetricEvaluator, S: np.ndarray, around: dict,
              hoods: Neighbourhoods, bad: np.ndarray, ok0: np.ndarray, floor: float,
-             lap: np.ndarray, image: np.ndarray, step: np.ndarray,
-             axis_of: int) -> int:  # fmt: skip
+             lap: np.ndarray, image: np.ndarray, step: np.ndarray, axis_of: int,
+             tol: float, cache: dict) -> np.ndarray:  # fmt: skip
     """Try the trial moves of the independent set ``S`` at once (on :class:`LocalTrials`);
     apply each node's best, and update ``bad`` on the cells they changed. Returns the nodes
     moved (their axis step halves when they found no move)."""
@@ -330,15 +394,20 @@ def _try_set(state: MeshState, ev: MetricEvaluator, S: np.ndarray, around: dict,
     hcat = np.concatenate(hood)
     own = [hoods.cells(int(n)) for n in S]
     optr = np.r_[0, np.cumsum([len(c) for c in own])].astype(np.int64)
-    trials_of = LocalTrials(ev.mesh, state, hoods, S, hcat, np.concatenate(own), ev.metric.name)
+    key = tuple(S.tolist())
+    trials_of = cache.get(key)
+    if trials_of is None:
+        trials_of = cache[key] = LocalTrials(ev.mesh, state, hoods, S, hcat,
+                                             np.concatenate(own), ev)  # fmt: skip
+    else:
+        trials_of.refresh(state)
 
-    def worst_of(b: np.ndarray) -> np.ndarray:  # ``b`` on ``hcat``
+    def ranked(b: np.ndarray) -> np.ndarray:  # ``b`` on ``hcat``: each hood's values, worst first
         v = np.where(ok0[hcat], b, -np.inf)
         v = np.where(np.isnan(v), np.inf, v)  # a defined value that became NaN: refused
-        return np.maximum.reduceat(v, hptr[:-1])
+        return _ranked(v, hptr)
 
-    current = worst_of(bad[hcat])
-    best, choice = current.copy(), np.full(len(S), -1)
+    best, choice = ranked(bad[hcat]), np.full(len(S), -1)
     trials = [s * (lap[S] - x) for s in LAPLACE_STEPS]
     trials += [s * (image[S] - x) for s in GETME_STEPS]
     axis = axis_of % 3
@@ -348,15 +417,40 @@ def _try_set(state: MeshState, ev: MetricEvaluator, S: np.ndarray, around: dict,
         trials.append(d)
     for i, d in enumerate(trials):
         passes = np.logical_and.reduceat(trials_of.guarded(x + d, floor), optr[:-1])
-        value = worst_of(trials_of.badness(x + d))
-        better = passes & (value < best - 1e-12 * np.maximum(np.abs(best), 1.0))
+        value = ranked(trials_of.badness(x + d))
+        better = passes & _lex_less(value, best, tol)
         best[better], choice[better] = value[better], i
     moved = choice >= 0
     new = x.copy()
     for j in np.flatnonzero(moved):
         new[j] += trials[choice[j]][j]
-    state.P[S] = new.astype(state.P.dtype)
-    state.evaluate()
+    state.P[S] = new.astype(state.P.dtype)  # ``state.q`` is refreshed once a round
     bad[hcat] = trials_of.badness(new)
     step[S[~moved]] *= 0.5
-    return int(moved.sum())
+    return moved
+
+
+def _ranked(v: np.ndarray, ptr: np.ndarray) -> np.ndarray:
+    """Rows ``v[ptr[j]:ptr[j + 1]]`` sorted worst first, padded with -inf: ``(len(ptr) - 1,
+    max row length)``."""
+    n = np.diff(ptr)
+    out = np.full((len(n), int(n.max()) if len(n) else 0), -np.inf)
+    row = np.repeat(np.arange(len(n)), n)
+    col = np.arange(len(v)) - np.repeat(ptr[:-1], n)
+    out[row, col] = v
+    return -np.sort(-out, axis=1)
+
+
+def _lex_less(a: np.ndarray, b: np.ndarray, tol: float) -> np.ndarray:
+    """Per row: ``a`` better than ``b`` in the leximax order. Both sorted worst first, the
+    values are compared in turn: ``a`` must be no worse (1e-12 relative) at each one until
+    one is better by more than ``tol`` relative. So a neighbourhood's worst cell never gets
+    worse, yet a move that leaves it as it is (a face of held nodes) may improve the next."""
+    scale = np.maximum(np.abs(np.where(np.isfinite(b), b, 0.0)), 1.0)
+    with np.errstate(invalid="ignore"):  # inf - inf: equal values, caught by ``a == b``
+        worse = (a > b + 1e-12 * scale) & (a != b)
+        better = (a < b - tol * scale) & (a != b)
+    decided = worse | better
+    first = np.argmax(decided, axis=1)
+    rows = np.arange(len(a))
+    return decided.any(axis=1) & better[rows, first]

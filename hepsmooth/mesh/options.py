@@ -234,17 +234,20 @@ class ObjectiveChoice:
     objective: str | None = option(
         None,
         "after the method's phases, improve the worst cells by this metric (any of "
-        "'hepsmooth quality --metrics': non-orthogonality, skewness, scaled-jacobian, ...), "
-        "never lowering a cell's quality below the mesh's minimum before it",
-        metavar="NAME",
+        "'hepsmooth quality --metrics': non-orthogonality, skewness, scaled-jacobian, ...) "
+        "or by several, comma-separated (non-orthogonality,skewness: the worst of each "
+        "scaled to its value at the start), never lowering a cell's quality below the "
+        "mesh's minimum before it",
+        metavar="NAME[,NAME...]",
     )
-    objective_rounds: int = option(20, "round limit of the --objective phase", type=int)
+    objective_rounds: int = option(50, "round limit of the --objective phase", type=int)
     objective_fraction: float = option(
-        0.02, "--objective: the worst fraction of cells whose nodes move each round", type=float
+        0.02, "--objective: the worst fraction of cells whose nodes may move", type=float
     )
     objective_tol: float = option(
         1e-3,
-        "--objective: stop after 3 rounds that improve the worst value by at most this (relative)",
+        "--objective: the least relative improvement a move must bring to a cell's value "
+        "(a node without one 3 times in a row is passed over)",
         type=float,
     )
 

@@ -206,9 +206,11 @@ class MeshInfo:
     qualities are measured against (docs/spec.md §4.11: ``"regular"``, ``"initial-size"``,
     ``"initial"`` or ``"field"``; ``"auto"`` resolved), ``target_reason`` why ``"auto"`` took
     the initial target (None otherwise). ``objective`` (``smooth_mesh(objective=...)``,
-    docs/spec.md §9.5): ``name``, ``better``, ``worst_before``/``worst_after`` and
-    ``mean_before``/``mean_after`` of that metric around the phase, ``rounds``, ``moves``
-    (nodes moved), ``evaluations`` (metric evaluations) and ``seconds``; None without it.
+    docs/spec.md §9.5): ``name`` (the objective's metrics, comma-separated), ``metrics``
+    (per metric: ``name``, ``better``, ``worst_before``/``worst_after`` and
+    ``mean_before``/``mean_after`` around the phase; the first metric's also at the top
+    level), ``rounds``, ``moves`` (nodes moved), ``evaluations`` (metric evaluations) and
+    ``seconds``; None without it.
 
     Examples
     --------
@@ -308,11 +310,13 @@ class MeshInfo:
             lines.append(layer_line(lay["before"], lay["after"], lay["mode"]))
         if self.objective is not None:
             o = self.objective
-            lines.append(
-                f"objective {o['name']}: worst {o['worst_before']:.4g} -> {o['worst_after']:.4g},"
-                f" mean {o['mean_before']:.4g} -> {o['mean_after']:.4g} ({o['better']} is "
-                f"better; {o['rounds']} rounds, {o['moves']} moves, {o['seconds']:.2f} s)"
-            )
+            for i, m in enumerate(o.get("metrics", [o])):
+                run = f"; {o['rounds']} rounds, {o['moves']} moves, {o['seconds']:.2f} s"
+                lines.append(
+                    f"objective {m['name']}: worst {m['worst_before']:.4g} -> "
+                    f"{m['worst_after']:.4g}, mean {m['mean_before']:.4g} -> "
+                    f"{m['mean_after']:.4g} ({m['better']} is better{run if i == 0 else ''})"
+                )
         lines += self._node_lines()
         return "\n".join(lines)
 

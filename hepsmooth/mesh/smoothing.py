@@ -86,7 +86,7 @@ class RunOptions:
         if keywords.get("objective") is not None:  # lazily: the metrics import numba
             from .objective import check_objective
 
-            check_objective(keywords["objective"])
+            keywords["objective"] = check_objective(keywords["objective"])
         return cls(
             phase_settings(method, {k: keywords.get(k) for k in PHASE_KEYWORDS}),
             NodePolicy.of(**pick(NodePolicy)),
@@ -344,17 +344,20 @@ def smooth_mesh(
         Smoothing for a solver metric (docs/spec.md §9.5): after the method's phases, a
         greedy local search moves the free, non-sliding nodes of the worst cells by this
         metric of :data:`hepsmooth.mesh.metrics.METRICS` (``"non-orthogonality"``,
-        ``"skewness"``, ``"scaled-jacobian"``, ...; its ``better`` says which way), never
-        making a cell invalid nor any cell's normalized quality lower than the mesh's
-        minimum before the phase. ``MeshInfo.objective`` reports it.
+        ``"skewness"``, ``"scaled-jacobian"``, ...; its ``better`` says which way), or by
+        several, comma-separated (``"non-orthogonality,skewness"``: each scaled to its worst
+        value at the start, the worst of them), never making a cell invalid nor any cell's
+        normalized quality lower than the mesh's minimum before the phase.
+        ``MeshInfo.objective`` reports it.
         An unknown name raises ``ValueError`` naming the known ones.
-    objective_rounds : int, default 20
+    objective_rounds : int, default 50
         Round limit of that phase.
     objective_fraction : float in (0, 1], default 0.02
-        The worst fraction of cells (at least one) whose nodes it moves each round.
+        The worst fraction of cells (at least one) whose nodes it may move.
     objective_tol : float >= 0, default 1e-3
-        It stops after 3 rounds that improve the worst value by at most this (relative),
-        or after a round without an accepted move.
+        The least relative improvement a move must bring to some cell's value (compared
+        worst first: no value may get worse before it). A node without a move 3 times in a
+        row is passed over; the phase stops when the worst cells have no node left.
     return_info : bool, default False
         Also return a :class:`~hepsmooth.mesh.results.MeshInfo` (before/after
         statistics per cell type, history, timing), as ``smooth`` returns its

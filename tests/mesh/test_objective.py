@@ -99,3 +99,58 @@ def test_partitioned_runs_refuse_an_objective():
 
     with pytest.raises(InputError, match="is not partitioned"):
         run_options("getme", {"objective": "skewness"})
+
+
+def test_leximax_order():
+    from hepsmooth.mesh.objective import _lex_less, _ranked
+
+    old = _ranked(np.array([5.0, 1.0, 3.0, 5.0, 4.0, 2.0, 5.0, 2.0]), np.array([0, 3, 6, 8]))
+    assert np.array_equal(old[0], [5.0, 3.0, 1.0])  # each row worst first, -inf padded
+    assert np.array_equal(old[2], [5.0, 2.0, -np.inf])
+    new = np.array(
+        [
+            [5.0, 2.0, 1.0],  # the worst as it was, the next better by more than tol: better
+            [5.0 + 1e-6, 1.0, 0.0],  # the worst worse: refused, however good the rest
+            [5.0, 2.0 - 1e-5, -np.inf],  # better by less than tol: not a move
+        ]
+    )
+    assert _lex_less(new, old, 1e-3).tolist() == [True, False, False]
+    assert _lex_less(new, old, 0.0).tolist() == [True, False, True]
+    assert not _lex_less(old, old, 0.0).any()  # equal rows (with -inf padding) are no move
+
+
+def test_objective_names_are_checked():
+    from hepsmooth.mesh.objective import check_objective
+
+    assert check_objective(" non-orthogonality, skewness") == "non-orthogonality,skewness"
+    with pytest.raises(InputError, match="names a metric twice"):
+        check_objective("skewness,skewness")
+    with pytest.raises(InputError, match="unknown objective 'skewnes'"):
+        check_objective("non-orthogonality,skewnes")
+
+
+@pytest.fixture(scope="module")
+def noisy_closed_dual():
+    """polyDualMesh's layout: merged faces, one boundary face per boundary node."""
+    tets = gmsh_meshes.tet_sphere(0.3)
+    dual = median_dual(tets.points, tets.cells("tetra"), merge_faces=True, merge_boundary=True)
+    return distort_interior(dual, 0.3, seed=1, edge=gmsh_meshes.shortest_edges(dual))
+
+
+def test_two_metrics_at_once(noisy_closed_dual):
+    """Both maxima fall below getme's, in one run; the report has a line per metric."""
+    names = ("non-orthogonality", "skewness")
+    base = hs.smooth_mesh(noisy_closed_dual, "getme")
+    out, info = hs.smooth_mesh(noisy_closed_dual, "getme", objective="non-orthogonality, skewness",
+                               objective_rounds=10, return_info=True)  # fmt: skip
+    assert info.after["all"].invalid == 0
+    for name in names:
+        _guarded(base, out, name)
+    o = info.objective
+    assert o["name"] == "non-orthogonality,skewness"
+    assert [m["name"] for m in o["metrics"]] == list(names)
+    after = cell_metrics(out, names)
+    for m in o["metrics"]:
+        assert m["worst_after"] == pytest.approx(np.nanmax(after[m["name"]]), rel=1e-12)
+    table = info.table()
+    assert "objective non-orthogonality: worst" in table and "objective skewness: worst" in table
