@@ -1,8 +1,8 @@
 """Smoothing for a solver metric (docs/spec.md §9.5): after a method's phases, a greedy local
 search moves the free nodes of the worst cells by a registered metric
 (:data:`hepsmooth.mesh.metrics.METRICS`: non-orthogonality, skewness, scaled Jacobian, ...)
-or by several at once (each scaled to its worst value at the start, the worst of them), with
-the normalized quality as a guard.
+or by several at once (each scaled to its worst value when a round starts, the worst of
+them), with the normalized quality as a guard.
 
 Each round evaluates the metric on every cell, takes the worst cells (``fraction`` of them,
 at least one), and makes their live nodes (free, not sliding, not retired) candidates, the
@@ -107,8 +107,8 @@ class MetricEvaluator:
 
     One metric: its value, negated for "higher". Several (docs/spec.md §9.5): each one's
     badness ``b`` mapped to ``(b - b_ideal) / (b_worst - b_ideal)`` with the constants
-    ``scales`` (:meth:`calibrate`: the ideal value, else the median, and the worst value at
-    the phase's start), so 1 is a metric's worst at the start, then the largest of them."""
+    ``scales`` (:meth:`calibrate`: the ideal value, else the median, and the worst value
+    when the round starts), so 1 is each metric's worst, then the largest of them."""
 
     def __init__(self, mesh: Mesh, names: str, scales: np.ndarray | None = None) -> None:
         self.mesh, self.names = mesh, names
@@ -122,7 +122,7 @@ class MetricEvaluator:
         return np.stack([np.asarray(m.compute(cache), dtype=np.float64) for m in self.metrics])
 
     def calibrate(self, V: np.ndarray) -> None:
-        """Set the scales of several metrics from their values ``V`` at the phase's start."""
+        """Set the scales of several metrics from their values ``V`` (a round starts)."""
         if len(self.metrics) == 1:
             return
         self.scales = np.zeros((len(self.metrics), 2))
@@ -293,7 +293,9 @@ def improve_metric(mesh: Mesh, state: MeshState, name: str, rounds: int, fractio
             fails[S] = np.where(moved, 0, fails[S] + 1)
             accepted += int(moved.sum())
             evaluations += 1 + len(LAPLACE_STEPS) + len(GETME_STEPS) + 2
-        bad = ev.badness(state.P)  # the whole mesh once a round: the next candidates
+        current = ev.values(state.P)  # the whole mesh once a round: the next candidates
+        ev.calibrate(current)
+        bad = ev.combine(current)
         state.evaluate()
         evaluations += 1
         moves += accepted
@@ -363,8 +365,10 @@ class LocalTrials:
         self.guard_nodes = np.searchsorted(sub_nodes, S)
         self.sub_nodes = sub_nodes
 
-    def refresh(self, state: MeshState) -> None:
-        """Take the current positions of ``state`` (the same set, in a later round)."""
+    def refresh(self, state: MeshState, ev: MetricEvaluator) -> None:
+        """Take the current positions of ``state`` and scales of ``ev`` (the same set, in a
+        later round)."""
+        self.ev.scales = ev.scales
         self.points[:] = state.P[self.node_ids]
         self.guard.P[:] = state.P[self.sub_nodes]
 
@@ -400,7 +404,7 @@ def _try_set(state: MeshState, ev: MetricEvaluator, S: np.ndarray, around: dict,
         trials_of = cache[key] = LocalTrials(ev.mesh, state, hoods, S, hcat,
                                              np.concatenate(own), ev)  # fmt: skip
     else:
-        trials_of.refresh(state)
+        trials_of.refresh(state, ev)
 
     def ranked(b: np.ndarray) -> np.ndarray:  # ``b`` on ``hcat``: each hood's values, worst first
         v = np.where(ok0[hcat], b, -np.inf)
