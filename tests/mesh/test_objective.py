@@ -154,3 +154,24 @@ def test_two_metrics_at_once(noisy_closed_dual):
         assert m["worst_after"] == pytest.approx(np.nanmax(after[m["name"]]), rel=1e-12)
     table = info.table()
     assert "objective non-orthogonality: worst" in table and "objective skewness: worst" in table
+
+
+def test_several_metrics_are_scaled_to_their_worst():
+    """z = (b - b_ideal) / (b_worst - b_ideal), the largest per cell (docs/spec.md §9.5)."""
+    from hepsmooth.mesh.objective import MetricEvaluator
+
+    ev = MetricEvaluator(None, "non-orthogonality,skewness,scaled-jacobian")
+    V = np.array(
+        [
+            [10.0, 20.0, 40.0, np.nan],  # ideal 0, worst 40
+            [0.1, 0.5, 0.2, np.nan],  # ideal 0, worst 0.5
+            [0.9, np.nan, 0.2, np.nan],  # "higher": ideal 1, worst 0.2
+        ]
+    )
+    ev.calibrate(V)
+    z = ev.combine(V)
+    expected = [max(10 / 40, 0.1 / 0.5, 0.1 / 0.8), max(20 / 40, 1.0), 1.0]
+    assert z[:3] == pytest.approx(expected, rel=1e-15) and np.isnan(z[3])
+    one = MetricEvaluator(None, "scaled-jacobian")
+    one.calibrate(V[2:])
+    assert np.array_equal(one.combine(V[2:]), -V[2], equal_nan=True)  # one metric: unscaled
