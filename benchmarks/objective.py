@@ -3,18 +3,18 @@ with ``objective="non-orthogonality"``, ``"skewness"``, both at once, and checkM
 ``"internal-non-orthogonality,internal-skewness"``.
 
 Meshes: noisy median duals of gmsh tet spheres (interior nodes moved by up to 0.3 of their
-shortest edge, ``distort_interior``), in three forms: *merged* (``merge_faces=True``: one
-polygon face per pair of neighbouring cells, as OpenFOAM's ``polyDualMesh`` and other
-polyhedral converters make it, the "real tool" mesh; boundary quads, the cells fill the
-tets), *merged, boundary merged* (also one boundary polygon per boundary node,
-``merge_boundary=True``: ``polyDualMesh`` without feature edges) and *faceted* (every
-planar piece its own face, ``median_dual``'s default); and gmsh's hybrid box
-(``hybrid_box``, hexahedra, prisms, pyramids and tets, as gmsh makes it), boundary held.
-Columns: max and mean non-orthogonality (degrees; hepsmooth's rule, boundary faces
+shortest edge, ``distort_interior``), in three forms: *merged, boundary merged*
+(``merge_faces=True, merge_boundary=True``: one polygon face per pair of neighbouring
+cells and one boundary polygon per boundary node, OpenFOAM's ``polyDualMesh`` layout
+without feature edges, the "real tool" mesh), *merged* (``merge_faces=True`` alone: the
+boundary faces are the quads ``(x_i, m_ij, f, m_ik)``, the cells fill the tets) and
+*faceted* (every planar piece its own face, ``median_dual``'s default); and gmsh's hybrid
+box (``hybrid_box``, hexahedra, prisms, pyramids and tets, as gmsh makes it), boundary
+held. Columns: max and mean non-orthogonality (degrees; hepsmooth's rule, boundary faces
 included), max internal non-orthogonality (internal faces only: OpenFOAM's checkMesh
 rule), max skewness (all faces: checkMesh's "Max skewness"), max internal skewness, min
-scaled Jacobian (Verdict; "-" where no cell has it: polyhedra),
-min normalized quality, invalid cells, seconds of the run.
+scaled Jacobian (Verdict; "-" where no cell has it: polyhedra), min normalized quality,
+invalid cells, seconds of the run.
 
 ::
 
@@ -55,7 +55,7 @@ RUNS = (
 
 #: The forms of the duals: ``median_dual``'s keywords and the tables' label.
 FORMS = {
-    "merged": ({"merge_faces": True}, "merged faces (polyDualMesh-style)"),
+    "merged": ({"merge_faces": True}, "merged faces, boundary quads"),
     "closed": ({"merge_faces": True, "merge_boundary": True},
                "merged faces, boundary merged too"),
     "faceted": ({}, "faceted"),
