@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
@@ -175,3 +176,21 @@ def test_several_metrics_are_scaled_to_their_worst():
     one = MetricEvaluator(None, "scaled-jacobian")
     one.calibrate(V[2:])
     assert np.array_equal(one.combine(V[2:]), -V[2], equal_nan=True)  # one metric: unscaled
+
+
+def test_two_metrics_on_the_command_line(tmp_path, noisy_closed_dual):
+    src, out = tmp_path / "dual.vtu", tmp_path / "out.vtu"
+    hs.write(src, noisy_closed_dual)
+    run = subprocess.run(
+        [sys.executable, "-m", "hepsmooth", "smooth", str(src), str(out),
+         "--objective", "non-orthogonality,skewness", "--objective-rounds", "2"],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    lines = [s for s in run.stdout.splitlines() if s.startswith("objective ")]
+    assert [s.split(":")[0] for s in lines] == [
+        "objective non-orthogonality",
+        "objective skewness",
+    ]
+    assert re.search(r"; [12] rounds, \d+ moves, ", lines[0]) and "rounds" not in lines[1]
+    assert hs.read(out).num_cells == noisy_closed_dual.num_cells
