@@ -276,16 +276,15 @@ def improve_metric(mesh: Mesh, state: MeshState, name: str, rounds: int, fractio
     moves = done = 0
     evaluations = 1
     for _ in range(rounds if ok0.any() else 0):
+        live = movable & (fails < RETIRE)
+        cands = _candidates(state, hoods, np.where(ok0, bad, np.nan), live, fraction)
+        if not len(cands):  # every node of the worst cells is held or retired
+            break
         done += 1
         accepted = 0  # a round with none may still succeed: other axes, shorter steps
         lap, image, length = _targets(state, MESH_SIGMA)
         if step is None:
             step = AXIS_STEP * length
-        live = movable & (fails < RETIRE)
-        cands = _candidates(state, hoods, np.where(ok0, bad, np.nan), live, fraction)
-        if not len(cands):  # every node of the worst cells is held or retired
-            done -= 1
-            break
         sets, around = _independent_sets(cands, hoods, mesh.num_cells)
         for S in sets:
             moved = _try_set(state, ev, S, around, hoods, bad, ok0, floor, lap, image,
