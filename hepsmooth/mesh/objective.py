@@ -266,7 +266,7 @@ def improve_metric(mesh: Mesh, state: MeshState, name: str, rounds: int, fractio
         movable[state.slider.nodes] = False
     # min(a cell's quality, the mesh minimum) is the mesh minimum: one floor for every cell
     floor = state.min if len(state.q) else 0.0
-    before = ev.values(state.P)
+    before = current = ev.values(state.P)
     ev.calibrate(before)
     bad = ev.combine(before)
     ok0 = np.isfinite(bad)
@@ -280,8 +280,7 @@ def improve_metric(mesh: Mesh, state: MeshState, name: str, rounds: int, fractio
         cands = _candidates(state, hoods, np.where(ok0, bad, np.nan), live, fraction)
         if not len(cands):  # every node of the worst cells is held or retired
             break
-        done += 1
-        accepted = 0  # a round with none may still succeed: other axes, shorter steps
+        done += 1  # a round without a move goes on: other axes, shorter steps
         lap, image, length = _targets(state, MESH_SIGMA)
         if step is None:
             step = AXIS_STEP * length
@@ -290,15 +289,14 @@ def improve_metric(mesh: Mesh, state: MeshState, name: str, rounds: int, fractio
             moved = _try_set(state, ev, S, around, hoods, bad, ok0, floor, lap, image,
                              step, done, tol, local)  # fmt: skip
             fails[S] = np.where(moved, 0, fails[S] + 1)
-            accepted += int(moved.sum())
+            moves += int(moved.sum())
             evaluations += 1 + len(LAPLACE_STEPS) + len(GETME_STEPS) + 2
         current = ev.values(state.P)  # the whole mesh once a round: the next candidates
         ev.calibrate(current)
         bad = ev.combine(current)
         state.evaluate()
         evaluations += 1
-        moves += accepted
-    after = ev.values(state.P)
+    after = current  # no move since the last evaluation
     per = [_summary(m, b, a) for m, b, a in zip(ev.metrics, before, after, strict=True)]
     return {
         **per[0],
@@ -389,8 +387,8 @@ def _try_set(state: MeshState, ev: MetricEvaluator, S: np.ndarray, around: dict,
              lap: np.ndarray, image: np.ndarray, step: np.ndarray, axis_of: int,
              tol: float, cache: dict) -> np.ndarray:  # fmt: skip
     """Try the trial moves of the independent set ``S`` at once (on :class:`LocalTrials`);
-    apply each node's best, and update ``bad`` on the cells they changed. Returns the nodes
-    moved (their axis step halves when they found no move)."""
+    apply each node's best, and update ``bad`` on the cells they changed. Returns which
+    nodes of ``S`` moved (``(len(S),)`` bool; the others' axis steps halve)."""
     x = state.P[S].astype(np.float64)
     hood = [around[int(n)] for n in S]
     hptr = np.r_[0, np.cumsum([len(h) for h in hood])].astype(np.int64)
